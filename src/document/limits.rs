@@ -1,0 +1,34 @@
+use serde::{Deserialize, Serialize};
+
+/// Bounds on every size a document may ask for. Checked before any allocation that depends on them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Limits {
+    pub max_cells: usize,
+    pub max_walls_per_cell: usize,
+    pub max_degree: usize,
+    pub max_dimension: usize,
+    pub max_inputs: usize,
+    /// Vertex enumeration of a cell tries `C(walls, d)` wall subsets; above this budget the cell is refused.
+    pub max_vertex_subsets: u64,
+    pub max_agents: usize,
+    /// Integration steps per agent (`horizon / dt`).
+    pub max_steps_per_agent: u64,
+    /// Samples kept per agent path (`steps / sample_every`), summed over agents.
+    pub max_path_samples: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_cells: 10_000,
+            max_walls_per_cell: 256,
+            max_degree: 15,
+            max_dimension: 6,
+            max_inputs: 12,
+            max_vertex_subsets: 2_000_000,
+            max_agents: 1_000,
+            max_steps_per_agent: 1_000_000,
+            max_path_samples: 2_000_000,
+        }
+    }
+}

@@ -1,0 +1,174 @@
+//! Validation errors of input documents: each names a stable code, a JSON pointer (RFC 6901) to the
+//! offending field and a sentence a person can act on. All errors of a document are collected.
+
+use serde::Serialize;
+use std::fmt;
+
+/// The stable machine-readable classes of bad input. The string form (`as_str`) is part of the API.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorCode {
+    /// A number is NaN or infinite.
+    NonFinite,
+    /// Rows of a matrix or points of a list have inconsistent lengths, or sizes do not match `d`/`m`.
+    DimensionMismatch,
+    /// A size exceeds a configured limit (cells, walls, degree, dimension, agents, steps...).
+    TooLarge,
+    /// A required list is empty or a size is too small (fewer than three polygon vertices, ...).
+    TooSmall,
+    /// `B` does not have full row rank: some position direction is not actuated.
+    NotFullyActuated,
+    /// A polygon's vertex list is not convex.
+    NonConvex,
+    /// A polygon's vertex list crosses itself.
+    SelfIntersecting,
+    /// A polygon repeats a vertex.
+    RepeatedVertex,
+    /// A polygon has three collinear consecutive vertices or zero area.
+    Degenerate,
+    /// A half-space cell is empty or has empty interior (it is flat).
+    EmptyCell,
+    /// A half-space cell is unbounded.
+    UnboundedCell,
+    /// A wall normal is (numerically) zero.
+    ZeroNormal,
+    /// A control point lies outside its cell shrunk by the clearance.
+    OutsideCell,
+    /// A switching point lies outside the next cell shrunk by the clearance.
+    SwitchingPointOutside,
+    /// The last control point of a segment differs from the first of the next.
+    Discontinuous,
+    /// A duration, step or similar quantity is zero or negative.
+    NonPositive,
+    /// A parameter that must be non-negative is negative.
+    Negative,
+    /// The number of segments differs from the number of cells.
+    CountMismatch,
+    /// A reference to a cell index that does not exist.
+    UnknownCell,
+    /// A cell has both or neither of `vertices` and `halfspaces`.
+    AmbiguousCell,
+    /// A value outside its allowed range (e.g. a probability, a look-ahead distance).
+    OutOfRange,
+}
+
+impl ErrorCode {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ErrorCode::NonFinite => "non_finite",
+            ErrorCode::DimensionMismatch => "dimension_mismatch",
+            ErrorCode::TooLarge => "too_large",
+            ErrorCode::TooSmall => "too_small",
+            ErrorCode::NotFullyActuated => "not_fully_actuated",
+            ErrorCode::NonConvex => "non_convex",
+            ErrorCode::SelfIntersecting => "self_intersecting",
+            ErrorCode::RepeatedVertex => "repeated_vertex",
+            ErrorCode::Degenerate => "degenerate",
+            ErrorCode::EmptyCell => "empty_cell",
+            ErrorCode::UnboundedCell => "unbounded_cell",
+            ErrorCode::ZeroNormal => "zero_normal",
+            ErrorCode::OutsideCell => "outside_cell",
+            ErrorCode::SwitchingPointOutside => "switching_point_outside",
+            ErrorCode::Discontinuous => "discontinuous",
+            ErrorCode::NonPositive => "non_positive",
+            ErrorCode::Negative => "negative",
+            ErrorCode::CountMismatch => "count_mismatch",
+            ErrorCode::UnknownCell => "unknown_cell",
+            ErrorCode::AmbiguousCell => "ambiguous_cell",
+            ErrorCode::OutOfRange => "out_of_range",
+        }
+    }
+}
+
+impl fmt::Display for ErrorCode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One thing wrong with a document.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct FieldError {
+    pub code: ErrorCode,
+    /// JSON pointer (RFC 6901) to the offending value, e.g. `/segments/3/control_points/2`.
+    pub pointer: String,
+    pub message: String,
+}
+
+impl fmt::Display for FieldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} at {}: {}", self.code, self.pointer, self.message)
+    }
+}
+
+/// Every error found in a document (never empty).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the document has {} error(s); first: {}", .0.len(), .0[0])]
+pub struct Invalid(pub Vec<FieldError>);
+
+impl Invalid {
+    /// True when any error is a size limit, which HTTP reports as 413 rather than 422.
+    pub fn is_too_large(&self) -> bool {
+        self.0.iter().any(|e| e.code == ErrorCode::TooLarge)
+    }
+}
+
+/// Collects errors while walking a document; `Pointer` helps build RFC 6901 paths.
+#[derive(Debug, Default)]
+pub struct Errors(Vec<FieldError>);
+
+impl Errors {
+    pub fn push(
+        &mut self,
+        code: ErrorCode,
+        pointer: impl Into<String>,
+        message: impl Into<String>,
+    ) {
+        self.0.push(FieldError {
+            code,
+            pointer: pointer.into(),
+            message: message.into(),
+        });
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// Checks a float is finite; returns it if so.
+    pub fn finite(&mut self, v: f64, pointer: &str) -> Option<f64> {
+        if v.is_finite() {
+            Some(v)
+        } else {
+            self.push(
+                ErrorCode::NonFinite,
+                pointer,
+                format!("{v} is not a finite number"),
+            );
+            None
+        }
+    }
+
+    /// `Ok(value)` when no error was pushed, else all of them.
+    pub fn finish<T>(self, value: impl FnOnce() -> T) -> Result<T, Invalid> {
+        if self.0.is_empty() {
+            Ok(value())
+        } else {
+            Err(Invalid(self.0))
+        }
+    }
+
+    pub fn into_vec(self) -> Vec<FieldError> {
+        self.0
+    }
+}
+
+/// Joins JSON pointer segments: `ptr(&["segments", "3"])` gives `/segments/3`.
+pub fn ptr(base: &str, segment: impl fmt::Display) -> String {
+    let s = segment.to_string().replace('~', "~0").replace('/', "~1");
+    format!("{base}/{s}")
+}

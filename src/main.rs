@@ -1,0 +1,110 @@
+//! The `splinetrack` command: `solve`, `rollout`, `plot` (and the service's `serve`, `openapi`).
+
+use clap::{Parser, Subcommand};
+
+use splinetrack::cli::{print_json, read_document, CliError};
+use splinetrack::document::{
+    validate_rollout, validate_scenario, Limits, RolloutRequestDoc, ScenarioDoc,
+};
+use splinetrack::synthesis::{solve_scenario, SynthesisSettings};
+
+#[derive(Parser)]
+#[command(
+    name = "splinetrack",
+    version,
+    about = "Certified tracking controllers for Bézier references in convex cells"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Synthesize every cell of a scenario document and print the solve result.
+    Solve {
+        /// The scenario document (`-` for standard input).
+        file: String,
+    },
+    /// Simulate agents: the file is `{"scenario": …, "rollout": …}`.
+    Rollout { file: String },
+    /// Draw a scenario (or a `{"scenario", "rollout"}` document with its agents) as SVG on stdout.
+    Plot { file: String },
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Solve { file } => solve(&file),
+        Command::Rollout { file } => rollout(&file),
+        Command::Plot { file } => plot(&file),
+    };
+    if let Err(e) = result {
+        eprintln!(
+            "{}",
+            serde_json::to_string_pretty(&e.to_json()).unwrap_or_else(|_| e.to_string())
+        );
+        std::process::exit(e.exit_code());
+    }
+}
+
+fn solve(file: &str) -> Result<(), CliError> {
+    let doc: ScenarioDoc = read_document(file)?;
+    let scenario = validate_scenario(&doc, &Limits::default(), "")?;
+    print_json(&solve_scenario(&scenario, &SynthesisSettings::default()).to_report())
+}
+
+/// Validates both parts, synthesizes, and refuses scenarios with uncertified cells.
+fn prepare(
+    doc: &RolloutRequestDoc,
+) -> Result<
+    (
+        splinetrack::scenario::Scenario,
+        splinetrack::synthesis::ScenarioSolution,
+        splinetrack::rollout::RolloutSpec,
+    ),
+    CliError,
+> {
+    let limits = Limits::default();
+    let scenario = validate_scenario(&doc.scenario, &limits, "/scenario")?;
+    let spec = validate_rollout(&doc.rollout, &scenario, &limits, "/rollout")?;
+    let solution = solve_scenario(&scenario, &SynthesisSettings::default());
+    Ok((scenario, solution, spec))
+}
+
+fn rollout(file: &str) -> Result<(), CliError> {
+    let doc: RolloutRequestDoc = read_document(file)?;
+    let (scenario, solution, spec) = prepare(&doc)?;
+    let controllers = solution.controllers().map_err(|cells| {
+        CliError::Refused(format!(
+            "cells {cells:?} are not certified; run `splinetrack solve` for their diagnosis"
+        ))
+    })?;
+    print_json(&splinetrack::rollout::simulate(
+        &scenario,
+        &controllers,
+        &spec,
+    ))
+}
+
+fn plot(file: &str) -> Result<(), CliError> {
+    let value: serde_json::Value = read_document(file)?;
+    let svg = if value.get("scenario").is_some() {
+        let doc: RolloutRequestDoc =
+            serde_json::from_value(value).map_err(|e| CliError::Refused(e.to_string()))?;
+        let (scenario, solution, spec) = prepare(&doc)?;
+        let report = solution
+            .controllers()
+            .ok()
+            .map(|c| splinetrack::rollout::simulate(&scenario, &c, &spec));
+        splinetrack::render::plot(&scenario, Some(&solution), report.as_ref())
+    } else {
+        let doc: ScenarioDoc =
+            serde_json::from_value(value).map_err(|e| CliError::Refused(e.to_string()))?;
+        let scenario = validate_scenario(&doc, &Limits::default(), "")?;
+        let solution = solve_scenario(&scenario, &SynthesisSettings::default());
+        splinetrack::render::plot(&scenario, Some(&solution), None)
+    };
+    print!("{svg}");
+    Ok(())
+}

@@ -1,0 +1,169 @@
+//! Why an infeasible cell is infeasible, and what would fix it: the constraints that block it, the
+//! gain it would need, and the shortest certified duration of its segment (by bisection).
+
+use super::check::check_gain;
+use super::constraints::Constraint;
+use super::gain::Gain;
+use super::program::{run, CellProblem, HullSystem, Objective};
+use super::solve::{attempt, Attempt};
+use crate::conic::{ConicStatus, SolverLimits};
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Diagnosis {
+    pub message: String,
+    pub blocking: Vec<Constraint>,
+    pub required_max_gain: Option<f64>,
+    pub shortest_duration: Option<f64>,
+}
+
+impl Diagnosis {
+    pub(super) fn numerical(why: String) -> Diagnosis {
+        Diagnosis {
+            message: why,
+            blocking: Vec::new(),
+            required_max_gain: None,
+            shortest_duration: None,
+        }
+    }
+}
+
+/// Relative slack under which a constraint counts as tight at a diagnostic optimum.
+const TIGHT: f64 = 1e-5;
+/// Relative precision of the duration bisection.
+const DURATION_PRECISION: f64 = 1e-4;
+
+pub(super) fn diagnose(p: &CellProblem, limits: SolverLimits) -> Diagnosis {
+    let sys = HullSystem::new(p);
+    let scale = sys.scale();
+    // The gain the cell needs: min ‖G‖₂ subject to sym(G) ⪯ 0 and (3)–(5).
+    let (sol, g, _) = run(&sys, Objective::MinGain, p.params.max_gain, limits);
+    let mut blocking = Vec::new();
+    let mut required_max_gain = None;
+    if let ConicStatus::Solved { .. } = sol.status {
+        let gain = Gain::from_g(g, &p.dynamics, p.segment.degree());
+        let norm = gain.g.clone().svd(false, false).singular_values.max();
+        let mut relaxed = p.clone();
+        relaxed.params.max_gain = norm.max(f64::MIN_POSITIVE);
+        let check = check_gain(&relaxed, &gain);
+        blocking = check
+            .binding(TIGHT)
+            .into_iter()
+            .filter(|c| *c != Constraint::MaxGain)
+            .collect();
+        if norm > p.params.max_gain * (1.0 + 1e-6) {
+            // round up in the third significant digit, so that the suggestion certifies
+            required_max_gain = Some(round_up(norm));
+            blocking.push(Constraint::MaxGain);
+        }
+    }
+    if required_max_gain.is_none() {
+        // No gain helps (or the gain is not the problem): the least uniform relaxation of (3)–(5),
+        // and the constraints still tight at it, name the blockers.
+        let (sol, g, vars) = run(&sys, Objective::MinRelaxation, p.params.max_gain, limits);
+        if let (ConicStatus::Solved { .. }, Some(nu)) = (&sol.status, vars.extra) {
+            let nu = sol.x[nu];
+            let gain = Gain::from_g(g, &p.dynamics, p.segment.degree());
+            let check = check_gain(p, &gain);
+            let mut tight: Vec<(Constraint, f64)> = check
+                .slacks
+                .iter()
+                .filter(|(c, s)| *c != Constraint::MaxGain && *s < 0.0)
+                .cloned()
+                .collect();
+            tight.sort_by(|a, b| a.1.total_cmp(&b.1));
+            let worst = tight.first().map_or(0.0, |t| t.1);
+            blocking = tight
+                .into_iter()
+                .filter(|(_, s)| *s <= worst * (1.0 - 1e-3) + TIGHT.min(-worst * 1e-3))
+                .map(|(c, _)| c)
+                .collect();
+            if blocking.is_empty() && nu <= 1e-7 * scale {
+                blocking.push(Constraint::Convergence);
+            }
+        }
+    }
+    let shortest_duration = shortest_duration(p, limits);
+    let message = message(p, &blocking, required_max_gain, shortest_duration);
+    Diagnosis {
+        message,
+        blocking,
+        required_max_gain,
+        shortest_duration,
+    }
+}
+
+fn round_up(x: f64) -> f64 {
+    let mag = 10f64.powf(x.abs().log10().floor() - 2.0);
+    (x / mag - 1e-9).ceil() * mag
+}
+
+fn certifies(p: &CellProblem, duration: f64, limits: SolverLimits) -> bool {
+    let mut q = p.clone();
+    q.segment = p.segment.with_duration(duration);
+    matches!(attempt(&q, limits), Attempt::Certified { .. })
+}
+
+/// The shortest duration of the segment that is certified, or `None` when even a reference that
+/// barely moves is not (the position hull or the rest condition blocks, not the speed).
+fn shortest_duration(p: &CellProblem, limits: SolverLimits) -> Option<f64> {
+    let t0 = p.segment.duration();
+    if !certifies(p, t0 * 1e9, limits) {
+        return None;
+    }
+    let (mut lo, mut hi) = (t0, 2.0 * t0);
+    let mut doublings = 0;
+    while !certifies(p, hi, limits) {
+        lo = hi;
+        hi *= 2.0;
+        doublings += 1;
+        if doublings > 40 {
+            return None;
+        }
+    }
+    while (hi - lo) > DURATION_PRECISION * hi {
+        let mid = 0.5 * (lo + hi);
+        if certifies(p, mid, limits) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(hi)
+}
+
+fn message(
+    p: &CellProblem,
+    blocking: &[Constraint],
+    gain: Option<f64>,
+    duration: Option<f64>,
+) -> String {
+    let names: Vec<String> = blocking
+        .iter()
+        .filter(|c| **c != Constraint::MaxGain)
+        .map(ToString::to_string)
+        .collect();
+    let what = if names.is_empty() {
+        "the constraints".to_string()
+    } else {
+        names.join(", ")
+    };
+    let mut parts = Vec::new();
+    match gain {
+        Some(k) => parts.push(format!(
+            "{what} need a gain of at least {k} s⁻¹ (max_gain is {}): the reference comes too close to {} too fast",
+            p.params.max_gain,
+            if names.len() == 1 { "it" } else { "them" }
+        )),
+        None => parts.push(format!("{what} cannot be satisfied with any gain")),
+    }
+    match duration {
+        Some(t) => parts.push(format!(
+            "the shortest duration of this segment that is certified is {t:.4} s (it is {} s)",
+            p.segment.duration()
+        )),
+        None => parts.push(
+            "no duration certifies this segment: move its control points away from the blocking walls, lower the clearance or the disturbance bound, or raise max_input".to_string(),
+        ),
+    }
+    parts.join("; ")
+}

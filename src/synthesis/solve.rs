@@ -1,0 +1,295 @@
+//! One cell from problem to certified (or diagnosed) controller; a whole scenario in parallel.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use super::check::check_gain;
+use super::constraints::Constraint;
+use super::diagnosis::{diagnose, Diagnosis};
+use super::gain::Gain;
+use super::program::{run, CellProblem, HullSystem, Objective};
+use crate::conic::{ConicStatus, SolverLimits};
+use crate::document::{
+    CellReport, CellStatus, CheckDoc, DiagnosisDoc, GainDoc, ScenarioStatus, SolveReport,
+};
+use crate::scenario::Scenario;
+
+/// Constraints with at most this relative slack are reported as binding.
+const BINDING_TOLERANCE: f64 = 1e-5;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SynthesisSettings {
+    pub solver: SolverLimits,
+    /// Diagnose infeasible cells (extra solves: the gain needed and a duration bisection).
+    pub diagnose: bool,
+    /// Threads for `solve_scenario`.
+    pub threads: usize,
+}
+
+impl Default for SynthesisSettings {
+    fn default() -> Self {
+        SynthesisSettings {
+            solver: SolverLimits::default(),
+            diagnose: true,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        }
+    }
+}
+
+/// The outcome for one cell. `gain` is present only when `status` is certified.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellSolution {
+    pub status: CellStatus,
+    pub gamma: Option<f64>,
+    pub gain: Option<Gain>,
+    pub binding: Vec<Constraint>,
+    pub max_violation: Option<f64>,
+    pub diagnosis: Option<Diagnosis>,
+    pub solve_time_ms: f64,
+}
+
+/// A certified cell's controller and rate, as rollouts use it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Controller {
+    pub gain: Gain,
+    pub gamma: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioSolution {
+    pub id: String,
+    pub cells: Vec<CellSolution>,
+}
+
+impl CellProblem {
+    pub fn from_scenario(s: &Scenario, e: usize) -> CellProblem {
+        CellProblem {
+            cell: s.cells()[e].clone(),
+            segment: s.segments()[e].clone(),
+            dynamics: s.dynamics().clone(),
+            params: *s.params(),
+        }
+    }
+}
+
+/// What one maximize-γ solve concluded.
+pub(super) enum Attempt {
+    Certified {
+        gain: Gain,
+        gamma: f64,
+        check: super::CheckOutcome,
+    },
+    /// Proven infeasible, or the best rate is not positive.
+    Infeasible,
+    /// No usable answer; `max_violation` when a gain came back but failed the check.
+    Failed {
+        why: String,
+        max_violation: Option<f64>,
+    },
+}
+
+pub(super) fn attempt(p: &CellProblem, limits: SolverLimits) -> Attempt {
+    let sys = HullSystem::new(p);
+    let (sol, g, _) = run(&sys, Objective::MaxRate, p.params.max_gain, limits);
+    match sol.status {
+        ConicStatus::Solved { .. } => {
+            let gain = Gain::from_g(g, &p.dynamics, p.segment.degree());
+            let check = check_gain(p, &gain);
+            if check.gamma <= 1e-9 * p.params.max_gain
+                && check.max_violation <= super::CHECK_TOLERANCE
+            {
+                Attempt::Infeasible
+            } else if check.passed {
+                Attempt::Certified {
+                    gamma: check.gamma,
+                    gain,
+                    check,
+                }
+            } else {
+                Attempt::Failed {
+                    why: format!(
+                        "the solver's answer failed the independent check (violation {:.2e})",
+                        check.max_violation
+                    ),
+                    max_violation: Some(check.max_violation),
+                }
+            }
+        }
+        ConicStatus::Infeasible => Attempt::Infeasible,
+        ConicStatus::Unbounded => Attempt::Failed {
+            why: "the solver reported an unbounded problem".into(),
+            max_violation: None,
+        },
+        ConicStatus::Failed(why) => Attempt::Failed {
+            why: format!("the solver stopped: {why}"),
+            max_violation: None,
+        },
+    }
+}
+
+pub fn solve_cell(p: &CellProblem, settings: &SynthesisSettings) -> CellSolution {
+    let started = Instant::now();
+    let mut out = CellSolution {
+        status: CellStatus::NumericalFailure,
+        gamma: None,
+        gain: None,
+        binding: Vec::new(),
+        max_violation: None,
+        diagnosis: None,
+        solve_time_ms: 0.0,
+    };
+    match attempt(p, settings.solver) {
+        Attempt::Certified { gain, gamma, check } => {
+            out.status = CellStatus::Certified;
+            out.gamma = Some(gamma);
+            out.binding = check.binding(BINDING_TOLERANCE);
+            out.max_violation = Some(check.max_violation);
+            out.gain = Some(gain);
+        }
+        Attempt::Infeasible => {
+            out.status = CellStatus::Infeasible;
+            if settings.diagnose {
+                out.diagnosis = Some(diagnose(p, settings.solver));
+            }
+        }
+        Attempt::Failed { why, max_violation } => {
+            out.max_violation = max_violation;
+            out.diagnosis = Some(Diagnosis::numerical(why));
+        }
+    }
+    out.solve_time_ms = started.elapsed().as_secs_f64() * 1e3;
+    out
+}
+
+/// Every cell of a scenario, on `settings.threads` threads.
+pub fn solve_scenario(s: &Scenario, settings: &SynthesisSettings) -> ScenarioSolution {
+    let n = s.cells().len();
+    let next = AtomicUsize::new(0);
+    let threads = settings.threads.clamp(1, n.max(1));
+    let mut cells: Vec<Option<CellSolution>> = vec![None; n];
+    std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let e = next.fetch_add(1, Ordering::Relaxed);
+                        if e >= n {
+                            break done;
+                        }
+                        done.push((e, solve_cell(&CellProblem::from_scenario(s, e), settings)));
+                    }
+                })
+            })
+            .collect();
+        for w in workers {
+            // a worker that panicked leaves its cells as numerical failures below
+            if let Ok(done) = w.join() {
+                for (e, c) in done {
+                    cells[e] = Some(c);
+                }
+            }
+        }
+    });
+    let cells = cells
+        .into_iter()
+        .map(|c| {
+            c.unwrap_or_else(|| CellSolution {
+                status: CellStatus::NumericalFailure,
+                gamma: None,
+                gain: None,
+                binding: Vec::new(),
+                max_violation: None,
+                diagnosis: Some(Diagnosis::numerical(
+                    "the solve of this cell panicked".into(),
+                )),
+                solve_time_ms: 0.0,
+            })
+        })
+        .collect();
+    ScenarioSolution {
+        id: s.id().to_string(),
+        cells,
+    }
+}
+
+impl ScenarioSolution {
+    pub fn status(&self) -> ScenarioStatus {
+        let certified = self
+            .cells
+            .iter()
+            .filter(|c| c.status == CellStatus::Certified)
+            .count();
+        if certified == self.cells.len() {
+            ScenarioStatus::Certified
+        } else if certified == 0 {
+            ScenarioStatus::Infeasible
+        } else {
+            ScenarioStatus::Partial
+        }
+    }
+
+    /// Every cell's controller, or the indices of the cells that are not certified.
+    pub fn controllers(&self) -> Result<Vec<Controller>, Vec<usize>> {
+        let missing: Vec<usize> = (0..self.cells.len())
+            .filter(|&e| self.cells[e].gain.is_none())
+            .collect();
+        if !missing.is_empty() {
+            return Err(missing);
+        }
+        Ok(self
+            .cells
+            .iter()
+            .filter_map(|c| {
+                Some(Controller {
+                    gain: c.gain.clone()?,
+                    gamma: c.gamma?,
+                })
+            })
+            .collect())
+    }
+
+    pub fn to_report(&self) -> SolveReport {
+        SolveReport {
+            id: self.id.clone(),
+            status: self.status(),
+            cells: self
+                .cells
+                .iter()
+                .enumerate()
+                .map(|(e, c)| c.to_report(e))
+                .collect(),
+        }
+    }
+}
+
+fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
+    m.row_iter()
+        .map(|r| r.iter().map(|v| v + 0.0).collect())
+        .collect()
+}
+
+impl CellSolution {
+    pub fn to_report(&self, index: usize) -> CellReport {
+        CellReport {
+            index,
+            status: self.status,
+            gamma: self.gamma,
+            gain: self.gain.as_ref().map(|g| GainDoc {
+                g: rows(&g.g),
+                k_y: rows(&g.k_y),
+                k_p: g.k_p.iter().map(rows).collect(),
+            }),
+            binding: self.binding.iter().map(ToString::to_string).collect(),
+            check: self.max_violation.map(|v| CheckDoc { max_violation: v }),
+            diagnosis: self.diagnosis.as_ref().map(|d| DiagnosisDoc {
+                message: d.message.clone(),
+                blocking: d.blocking.iter().map(ToString::to_string).collect(),
+                required_max_gain: d.required_max_gain,
+                shortest_duration: d.shortest_duration,
+            }),
+            solve_time_ms: self.solve_time_ms,
+            cached: None,
+        }
+    }
+}
