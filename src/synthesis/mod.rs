@@ -14,6 +14,7 @@ pub use check::{check_gain, CheckOutcome, CHECK_TOLERANCE};
 pub use constraints::Constraint;
 pub use diagnosis::Diagnosis;
 pub use gain::Gain;
+pub use program::CellProblem;
 pub use solve::{
     solve_cell, solve_scenario, CellSolution, Controller, ScenarioSolution, SynthesisSettings,
 };
