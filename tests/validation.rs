@@ -48,23 +48,43 @@ fn non_finite_numbers() {
     let mut doc: ScenarioDoc = serde_json::from_value(base()).unwrap();
     doc.segments[1].control_points[2][1] = f64::NAN;
     doc.segments[0].duration = f64::INFINITY;
-    let errs = validate_scenario(&doc, &Limits::default(), "").unwrap_err().0;
+    let errs = validate_scenario(&doc, &Limits::default(), "")
+        .unwrap_err()
+        .0;
     let got: Vec<_> = errs.iter().map(|e| (e.code, e.pointer.as_str())).collect();
-    assert!(got.contains(&(ErrorCode::NonFinite, "/segments/1/control_points/2/1")), "{got:?}");
-    assert!(got.contains(&(ErrorCode::NonFinite, "/segments/0/duration")), "{got:?}");
+    assert!(
+        got.contains(&(ErrorCode::NonFinite, "/segments/1/control_points/2/1")),
+        "{got:?}"
+    );
+    assert!(
+        got.contains(&(ErrorCode::NonFinite, "/segments/0/duration")),
+        "{got:?}"
+    );
 }
 
 #[test]
 fn ragged_and_mismatched_dimensions() {
     let mut v = base();
     v["segments"][0]["control_points"][1] = json!([1.5, 1.5, 0.0]);
-    assert_error(v, ErrorCode::DimensionMismatch, "/segments/0/control_points/1");
+    assert_error(
+        v,
+        ErrorCode::DimensionMismatch,
+        "/segments/0/control_points/1",
+    );
     let mut v = base();
     v["cells"][1]["halfspaces"]["normals"][2] = json!([-1]);
-    assert_error(v, ErrorCode::DimensionMismatch, "/cells/1/halfspaces/normals/2");
+    assert_error(
+        v,
+        ErrorCode::DimensionMismatch,
+        "/cells/1/halfspaces/normals/2",
+    );
     let mut v = base();
     v["cells"][1]["halfspaces"]["offsets"] = json!([6, 2, -3]);
-    assert_error(v, ErrorCode::DimensionMismatch, "/cells/1/halfspaces/offsets");
+    assert_error(
+        v,
+        ErrorCode::DimensionMismatch,
+        "/cells/1/halfspaces/offsets",
+    );
     let mut v = base();
     v["dynamics"] = json!({"a": [[0, 0, 0], [0, 0, 0]]});
     assert_error(v, ErrorCode::DimensionMismatch, "/dynamics/a/0");
@@ -98,7 +118,8 @@ fn halfspace_cells_empty_unbounded_flat() {
     v["cells"][1]["halfspaces"]["offsets"] = json!([2, 2, -3, 0]); // x ≤ 2 and x ≥ 3
     assert_error(v, ErrorCode::EmptyCell, "/cells/1");
     let mut v = base();
-    v["cells"][1]["halfspaces"] = json!({"normals": [[0, 1], [-1, 0], [0, -1]], "offsets": [2, -3, 0]});
+    v["cells"][1]["halfspaces"] =
+        json!({"normals": [[0, 1], [-1, 0], [0, -1]], "offsets": [2, -3, 0]});
     assert_error(v, ErrorCode::UnboundedCell, "/cells/1");
     let mut v = base();
     v["cells"][1]["halfspaces"]["offsets"] = json!([6, 0, -3, 0]); // 0 ≤ y ≤ 0
@@ -120,10 +141,19 @@ fn b_without_full_row_rank_says_every_direction_must_be_actuated() {
     let mut v = base();
     v["dynamics"] = json!({"a": [[0, 1], [0, 0]], "b": [[0], [1]]});
     let doc: ScenarioDoc = serde_json::from_value(v).unwrap();
-    let errs = validate_scenario(&doc, &Limits::default(), "").unwrap_err().0;
-    let e = errs.iter().find(|e| e.code == ErrorCode::NotFullyActuated).expect("rank error");
+    let errs = validate_scenario(&doc, &Limits::default(), "")
+        .unwrap_err()
+        .0;
+    let e = errs
+        .iter()
+        .find(|e| e.code == ErrorCode::NotFullyActuated)
+        .expect("rank error");
     assert_eq!(e.pointer, "/dynamics/b");
-    assert!(e.message.contains("rank 1") && e.message.contains("actuated"), "{}", e.message);
+    assert!(
+        e.message.contains("rank 1") && e.message.contains("actuated"),
+        "{}",
+        e.message
+    );
 }
 
 #[test]
@@ -131,10 +161,19 @@ fn control_point_outside_its_shrunk_cell_says_by_how_much() {
     let mut v = base();
     v["segments"][0]["control_points"][1] = json!([1.5, 2.04]);
     let doc: ScenarioDoc = serde_json::from_value(v).unwrap();
-    let errs = validate_scenario(&doc, &Limits::default(), "").unwrap_err().0;
+    let errs = validate_scenario(&doc, &Limits::default(), "")
+        .unwrap_err()
+        .0;
     assert_eq!(errs.len(), 1, "{errs:?}");
-    assert_eq!((errs[0].code, errs[0].pointer.as_str()), (ErrorCode::OutsideCell, "/segments/0/control_points/1"));
-    assert!(errs[0].message.contains("0.040 m outside cell 0"), "{}", errs[0].message);
+    assert_eq!(
+        (errs[0].code, errs[0].pointer.as_str()),
+        (ErrorCode::OutsideCell, "/segments/0/control_points/1")
+    );
+    assert!(
+        errs[0].message.contains("0.040 m outside cell 0"),
+        "{}",
+        errs[0].message
+    );
     // inside the cell but not inside the cell shrunk by the clearance
     let mut v = base();
     v["parameters"] = json!({"clearance": 0.55});
@@ -147,9 +186,21 @@ fn switching_point_outside_the_next_cell() {
     v["segments"][0]["control_points"][3] = json!([2.5, 1.0]);
     v["segments"][1]["control_points"][0] = json!([2.5, 1.0]);
     let errs = errors_of(v);
-    assert!(errs.contains(&(ErrorCode::SwitchingPointOutside, "/segments/0/control_points/3".into())), "{errs:?}");
+    assert!(
+        errs.contains(&(
+            ErrorCode::SwitchingPointOutside,
+            "/segments/0/control_points/3".into()
+        )),
+        "{errs:?}"
+    );
     // and the next segment's first point lies outside its own cell too
-    assert!(errs.contains(&(ErrorCode::OutsideCell, "/segments/1/control_points/0".into())), "{errs:?}");
+    assert!(
+        errs.contains(&(
+            ErrorCode::OutsideCell,
+            "/segments/1/control_points/0".into()
+        )),
+        "{errs:?}"
+    );
 }
 
 #[test]
@@ -179,17 +230,44 @@ fn non_positive_durations_and_negative_parameters() {
 
 #[test]
 fn sizes_over_the_limits() {
-    let limits = Limits { max_cells: 1, max_walls_per_cell: 3, max_degree: 2, max_dimension: 1, ..Limits::default() };
+    let limits = Limits {
+        max_cells: 1,
+        max_walls_per_cell: 3,
+        max_degree: 2,
+        max_dimension: 1,
+        ..Limits::default()
+    };
     let errs = errors_with(base(), &limits);
-    assert!(errs.contains(&(ErrorCode::TooLarge, "/cells".into())), "{errs:?}");
-    let limits = Limits { max_walls_per_cell: 3, ..Limits::default() };
+    assert!(
+        errs.contains(&(ErrorCode::TooLarge, "/cells".into())),
+        "{errs:?}"
+    );
+    let limits = Limits {
+        max_walls_per_cell: 3,
+        ..Limits::default()
+    };
     let errs = errors_with(base(), &limits);
-    assert!(errs.contains(&(ErrorCode::TooLarge, "/cells/0/vertices".into())), "{errs:?}");
-    assert!(errs.contains(&(ErrorCode::TooLarge, "/cells/1/halfspaces/normals".into())), "{errs:?}");
-    let limits = Limits { max_degree: 2, ..Limits::default() };
+    assert!(
+        errs.contains(&(ErrorCode::TooLarge, "/cells/0/vertices".into())),
+        "{errs:?}"
+    );
+    assert!(
+        errs.contains(&(ErrorCode::TooLarge, "/cells/1/halfspaces/normals".into())),
+        "{errs:?}"
+    );
+    let limits = Limits {
+        max_degree: 2,
+        ..Limits::default()
+    };
     let errs = errors_with(base(), &limits);
-    assert!(errs.contains(&(ErrorCode::TooLarge, "/segments/0/control_points".into())), "{errs:?}");
-    let limits = Limits { max_dimension: 1, ..Limits::default() };
+    assert!(
+        errs.contains(&(ErrorCode::TooLarge, "/segments/0/control_points".into())),
+        "{errs:?}"
+    );
+    let limits = Limits {
+        max_dimension: 1,
+        ..Limits::default()
+    };
     assert!(errors_with(base(), &limits).contains(&(ErrorCode::TooLarge, "/cells".into())));
     // the default limits: degree 16 is refused
     let mut v = base();
@@ -206,7 +284,12 @@ fn all_errors_of_a_document_are_reported_together() {
     v["cells"][0]["vertices"] = json!([[0, 0], [4, 0], [4, 2], [4, 0], [0, 2]]);
     let errs = errors_of(v);
     let pointers: Vec<&str> = errs.iter().map(|(_, p)| p.as_str()).collect();
-    for want in ["/segments/0/duration", "/segments/1/control_points/2", "/parameters/barrier_rate", "/cells/0/vertices/3"] {
+    for want in [
+        "/segments/0/duration",
+        "/segments/1/control_points/2",
+        "/parameters/barrier_rate",
+        "/cells/0/vertices/3",
+    ] {
         assert!(pointers.contains(&want), "{want} missing from {pointers:?}");
     }
 }
@@ -222,7 +305,10 @@ fn unknown_fields_are_refused_not_dropped() {
 fn the_id_ignores_key_order_negative_zero_and_written_defaults() {
     let id = |v: Value| {
         let doc: ScenarioDoc = serde_json::from_value(v).unwrap();
-        validate_scenario(&doc, &Limits::default(), "").unwrap().id().to_string()
+        validate_scenario(&doc, &Limits::default(), "")
+            .unwrap()
+            .id()
+            .to_string()
     };
     let a = id(base());
     let text = r#"{"segments": [

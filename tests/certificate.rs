@@ -1,0 +1,318 @@
+//! The certificate of SPEC §3, checked from outside the synthesis:
+//! - the theorem: the reduced SDP and the unreduced LMI in `z = (x, x_p)` give the same rate;
+//! - every certified cell keeps `ḣ_i + α h_i ≥ 0`, `V̇ + 2γV ≤ 0` and `|u| ≤ ū` on sampled states.
+
+mod common;
+
+use nalgebra::{DMatrix, DVector};
+use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use splinetrack::conic::{Affine, ConicProgram, ConicStatus, SolverLimits};
+use splinetrack::document::{validate_scenario, CellStatus, Limits, ScenarioDoc};
+use splinetrack::scenario::Scenario;
+use splinetrack::synthesis::{solve_cell, CellProblem, SynthesisSettings};
+
+fn scenario(seed: u64, with_dynamics: bool) -> Option<Scenario> {
+    let doc: ScenarioDoc =
+        serde_json::from_value(common::random_cell_scenario(seed, with_dynamics)).unwrap();
+    validate_scenario(&doc, &Limits::default(), "").ok()
+}
+
+/// The unreduced problem for a single integrator: variables `K_y, K_0 … K_n` and γ, with
+/// `MÂ + ÂᵀM + 2γM ⪯ 0` (`V̇ ≤ −2γV` for every z), `‖K_y‖ ≤ k̄`, and the barrier conditions written
+/// with the full gain (every derivative's hull). Returns the best γ and the largest eigenvalue of
+/// `MÂ + ÂᵀM + 2γM` at the solver's answer (≤ 0 when the answer is honest), or None if infeasible.
+///
+/// That LMI has no strictly feasible point (SPEC §4), so an interior-point answer may violate it a
+/// little and, through the barrier rows, buy a rate the exact problem does not have.
+fn unreduced_rate(s: &Scenario) -> Option<(f64, f64)> {
+    let (cell, seg, par) = (&s.cells()[0], &s.segments()[0], s.params());
+    let (d, n) = (2usize, seg.degree());
+    let big_n = d * (n + 2);
+    let mut p = ConicProgram::default();
+    // K = [K_y K_0 … K_n], d × big_n, column-major
+    let k0 = p.add_vars(d * big_n);
+    let kv = |r: usize, c: usize| k0 + c * d + r;
+    let gamma = p.add_vars(1);
+    p.minimize(gamma, -1.0);
+    // R = [K_y, K_0, K_1 − I, K_2, …]; S = E R + Rᵀ Eᵀ with E = [I; −I; 0 …]; need −S − 2γM ⪰ 0
+    let r_entry = |row: usize, col: usize| -> Affine {
+        let mut a = Affine::var(kv(row, col), 1.0);
+        if col >= 2 * d && col < 3 * d && col - 2 * d == row {
+            a.constant = -1.0;
+        }
+        a
+    };
+    let e = |a: usize, k: usize| -> f64 {
+        if a < d && a == k {
+            1.0
+        } else if a >= d && a < 2 * d && a - d == k {
+            -1.0
+        } else {
+            0.0
+        }
+    };
+    let m = |a: usize, b: usize| -> f64 { (0..d).map(|k| e(a, k) * e(b, k)).sum() };
+    p.psd(big_n, |i, j| {
+        let mut out = Affine::constant(0.0);
+        for k in 0..d {
+            for (ea, col) in [(e(i, k), j), (e(j, k), i)] {
+                if ea != 0.0 {
+                    let r = r_entry(k, col);
+                    out.constant -= ea * r.constant;
+                    for (v, c) in r.terms {
+                        out.add_term(v, -ea * c);
+                    }
+                }
+            }
+        }
+        out.add_term(gamma, -2.0 * m(i, j));
+        out
+    });
+    p.psd(2 * d, |i, j| {
+        if i == j {
+            Affine::constant(par.max_gain)
+        } else if i < d && j >= d {
+            Affine::var(kv(i, j - d), 1.0)
+        } else {
+            Affine::constant(0.0)
+        }
+    });
+    let hulls: Vec<DMatrix<f64>> = (0..=n).map(|q| seg.derivative_points(q)).collect();
+    let f = cell.shrunk.normals();
+    let g = cell.shrunk.offsets();
+    for i in 0..f.nrows() {
+        let fi: DVector<f64> = f.row(i).transpose();
+        // one epigraph variable per independent maximum: x over vertices, then each derivative hull
+        let tx = p.add_vars(1);
+        for v in &cell.shrunk_vertices {
+            let mut a = Affine::constant(par.barrier_rate * fi.dot(v));
+            for r in 0..d {
+                for c in 0..d {
+                    a.add_term(kv(r, c), fi[r] * v[c]);
+                }
+            }
+            a.add_term(tx, -1.0);
+            p.nonpositive(a);
+        }
+        let mut sum = Affine::constant(-par.barrier_rate * g[i]);
+        sum.add_term(tx, 1.0);
+        for (q, hull) in hulls.iter().enumerate() {
+            let t = p.add_vars(1);
+            for w in hull.column_iter() {
+                let mut a = Affine::constant(0.0);
+                for r in 0..d {
+                    for c in 0..d {
+                        a.add_term(kv(r, (q + 1) * d + c), fi[r] * w[c]);
+                    }
+                }
+                a.add_term(t, -1.0);
+                p.nonpositive(a);
+            }
+            sum.add_term(t, 1.0);
+        }
+        p.nonpositive(sum);
+        // at rest at the switching point: x_p = (P_n, 0, …)
+        let last = seg.last();
+        let mut rest = Affine::constant(-par.barrier_rate * g[i]);
+        rest.add_term(tx, 1.0);
+        for r in 0..d {
+            for c in 0..d {
+                rest.add_term(kv(r, d + c), fi[r] * last[c]);
+            }
+        }
+        p.nonpositive(rest);
+    }
+    let sol = p.solve(SolverLimits {
+        max_iter: 500,
+        time_limit_s: 30.0,
+    });
+    match sol.status {
+        ConicStatus::Solved { .. } => {
+            let k = DMatrix::from_column_slice(d, big_n, &sol.x[k0..k0 + d * big_n]);
+            let mut r = k.clone();
+            for c in 0..d {
+                r[(c, 2 * d + c)] -= 1.0;
+            }
+            let e = DMatrix::from_fn(big_n, d, |a, k| e(a, k));
+            let lmi = &e * &r
+                + r.transpose() * e.transpose()
+                + DMatrix::from_fn(big_n, big_n, m) * (2.0 * sol.x[gamma]);
+            Some((sol.x[gamma], lmi.symmetric_eigenvalues().max()))
+        }
+        _ => None,
+    }
+}
+
+#[test]
+fn reduced_and_unreduced_problems_give_the_same_rate() {
+    let settings = SynthesisSettings {
+        diagnose: false,
+        ..SynthesisSettings::default()
+    };
+    let (mut compared, mut inaccurate) = (0, 0);
+    for seed in 0..40u64 {
+        let Some(mut s) = scenario(seed, false) else {
+            continue;
+        };
+        // the unreduced problem here has no input bound or disturbance: drop them from both
+        let doc: ScenarioDoc = {
+            let mut v = common::random_cell_scenario(seed, false);
+            v["parameters"]
+                .as_object_mut()
+                .unwrap()
+                .retain(|k, _| k == "max_gain" || k == "barrier_rate");
+            serde_json::from_value(v).unwrap()
+        };
+        s = validate_scenario(&doc, &Limits::default(), "").unwrap_or(s);
+        let reduced = solve_cell(&CellProblem::from_scenario(&s, 0), &settings);
+        let unreduced = unreduced_rate(&s);
+        match (reduced.status, unreduced) {
+            // the reduced optimum is feasible for the unreduced problem: never worse
+            (CellStatus::Certified, None) => {
+                panic!("seed {seed}: reduced certified, unreduced infeasible")
+            }
+            (CellStatus::Certified, Some((g, _))) if g < reduced.gamma.unwrap() - 1e-4 => {
+                panic!(
+                    "seed {seed}: unreduced {g} below reduced {:?}",
+                    reduced.gamma
+                )
+            }
+            // where the unreduced answer is honest, the rates agree (or both are infeasible)
+            (status, Some((g, residual))) if residual <= 1e-7 * g.abs().max(1.0) => {
+                let gr = if status == CellStatus::Certified {
+                    reduced.gamma.unwrap()
+                } else {
+                    0.0
+                };
+                assert!(status != CellStatus::NumericalFailure, "seed {seed}");
+                assert!(
+                    (gr - g.max(0.0)).abs() <= 1e-4 * gr.max(1.0),
+                    "seed {seed}: reduced {gr} vs unreduced {g}"
+                );
+                compared += 1;
+            }
+            (CellStatus::Infeasible, None) => compared += 1,
+            (_, Some(_)) => inaccurate += 1,
+            (status, None) => panic!("seed {seed}: reduced {status:?}, unreduced infeasible"),
+        }
+    }
+    eprintln!("compared {compared}, unreduced inaccurate {inaccurate}");
+    assert!(
+        compared >= 20,
+        "only {compared} cells compared ({inaccurate} unreduced answers violate their LMI)"
+    );
+}
+
+/// States the certificate speaks of: x ∈ X_r, p ∈ 𝒫₀, v ∈ 𝒫₁ (or co(𝒫₁ ∪ {0}) for inputs), and the
+/// worst disturbance; returns the worst (most negative) margins of the three conditions.
+fn sampled_margins(s: &Scenario, seed: u64) -> Option<(f64, f64, f64)> {
+    let sol = solve_cell(
+        &CellProblem::from_scenario(s, 0),
+        &SynthesisSettings {
+            diagnose: false,
+            ..Default::default()
+        },
+    );
+    if sol.status != CellStatus::Certified {
+        return None;
+    }
+    let (gain, gamma) = (sol.gain.unwrap(), sol.gamma.unwrap());
+    let (cell, seg, par, dy) = (&s.cells()[0], &s.segments()[0], s.params(), s.dynamics());
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    let convex = |rng: &mut ChaCha8Rng, pts: &[DVector<f64>]| -> DVector<f64> {
+        // vertices half of the time, random convex combinations otherwise
+        if rng.random_bool(0.5) {
+            return pts[rng.random_range(0..pts.len())].clone();
+        }
+        let w: Vec<f64> = pts.iter().map(|_| rng.random_range(0.0..1.0)).collect();
+        let s: f64 = w.iter().sum();
+        pts.iter()
+            .zip(&w)
+            .fold(DVector::zeros(pts[0].len()), |acc, (p, wi)| {
+                acc + p * (*wi / s)
+            })
+    };
+    let verts = &cell.shrunk_vertices;
+    let cps: Vec<DVector<f64>> = seg.points().column_iter().map(|c| c.into_owned()).collect();
+    let d1: Vec<DVector<f64>> = seg
+        .derivative_points(1)
+        .column_iter()
+        .map(|c| c.into_owned())
+        .collect();
+    let mut d1z = d1.clone();
+    d1z.push(DVector::zeros(2));
+    let (mut barrier, mut clf, mut input) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let f = cell.shrunk.normals();
+    let g = cell.shrunk.offsets();
+    let m = dy.inputs();
+    for k in 0..400 {
+        let x = convex(&mut rng, verts);
+        let resting = k % 4 == 0;
+        let (p, v) = if resting {
+            (seg.last(), DVector::zeros(2))
+        } else {
+            (convex(&mut rng, &cps), convex(&mut rng, &d1))
+        };
+        let mut xp = DVector::zeros(2 * (seg.degree() + 1));
+        xp.rows_mut(0, 2).copy_from(&p);
+        xp.rows_mut(2, 2).copy_from(&v);
+        let u = gain.input(&x, &xp);
+        let e = &x - &p;
+        // V̇ + 2γV with w = 0
+        let xdot = dy.a() * &x + dy.b() * &u;
+        clf = clf.min(
+            -(2.0 * e.dot(&(&xdot - &v)) + 2.0 * gamma * e.norm_squared())
+                / (1.0 + e.norm_squared()),
+        );
+        for i in 0..f.nrows() {
+            let fi: DVector<f64> = f.row(i).transpose();
+            // the worst disturbance in the ∞-ball: w = w̄ sign(Bᵀf)
+            let btf = dy.b().transpose() * &fi;
+            let w = btf.map(|c| par.disturbance_bound * c.signum());
+            let xdot_w = &xdot + dy.b() * &w;
+            let h = g[i] - fi.dot(&x);
+            barrier = barrier.min(
+                (-fi.dot(&xdot_w) + par.barrier_rate * h)
+                    / (par.barrier_rate * g[i].abs()).max(1.0),
+            );
+        }
+        if let Some(umax) = par.max_input {
+            let v0 = convex(&mut rng, &d1z);
+            xp.rows_mut(2, 2).copy_from(&v0);
+            let u0 = gain.input(&x, &xp);
+            for j in 0..m {
+                input = input.min((umax - u0[j].abs()) / umax.max(1.0));
+            }
+        }
+    }
+    Some((barrier, clf, input))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn certified_cells_keep_their_promises(seed in any::<u64>(), with_dynamics in any::<bool>()) {
+        if let Some(s) = scenario(seed, with_dynamics) {
+            if let Some((barrier, clf, input)) = sampled_margins(&s, seed) {
+                prop_assert!(barrier >= -1e-6, "ḣ + αh < 0 by {barrier}");
+                prop_assert!(clf >= -1e-6, "V̇ + 2γV > 0 by {clf}");
+                prop_assert!(input >= -1e-6, "|u| > ū by {input}");
+            }
+        }
+    }
+}
+
+#[test]
+fn most_random_cells_certify_so_the_property_test_tests_something() {
+    let certified = (0..30u64)
+        .filter_map(|seed| scenario(seed, false))
+        .filter_map(|s| sampled_margins(&s, 1))
+        .count();
+    assert!(
+        certified >= 10,
+        "only {certified} of 30 random cells certified"
+    );
+}
