@@ -13,5 +13,6 @@ pub mod geometry;
 pub mod render;
 pub mod rollout;
 pub mod scenario;
+pub mod service;
 pub mod spline;
 pub mod synthesis;

@@ -1,0 +1,253 @@
+//! Single flight: one solve per cell key, however many requests ask for it at once.
+//!
+//! A flight is in the map from the moment its job is queued until it completes. Each request asking
+//! for the key holds a [`Waiter`]; dropping it (the request answered, timed out, or the client went
+//! away) leaves the flight. When the last waiter leaves a flight that is still *queued*, its job is
+//! cancelled and the flight removed; a flight that already *runs* stays in the map (new requests
+//! join it) and its result is cached for whoever asks next. So a disconnecting client never cancels
+//! a solve that another request waits for, and abandoned work is dropped before it starts.
+//!
+//! Locking: the map's mutex is taken before the pool's (submit, cancel), never the other way round,
+//! and never across an `.await`.
+
+use std::collections::HashMap;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::{Arc, MutexGuard};
+use std::time::Instant;
+
+use tokio::sync::watch;
+
+use super::pool::{Job, Ticket};
+use super::{panic_message, submit, Inner, ServiceError};
+use crate::document::CellStatus;
+use crate::scenario::Scenario;
+use crate::synthesis::{CellProblem, CellSolution};
+
+/// What a flight delivers: the cell's solution, or why there is none.
+pub(super) type Outcome = Result<Arc<CellSolution>, ServiceError>;
+
+pub(super) struct Flight {
+    tx: watch::Sender<Option<Outcome>>,
+    ticket: Arc<Ticket>,
+}
+
+struct Entry {
+    flight: Arc<Flight>,
+    /// Invariant: the number of live [`Waiter`]s of this flight.
+    waiters: usize,
+}
+
+/// The flights in progress by cell key.
+#[derive(Default)]
+pub(super) struct Flights(HashMap<String, Entry>);
+
+fn lock(inner: &Inner) -> MutexGuard<'_, Flights> {
+    inner.flights.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// One request's interest in one flight (for one or more of its cells with the same key).
+pub(super) struct Waiter {
+    inner: Arc<Inner>,
+    key: String,
+    /// `None` when the value was found in the cache after all (a flight finished meanwhile).
+    flight: Option<(Arc<Flight>, watch::Receiver<Option<Outcome>>)>,
+    value: Option<Arc<CellSolution>>,
+    /// The request's cells with this key.
+    pub cells: Vec<usize>,
+}
+
+impl Waiter {
+    /// True when the value came from the cache rather than from a solve.
+    pub fn was_cached(&self) -> bool {
+        self.flight.is_none()
+    }
+
+    /// Waits for the flight's outcome.
+    pub async fn wait(&mut self) -> Outcome {
+        if let Some(v) = &self.value {
+            return Ok(v.clone());
+        }
+        let Some((_, rx)) = &mut self.flight else {
+            return Err(ServiceError::JobFailed(
+                "a waiter has neither value nor flight",
+            ));
+        };
+        match rx.wait_for(Option::is_some).await {
+            Ok(v) => v.clone().unwrap_or(Err(ServiceError::JobFailed(
+                "a flight ended without a result",
+            ))),
+            // The flight's sender is gone without a value: its job was dropped (pool closed).
+            Err(_) => Err(ServiceError::JobFailed("the solve was dropped")),
+        }
+    }
+}
+
+impl Drop for Waiter {
+    fn drop(&mut self) {
+        let Some((flight, _)) = &self.flight else {
+            return;
+        };
+        let mut map = lock(&self.inner);
+        let Some(entry) = map.0.get_mut(&self.key) else {
+            return; // completed
+        };
+        if !Arc::ptr_eq(&entry.flight, flight) {
+            return;
+        }
+        entry.waiters -= 1;
+        if entry.waiters == 0 && self.inner.pool.cancel(&flight.ticket) {
+            map.0.remove(&self.key);
+        }
+    }
+}
+
+/// Joins the flights of the `missing` cells' keys, starting the ones not in flight. All new jobs
+/// are queued together or, when they do not fit, none is and nothing is joined.
+pub(super) fn join_or_start(
+    inner: &Arc<Inner>,
+    scenario: &Arc<Scenario>,
+    keys: &[String],
+    missing: &[usize],
+) -> Result<Vec<Waiter>, ServiceError> {
+    // Group the request's cells by key (a scenario may repeat a cell).
+    let mut groups: Vec<(&String, Vec<usize>)> = Vec::new();
+    let mut seen: HashMap<&String, usize> = HashMap::new();
+    for &e in missing {
+        match seen.get(&keys[e]) {
+            Some(&g) => groups[g].1.push(e),
+            None => {
+                seen.insert(&keys[e], groups.len());
+                groups.push((&keys[e], vec![e]));
+            }
+        }
+    }
+    enum Got {
+        Cached(Arc<CellSolution>),
+        Joined(Arc<Flight>),
+        Started(Arc<Flight>),
+    }
+    let mut got: Vec<Got> = Vec::with_capacity(groups.len());
+    let mut jobs = Vec::new();
+    {
+        let mut map = lock(inner);
+        for (key, cells) in &groups {
+            // A flight may have finished since the caller looked in the cache.
+            if let Some(c) = inner.cells.peek(key) {
+                got.push(Got::Cached(c));
+                continue;
+            }
+            if let Some(entry) = map.0.get_mut(*key) {
+                entry.waiters += 1;
+                inner.stats.joins.inc();
+                got.push(Got::Joined(entry.flight.clone()));
+                continue;
+            }
+            let (tx, _) = watch::channel(None);
+            let job_run = solve_job(inner, scenario, cells[0], (*key).clone());
+            let flight = Arc::new(Flight {
+                tx,
+                ticket: Arc::new(Ticket::default()),
+            });
+            let job = Job {
+                ticket: flight.ticket.clone(),
+                run: job_run(flight.clone()),
+            };
+            jobs.push(job);
+            map.0.insert(
+                (*key).clone(),
+                Entry {
+                    flight: flight.clone(),
+                    waiters: 1,
+                },
+            );
+            got.push(Got::Started(flight));
+        }
+        if let Err(e) = submit(inner, jobs) {
+            // Undo under the same lock: nobody saw the new flights, the joins are taken back.
+            for ((key, _), g) in groups.iter().zip(&got) {
+                match g {
+                    Got::Started(_) => {
+                        map.0.remove(*key);
+                    }
+                    Got::Joined(_) => {
+                        if let Some(entry) = map.0.get_mut(*key) {
+                            entry.waiters -= 1;
+                        }
+                    }
+                    Got::Cached(_) => {}
+                }
+            }
+            return Err(e);
+        }
+    }
+    // Waiters are made after the lock is released: dropping one takes it.
+    Ok(groups
+        .into_iter()
+        .zip(got)
+        .map(|((key, cells), g)| {
+            let (flight, value) = match g {
+                Got::Cached(c) => (None, Some(c)),
+                Got::Joined(f) | Got::Started(f) => {
+                    let rx = f.tx.subscribe();
+                    (Some((f, rx)), None)
+                }
+            };
+            Waiter {
+                inner: inner.clone(),
+                key: key.clone(),
+                flight,
+                value,
+                cells,
+            }
+        })
+        .collect())
+}
+
+/// The job that solves cell `e` of `scenario` for the flight it is given, caches a deterministic
+/// result, leaves the map and then tells the waiters.
+fn solve_job(
+    inner: &Arc<Inner>,
+    scenario: &Arc<Scenario>,
+    e: usize,
+    key: String,
+) -> impl FnOnce(Arc<Flight>) -> Box<dyn FnOnce() + Send> {
+    let inner = inner.clone();
+    let scenario = scenario.clone();
+    move |flight| {
+        Box::new(move || {
+            let started = Instant::now();
+            let problem = CellProblem::from_scenario(&scenario, e);
+            let solved = catch_unwind(AssertUnwindSafe(|| {
+                inner.solver.solve(&problem, &inner.settings)
+            }));
+            inner.stats.record_solve(
+                started.elapsed().as_secs_f64(),
+                solved.as_ref().ok().map(|s| s.status),
+            );
+            let outcome = match solved {
+                Ok(sol) => {
+                    let sol = Arc::new(sol);
+                    if sol.status != CellStatus::NumericalFailure {
+                        inner.cells.insert(key.clone(), sol.clone());
+                    }
+                    Ok(sol)
+                }
+                Err(p) => {
+                    tracing::error!(panic = %panic_message(&*p), cell = e, "a cell solve panicked");
+                    Err(ServiceError::JobFailed("a cell solve panicked"))
+                }
+            };
+            {
+                let mut map = lock(&inner);
+                if map
+                    .0
+                    .get(&key)
+                    .is_some_and(|entry| Arc::ptr_eq(&entry.flight, &flight))
+                {
+                    map.0.remove(&key);
+                }
+            }
+            flight.tx.send_replace(Some(outcome));
+        })
+    }
+}

@@ -1,0 +1,402 @@
+//! The service layer between HTTP and the core: a pool of CPU workers, the result caches and the
+//! single flight of identical cell solves. It knows nothing of HTTP (no axum here); tokio appears
+//! only for waiting (channels and deadlines), never for computing.
+//!
+//! Invariants:
+//! - every solve and every rollout or picture runs on a [`pool::Pool`] worker thread;
+//! - at most one solve per cell key is queued or running at any time ([`flight`]);
+//! - a cell result enters the cache only when it is deterministic (certified or infeasible; a
+//!   numerical failure may be the time limit of a busy machine and is solved again next time).
+
+pub mod cache;
+mod flight;
+pub mod metrics;
+pub mod pool;
+mod stats;
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::{Duration, Instant};
+
+use crate::document::{CellStatus, ScenarioDoc, SolveReport};
+use crate::scenario::Scenario;
+use crate::synthesis::{
+    solve_cell, CellProblem, CellSolution, ScenarioSolution, SynthesisSettings,
+};
+
+use cache::ClockCache;
+use flight::Flights;
+use pool::{Job, Pool};
+pub use stats::ServiceStats;
+
+/// What solves one cell. The real one is [`Clarabel`]; tests substitute slow or failing ones.
+pub trait CellSolver: Send + Sync + 'static {
+    fn solve(&self, problem: &CellProblem, settings: &SynthesisSettings) -> CellSolution;
+}
+
+/// The synthesis of SPEC §3 through Clarabel.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Clarabel;
+
+impl CellSolver for Clarabel {
+    fn solve(&self, problem: &CellProblem, settings: &SynthesisSettings) -> CellSolution {
+        solve_cell(problem, settings)
+    }
+}
+
+impl<F> CellSolver for F
+where
+    F: Fn(&CellProblem, &SynthesisSettings) -> CellSolution + Send + Sync + 'static,
+{
+    fn solve(&self, problem: &CellProblem, settings: &SynthesisSettings) -> CellSolution {
+        self(problem, settings)
+    }
+}
+
+/// How the service is sized.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServiceConfig {
+    /// CPU worker threads (at least one).
+    pub workers: usize,
+    /// Pending jobs the queue holds; a request whose jobs do not all fit is refused.
+    pub queue: usize,
+    /// Entries of each cache (cells, scenarios); zero turns caching off.
+    pub cache_entries: usize,
+    /// Per-solve settings; `threads` is ignored (one cell is one job).
+    pub synthesis: SynthesisSettings,
+}
+
+/// Why the service could not answer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ServiceError {
+    /// The queue has no room for the request's jobs: try again after `retry_after`.
+    #[error("the solver queue is full ({queued} of {capacity} jobs pending, {wanted} more asked)")]
+    Overloaded {
+        queued: usize,
+        capacity: usize,
+        wanted: usize,
+        retry_after: Duration,
+    },
+    /// The request's deadline passed; its queued jobs were dropped.
+    #[error("the request's deadline passed before its jobs finished")]
+    DeadlineExceeded,
+    /// A job panicked or was lost (the pool closed); logged where it happened.
+    #[error("a job failed: {0}")]
+    JobFailed(&'static str),
+}
+
+/// A scenario with its solution, as stored under the scenario's id.
+#[derive(Debug)]
+pub struct Stored {
+    pub scenario: Arc<Scenario>,
+    pub solution: ScenarioSolution,
+    /// The report with every cell `cached: true`, serialized once on first use.
+    cached_body: OnceLock<Vec<u8>>,
+}
+
+impl Stored {
+    fn new(scenario: Arc<Scenario>, solution: ScenarioSolution) -> Stored {
+        Stored {
+            scenario,
+            solution,
+            cached_body: OnceLock::new(),
+        }
+    }
+
+    /// The report, each cell's `cached` flag from `cached[e]`.
+    pub fn report(&self, cached: &[bool]) -> SolveReport {
+        let mut r = self.solution.to_report();
+        for (c, &hit) in r.cells.iter_mut().zip(cached) {
+            c.cached = Some(hit);
+        }
+        r
+    }
+
+    /// The JSON of the report with every cell cached, computed once.
+    pub fn cached_body(&self) -> &[u8] {
+        self.cached_body.get_or_init(|| {
+            let all = vec![true; self.solution.cells.len()];
+            // A report holds only finite numbers, strings and lists: it always serializes.
+            serde_json::to_vec(&self.report(&all)).unwrap_or_default()
+        })
+    }
+
+    /// True when no cell needs solving again (none is a numerical failure).
+    fn is_final(&self) -> bool {
+        self.solution
+            .cells
+            .iter()
+            .all(|c| c.status != CellStatus::NumericalFailure)
+    }
+}
+
+/// The answer to a solve: the stored result and which cells came from the cache.
+#[derive(Debug, Clone)]
+pub struct Solved {
+    pub stored: Arc<Stored>,
+    pub cached: Vec<bool>,
+}
+
+impl Solved {
+    pub fn all_cached(&self) -> bool {
+        self.cached.iter().all(|&c| c)
+    }
+}
+
+/// Work below this estimate (see [`validation_cost`]) runs inline on the caller's thread.
+pub const INLINE_COST: u64 = 20_000;
+
+pub(crate) struct Inner {
+    pool: Pool,
+    cells: ClockCache<Arc<CellSolution>>,
+    scenarios: ClockCache<Arc<Stored>>,
+    flights: Mutex<Flights>,
+    solver: Arc<dyn CellSolver>,
+    settings: SynthesisSettings,
+    stats: ServiceStats,
+}
+
+/// A cheap handle (an `Arc`) to the shared service.
+#[derive(Clone)]
+pub struct Service {
+    inner: Arc<Inner>,
+}
+
+impl Service {
+    pub fn new(config: ServiceConfig, solver: Arc<dyn CellSolver>) -> std::io::Result<Service> {
+        let mut settings = config.synthesis;
+        settings.threads = 1;
+        Ok(Service {
+            inner: Arc::new(Inner {
+                pool: Pool::new(config.workers, config.queue)?,
+                cells: ClockCache::new(config.cache_entries),
+                scenarios: ClockCache::new(config.cache_entries),
+                flights: Mutex::new(Flights::default()),
+                solver,
+                settings,
+                stats: ServiceStats::default(),
+            }),
+        })
+    }
+
+    /// Solves every cell of `scenario` that is not cached, joining identical solves in flight.
+    /// Past `deadline` the request's queued jobs are dropped (solves others wait for go on).
+    pub async fn solve(
+        &self,
+        scenario: Scenario,
+        deadline: Instant,
+    ) -> Result<Solved, ServiceError> {
+        let inner = &self.inner;
+        let n = scenario.cells().len();
+        if let Some(stored) = inner.scenarios.get(scenario.id()) {
+            if stored.is_final() {
+                return Ok(Solved {
+                    stored,
+                    cached: vec![true; n],
+                });
+            }
+        }
+        let scenario = Arc::new(scenario);
+        let keys: Vec<String> = (0..n).map(|e| scenario.cell_key(e)).collect();
+        let mut results: Vec<Option<Arc<CellSolution>>> = vec![None; n];
+        let mut cached = vec![false; n];
+        let mut missing: Vec<usize> = Vec::new();
+        for (e, key) in keys.iter().enumerate() {
+            match inner.cells.get(key) {
+                Some(c) => {
+                    results[e] = Some(c);
+                    cached[e] = true;
+                }
+                None => missing.push(e),
+            }
+        }
+        if !missing.is_empty() {
+            let waits = flight::join_or_start(&self.inner, &scenario, &keys, &missing)?;
+            let gathered = tokio::time::timeout_at(deadline.into(), async move {
+                let mut out = Vec::with_capacity(waits.len());
+                for mut w in waits {
+                    let r = w.wait().await;
+                    out.push((w.cells.clone(), w.was_cached(), r));
+                }
+                out
+            })
+            .await;
+            let Ok(gathered) = gathered else {
+                inner.stats.deadline_exceeded.inc();
+                return Err(ServiceError::DeadlineExceeded);
+            };
+            for (cells, from_cache, r) in gathered {
+                let sol = r?;
+                for e in cells {
+                    results[e] = Some(sol.clone());
+                    cached[e] = from_cache;
+                }
+            }
+        }
+        let cells: Option<Vec<CellSolution>> = results
+            .into_iter()
+            .map(|c| c.map(|c| (*c).clone()))
+            .collect();
+        let cells = cells.ok_or(ServiceError::JobFailed("a cell result is missing"))?;
+        let solution = ScenarioSolution {
+            id: scenario.id().to_string(),
+            cells,
+        };
+        let stored = Arc::new(Stored::new(scenario.clone(), solution));
+        inner
+            .scenarios
+            .insert(scenario.id().to_string(), stored.clone());
+        Ok(Solved { stored, cached })
+    }
+
+    /// A stored scenario and its solution, if still cached.
+    pub fn stored(&self, id: &str) -> Option<Arc<Stored>> {
+        self.inner.scenarios.get(id)
+    }
+
+    /// Runs `f` as one job on a worker (or inline when `cost` < [`INLINE_COST`]), waiting at most
+    /// until `deadline`. A job still queued at the deadline is dropped.
+    pub async fn compute<T: Send + 'static>(
+        &self,
+        cost: u64,
+        deadline: Instant,
+        f: impl FnOnce() -> T + Send + 'static,
+    ) -> Result<T, ServiceError> {
+        if cost < INLINE_COST {
+            return catch_unwind(AssertUnwindSafe(f)).map_err(|p| {
+                tracing::error!(panic = %panic_message(&*p), "inline work panicked");
+                ServiceError::JobFailed("inline work panicked")
+            });
+        }
+        let (tx, rx) = tokio::sync::oneshot::channel();
+        let job = Job::new(move || {
+            let _ = tx.send(f());
+        });
+        let ticket = job.ticket.clone();
+        self.submit(vec![job])?;
+        match tokio::time::timeout_at(deadline.into(), rx).await {
+            Ok(Ok(v)) => Ok(v),
+            // the sender was dropped unsent: the job panicked (the worker logged it) or was dropped
+            Ok(Err(_)) => Err(ServiceError::JobFailed("the job panicked or was dropped")),
+            Err(_) => {
+                self.inner.pool.cancel(&ticket);
+                self.inner.stats.deadline_exceeded.inc();
+                Err(ServiceError::DeadlineExceeded)
+            }
+        }
+    }
+
+    fn submit(&self, jobs: Vec<Job>) -> Result<(), ServiceError> {
+        submit(&self.inner, jobs)
+    }
+
+    /// Stops the workers; queued jobs are dropped (their waiters see a failed job).
+    pub fn close(&self) {
+        self.inner.pool.close();
+    }
+
+    /// Calls of the cell solver so far (each is one synthesis of one cell).
+    pub fn solver_calls(&self) -> u64 {
+        self.inner.stats.solves.get()
+    }
+
+    /// Waiters that joined a solve already in flight instead of starting one.
+    pub fn flight_joins(&self) -> u64 {
+        self.inner.stats.joins.get()
+    }
+
+    /// Pending jobs in the queue.
+    pub fn queued(&self) -> usize {
+        self.inner.pool.queued()
+    }
+
+    /// Workers running a job now.
+    pub fn busy(&self) -> usize {
+        self.inner.pool.busy()
+    }
+
+    /// Appends the service's metrics in the Prometheus text format.
+    pub fn encode_metrics(&self, out: &mut String) {
+        stats::encode(&self.inner, out);
+    }
+}
+
+/// Submits to the pool, turning a full queue into [`ServiceError::Overloaded`].
+pub(crate) fn submit(inner: &Inner, jobs: Vec<Job>) -> Result<(), ServiceError> {
+    inner.pool.try_submit(jobs).map_err(|full| {
+        inner.stats.shed_queue_full.inc();
+        ServiceError::Overloaded {
+            queued: full.queued,
+            capacity: full.capacity,
+            wanted: full.wanted,
+            retry_after: retry_after(inner, full.queued),
+        }
+    })
+}
+
+/// Time for the workers to drain `queued` jobs at the mean solve time so far, 1 s to 60 s.
+fn retry_after(inner: &Inner, queued: usize) -> Duration {
+    let mean = inner.stats.mean_solve_seconds().unwrap_or(0.001);
+    let secs = (queued as f64 * mean / inner.pool.workers() as f64).ceil();
+    Duration::from_secs(secs.clamp(1.0, 60.0) as u64)
+}
+
+/// A rough count of the elementary steps validation takes: vertex enumeration of half-space cells
+/// (`C(walls, d)` subsets) dominates; polygons and control points are linear.
+pub fn validation_cost(doc: &ScenarioDoc) -> u64 {
+    let mut cost: u64 = 0;
+    for c in &doc.cells {
+        if let Some(v) = &c.vertices {
+            cost = cost.saturating_add((v.len() as u64).saturating_mul(v.len() as u64));
+        }
+        if let Some(h) = &c.halfspaces {
+            let d = h.normals.first().map_or(0, Vec::len) as u64;
+            cost =
+                cost.saturating_add(binomial(h.normals.len() as u64, d).saturating_mul(d.max(1)));
+        }
+    }
+    for s in &doc.segments {
+        cost = cost.saturating_add(s.control_points.len() as u64 * 4);
+    }
+    cost
+}
+
+/// `C(n, k)`, saturating.
+fn binomial(n: u64, k: u64) -> u64 {
+    if k > n {
+        return 0;
+    }
+    let k = k.min(n - k);
+    let mut r: u64 = 1;
+    for i in 0..k {
+        r = match r.checked_mul(n - i) {
+            Some(v) => v / (i + 1),
+            None => return u64::MAX,
+        };
+    }
+    r
+}
+
+/// The text of a panic payload.
+pub fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "a non-string panic payload".to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn binomial_saturates() {
+        assert_eq!(binomial(256, 2), 32_640);
+        assert_eq!(binomial(5, 0), 1);
+        assert_eq!(binomial(3, 5), 0);
+        assert_eq!(binomial(10_000, 6), u64::MAX);
+    }
+}
