@@ -5,6 +5,7 @@
 //! The mathematics is `SPEC.md`'s.
 
 pub mod cli;
+pub mod config;
 pub mod conic;
 pub mod document;
 pub mod dynamics;
