@@ -11,6 +11,7 @@ pub mod document;
 pub mod dynamics;
 pub mod error;
 pub mod geometry;
+pub mod http;
 pub mod render;
 pub mod rollout;
 pub mod scenario;

@@ -1,8 +1,9 @@
-//! The `splinetrack` command: `solve`, `rollout`, `plot` (and the service's `serve`, `openapi`).
+//! The `splinetrack` command: `solve`, `rollout`, `plot`, and the service's `serve`, `openapi`, `healthcheck`.
 
 use clap::{Parser, Subcommand};
 
 use splinetrack::cli::{print_json, read_document, CliError};
+use splinetrack::config::ServeArgs;
 use splinetrack::document::{
     validate_rollout, validate_scenario, Limits, RolloutRequestDoc, ScenarioDoc,
 };
@@ -30,6 +31,20 @@ enum Command {
     Rollout { file: String },
     /// Draw a scenario (or a `{"scenario", "rollout"}` document with its agents) as SVG on stdout.
     Plot { file: String },
+    /// Serve the HTTP/JSON API (flags or SPLINETRACK_* environment variables; see --help).
+    Serve(ServeArgs),
+    /// Print the OpenAPI 3.1 document of the HTTP API (the one checked in at openapi/openapi.json).
+    Openapi,
+    /// Probe a running server (for container health checks): exit 0 when GET PATH answers 2xx.
+    Healthcheck {
+        /// The server's listen address (0.0.0.0 is probed on 127.0.0.1).
+        #[arg(long, env = "SPLINETRACK_ADDR", default_value = splinetrack::config::DEFAULT_ADDR)]
+        addr: std::net::SocketAddr,
+        #[arg(long, default_value = "/readyz")]
+        path: String,
+        #[arg(long, default_value_t = 2000)]
+        timeout_ms: u64,
+    },
 }
 
 fn main() {
@@ -38,6 +53,16 @@ fn main() {
         Command::Solve { file } => solve(&file),
         Command::Rollout { file } => rollout(&file),
         Command::Plot { file } => plot(&file),
+        Command::Serve(args) => serve(&args),
+        Command::Openapi => {
+            print!("{}", splinetrack::http::openapi::document_json());
+            Ok(())
+        }
+        Command::Healthcheck {
+            addr,
+            path,
+            timeout_ms,
+        } => healthcheck(addr, &path, timeout_ms),
     };
     if let Err(e) = result {
         eprintln!(
@@ -45,6 +70,25 @@ fn main() {
             serde_json::to_string_pretty(&e.to_json()).unwrap_or_else(|_| e.to_string())
         );
         std::process::exit(e.exit_code());
+    }
+}
+
+fn serve(args: &ServeArgs) -> Result<(), CliError> {
+    let config = args
+        .resolve()
+        .map_err(|e| CliError::Refused(e.to_string()))?;
+    splinetrack::http::serve(config).map_err(|e| CliError::Refused(format!("cannot serve: {e}")))
+}
+
+fn healthcheck(addr: std::net::SocketAddr, path: &str, timeout_ms: u64) -> Result<(), CliError> {
+    use splinetrack::http::probe::{get_status, probe_addr};
+    let target = probe_addr(addr);
+    match get_status(target, path, std::time::Duration::from_millis(timeout_ms)) {
+        Ok(status) if (200..300).contains(&status) => Ok(()),
+        Ok(status) => Err(CliError::Refused(format!(
+            "{target}{path} answered {status}"
+        ))),
+        Err(e) => Err(CliError::Refused(format!("{target}{path}: {e}"))),
     }
 }
 

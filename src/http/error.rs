@@ -1,0 +1,361 @@
+//! The one error type of the HTTP layer and its `application/problem+json` (RFC 9457) bodies.
+//!
+//! Every answer that is not a success goes through [`ApiError`]: each variant has one status and
+//! one stable [`ProblemCode`]. A client's mistake is a 4xx; a 500 says nothing about internals (they
+//! are logged, with the request id the client also got in `x-request-id`).
+
+use std::time::Duration;
+
+use axum::http::{header, HeaderValue, StatusCode};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+use utoipa::ToSchema;
+
+use crate::error::{FieldError, Invalid};
+use crate::service::ServiceError;
+
+/// The media type of problem documents.
+pub const PROBLEM_JSON: &str = "application/problem+json";
+
+/// Stable machine-readable classes of failure; the string form is part of the API.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ProblemCode {
+    /// 400: the body is not JSON (syntax, encoding, or a number out of range such as `1e999`).
+    MalformedJson,
+    /// 400: the JSON does not have the document's shape (wrong type, missing or unknown field).
+    SchemaMismatch,
+    /// 400: a query parameter is malformed.
+    InvalidQuery,
+    /// 400: a path parameter is malformed.
+    InvalidPath,
+    /// 400: the request could not be read.
+    BadRequest,
+    /// 404: no route for this path.
+    NotFound,
+    /// 404: no scenario is stored under this id (never posted, or evicted): POST it again.
+    UnknownScenario,
+    /// 405: the path exists but not with this method (see `Allow`).
+    MethodNotAllowed,
+    /// 413: the body exceeds the configured limit.
+    PayloadTooLarge,
+    /// 413: a size in the document exceeds a limit (cells, walls, degree, agents...); see `errors`.
+    TooLarge,
+    /// 415: the body must be `application/json`.
+    UnsupportedMediaType,
+    /// 422: the document breaks rules of SPEC §1 or §6; every error is in `errors`.
+    InvalidDocument,
+    /// 422: a rollout needs every cell certified; `cells` names those that are not.
+    NotCertified,
+    /// 422: the request is valid but cannot be served as asked (e.g. drawing a 3-D scenario).
+    Unsupported,
+    /// 503: the solver queue is full; retry after `Retry-After` seconds.
+    Overloaded,
+    /// 503: the request's deadline passed; its queued work was dropped.
+    DeadlineExceeded,
+    /// 503: the server is shutting down.
+    Draining,
+    /// 500: an internal error; details are in the server's log under the request id.
+    Internal,
+}
+
+/// One thing wrong with a request, located by a JSON pointer (RFC 6901) into its body.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct ProblemItem {
+    /// A [`crate::error::ErrorCode`] for document rules, or the problem's own code.
+    #[schema(example = "outside_cell")]
+    pub code: String,
+    #[schema(example = "/segments/0/control_points/2")]
+    pub pointer: String,
+    #[schema(example = "control point is 0.040 m outside cell 0 shrunk by the clearance")]
+    pub message: String,
+}
+
+impl From<&FieldError> for ProblemItem {
+    fn from(e: &FieldError) -> Self {
+        ProblemItem {
+            code: e.code.as_str().to_string(),
+            pointer: e.pointer.clone(),
+            message: e.message.clone(),
+        }
+    }
+}
+
+/// A problem document (RFC 9457) with splinetrack's extension members.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+#[schema(example = json!({
+    "type": "about:blank", "title": "Unprocessable Entity", "status": 422,
+    "detail": "the document has 1 error(s)", "code": "invalid_document",
+    "errors": [{"code": "non_positive", "pointer": "/segments/0/duration",
+                "message": "duration must be positive, got -1"}]
+}))]
+pub struct Problem {
+    /// Always `about:blank`: `code` tells the class.
+    #[serde(rename = "type")]
+    pub kind: &'static str,
+    /// The HTTP status phrase.
+    pub title: &'static str,
+    pub status: u16,
+    /// A sentence a person can act on.
+    pub detail: String,
+    pub code: ProblemCode,
+    /// Every error of the document (validation and parse failures).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub errors: Vec<ProblemItem>,
+    /// The cells that are not certified (`not_certified`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cells: Option<Vec<usize>>,
+    /// Seconds to wait before retrying (`overloaded`), as in the `Retry-After` header.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub retry_after: Option<u64>,
+}
+
+/// Everything a handler, extractor or middleware can answer instead of a success.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ApiError {
+    MalformedJson {
+        pointer: String,
+        message: String,
+    },
+    SchemaMismatch {
+        pointer: String,
+        message: String,
+    },
+    InvalidQuery(String),
+    InvalidPath(String),
+    BadRequest(String),
+    NotFound,
+    UnknownScenario(String),
+    MethodNotAllowed,
+    PayloadTooLarge {
+        limit: usize,
+    },
+    /// A document with a size over a limit (`Invalid::is_too_large`).
+    TooLarge(Invalid),
+    UnsupportedMediaType,
+    Invalid(Invalid),
+    NotCertified(Vec<usize>),
+    Unsupported(String),
+    Overloaded {
+        retry_after: Duration,
+        detail: String,
+    },
+    DeadlineExceeded(Duration),
+    Draining,
+    /// Logged where it is made; the client sees no detail.
+    Internal,
+}
+
+impl ApiError {
+    pub fn status(&self) -> StatusCode {
+        match self {
+            ApiError::MalformedJson { .. }
+            | ApiError::SchemaMismatch { .. }
+            | ApiError::InvalidQuery(_)
+            | ApiError::InvalidPath(_)
+            | ApiError::BadRequest(_) => StatusCode::BAD_REQUEST,
+            ApiError::NotFound | ApiError::UnknownScenario(_) => StatusCode::NOT_FOUND,
+            ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
+            ApiError::PayloadTooLarge { .. } | ApiError::TooLarge(_) => {
+                StatusCode::PAYLOAD_TOO_LARGE
+            }
+            ApiError::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            ApiError::Invalid(_) | ApiError::NotCertified(_) | ApiError::Unsupported(_) => {
+                StatusCode::UNPROCESSABLE_ENTITY
+            }
+            ApiError::Overloaded { .. } | ApiError::DeadlineExceeded(_) | ApiError::Draining => {
+                StatusCode::SERVICE_UNAVAILABLE
+            }
+            ApiError::Internal => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+
+    pub fn code(&self) -> ProblemCode {
+        match self {
+            ApiError::MalformedJson { .. } => ProblemCode::MalformedJson,
+            ApiError::SchemaMismatch { .. } => ProblemCode::SchemaMismatch,
+            ApiError::InvalidQuery(_) => ProblemCode::InvalidQuery,
+            ApiError::InvalidPath(_) => ProblemCode::InvalidPath,
+            ApiError::BadRequest(_) => ProblemCode::BadRequest,
+            ApiError::NotFound => ProblemCode::NotFound,
+            ApiError::UnknownScenario(_) => ProblemCode::UnknownScenario,
+            ApiError::MethodNotAllowed => ProblemCode::MethodNotAllowed,
+            ApiError::PayloadTooLarge { .. } => ProblemCode::PayloadTooLarge,
+            ApiError::TooLarge(_) => ProblemCode::TooLarge,
+            ApiError::UnsupportedMediaType => ProblemCode::UnsupportedMediaType,
+            ApiError::Invalid(_) => ProblemCode::InvalidDocument,
+            ApiError::NotCertified(_) => ProblemCode::NotCertified,
+            ApiError::Unsupported(_) => ProblemCode::Unsupported,
+            ApiError::Overloaded { .. } => ProblemCode::Overloaded,
+            ApiError::DeadlineExceeded(_) => ProblemCode::DeadlineExceeded,
+            ApiError::Draining => ProblemCode::Draining,
+            ApiError::Internal => ProblemCode::Internal,
+        }
+    }
+
+    /// The problem document of this error.
+    pub fn problem(&self) -> Problem {
+        let status = self.status();
+        let mut p = Problem {
+            kind: "about:blank",
+            title: status.canonical_reason().unwrap_or("Error"),
+            status: status.as_u16(),
+            detail: String::new(),
+            code: self.code(),
+            errors: Vec::new(),
+            cells: None,
+            retry_after: None,
+        };
+        let code = |c: ProblemCode| {
+            serde_json::to_value(c)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default()
+        };
+        p.detail = match self {
+            ApiError::MalformedJson { pointer, message } => {
+                p.errors.push(ProblemItem {
+                    code: code(ProblemCode::MalformedJson),
+                    pointer: pointer.clone(),
+                    message: message.clone(),
+                });
+                format!("the body is not valid JSON: {message}")
+            }
+            ApiError::SchemaMismatch { pointer, message } => {
+                p.errors.push(ProblemItem {
+                    code: code(ProblemCode::SchemaMismatch),
+                    pointer: pointer.clone(),
+                    message: message.clone(),
+                });
+                format!("the body does not have the document's shape at `{pointer}`: {message}")
+            }
+            ApiError::InvalidQuery(m) => format!("invalid query: {m}"),
+            ApiError::InvalidPath(m) => format!("invalid path: {m}"),
+            ApiError::BadRequest(m) => m.clone(),
+            ApiError::NotFound => "no such route; see /openapi.json or /docs".into(),
+            ApiError::UnknownScenario(id) => format!(
+                "no scenario is stored under id `{id}`: it was never posted or has been evicted \
+                 from the cache; POST the scenario document to /v1/scenarios again"
+            ),
+            ApiError::MethodNotAllowed => {
+                "this path does not take this method; the Allow header lists those it takes".into()
+            }
+            ApiError::PayloadTooLarge { limit } => {
+                format!("the body exceeds the limit of {limit} bytes")
+            }
+            ApiError::TooLarge(inv) | ApiError::Invalid(inv) => {
+                p.errors = inv.0.iter().map(ProblemItem::from).collect();
+                format!(
+                    "the document has {} error(s); first: {}",
+                    inv.0.len(),
+                    inv.0[0]
+                )
+            }
+            ApiError::UnsupportedMediaType => {
+                "the body must be JSON sent with `Content-Type: application/json`".into()
+            }
+            ApiError::NotCertified(cells) => {
+                p.cells = Some(cells.clone());
+                format!(
+                    "cells {cells:?} are not certified, so agents cannot be simulated; \
+                     POST the scenario to /v1/scenarios for each cell's diagnosis"
+                )
+            }
+            ApiError::Unsupported(m) => m.clone(),
+            ApiError::Overloaded {
+                retry_after,
+                detail,
+            } => {
+                p.retry_after = Some(retry_after.as_secs().max(1));
+                format!("{detail}; retry later")
+            }
+            ApiError::DeadlineExceeded(d) => format!(
+                "the request's deadline of {} ms passed; its queued work was dropped. \
+                 Retry later, or ask for less work at once",
+                d.as_millis()
+            ),
+            ApiError::Draining => "the server is shutting down".into(),
+            ApiError::Internal => {
+                "an internal error occurred; it has been logged under this request's \
+                 x-request-id"
+                    .into()
+            }
+        };
+        p
+    }
+}
+
+/// Serializes a problem document into a response with its status.
+pub fn problem_response(problem: &Problem) -> Response {
+    let status = StatusCode::from_u16(problem.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+    // A problem holds strings, integers and lists only: it always serializes.
+    let body = serde_json::to_vec(problem).unwrap_or_default();
+    let mut resp = (status, body).into_response();
+    resp.headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
+    if let Some(s) = problem.retry_after {
+        resp.headers_mut()
+            .insert(header::RETRY_AFTER, HeaderValue::from(s));
+    }
+    resp
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        problem_response(&self.problem())
+    }
+}
+
+impl From<Invalid> for ApiError {
+    fn from(inv: Invalid) -> Self {
+        if inv.is_too_large() {
+            ApiError::TooLarge(inv)
+        } else {
+            ApiError::Invalid(inv)
+        }
+    }
+}
+
+/// Converts a service failure; `deadline` is the request's, for the message.
+pub fn from_service(e: ServiceError, deadline: Duration) -> ApiError {
+    match e {
+        ServiceError::Overloaded { retry_after, .. } => ApiError::Overloaded {
+            retry_after,
+            detail: e.to_string(),
+        },
+        ServiceError::DeadlineExceeded => ApiError::DeadlineExceeded(deadline),
+        ServiceError::JobFailed(why) => {
+            tracing::error!(why, "a job failed");
+            ApiError::Internal
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::ErrorCode;
+
+    #[test]
+    fn statuses_and_codes() {
+        let inv = Invalid(vec![FieldError {
+            code: ErrorCode::TooLarge,
+            pointer: "/cells".into(),
+            message: "too many".into(),
+        }]);
+        let e = ApiError::from(inv);
+        assert_eq!(e.status(), StatusCode::PAYLOAD_TOO_LARGE);
+        let p = e.problem();
+        assert_eq!(p.errors[0].code, "too_large");
+        let o = ApiError::Overloaded {
+            retry_after: Duration::from_secs(3),
+            detail: "full".into(),
+        };
+        let r = o.into_response();
+        assert_eq!(r.headers()[header::RETRY_AFTER], "3");
+        assert_eq!(r.headers()[header::CONTENT_TYPE], PROBLEM_JSON);
+        let internal = serde_json::to_value(ApiError::Internal.problem()).unwrap();
+        assert_eq!(internal["code"], "internal");
+        assert_eq!(internal["status"], 500);
+    }
+}

@@ -1,0 +1,311 @@
+//! The HTTP shell: axum routes over the [`crate::service`] layer, problem documents for every
+//! failure, request ids, metrics, graceful shutdown.
+//!
+//! Layers, outermost first: request id (honour `x-request-id` or make one) → its echo on the
+//! response → the tracing span carrying it → metrics and the access log → problem documents for
+//! any bare error response (axum's own included) → the panic catcher (a handler's panic becomes an
+//! opaque 500) → the body limit → the routes.
+
+pub mod error;
+pub mod extract;
+pub mod metrics;
+pub mod openapi;
+pub mod probe;
+pub mod routes;
+pub mod state;
+
+use std::future::{Future, IntoFuture};
+use std::net::SocketAddr;
+use std::sync::Arc;
+
+use axum::body::Body;
+use axum::extract::{DefaultBodyLimit, Request};
+use axum::http::{header, HeaderValue, StatusCode};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::Router;
+use tokio::net::TcpListener;
+use tower::ServiceBuilder;
+use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::trace::TraceLayer;
+
+use crate::config::{LogFormat, ServeConfig};
+use crate::service::{panic_message, CellSolver, Clarabel, Service};
+use error::{problem_response, ApiError, Problem, PROBLEM_JSON};
+use metrics::HttpMetrics;
+use state::{AppState, HttpSettings, Readiness};
+
+/// Every route, with its layers, for `state`. `extra` routes (tests) get the same layers.
+pub fn router(state: AppState, extra: Option<Router<AppState>>) -> Router {
+    let mut routes = Router::new()
+        .merge(routes::scenarios::router())
+        .merge(routes::rollouts::router())
+        .merge(routes::plot::router())
+        .merge(routes::ops::router())
+        .merge(openapi::router());
+    if let Some(extra) = extra {
+        routes = routes.merge(extra);
+    }
+    let routes = routes
+        .fallback(|| async { ApiError::NotFound })
+        // after every route is in: it applies to the routes present
+        .method_not_allowed_fallback(|| async { ApiError::MethodNotAllowed });
+    let body_limit = state.settings.body_limit;
+    routes
+        .layer(
+            ServiceBuilder::new()
+                .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
+                .layer(PropagateRequestIdLayer::x_request_id())
+                .layer(TraceLayer::new_for_http().make_span_with(request_span))
+                .layer(middleware::from_fn_with_state(
+                    state.metrics.clone(),
+                    metrics::track,
+                ))
+                .layer(middleware::from_fn(problems_for_bare_errors))
+                .layer(CatchPanicLayer::custom(panic_response))
+                .layer(DefaultBodyLimit::max(body_limit)),
+        )
+        .with_state(state)
+}
+
+fn request_span(req: &Request<Body>) -> tracing::Span {
+    let id = req
+        .headers()
+        .get("x-request-id")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("-");
+    tracing::info_span!(
+        "request",
+        request_id = %id,
+        method = %req.method(),
+        path = %req.uri().path(),
+    )
+}
+
+/// A handler panicked: log it (inside the request's span) and answer an opaque 500.
+fn panic_response(err: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    tracing::error!(panic = %panic_message(&*err), "a handler panicked");
+    ApiError::Internal.into_response()
+}
+
+/// Turns any error response that is not already a problem document (axum's rejections and
+/// defaults, Swagger UI's 404s) into one with the same status and headers.
+async fn problems_for_bare_errors(req: Request, next: Next) -> Response {
+    let resp = next.run(req).await;
+    let status = resp.status();
+    if !(status.is_client_error() || status.is_server_error()) {
+        return resp;
+    }
+    let is_problem = resp
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .is_some_and(|v| v.as_bytes().starts_with(PROBLEM_JSON.as_bytes()));
+    if is_problem {
+        return resp;
+    }
+    let (mut parts, _) = resp.into_parts();
+    let api = match status {
+        StatusCode::NOT_FOUND => ApiError::NotFound,
+        StatusCode::METHOD_NOT_ALLOWED => ApiError::MethodNotAllowed,
+        StatusCode::UNSUPPORTED_MEDIA_TYPE => ApiError::UnsupportedMediaType,
+        s if s.is_server_error() => {
+            tracing::error!(status = %s, "a bare server error was answered");
+            ApiError::Internal
+        }
+        s => ApiError::BadRequest(format!(
+            "the request was refused ({})",
+            s.canonical_reason().unwrap_or("client error")
+        )),
+    };
+    let mut problem: Problem = api.problem();
+    problem.status = status.as_u16();
+    problem.title = status.canonical_reason().unwrap_or("Error");
+    let (_, body) = problem_response(&problem).into_parts();
+    parts.headers.remove(header::CONTENT_LENGTH);
+    parts
+        .headers
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
+    Response::from_parts(parts, body)
+}
+
+/// The running server's handles, before it serves.
+pub struct Application {
+    listener: TcpListener,
+    router: Router,
+    state: AppState,
+    config: ServeConfig,
+}
+
+impl Application {
+    /// Binds the listener (port 0: any free port) and builds the service with the real solver.
+    pub async fn build(config: ServeConfig) -> std::io::Result<Application> {
+        Self::build_with(config, Arc::new(Clarabel), None).await
+    }
+
+    /// As [`build`](Self::build), with another cell solver and extra routes (for tests).
+    pub async fn build_with(
+        config: ServeConfig,
+        solver: Arc<dyn CellSolver>,
+        extra: Option<Router<AppState>>,
+    ) -> std::io::Result<Application> {
+        let listener = TcpListener::bind(config.addr).await?;
+        let service = Service::new(config.service(), solver)?;
+        let state = AppState {
+            service,
+            settings: Arc::new(HttpSettings {
+                limits: config.limits,
+                deadline: config.deadline,
+                body_limit: config.body_limit,
+            }),
+            readiness: Readiness::new(),
+            metrics: Arc::new(HttpMetrics::default()),
+        };
+        let router = router(state.clone(), extra);
+        Ok(Application {
+            listener,
+            router,
+            state,
+            config,
+        })
+    }
+
+    /// The address actually bound.
+    pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
+        self.listener.local_addr()
+    }
+
+    pub fn port(&self) -> u16 {
+        self.local_addr().map_or(0, |a| a.port())
+    }
+
+    pub fn service(&self) -> Service {
+        self.state.service.clone()
+    }
+
+    pub fn readiness(&self) -> Readiness {
+        self.state.readiness.clone()
+    }
+
+    /// Serves until `shutdown` resolves; then readiness goes false, requests are still accepted
+    /// for the drain period, new connections stop, and in-flight requests get the grace period to
+    /// finish. Returns once every connection closed or the grace period ran out.
+    pub async fn run_until(self, shutdown: impl Future<Output = ()> + Send + 'static) {
+        let Application {
+            listener,
+            router,
+            state,
+            config,
+        } = self;
+        let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+        let (begun_tx, begun_rx) = tokio::sync::oneshot::channel::<()>();
+        let readiness = state.readiness.clone();
+        let drain = config.drain;
+        tokio::spawn(async move {
+            shutdown.await;
+            readiness.set_draining();
+            tracing::info!(
+                drain_ms = drain.as_millis() as u64,
+                "shutdown requested: not ready"
+            );
+            tokio::time::sleep(drain).await;
+            let _ = begun_tx.send(());
+            let _ = stop_tx.send(());
+        });
+        let server = axum::serve(listener, router).with_graceful_shutdown(async move {
+            let _ = stop_rx.await;
+        });
+        let grace = config.grace;
+        let server = std::pin::pin!(server.into_future());
+        let deadline = async move {
+            if begun_rx.await.is_ok() {
+                tokio::time::sleep(grace).await;
+            } else {
+                std::future::pending::<()>().await;
+            }
+        };
+        tokio::select! {
+            r = server => {
+                if let Err(e) = r {
+                    tracing::error!(error = %e, "the server stopped with an error");
+                }
+                tracing::info!("every connection closed");
+            }
+            () = deadline => {
+                tracing::warn!(grace_ms = grace.as_millis() as u64, "grace period over; exiting with requests in flight");
+            }
+        }
+        state.service.close();
+    }
+
+    /// Serves until SIGINT or SIGTERM.
+    pub async fn run_until_signalled(self) {
+        self.run_until(shutdown_signal()).await;
+    }
+}
+
+/// Resolves on SIGINT (Ctrl-C) or, on Unix, SIGTERM.
+pub async fn shutdown_signal() {
+    let ctrl_c = async {
+        if tokio::signal::ctrl_c().await.is_err() {
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        () = ctrl_c => {},
+        () = term => {},
+    }
+}
+
+/// Installs the global tracing subscriber: `RUST_LOG` (default `info`), text or JSON lines.
+pub fn init_tracing(format: LogFormat) {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stdout());
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_ansi(ansi);
+    let _ = match format {
+        LogFormat::Text => builder.try_init(),
+        LogFormat::Json => builder
+            .json()
+            .with_current_span(true)
+            .with_span_list(false)
+            .try_init(),
+    };
+}
+
+/// `splinetrack serve`: builds the runtime and serves until a signal.
+pub fn serve(config: ServeConfig) -> std::io::Result<()> {
+    init_tracing(config.log_format);
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .thread_name("splinetrack-io")
+        .build()?;
+    runtime.block_on(async move {
+        let app = Application::build(config.clone()).await?;
+        tracing::info!(
+            addr = %app.local_addr()?,
+            workers = config.workers,
+            queue = config.queue,
+            deadline_ms = config.deadline.as_millis() as u64,
+            cache_entries = config.cache_entries,
+            body_limit = config.body_limit,
+            "listening"
+        );
+        app.run_until_signalled().await;
+        tracing::info!("stopped");
+        Ok(())
+    })
+}

@@ -1,0 +1,93 @@
+//! One router per resource, merged by [`super::router`]; helpers the handlers share.
+
+pub mod ops;
+pub mod plot;
+pub mod rollouts;
+pub mod scenarios;
+
+use std::time::Instant;
+
+use axum::http::{header, HeaderValue};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+
+use super::error::{from_service, ApiError};
+use super::state::AppState;
+use crate::document::{validate_scenario, ScenarioDoc};
+use crate::scenario::Scenario;
+use crate::service::{validation_cost, Stored};
+
+/// The instant past which the request gets 503 `deadline_exceeded`.
+fn deadline(st: &AppState, arrival: Instant) -> Instant {
+    arrival + st.settings.deadline
+}
+
+/// A JSON response from bytes already serialized.
+fn json_bytes(body: Vec<u8>) -> Response {
+    let mut r = body.into_response();
+    r.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/json"),
+    );
+    r
+}
+
+/// A JSON response; a value that does not serialize is an internal error (logged).
+fn json<T: Serialize>(value: &T) -> Response {
+    match serde_json::to_vec(value) {
+        Ok(body) => json_bytes(body),
+        Err(e) => {
+            tracing::error!(error = %e, "a response did not serialize");
+            ApiError::Internal.into_response()
+        }
+    }
+}
+
+/// Validates a scenario document, inline when cheap, else on a worker (large half-space cells).
+async fn validate(
+    st: &AppState,
+    doc: ScenarioDoc,
+    base: &'static str,
+    deadline: Instant,
+) -> Result<Scenario, ApiError> {
+    let limits = st.settings.limits;
+    let cost = validation_cost(&doc);
+    st.service
+        .compute(cost, deadline, move || {
+            validate_scenario(&doc, &limits, base)
+        })
+        .await
+        .map_err(|e| from_service(e, st.settings.deadline))?
+        .map_err(ApiError::from)
+}
+
+/// The stored scenario under `id`, or 404 `unknown_scenario`.
+fn stored(st: &AppState, id: &str) -> Result<std::sync::Arc<Stored>, ApiError> {
+    st.service
+        .stored(id)
+        .ok_or_else(|| ApiError::UnknownScenario(id.to_string()))
+}
+
+/// What the core's rollout and render functions return, whether a bare value or a `Result`
+/// (so the shell keeps compiling when a core signature grows an error type).
+pub trait CoreOutput<T> {
+    fn into_result(self) -> Result<T, String>;
+}
+
+impl CoreOutput<String> for String {
+    fn into_result(self) -> Result<String, String> {
+        Ok(self)
+    }
+}
+
+impl CoreOutput<crate::document::RolloutReport> for crate::document::RolloutReport {
+    fn into_result(self) -> Result<crate::document::RolloutReport, String> {
+        Ok(self)
+    }
+}
+
+impl<T, E: std::fmt::Display> CoreOutput<T> for Result<T, E> {
+    fn into_result(self) -> Result<T, String> {
+        self.map_err(|e| e.to_string())
+    }
+}

@@ -1,0 +1,85 @@
+//! Operations: liveness, readiness, version, metrics.
+
+use axum::extract::State;
+use axum::http::{header, HeaderValue};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use axum::{Json, Router};
+use serde::Serialize;
+use utoipa::ToSchema;
+
+use crate::http::error::{ApiError, Problem};
+use crate::http::state::AppState;
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/healthz", get(healthz))
+        .route("/readyz", get(readyz))
+        .route("/version", get(version))
+        .route("/metrics", get(metrics))
+}
+
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Health {
+    #[schema(example = "ok")]
+    pub status: &'static str,
+}
+
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Version {
+    #[schema(example = "splinetrack")]
+    pub name: &'static str,
+    #[schema(example = "0.1.0")]
+    pub version: &'static str,
+    /// Part of every cell's cache key: results change only when it does.
+    #[schema(example = "splinetrack-0.1.0/clarabel-0.11/formulation-1")]
+    pub solver_version: &'static str,
+}
+
+/// The process is alive.
+#[utoipa::path(get, path = "/healthz", tag = "operations",
+    responses((status = 200, description = "Alive.", body = Health)))]
+pub async fn healthz() -> Json<Health> {
+    Json(Health { status: "ok" })
+}
+
+/// Ready for traffic; 503 `draining` once shutdown has begun.
+#[utoipa::path(get, path = "/readyz", tag = "operations",
+    responses(
+        (status = 200, description = "Ready.", body = Health, example = json!({"status": "ready"})),
+        (status = 503, description = "Shutting down (`draining`).", body = Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn readyz(State(st): State<AppState>) -> Result<Json<Health>, ApiError> {
+    if st.readiness.is_ready() {
+        Ok(Json(Health { status: "ready" }))
+    } else {
+        Err(ApiError::Draining)
+    }
+}
+
+/// The build's version and the solver version in cache keys.
+#[utoipa::path(get, path = "/version", tag = "operations",
+    responses((status = 200, description = "Versions.", body = Version)))]
+pub async fn version() -> Json<Version> {
+    Json(Version {
+        name: env!("CARGO_PKG_NAME"),
+        version: env!("CARGO_PKG_VERSION"),
+        solver_version: crate::scenario::SOLVER_VERSION,
+    })
+}
+
+/// Prometheus metrics (text format 0.0.4): requests and latency per route and status, solve times,
+/// solver statuses, cache hits and misses, workers busy, jobs queued, requests shed.
+#[utoipa::path(get, path = "/metrics", tag = "operations",
+    responses((status = 200, description = "Prometheus text exposition.", content_type = "text/plain; version=0.0.4", body = String)))]
+pub async fn metrics(State(st): State<AppState>) -> Response {
+    let mut out = String::with_capacity(16 * 1024);
+    st.metrics.encode(&mut out);
+    st.service.encode_metrics(&mut out);
+    let mut r = out.into_response();
+    r.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"),
+    );
+    r
+}

@@ -1,0 +1,124 @@
+//! `GET /v1/scenarios/{id}/plot.svg`: the paper's figure, with random agents if asked.
+
+use axum::extract::rejection::{PathRejection, QueryRejection};
+use axum::extract::{Path, Query, State};
+use axum::http::{header, HeaderValue};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use axum::Router;
+use serde::Deserialize;
+use utoipa::IntoParams;
+
+use super::scenarios::path_id;
+use super::{deadline, stored, CoreOutput};
+use crate::document::{validate_rollout, NoiseDoc, RandomAgentsDoc, RolloutDoc};
+use crate::error::{FieldError, Invalid};
+use crate::http::error::{from_service, ApiError, Problem};
+use crate::http::extract::Arrival;
+use crate::http::state::AppState;
+use crate::render::plot as render;
+use crate::rollout::simulate;
+
+pub fn router() -> Router<AppState> {
+    Router::new().route("/v1/scenarios/{id}/plot.svg", get(plot))
+}
+
+/// Agents to draw. Errors point into the query as if it were the object `{agents, seed, noise}`.
+#[derive(Debug, Clone, Default, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct PlotQuery {
+    /// Random agents drawn uniformly over the cells' shrunk interiors, simulated and drawn (default 0).
+    #[serde(default)]
+    pub agents: usize,
+    /// Seed of the random starts and of the noise (default 0).
+    #[serde(default)]
+    pub seed: u64,
+    /// σ of the input noise held over each step (default none).
+    #[serde(default)]
+    pub noise: Option<f64>,
+}
+
+/// Draw a stored scenario: every cell's walls, the reference, the control points, and the paths of
+/// `agents` random agents (with input noise `noise`).
+#[utoipa::path(
+    get,
+    path = "/v1/scenarios/{id}/plot.svg",
+    tag = "scenarios",
+    params(("id" = String, Path, description = "The scenario's id, as returned by POST /v1/scenarios"), PlotQuery),
+    responses(
+        (status = 200, description = "The picture.", content_type = "image/svg+xml", body = String),
+        (status = 400, description = "Malformed path or query (`invalid_path`, `invalid_query`).", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "Unknown or evicted scenario (`unknown_scenario`): POST it again.", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Too many agents (`too_large`).", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid query values (`invalid_document`), cells not certified while agents are asked (`not_certified`), or a scenario that cannot be drawn (`unsupported`).", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
+    )
+)]
+pub async fn plot(
+    State(st): State<AppState>,
+    Arrival(arrival): Arrival,
+    id: Result<Path<String>, PathRejection>,
+    query: Result<Query<PlotQuery>, QueryRejection>,
+) -> Result<Response, ApiError> {
+    let deadline = deadline(&st, arrival);
+    let id = path_id(id)?;
+    let Query(q) = query.map_err(|e| ApiError::InvalidQuery(e.body_text()))?;
+    let s = stored(&st, &id)?;
+    let rollout = if q.agents > 0 {
+        let doc = RolloutDoc {
+            random_agents: Some(RandomAgentsDoc {
+                count: q.agents,
+                seed: q.seed,
+            }),
+            noise: q.noise.map(|std| NoiseDoc { std, seed: q.seed }),
+            ..RolloutDoc::default()
+        };
+        let spec = validate_rollout(&doc, &s.scenario, &st.settings.limits, "")
+            .map_err(|inv| ApiError::from(query_pointers(inv)))?;
+        let controllers = s.solution.controllers().map_err(ApiError::NotCertified)?;
+        Some((controllers, spec))
+    } else {
+        None
+    };
+    let job = s.clone();
+    let svg = st
+        .service
+        .compute(u64::MAX, deadline, move || {
+            let report = match rollout {
+                Some((controllers, spec)) => {
+                    Some(simulate(&job.scenario, &controllers, &spec).into_result()?)
+                }
+                None => None,
+            };
+            render(&job.scenario, Some(&job.solution), report.as_ref()).into_result()
+        })
+        .await
+        .map_err(|e| from_service(e, st.settings.deadline))?
+        .map_err(ApiError::Unsupported)?;
+    let mut resp = svg.into_response();
+    resp.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("image/svg+xml"),
+    );
+    Ok(resp)
+}
+
+/// Re-points rollout-document errors at the query parameters they came from.
+fn query_pointers(inv: Invalid) -> Invalid {
+    Invalid(
+        inv.0
+            .into_iter()
+            .map(|e| FieldError {
+                pointer: match e.pointer.as_str() {
+                    "/random_agents/count" | "/random_agents" | "/agents" => "/agents".into(),
+                    p if p.starts_with("/noise") => "/noise".into(),
+                    p => p.to_string(),
+                },
+                ..e
+            })
+            .collect(),
+    )
+}

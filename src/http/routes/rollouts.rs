@@ -1,0 +1,124 @@
+//! Rollouts: agents simulated under a stored scenario's controllers, or statelessly in one request.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use axum::extract::rejection::PathRejection;
+use axum::extract::{Path, State};
+use axum::response::Response;
+use axum::routing::post;
+use axum::Router;
+
+use super::scenarios::path_id;
+use super::{deadline, json, stored, validate, CoreOutput};
+use crate::document::{validate_rollout, RolloutDoc, RolloutReport, RolloutRequestDoc};
+use crate::http::error::{from_service, ApiError, Problem};
+use crate::http::extract::{Arrival, Document};
+use crate::http::state::AppState;
+use crate::rollout::{simulate, RolloutSpec};
+use crate::scenario::Scenario;
+use crate::synthesis::ScenarioSolution;
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/v1/scenarios/{id}/rollouts", post(by_id))
+        .route("/v1/rollouts", post(stateless))
+}
+
+/// Simulates on a worker; 422 `not_certified` when a cell has no controller.
+pub(crate) async fn run_rollout(
+    st: &AppState,
+    scenario: Arc<Scenario>,
+    solution: &ScenarioSolution,
+    spec: RolloutSpec,
+    deadline: Instant,
+) -> Result<RolloutReport, ApiError> {
+    let controllers = solution.controllers().map_err(ApiError::NotCertified)?;
+    st.service
+        .compute(u64::MAX, deadline, move || {
+            simulate(&scenario, &controllers, &spec).into_result()
+        })
+        .await
+        .map_err(|e| from_service(e, st.settings.deadline))?
+        .map_err(ApiError::Unsupported)
+}
+
+/// Simulate agents under the certified controllers of a stored scenario.
+#[utoipa::path(
+    post,
+    path = "/v1/scenarios/{id}/rollouts",
+    tag = "rollouts",
+    params(("id" = String, Path, description = "The scenario's id, as returned by POST /v1/scenarios")),
+    request_body(content = RolloutDoc, content_type = "application/json", description = "The rollout document (issue 2 §4).",
+        example = json!({"agents": [{"start": [1.0, 0.5]}], "random_agents": {"count": 5, "seed": 1}, "noise": {"std": 0.5, "seed": 7}})),
+    responses(
+        (status = 200, description = "Every agent's path and what the certificate promised.", body = RolloutReport,
+            example = json!(crate::http::openapi::rollout_report_example())),
+        (status = 400, description = "Malformed JSON or wrong shape (`malformed_json`, `schema_mismatch`, `invalid_path`).", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "Unknown or evicted scenario (`unknown_scenario`): POST it again, or use /v1/rollouts.", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit, or too many agents or steps (`payload_too_large`, `too_large`).", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not `application/json`.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid rollout (`invalid_document`), or cells not certified (`not_certified`, naming them).", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
+    )
+)]
+pub async fn by_id(
+    State(st): State<AppState>,
+    Arrival(arrival): Arrival,
+    id: Result<Path<String>, PathRejection>,
+    Document(doc): Document<RolloutDoc>,
+) -> Result<Response, ApiError> {
+    let deadline = deadline(&st, arrival);
+    let id = path_id(id)?;
+    let s = stored(&st, &id)?;
+    let spec = validate_rollout(&doc, &s.scenario, &st.settings.limits, "")?;
+    let report = run_rollout(&st, s.scenario.clone(), &s.solution, spec, deadline).await?;
+    Ok(json(&report))
+}
+
+/// Solve a scenario (from the cache when possible) and simulate agents, in one stateless request.
+#[utoipa::path(
+    post,
+    path = "/v1/rollouts",
+    tag = "rollouts",
+    request_body(content = RolloutRequestDoc, content_type = "application/json",
+        description = "`{\"scenario\": …, \"rollout\": …}`; pointers in errors start with `/scenario` or `/rollout`.",
+        example = json!({
+            "scenario": {
+                "cells": [{"vertices": [[0, 0], [4, 0], [4, 2], [0, 2]]}],
+                "segments": [{"control_points": [[0.5, 0.6], [1.5, 1.5], [2.5, 0.5], [3.5, 1.4]], "duration": 4.0}],
+                "parameters": {"max_input": 6}
+            },
+            "rollout": {"agents": [{"start": [1.0, 0.5]}], "random_agents": {"count": 5, "seed": 1}}
+        })),
+    responses(
+        (status = 200, description = "Every agent's path and what the certificate promised.", body = RolloutReport),
+        (status = 400, description = "Malformed JSON or wrong shape (`malformed_json`, `schema_mismatch`).", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit, or a size over the limits (`payload_too_large`, `too_large`).", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not `application/json`.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid scenario or rollout (`invalid_document`), or cells not certified (`not_certified`).", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
+    )
+)]
+pub async fn stateless(
+    State(st): State<AppState>,
+    Arrival(arrival): Arrival,
+    Document(doc): Document<RolloutRequestDoc>,
+) -> Result<Response, ApiError> {
+    let deadline = deadline(&st, arrival);
+    let RolloutRequestDoc { scenario, rollout } = doc;
+    let scenario = validate(&st, scenario, "/scenario", deadline).await?;
+    let spec = validate_rollout(&rollout, &scenario, &st.settings.limits, "/rollout")?;
+    let solved = st
+        .service
+        .solve(scenario, deadline)
+        .await
+        .map_err(|e| from_service(e, st.settings.deadline))?;
+    let s = solved.stored;
+    let report = run_rollout(&st, s.scenario.clone(), &s.solution, spec, deadline).await?;
+    Ok(json(&report))
+}

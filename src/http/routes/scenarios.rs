@@ -1,0 +1,109 @@
+//! `/v1/scenarios`: solve a scenario, fetch a stored result.
+
+use axum::extract::rejection::PathRejection;
+use axum::extract::{Path, State};
+use axum::http::{header, HeaderValue};
+use axum::response::Response;
+use axum::routing::{get, post};
+use axum::Router;
+
+use super::{deadline, json, json_bytes, stored, validate};
+use crate::document::{ScenarioDoc, SolveReport};
+use crate::http::error::{from_service, ApiError, Problem};
+use crate::http::extract::{Arrival, Document};
+use crate::http::state::AppState;
+use crate::service::Solved;
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/v1/scenarios", post(solve))
+        .route("/v1/scenarios/{id}", get(fetch))
+}
+
+/// The id of a path, or 400 `invalid_path`.
+pub(crate) fn path_id(p: Result<Path<String>, PathRejection>) -> Result<String, ApiError> {
+    p.map(|Path(id)| id)
+        .map_err(|e| ApiError::InvalidPath(e.body_text()))
+}
+
+/// Synthesize a controller for every cell.
+///
+/// Cells already solved (in this scenario or any other with the same cell, segment, dynamics and
+/// parameters) come from the cache, marked `"cached": true`; identical solves in flight are shared.
+/// The same scenario, by content, always gets the same `id`.
+#[utoipa::path(
+    post,
+    path = "/v1/scenarios",
+    tag = "scenarios",
+    request_body(
+        content = ScenarioDoc,
+        content_type = "application/json",
+        description = "The scenario document (issue 2 §1).",
+        example = json!({
+            "cells": [{"vertices": [[0, 0], [4, 0], [4, 2], [0, 2]]}],
+            "segments": [{"control_points": [[0.5, 0.6], [1.5, 1.5], [2.5, 0.5], [3.5, 1.4]], "duration": 4.0}],
+            "parameters": {"max_input": 6}
+        })
+    ),
+    responses(
+        (status = 200, description = "Every cell synthesized (certified, infeasible with a diagnosis, or a numerical failure).",
+            body = SolveReport,
+            headers(("Content-Location" = String, description = "Where the result can be fetched again")),
+            example = json!(crate::http::openapi::solve_report_example())),
+        (status = 400, description = "Malformed JSON, or JSON not of the document's shape (`malformed_json`, `schema_mismatch`).", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit (`payload_too_large`) or a size over the core's limits (`too_large`).", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not `application/json` (`unsupported_media_type`).", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "The document breaks rules of SPEC §1 (`invalid_document`); every error with its pointer.", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error (`internal`); no details.", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
+    )
+)]
+pub async fn solve(
+    State(st): State<AppState>,
+    Arrival(arrival): Arrival,
+    Document(doc): Document<ScenarioDoc>,
+) -> Result<Response, ApiError> {
+    let deadline = deadline(&st, arrival);
+    let scenario = validate(&st, doc, "", deadline).await?;
+    let solved = st
+        .service
+        .solve(scenario, deadline)
+        .await
+        .map_err(|e| from_service(e, st.settings.deadline))?;
+    Ok(solved_response(&solved))
+}
+
+fn solved_response(solved: &Solved) -> Response {
+    let mut resp = if solved.all_cached() {
+        json_bytes(solved.stored.cached_body().to_vec())
+    } else {
+        json(&solved.stored.report(&solved.cached))
+    };
+    if let Ok(v) = HeaderValue::from_str(&format!("/v1/scenarios/{}", solved.stored.solution.id)) {
+        resp.headers_mut().insert(header::CONTENT_LOCATION, v);
+    }
+    resp
+}
+
+/// The stored result of a scenario posted before (every cell `"cached": true`).
+#[utoipa::path(
+    get,
+    path = "/v1/scenarios/{id}",
+    tag = "scenarios",
+    params(("id" = String, Path, description = "The scenario's id, as returned by POST /v1/scenarios")),
+    responses(
+        (status = 200, description = "The stored solve result.", body = SolveReport),
+        (status = 400, description = "Malformed path (`invalid_path`).", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "Unknown or evicted (`unknown_scenario`): POST the scenario again.", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn fetch(
+    State(st): State<AppState>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Response, ApiError> {
+    let id = path_id(id)?;
+    let s = stored(&st, &id)?;
+    Ok(json_bytes(s.cached_body().to_vec()))
+}

@@ -1,0 +1,51 @@
+//! What every handler shares.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use super::metrics::HttpMetrics;
+use crate::document::Limits;
+use crate::service::Service;
+
+/// The part of the configuration handlers read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HttpSettings {
+    pub limits: Limits,
+    pub deadline: Duration,
+    pub body_limit: usize,
+}
+
+/// Shared by every handler; cloning is cheap (handles and `Arc`s).
+#[derive(Clone)]
+pub struct AppState {
+    pub service: Service,
+    pub settings: Arc<HttpSettings>,
+    pub readiness: Readiness,
+    pub metrics: Arc<HttpMetrics>,
+}
+
+/// Whether `/readyz` says ready: true from start until shutdown begins.
+#[derive(Debug, Clone)]
+pub struct Readiness(Arc<AtomicBool>);
+
+impl Readiness {
+    pub fn new() -> Self {
+        Readiness(Arc::new(AtomicBool::new(true)))
+    }
+
+    pub fn is_ready(&self) -> bool {
+        self.0.load(Ordering::Acquire)
+    }
+
+    /// From now on `/readyz` answers 503 `draining`.
+    pub fn set_draining(&self) {
+        self.0.store(false, Ordering::Release);
+    }
+}
+
+impl Default for Readiness {
+    fn default() -> Self {
+        Self::new()
+    }
+}
