@@ -5,6 +5,7 @@
 
 mod check;
 mod constraints;
+pub mod crosscheck;
 mod diagnosis;
 mod gain;
 mod program;

@@ -232,15 +232,17 @@ pub(super) fn assemble(
             Affine::constant(0.0)
         }
     });
-    // (3)–(5) by epigraph variables
-    let t0 = p.add_vars(sys.blocks.len());
+    // (3)–(5) by epigraph variables; a block of one row is substituted directly instead
+    let mut epigraph: Vec<Option<usize>> = vec![None; sys.blocks.len()];
     for (b, block) in sys.blocks.iter().enumerate() {
+        if block.rows.len() == 1 {
+            continue;
+        }
+        let t = p.add_vars(1);
+        epigraph[b] = Some(t);
         for (coef, c) in &block.rows {
-            let mut e = Affine::constant(*c);
-            for (idx, v) in coef.iter().enumerate() {
-                e.add_term(g + idx, *v);
-            }
-            e.add_term(t0 + b, -1.0);
+            let mut e = affine_in_g(g, coef, *c);
+            e.add_term(t, -1.0);
             p.nonpositive(e);
         }
     }
@@ -250,7 +252,17 @@ pub(super) fn assemble(
     for c in &sys.constraints {
         let mut e = Affine::constant(c.constant - c.rhs);
         for &b in &c.blocks {
-            e.add_term(t0 + b, 1.0);
+            match (epigraph[b], sys.blocks[b].rows.first()) {
+                (Some(t), _) => {
+                    e.add_term(t, 1.0);
+                }
+                (None, Some((coef, k))) => {
+                    let row = affine_in_g(g, coef, *k);
+                    e.constant += row.constant;
+                    e.terms.extend(row.terms);
+                }
+                (None, None) => {}
+            }
         }
         if objective == Objective::MinRelaxation {
             if let Some(nu) = extra {
@@ -260,6 +272,15 @@ pub(super) fn assemble(
         p.nonpositive(e);
     }
     (p, Vars { g, extra })
+}
+
+/// `coef · vec(G) + constant` with `vec(G)` starting at variable `g`.
+fn affine_in_g(g: usize, coef: &DVector<f64>, constant: f64) -> Affine {
+    let mut e = Affine::constant(constant);
+    for (idx, v) in coef.iter().enumerate() {
+        e.add_term(g + idx, *v);
+    }
+    e
 }
 
 /// Solves and returns the solution with `G` read back.

@@ -1,0 +1,79 @@
+//! Synthesis speed (issue 2 §7): one cell (d = 2, cubic, 4 and 8 walls, with and without
+//! `max_input`), the figure-eight scenario, and as a baseline in the same run the unreduced LMI of
+//! SPEC §4 for the 4-wall cell (what the theorem of §3 saves).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use serde_json::json;
+use splinetrack::document::{validate_scenario, Limits, ScenarioDoc};
+use splinetrack::scenario::Scenario;
+use splinetrack::synthesis::crosscheck::unreduced_rate;
+use splinetrack::synthesis::{solve_cell, solve_scenario, CellProblem, SynthesisSettings};
+
+fn scenario(v: serde_json::Value) -> Scenario {
+    let doc: ScenarioDoc = serde_json::from_value(v).expect("bench document");
+    validate_scenario(&doc, &Limits::default(), "").expect("valid bench scenario")
+}
+
+fn one_cell(walls: usize, max_input: bool) -> Scenario {
+    let verts: Vec<[f64; 2]> = if walls == 4 {
+        vec![[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]]
+    } else {
+        (0..walls)
+            .map(|k| {
+                let a = std::f64::consts::TAU * (k as f64 + 0.5) / walls as f64;
+                [2.0 + 2.2 * a.cos(), 1.0 + 1.2 * a.sin()]
+            })
+            .collect()
+    };
+    let mut params = json!({});
+    if max_input {
+        params["max_input"] = json!(6.0);
+    }
+    scenario(json!({
+        "cells": [{"vertices": verts}],
+        "segments": [{"control_points": [[0.5, 0.6], [1.5, 1.5], [2.5, 0.5], [3.5, 1.4]], "duration": 4.0}],
+        "parameters": params,
+    }))
+}
+
+fn bench(c: &mut Criterion) {
+    let settings = SynthesisSettings {
+        diagnose: false,
+        threads: 1,
+        ..SynthesisSettings::default()
+    };
+    let mut group = c.benchmark_group("cell");
+    for walls in [4, 8] {
+        for max_input in [false, true] {
+            let s = one_cell(walls, max_input);
+            let p = CellProblem::from_scenario(&s, 0);
+            let name = format!("{walls}_walls{}", if max_input { "_max_input" } else { "" });
+            group.bench_function(&name, |b| b.iter(|| solve_cell(&p, &settings)));
+        }
+    }
+    let s = one_cell(4, false);
+    let p = CellProblem::from_scenario(&s, 0);
+    group.bench_function("4_walls_unreduced_lmi_baseline", |b| {
+        b.iter(|| unreduced_rate(&p))
+    });
+    group.finish();
+
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/figure-eight.json");
+    if let Ok(text) = std::fs::read_to_string(path) {
+        let s = scenario(serde_json::from_str(&text).expect("figure-eight parses"));
+        let all = SynthesisSettings {
+            diagnose: false,
+            ..SynthesisSettings::default()
+        };
+        let one = SynthesisSettings { threads: 1, ..all };
+        c.bench_function("figure_eight/all_cores", |b| {
+            b.iter(|| solve_scenario(&s, &all))
+        });
+        c.bench_function("figure_eight/one_thread", |b| {
+            b.iter(|| solve_scenario(&s, &one))
+        });
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
