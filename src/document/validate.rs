@@ -442,36 +442,27 @@ fn cell(
             return None;
         }
     };
-    let radius = match region.chebyshev() {
-        Ok((_, r)) => r,
-        Err(e) => {
-            let (code, msg) = match e {
-                PolytopeError::Unbounded => (
+    // Half-space cells may be unbounded; polygons never are.
+    if polygon.is_none() {
+        match region.is_bounded() {
+            Ok(true) => {}
+            Ok(false) => {
+                errs.push(
                     C::UnboundedCell,
-                    "the cell is unbounded: its walls do not enclose a region".to_string(),
-                ),
-                PolytopeError::Empty { radius } => (
+                    at,
+                    "the cell is unbounded: its walls do not enclose a region",
+                );
+                return None;
+            }
+            Err(e) => {
+                errs.push(
                     C::EmptyCell,
-                    format!(
-                        "the cell is empty or flat (largest inscribed ball radius {radius:.3e} m)"
-                    ),
-                ),
-                other => (
-                    C::EmptyCell,
-                    format!("the cell could not be analysed: {other:?}"),
-                ),
-            };
-            errs.push(code, at, msg);
-            return None;
+                    at,
+                    format!("the cell could not be analysed: {e:?}"),
+                );
+                return None;
+            }
         }
-    };
-    if radius - clearance <= 1e-9 * region.scale() {
-        errs.push(
-            C::EmptyCell,
-            at,
-            format!("the cell is empty once shrunk by the clearance {clearance} m (its largest inscribed ball has radius {radius:.6} m)"),
-        );
-        return None;
     }
     let shrunk = region.shrink(clearance);
     let subsets = shrunk.vertex_subsets();
@@ -487,22 +478,55 @@ fn cell(
         );
         return None;
     }
-    match shrunk.vertices(limits.max_vertex_subsets) {
-        Ok(vs) if vs.len() > d => Some(Cell {
-            region,
-            shrunk,
-            shrunk_vertices: vs,
-            polygon,
-        }),
-        Ok(_) | Err(_) => {
-            errs.push(
-                C::EmptyCell,
-                at,
-                "the shrunk cell has too few vertices to have an interior",
-            );
-            None
-        }
+    let vertices = match (&polygon, clearance == 0.0) {
+        (Some(ccw), true) => ccw
+            .iter()
+            .map(|v| DVector::from_column_slice(v.as_slice()))
+            .collect(),
+        _ => match shrunk.vertices(limits.max_vertex_subsets) {
+            Ok(vs) => vs,
+            Err(e) => {
+                errs.push(
+                    C::EmptyCell,
+                    at,
+                    format!("the cell could not be analysed: {e:?}"),
+                );
+                return None;
+            }
+        },
+    };
+    // A bounded polytope is empty without vertices and flat when they span less than d dimensions.
+    if affine_dimension(&vertices, region.scale()) < d {
+        // the inscribed radius (one LP) only on this error path, to say how far off the cell is
+        let radius = region.chebyshev().map_or(0.0, |(_, r)| r);
+        let message = if clearance > 0.0 && radius > 1e-9 * region.scale() {
+            format!(
+                "the cell is empty once shrunk by the clearance {clearance} m (its largest inscribed ball has radius {radius:.6} m)"
+            )
+        } else {
+            "the cell is empty or flat: its walls enclose no interior".to_string()
+        };
+        errs.push(C::EmptyCell, at, message);
+        return None;
     }
+    Some(Cell {
+        region,
+        shrunk,
+        shrunk_vertices: vertices,
+        polygon,
+    })
+}
+
+/// The dimension of the affine hull of `points` (0 for none or one point).
+fn affine_dimension(points: &[DVector<f64>], scale: f64) -> usize {
+    let Some(first) = points.first() else {
+        return 0;
+    };
+    if points.len() == 1 {
+        return 0;
+    }
+    let diffs = DMatrix::from_columns(&points[1..].iter().map(|p| p - first).collect::<Vec<_>>());
+    diffs.svd(false, false).rank(1e-9 * scale)
 }
 
 fn segment(

@@ -134,6 +134,16 @@ impl Polytope {
         }
     }
 
+    /// Whether the polyhedron is bounded (an empty one counts as bounded when its normals
+    /// positively span ℝ^d). One small LP.
+    pub fn is_bounded(&self) -> Result<bool, PolytopeError> {
+        match self.check_bounded() {
+            Ok(()) => Ok(true),
+            Err(PolytopeError::Unbounded) => Ok(false),
+            Err(e) => Err(e),
+        }
+    }
+
     /// A polyhedron `{F y ≤ g}` is bounded iff the normals positively span ℝ^d: they have rank `d`
     /// and some strictly positive combination of them vanishes (`Fᵀλ = 0`, `λ ≥ 1`).
     fn check_bounded(&self) -> Result<(), PolytopeError> {
