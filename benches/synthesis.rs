@@ -21,13 +21,14 @@ fn one_cell(walls: usize, max_input: bool) -> Scenario {
         (0..walls)
             .map(|k| {
                 let a = std::f64::consts::TAU * (k as f64 + 0.5) / walls as f64;
-                [2.0 + 2.2 * a.cos(), 1.0 + 1.2 * a.sin()]
+                [2.0 + 2.4 * a.cos(), 1.0 + 1.3 * a.sin()]
             })
             .collect()
     };
+    // every variant certifies (a benchmark of infeasible solves would measure something else)
     let mut params = json!({});
     if max_input {
-        params["max_input"] = json!(6.0);
+        params["max_input"] = json!(if walls == 4 { 6.0 } else { 12.0 });
     }
     scenario(json!({
         "cells": [{"vertices": verts}],
@@ -37,6 +38,14 @@ fn one_cell(walls: usize, max_input: bool) -> Scenario {
 }
 
 fn bench(c: &mut Criterion) {
+    for walls in [4, 8] {
+        for max_input in [false, true] {
+            let s = one_cell(walls, max_input);
+            let p = CellProblem::from_scenario(&s, 0);
+            let status = solve_cell(&p, &SynthesisSettings::default()).status;
+            assert_eq!(status, splinetrack::document::CellStatus::Certified, "{walls} walls, max_input {max_input}");
+        }
+    }
     let settings = SynthesisSettings {
         diagnose: false,
         threads: 1,
