@@ -636,3 +636,46 @@ async fn the_openapi_document_is_served_checked_in_and_shown() {
     assert_eq!(r.status(), 200);
     assert!(r.text().await.unwrap().contains("/openapi.json"));
 }
+
+#[tokio::test]
+async fn the_healthcheck_and_openapi_subcommands() {
+    let app = spawn().await;
+    let addr = app.base.trim_start_matches("http://").to_string();
+    let run = |args: Vec<String>| {
+        tokio::task::spawn_blocking(move || {
+            std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
+                .args(args)
+                .env_remove("SPLINETRACK_ADDR")
+                .output()
+                .unwrap()
+        })
+    };
+    let ok = run(vec!["healthcheck".into(), "--addr".into(), addr.clone()])
+        .await
+        .unwrap();
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    app.readiness.set_draining();
+    let draining = run(vec!["healthcheck".into(), "--addr".into(), addr.clone()])
+        .await
+        .unwrap();
+    assert!(!draining.status.success(), "not ready while draining");
+    let alive = run(vec![
+        "healthcheck".into(),
+        "--addr".into(),
+        addr,
+        "--path".into(),
+        "/healthz".into(),
+    ])
+    .await
+    .unwrap();
+    assert!(alive.status.success());
+    let printed = run(vec!["openapi".into()]).await.unwrap();
+    assert_eq!(
+        String::from_utf8(printed.stdout).unwrap(),
+        splinetrack::http::openapi::document_json()
+    );
+}
