@@ -47,6 +47,11 @@ async fn a_scenario_is_solved_once_then_served_from_the_cache() {
         Some(1.0)
     );
     assert!(metric(&m, "splinetrack_cache_hits_total{cache=\"scenario\"}").unwrap() >= 2.0);
+    assert_eq!(
+        metric(&m, "splinetrack_body_memo_hits_total"),
+        Some(1.0),
+        "the repeat's exact body was remembered"
+    );
     assert_statuses_declared(&app).await;
 }
 

@@ -15,12 +15,26 @@ use crate::cli::parse_document;
 
 /// A JSON request body parsed as `T`.
 ///
-/// Rejections: 415 unless the content type is JSON (`application/json` or `…+json`); 413 over the
-/// body limit; 400 `malformed_json` when the bytes are not JSON, 400 `schema_mismatch` when the JSON
-/// is not a `T`; both with the JSON pointer of the failing value.
+/// Rejections: those of [`JsonBody`]; 400 `malformed_json` when the bytes are not JSON, 400
+/// `schema_mismatch` when the JSON is not a `T`; both with the JSON pointer of the failing value.
 pub struct Document<T>(pub T);
 
 impl<T: DeserializeOwned> FromRequest<AppState> for Document<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &AppState) -> Result<Self, Self::Rejection> {
+        let JsonBody(bytes) = JsonBody::from_request(req, state).await?;
+        parse(&bytes).map(Document)
+    }
+}
+
+/// The raw bytes of a JSON request body, not parsed yet.
+///
+/// Rejections: 415 `unsupported_media_type` unless the content type is JSON (`application/json`
+/// or `application/…+json`); 413 `payload_too_large` over the body limit.
+pub struct JsonBody(pub Bytes);
+
+impl FromRequest<AppState> for JsonBody {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &AppState) -> Result<Self, Self::Rejection> {
@@ -37,12 +51,16 @@ impl<T: DeserializeOwned> FromRequest<AppState> for Document<T> {
                 ApiError::BadRequest(format!("the body could not be read ({})", resp.status()))
             }
         })?;
-        parse(&bytes).map(Document)
+        Ok(JsonBody(bytes))
     }
 }
 
 /// Parses a body, telling malformed JSON from JSON of the wrong shape.
 pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    // The common case without path tracking; the tracking parse runs only to explain a failure.
+    if let Ok(v) = serde_json::from_slice(bytes) {
+        return Ok(v);
+    }
     let text = std::str::from_utf8(bytes).map_err(|e| ApiError::MalformedJson {
         pointer: String::new(),
         message: format!("the body is not UTF-8: {e}"),

@@ -8,6 +8,7 @@
 
 pub mod error;
 pub mod extract;
+pub mod memo;
 pub mod metrics;
 pub mod openapi;
 pub mod probe;
@@ -160,6 +161,7 @@ impl Application {
             }),
             readiness: Readiness::new(),
             metrics: Arc::new(HttpMetrics::default()),
+            memo: Arc::new(memo::BodyMemo::new(config.cache_entries)),
         };
         let router = router(state.clone(), extra);
         Ok(Application {

@@ -4,6 +4,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
+use super::memo::BodyMemo;
 use super::metrics::HttpMetrics;
 use crate::document::Limits;
 use crate::service::Service;
@@ -23,6 +24,7 @@ pub struct AppState {
     pub settings: Arc<HttpSettings>,
     pub readiness: Readiness,
     pub metrics: Arc<HttpMetrics>,
+    pub memo: Arc<BodyMemo>,
 }
 
 /// Whether `/readyz` says ready: true from start until shutdown begins.

@@ -1,14 +1,10 @@
 //! Prometheus primitives and the text exposition format (version 0.0.4), written here: the format is
 //! a few lines per series and a dependency would bring a registry we do not need.
 //!
-//! Every primitive is lock-free on its hot path (atomics); label sets live in [`Family`], which takes
-//! a read lock to find an existing series and a write lock only to create one.
+//! Every primitive is lock-free (atomics); callers keep their labelled series in their own maps.
 
-use std::collections::HashMap;
 use std::fmt::Write as _;
-use std::hash::Hash;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, RwLock};
 
 /// A monotonically increasing count.
 #[derive(Debug, Default)]
@@ -75,7 +71,8 @@ impl Histogram {
         self.sum_nanos.load(Ordering::Relaxed) as f64 / 1e9
     }
 
-    fn encode(&self, out: &mut String, name: &str, labels: &str) {
+    /// Writes the `_bucket`, `_sum` and `_count` lines of this series.
+    pub fn encode(&self, out: &mut String, name: &str, labels: &str) {
         let mut cumulative = 0;
         for (i, bound) in self.bounds.iter().enumerate() {
             cumulative += self.counts[i].load(Ordering::Relaxed);
@@ -129,76 +126,6 @@ pub fn header(out: &mut String, name: &str, kind: &str, help: &str) {
 /// Writes one sample line.
 pub fn sample(out: &mut String, name: &str, labels: &str, value: impl std::fmt::Display) {
     let _ = writeln!(out, "{name}{} {value}", braces(labels));
-}
-
-/// Series of one metric keyed by their label values. `K` renders itself as `a="x",b="y"`.
-#[derive(Debug)]
-pub struct Family<K, M> {
-    series: RwLock<HashMap<K, Arc<M>>>,
-    make: fn() -> M,
-}
-
-/// Label values of a series, rendered into the text format.
-pub trait Labels: Eq + Hash + Clone {
-    fn render(&self) -> String;
-}
-
-impl<K: Labels, M> Family<K, M> {
-    pub fn new(make: fn() -> M) -> Self {
-        Family {
-            series: RwLock::new(HashMap::new()),
-            make,
-        }
-    }
-
-    /// The series for `key`, created on first use.
-    pub fn get(&self, key: &K) -> Arc<M> {
-        if let Some(m) = self
-            .series
-            .read()
-            .unwrap_or_else(|p| p.into_inner())
-            .get(key)
-        {
-            return m.clone();
-        }
-        self.series
-            .write()
-            .unwrap_or_else(|p| p.into_inner())
-            .entry(key.clone())
-            .or_insert_with(|| Arc::new((self.make)()))
-            .clone()
-    }
-
-    /// Every series, sorted by rendered labels so the output is stable.
-    pub fn snapshot(&self) -> Vec<(String, Arc<M>)> {
-        let mut v: Vec<(String, Arc<M>)> = self
-            .series
-            .read()
-            .unwrap_or_else(|p| p.into_inner())
-            .iter()
-            .map(|(k, m)| (k.render(), m.clone()))
-            .collect();
-        v.sort_by(|a, b| a.0.cmp(&b.0));
-        v
-    }
-}
-
-impl<K: Labels> Family<K, Counter> {
-    pub fn encode_counters(&self, out: &mut String, name: &str, help: &str) {
-        header(out, name, "counter", help);
-        for (labels, c) in self.snapshot() {
-            sample(out, name, &labels, c.get());
-        }
-    }
-}
-
-impl<K: Labels> Family<K, Histogram> {
-    pub fn encode_histograms(&self, out: &mut String, name: &str, help: &str) {
-        header(out, name, "histogram", help);
-        for (labels, h) in self.snapshot() {
-            h.encode(out, name, &labels);
-        }
-    }
 }
 
 /// Encodes a histogram without labels.

@@ -91,7 +91,7 @@ pub struct Stored {
     pub scenario: Arc<Scenario>,
     pub solution: ScenarioSolution,
     /// The report with every cell `cached: true`, serialized once on first use.
-    cached_body: OnceLock<Vec<u8>>,
+    cached_body: OnceLock<Arc<[u8]>>,
 }
 
 impl Stored {
@@ -112,13 +112,17 @@ impl Stored {
         r
     }
 
-    /// The JSON of the report with every cell cached, computed once.
-    pub fn cached_body(&self) -> &[u8] {
-        self.cached_body.get_or_init(|| {
-            let all = vec![true; self.solution.cells.len()];
-            // A report holds only finite numbers, strings and lists: it always serializes.
-            serde_json::to_vec(&self.report(&all)).unwrap_or_default()
-        })
+    /// The JSON of the report with every cell cached, computed once and shared.
+    pub fn cached_body(&self) -> Arc<[u8]> {
+        self.cached_body
+            .get_or_init(|| {
+                let all = vec![true; self.solution.cells.len()];
+                // A report holds only finite numbers, strings and lists: it always serializes.
+                serde_json::to_vec(&self.report(&all))
+                    .unwrap_or_default()
+                    .into()
+            })
+            .clone()
     }
 
     /// True when no cell needs solving again (none is a numerical failure).
@@ -252,6 +256,11 @@ impl Service {
     /// A stored scenario and its solution, if still cached.
     pub fn stored(&self, id: &str) -> Option<Arc<Stored>> {
         self.inner.scenarios.get(id)
+    }
+
+    /// A stored solution that a repeated solve would return unchanged (no cell to solve again).
+    pub fn final_solution(&self, id: &str) -> Option<Arc<Stored>> {
+        self.inner.scenarios.get(id).filter(|s| s.is_final())
     }
 
     /// Runs `f` as one job on a worker (or inline when `cost` < [`INLINE_COST`]), waiting at most

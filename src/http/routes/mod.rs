@@ -23,13 +23,18 @@ fn deadline(st: &AppState, arrival: Instant) -> Instant {
 }
 
 /// A JSON response from bytes already serialized.
-fn json_bytes(body: Vec<u8>) -> Response {
-    let mut r = body.into_response();
+fn json_bytes(body: impl Into<axum::body::Body>) -> Response {
+    let mut r = Response::new(body.into());
     r.headers_mut().insert(
         header::CONTENT_TYPE,
         HeaderValue::from_static("application/json"),
     );
     r
+}
+
+/// The shared serialized report of a stored scenario, every cell cached (no copy).
+fn cached_json(stored: &Stored) -> Response {
+    json_bytes(axum::body::Bytes::from_owner(stored.cached_body()))
 }
 
 /// A JSON response; a value that does not serialize is an internal error (logged).

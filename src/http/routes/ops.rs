@@ -10,6 +10,7 @@ use utoipa::ToSchema;
 
 use crate::http::error::{ApiError, Problem};
 use crate::http::state::AppState;
+use crate::service::metrics::{header, sample};
 
 pub fn router() -> Router<AppState> {
     Router::new()
@@ -76,6 +77,14 @@ pub async fn metrics(State(st): State<AppState>) -> Response {
     let mut out = String::with_capacity(16 * 1024);
     st.metrics.encode(&mut out);
     st.service.encode_metrics(&mut out);
+    let name = "splinetrack_body_memo_hits_total";
+    header(
+        &mut out,
+        name,
+        "counter",
+        "Scenario POSTs answered from the exact-body memo (no parse, no validation).",
+    );
+    sample(&mut out, name, "", st.memo.hits());
     let mut r = out.into_response();
     r.headers_mut().insert(
         header::CONTENT_TYPE,

@@ -7,10 +7,10 @@ use axum::response::Response;
 use axum::routing::{get, post};
 use axum::Router;
 
-use super::{deadline, json, json_bytes, stored, validate};
+use super::{cached_json, deadline, json, stored, validate};
 use crate::document::{ScenarioDoc, SolveReport};
 use crate::http::error::{from_service, ApiError, Problem};
-use crate::http::extract::{Arrival, Document};
+use crate::http::extract::{parse, Arrival, JsonBody};
 use crate::http::state::AppState;
 use crate::service::Solved;
 
@@ -62,10 +62,20 @@ pub(crate) fn path_id(p: Result<Path<String>, PathRejection>) -> Result<String, 
 pub async fn solve(
     State(st): State<AppState>,
     Arrival(arrival): Arrival,
-    Document(doc): Document<ScenarioDoc>,
+    JsonBody(body): JsonBody,
 ) -> Result<Response, ApiError> {
+    // A body validated before, byte for byte, whose result is stored: answer without parsing.
+    if let Some(stored) = st
+        .memo
+        .id_of(&body)
+        .and_then(|id| st.service.final_solution(&id))
+    {
+        return Ok(with_location(cached_json(&stored), &stored.solution.id));
+    }
+    let doc: ScenarioDoc = parse(&body)?;
     let deadline = deadline(&st, arrival);
     let scenario = validate(&st, doc, "", deadline).await?;
+    st.memo.remember(body, scenario.id());
     let solved = st
         .service
         .solve(scenario, deadline)
@@ -75,12 +85,16 @@ pub async fn solve(
 }
 
 fn solved_response(solved: &Solved) -> Response {
-    let mut resp = if solved.all_cached() {
-        json_bytes(solved.stored.cached_body().to_vec())
+    let resp = if solved.all_cached() {
+        cached_json(&solved.stored)
     } else {
         json(&solved.stored.report(&solved.cached))
     };
-    if let Ok(v) = HeaderValue::from_str(&format!("/v1/scenarios/{}", solved.stored.solution.id)) {
+    with_location(resp, &solved.stored.solution.id)
+}
+
+fn with_location(mut resp: Response, id: &str) -> Response {
+    if let Ok(v) = HeaderValue::from_str(&format!("/v1/scenarios/{id}")) {
         resp.headers_mut().insert(header::CONTENT_LOCATION, v);
     }
     resp
@@ -105,5 +119,5 @@ pub async fn fetch(
 ) -> Result<Response, ApiError> {
     let id = path_id(id)?;
     let s = stored(&st, &id)?;
-    Ok(json_bytes(s.cached_body().to_vec()))
+    Ok(cached_json(&s))
 }
