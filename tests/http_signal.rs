@@ -1,0 +1,77 @@
+//! `splinetrack serve` as a process: JSON logs, a request, then SIGTERM ends it cleanly.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use splinetrack::http::probe::get_status;
+
+#[cfg(unix)]
+#[test]
+fn sigterm_stops_the_server_cleanly() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_splinetrack"))
+        .args([
+            "serve",
+            "--addr",
+            "127.0.0.1:0",
+            "--log-format",
+            "json",
+            "--workers",
+            "1",
+        ])
+        .env("RUST_LOG", "info")
+        .env("OPENBLAS_NUM_THREADS", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("the binary starts");
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let mut logs = Vec::new();
+    let addr = loop {
+        let line = lines
+            .next()
+            .expect("the server logs before it exits")
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_str(&line).expect("a JSON log line");
+        logs.push(v.clone());
+        if v["fields"]["message"] == "listening" {
+            break v["fields"]["addr"].as_str().unwrap().to_string();
+        }
+    };
+    let addr = addr.parse().unwrap();
+    assert_eq!(
+        get_status(addr, "/readyz", Duration::from_secs(30)).unwrap(),
+        200
+    );
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    for line in lines {
+        logs.push(serde_json::from_str(&line.unwrap()).unwrap());
+    }
+    let status = child.wait().unwrap();
+    assert!(status.success(), "exit status {status}");
+    let messages: Vec<&str> = logs
+        .iter()
+        .filter_map(|v| v["fields"]["message"].as_str())
+        .collect();
+    for want in [
+        "listening",
+        "answered",
+        "shutdown requested: not ready",
+        "stopped",
+    ] {
+        assert!(
+            messages.contains(&want),
+            "{want:?} missing from {messages:?}"
+        );
+    }
+    // the access log line carries the request id in its span
+    let access = logs
+        .iter()
+        .find(|v| v["fields"]["message"] == "answered")
+        .unwrap();
+    assert!(access["span"]["request_id"].is_string(), "{access}");
+}
