@@ -33,8 +33,8 @@ pub(super) fn start_cell(scenario: &Scenario, agent: &AgentStart) -> Result<usiz
             Some(cell) => Err(AgentErrorDoc {
                 code: "start_outside_cell".into(),
                 message: format!(
-                    "the start is {:.3e} m outside cell {e} shrunk by the clearance, the cell it names",
-                    -clearance(&cell.shrunk, x)
+                    "the start is at least {} m outside cell {e} shrunk by the clearance, the cell it names",
+                    metres(-clearance(&cell.shrunk, x))
                 ),
             }),
             None => Err(AgentErrorDoc {
@@ -53,10 +53,20 @@ pub(super) fn start_cell(scenario: &Scenario, agent: &AgentStart) -> Result<usiz
                 AgentErrorDoc {
                     code: "outside_cells".into(),
                     message: format!(
-                        "the start lies outside every cell shrunk by the clearance ({nearest:.3e} m from the nearest)"
+                        "the start lies outside every cell shrunk by the clearance (by at least {} m)",
+                        metres(nearest)
                     ),
                 }
             }),
+    }
+}
+
+/// A distance for a message: millimetre precision, or two digits when smaller.
+fn metres(v: f64) -> String {
+    if v.abs() >= 1e-3 {
+        format!("{v:.3}")
+    } else {
+        format!("{v:.1e}")
     }
 }
 
