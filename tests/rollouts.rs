@@ -260,34 +260,47 @@ fn noisy_rollout_runs_and_makes_no_decay_claim() {
 
 #[test]
 fn the_unicycle_look_ahead_point_follows_the_integrator_path() {
-    let base = example("worked-example-1-rollout.json");
     let agents = json!([{"start": [0.5, 0.6], "heading": 0.0},
                         {"start": [0.1, 1.9], "heading": 3.0},
                         {"start": [3.9, 0.1], "heading": -1.5},
                         {"start": [2.0, 1.0], "heading": 1.57}]);
-    let integrator = run(&with_rollout(
-        base.clone(),
-        json!({"agents": agents, "horizon": 10, "sample_every": 1}),
-    ));
-    let unicycle = run(&with_rollout(
-        base.clone(),
-        json!({"agents": agents, "horizon": 10, "sample_every": 1,
-               "model": {"kind": "unicycle", "lookahead": 0.2}}),
-    ));
-    assert_safe_and_arrived(&unicycle);
-    for (i, (u, x)) in unicycle.agents.iter().zip(&integrator.agents).enumerate() {
-        assert_eq!(u.path.len(), x.path.len());
-        assert_eq!(u.saturated_steps, None);
-        let worst = u
-            .path
-            .iter()
-            .zip(&x.path)
-            .map(|(ur, xr)| {
-                assert_eq!(ur.len(), 4); // t, q_x, q_y, θ
-                (ur[1] - xr[1]).hypot(ur[2] - xr[2])
-            })
-            .fold(0.0, f64::max);
-        assert!(worst < 1e-6, "agent {i}: look-ahead point off by {worst}");
+    let both = |name: &str| {
+        let base = example(name);
+        let rollout = json!({"agents": agents, "random_agents": {"count": 8, "seed": 5},
+                             "horizon": 10, "sample_every": 1});
+        let mut unicycle = rollout.clone();
+        unicycle["model"] = json!({"kind": "unicycle", "lookahead": 0.2});
+        (
+            run(&with_rollout(base.clone(), rollout)),
+            run(&with_rollout(base, unicycle)),
+        )
+    };
+    // one cell (γ = 1.5), and two cells (γ ≈ 10, through a switch)
+    for name in ["worked-example-1-rollout.json", "two-cells-rollout.json"] {
+        let (integrator, unicycle) = both(name);
+        assert_safe_and_arrived(&unicycle);
+        for (i, (u, x)) in unicycle.agents.iter().zip(&integrator.agents).enumerate() {
+            assert_eq!(u.path.len(), x.path.len());
+            assert_eq!(u.saturated_steps, None);
+            assert_eq!(u.switches.len(), x.switches.len());
+            let worst = u
+                .path
+                .iter()
+                .zip(&x.path)
+                .map(|(ur, xr)| {
+                    assert_eq!(ur.len(), 4); // t, q_x, q_y, θ
+                    (ur[1] - xr[1]).hypot(ur[2] - xr[2])
+                })
+                .fold(0.0, f64::max);
+            assert!(
+                worst < 1e-6,
+                "{name} agent {i}: look-ahead point off by {worst}"
+            );
+        }
+    }
+    let base = example("worked-example-1-rollout.json");
+    let (_, unicycle) = both("worked-example-1-rollout.json");
+    for (i, u) in unicycle.agents.iter().take(4).enumerate() {
         assert_eq!(u.path[0][3], agents[i]["heading"].as_f64().unwrap());
     }
     // the heading turns toward the motion: the robot first heading backwards (θ = 3) turns around
@@ -413,29 +426,35 @@ fn the_decay_and_collision_checks_detect_violations() {
     assert!(!a.arrived);
 }
 
-/// The service's benchmark load: 100 agents over 60 s at dt = 0.01. Run with
-/// `cargo test --release --test rollouts -- --ignored --nocapture`.
+/// The service's benchmark load: 100 agents over 60 s at dt = 0.01 (integrators, then unicycles).
+/// Run with `cargo test --release --test rollouts -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn timing_100_agents_over_60_s() {
-    let doc = with_rollout(
-        example("two-cells-rollout.json"),
-        json!({"random_agents": {"count": 100, "seed": 1}, "horizon": 60, "sample_every": 10}),
-    );
-    let request: RolloutRequestDoc = serde_json::from_value(doc.clone()).unwrap();
-    let s = validate_scenario(&request.scenario, &Limits::default(), "").unwrap();
-    let controllers = certified(&s);
-    let spec = validate_rollout(&request.rollout, &s, &Limits::default(), "").unwrap();
-    let mut times = Vec::new();
-    for _ in 0..7 {
-        let t = std::time::Instant::now();
-        let r = simulate(&s, &controllers, &spec);
-        times.push(t.elapsed().as_secs_f64() * 1e3);
-        assert_eq!(r.summary.agents, 100);
+    for model in [
+        json!({"kind": "integrator"}),
+        json!({"kind": "unicycle", "lookahead": 0.2}),
+    ] {
+        let doc = with_rollout(
+            example("two-cells-rollout.json"),
+            json!({"random_agents": {"count": 100, "seed": 1}, "horizon": 60,
+                   "sample_every": 10, "model": model}),
+        );
+        let request: RolloutRequestDoc = serde_json::from_value(doc).unwrap();
+        let s = validate_scenario(&request.scenario, &Limits::default(), "").unwrap();
+        let controllers = certified(&s);
+        let spec = validate_rollout(&request.rollout, &s, &Limits::default(), "").unwrap();
+        let mut times = Vec::new();
+        for _ in 0..7 {
+            let t = std::time::Instant::now();
+            let r = simulate(&s, &controllers, &spec);
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+            assert_eq!(r.summary.agents, 100);
+        }
+        times.sort_by(f64::total_cmp);
+        println!(
+            "{model}: 100 agents x 6000 steps: median {:.1} ms (min {:.1}, max {:.1})",
+            times[3], times[0], times[6]
+        );
     }
-    times.sort_by(f64::total_cmp);
-    println!(
-        "100 agents x 6000 steps: median {:.1} ms (min {:.1}, max {:.1})",
-        times[3], times[0], times[6]
-    );
 }

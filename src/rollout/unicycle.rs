@@ -8,7 +8,8 @@
 //! The real (nonlinear) robot is integrated with classical RK4 on `(x, y, θ)`, with the reference
 //! evaluated exactly at every stage time and the held noise constant over the step. The number of
 //! substeps is chosen per step so that the heading turns by at most about
-//! [`MAX_TURN_PER_SUBSTEP`] rad per substep (`|ω| ≤ ‖u‖/ℓ`) and `k̄ h` stays small.
+//! [`MAX_TURN_PER_SUBSTEP`] rad per substep (`|ω| ≤ ‖u‖/ℓ`) and the closed loop's rate times the
+//! substep (`k̄ h`, `‖G‖ ≤ k̄`) stays below [`MAX_LOOP_PER_SUBSTEP`].
 
 use nalgebra::DVector;
 
@@ -16,6 +17,8 @@ use super::linear::{shift_reference, ClosedLoop};
 
 /// Target turn (rad) per RK4 substep; the local error then is about `(ω h)⁵ / 120`.
 const MAX_TURN_PER_SUBSTEP: f64 = 0.05;
+/// Target `k̄ h` per RK4 substep.
+const MAX_LOOP_PER_SUBSTEP: f64 = 0.1;
 /// Upper bound on substeps per step (only extreme speeds come near it).
 const MAX_SUBSTEPS: usize = 4096;
 
@@ -96,8 +99,9 @@ impl Unicycle {
         self.xp0.copy_from_slice(&z.as_slice()[2..]);
         self.stage.copy_from(z);
         let speed = self.input(lp, w, [self.axle[0], self.axle[1], self.theta]);
-        let rate = self.loop_rate.max(speed / self.lookahead);
-        let substeps = ((h * rate / MAX_TURN_PER_SUBSTEP).ceil() as usize).clamp(1, MAX_SUBSTEPS);
+        let turn = h * speed / self.lookahead / MAX_TURN_PER_SUBSTEP;
+        let stiffness = h * self.loop_rate / MAX_LOOP_PER_SUBSTEP;
+        let substeps = (turn.max(stiffness).ceil() as usize).clamp(1, MAX_SUBSTEPS);
         let hs = h / substeps as f64;
         for _ in 0..substeps {
             self.rk4(lp, tracking, w, hs);
