@@ -299,7 +299,8 @@ impl<'w, 'a> Agent<'w, 'a> {
                         self.t = end;
                         return;
                     }
-                    full = false;
+                    // an event at the step's start (τ₀ = T_e) leaves the whole step to the cached Φ
+                    full &= piece <= 0.0;
                     continue;
                 }
             }

@@ -6,7 +6,8 @@
 //!   (else the per-agent error `start_outside_cell`), or the lowest-index cell whose shrunk region
 //!   contains it (else `outside_cells`). An agent that is not simulated keeps its place in the
 //!   report with `error` set, an empty path, `min_clearance` and `final_error` 0 (placeholders, not
-//!   measurements) and `start_cell` null; the summary counts only simulated agents. The reference
+//!   measurements) and `start_cell` null; the summary counts only simulated agents. (A random start
+//!   that cannot be drawn, `sampling_failed`, has an empty `start`.) The reference
 //!   starts at the closest point `τ₀ = argmin ‖p_e(τ) − x₀‖`, `x_p(0) = x_p(τ₀)`.
 //! - **Modes.** Tracking (τ advances) or at rest at the segment's end `(P_{e,n}, 0, …)`. When τ
 //!   reaches `T_e` (the step is split there, so the event happens at exactly that time): on the last

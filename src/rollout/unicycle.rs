@@ -30,7 +30,8 @@ pub(super) struct Unicycle {
     lookahead: f64,
     max_speed: Option<f64>,
     max_turn_rate: Option<f64>,
-    /// A bound on the rate of the closed loop (s⁻¹), `max_gain`: sets the substep with `‖u‖/ℓ`.
+    /// A bound on the rate of the closed loop (s⁻¹), `max_gain`: with the turn rate `‖u‖/ℓ` it sets
+    /// the substep.
     loop_rate: f64,
     /// Whether `v` or `ω` saturated at some stage since the flag was last taken.
     saturated: bool,
