@@ -425,36 +425,3 @@ fn the_decay_and_collision_checks_detect_violations() {
     assert_eq!(r.summary.collisions, 1);
     assert!(!a.arrived);
 }
-
-/// The service's benchmark load: 100 agents over 60 s at dt = 0.01 (integrators, then unicycles).
-/// Run with `cargo test --release --test rollouts -- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn timing_100_agents_over_60_s() {
-    for model in [
-        json!({"kind": "integrator"}),
-        json!({"kind": "unicycle", "lookahead": 0.2}),
-    ] {
-        let doc = with_rollout(
-            example("two-cells-rollout.json"),
-            json!({"random_agents": {"count": 100, "seed": 1}, "horizon": 60,
-                   "sample_every": 10, "model": model}),
-        );
-        let request: RolloutRequestDoc = serde_json::from_value(doc).unwrap();
-        let s = validate_scenario(&request.scenario, &Limits::default(), "").unwrap();
-        let controllers = certified(&s);
-        let spec = validate_rollout(&request.rollout, &s, &Limits::default(), "").unwrap();
-        let mut times = Vec::new();
-        for _ in 0..7 {
-            let t = std::time::Instant::now();
-            let r = simulate(&s, &controllers, &spec);
-            times.push(t.elapsed().as_secs_f64() * 1e3);
-            assert_eq!(r.summary.agents, 100);
-        }
-        times.sort_by(f64::total_cmp);
-        println!(
-            "{model}: 100 agents x 6000 steps: median {:.1} ms (min {:.1}, max {:.1})",
-            times[3], times[0], times[6]
-        );
-    }
-}
