@@ -16,14 +16,28 @@ fn bench(c: &mut Criterion) {
     let mut doc: RolloutRequestDoc = serde_json::from_str(&text).expect("rollout example parses");
     let limits = Limits::default();
     let scenario = validate_scenario(&doc.scenario, &limits, "/scenario").expect("valid scenario");
-    let controllers = solve_scenario(&scenario, &SynthesisSettings::default()).controllers().expect("certified");
+    let controllers = solve_scenario(&scenario, &SynthesisSettings::default())
+        .controllers()
+        .expect("certified");
     let mut group = c.benchmark_group("rollout_60s");
     group.sample_size(20);
     let variants: [(&str, usize, serde_json::Value); 4] = [
-        ("1_agent_baseline", 1, serde_json::json!({"kind": "integrator"})),
+        (
+            "1_agent_baseline",
+            1,
+            serde_json::json!({"kind": "integrator"}),
+        ),
         ("100_agents", 100, serde_json::json!({"kind": "integrator"})),
-        ("100_agents_noise", 100, serde_json::json!({"kind": "integrator"})),
-        ("100_unicycles", 100, serde_json::json!({"kind": "unicycle", "lookahead": 0.2})),
+        (
+            "100_agents_noise",
+            100,
+            serde_json::json!({"kind": "integrator"}),
+        ),
+        (
+            "100_unicycles",
+            100,
+            serde_json::json!({"kind": "unicycle", "lookahead": 0.2}),
+        ),
     ];
     for (name, count, model) in variants {
         doc.rollout = serde_json::from_value(serde_json::json!({
@@ -37,8 +51,11 @@ fn bench(c: &mut Criterion) {
         if name.ends_with("noise") {
             doc.rollout.noise = Some(splinetrack::document::NoiseDoc { std: 0.5, seed: 7 });
         }
-        let spec = validate_rollout(&doc.rollout, &scenario, &limits, "/rollout").expect("valid rollout");
-        group.bench_function(name, |b| b.iter(|| simulate(&scenario, &controllers, &spec)));
+        let spec =
+            validate_rollout(&doc.rollout, &scenario, &limits, "/rollout").expect("valid rollout");
+        group.bench_function(name, |b| {
+            b.iter(|| simulate(&scenario, &controllers, &spec))
+        });
     }
     group.finish();
 }

@@ -43,7 +43,11 @@ fn bench(c: &mut Criterion) {
             let s = one_cell(walls, max_input);
             let p = CellProblem::from_scenario(&s, 0);
             let status = solve_cell(&p, &SynthesisSettings::default()).status;
-            assert_eq!(status, splinetrack::document::CellStatus::Certified, "{walls} walls, max_input {max_input}");
+            assert_eq!(
+                status,
+                splinetrack::document::CellStatus::Certified,
+                "{walls} walls, max_input {max_input}"
+            );
         }
     }
     let settings = SynthesisSettings {

@@ -3,7 +3,7 @@
 use serde_json::{json, Value};
 use splinetrack::document::{
     validate_rollout, validate_scenario, AgentReport, Limits, RolloutDoc, RolloutReport,
-    RolloutRequestDoc, ScenarioDoc,
+    ScenarioDoc,
 };
 use splinetrack::rollout::simulate;
 use splinetrack::scenario::Scenario;
