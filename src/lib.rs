@@ -10,6 +10,7 @@ pub mod document;
 pub mod dynamics;
 pub mod error;
 pub mod geometry;
+pub mod parallel;
 pub mod render;
 pub mod rollout;
 pub mod scenario;

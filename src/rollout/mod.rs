@@ -53,8 +53,6 @@ mod unicycle;
 
 pub use spec::*;
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use crate::document::{AgentErrorDoc, AgentReport, RolloutReport, RolloutSummary};
 use crate::scenario::Scenario;
 use crate::synthesis::Controller;
@@ -83,43 +81,16 @@ pub fn simulate(
     }
 }
 
-/// Agents on `available_parallelism` threads taking the next agent from a shared counter; the
-/// results go to their agents' places, so they do not depend on the schedule.
+/// Agents on the available cores; each result goes to its agent's place, so the report does not
+/// depend on the schedule.
 fn run_all(world: &World, starts: &[Result<AgentStart, AgentErrorDoc>]) -> Vec<AgentReport> {
-    let n = starts.len();
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |t| t.get())
-        .clamp(1, n.max(1));
-    let next = AtomicUsize::new(0);
-    let mut reports: Vec<Option<AgentReport>> = vec![None; n];
-    std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..threads)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut done = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(start) = starts.get(i) else {
-                            break done;
-                        };
-                        let report = match start {
-                            Ok(a) => world.run(i, a),
-                            Err(error) => failed(Vec::new(), error.clone()),
-                        };
-                        done.push((i, report));
-                    }
-                })
-            })
-            .collect();
-        for worker in workers {
-            // a worker that panicked leaves its agents to the fallback below
-            if let Ok(done) = worker.join() {
-                for (i, r) in done {
-                    reports[i] = Some(r);
-                }
+    let reports =
+        crate::parallel::map_indexed(starts.len(), crate::parallel::default_threads(), |i| {
+            match &starts[i] {
+                Ok(a) => world.run(i, a),
+                Err(error) => failed(Vec::new(), error.clone()),
             }
-        }
-    });
+        });
     let crashed = AgentErrorDoc {
         code: "simulation_failed".into(),
         message: "the simulation of this agent failed unexpectedly".into(),

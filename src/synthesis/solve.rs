@@ -1,6 +1,5 @@
 //! One cell from problem to certified (or diagnosed) controller; a whole scenario in parallel.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use super::check::check_gain;
@@ -31,7 +30,7 @@ impl Default for SynthesisSettings {
         SynthesisSettings {
             solver: SolverLimits::default(),
             diagnose: true,
-            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            threads: crate::parallel::default_threads(),
         }
     }
 }
@@ -164,32 +163,8 @@ pub fn solve_cell(p: &CellProblem, settings: &SynthesisSettings) -> CellSolution
 /// Every cell of a scenario, on `settings.threads` threads.
 pub fn solve_scenario(s: &Scenario, settings: &SynthesisSettings) -> ScenarioSolution {
     let n = s.cells().len();
-    let next = AtomicUsize::new(0);
-    let threads = settings.threads.clamp(1, n.max(1));
-    let mut cells: Vec<Option<CellSolution>> = vec![None; n];
-    std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..threads)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut done = Vec::new();
-                    loop {
-                        let e = next.fetch_add(1, Ordering::Relaxed);
-                        if e >= n {
-                            break done;
-                        }
-                        done.push((e, solve_cell(&CellProblem::from_scenario(s, e), settings)));
-                    }
-                })
-            })
-            .collect();
-        for w in workers {
-            // a worker that panicked leaves its cells as numerical failures below
-            if let Ok(done) = w.join() {
-                for (e, c) in done {
-                    cells[e] = Some(c);
-                }
-            }
-        }
+    let cells = crate::parallel::map_indexed(n, settings.threads, |e| {
+        solve_cell(&CellProblem::from_scenario(s, e), settings)
     });
     let cells = cells
         .into_iter()
