@@ -6,6 +6,7 @@ use splinetrack::cli::{print_json, read_document, CliError};
 use splinetrack::document::{
     validate_rollout, validate_scenario, Limits, RolloutRequestDoc, ScenarioDoc,
 };
+use splinetrack::render::{self, RenderError};
 use splinetrack::synthesis::{solve_scenario, SynthesisSettings};
 
 #[derive(Parser)]
@@ -93,18 +94,25 @@ fn plot(file: &str) -> Result<(), CliError> {
         let doc: RolloutRequestDoc =
             serde_json::from_value(value).map_err(|e| CliError::Refused(e.to_string()))?;
         let (scenario, solution, spec) = prepare(&doc)?;
+        render::check_drawable(&scenario).map_err(refused)?;
         let report = solution
             .controllers()
             .ok()
             .map(|c| splinetrack::rollout::simulate(&scenario, &c, &spec));
-        splinetrack::render::plot(&scenario, Some(&solution), report.as_ref())
+        render::plot(&scenario, Some(&solution), report.as_ref())
     } else {
         let doc: ScenarioDoc =
             serde_json::from_value(value).map_err(|e| CliError::Refused(e.to_string()))?;
         let scenario = validate_scenario(&doc, &Limits::default(), "")?;
+        render::check_drawable(&scenario).map_err(refused)?;
         let solution = solve_scenario(&scenario, &SynthesisSettings::default());
-        splinetrack::render::plot(&scenario, Some(&solution), None)
-    };
+        render::plot(&scenario, Some(&solution), None)
+    }
+    .map_err(refused)?;
     print!("{svg}");
     Ok(())
+}
+
+fn refused(e: RenderError) -> CliError {
+    CliError::Refused(e.to_string())
 }
