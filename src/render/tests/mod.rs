@@ -463,3 +463,26 @@ fn custom_layers_join_the_figure_and_their_text_is_escaped() {
     assert_eq!(texts(&svg, "legend-label"), vec!["it's 'quoted'"]);
     assert_eq!(texts(&svg, "figure-title"), vec!["title & <subtitle>"]);
 }
+
+#[test]
+fn the_figure_eight_example_is_certified_and_drawn() {
+    let s = scenario(
+        serde_json::from_str(include_str!("../../../examples/figure-eight.json"))
+            .expect("the example is JSON"),
+    );
+    let sol = quick_solve(&s);
+    let statuses: Vec<CellStatus> = sol.cells.iter().map(|c| c.status).collect();
+    assert_eq!(statuses, vec![CellStatus::Certified; 10]);
+    let svg = draw(&s, Some(&sol), None);
+    assert_eq!(svg.find_class("cell").len(), 10);
+    assert_eq!(svg.find_class("reference").len(), 10);
+    assert_eq!(svg.find_class("switching-point").len(), 9);
+    let rates = texts(&svg, "legend-label")
+        .iter()
+        .filter(|l| l.contains("γ = "))
+        .count();
+    assert_eq!(rates, 10);
+    // the closed track ends where it starts
+    let (first, last) = (s.segments()[0].first(), s.segments()[9].last());
+    assert_eq!(first, last);
+}
