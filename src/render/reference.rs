@@ -13,6 +13,9 @@ use crate::spline::Bezier;
 /// Curve samples per unit of degree (at least [`MIN_SAMPLES`] per segment).
 const SAMPLES_PER_DEGREE: usize = 24;
 const MIN_SAMPLES: usize = 32;
+/// Curve samples closer than this (px) to the previous one are merged (tiny segments of large
+/// scenarios stay small in the file).
+const MIN_STEP_PX: f64 = 0.5;
 
 /// One segment as drawn: the sampled curve (first and last samples are the end control points
 /// exactly) and the control points, in metres.
@@ -85,7 +88,7 @@ impl ReferenceLayer {
                     .attr("id", format!("reference-{e}"))
                     .attr("stroke", INK)
                     .attr("stroke-width", "2"),
-                &frame.polyline(&seg.curve, 0.0),
+                &frame.polyline(&seg.curve, MIN_STEP_PX),
             );
         }
         svg.close();
