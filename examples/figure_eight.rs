@@ -7,6 +7,7 @@
 //! cargo run --example figure_eight -- rollout > examples/figure-eight-rollout.json
 //! cargo run --example figure_eight -- rollout-noise > examples/figure-eight-rollout-noise.json
 //! cargo run --release --example figure_eight -- check      # validates, solves, prints every γ
+//! cargo run --release -- plot examples/figure-eight-rollout.json > examples/figure-eight.svg
 //! ```
 //!
 //! # Geometry
