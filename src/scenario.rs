@@ -37,7 +37,8 @@ pub struct Cell {
     pub region: Polytope,
     pub shrunk: Polytope,
     pub shrunk_vertices: Vec<DVector<f64>>,
-    /// The polygon as given (counter-clockwise), for 2-D cells given by vertices.
+    /// The polygon as given (either orientation; wall `k` is its edge from vertex `k` to `k+1`),
+    /// for 2-D cells given by vertices.
     pub polygon: Option<Vec<Vector2<f64>>>,
 }
 

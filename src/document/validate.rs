@@ -356,7 +356,7 @@ fn cell(
                 .collect();
             let pts: Vec<Vector2<f64>> = pts?.iter().map(|p| Vector2::new(p[0], p[1])).collect();
             match validate_polygon(&pts) {
-                Ok(ccw) => (Polytope::from_ccw_polygon(&ccw), Some(ccw)),
+                Ok(orientation) => (Polytope::from_polygon(&pts, orientation), Some(pts)),
                 Err(e) => {
                     let (code, at, msg) = match e {
                         PolygonError::TooFew { count } => (C::TooSmall, vat, format!("a polygon needs at least 3 vertices, got {count}")),

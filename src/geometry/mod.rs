@@ -6,5 +6,5 @@ mod polygon;
 mod polytope;
 
 pub use lp::{maximize_linear, LpOutcome};
-pub use polygon::{validate_polygon, PolygonError};
+pub use polygon::{validate_polygon, Orientation, PolygonError};
 pub use polytope::{Polytope, PolytopeError};

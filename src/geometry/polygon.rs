@@ -16,9 +16,16 @@ fn cross(o: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
     (a - o).perp(&(b - o))
 }
 
+/// Which way a polygon's vertex list turns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Orientation {
+    CounterClockwise,
+    Clockwise,
+}
+
 /// Checks that `pts` is a simple convex polygon with no repeated or collinear vertices, in either
-/// orientation. Returns the vertices in counter-clockwise order.
-pub fn validate_polygon(pts: &[Vector2<f64>]) -> Result<Vec<Vector2<f64>>, PolygonError> {
+/// orientation, and tells which.
+pub fn validate_polygon(pts: &[Vector2<f64>]) -> Result<Orientation, PolygonError> {
     let n = pts.len();
     if n < 3 {
         return Err(PolygonError::TooFew { count: n });
@@ -60,13 +67,13 @@ pub fn validate_polygon(pts: &[Vector2<f64>]) -> Result<Vec<Vector2<f64>>, Polyg
         let vertex = turns.iter().position(|t| (*t > 0.0) != ccw).unwrap_or(0);
         return Err(PolygonError::NonConvex { vertex });
     }
-    let mut out = pts.to_vec();
-    if positive == 0 {
-        out.reverse();
-    }
     // A polygon whose turns all agree can still wind around more than once (a star): its edges cross,
     // which `first_crossing` found above, so here the winding is one.
-    Ok(out)
+    Ok(if positive == 0 {
+        Orientation::Clockwise
+    } else {
+        Orientation::CounterClockwise
+    })
 }
 
 /// The first pair of non-adjacent edges that touch or cross.
@@ -116,13 +123,12 @@ mod tests {
     }
 
     #[test]
-    fn accepts_both_orientations_and_returns_ccw() {
+    fn accepts_both_orientations_and_tells_which() {
         let ccw = v(&[(0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (0.0, 2.0)]);
         let mut cw = ccw.clone();
         cw.reverse();
-        assert_eq!(validate_polygon(&ccw).unwrap(), ccw);
-        let out = validate_polygon(&cw).unwrap();
-        assert!(cross(out[0], out[1], out[2]) > 0.0);
+        assert_eq!(validate_polygon(&ccw), Ok(Orientation::CounterClockwise));
+        assert_eq!(validate_polygon(&cw), Ok(Orientation::Clockwise));
     }
 
     #[test]

@@ -4,6 +4,7 @@
 use nalgebra::{DMatrix, DVector, Vector2};
 
 use super::lp::{maximize_linear, LpOutcome};
+use super::polygon::Orientation;
 use crate::conic::{Affine, ConicProgram, ConicStatus, SolverLimits};
 
 #[derive(Debug, Clone, PartialEq)]
@@ -49,15 +50,20 @@ impl Polytope {
         Ok(Polytope { normals, offsets })
     }
 
-    /// The walls of a counter-clockwise convex polygon, wall `k` on the edge from vertex `k` to `k+1`.
-    pub fn from_ccw_polygon(vertices: &[Vector2<f64>]) -> Self {
+    /// The walls of a convex polygon (validated, of the given orientation): wall `k` lies on the
+    /// edge from vertex `k` to vertex `k+1`, in the caller's own numbering.
+    pub fn from_polygon(vertices: &[Vector2<f64>], orientation: Orientation) -> Self {
+        let sign = match orientation {
+            Orientation::CounterClockwise => 1.0,
+            Orientation::Clockwise => -1.0,
+        };
         let n = vertices.len();
         let mut normals = DMatrix::zeros(n, 2);
         let mut offsets = DVector::zeros(n);
         for k in 0..n {
             let (a, b) = (vertices[k], vertices[(k + 1) % n]);
             let e = b - a;
-            let out = Vector2::new(e.y, -e.x) / e.norm();
+            let out = Vector2::new(e.y, -e.x) * (sign / e.norm());
             normals[(k, 0)] = out.x;
             normals[(k, 1)] = out.y;
             offsets[k] = out.dot(&a);
@@ -246,12 +252,15 @@ mod tests {
     use super::*;
 
     fn rect() -> Polytope {
-        Polytope::from_ccw_polygon(&[
-            Vector2::new(0.0, 0.0),
-            Vector2::new(4.0, 0.0),
-            Vector2::new(4.0, 2.0),
-            Vector2::new(0.0, 2.0),
-        ])
+        Polytope::from_polygon(
+            &[
+                Vector2::new(0.0, 0.0),
+                Vector2::new(4.0, 0.0),
+                Vector2::new(4.0, 2.0),
+                Vector2::new(0.0, 2.0),
+            ],
+            Orientation::CounterClockwise,
+        )
     }
 
     #[test]
@@ -261,6 +270,20 @@ mod tests {
         assert!(p.min_slack(&DVector::from_vec(vec![5.0, 1.0])) < 0.0);
         let (c, r) = p.chebyshev().unwrap();
         assert!((r - 1.0).abs() < 1e-6 && (c[1] - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn clockwise_polygons_keep_the_callers_wall_numbering() {
+        let cw = [
+            Vector2::new(0.0, 0.0),
+            Vector2::new(0.0, 2.0),
+            Vector2::new(4.0, 2.0),
+            Vector2::new(4.0, 0.0),
+        ];
+        let p = Polytope::from_polygon(&cw, Orientation::Clockwise);
+        // wall 1 is the edge (0,2)–(4,2): the top, normal +y
+        assert!((p.normals()[(1, 1)] - 1.0).abs() < 1e-15 && (p.offsets()[1] - 2.0).abs() < 1e-15);
+        assert!(p.min_slack(&DVector::from_vec(vec![1.0, 0.5])) > 0.0);
     }
 
     #[test]

@@ -150,7 +150,8 @@ fn message(
     let mut parts = Vec::new();
     match gain {
         Some(k) => parts.push(format!(
-            "{what} need a gain of at least {k} s⁻¹ (max_gain is {}): the reference comes too close to {} too fast",
+            "{what} {} a gain of at least {k} s⁻¹ (max_gain is {}): the reference comes too close to {} too fast",
+            if names.len() == 1 { "needs" } else { "need" },
             p.params.max_gain,
             if names.len() == 1 { "it" } else { "them" }
         )),
