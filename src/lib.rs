@@ -12,6 +12,7 @@ pub mod dynamics;
 pub mod error;
 pub mod geometry;
 pub mod http;
+pub mod parallel;
 pub mod render;
 pub mod rollout;
 pub mod scenario;
