@@ -66,13 +66,29 @@ pub fn simulate(
     controllers: &[Controller],
     spec: &RolloutSpec,
 ) -> RolloutReport {
+    simulate_on(
+        scenario,
+        controllers,
+        spec,
+        crate::parallel::default_threads(),
+    )
+}
+
+/// [`simulate`] on at most `threads` threads (the HTTP service runs each rollout on one of its
+/// bounded workers, so it asks for one).
+pub fn simulate_on(
+    scenario: &Scenario,
+    controllers: &[Controller],
+    spec: &RolloutSpec,
+    threads: usize,
+) -> RolloutReport {
     let mut starts: Vec<Result<AgentStart, AgentErrorDoc>> =
         spec.agents.iter().cloned().map(Ok).collect();
     if let Some(random) = spec.random {
         starts.extend(start::random_starts(scenario, random));
     }
     let agents = match World::new(scenario, controllers, spec) {
-        Ok(world) => run_all(&world, &starts),
+        Ok(world) => run_all(&world, &starts, threads),
         Err(error) => starts.iter().map(|s| not_simulated(s, &error)).collect(),
     };
     RolloutReport {
@@ -83,14 +99,15 @@ pub fn simulate(
 
 /// Agents on the available cores; each result goes to its agent's place, so the report does not
 /// depend on the schedule.
-fn run_all(world: &World, starts: &[Result<AgentStart, AgentErrorDoc>]) -> Vec<AgentReport> {
-    let reports =
-        crate::parallel::map_indexed(starts.len(), crate::parallel::default_threads(), |i| {
-            match &starts[i] {
-                Ok(a) => world.run(i, a),
-                Err(error) => failed(Vec::new(), error.clone()),
-            }
-        });
+fn run_all(
+    world: &World,
+    starts: &[Result<AgentStart, AgentErrorDoc>],
+    threads: usize,
+) -> Vec<AgentReport> {
+    let reports = crate::parallel::map_indexed(starts.len(), threads, |i| match &starts[i] {
+        Ok(a) => world.run(i, a),
+        Err(error) => failed(Vec::new(), error.clone()),
+    });
     let crashed = AgentErrorDoc {
         code: "simulation_failed".into(),
         message: "the simulation of this agent failed unexpectedly".into(),

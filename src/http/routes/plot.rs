@@ -17,7 +17,7 @@ use crate::http::error::{from_service, ApiError, Problem};
 use crate::http::extract::Arrival;
 use crate::http::state::AppState;
 use crate::render::plot as render;
-use crate::rollout::simulate;
+use crate::rollout::simulate_on;
 
 pub fn router() -> Router<AppState> {
     Router::new().route("/v1/scenarios/{id}/plot.svg", get(plot))
@@ -89,7 +89,7 @@ pub async fn plot(
         .compute(u64::MAX, deadline, move || {
             let report = match rollout {
                 Some((controllers, spec)) => {
-                    Some(simulate(&job.scenario, &controllers, &spec).into_result()?)
+                    Some(simulate_on(&job.scenario, &controllers, &spec, 1).into_result()?)
                 }
                 None => None,
             };

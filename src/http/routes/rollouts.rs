@@ -15,7 +15,7 @@ use crate::document::{validate_rollout, RolloutDoc, RolloutReport, RolloutReques
 use crate::http::error::{from_service, ApiError, Problem};
 use crate::http::extract::{Arrival, Document};
 use crate::http::state::AppState;
-use crate::rollout::{simulate, RolloutSpec};
+use crate::rollout::{simulate_on, RolloutSpec};
 use crate::scenario::Scenario;
 use crate::synthesis::ScenarioSolution;
 
@@ -36,7 +36,7 @@ pub(crate) async fn run_rollout(
     let controllers = solution.controllers().map_err(ApiError::NotCertified)?;
     st.service
         .compute(u64::MAX, deadline, move || {
-            simulate(&scenario, &controllers, &spec).into_result()
+            simulate_on(&scenario, &controllers, &spec, 1).into_result()
         })
         .await
         .map_err(|e| from_service(e, st.settings.deadline))?
