@@ -21,12 +21,15 @@ struct Series {
     latency: Histogram,
 }
 
+/// The series of one route template, by method and status.
+type ByMethodStatus = HashMap<(Method, u16), Arc<Series>>;
+
 /// Series by route template (`/v1/scenarios/{id}`, never the raw path, so the number of series
 /// stays bounded; unknown paths are `unmatched`), then by method and status. Looking an existing
 /// series up allocates nothing (a read lock, a `&str` key, then a `(Method, u16)` key).
 #[derive(Default)]
 pub struct HttpMetrics {
-    series: RwLock<HashMap<String, HashMap<(Method, u16), Arc<Series>>>>,
+    series: RwLock<HashMap<String, ByMethodStatus>>,
 }
 
 impl HttpMetrics {
