@@ -115,6 +115,12 @@ async fn a_scenario_that_cannot_be_drawn_is_a_422_not_a_500() {
     let (s, c, _, p) = problem_of(app.get(&format!("/v1/scenarios/{id}/plot.svg")).await).await;
     assert_eq!((s, c.as_str()), (422, "unsupported"), "{p}");
     assert!(p["detail"].as_str().unwrap().contains("2-D"), "{p}");
+    let (s, c, _, _) = problem_of(
+        app.get(&format!("/v1/scenarios/{id}/plot.svg?agents=3"))
+            .await,
+    )
+    .await;
+    assert_eq!((s, c.as_str()), (422, "unsupported"));
     // 3-D rollouts work
     let r = app
         .post(

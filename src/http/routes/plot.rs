@@ -16,7 +16,7 @@ use crate::error::{FieldError, Invalid};
 use crate::http::error::{from_service, ApiError, Problem};
 use crate::http::extract::Arrival;
 use crate::http::state::AppState;
-use crate::render::plot as render;
+use crate::render::{check_drawable, plot as render};
 use crate::rollout::simulate_on;
 
 pub fn router() -> Router<AppState> {
@@ -67,6 +67,8 @@ pub async fn plot(
     let id = path_id(id)?;
     let Query(q) = query.map_err(|e| ApiError::InvalidQuery(e.body_text()))?;
     let s = stored(&st, &id)?;
+    // refuse what cannot be drawn before simulating agents for it
+    check_drawable(&s.scenario).map_err(|e| ApiError::Unsupported(e.to_string()))?;
     let rollout = if q.agents > 0 {
         let doc = RolloutDoc {
             random_agents: Some(RandomAgentsDoc {
