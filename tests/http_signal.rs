@@ -43,8 +43,9 @@ fn sigterm_stops_the_server_cleanly() {
         get_status(addr, "/readyz", Duration::from_secs(30)).unwrap(),
         200
     );
-    let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
+    // the shell's builtin kill: no dependency on a kill binary or a signals crate
+    let killed = Command::new("sh")
+        .args(["-c", &format!("kill -TERM {}", child.id())])
         .status()
         .unwrap();
     assert!(killed.success());
