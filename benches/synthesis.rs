@@ -73,7 +73,15 @@ fn bench(c: &mut Criterion) {
 
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/figure-eight.json");
     if let Ok(text) = std::fs::read_to_string(path) {
-        let s = scenario(serde_json::from_str(&text).expect("figure-eight parses"));
+        let doc: ScenarioDoc = serde_json::from_str(&text).expect("figure-eight parses");
+        // what every POST that misses the body memo pays before the cache lookup
+        c.bench_function("figure_eight/parse_and_validate", |b| {
+            b.iter(|| {
+                let doc: ScenarioDoc = serde_json::from_str(&text).expect("figure-eight parses");
+                validate_scenario(&doc, &Limits::default(), "").map(|s| s.id().len())
+            })
+        });
+        let s = validate_scenario(&doc, &Limits::default(), "").expect("valid figure-eight");
         let all = SynthesisSettings {
             diagnose: false,
             ..SynthesisSettings::default()

@@ -167,8 +167,38 @@ impl Errors {
     }
 }
 
-/// Joins JSON pointer segments: `ptr(&["segments", "3"])` gives `/segments/3`.
+/// Appends one segment to a JSON pointer, escaped per RFC 6901: `ptr("/segments", 3)` is
+/// `/segments/3`. One allocation: pointers are built on every request's validation path.
 pub fn ptr(base: &str, segment: impl fmt::Display) -> String {
-    let s = segment.to_string().replace('~', "~0").replace('/', "~1");
-    format!("{base}/{s}")
+    struct Escaped<'a>(&'a mut String);
+    impl fmt::Write for Escaped<'_> {
+        fn write_str(&mut self, s: &str) -> fmt::Result {
+            for ch in s.chars() {
+                match ch {
+                    '~' => self.0.push_str("~0"),
+                    '/' => self.0.push_str("~1"),
+                    c => self.0.push(c),
+                }
+            }
+            Ok(())
+        }
+    }
+    let mut out = String::with_capacity(base.len() + 12);
+    out.push_str(base);
+    out.push('/');
+    // writing into a String cannot fail
+    let _ = fmt::Write::write_fmt(&mut Escaped(&mut out), format_args!("{segment}"));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ptr;
+
+    #[test]
+    fn pointers_escape_tilde_and_slash() {
+        assert_eq!(ptr("", "cells"), "/cells");
+        assert_eq!(ptr("/cells", 3), "/cells/3");
+        assert_eq!(ptr("/a", "b/c~d"), "/a/b~1c~0d");
+    }
 }

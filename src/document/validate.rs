@@ -226,7 +226,10 @@ fn matrix(rows: &[Vec<f64>], cols: usize, at: &str, errs: &mut Errors) -> Option
             continue;
         }
         for (j, v) in row.iter().enumerate() {
-            ok &= errs.finite(*v, &ptr(&ptr(at, i), j)).is_some();
+            // the pointer is built only for a bad value: this loop is on every request's path
+            if !v.is_finite() {
+                ok &= errs.finite(*v, &ptr(&ptr(at, i), j)).is_some();
+            }
         }
     }
     ok.then(|| DMatrix::from_fn(rows.len(), cols, |i, j| rows[i][j]))
@@ -313,7 +316,9 @@ fn point(p: &[f64], d: usize, at: &str, errs: &mut Errors) -> Option<DVector<f64
     }
     let mut ok = true;
     for (k, v) in p.iter().enumerate() {
-        ok &= errs.finite(*v, &ptr(at, k)).is_some();
+        if !v.is_finite() {
+            ok &= errs.finite(*v, &ptr(at, k)).is_some();
+        }
     }
     ok.then(|| DVector::from_column_slice(p))
 }
