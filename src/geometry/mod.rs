@@ -1,10 +1,18 @@
 //! Convex cells: half-space polytopes with unit-length wall normals, 2-D polygon validation, vertex
-//! enumeration and the shrinking by a clearance. Pure geometry; knows nothing of controllers.
+//! enumeration and the shrinking by a clearance; polygonal maps (`map`) and their decomposition
+//! into overlapping convex cells (`decompose`). Pure geometry; knows nothing of controllers.
 
+pub mod convex;
+pub mod decompose;
 mod lp;
+pub mod map;
 mod polygon;
 mod polytope;
+pub mod walls;
 
+pub use convex::{ConvexPolygon, Halfplane, P2};
+pub use decompose::{decompose, DecomposeFailure, DecomposeSettings, Decomposition, Overlap};
 pub use lp::{maximize_linear, LpOutcome};
+pub use map::{FreeSpace, Location, MapDefect, RingId};
 pub use polygon::{validate_polygon, PolygonError};
 pub use polytope::{Polytope, PolytopeError};

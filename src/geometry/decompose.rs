@@ -1,0 +1,544 @@
+//! Decomposition of a validated free space into overlapping convex cells.
+//!
+//! 1. **Triangulate** the free space: a constrained Delaunay triangulation of all rings (spade),
+//!    whose faces are classified inside/outside by parity across constraint edges.
+//! 2. **Partition** (Hertel–Mehlhorn): merge triangles across diagonals, longest first, while both
+//!    end points of the diagonal stay convex and the piece has at most `max_piece_vertices`
+//!    vertices. The pieces are convex, interior-disjoint, and their union is the free space.
+//! 3. **Grow** each piece into a larger convex region of the free space, in the manner of IRIS: walls
+//!    are visited nearest first from the piece's centroid; a wall that still crosses the region's
+//!    interior is cut off by a line separating it from the piece (through the wall's nearest point,
+//!    perpendicular to the shortest connection; along the wall or a piece edge where they touch).
+//!    The region always contains its piece, so the cells' union is still the free space, and its
+//!    interior meets no wall, so it lies in the free space.
+//! 4. **Bridge** pieces that share a diagonal but whose grown cells overlap too thinly (width, area
+//!    over perimeter, below `bridge_ratio` times the distance from the diagonal's midpoint to the
+//!    nearest wall): an extra cell grown from a small octagon around that midpoint overlaps both.
+//! 5. **Prune** cells contained in other cells, and compute the overlap graph.
+//!
+//! Every cell is convex, counter-clockwise, without repeated or collinear vertices (it passes
+//! [`super::validate_polygon`]) and has at most `max_cell_vertices` vertices.
+
+use std::collections::HashMap;
+
+use geo::kernels::{Kernel, Orientation, RobustKernel};
+use rstar::{RTree, RTreeObject, AABB};
+use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
+
+use super::convex::{bbox, clean, closest_between_segments, ConvexPolygon, Halfplane, P2};
+use super::map::FreeSpace;
+use super::walls::{Wall, WallIndex};
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DecomposeSettings {
+    /// Largest piece of the convex partition (vertices, collinear ones included).
+    pub max_piece_vertices: usize,
+    /// Largest cell (walls); grown cells with more are cut back towards their piece.
+    pub max_cell_vertices: usize,
+    /// Neighbouring cells whose overlap is narrower than this fraction of the local free width get a
+    /// bridging cell.
+    pub bridge_ratio: f64,
+}
+
+impl Default for DecomposeSettings {
+    fn default() -> Self {
+        DecomposeSettings {
+            max_piece_vertices: 12,
+            max_cell_vertices: 24,
+            bridge_ratio: 0.25,
+        }
+    }
+}
+
+/// Two cells whose intersection has positive area (`a < b`), and that intersection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Overlap {
+    pub a: usize,
+    pub b: usize,
+    pub area: f64,
+    pub region: ConvexPolygon,
+}
+
+/// Convex cells in world coordinates, their overlaps (sorted by `(a, b)`), and the free area.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decomposition {
+    pub cells: Vec<ConvexPolygon>,
+    pub overlaps: Vec<Overlap>,
+    pub free_area: f64,
+}
+
+/// The triangulation or partition could not be computed (not expected for a validated map).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the decomposition failed: {0}")]
+pub struct DecomposeFailure(pub String);
+
+pub fn decompose(
+    space: &FreeSpace,
+    settings: &DecomposeSettings,
+) -> Result<Decomposition, DecomposeFailure> {
+    let mesh = triangulate(space)?;
+    let partition = partition(&mesh, settings.max_piece_vertices.max(3));
+    let walls = space.walls();
+    let tol = space.tolerance();
+    let (lo, hi) = bbox(&mesh.points);
+    let pad = P2::repeat(0.01 * space.extent());
+    let grower = Grower {
+        walls: &walls,
+        frame: ConvexPolygon::rectangle(lo - pad, hi + pad),
+        tol,
+        cap: settings
+            .max_cell_vertices
+            .max(settings.max_piece_vertices)
+            .max(3),
+        extent: space.extent(),
+    };
+    let pieces: Vec<Vec<P2>> = partition
+        .pieces
+        .iter()
+        .map(|p| p.iter().map(|&v| mesh.points[v]).collect())
+        .collect();
+    let mut cells: Vec<Option<ConvexPolygon>> = pieces.iter().map(|p| grower.grow(p)).collect();
+    // bridges across thin joints
+    let mut bridges = Vec::new();
+    for &((a, b), (u, v)) in &partition.joints {
+        let (Some(ca), Some(cb)) = (&cells[a], &cells[b]) else {
+            continue;
+        };
+        let m = (mesh.points[u] + mesh.points[v]) * 0.5;
+        let rho = walls.distance(&m);
+        let width = ca.intersection(cb).map_or(0.0, |o| o.width());
+        if width < settings.bridge_ratio * rho && rho > 10.0 * tol {
+            let r = 0.5 * rho;
+            let seed: Vec<P2> = (0..8)
+                .map(|k| {
+                    let t = std::f64::consts::TAU * (k as f64 + 0.5) / 8.0;
+                    m + P2::new(t.cos(), t.sin()) * r
+                })
+                .collect();
+            bridges.push(grower.grow(&seed));
+        }
+    }
+    cells.extend(bridges);
+    let origin = space.origin();
+    let world: Vec<ConvexPolygon> = cells
+        .into_iter()
+        .flatten()
+        .filter_map(|c| to_world(&c, &origin))
+        .collect();
+    let cells = prune_contained(world, tol);
+    let overlaps = overlaps(&cells);
+    Ok(Decomposition {
+        cells,
+        overlaps,
+        free_area: space.area(),
+    })
+}
+
+/// Translates to world coordinates and cleans again at the world scale, so that the cell passes
+/// `validate_polygon` there.
+fn to_world(c: &ConvexPolygon, origin: &P2) -> Option<ConvexPolygon> {
+    let pts: Vec<P2> = c.vertices().iter().map(|v| v + origin).collect();
+    let magnitude = pts.iter().map(|p| p.abs().max()).fold(0.0, f64::max);
+    let poly = clean(pts, c.diameter().max(0.1 * magnitude))?;
+    super::validate_polygon(poly.vertices()).ok()?;
+    Some(poly)
+}
+
+/// Triangles of the free space (counter-clockwise vertex indices into `points`).
+struct Mesh {
+    points: Vec<P2>,
+    triangles: Vec<[usize; 3]>,
+}
+
+fn triangulate(space: &FreeSpace) -> Result<Mesh, DecomposeFailure> {
+    let mut points = Vec::with_capacity(space.vertex_count());
+    let mut edges = Vec::with_capacity(space.vertex_count());
+    for ring in space.polygons().iter().flatten() {
+        let base = points.len();
+        let n = ring.len();
+        points.extend_from_slice(ring);
+        edges.extend((0..n).map(|k| [base + k, base + (k + 1) % n]));
+    }
+    let vertices: Vec<Point2<f64>> = points.iter().map(|p| Point2::new(p.x, p.y)).collect();
+    let mut conflicts = 0usize;
+    let cdt =
+        ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(vertices, edges, |_| {
+            conflicts += 1
+        })
+        .map_err(|e| DecomposeFailure(format!("triangulation: {e}")))?;
+    if conflicts > 0 || cdt.num_vertices() != points.len() {
+        return Err(DecomposeFailure(format!(
+            "triangulation: {conflicts} crossing edges, {} of {} vertices",
+            cdt.num_vertices(),
+            points.len()
+        )));
+    }
+    let points: Vec<P2> = cdt
+        .vertices()
+        .map(|v| {
+            let p = v.position();
+            P2::new(p.x, p.y)
+        })
+        .collect();
+    // inside/outside by parity of constraint edges crossed from the outer face
+    let mut state: Vec<Option<bool>> = vec![None; cdt.num_all_faces()];
+    let mut stack = Vec::new();
+    for face in cdt.inner_faces() {
+        for e in face.adjacent_edges() {
+            if e.rev().face().is_outer() && state[face.fix().index()].is_none() {
+                state[face.fix().index()] = Some(e.is_constraint_edge());
+                stack.push(face.fix());
+            }
+        }
+    }
+    while let Some(f) = stack.pop() {
+        let face = cdt.face(f);
+        let s = state[f.index()].unwrap_or(false);
+        for e in face.adjacent_edges() {
+            if let Some(nb) = e.rev().face().as_inner() {
+                let k = nb.fix().index();
+                if state[k].is_none() {
+                    state[k] = Some(s ^ e.is_constraint_edge());
+                    stack.push(nb.fix());
+                }
+            }
+        }
+    }
+    let triangles = cdt
+        .inner_faces()
+        .filter(|f| state[f.fix().index()] == Some(true))
+        .map(|f| f.vertices().map(|v| v.fix().index()))
+        .collect();
+    Ok(Mesh { points, triangles })
+}
+
+/// Convex pieces (counter-clockwise vertex indices) and, per pair of pieces that share a diagonal,
+/// that diagonal (the longest one if several collinear ones).
+struct Partition {
+    pieces: Vec<Vec<usize>>,
+    joints: Vec<((usize, usize), (usize, usize))>,
+}
+
+fn partition(mesh: &Mesh, cap: usize) -> Partition {
+    let pt = |v: usize| geo::Coord {
+        x: mesh.points[v].x,
+        y: mesh.points[v].y,
+    };
+    let mut pieces: Vec<Option<Vec<usize>>> =
+        mesh.triangles.iter().map(|t| Some(t.to_vec())).collect();
+    let mut owner: HashMap<(usize, usize), usize> = HashMap::new();
+    for (k, t) in mesh.triangles.iter().enumerate() {
+        for i in 0..3 {
+            owner.insert((t[i], t[(i + 1) % 3]), k);
+        }
+    }
+    let length = |(u, v): (usize, usize)| (mesh.points[u] - mesh.points[v]).norm();
+    let mut diagonals: Vec<(usize, usize)> = owner
+        .keys()
+        .filter(|&&(u, v)| u < v && owner.contains_key(&(v, u)))
+        .copied()
+        .collect();
+    diagonals.sort_by(|x, y| length(*y).total_cmp(&length(*x)).then(x.cmp(y)));
+    for &(u, v) in &diagonals {
+        let (Some(&a), Some(&b)) = (owner.get(&(u, v)), owner.get(&(v, u))) else {
+            continue;
+        };
+        if a == b {
+            continue;
+        }
+        let (Some(pa), Some(pb)) = (&pieces[a], &pieces[b]) else {
+            continue;
+        };
+        if pa.len() + pb.len() - 2 > cap {
+            continue;
+        }
+        // pa = [.., u, v, ..] rotated to [v, a1, .., u]; pb = [.., v, u, ..] rotated to [u, b1, .., v]
+        let Some(i) = (0..pa.len()).find(|&i| pa[i] == u && pa[(i + 1) % pa.len()] == v) else {
+            continue;
+        };
+        let Some(j) = (0..pb.len()).find(|&j| pb[j] == v && pb[(j + 1) % pb.len()] == u) else {
+            continue;
+        };
+        let ra: Vec<usize> = (0..pa.len()).map(|k| pa[(i + 1 + k) % pa.len()]).collect();
+        let rb: Vec<usize> = (0..pb.len()).map(|k| pb[(j + 1 + k) % pb.len()]).collect();
+        let (a_before_u, a_after_v) = (ra[ra.len() - 2], ra[1]);
+        let (b_after_u, b_before_v) = (rb[1], rb[rb.len() - 2]);
+        let convex = |p: usize, q: usize, r: usize| {
+            RobustKernel::orient2d(pt(p), pt(q), pt(r)) != Orientation::Clockwise
+        };
+        if !convex(a_before_u, u, b_after_u) || !convex(b_before_v, v, a_after_v) {
+            continue;
+        }
+        let mut merged = ra;
+        merged.extend_from_slice(&rb[1..rb.len() - 1]);
+        for k in 0..merged.len() {
+            owner.insert((merged[k], merged[(k + 1) % merged.len()]), a);
+        }
+        owner.remove(&(u, v));
+        owner.remove(&(v, u));
+        pieces[a] = Some(merged);
+        pieces[b] = None;
+    }
+    // renumber the surviving pieces and collect the joints between them
+    let mut index = vec![usize::MAX; pieces.len()];
+    let mut out = Vec::new();
+    for (k, p) in pieces.into_iter().enumerate() {
+        if let Some(p) = p {
+            index[k] = out.len();
+            out.push(p);
+        }
+    }
+    let mut joints: HashMap<(usize, usize), (usize, usize)> = HashMap::new();
+    for (&(u, v), &a) in &owner {
+        if u > v {
+            continue;
+        }
+        let Some(&b) = owner.get(&(v, u)) else {
+            continue;
+        };
+        let (a, b) = (index[a], index[b]);
+        if a == b || a == usize::MAX || b == usize::MAX {
+            continue;
+        }
+        let key = (a.min(b), a.max(b));
+        let entry = joints.entry(key).or_insert((u, v));
+        if length((u, v)) > length(*entry) {
+            *entry = (u, v);
+        }
+    }
+    let mut joints: Vec<_> = joints.into_iter().collect();
+    joints.sort();
+    Partition {
+        pieces: out,
+        joints,
+    }
+}
+
+/// Grows convex seeds inside the free space (local coordinates).
+struct Grower<'a> {
+    walls: &'a WallIndex,
+    /// A rectangle around the whole map: the region every growth starts from.
+    frame: ConvexPolygon,
+    tol: f64,
+    cap: usize,
+    extent: f64,
+}
+
+impl Grower<'_> {
+    /// A convex region of the free space containing `seed` (a convex counter-clockwise point list
+    /// inside the free space), with at most `cap` vertices; the cleaned seed when growth fails.
+    fn grow(&self, seed: &[P2]) -> Option<ConvexPolygon> {
+        let base = clean(seed.to_vec(), self.extent)?;
+        let grown = self
+            .grow_region(base.vertices())
+            .unwrap_or_else(|| base.clone());
+        if grown.len() <= self.cap {
+            return Some(grown);
+        }
+        // too many walls: cut back to the seed dilated by a shrinking margin
+        let mut delta = 0.25 * base.diameter();
+        for _ in 0..12 {
+            let mut cut = Some(grown.clone());
+            for h in base.halfplanes() {
+                cut = cut.and_then(|c| c.clip(&h.shifted(-delta)));
+            }
+            if let Some(c) = cut.filter(|c| c.len() <= self.cap) {
+                return Some(c);
+            }
+            delta *= 0.25;
+        }
+        (base.len() <= self.cap).then_some(base)
+    }
+
+    fn grow_region(&self, seed: &[P2]) -> Option<ConvexPolygon> {
+        let c = seed.iter().sum::<P2>() / seed.len() as f64;
+        let mut region = self.frame.clone();
+        let mut reach = reach(&region, &c);
+        for (w, d) in self.walls.nearest(&c) {
+            if d > reach + self.tol {
+                break;
+            }
+            let crosses = region
+                .clip_segment(&w.a, &w.b, self.tol)
+                .is_some_and(|(t0, t1)| t1 > t0);
+            if !crosses {
+                continue;
+            }
+            let h = separate(seed, w, self.tol)?;
+            region = region.clip(&h)?;
+            reach = self::reach(&region, &c);
+        }
+        Some(region)
+    }
+}
+
+fn reach(region: &ConvexPolygon, c: &P2) -> f64 {
+    region
+        .vertices()
+        .iter()
+        .map(|v| (v - c).norm())
+        .fold(0.0, f64::max)
+}
+
+/// A half-plane containing the convex `seed` whose complement holds the wall (to `tol`): through
+/// the wall's point nearest the seed and perpendicular to the shortest connection, or, where they
+/// touch, along the wall or along a seed edge at the contact. `None` if the wall enters the seed.
+fn separate(seed: &[P2], w: &Wall, tol: f64) -> Option<Halfplane> {
+    let n = seed.len();
+    let mut best = (f64::INFINITY, P2::zeros(), P2::zeros());
+    for i in 0..n {
+        let (p, q) = closest_between_segments(&seed[i], &seed[(i + 1) % n], &w.a, &w.b);
+        let d = (p - q).norm();
+        if d < best.0 {
+            best = (d, p, q);
+        }
+    }
+    let (d, p, q) = best;
+    // the line with normal `nrm` through the wall's nearest point, or further out if the seed
+    // reaches beyond it (rounding), if the wall still lies beyond it
+    let support = |nrm: P2| -> Option<Halfplane> {
+        let reach = seed
+            .iter()
+            .map(|v| nrm.dot(v))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let c = nrm.dot(&q).max(reach);
+        (nrm.dot(&w.a).min(nrm.dot(&w.b)) >= c - tol).then_some(Halfplane { n: nrm, c })
+    };
+    if d > tol {
+        if let Some(h) = support((q - p) / d) {
+            return Some(h);
+        }
+    }
+    // touching: along the wall, or along a seed edge at the contact, the one closest to the wall's
+    // direction
+    let dir = (w.b - w.a).normalize();
+    let along = P2::new(dir.y, -dir.x);
+    if let Some(h) = support(along).or_else(|| support(-along)) {
+        return Some(h);
+    }
+    let mut edges: Vec<Halfplane> = (0..n)
+        .filter_map(|i| {
+            let (a, b) = (seed[i], seed[(i + 1) % n]);
+            let near = (super::convex::closest_on_segment(&q, &a, &b) - q).norm() <= tol.max(d);
+            if near {
+                Halfplane::left_of(a, b).and_then(|h| support(h.n))
+            } else {
+                None
+            }
+        })
+        .collect();
+    edges.sort_by(|x, y| x.n.dot(&dir).abs().total_cmp(&y.n.dot(&dir).abs()));
+    edges.into_iter().next()
+}
+
+struct CellBox {
+    index: usize,
+    lo: P2,
+    hi: P2,
+}
+
+impl RTreeObject for CellBox {
+    type Envelope = AABB<[f64; 2]>;
+    fn envelope(&self) -> Self::Envelope {
+        AABB::from_corners([self.lo.x, self.lo.y], [self.hi.x, self.hi.y])
+    }
+}
+
+fn boxes(cells: &[ConvexPolygon]) -> RTree<CellBox> {
+    RTree::bulk_load(
+        cells
+            .iter()
+            .enumerate()
+            .map(|(index, c)| {
+                let (lo, hi) = c.bbox();
+                CellBox { index, lo, hi }
+            })
+            .collect(),
+    )
+}
+
+/// Drops every cell that another (kept) cell contains; keeps the order of the rest.
+fn prune_contained(cells: Vec<ConvexPolygon>, tol: f64) -> Vec<ConvexPolygon> {
+    let tree = boxes(&cells);
+    let mut order: Vec<usize> = (0..cells.len()).collect();
+    order.sort_by(|&x, &y| cells[x].area().total_cmp(&cells[y].area()).then(x.cmp(&y)));
+    let mut removed = vec![false; cells.len()];
+    for &i in &order {
+        let (lo, hi) = cells[i].bbox();
+        let env = AABB::from_corners([lo.x, lo.y], [hi.x, hi.y]);
+        let inside = tree.locate_in_envelope_intersecting(&env).any(|b| {
+            b.index != i && !removed[b.index] && cells[b.index].contains_polygon(&cells[i], tol)
+        });
+        removed[i] = inside;
+    }
+    cells
+        .into_iter()
+        .zip(removed)
+        .filter_map(|(c, r)| (!r).then_some(c))
+        .collect()
+}
+
+/// Overlaps with an area above `1e-10` of the smaller cell's.
+pub fn overlaps(cells: &[ConvexPolygon]) -> Vec<Overlap> {
+    let tree = boxes(cells);
+    let mut out = Vec::new();
+    for (a, ca) in cells.iter().enumerate() {
+        let (lo, hi) = ca.bbox();
+        let env = AABB::from_corners([lo.x, lo.y], [hi.x, hi.y]);
+        let mut near: Vec<usize> = tree
+            .locate_in_envelope_intersecting(&env)
+            .map(|b| b.index)
+            .filter(|&b| b > a)
+            .collect();
+        near.sort_unstable();
+        for b in near {
+            if let Some(region) = ca.intersection(&cells[b]) {
+                let area = region.area();
+                if area > 1e-10 * ca.area().min(cells[b].area()) {
+                    out.push(Overlap { a, b, area, region });
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ring(pts: &[(f64, f64)]) -> Vec<P2> {
+        pts.iter().map(|&(x, y)| P2::new(x, y)).collect()
+    }
+
+    #[test]
+    fn a_square_is_one_cell() {
+        let f = FreeSpace::new(vec![vec![ring(&[
+            (0.0, 0.0),
+            (2.0, 0.0),
+            (2.0, 2.0),
+            (0.0, 2.0),
+        ])]])
+        .unwrap();
+        let d = decompose(&f, &DecomposeSettings::default()).unwrap();
+        assert_eq!(d.cells.len(), 1);
+        assert!((d.cells[0].area() - 4.0).abs() < 1e-12);
+        assert!(d.overlaps.is_empty());
+    }
+
+    #[test]
+    fn a_corridor_with_a_pillar_has_overlapping_convex_cells() {
+        let f = FreeSpace::new(vec![vec![
+            ring(&[(0.0, 0.0), (10.0, 0.0), (10.0, 4.0), (0.0, 4.0)]),
+            ring(&[(4.0, 1.5), (6.0, 1.5), (6.0, 2.5), (4.0, 2.5)]),
+        ]])
+        .unwrap();
+        let d = decompose(&f, &DecomposeSettings::default()).unwrap();
+        assert!(d.cells.len() >= 4, "{} cells", d.cells.len());
+        for c in &d.cells {
+            assert!(crate::geometry::validate_polygon(c.vertices()).is_ok());
+        }
+        assert!(!d.overlaps.is_empty());
+        assert!((d.free_area - 38.0).abs() < 1e-12);
+    }
+}
