@@ -50,6 +50,20 @@ pub enum ErrorCode {
     AmbiguousCell,
     /// A value outside its allowed range (e.g. a probability, a look-ahead distance).
     OutOfRange,
+    /// Two rings of a map cross or touch (or come closer than the map's tolerance).
+    RingsIntersect,
+    /// A hole of a map lies outside its polygon's boundary.
+    HoleOutside,
+    /// A hole lies inside another hole, or a polygon inside another polygon's area.
+    OverlappingRings,
+    /// A plan request has both or neither of `map` and `cells`.
+    AmbiguousFreeSpace,
+    /// A plan's start lies outside the free space (or closer to a wall than the clearance).
+    StartOutside,
+    /// A plan's goal lies outside the free space (or closer to a wall than the clearance).
+    GoalOutside,
+    /// No route connects a plan's start and goal.
+    NoRoute,
 }
 
 impl ErrorCode {
@@ -76,6 +90,13 @@ impl ErrorCode {
             ErrorCode::UnknownCell => "unknown_cell",
             ErrorCode::AmbiguousCell => "ambiguous_cell",
             ErrorCode::OutOfRange => "out_of_range",
+            ErrorCode::RingsIntersect => "rings_intersect",
+            ErrorCode::HoleOutside => "hole_outside",
+            ErrorCode::OverlappingRings => "overlapping_rings",
+            ErrorCode::AmbiguousFreeSpace => "ambiguous_free_space",
+            ErrorCode::StartOutside => "start_outside",
+            ErrorCode::GoalOutside => "goal_outside",
+            ErrorCode::NoRoute => "no_route",
         }
     }
 }

@@ -1,6 +1,6 @@
 //! splinetrack: certified per-cell tracking controllers for Bézier references in convex cells.
 //!
-//! The functional core (geometry, splines, dynamics, synthesis, rollouts, rendering) knows nothing of
+//! The functional core (geometry, splines, dynamics, synthesis, planning, rollouts, rendering) knows nothing of
 //! HTTP; `document` holds the JSON wire types and their validation into domain types.
 //! The mathematics is `SPEC.md`'s.
 
@@ -10,6 +10,7 @@ pub mod document;
 pub mod dynamics;
 pub mod error;
 pub mod geometry;
+pub mod planning;
 pub mod render;
 pub mod rollout;
 pub mod scenario;

@@ -15,6 +15,27 @@ pub struct Limits {
     pub max_steps_per_agent: u64,
     /// Samples kept per agent path (`steps / sample_every`), summed over agents.
     pub max_path_samples: u64,
+    /// Vertices of a map, over all rings.
+    #[serde(default = "default_max_map_vertices")]
+    pub max_map_vertices: usize,
+    /// Holes of a map, over all polygons.
+    #[serde(default = "default_max_map_holes")]
+    pub max_map_holes: usize,
+    /// Polygons of a map (GeoJSON MultiPolygon).
+    #[serde(default = "default_max_map_polygons")]
+    pub max_map_polygons: usize,
+}
+
+fn default_max_map_vertices() -> usize {
+    100_000
+}
+
+fn default_max_map_holes() -> usize {
+    10_000
+}
+
+fn default_max_map_polygons() -> usize {
+    1_000
 }
 
 impl Default for Limits {
@@ -29,6 +50,9 @@ impl Default for Limits {
             max_agents: 1_000,
             max_steps_per_agent: 1_000_000,
             max_path_samples: 2_000_000,
+            max_map_vertices: default_max_map_vertices(),
+            max_map_holes: default_max_map_holes(),
+            max_map_polygons: default_max_map_polygons(),
         }
     }
 }

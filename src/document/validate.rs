@@ -168,7 +168,11 @@ fn dimension(doc: &ScenarioDoc, limits: &Limits, base: &str, errs: &mut Errors) 
     }
 }
 
-fn parameters(doc: Option<&ParametersDoc>, base: &str, errs: &mut Errors) -> Option<Parameters> {
+pub(crate) fn parameters(
+    doc: Option<&ParametersDoc>,
+    base: &str,
+    errs: &mut Errors,
+) -> Option<Parameters> {
     let mut p = Parameters::default();
     let Some(doc) = doc else { return Some(p) };
     let before = errs.len();
@@ -232,7 +236,7 @@ fn matrix(rows: &[Vec<f64>], cols: usize, at: &str, errs: &mut Errors) -> Option
     ok.then(|| DMatrix::from_fn(rows.len(), cols, |i, j| rows[i][j]))
 }
 
-fn dynamics(
+pub(crate) fn dynamics(
     doc: Option<&DynamicsDoc>,
     d: usize,
     limits: &Limits,
@@ -302,7 +306,7 @@ fn dynamics(
     }
 }
 
-fn point(p: &[f64], d: usize, at: &str, errs: &mut Errors) -> Option<DVector<f64>> {
+pub(crate) fn point(p: &[f64], d: usize, at: &str, errs: &mut Errors) -> Option<DVector<f64>> {
     if p.len() != d {
         errs.push(
             C::DimensionMismatch,
@@ -318,7 +322,7 @@ fn point(p: &[f64], d: usize, at: &str, errs: &mut Errors) -> Option<DVector<f64
     ok.then(|| DVector::from_column_slice(p))
 }
 
-fn cell(
+pub(crate) fn cell(
     doc: &CellDoc,
     d: usize,
     clearance: f64,
