@@ -1,11 +1,15 @@
-//! The `splinetrack` command: `solve`, `rollout`, `plot` (and the service's `serve`, `openapi`).
+//! The `splinetrack` command: `solve`, `rollout`, `plot`, `decompose`, `plan` (and the service's
+//! `serve`, `openapi`).
 
 use clap::{Parser, Subcommand};
 
 use splinetrack::cli::{print_json, read_document, CliError};
 use splinetrack::document::{
-    validate_rollout, validate_scenario, Limits, RolloutRequestDoc, ScenarioDoc,
+    validate_decompose_request, validate_plan_request, validate_rollout, validate_scenario,
+    DecomposeReport, DecomposeRequestDoc, Limits, PlanReport, PlanRequestDoc, RolloutRequestDoc,
+    ScenarioDoc,
 };
+use splinetrack::planning::{PlanError, PlanSettings};
 use splinetrack::synthesis::{solve_scenario, SynthesisSettings};
 
 #[derive(Parser)]
@@ -30,6 +34,11 @@ enum Command {
     Rollout { file: String },
     /// Draw a scenario (or a `{"scenario", "rollout"}` document with its agents) as SVG on stdout.
     Plot { file: String },
+    /// Cut a map (`{"map": …}`) into overlapping convex cells; print the cells and their overlaps.
+    Decompose { file: String },
+    /// Plan a certified route (`{"map" | "cells", "start", "goal", "speed", …}`); print the route,
+    /// its scenario, the solve result and the adjustments made.
+    Plan { file: String },
 }
 
 fn main() {
@@ -38,6 +47,8 @@ fn main() {
         Command::Solve { file } => solve(&file),
         Command::Rollout { file } => rollout(&file),
         Command::Plot { file } => plot(&file),
+        Command::Decompose { file } => decompose(&file),
+        Command::Plan { file } => plan(&file),
     };
     if let Err(e) = result {
         eprintln!(
@@ -107,4 +118,23 @@ fn plot(file: &str) -> Result<(), CliError> {
     };
     print!("{svg}");
     Ok(())
+}
+
+fn decompose(file: &str) -> Result<(), CliError> {
+    let doc: DecomposeRequestDoc = read_document(file)?;
+    let space = validate_decompose_request(&doc, &Limits::default())?;
+    let d = splinetrack::geometry::decompose(&space, &Default::default())
+        .map_err(|e| CliError::Refused(e.to_string()))?;
+    print_json(&DecomposeReport::from(&d))
+}
+
+fn plan(file: &str) -> Result<(), CliError> {
+    let doc: PlanRequestDoc = read_document(file)?;
+    let problem = validate_plan_request(&doc, &Limits::default())?;
+    let plan =
+        splinetrack::planning::plan(&problem, &PlanSettings::default()).map_err(|e| match e {
+            PlanError::Invalid(inv) => CliError::Invalid(inv),
+            PlanError::Internal(why) => CliError::Refused(why),
+        })?;
+    print_json(&PlanReport::from(plan))
 }

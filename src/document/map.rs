@@ -59,31 +59,67 @@ pub enum GeometryDoc {
 }
 
 impl<'de> Deserialize<'de> for MapDoc {
-    /// Chooses the form by its keys (`type`: GeoJSON, `boundary`: rings), so that an error names
-    /// the field it concerns rather than "no variant matched".
+    /// Chooses the form by its keys (`type`: GeoJSON, `boundary`: rings) and reads the chosen form
+    /// with path tracking, so that an error names the field it concerns (`at coordinates[0][3]: …`)
+    /// rather than "no variant matched".
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let v = serde_json::Value::deserialize(d)?;
-        let located = |e: serde_path_to_error::Error<serde_json::Error>| {
-            let path = e.path().to_string();
-            if path == "." || path.is_empty() {
-                D::Error::custom(e.into_inner())
-            } else {
-                D::Error::custom(format!("at {path}: {}", e.into_inner()))
-            }
-        };
         if v.get("type").is_some() {
-            serde_path_to_error::deserialize(v)
+            geojson(&v, "")
                 .map(MapDoc::GeoJson)
-                .map_err(located)
+                .map_err(D::Error::custom)
         } else if v.get("boundary").is_some() {
-            serde_path_to_error::deserialize(v)
-                .map(MapDoc::Rings)
-                .map_err(located)
+            read(&v, "").map(MapDoc::Rings).map_err(D::Error::custom)
         } else {
             Err(D::Error::custom(
                 "a map is a GeoJSON Polygon, MultiPolygon or Feature holding one, or {\"boundary\": ring, \"holes\": [ring, …]}",
             ))
         }
+    }
+}
+
+#[derive(Deserialize)]
+struct Coordinates<T> {
+    coordinates: T,
+}
+
+/// `T` from `v`, an error saying where (`prefix` names `v`'s place, e.g. `geometry.`).
+fn read<T: serde::de::DeserializeOwned>(v: &serde_json::Value, prefix: &str) -> Result<T, String> {
+    serde_path_to_error::deserialize(v).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        if path == "." {
+            format!("{inner}")
+        } else {
+            format!("at {prefix}{path}: {inner}")
+        }
+    })
+}
+
+fn geojson(v: &serde_json::Value, prefix: &str) -> Result<GeoJsonDoc, String> {
+    match v.get("type").and_then(serde_json::Value::as_str) {
+        Some("Polygon") => read::<Coordinates<_>>(v, prefix)
+            .map(|c| GeoJsonDoc::Polygon { coordinates: c.coordinates }),
+        Some("MultiPolygon") => read::<Coordinates<_>>(v, prefix)
+            .map(|c| GeoJsonDoc::MultiPolygon { coordinates: c.coordinates }),
+        Some("Feature") if prefix.is_empty() => {
+            let g = v.get("geometry").ok_or("a GeoJSON Feature needs a `geometry`")?;
+            Ok(GeoJsonDoc::Feature {
+                geometry: match geojson(g, "geometry.")? {
+                    GeoJsonDoc::Polygon { coordinates } => GeometryDoc::Polygon { coordinates },
+                    GeoJsonDoc::MultiPolygon { coordinates } => {
+                        GeometryDoc::MultiPolygon { coordinates }
+                    }
+                    GeoJsonDoc::Feature { .. } => {
+                        return Err("a Feature's geometry must be a Polygon or a MultiPolygon".into())
+                    }
+                },
+            })
+        }
+        Some(other) => Err(format!(
+            "at {prefix}type: unsupported GeoJSON type `{other}`: a map is a Polygon, a MultiPolygon or a Feature holding one"
+        )),
+        None => Err(format!("at {prefix}type: a GeoJSON type is a string")),
     }
 }
 

@@ -76,3 +76,6 @@ pub fn random_cell_scenario(seed: u64, with_dynamics: bool) -> Value {
     }
     doc
 }
+
+pub mod area;
+pub mod maps;
