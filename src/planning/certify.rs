@@ -8,14 +8,15 @@
 //! * **slowed**, when its diagnosis names a shortest certified duration `T*`: `T_e ← T*·(1 + 10⁻³)`
 //!   and the speeds at both its switching points are divided by the same factor `λ`. The segment's
 //!   control points do not move (its arms are `σ T / 3`), so it certifies as diagnosed; the
-//!   neighbours keep C¹ with shorter arms at the shared points and are re-solved.
+//!   neighbours keep C¹ with shorter arms at the shared points and are re-solved. A slow-down of
+//!   more than tenfold is a last resort: the segment is split instead while it can be.
 //! * **pulled inward**, when no duration certifies it (its hull is too close to a wall, or too
 //!   large for the input bound): the speeds at its interior switching points are halved, which
 //!   pulls `P₁` and `P₂` towards the switching points, deep inside the joints (twice at most).
-//! * **split**, after that: the cell is cut across the middle of its segment, by a line through
-//!   `p(T/2)` normal to the velocity there, into two cells overlapping in a slab; the segment is
-//!   split there by de Casteljau (exactly the same curve, durations `T/2`), each half in its part.
-//!   Smaller cells and hulls help the input bound and the barriers (three times at most).
+//! * **split**, after that: the segment is split at `p(T/2)` by de Casteljau (exactly the same
+//!   curve, two segments of `T/2`) and the cell is cut to a box around each half's control points,
+//!   padded by half the width of the free-space cell: smaller cells and hulls at a fixed pad are
+//!   what the input bound and the disturbance margin need (four times at most per segment).
 //!
 //! Rounds stop when every cell is certified, nothing could be adjusted, or after `max_rounds`.
 
@@ -34,7 +35,9 @@ use crate::synthesis::{
 };
 
 const MAX_PULLS: u32 = 2;
-const MAX_SPLITS: u32 = 3;
+const MAX_SPLITS: u32 = 4;
+/// Slowing a segment by more than this factor is a last resort (a split is tried first).
+const MAX_SLOWDOWN: f64 = 10.0;
 
 /// The certified (or best-effort) scenario, its synthesis and the adjustments made.
 pub struct Certified {
@@ -159,7 +162,11 @@ fn adjust(
         .and_then(|d| d.shortest_duration)
         .filter(|&s| s > t && sol.status == CellStatus::Infeasible);
     if let Some(s) = shortest {
-        return Some(slow(design, e, s * (1.0 + 1e-3), s));
+        // a segment slowed more than tenfold is better split, while it can be
+        if s <= MAX_SLOWDOWN * t || design.splits[e] >= MAX_SPLITS {
+            return Some(slow(design, e, s * (1.0 + 1e-3), s));
+        }
+        return split(design, e, clearance).or_else(|| Some(slow(design, e, s * (1.0 + 1e-3), s)));
     }
     let last = design.segments();
     let interior: Vec<usize> = [e, e + 1]
@@ -207,8 +214,12 @@ fn slow(design: &mut Design, e: usize, to: f64, shortest: f64) -> AdjustmentDoc 
     }
 }
 
-/// Cuts cell `e` across the middle of its segment; `None` when a half's control points would leave
-/// its part.
+/// Splits segment `e` at `p(T/2)` into two halves (de Casteljau) and cell `e` into two smaller
+/// cells: the cell cut to a box (in the frame of the velocity at the split) around each half's
+/// control points, padded by the clearance plus half the width of the free-space cell's shrunk
+/// copy. Both parts contain the split point well inside, so they overlap there; the cells shrink
+/// with every split while the pad does not, which is what the input bound and the barriers need.
+/// `None` when a part would have no room.
 fn split(design: &mut Design, e: usize, clearance: f64) -> Option<AdjustmentDoc> {
     let p = design.control_points(e);
     let t = design.durations[e];
@@ -227,19 +238,6 @@ fn split(design: &mut Design, e: usize, clearance: f64) -> Option<AdjustmentDoc>
             0.0,
         )
     };
-    let cell = &design.cells[e];
-    let width = cell.shrink(clearance)?.width();
-    let delta = clearance + 0.25 * width;
-    let ahead = Halfplane {
-        n: tangent,
-        c: tangent.dot(&m) + delta,
-    };
-    let behind = Halfplane {
-        n: -tangent,
-        c: -tangent.dot(&m) + delta,
-    };
-    let left = cell.clip(&ahead)?;
-    let right = cell.clip(&behind)?;
     let halves = [
         [
             p[0],
@@ -254,6 +252,26 @@ fn split(design: &mut Design, e: usize, clearance: f64) -> Option<AdjustmentDoc>
             p[3],
         ],
     ];
+    let pad = clearance + 0.5 * design.widths[e];
+    let normal = P2::new(-tangent.y, tangent.x);
+    let cell = &design.cells[e];
+    let part = |half: &[P2; 4]| -> Option<crate::geometry::ConvexPolygon> {
+        let mut c = Some(cell.clone());
+        for dir in [tangent, -tangent, normal, -normal] {
+            let reach = half
+                .iter()
+                .map(|q| dir.dot(q))
+                .fold(f64::NEG_INFINITY, f64::max);
+            c = c.and_then(|c| {
+                c.clip(&Halfplane {
+                    n: dir,
+                    c: reach + pad,
+                })
+            });
+        }
+        c
+    };
+    let (left, right) = (part(&halves[0])?, part(&halves[1])?);
     let tol = 1e-12 * cell.diameter().max(1.0);
     for (part, half) in [(&left, &halves[0]), (&right, &halves[1])] {
         let shrunk = part.shrink(clearance)?;
@@ -262,7 +280,7 @@ fn split(design: &mut Design, e: usize, clearance: f64) -> Option<AdjustmentDoc>
         }
     }
     let splits = design.splits[e] + 1;
-    let (from_cell, pulled) = (design.route[e], design.pulled[e]);
+    let (from_cell, pulled, width) = (design.route[e], design.pulled[e], design.widths[e]);
     design.route.insert(e + 1, from_cell);
     design.cells[e] = left;
     design.cells.insert(e + 1, right);
@@ -276,16 +294,17 @@ fn split(design: &mut Design, e: usize, clearance: f64) -> Option<AdjustmentDoc>
     design.pulled.insert(e + 1, pulled);
     design.splits[e] = splits;
     design.splits.insert(e + 1, splits);
+    design.widths.insert(e + 1, width);
     Some(AdjustmentDoc {
         cell: e,
         kind: AdjustmentKind::Split,
         detail: format!(
-            "no duration certifies this segment; its cell was cut in two across p(T/2) = ({:.3}, {:.3}) \
-             (overlapping by {:.3} m), the segment split there into two of {:.4} s",
+            "its cell was cut in two around the halves of its segment, split at p(T/2) = ({:.3}, {:.3}) \
+             into two of {:.4} s (parts padded by {:.3} m around each half)",
             m.x,
             m.y,
-            2.0 * delta,
-            0.5 * t
+            0.5 * t,
+            pad
         ),
     })
 }

@@ -64,7 +64,7 @@ impl Default for PlanSettings {
         PlanSettings {
             decompose: DecomposeSettings::default(),
             synthesis: SynthesisSettings::default(),
-            max_rounds: 10,
+            max_rounds: 16,
         }
     }
 }

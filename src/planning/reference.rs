@@ -47,6 +47,8 @@ pub struct Design {
     /// How often each segment was pulled inward and split (the adjustment policy reads them).
     pub pulled: Vec<u32>,
     pub splits: Vec<u32>,
+    /// Width (area over perimeter) of the free-space cell shrunk by the clearance, per segment.
+    pub widths: Vec<f64>,
 }
 
 impl Design {
@@ -182,6 +184,11 @@ pub fn design(
         durations: vec![0.0; k],
         pulled: vec![0; k],
         splits: vec![0; k],
+        widths: route
+            .cells
+            .iter()
+            .map(|&c| graph.shrunk(c).map_or(0.0, ConvexPolygon::width))
+            .collect(),
     };
     for e in 0..k {
         let chord = (design.points[e + 1] - design.points[e]).norm();
