@@ -1,0 +1,66 @@
+//! Decomposition and planning speed (issue 4): the 20-pillar room (target ≤ 50 ms each) from
+//! `examples/`, and for scale a room of 400 round pillars (12 800 vertices).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use serde_json::{json, Value};
+use splinetrack::document::{
+    validate_decompose_request, validate_plan_request, DecomposeRequestDoc, Limits, PlanRequestDoc,
+};
+use splinetrack::geometry::decompose;
+use splinetrack::planning::{plan, PlanSettings};
+
+fn example(name: &str) -> Value {
+    let path = format!("{}/examples/{name}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).expect("example file");
+    serde_json::from_str(&text).expect("example parses")
+}
+
+/// 60 × 60 m with 20 × 20 round pillars of 32 vertices.
+fn big_room() -> Value {
+    let mut holes = Vec::new();
+    for i in 0..20 {
+        for j in 0..20 {
+            let (cx, cy) = (1.5 + 3.0 * i as f64, 1.5 + 3.0 * j as f64);
+            let ring: Vec<[f64; 2]> = (0..32)
+                .map(|k| {
+                    let t = std::f64::consts::TAU * k as f64 / 32.0;
+                    [cx + 0.5 * t.cos(), cy + 0.5 * t.sin()]
+                })
+                .collect();
+            holes.push(ring);
+        }
+    }
+    json!({"map": {"boundary": [[0, 0], [60, 0], [60, 60], [0, 60]], "holes": holes}})
+}
+
+fn bench(c: &mut Criterion) {
+    let limits = Limits::default();
+    let room: DecomposeRequestDoc =
+        serde_json::from_value(example("map-room-20-pillars.json")).expect("decompose request");
+    let space = validate_decompose_request(&room, &limits).expect("valid map");
+    c.bench_function("decompose/room_20_pillars", |b| {
+        b.iter(|| decompose(&space, &Default::default()))
+    });
+    let request: PlanRequestDoc =
+        serde_json::from_value(example("plan-room-20-pillars.json")).expect("plan request");
+    let problem = validate_plan_request(&request, &limits).expect("valid request");
+    let settings = PlanSettings::default();
+    c.bench_function("plan/room_20_pillars", |b| {
+        b.iter(|| plan(&problem, &settings))
+    });
+
+    let big: DecomposeRequestDoc = serde_json::from_value(big_room()).expect("big room");
+    let big = validate_decompose_request(&big, &limits).expect("valid big room");
+    let mut group = c.benchmark_group("scale");
+    group.sample_size(10);
+    group.bench_function("validate_map/400_round_pillars", |b| {
+        b.iter(|| validate_decompose_request(&serde_json::from_value(big_room()).unwrap(), &limits))
+    });
+    group.bench_function("decompose/400_round_pillars", |b| {
+        b.iter(|| decompose(&big, &Default::default()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
