@@ -13,7 +13,7 @@ use splinetrack::document::{
     ScenarioDoc,
 };
 use splinetrack::error::ErrorCode;
-use splinetrack::geometry::{decompose, validate_polygon, ConvexPolygon, FreeSpace, P2};
+use splinetrack::geometry::{decompose, validate_polygon, ConvexPolygon, FreeSpace, Location, P2};
 
 fn space(map: Value) -> FreeSpace {
     let doc: DecomposeRequestDoc = serde_json::from_value(json!({ "map": map })).expect("parses");
@@ -63,10 +63,23 @@ fn check(name: &str, f: &FreeSpace) {
     for (k, c) in d.cells.iter().enumerate() {
         // convex, simple, no repeated or collinear vertices
         validate_polygon(c.vertices()).unwrap_or_else(|e| panic!("{name}: cell {k}: {e:?}"));
-        // inside the free space
+        // inside the free space: its centroid is, and no wall enters it deeper than the tolerance
+        assert!(
+            matches!(f.locate(&c.centroid()), Location::Free { .. }),
+            "{name}: cell {k}'s centroid is not in the free space"
+        );
+        let tol = 1e-9 * f.extent();
+        for w in f.walls().iter() {
+            let (a, b) = (w.a + f.origin(), w.b + f.origin());
+            let enters = c
+                .clip_segment(&a, &b, tol)
+                .is_some_and(|(t0, t1)| (t1 - t0) * (b - a).norm() > tol);
+            assert!(!enters, "{name}: wall {a:?}–{b:?} enters cell {k}");
+        }
+        // and geo's boolean difference agrees (to its precision: it snaps to a grid)
         let outside = geo_polygon(c).difference(&free).unsigned_area();
         assert!(
-            outside <= 1e-9 * c.area(),
+            outside <= 1e-6 * c.area(),
             "{name}: cell {k} sticks out of the free space by {outside:e} m²"
         );
     }
@@ -208,7 +221,7 @@ fn a_multipolygon_and_an_island_in_a_hole() {
     assert!((union_area(&polys) - d.free_area).abs() <= 1e-9 * d.free_area);
     let free = world_geo(&f);
     for c in &d.cells {
-        assert!(geo_polygon(c).difference(&free).unsigned_area() <= 1e-9 * c.area());
+        assert!(geo_polygon(c).difference(&free).unsigned_area() <= 1e-6 * c.area());
     }
 }
 
@@ -429,4 +442,79 @@ fn all_errors_of_a_map_are_reported_together() {
         [[14,1],[16,1],[16,2],[14,2]], [[20,1],[21,1],[21,2],[20,2]]]}));
     assert_eq!(errs.len(), 2, "{errs:?}");
     let _ = P2::zeros();
+}
+
+// ---- random maps: never a panic; every valid one decomposes with the properties above
+
+fn star(rng: &mut impl rand::Rng, cx: f64, cy: f64, r: f64, n: usize) -> Vec<[f64; 2]> {
+    let mut angles: Vec<f64> = (0..n)
+        .map(|k| (k as f64 + rng.random_range(0.1..0.9)) * std::f64::consts::TAU / n as f64)
+        .collect();
+    angles.sort_by(f64::total_cmp);
+    angles
+        .iter()
+        .map(|a| {
+            let rr = r * rng.random_range(0.4..1.0);
+            [cx + rr * a.cos(), cy + rr * a.sin()]
+        })
+        .collect()
+}
+
+#[test]
+fn random_star_rooms_with_random_obstacles() {
+    use rand::{Rng, SeedableRng};
+    let mut valid = 0;
+    for seed in 0..40u64 {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let n = rng.random_range(5..40);
+        let boundary = star(&mut rng, 0.0, 0.0, 10.0, n);
+        let holes: Vec<Vec<[f64; 2]>> = (0..rng.random_range(0..8))
+            .map(|_| {
+                let (x, y) = (rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
+                let k = rng.random_range(3..9);
+                let r = rng.random_range(0.3..1.5);
+                star(&mut rng, x, y, r, k)
+            })
+            .collect();
+        let map = json!({"boundary": boundary, "holes": holes});
+        let doc: DecomposeRequestDoc = serde_json::from_value(json!({ "map": map })).unwrap();
+        match validate_decompose_request(&doc, &Limits::default()) {
+            Ok(f) => {
+                valid += 1;
+                check(&format!("seed {seed}"), &f);
+            }
+            Err(e) => assert!(!e.0.is_empty()),
+        }
+    }
+    assert!(valid >= 10, "only {valid} valid random maps");
+}
+
+#[test]
+fn random_point_soups_are_refused_or_decomposed_never_a_panic() {
+    use rand::{Rng, SeedableRng};
+    for seed in 0..200u64 {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let ring: Vec<[f64; 2]> = (0..rng.random_range(3..9))
+            .map(|_| {
+                [
+                    rng.random_range(0.0..4.0_f64).round(),
+                    rng.random_range(0.0..4.0_f64).round(),
+                ]
+            })
+            .collect();
+        let hole: Vec<[f64; 2]> = (0..rng.random_range(0..5))
+            .map(|_| {
+                [
+                    rng.random_range(0.0..4.0_f64).round(),
+                    rng.random_range(0.0..4.0_f64).round(),
+                ]
+            })
+            .collect();
+        let holes = if hole.is_empty() { vec![] } else { vec![hole] };
+        let doc: DecomposeRequestDoc =
+            serde_json::from_value(json!({"map": {"boundary": ring, "holes": holes}})).unwrap();
+        if let Ok(f) = validate_decompose_request(&doc, &Limits::default()) {
+            check(&format!("soup {seed}"), &f);
+        }
+    }
 }

@@ -319,8 +319,19 @@ fn report(
     errs: &mut Errors,
 ) {
     let n = polygons.len();
-    let ring_at = |id: RingId| polygons[id.polygon][id.ring].pointer.clone();
-    let source = |id: RingId, v: usize| kept[id.polygon][id.ring].get(v).copied().unwrap_or(v);
+    let ring_at = |id: RingId| {
+        polygons
+            .get(id.polygon)
+            .and_then(|rs| rs.get(id.ring))
+            .map_or_else(|| base.to_string(), |r| r.pointer.clone())
+    };
+    let source = |id: RingId, v: usize| {
+        kept.get(id.polygon)
+            .and_then(|rs| rs.get(id.ring))
+            .and_then(|k| k.get(v))
+            .copied()
+            .unwrap_or(v)
+    };
     let vertex_at = |id: RingId, v: usize| ptr(&ring_at(id), source(id, v));
     match *d {
         MapDefect::TooFewVertices { ring, count } => errs.push(
@@ -417,6 +428,11 @@ fn report(
                     ring.polygon, within.polygon
                 )
             },
+        ),
+        MapDefect::Empty { polygon } => errs.push(
+            C::TooSmall,
+            polygon.map_or_else(|| base.to_string(), |p| ring_at(RingId { polygon: p, ring: 0 })),
+            "a map needs a polygon with a boundary ring",
         ),
         MapDefect::TooSmallExtent { extent } => errs.push(
             C::Degenerate,

@@ -84,6 +84,10 @@ pub enum MapDefect {
     TooSmallExtent {
         extent: f64,
     },
+    /// No polygon, or a polygon without a boundary ring.
+    Empty {
+        polygon: Option<usize>,
+    },
 }
 
 /// Where a point lies relative to a map.
@@ -108,6 +112,12 @@ impl FreeSpace {
     /// Validates polygons given as rings (`polygons[p][0]` the boundary, the rest holes) in world
     /// coordinates, either orientation, without a repeated closing point.
     pub fn new(polygons: Vec<Vec<Vec<P2>>>) -> Result<FreeSpace, Vec<MapDefect>> {
+        if polygons.is_empty() {
+            return Err(vec![MapDefect::Empty { polygon: None }]);
+        }
+        if let Some(p) = polygons.iter().position(Vec::is_empty) {
+            return Err(vec![MapDefect::Empty { polygon: Some(p) }]);
+        }
         let mut defects = Vec::new();
         let rings = || {
             polygons.iter().enumerate().flat_map(|(p, rs)| {

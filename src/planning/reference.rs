@@ -16,12 +16,9 @@
 //! * **Durations.** `T_e` = the segment's arc length over the nominal speed (a few fixed-point
 //!   sweeps, since the arms depend on `T_e`).
 
-use nalgebra::DMatrix;
-
 use super::route::{Graph, Route};
 use crate::document::{cell_doc, CellDoc, DynamicsDoc, ParametersDoc, ScenarioDoc, SegmentDoc};
 use crate::geometry::{ConvexPolygon, P2};
-use crate::spline::Bezier;
 
 /// Sweeps of the switching-point pull and of the duration fixed point.
 const PULL_SWEEPS: usize = 12;
@@ -66,11 +63,6 @@ impl Design {
             b - self.tangents[e + 1] * (self.speeds[e + 1] * t / 3.0),
             b,
         ]
-    }
-
-    pub fn bezier(&self, e: usize) -> Bezier {
-        let p = self.control_points(e);
-        Bezier::new(DMatrix::from_fn(2, 4, |r, c| p[c][r]), self.durations[e])
     }
 
     /// The scenario document of the reference (`-0.0` written as `0.0`).
