@@ -364,3 +364,33 @@ fn rollouts_of_planned_routes_never_collide_and_arrive() {
         );
     }
 }
+
+#[test]
+fn the_documents_have_openapi_schemas() {
+    use splinetrack::document::{
+        AdjustmentDoc, DecomposeReport, DecomposeRequestDoc, MapDoc, OverlapDoc, PlanReport,
+        PlanRequestDoc,
+    };
+    use utoipa::OpenApi;
+    #[derive(OpenApi)]
+    #[openapi(components(schemas(
+        MapDoc,
+        DecomposeRequestDoc,
+        DecomposeReport,
+        OverlapDoc,
+        PlanRequestDoc,
+        PlanReport,
+        AdjustmentDoc
+    )))]
+    struct Api;
+    let json = Api::openapi().to_json().expect("serializes");
+    for name in [
+        "MapDoc",
+        "GeoJsonDoc",
+        "RingsDoc",
+        "PlanRequestDoc",
+        "AdjustmentKind",
+    ] {
+        assert!(json.contains(&format!("\"{name}\"")), "{name} missing");
+    }
+}
