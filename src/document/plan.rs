@@ -1,5 +1,26 @@
 //! Decomposition and planning on the wire: requests, answers, and the validation of requests into
-//! the core's types. A handler needs only `parse → validate_* → core → answer`.
+//! the core's types. A handler needs only `parse → validate_* → core → answer`:
+//!
+//! ```no_run
+//! # use splinetrack::document::*;
+//! # use splinetrack::planning::{plan, PlanError, PlanSettings};
+//! # fn handlers(decompose_body: &str, plan_body: &str) -> Result<(), Box<dyn std::error::Error>> {
+//! let limits = Limits::default();
+//! // POST /v1/decompose
+//! let doc: DecomposeRequestDoc = serde_json::from_str(decompose_body)?;
+//! let space = validate_decompose_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
+//! let cells = splinetrack::geometry::decompose(&space, &Default::default())?; // failure: 500
+//! let answer = DecomposeReport::from(&cells);
+//! // POST /v1/plan
+//! let doc: PlanRequestDoc = serde_json::from_str(plan_body)?;
+//! let problem = validate_plan_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
+//! let answer: PlanReport = match plan(&problem, &PlanSettings::default()) {
+//!     Ok(p) => p.into(),
+//!     Err(PlanError::Invalid(e)) => return Err(e.into()), // start/goal outside, no route: 422
+//!     Err(PlanError::Internal(why)) => return Err(why.into()), // 500
+//! };
+//! # let _ = answer; Ok(()) }
+//! ```
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};

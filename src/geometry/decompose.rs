@@ -97,7 +97,7 @@ pub fn decompose(
         .iter()
         .map(|p| p.iter().map(|&v| mesh.points[v]).collect())
         .collect();
-    let mut cells: Vec<Option<ConvexPolygon>> = pieces.iter().map(|p| grower.grow(p)).collect();
+    let cells: Vec<Option<ConvexPolygon>> = pieces.iter().map(|p| grower.grow(p)).collect();
     // bridges across thin joints
     let mut bridges = Vec::new();
     for &((a, b), (u, v)) in &partition.joints {
@@ -118,13 +118,23 @@ pub fn decompose(
             bridges.push(grower.grow(&seed));
         }
     }
-    cells.extend(bridges);
+    // in world coordinates; a grown cell that does not survive the move falls back to its piece,
+    // so that the pieces' cover of the free space is kept
     let origin = space.origin();
-    let world: Vec<ConvexPolygon> = cells
-        .into_iter()
-        .flatten()
-        .filter_map(|c| to_world(&c, &origin))
-        .collect();
+    let mut world: Vec<ConvexPolygon> = Vec::with_capacity(cells.len() + bridges.len());
+    for (piece, cell) in pieces.iter().zip(&cells) {
+        let moved = cell
+            .as_ref()
+            .and_then(|c| to_world(c, &origin))
+            .or_else(|| clean(piece.clone(), space.extent()).and_then(|p| to_world(&p, &origin)));
+        world.extend(moved);
+    }
+    world.extend(
+        bridges
+            .iter()
+            .flatten()
+            .filter_map(|c| to_world(c, &origin)),
+    );
     let cells = prune_contained(world, tol);
     let overlaps = overlaps(&cells);
     Ok(Decomposition {
