@@ -394,3 +394,54 @@ fn the_documents_have_openapi_schemas() {
         assert!(json.contains(&format!("\"{name}\"")), "{name} missing");
     }
 }
+
+#[test]
+fn plans_between_random_points_of_random_rooms_validate() {
+    use rand::{Rng, SeedableRng};
+    let mut planned = 0;
+    for seed in 0..12u64 {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let n = rng.random_range(6..24);
+        let mut angles: Vec<f64> = (0..n)
+            .map(|k| (k as f64 + rng.random_range(0.1..0.9)) * std::f64::consts::TAU / n as f64)
+            .collect();
+        angles.sort_by(f64::total_cmp);
+        let boundary: Vec<[f64; 2]> = angles
+            .iter()
+            .map(|a| {
+                let r = rng.random_range(5.0..10.0);
+                [r * a.cos(), r * a.sin()]
+            })
+            .collect();
+        let map =
+            json!({"boundary": boundary, "holes": [[[-0.5,-0.5],[0.5,-0.5],[0.5,0.5],[-0.5,0.5]]]});
+        let mut point = || {
+            let (a, r) = (
+                rng.random_range(0.0..std::f64::consts::TAU),
+                rng.random_range(1.0..4.5),
+            );
+            [r * a.cos(), r * a.sin()]
+        };
+        let (start, goal) = (point(), point());
+        match run(
+            json!({"map": map, "start": start, "goal": goal, "speed": 1.0, "parameters": {"clearance": 0.05}}),
+        ) {
+            Ok(report) => {
+                planned += 1;
+                check(&format!("seed {seed}"), &map, start, goal, &report);
+            }
+            Err(PlanError::Invalid(e)) => {
+                // only a start or goal too close to a wall (or the pillar) may be refused
+                assert!(
+                    e.0.iter().all(|f| matches!(
+                        f.code,
+                        ErrorCode::StartOutside | ErrorCode::GoalOutside
+                    )),
+                    "seed {seed}: {e}"
+                );
+            }
+            Err(e) => panic!("seed {seed}: {e}"),
+        }
+    }
+    assert!(planned >= 8, "only {planned} plans");
+}
