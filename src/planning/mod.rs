@@ -4,8 +4,8 @@
 //!
 //! 1. the overlap graph of the cells shrunk by the clearance, and a shortest route through it
 //!    ([`route`]);
-//! 2. switching points, cubic control points and durations along it ([`reference`]);
-//! 3. synthesis, and adjustments of the cells that do not certify ([`certify`]).
+//! 2. switching points, cubic control points and durations along it ([`mod@reference`]);
+//! 3. synthesis, and adjustments of the cells that do not certify (module `certify`).
 //!
 //! Pure: no I/O; errors are [`Invalid`] documents (start or goal outside, no route) or internal.
 
