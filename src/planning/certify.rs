@@ -8,8 +8,9 @@
 //! * **slowed**, when its diagnosis names a shortest certified duration `T*`: `T_e ← T*·(1 + 10⁻³)`
 //!   and the speeds at both its switching points are divided by the same factor `λ`. The segment's
 //!   control points do not move (its arms are `σ T / 3`), so it certifies as diagnosed; the
-//!   neighbours keep C¹ with shorter arms at the shared points and are re-solved. A slow-down of
-//!   more than tenfold is a last resort: the segment is split instead while it can be.
+//!   neighbours keep C¹ with shorter arms at the shared points and are re-solved. Under an input
+//!   bound or a disturbance bound, a slow-down of more than tenfold is a last resort: the segment
+//!   is split instead while it can be (smaller cells are what those bounds need).
 //! * **pulled inward**, when no duration certifies it (its hull is too close to a wall, or too
 //!   large for the input bound): the speeds at its interior switching points are halved, which
 //!   pulls `P₁` and `P₂` towards the switching points, deep inside the joints (twice at most).
@@ -29,6 +30,7 @@ use crate::document::{
     validate_scenario, AdjustmentDoc, AdjustmentKind, CellStatus, Limits, ScenarioDoc,
 };
 use crate::geometry::{Halfplane, P2};
+use crate::scenario::Parameters;
 use crate::scenario::Scenario;
 use crate::synthesis::{
     solve_cell, CellProblem, CellSolution, ScenarioSolution, SynthesisSettings,
@@ -55,7 +57,7 @@ pub fn certify(
     let limits = Limits::default();
     let mut cache: HashMap<String, CellSolution> = HashMap::new();
     let mut adjustments = Vec::new();
-    let clearance = problem.params.clearance;
+    let params = problem.params;
     let mut round = 0;
     loop {
         let doc = design.to_scenario(problem.dynamics.as_ref(), problem.parameters.as_ref());
@@ -69,7 +71,7 @@ pub fn certify(
         let mut changed = false;
         if !failing.is_empty() && round < max_rounds {
             for &e in failing.iter().rev() {
-                if let Some(a) = adjust(design, e, &solution.cells[e], clearance) {
+                if let Some(a) = adjust(design, e, &solution.cells[e], &params) {
                     adjustments.push(a);
                     changed = true;
                 }
@@ -153,8 +155,12 @@ fn adjust(
     design: &mut Design,
     e: usize,
     sol: &CellSolution,
-    clearance: f64,
+    params: &Parameters,
 ) -> Option<AdjustmentDoc> {
+    let clearance = params.clearance;
+    // smaller cells help only the input bound and the disturbance margin (which grow with the
+    // cell's size); against speed alone, slowing is the remedy
+    let split_helps = params.max_input.is_some() || params.disturbance_bound > 0.0;
     let t = design.durations[e];
     let shortest = sol
         .diagnosis
@@ -162,8 +168,8 @@ fn adjust(
         .and_then(|d| d.shortest_duration)
         .filter(|&s| s > t && sol.status == CellStatus::Infeasible);
     if let Some(s) = shortest {
-        // a segment slowed more than tenfold is better split, while it can be
-        if s <= MAX_SLOWDOWN * t || design.splits[e] >= MAX_SPLITS {
+        // a segment slowed more than tenfold is better split, while it can be and it helps
+        if s <= MAX_SLOWDOWN * t || design.splits[e] >= MAX_SPLITS || !split_helps {
             return Some(slow(design, e, s * (1.0 + 1e-3), s));
         }
         return split(design, e, clearance).or_else(|| Some(slow(design, e, s * (1.0 + 1e-3), s)));
