@@ -50,13 +50,12 @@ impl Default for DecomposeSettings {
     }
 }
 
-/// Two cells whose intersection has positive area (`a < b`), and that intersection.
+/// Two cells whose intersection has positive area (`a < b`), and that area.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Overlap {
     pub a: usize,
     pub b: usize,
     pub area: f64,
-    pub region: ConvexPolygon,
 }
 
 /// Convex cells in world coordinates, their overlaps (sorted by `(a, b)`), and the free area.
@@ -368,9 +367,15 @@ impl Grower<'_> {
             if d > reach + self.tol {
                 break;
             }
-            let crosses = region
-                .clip_segment(&w.a, &w.b, self.tol)
-                .is_some_and(|(t0, t1)| t1 > t0);
+            let (lo, hi) = region.bbox();
+            let outside = w.a.x.max(w.b.x) < lo.x
+                || w.a.x.min(w.b.x) > hi.x
+                || w.a.y.max(w.b.y) < lo.y
+                || w.a.y.min(w.b.y) > hi.y;
+            let crosses = !outside
+                && region
+                    .clip_segment(&w.a, &w.b, self.tol)
+                    .is_some_and(|(t0, t1)| t1 > t0);
             if !crosses {
                 continue;
             }
@@ -477,7 +482,14 @@ fn prune_contained(cells: Vec<ConvexPolygon>, tol: f64) -> Vec<ConvexPolygon> {
         let (lo, hi) = cells[i].bbox();
         let env = AABB::from_corners([lo.x, lo.y], [hi.x, hi.y]);
         let inside = tree.locate_in_envelope_intersecting(&env).any(|b| {
-            b.index != i && !removed[b.index] && cells[b.index].contains_polygon(&cells[i], tol)
+            let boxed = b.lo.x <= lo.x + tol
+                && b.lo.y <= lo.y + tol
+                && b.hi.x >= hi.x - tol
+                && b.hi.y >= hi.y - tol;
+            boxed
+                && b.index != i
+                && !removed[b.index]
+                && cells[b.index].contains_polygon(&cells[i], tol)
         });
         removed[i] = inside;
     }
@@ -505,7 +517,7 @@ pub fn overlaps(cells: &[ConvexPolygon]) -> Vec<Overlap> {
             if let Some(region) = ca.intersection(&cells[b]) {
                 let area = region.area();
                 if area > 1e-10 * ca.area().min(cells[b].area()) {
-                    out.push(Overlap { a, b, area, region });
+                    out.push(Overlap { a, b, area });
                 }
             }
         }
