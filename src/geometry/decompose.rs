@@ -120,11 +120,12 @@ pub fn decompose(
     // in world coordinates; a grown cell that does not survive the move falls back to its piece,
     // so that the pieces' cover of the free space is kept
     let origin = space.origin();
+    let snap = |c: &ConvexPolygon| snap_to_corners(c, &walls, 1e-12 * space.extent());
     let mut world: Vec<ConvexPolygon> = Vec::with_capacity(cells.len() + bridges.len());
     for (piece, cell) in pieces.iter().zip(&cells) {
         let moved = cell
             .as_ref()
-            .and_then(|c| to_world(c, &origin))
+            .and_then(|c| to_world(&snap(c), &origin))
             .or_else(|| clean(piece.clone(), space.extent()).and_then(|p| to_world(&p, &origin)));
         world.extend(moved);
     }
@@ -132,7 +133,7 @@ pub fn decompose(
         bridges
             .iter()
             .flatten()
-            .filter_map(|c| to_world(c, &origin)),
+            .filter_map(|c| to_world(&snap(c), &origin)),
     );
     let cells = prune_contained(world, tol);
     let overlaps = overlaps(&cells);
@@ -141,6 +142,23 @@ pub fn decompose(
         overlaps,
         free_area: space.area(),
     })
+}
+
+/// Moves every vertex within `eps` of a map vertex onto it: a grown cell's corners at the map's
+/// corners come from intersecting lines, off by rounding (e.g. `-4e-16` for `0`).
+fn snap_to_corners(c: &ConvexPolygon, walls: &WallIndex, eps: f64) -> ConvexPolygon {
+    let pts: Vec<P2> = c
+        .vertices()
+        .iter()
+        .map(|v| {
+            walls
+                .nearest(v)
+                .next()
+                .and_then(|(w, _)| [w.a, w.b].into_iter().find(|p| (p - v).norm() <= eps))
+                .unwrap_or(*v)
+        })
+        .collect();
+    clean(pts, c.diameter()).unwrap_or_else(|| c.clone())
 }
 
 /// Translates to world coordinates and cleans again at the world scale, so that the cell passes
