@@ -1,6 +1,6 @@
 //! splinetrack: certified per-cell tracking controllers for Bézier references in convex cells.
 //!
-//! The functional core (geometry, splines, dynamics, synthesis, rollouts, rendering) knows nothing of
+//! The functional core (geometry, splines, dynamics, synthesis, planning, rollouts, rendering) knows nothing of
 //! HTTP; `document` holds the JSON wire types and their validation into domain types.
 //! The mathematics is `SPEC.md`'s.
 
@@ -13,6 +13,7 @@ pub mod error;
 pub mod geometry;
 pub mod http;
 pub mod parallel;
+pub mod planning;
 pub mod render;
 pub mod rollout;
 pub mod scenario;
