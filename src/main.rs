@@ -10,7 +10,8 @@ use splinetrack::document::{
     DecomposeReport, DecomposeRequestDoc, Limits, PlanReport, PlanRequestDoc, RolloutRequestDoc,
     ScenarioDoc,
 };
-use splinetrack::planning::{PlanError, PlanSettings};
+use splinetrack::geometry::{Decomposition, FreeSpace};
+use splinetrack::planning::{Plan, PlanError, PlanProblem, PlanSettings, PlanSpace};
 use splinetrack::render::{self, RenderError};
 use splinetrack::synthesis::{solve_scenario, SynthesisSettings};
 
@@ -34,7 +35,9 @@ enum Command {
     },
     /// Simulate agents: the file is `{"scenario": …, "rollout": …}`.
     Rollout { file: String },
-    /// Draw a scenario (or a `{"scenario", "rollout"}` document with its agents) as SVG on stdout.
+    /// Draw as SVG on stdout: a scenario, a `{"scenario", "rollout"}` document with its agents, a
+    /// decomposition request (`{"map"}`: the map and its cells) or a plan request (`"start"` and
+    /// `"goal"`: the planned route over its map).
     Plot { file: String },
     /// Serve the HTTP/JSON API (flags or SPLINETRACK_* environment variables; see --help).
     Serve(ServeArgs),
@@ -145,7 +148,22 @@ fn rollout(file: &str) -> Result<(), CliError> {
 
 fn plot(file: &str) -> Result<(), CliError> {
     let value: serde_json::Value = read_document(file)?;
-    let svg = if value.get("scenario").is_some() {
+    let svg = if value.get("start").is_some() && value.get("goal").is_some() {
+        let doc: PlanRequestDoc =
+            serde_json::from_value(value).map_err(|e| CliError::Refused(e.to_string()))?;
+        let problem = validate_plan_request(&doc, &Limits::default())?;
+        let plan = run_plan(&problem)?;
+        let map = match &problem.space {
+            PlanSpace::Map(space) => Some(space),
+            PlanSpace::Cells(_) => None,
+        };
+        render::plot_plan(map, &plan, None)
+    } else if value.get("map").is_some() {
+        let doc: DecomposeRequestDoc =
+            serde_json::from_value(value).map_err(|e| CliError::Refused(e.to_string()))?;
+        let space = validate_decompose_request(&doc, &Limits::default())?;
+        render::plot_decomposition(&space, &run_decompose(&space)?)
+    } else if value.get("scenario").is_some() {
         let doc: RolloutRequestDoc =
             serde_json::from_value(value).map_err(|e| CliError::Refused(e.to_string()))?;
         let (scenario, solution, spec) = prepare(&doc)?;
@@ -175,18 +193,23 @@ fn refused(e: RenderError) -> CliError {
 fn decompose(file: &str) -> Result<(), CliError> {
     let doc: DecomposeRequestDoc = read_document(file)?;
     let space = validate_decompose_request(&doc, &Limits::default())?;
-    let d = splinetrack::geometry::decompose(&space, &Default::default())
-        .map_err(|e| CliError::Refused(e.to_string()))?;
-    print_json(&DecomposeReport::from(&d))
+    print_json(&DecomposeReport::from(&run_decompose(&space)?))
+}
+
+fn run_decompose(space: &FreeSpace) -> Result<Decomposition, CliError> {
+    splinetrack::geometry::decompose(space, &Default::default())
+        .map_err(|e| CliError::Refused(e.to_string()))
 }
 
 fn plan(file: &str) -> Result<(), CliError> {
     let doc: PlanRequestDoc = read_document(file)?;
     let problem = validate_plan_request(&doc, &Limits::default())?;
-    let plan =
-        splinetrack::planning::plan(&problem, &PlanSettings::default()).map_err(|e| match e {
-            PlanError::Invalid(inv) => CliError::Invalid(inv),
-            PlanError::Internal(why) => CliError::Refused(why),
-        })?;
-    print_json(&PlanReport::from(plan))
+    print_json(&PlanReport::from(run_plan(&problem)?))
+}
+
+fn run_plan(problem: &PlanProblem) -> Result<Plan, CliError> {
+    splinetrack::planning::plan(problem, &PlanSettings::default()).map_err(|e| match e {
+        PlanError::Invalid(inv) => CliError::Invalid(inv),
+        PlanError::Internal(why) => CliError::Refused(why),
+    })
 }

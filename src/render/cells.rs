@@ -7,7 +7,7 @@ use super::palette::cell_colour;
 use super::svg::{format_number, points, Element, Svg};
 use super::RenderError;
 use crate::document::CellStatus;
-use crate::geometry::PolytopeError;
+use crate::geometry::{ConvexPolygon, PolytopeError};
 use crate::scenario::{Cell, Scenario};
 use crate::synthesis::ScenarioSolution;
 
@@ -60,6 +60,7 @@ impl CellShape {
 #[derive(Debug, Clone, PartialEq)]
 pub struct CellsLayer {
     cells: Vec<CellShape>,
+    legend_limit: usize,
 }
 
 impl CellsLayer {
@@ -86,7 +87,38 @@ impl CellsLayer {
                 })
             })
             .collect::<Result<Vec<_>, RenderError>>()?;
-        Ok(CellsLayer { cells })
+        Ok(CellsLayer::from_shapes(cells))
+    }
+
+    /// Cells already outlined (e.g. the convex cells of a decomposition).
+    pub fn from_shapes(cells: Vec<CellShape>) -> Self {
+        CellsLayer {
+            cells,
+            legend_limit: MAX_LEGEND_CELLS,
+        }
+    }
+
+    /// The cells of a decomposition, numbered in order, without a status.
+    pub fn from_polygons(polygons: &[ConvexPolygon]) -> Self {
+        CellsLayer::from_shapes(
+            polygons
+                .iter()
+                .enumerate()
+                .map(|(index, p)| CellShape {
+                    index,
+                    vertices: p.vertices().iter().map(|v| [v.x, v.y]).collect(),
+                    status: None,
+                    gamma: None,
+                })
+                .collect(),
+        )
+    }
+
+    /// Lists at most `limit` cells in the legend (at most [`MAX_LEGEND_CELLS`]), then how many
+    /// more there are.
+    pub fn legend_limit(mut self, limit: usize) -> Self {
+        self.legend_limit = limit.min(MAX_LEGEND_CELLS);
+        self
     }
 
     pub fn cells(&self) -> &[CellShape] {
@@ -170,7 +202,7 @@ impl Layer for CellsLayer {
         let mut items: Vec<LegendItem> = self
             .cells
             .iter()
-            .take(MAX_LEGEND_CELLS)
+            .take(self.legend_limit)
             .map(|c| {
                 LegendItem::new(
                     Swatch::Region {
@@ -181,10 +213,10 @@ impl Layer for CellsLayer {
                 )
             })
             .collect();
-        if self.cells.len() > MAX_LEGEND_CELLS {
+        if self.cells.len() > self.legend_limit {
             items.push(LegendItem::new(
                 Swatch::Blank,
-                format!("… and {} more cells", self.cells.len() - MAX_LEGEND_CELLS),
+                format!("… and {} more cells", self.cells.len() - self.legend_limit),
             ));
         }
         if self.cells.iter().any(CellShape::dashed) {

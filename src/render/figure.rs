@@ -327,6 +327,16 @@ impl LegendBox {
                 }
                 svg.empty(el);
             }
+            Swatch::Filled { colour } => svg.empty(
+                Element::new("rect")
+                    .num("x", x0 + 2.0)
+                    .num("y", mid - 6.0)
+                    .num("width", LEGEND_SWATCH - 4.0)
+                    .num("height", 12.0)
+                    .attr("fill", colour)
+                    .attr("stroke", AXIS)
+                    .attr("stroke-width", "1"),
+            ),
             Swatch::Line {
                 colour,
                 width,

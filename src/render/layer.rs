@@ -9,10 +9,14 @@ use super::svg::{Element, Svg};
 pub mod depth {
     /// Filled regions: maps, cells.
     pub const REGIONS: i32 = 0;
+    /// A map's boundary and obstacles, over the cells' light fills.
+    pub const MAP: i32 = 5;
     /// Simulated paths.
     pub const PATHS: i32 = 10;
     /// Reference curves and routes.
     pub const REFERENCE: i32 = 20;
+    /// Start and goal markers of a route.
+    pub const ENDS: i32 = 30;
 }
 
 /// One thing drawn in the plot area, in world coordinates (m).
@@ -67,6 +71,8 @@ pub enum Swatch {
         width: f64,
         dashed: bool,
     },
+    /// A solidly filled region (obstacles).
+    Filled { colour: String },
     /// A filled dot (control points).
     Dot { colour: String },
     /// A hollow square (switching points).

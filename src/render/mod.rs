@@ -5,8 +5,9 @@
 //! lays out the plot area, the grid, the axes (ticks and labels in metres) and the legend around
 //! them. [`plot`] assembles the scenario figure from the layers of this module: the cells'
 //! walls ([`CellsLayer`]), the agents' paths ([`AgentsLayer`]) and the reference
-//! ([`ReferenceLayer`]). Other pictures (a map's boundary and holes, a planned route) are further
-//! layers pushed onto a [`Figure`].
+//! ([`ReferenceLayer`]). The pictures of maps and plans add a map's boundary and holes
+//! ([`MapLayer`]) and a route's start and goal ([`EndsLayer`]): [`plot_decomposition`] draws a map
+//! with its convex cells, [`plot_plan`] a planned route.
 //!
 //! Output is deterministic: the same input gives byte-identical SVG, every number written with at
 //! most three decimals.
@@ -16,8 +17,11 @@ mod cells;
 mod figure;
 mod frame;
 mod layer;
+mod map;
 mod palette;
+mod plan;
 mod reference;
+mod route;
 mod svg;
 
 #[cfg(test)]
@@ -28,8 +32,11 @@ pub use cells::{outline, CellShape, CellsLayer, MAX_LEGEND_CELLS};
 pub use figure::Figure;
 pub use frame::{Bounds, Frame};
 pub use layer::{depth, Layer, LegendItem, LegendSection, Swatch};
+pub use map::{MapLayer, MapPolygon};
 pub use palette::{cell_colour, DISTINCT_COLOURS};
+pub use plan::{plot_decomposition, plot_plan};
 pub use reference::{ReferenceLayer, SegmentShape};
+pub use route::EndsLayer;
 pub use svg::{escape, format_number, Element, Num, Svg};
 
 use crate::document::{CellStatus, RolloutReport};
@@ -47,6 +54,8 @@ pub enum RenderError {
     CellCountMismatch { expected: usize, found: usize },
     #[error("the outline of cell {cell} cannot be drawn: {reason}")]
     Outline { cell: usize, reason: String },
+    #[error("the plan's scenario is not valid: {0}")]
+    InvalidScenario(String),
 }
 
 /// Whether [`plot`] can draw `scenario` (only 2-D scenarios can); callers may ask before doing

@@ -25,3 +25,9 @@ pub const GRID: &str = "#e6e6e6";
 pub const NEUTRAL: &str = "#8c8c8c";
 /// Collisions.
 pub const ALERT: &str = "#d62728";
+/// Obstacles (a map's holes).
+pub const OBSTACLE: &str = "#bdbdbd";
+/// The start of a planned route.
+pub const START: &str = "#2ca02c";
+/// The goal of a planned route.
+pub const GOAL: &str = "#7b3294";
