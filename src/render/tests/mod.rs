@@ -2,6 +2,7 @@
 //! world-to-picture transform (recovered from the axis ticks, not from the renderer's internals),
 //! legend, agents, refusals and determinism.
 
+mod maps;
 mod xml;
 
 use serde_json::json;
