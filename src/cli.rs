@@ -112,9 +112,25 @@ fn path_to_pointer(path: &serde_path_to_error::Path) -> String {
 }
 
 pub fn print_json<T: Serialize>(value: &T) -> Result<(), CliError> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| CliError::Refused(e.to_string()))?;
-    println!("{text}");
-    Ok(())
+    let mut text =
+        serde_json::to_string_pretty(value).map_err(|e| CliError::Refused(e.to_string()))?;
+    text.push('\n');
+    print_text(&text)
+}
+
+/// Writes to standard output; a reader that went away (`| head`) ends the command quietly
+/// instead of the panic `println!` gives on a broken pipe.
+pub fn print_text(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(source) => Err(CliError::Io {
+            path: "standard output".into(),
+            source,
+        }),
+    }
 }
 
 /// Field errors of a document, for callers that report them.

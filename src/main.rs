@@ -68,8 +68,7 @@ fn main() {
         Command::Plot { file } => plot(&file),
         Command::Serve(args) => serve(&args),
         Command::Openapi => {
-            print!("{}", splinetrack::http::openapi::document_json());
-            Ok(())
+            splinetrack::cli::print_text(&splinetrack::http::openapi::document_json())
         }
         Command::Healthcheck {
             addr,
@@ -182,8 +181,7 @@ fn plot(file: &str) -> Result<(), CliError> {
         render::plot(&scenario, Some(&solution), None)
     }
     .map_err(refused)?;
-    print!("{svg}");
-    Ok(())
+    splinetrack::cli::print_text(&svg)
 }
 
 fn refused(e: RenderError) -> CliError {
