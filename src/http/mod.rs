@@ -43,6 +43,7 @@ pub fn router(state: AppState, extra: Option<Router<AppState>>) -> Router {
         .merge(routes::scenarios::router())
         .merge(routes::rollouts::router())
         .merge(routes::plot::router())
+        .merge(routes::planning::router())
         .merge(routes::ops::router())
         .merge(openapi::router());
     if let Some(extra) = extra {

@@ -13,7 +13,7 @@ use utoipa::OpenApi;
 use utoipa_swagger_ui::{Config, SwaggerUi};
 
 use super::error::{Problem, ProblemCode, ProblemItem};
-use super::routes::{ops, plot, rollouts, scenarios};
+use super::routes::{ops, planning, plot, rollouts, scenarios};
 use super::state::AppState;
 use crate::error::ErrorCode;
 
@@ -33,6 +33,8 @@ with a stable `code`; validation errors list every problem with its JSON pointer
         plot::plot,
         rollouts::by_id,
         rollouts::stateless,
+        planning::decompose,
+        planning::plan,
         ops::healthz,
         ops::readyz,
         ops::version,
@@ -43,6 +45,7 @@ with a stable `code`; validation errors list every problem with its JSON pointer
     tags(
         (name = "scenarios", description = "Synthesize and fetch certified controllers, draw them."),
         (name = "rollouts", description = "Simulate agents under the certified controllers."),
+        (name = "planning", description = "Decompose a polygonal map into overlapping convex cells; plan a certified route across it."),
         (name = "operations", description = "Health, readiness, version, metrics, this document."),
     )
 )]
@@ -115,5 +118,78 @@ pub fn rollout_report_example() -> Value {
             "final_error": 1e-6, "switches": [], "decay_bound_held": true
         }],
         "summary": {"agents": 1, "collisions": 0, "arrived": 1, "min_clearance": 0.21}
+    })
+}
+
+/// `examples/map-corridor.json`: a 10 m × 4 m corridor with a 2 m × 1 m pillar.
+pub fn decompose_request_example() -> Value {
+    json!({"map": {"type": "Polygon", "coordinates": [
+        [[0, 0], [10, 0], [10, 4], [0, 4], [0, 0]],
+        [[4, 1.5], [4, 2.5], [6, 2.5], [6, 1.5], [4, 1.5]]
+    ]}})
+}
+
+/// `examples/plan-corridor.json`: across the corridor, around the pillar.
+pub fn plan_request_example() -> Value {
+    json!({
+        "map": {"type": "Polygon", "coordinates": [
+            [[0, 0], [10, 0], [10, 4], [0, 4], [0, 0]],
+            [[4, 1.5], [4, 2.5], [6, 2.5], [6, 1.5], [4, 1.5]]
+        ]},
+        "start": [1.0, 1.0], "goal": [9.0, 3.0], "speed": 1.0,
+        "parameters": {"clearance": 0.1}
+    })
+}
+
+/// The answer for [`decompose_request_example`].
+pub fn decompose_report_example() -> Value {
+    json!({
+        "cells": [
+            {"vertices": [[10.0, 4.0], [0.0, 4.0], [0.0, 2.5], [10.0, 2.5]]},
+            {"vertices": [[10.0, 0.0], [10.0, 4.0], [6.0, 4.0], [6.0, 0.0]]},
+            {"vertices": [[4.0, 0.0], [4.0, 4.0], [0.0, 4.0], [0.0, 0.0]]},
+            {"vertices": [[10.0, 1.5], [0.0, 1.5], [0.0, 0.0], [10.0, 0.0]]}
+        ],
+        "overlaps": [
+            {"a": 0, "b": 1, "area": 6.0}, {"a": 0, "b": 2, "area": 6.0},
+            {"a": 1, "b": 3, "area": 6.0}, {"a": 2, "b": 3, "area": 6.0}
+        ],
+        "free_area": 38.0
+    })
+}
+
+/// The answer for [`plan_request_example`] (the solve result abridged to its first cell).
+pub fn plan_report_example() -> Value {
+    json!({
+        "route": [2, 0],
+        "scenario": {
+            "cells": [
+                {"vertices": [[4.0, 0.0], [4.0, 4.0], [0.0, 4.0], [0.0, 0.0]]},
+                {"vertices": [[10.0, 4.0], [0.0, 4.0], [0.0, 2.5], [10.0, 2.5]]}
+            ],
+            "segments": [
+                {"control_points": [[1.0, 1.0], [1.0, 1.0], [2.6033, 2.5785], [3.6578, 2.8422]], "duration": 3.2609},
+                {"control_points": [[3.6578, 2.8422], [5.3914, 3.2755], [9.0, 3.0], [9.0, 3.0]], "duration": 5.3606}
+            ],
+            "parameters": {"clearance": 0.1}
+        },
+        "result": {
+            "id": "873e86e316f843d7ab62f75b126f1e0f195b2bc167639a1ddc8a86438cebebed",
+            "status": "certified",
+            "cells": [{
+                "index": 0, "status": "certified", "gamma": 10.0,
+                "gain": {
+                    "g": [[-10.0, 0.0], [0.0, -10.0]],
+                    "k_y": [[-10.0, 0.0], [0.0, -10.0]],
+                    "k_p": [[[10.0, 0.0], [0.0, 10.0]], [[1.0, 0.0], [0.0, 1.0]],
+                            [[0.0, 0.0], [0.0, 0.0]], [[0.0, 0.0], [0.0, 0.0]]]
+                },
+                "binding": ["max_gain"],
+                "check": {"max_violation": -2.1e-10},
+                "diagnosis": null,
+                "solve_time_ms": 0.78
+            }]
+        },
+        "adjustments": []
     })
 }

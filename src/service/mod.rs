@@ -253,6 +253,12 @@ impl Service {
         Ok(Solved { stored, cached })
     }
 
+    /// The per-solve settings (solver limits, one thread) every cell synthesis of the service uses;
+    /// work that synthesizes outside [`Service::solve`] (planning) takes them too.
+    pub fn synthesis_settings(&self) -> SynthesisSettings {
+        self.inner.settings
+    }
+
     /// A stored scenario and its solution, if still cached.
     pub fn stored(&self, id: &str) -> Option<Arc<Stored>> {
         self.inner.scenarios.get(id)

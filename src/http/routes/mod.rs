@@ -1,6 +1,7 @@
 //! One router per resource, merged by [`super::router`]; helpers the handlers share.
 
 pub mod ops;
+pub mod planning;
 pub mod plot;
 pub mod rollouts;
 pub mod scenarios;

@@ -1,0 +1,128 @@
+//! `/v1/decompose` and `/v1/plan`: a polygonal map cut into overlapping convex cells, and a
+//! certified route across it (issue 4).
+//!
+//! Both run as one job on the worker pool under the request's deadline: validating a large map,
+//! decomposing it and planning (which synthesizes and re-solves cells) all take CPU time that
+//! must not block the async runtime.
+
+use axum::extract::State;
+use axum::response::Response;
+use axum::routing::post;
+use axum::Router;
+
+use super::{deadline, json};
+use crate::document::{
+    validate_decompose_request, validate_plan_request, DecomposeReport, DecomposeRequestDoc,
+    PlanReport, PlanRequestDoc,
+};
+use crate::geometry::{decompose as decompose_space, DecomposeSettings};
+use crate::http::error::{from_service, ApiError, Problem};
+use crate::http::extract::{Arrival, Document};
+use crate::http::state::AppState;
+use crate::planning::{plan as plan_route, PlanError, PlanSettings};
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/v1/decompose", post(decompose))
+        .route("/v1/plan", post(plan))
+}
+
+/// Cut a map's free space into overlapping convex cells.
+#[utoipa::path(
+    post,
+    path = "/v1/decompose",
+    tag = "planning",
+    request_body(content = DecomposeRequestDoc, content_type = "application/json",
+        description = "`{\"map\": …}`: a GeoJSON Polygon, MultiPolygon or Feature holding one, or \
+`{\"boundary\": ring, \"holes\": [ring, …]}` (issue 4, Documents). Pointers in errors start with `/map`.",
+        example = json!(crate::http::openapi::decompose_request_example())),
+    responses(
+        (status = 200, description = "Convex cells (the scenario cell format) whose union is the free space, which of them overlap, and the free area.",
+            body = DecomposeReport, example = json!(crate::http::openapi::decompose_report_example())),
+        (status = 400, description = "Malformed JSON or wrong shape (`malformed_json`, `schema_mismatch`).", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit, or a map over the limits (`payload_too_large`, `too_large`).", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not `application/json`.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An invalid map (`invalid_document`): self-intersecting rings, holes outside the boundary, zero area…, each with its pointer.", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
+    )
+)]
+pub async fn decompose(
+    State(st): State<AppState>,
+    Arrival(arrival): Arrival,
+    Document(doc): Document<DecomposeRequestDoc>,
+) -> Result<Response, ApiError> {
+    let deadline = deadline(&st, arrival);
+    let limits = st.settings.limits;
+    let span = tracing::Span::current();
+    let report = st
+        .service
+        .compute(u64::MAX, deadline, move || {
+            let _in_request = span.enter();
+            let space = validate_decompose_request(&doc, &limits)?;
+            let d = decompose_space(&space, &DecomposeSettings::default()).map_err(|e| {
+                tracing::error!(error = %e, "a validated map did not decompose");
+                ApiError::Internal
+            })?;
+            Ok::<_, ApiError>(DecomposeReport::from(&d))
+        })
+        .await
+        .map_err(|e| from_service(e, st.settings.deadline))??;
+    Ok(json(&report))
+}
+
+/// Plan a certified route from a start to a goal across a map (or convex cells).
+///
+/// The route is a shortest chain of overlapping cells; each cell gets one cubic segment, and the
+/// scenario is synthesized with the service's solver limits. Cells that do not certify are
+/// adjusted (slowed, control points pulled inward, split) and `adjustments` says how.
+#[utoipa::path(
+    post,
+    path = "/v1/plan",
+    tag = "planning",
+    request_body(content = PlanRequestDoc, content_type = "application/json",
+        description = "The decomposition request (or `cells` instead of `map`) with `start`, `goal`, `speed`, and optional `dynamics` and `parameters` as in scenarios (issue 4, Documents).",
+        example = json!(crate::http::openapi::plan_request_example())),
+    responses(
+        (status = 200, description = "The route (free-space cell per scenario cell), the scenario, its solve result, and the adjustments made.",
+            body = PlanReport, example = json!(crate::http::openapi::plan_report_example())),
+        (status = 400, description = "Malformed JSON or wrong shape (`malformed_json`, `schema_mismatch`).", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the limit, or a map or cells over the limits (`payload_too_large`, `too_large`).", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not `application/json`.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An invalid request (`invalid_document`): an invalid map, speed, dynamics or parameters, or no plan: `start_outside`, `goal_outside` (in an obstacle, outside the map, or nearer a wall than the clearance), `no_route` (disconnected); each with its pointer.", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
+    )
+)]
+pub async fn plan(
+    State(st): State<AppState>,
+    Arrival(arrival): Arrival,
+    Document(doc): Document<PlanRequestDoc>,
+) -> Result<Response, ApiError> {
+    let deadline = deadline(&st, arrival);
+    let limits = st.settings.limits;
+    let settings = PlanSettings {
+        synthesis: st.service.synthesis_settings(),
+        ..PlanSettings::default()
+    };
+    let span = tracing::Span::current();
+    let report = st
+        .service
+        .compute(u64::MAX, deadline, move || {
+            let _in_request = span.enter();
+            let problem = validate_plan_request(&doc, &limits)?;
+            match plan_route(&problem, &settings) {
+                Ok(p) => Ok(PlanReport::from(p)),
+                Err(PlanError::Invalid(inv)) => Err(ApiError::from(inv)),
+                Err(PlanError::Internal(why)) => {
+                    tracing::error!(why, "planning failed on a valid request");
+                    Err(ApiError::Internal)
+                }
+            }
+        })
+        .await
+        .map_err(|e| from_service(e, st.settings.deadline))??;
+    Ok(json(&report))
+}
