@@ -609,6 +609,8 @@ async fn the_openapi_document_is_served_checked_in_and_shown() {
         ("/v1/scenarios/{id}/rollouts", "post"),
         ("/v1/rollouts", "post"),
         ("/v1/scenarios/{id}/plot.svg", "get"),
+        ("/v1/decompose", "post"),
+        ("/v1/plan", "post"),
         ("/healthz", "get"),
         ("/readyz", "get"),
         ("/version", "get"),
@@ -627,6 +629,10 @@ async fn the_openapi_document_is_served_checked_in_and_shown() {
         "RolloutReport",
         "Problem",
         "ProblemCode",
+        "DecomposeRequestDoc",
+        "DecomposeReport",
+        "PlanRequestDoc",
+        "PlanReport",
     ] {
         assert!(
             !doc["components"]["schemas"][schema].is_null(),
