@@ -220,3 +220,34 @@ async fn malformed_wrong_shaped_and_oversized_bodies() {
     assert_eq!(pointers, vec!["/speed".to_string()], "{p}");
     assert_statuses_declared(&app).await;
 }
+
+#[tokio::test]
+async fn decomposition_and_planning_wait_on_the_pool_under_the_deadline() {
+    let mut cfg = support::config();
+    cfg.workers = 1;
+    cfg.deadline = std::time::Duration::from_millis(300);
+    let app = std::sync::Arc::new(spawn_config(cfg).await);
+    // the only worker is held by a job the test releases: the requests' jobs queue behind it
+    let hold = Gate::new();
+    let holder = {
+        let (app, job) = (app.clone(), hold.clone());
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+        tokio::spawn(async move {
+            app.service
+                .compute(u64::MAX, until, move || job.block())
+                .await
+        })
+    };
+    hold.started(1).await;
+    for (path, body) in [
+        ("/v1/decompose", example("map-corridor.json")),
+        ("/v1/plan", example("plan-corridor.json")),
+    ] {
+        let (s, c, _, p) = problem_of(app.post(path, &body).await).await;
+        assert_eq!((s, c.as_str()), (503, "deadline_exceeded"), "{path} {p}");
+    }
+    assert_eq!(app.service.queued(), 0, "their jobs were dropped");
+    hold.open();
+    holder.await.unwrap().unwrap();
+    assert_statuses_declared(&app).await;
+}
