@@ -134,15 +134,10 @@ fn solve_cached(
     let cells = keys
         .iter()
         .map(|k| {
-            cache.get(k).cloned().unwrap_or_else(|| CellSolution {
-                status: CellStatus::NumericalFailure,
-                gamma: None,
-                gain: None,
-                binding: Vec::new(),
-                max_violation: None,
-                diagnosis: None,
-                solve_time_ms: 0.0,
-            })
+            cache
+                .get(k)
+                .cloned()
+                .unwrap_or_else(|| CellSolution::failed(None))
         })
         .collect();
     ScenarioSolution {

@@ -128,15 +128,7 @@ pub(super) fn attempt(p: &CellProblem, limits: SolverLimits) -> Attempt {
 
 pub fn solve_cell(p: &CellProblem, settings: &SynthesisSettings) -> CellSolution {
     let started = Instant::now();
-    let mut out = CellSolution {
-        status: CellStatus::NumericalFailure,
-        gamma: None,
-        gain: None,
-        binding: Vec::new(),
-        max_violation: None,
-        diagnosis: None,
-        solve_time_ms: 0.0,
-    };
+    let mut out = CellSolution::failed(None);
     match attempt(p, settings.solver) {
         Attempt::Certified { gain, gamma, check } => {
             out.status = CellStatus::Certified;
@@ -169,16 +161,10 @@ pub fn solve_scenario(s: &Scenario, settings: &SynthesisSettings) -> ScenarioSol
     let cells = cells
         .into_iter()
         .map(|c| {
-            c.unwrap_or_else(|| CellSolution {
-                status: CellStatus::NumericalFailure,
-                gamma: None,
-                gain: None,
-                binding: Vec::new(),
-                max_violation: None,
-                diagnosis: Some(Diagnosis::numerical(
+            c.unwrap_or_else(|| {
+                CellSolution::failed(Some(Diagnosis::numerical(
                     "the solve of this cell panicked".into(),
-                )),
-                solve_time_ms: 0.0,
+                )))
             })
         })
         .collect();
@@ -245,6 +231,19 @@ fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
 }
 
 impl CellSolution {
+    /// A numerical failure with nothing to show but, perhaps, why.
+    pub fn failed(diagnosis: Option<Diagnosis>) -> CellSolution {
+        CellSolution {
+            status: CellStatus::NumericalFailure,
+            gamma: None,
+            gain: None,
+            binding: Vec::new(),
+            max_violation: None,
+            diagnosis,
+            solve_time_ms: 0.0,
+        }
+    }
+
     pub fn to_report(&self, index: usize) -> CellReport {
         CellReport {
             index,
