@@ -436,7 +436,7 @@ pub(crate) fn cell(
                     return None;
                 }
                 Err(e) => {
-                    errs.push(C::EmptyCell, &hat, format!("{e:?}"));
+                    errs.push(C::EmptyCell, &hat, e.to_string());
                     return None;
                 }
             };
@@ -467,7 +467,7 @@ pub(crate) fn cell(
                 errs.push(
                     C::EmptyCell,
                     at,
-                    format!("the cell could not be analysed: {e:?}"),
+                    format!("the cell could not be analysed ({e}); check that its walls enclose a bounded region"),
                 );
                 return None;
             }
@@ -488,7 +488,7 @@ pub(crate) fn cell(
         return None;
     }
     let vertices = match (&polygon, clearance == 0.0) {
-        (Some(ccw), true) => ccw
+        (Some(given), true) => given
             .iter()
             .map(|v| DVector::from_column_slice(v.as_slice()))
             .collect(),
@@ -498,7 +498,7 @@ pub(crate) fn cell(
                 errs.push(
                     C::EmptyCell,
                     at,
-                    format!("the cell could not be analysed: {e:?}"),
+                    format!("the cell could not be analysed ({e}); check that its walls enclose a bounded region"),
                 );
                 return None;
             }

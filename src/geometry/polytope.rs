@@ -7,21 +7,19 @@ use super::lp::{maximize_linear, LpOutcome};
 use super::polygon::Orientation;
 use crate::conic::{Affine, ConicProgram, ConicStatus, SolverLimits};
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PolytopeError {
-    ZeroNormal {
-        wall: usize,
-    },
+    #[error("wall {wall} has a zero normal")]
+    ZeroNormal { wall: usize },
     /// Empty, or with empty interior (flat); `radius` is the largest inscribed ball's radius.
-    Empty {
-        radius: f64,
-    },
+    #[error("the cell is empty or flat (inscribed radius {radius:.3e} m)")]
+    Empty { radius: f64 },
+    #[error("the cell is unbounded")]
     Unbounded,
     /// Vertex enumeration would try more wall subsets than the budget allows.
-    TooComplex {
-        subsets: u64,
-        budget: u64,
-    },
+    #[error("vertex enumeration needs {subsets} wall subsets, over the budget of {budget}")]
+    TooComplex { subsets: u64, budget: u64 },
+    #[error("the solver stopped: {0}")]
     Solver(String),
 }
 
