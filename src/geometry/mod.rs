@@ -15,4 +15,4 @@ pub use decompose::{decompose, DecomposeFailure, DecomposeSettings, Decompositio
 pub use lp::{maximize_linear, LpOutcome};
 pub use map::{FreeSpace, Location, MapDefect, RingId};
 pub use polygon::{validate_polygon, Orientation, PolygonError};
-pub use polytope::{Polytope, PolytopeError};
+pub use polytope::{binomial, Polytope, PolytopeError};

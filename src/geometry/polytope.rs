@@ -233,16 +233,20 @@ impl Polytope {
     }
 }
 
-fn binomial(n: u64, k: u64) -> u64 {
+/// `C(n, k)`, saturating at `u64::MAX` (the cost of vertex enumeration, checked against budgets).
+pub fn binomial(n: u64, k: u64) -> u64 {
     if k > n {
         return 0;
     }
     let k = k.min(n - k);
-    let mut acc: u64 = 1;
+    let mut r: u64 = 1;
     for i in 0..k {
-        acc = acc.saturating_mul(n - i) / (i + 1);
+        r = match r.checked_mul(n - i) {
+            Some(v) => v / (i + 1),
+            None => return u64::MAX,
+        };
     }
-    acc
+    r
 }
 
 #[cfg(test)]
@@ -313,6 +317,14 @@ mod tests {
                 budget: 10
             })
         ));
+    }
+
+    #[test]
+    fn binomial_saturates() {
+        assert_eq!(binomial(256, 2), 32_640);
+        assert_eq!(binomial(5, 0), 1);
+        assert_eq!(binomial(3, 5), 0);
+        assert_eq!(binomial(10_000, 6), u64::MAX);
     }
 
     #[test]

@@ -366,30 +366,15 @@ pub fn validation_cost(doc: &ScenarioDoc) -> u64 {
         }
         if let Some(h) = &c.halfspaces {
             let d = h.normals.first().map_or(0, Vec::len) as u64;
-            cost =
-                cost.saturating_add(binomial(h.normals.len() as u64, d).saturating_mul(d.max(1)));
+            cost = cost.saturating_add(
+                crate::geometry::binomial(h.normals.len() as u64, d).saturating_mul(d.max(1)),
+            );
         }
     }
     for s in &doc.segments {
         cost = cost.saturating_add(s.control_points.len() as u64 * 4);
     }
     cost
-}
-
-/// `C(n, k)`, saturating.
-fn binomial(n: u64, k: u64) -> u64 {
-    if k > n {
-        return 0;
-    }
-    let k = k.min(n - k);
-    let mut r: u64 = 1;
-    for i in 0..k {
-        r = match r.checked_mul(n - i) {
-            Some(v) => v / (i + 1),
-            None => return u64::MAX,
-        };
-    }
-    r
 }
 
 /// The text of a panic payload.
@@ -400,18 +385,5 @@ pub fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
         s.clone()
     } else {
         "a non-string panic payload".to_string()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn binomial_saturates() {
-        assert_eq!(binomial(256, 2), 32_640);
-        assert_eq!(binomial(5, 0), 1);
-        assert_eq!(binomial(3, 5), 0);
-        assert_eq!(binomial(10_000, 6), u64::MAX);
     }
 }
