@@ -30,6 +30,25 @@ pub struct CellShape {
 }
 
 impl CellShape {
+    /// Scenario cell `index` outlined, with its status and rate when a result is drawn too.
+    pub fn of(
+        index: usize,
+        cell: &Cell,
+        status: Option<CellStatus>,
+        gamma: Option<f64>,
+    ) -> Result<CellShape, RenderError> {
+        let vertices = outline(cell).map_err(|reason| RenderError::Outline {
+            cell: index,
+            reason,
+        })?;
+        Ok(CellShape {
+            index,
+            vertices,
+            status,
+            gamma,
+        })
+    }
+
     fn colour(&self) -> &'static str {
         cell_colour(self.index)
     }
@@ -76,15 +95,12 @@ impl CellsLayer {
             .enumerate()
             .map(|(index, cell)| {
                 let result = solution.and_then(|s| s.cells.get(index));
-                Ok(CellShape {
+                CellShape::of(
                     index,
-                    vertices: outline(cell).map_err(|reason| RenderError::Outline {
-                        cell: index,
-                        reason,
-                    })?,
-                    status: result.map(|r| r.status),
-                    gamma: result.and_then(|r| r.gamma),
-                })
+                    cell,
+                    result.map(|r| r.status),
+                    result.and_then(|r| r.gamma),
+                )
             })
             .collect::<Result<Vec<_>, RenderError>>()?;
         Ok(CellsLayer::from_shapes(cells))

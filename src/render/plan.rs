@@ -1,7 +1,7 @@
 //! Pictures of the decomposition and planning core: a map with the convex cells of its
 //! decomposition, and a planned route over its map with the route's cells, reference, start and goal.
 
-use super::cells::{outline, CellShape, CellsLayer};
+use super::cells::{CellShape, CellsLayer};
 use super::figure::Figure;
 use super::layer::{Layer, LegendSection};
 use super::map::MapLayer;
@@ -62,15 +62,7 @@ pub fn plot_plan(
         .zip(&plan.result.cells)
         .enumerate()
         .map(|(index, (cell, result))| {
-            Ok(CellShape {
-                index,
-                vertices: outline(cell).map_err(|reason| RenderError::Outline {
-                    cell: index,
-                    reason,
-                })?,
-                status: Some(result.status),
-                gamma: result.gamma,
-            })
+            CellShape::of(index, cell, Some(result.status), result.gamma)
         })
         .collect::<Result<Vec<_>, RenderError>>()?;
     let segments = scenario.segments();
