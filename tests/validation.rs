@@ -5,17 +5,11 @@ use serde_json::{json, Value};
 use splinetrack::document::{validate_scenario, Limits, ScenarioDoc};
 use splinetrack::error::ErrorCode;
 
+/// `examples/two-cells.json`: a valid two-cell scenario that each test breaks in one way.
 fn base() -> Value {
-    json!({
-        "cells": [
-            {"vertices": [[0, 0], [4, 0], [4, 2], [0, 2]]},
-            {"halfspaces": {"normals": [[1, 0], [0, 1], [-1, 0], [0, -1]], "offsets": [6, 2, -3, 0]}}
-        ],
-        "segments": [
-            {"control_points": [[0.5, 0.6], [1.5, 1.5], [2.5, 0.5], [3.5, 1.0]], "duration": 4.0},
-            {"control_points": [[3.5, 1.0], [4.5, 1.5], [5.0, 1.0], [5.5, 1.0]], "duration": 4.0}
-        ]
-    })
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/two-cells.json");
+    serde_json::from_str(&std::fs::read_to_string(path).expect("the example exists"))
+        .expect("the example parses")
 }
 
 fn errors_of(v: Value) -> Vec<(ErrorCode, String)> {

@@ -172,18 +172,9 @@ pub fn one_cell(duration: f64) -> Value {
     v
 }
 
-/// Two overlapping cells (the validation tests' base document).
+/// `examples/two-cells.json`: two overlapping cells (also the validation tests' base document).
 pub fn two_cells() -> Value {
-    json!({
-        "cells": [
-            {"vertices": [[0, 0], [4, 0], [4, 2], [0, 2]]},
-            {"halfspaces": {"normals": [[1, 0], [0, 1], [-1, 0], [0, -1]], "offsets": [6, 2, -3, 0]}}
-        ],
-        "segments": [
-            {"control_points": [[0.5, 0.6], [1.5, 1.5], [2.5, 0.5], [3.5, 1.0]], "duration": 4.0},
-            {"control_points": [[3.5, 1.0], [4.5, 1.5], [5.0, 1.0], [5.5, 1.0]], "duration": 4.0}
-        ]
-    })
+    example("two-cells.json")
 }
 
 /// A solver that announces each call and then waits until the test opens its gate: jobs take as
