@@ -371,7 +371,7 @@ pub fn segment_distance(a: &P2, b: &P2, c: &P2, d: &P2) -> f64 {
 }
 
 /// The crossing point when the open segments cross transversally.
-fn proper_crossing(a: &P2, b: &P2, c: &P2, d: &P2) -> Option<P2> {
+pub(super) fn proper_crossing(a: &P2, b: &P2, c: &P2, d: &P2) -> Option<P2> {
     let d1 = cross(c, d, a);
     let d2 = cross(c, d, b);
     let d3 = cross(a, b, c);

@@ -13,7 +13,7 @@ pub enum PolygonError {
 }
 
 fn cross(o: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
-    (a - o).perp(&(b - o))
+    super::convex::cross(&o, &a, &b)
 }
 
 /// Which way a polygon's vertex list turns.
@@ -95,15 +95,15 @@ fn first_crossing(pts: &[Vector2<f64>]) -> Option<(usize, usize)> {
 }
 
 fn segments_touch(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>, d: Vector2<f64>) -> bool {
-    let d1 = cross(c, d, a);
-    let d2 = cross(c, d, b);
-    let d3 = cross(a, b, c);
-    let d4 = cross(a, b, d);
-    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
-        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
-    {
+    if super::convex::proper_crossing(&a, &b, &c, &d).is_some() {
         return true;
     }
+    let (d1, d2, d3, d4) = (
+        cross(c, d, a),
+        cross(c, d, b),
+        cross(a, b, c),
+        cross(a, b, d),
+    );
     let on = |p: Vector2<f64>, q: Vector2<f64>, r: Vector2<f64>, o: f64| {
         o == 0.0
             && r.x >= p.x.min(q.x)
