@@ -112,11 +112,31 @@ fn run_all(
         code: "simulation_failed".into(),
         message: "the simulation of this agent failed unexpectedly".into(),
     };
+    let diverged = AgentErrorDoc {
+        code: "simulation_diverged".into(),
+        message: "the simulated state left the floating-point range (are the dynamics' entries enormous?)".into(),
+    };
     reports
         .into_iter()
         .zip(starts)
-        .map(|(r, s)| r.unwrap_or_else(|| not_simulated(s, &crashed)))
+        .map(|(r, s)| match r {
+            Some(r) if is_finite(&r) => r,
+            Some(_) => not_simulated(s, &diverged),
+            None => not_simulated(s, &crashed),
+        })
         .collect()
+}
+
+/// Every number of a report is finite: JSON has no NaN, and a serializer would write `null`.
+fn is_finite(r: &AgentReport) -> bool {
+    let numbers = [
+        r.min_clearance,
+        r.final_error,
+        r.arrival_time.unwrap_or(0.0),
+    ];
+    numbers.iter().all(|v| v.is_finite())
+        && r.path.iter().flatten().all(|v| v.is_finite())
+        && r.switches.iter().all(|s| s.t.is_finite())
 }
 
 /// The report of an agent that was not simulated because of `error` (a random start that could not
@@ -135,5 +155,26 @@ fn summarize(agents: &[AgentReport]) -> RolloutSummary {
         collisions: simulated.iter().filter(|a| a.collided).count(),
         arrived: simulated.iter().filter(|a| a.arrived).count(),
         min_clearance: simulated.iter().map(|a| a.min_clearance).reduce(f64::min),
+    }
+}
+
+#[cfg(test)]
+mod finiteness_tests {
+    use super::*;
+
+    #[test]
+    fn a_report_with_a_non_finite_number_is_caught() {
+        let err = AgentErrorDoc {
+            code: "x".into(),
+            message: "y".into(),
+        };
+        let mut r = failed(vec![0.0, 0.0], err);
+        r.path = vec![vec![0.0, 1.0, 2.0]];
+        assert!(is_finite(&r));
+        r.path.push(vec![0.01, f64::NAN, 2.0]);
+        assert!(!is_finite(&r));
+        r.path.pop();
+        r.final_error = f64::INFINITY;
+        assert!(!is_finite(&r));
     }
 }
