@@ -3,11 +3,12 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use serde_json::{json, Value};
-use splinetrack::document::{
-    validate_decompose_request, validate_plan_request, DecomposeRequestDoc, Limits, PlanRequestDoc,
+use splinetrack_core::geometry::decompose;
+use splinetrack_core::planning::{plan, PlanSettings};
+use splinetrack_core::Limits;
+use splinetrack_documents::{
+    validate_decompose_request, validate_plan_request, DecomposeRequestDoc, PlanRequestDoc,
 };
-use splinetrack::geometry::decompose;
-use splinetrack::planning::{plan, PlanSettings};
 
 fn example(name: &str) -> Value {
     let path = format!("{}/examples/{name}", env!("CARGO_MANIFEST_DIR"));

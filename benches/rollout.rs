@@ -3,9 +3,10 @@
 //! (the ratio shows how the cost scales with agents on this machine's cores).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use splinetrack::document::{validate_rollout, validate_scenario, Limits, RolloutRequestDoc};
-use splinetrack::rollout::simulate;
-use splinetrack::synthesis::{solve_scenario, SynthesisSettings};
+use splinetrack_core::rollout::simulate;
+use splinetrack_core::synthesis::{solve_scenario, SynthesisSettings};
+use splinetrack_core::Limits;
+use splinetrack_documents::{validate_rollout, validate_scenario, RolloutRequestDoc};
 
 fn bench(c: &mut Criterion) {
     // the figure-eight when it is there, else the two-cell example
@@ -49,7 +50,7 @@ fn bench(c: &mut Criterion) {
         }))
         .expect("rollout document");
         if name.ends_with("noise") {
-            doc.rollout.noise = Some(splinetrack::document::NoiseDoc { std: 0.5, seed: 7 });
+            doc.rollout.noise = Some(splinetrack_documents::NoiseDoc { std: 0.5, seed: 7 });
         }
         let spec =
             validate_rollout(&doc.rollout, &scenario, &limits, "/rollout").expect("valid rollout");

@@ -4,10 +4,11 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use serde_json::json;
-use splinetrack::document::{validate_scenario, Limits, ScenarioDoc};
-use splinetrack::scenario::Scenario;
-use splinetrack::synthesis::crosscheck::unreduced_rate;
-use splinetrack::synthesis::{solve_cell, solve_scenario, CellProblem, SynthesisSettings};
+use splinetrack_core::scenario::Scenario;
+use splinetrack_core::synthesis::crosscheck::unreduced_rate;
+use splinetrack_core::synthesis::{solve_cell, solve_scenario, CellProblem, SynthesisSettings};
+use splinetrack_core::Limits;
+use splinetrack_documents::{validate_scenario, ScenarioDoc};
 
 fn scenario(v: serde_json::Value) -> Scenario {
     let doc: ScenarioDoc = serde_json::from_value(v).expect("bench document");
@@ -45,7 +46,7 @@ fn bench(c: &mut Criterion) {
             let status = solve_cell(&p, &SynthesisSettings::default()).status;
             assert_eq!(
                 status,
-                splinetrack::document::CellStatus::Certified,
+                splinetrack_core::synthesis::CellStatus::Certified,
                 "{walls} walls, max_input {max_input}"
             );
         }

@@ -39,11 +39,12 @@
 
 use std::process::ExitCode;
 
-use splinetrack::document::{
-    validate_scenario, CellDoc, CellStatus, Limits, NoiseDoc, RandomAgentsDoc, RolloutDoc,
-    RolloutRequestDoc, ScenarioDoc, SegmentDoc,
+use splinetrack_core::synthesis::{solve_scenario, CellStatus, SynthesisSettings};
+use splinetrack_core::Limits;
+use splinetrack_documents::{
+    validate_scenario, CellDoc, NoiseDoc, RandomAgentsDoc, RolloutDoc, RolloutRequestDoc,
+    ScenarioDoc, SegmentDoc,
 };
-use splinetrack::synthesis::{solve_scenario, SynthesisSettings};
 
 /// Half the width of the track (m).
 const HALF_WIDTH: f64 = 1.0;
@@ -222,7 +223,7 @@ fn check() -> Result<(), String> {
     let mut certified = true;
     for (e, cell) in solution.cells.iter().enumerate() {
         let seg = &scenario.segments()[e];
-        let region = &scenario.cells()[e].region;
+        let region = scenario.cells()[e].region();
         let clearance = (0..=200)
             .map(|k| region.min_slack(&seg.eval(seg.duration() * k as f64 / 200.0)))
             .fold(f64::INFINITY, f64::min);

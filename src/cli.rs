@@ -1,11 +1,14 @@
-//! Helpers shared by the command-line front end: reading documents and printing answers.
+//! Helpers shared by the command-line front end: reading documents and printing answers. A bad
+//! document is classified as the service classifies it (the same parser and validators), and its
+//! errors are printed as the service's problem documents list them.
 
 use std::io::Read;
 
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
-use crate::error::{FieldError, Invalid};
+use splinetrack_core::error::Invalid;
+use splinetrack_documents::{parse_document, ParseFailure};
 
 /// Why a CLI command could not run; printed as JSON on stderr.
 #[derive(Debug, thiserror::Error)]
@@ -15,12 +18,8 @@ pub enum CliError {
         path: String,
         source: std::io::Error,
     },
-    #[error("{path} is not a valid document: {message}")]
-    Parse {
-        path: String,
-        pointer: String,
-        message: String,
-    },
+    #[error("{path} is not a valid document: {}", .failure.message)]
+    Parse { path: String, failure: ParseFailure },
     #[error("{0}")]
     Invalid(Invalid),
     #[error("{0}")]
@@ -28,18 +27,35 @@ pub enum CliError {
 }
 
 impl CliError {
-    /// A JSON description of the error, the same fields as the HTTP problem documents.
+    /// A JSON description of the error with the fields and codes of the HTTP problem documents:
+    /// `code` (`malformed_json`, `schema_mismatch`, `invalid_document`, `too_large`, `io`,
+    /// `refused`), `detail`, and for documents `errors` with each error's code and pointer.
     pub fn to_json(&self) -> serde_json::Value {
+        let detail = self.to_string();
         match self {
             CliError::Invalid(inv) => {
-                serde_json::json!({"code": "invalid_document", "errors": inv.0})
+                let code = if inv.is_too_large() {
+                    "too_large"
+                } else {
+                    "invalid_document"
+                };
+                let errors: Vec<serde_json::Value> = inv
+                    .errors()
+                    .iter()
+                    .map(|e| {
+                        serde_json::json!({"code": e.code.as_str(), "pointer": e.pointer, "message": e.message})
+                    })
+                    .collect();
+                serde_json::json!({"code": code, "detail": detail, "errors": errors})
             }
-            CliError::Parse {
-                pointer, message, ..
-            } => {
-                serde_json::json!({"code": "malformed_json", "errors": [{"pointer": pointer, "message": message}]})
+            CliError::Parse { failure, .. } => {
+                let code = failure.kind.as_str();
+                serde_json::json!({"code": code, "detail": detail, "errors": [
+                    {"code": code, "pointer": failure.pointer, "message": failure.message}
+                ]})
             }
-            other => serde_json::json!({"code": "error", "message": other.to_string()}),
+            CliError::Io { .. } => serde_json::json!({"code": "io", "detail": detail}),
+            CliError::Refused(_) => serde_json::json!({"code": "refused", "detail": detail}),
         }
     }
 
@@ -57,58 +73,32 @@ impl From<Invalid> for CliError {
     }
 }
 
-/// Reads and parses a JSON document from a path (`-` for standard input), with a JSON pointer to
-/// the field a type error names.
+/// Reads and parses a JSON document from a path (`-` for standard input).
 pub fn read_document<T: DeserializeOwned>(path: &str) -> Result<T, CliError> {
-    let mut text = String::new();
+    parse(path, &read_input(path)?)
+}
+
+/// The bytes of a file (`-` for standard input).
+pub fn read_input(path: &str) -> Result<Vec<u8>, CliError> {
+    let mut bytes = Vec::new();
     let io = |source| CliError::Io {
         path: path.to_string(),
         source,
     };
     if path == "-" {
-        std::io::stdin().read_to_string(&mut text).map_err(io)?;
+        std::io::stdin().read_to_end(&mut bytes).map_err(io)?;
     } else {
-        text = std::fs::read_to_string(path).map_err(io)?;
+        bytes = std::fs::read(path).map_err(io)?;
     }
-    parse_document(&text).map_err(|e| CliError::Parse {
+    Ok(bytes)
+}
+
+/// Parses the bytes read from `path` as the service parses a request body.
+pub fn parse<T: DeserializeOwned>(path: &str, bytes: &[u8]) -> Result<T, CliError> {
+    parse_document(bytes).map_err(|failure| CliError::Parse {
         path: path.to_string(),
-        pointer: e.pointer,
-        message: e.message,
+        failure,
     })
-}
-
-/// A parse failure with the JSON pointer of the value it concerns.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ParseFailure {
-    pub pointer: String,
-    pub message: String,
-}
-
-/// `serde_json` with the path of the failing value as a JSON pointer.
-pub fn parse_document<T: DeserializeOwned>(text: &str) -> Result<T, ParseFailure> {
-    let de = &mut serde_json::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let pointer = path_to_pointer(e.path());
-        ParseFailure {
-            pointer,
-            message: e.into_inner().to_string(),
-        }
-    })
-}
-
-fn path_to_pointer(path: &serde_path_to_error::Path) -> String {
-    use serde_path_to_error::Segment;
-    let mut out = String::new();
-    for seg in path.iter() {
-        let s = match seg {
-            Segment::Seq { index } => index.to_string(),
-            Segment::Map { key } => key.clone(),
-            Segment::Enum { variant } => variant.clone(),
-            Segment::Unknown => continue,
-        };
-        out = crate::error::ptr(&out, s);
-    }
-    out
 }
 
 pub fn print_json<T: Serialize>(value: &T) -> Result<(), CliError> {
@@ -131,9 +121,4 @@ pub fn print_text(text: &str) -> Result<(), CliError> {
             source,
         }),
     }
-}
-
-/// Field errors of a document, for callers that report them.
-pub fn field_errors(e: &Invalid) -> &[FieldError] {
-    &e.0
 }

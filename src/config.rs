@@ -8,10 +8,10 @@ use std::time::Duration;
 
 use serde::Deserialize;
 
-use crate::conic::SolverLimits;
-use crate::document::Limits;
 use crate::service::ServiceConfig;
-use crate::synthesis::SynthesisSettings;
+use splinetrack_core::conic::SolverLimits;
+use splinetrack_core::synthesis::SynthesisSettings;
+use splinetrack_core::Limits;
 
 /// Log line format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, clap::ValueEnum)]
@@ -24,9 +24,12 @@ pub enum LogFormat {
     Json,
 }
 
-/// The flags of `splinetrack serve`. Every one is optional here so that the configuration file
-/// can fill what neither a flag nor the environment gives; [`ServeArgs::resolve`] applies defaults.
-#[derive(Debug, Clone, Default, clap::Args)]
+/// The settings of `splinetrack serve`, one struct for both sources: each field is a flag (also an
+/// environment variable) and a key of the optional JSON configuration file. Every one is optional
+/// so that the file can fill what neither a flag nor the environment gives; [`ServeArgs::resolve`]
+/// applies defaults.
+#[derive(Debug, Clone, Default, clap::Args, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ServeArgs {
     /// Address to listen on [default: 127.0.0.1:8080; 0.0.0.0:8080 in the container].
     #[arg(long, env = "SPLINETRACK_ADDR")]
@@ -45,8 +48,10 @@ pub struct ServeArgs {
     /// Entries of each result cache (cells, scenarios); 0 turns caching off [default: 4096].
     #[arg(long, env = "SPLINETRACK_CACHE_ENTRIES")]
     pub cache_entries: Option<usize>,
-    /// Largest request body, in bytes or with a suffix (`512KiB`, `8MiB`) [default: 8MiB].
+    /// Largest request body, in bytes or with a suffix (`512KiB`, `8MiB`) [default: 8MiB]. In the
+    /// file, a number of bytes or such a string.
     #[arg(long, env = "SPLINETRACK_BODY_LIMIT", value_parser = parse_size)]
+    #[serde(default, deserialize_with = "size")]
     pub body_limit: Option<usize>,
     /// Log format [default: text]. The level is set with `RUST_LOG` (default `info`).
     #[arg(long, env = "SPLINETRACK_LOG_FORMAT", value_enum)]
@@ -67,34 +72,64 @@ pub struct ServeArgs {
     pub solver_max_iter: Option<u32>,
     /// A JSON file with any of the keys above (snake_case) and `limits` (the core's size limits).
     #[arg(long, env = "SPLINETRACK_CONFIG")]
+    #[serde(skip)]
     pub config: Option<PathBuf>,
+    /// The core's size limits, any subset (file only).
+    #[arg(skip)]
+    pub limits: Option<Box<LimitOverrides>>,
 }
 
-/// The configuration file: the same settings as the flags, plus the document size limits.
-#[derive(Debug, Clone, Default, Deserialize)]
+/// Any subset of the core's [`Limits`]; the rest keep their defaults. An unknown name is an error.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ConfigFile {
-    pub addr: Option<SocketAddr>,
-    pub workers: Option<usize>,
-    pub queue: Option<usize>,
-    pub deadline_ms: Option<u64>,
-    pub cache_entries: Option<usize>,
-    pub body_limit: Option<SizeValue>,
-    pub log_format: Option<LogFormat>,
-    pub grace_ms: Option<u64>,
-    pub drain_ms: Option<u64>,
-    pub solver_time_limit_ms: Option<u64>,
-    pub solver_max_iter: Option<u32>,
-    /// Any subset of [`Limits`]' fields; the rest keep their defaults.
-    pub limits: Option<serde_json::Map<String, serde_json::Value>>,
+pub struct LimitOverrides {
+    pub max_cells: Option<usize>,
+    pub max_walls_per_cell: Option<usize>,
+    pub max_degree: Option<usize>,
+    pub max_dimension: Option<usize>,
+    pub max_inputs: Option<usize>,
+    pub max_vertex_subsets: Option<u64>,
+    pub max_agents: Option<usize>,
+    pub max_steps_per_agent: Option<u64>,
+    pub max_path_samples: Option<u64>,
+    pub max_map_vertices: Option<usize>,
+    pub max_map_holes: Option<usize>,
+    pub max_map_polygons: Option<usize>,
 }
 
-/// A size in a file: a number of bytes or a string with a suffix.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(untagged)]
-pub enum SizeValue {
-    Bytes(usize),
-    Text(String),
+impl LimitOverrides {
+    /// `base` with every given field replaced.
+    pub fn apply(&self, base: Limits) -> Limits {
+        Limits {
+            max_cells: self.max_cells.unwrap_or(base.max_cells),
+            max_walls_per_cell: self.max_walls_per_cell.unwrap_or(base.max_walls_per_cell),
+            max_degree: self.max_degree.unwrap_or(base.max_degree),
+            max_dimension: self.max_dimension.unwrap_or(base.max_dimension),
+            max_inputs: self.max_inputs.unwrap_or(base.max_inputs),
+            max_vertex_subsets: self.max_vertex_subsets.unwrap_or(base.max_vertex_subsets),
+            max_agents: self.max_agents.unwrap_or(base.max_agents),
+            max_steps_per_agent: self.max_steps_per_agent.unwrap_or(base.max_steps_per_agent),
+            max_path_samples: self.max_path_samples.unwrap_or(base.max_path_samples),
+            max_map_vertices: self.max_map_vertices.unwrap_or(base.max_map_vertices),
+            max_map_holes: self.max_map_holes.unwrap_or(base.max_map_holes),
+            max_map_polygons: self.max_map_polygons.unwrap_or(base.max_map_polygons),
+        }
+    }
+}
+
+/// A size in the file: a number of bytes or a string with a suffix.
+fn size<'de, D: serde::Deserializer<'de>>(de: D) -> Result<Option<usize>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum SizeValue {
+        Bytes(usize),
+        Text(String),
+    }
+    match Option::<SizeValue>::deserialize(de)? {
+        None => Ok(None),
+        Some(SizeValue::Bytes(b)) => Ok(Some(b)),
+        Some(SizeValue::Text(t)) => parse_size(&t).map(Some).map_err(serde::de::Error::custom),
+    }
 }
 
 /// The resolved configuration. Invariants: `workers ≥ 1`, `deadline > 0`, `body_limit > 0`.
@@ -161,19 +196,9 @@ impl ServeArgs {
     pub fn resolve(&self) -> Result<ServeConfig, ConfigError> {
         let file = match &self.config {
             Some(path) => read_file(path)?,
-            None => ConfigFile::default(),
+            None => ServeArgs::default(),
         };
         let d = ServeConfig::default();
-        let body_limit = match (self.body_limit, &file.body_limit) {
-            (Some(b), _) => b,
-            (None, Some(SizeValue::Bytes(b))) => *b,
-            (None, Some(SizeValue::Text(t))) => parse_size(t).map_err(ConfigError::Invalid)?,
-            (None, None) => d.body_limit,
-        };
-        let limits = match &file.limits {
-            Some(overrides) => merge_limits(overrides)?,
-            None => d.limits,
-        };
         let cfg = ServeConfig {
             addr: self.addr.or(file.addr).unwrap_or(d.addr),
             workers: self.workers.or(file.workers).unwrap_or(d.workers),
@@ -187,7 +212,7 @@ impl ServeArgs {
                 .cache_entries
                 .or(file.cache_entries)
                 .unwrap_or(d.cache_entries),
-            body_limit,
+            body_limit: self.body_limit.or(file.body_limit).unwrap_or(d.body_limit),
             log_format: self.log_format.or(file.log_format).unwrap_or(d.log_format),
             grace: Duration::from_millis(
                 self.grace_ms.or(file.grace_ms).unwrap_or(DEFAULT_GRACE_MS),
@@ -203,7 +228,11 @@ impl ServeArgs {
                     .or(file.solver_time_limit_ms)
                     .map_or(d.solver.time_limit_s, |ms| ms as f64 / 1e3),
             },
-            limits,
+            limits: self
+                .limits
+                .as_deref()
+                .or(file.limits.as_deref())
+                .map_or(d.limits, |o| o.apply(d.limits)),
         };
         cfg.check()?;
         Ok(cfg)
@@ -243,7 +272,7 @@ impl ServeConfig {
     }
 }
 
-fn read_file(path: &PathBuf) -> Result<ConfigFile, ConfigError> {
+fn read_file(path: &PathBuf) -> Result<ServeArgs, ConfigError> {
     let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
         path: path.clone(),
         source,
@@ -252,31 +281,6 @@ fn read_file(path: &PathBuf) -> Result<ConfigFile, ConfigError> {
         path: path.clone(),
         message: e.to_string(),
     })
-}
-
-/// The default limits with the given fields replaced; an unknown field is an error.
-fn merge_limits(
-    overrides: &serde_json::Map<String, serde_json::Value>,
-) -> Result<Limits, ConfigError> {
-    let mut base = match serde_json::to_value(Limits::default()) {
-        Ok(serde_json::Value::Object(m)) => m,
-        _ => {
-            return Err(ConfigError::Invalid(
-                "the default limits do not serialize".into(),
-            ))
-        }
-    };
-    for (k, v) in overrides {
-        if !base.contains_key(k) {
-            let known: Vec<&String> = base.keys().collect();
-            return Err(ConfigError::Invalid(format!(
-                "unknown limit `{k}` (known: {known:?})"
-            )));
-        }
-        base.insert(k.clone(), v.clone());
-    }
-    serde_json::from_value(serde_json::Value::Object(base))
-        .map_err(|e| ConfigError::Invalid(format!("limits: {e}")))
 }
 
 /// `"8388608"`, `"512KiB"`, `"8MiB"`, `"1GiB"` (also `KB`/`MB`/`GB` as powers of 1000).
@@ -336,6 +340,10 @@ mod tests {
         assert_eq!(c.deadline, Duration::from_millis(DEFAULT_DEADLINE_MS));
         std::fs::write(&path, r#"{"limits": {"max_cels": 50}}"#).unwrap();
         assert!(args.resolve().is_err());
+        std::fs::write(&path, r#"{"wrokers": 2}"#).unwrap();
+        assert!(args.resolve().is_err());
+        std::fs::write(&path, r#"{"body_limit": 4096}"#).unwrap();
+        assert_eq!(args.resolve().unwrap().body_limit, 4096);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

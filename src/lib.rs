@@ -1,22 +1,20 @@
-//! splinetrack: certified per-cell tracking controllers for Bézier references in convex cells.
+//! splinetrack, the service and the command line: the shell around the functional core.
 //!
-//! The functional core (geometry, splines, dynamics, synthesis, planning, rollouts, rendering) knows nothing of
-//! HTTP; `document` holds the JSON wire types and their validation into domain types.
-//! The mathematics is `SPEC.md`'s.
+//! The layers, each a crate the compiler keeps apart:
+//!
+//! - `splinetrack-core` (`crates/splinetrack-core`): geometry, splines, dynamics, synthesis,
+//!   rollouts, planning and rendering; domain types in, domain types out, no wire format;
+//! - `splinetrack-documents` (`crates/splinetrack-documents`): the JSON documents (serde and
+//!   OpenAPI schemas), their validation into the core's types and the answers made from its
+//!   results;
+//! - this crate: [`http`] parses, schedules on the [`service`]'s worker pool and translates
+//!   errors; [`cli`] reads files and prints; [`config`] resolves flags, variables and files.
+//!
+//! The method is documented in `docs/method.md`.
+
+#![forbid(unsafe_code)]
 
 pub mod cli;
 pub mod config;
-pub mod conic;
-pub mod document;
-pub mod dynamics;
-pub mod error;
-pub mod geometry;
 pub mod http;
-pub mod parallel;
-pub mod planning;
-pub mod render;
-pub mod rollout;
-pub mod scenario;
 pub mod service;
-pub mod spline;
-pub mod synthesis;

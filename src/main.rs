@@ -3,17 +3,20 @@
 
 use clap::{Parser, Subcommand};
 
-use splinetrack::cli::{print_json, read_document, CliError};
+use splinetrack::cli::{parse, print_json, print_text, read_document, read_input, CliError};
 use splinetrack::config::ServeArgs;
-use splinetrack::document::{
+use splinetrack_core::geometry::{Decomposition, FreeSpace};
+use splinetrack_core::planning::{Plan, PlanError, PlanProblem, PlanSettings, PlanSpace};
+use splinetrack_core::render::{self, RenderError};
+use splinetrack_core::rollout::{simulate, RolloutSpec};
+use splinetrack_core::scenario::Scenario;
+use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SynthesisSettings};
+use splinetrack_core::Limits;
+use splinetrack_documents::{
     validate_decompose_request, validate_plan_request, validate_rollout, validate_scenario,
-    DecomposeReport, DecomposeRequestDoc, Limits, PlanReport, PlanRequestDoc, RolloutRequestDoc,
-    ScenarioDoc,
+    DecomposeReport, DecomposeRequestDoc, PlanReport, PlanRequestDoc, RolloutReport,
+    RolloutRequestDoc, ScenarioDoc, SolveReport,
 };
-use splinetrack::geometry::{Decomposition, FreeSpace};
-use splinetrack::planning::{Plan, PlanError, PlanProblem, PlanSettings, PlanSpace};
-use splinetrack::render::{self, RenderError};
-use splinetrack::synthesis::{solve_scenario, SynthesisSettings};
 
 #[derive(Parser)]
 #[command(
@@ -67,9 +70,7 @@ fn main() {
         Command::Rollout { file } => rollout(&file),
         Command::Plot { file } => plot(&file),
         Command::Serve(args) => serve(&args),
-        Command::Openapi => {
-            splinetrack::cli::print_text(&splinetrack::http::openapi::document_json())
-        }
+        Command::Openapi => print_text(&splinetrack::http::openapi::document_json()),
         Command::Healthcheck {
             addr,
             path,
@@ -109,20 +110,14 @@ fn healthcheck(addr: std::net::SocketAddr, path: &str, timeout_ms: u64) -> Resul
 fn solve(file: &str) -> Result<(), CliError> {
     let doc: ScenarioDoc = read_document(file)?;
     let scenario = validate_scenario(&doc, &Limits::default(), "")?;
-    print_json(&solve_scenario(&scenario, &SynthesisSettings::default()).to_report())
+    print_json(&SolveReport::from(&solve_scenario(
+        &scenario,
+        &SynthesisSettings::default(),
+    )))
 }
 
 /// Validates both parts, synthesizes, and refuses scenarios with uncertified cells.
-fn prepare(
-    doc: &RolloutRequestDoc,
-) -> Result<
-    (
-        splinetrack::scenario::Scenario,
-        splinetrack::synthesis::ScenarioSolution,
-        splinetrack::rollout::RolloutSpec,
-    ),
-    CliError,
-> {
+fn prepare(doc: &RolloutRequestDoc) -> Result<(Scenario, ScenarioSolution, RolloutSpec), CliError> {
     let limits = Limits::default();
     let scenario = validate_scenario(&doc.scenario, &limits, "/scenario")?;
     let spec = validate_rollout(&doc.rollout, &scenario, &limits, "/rollout")?;
@@ -138,18 +133,18 @@ fn rollout(file: &str) -> Result<(), CliError> {
             "cells {cells:?} are not certified; run `splinetrack solve` for their diagnosis"
         ))
     })?;
-    print_json(&splinetrack::rollout::simulate(
+    print_json(&RolloutReport::from(simulate(
         &scenario,
         &controllers,
         &spec,
-    ))
+    )))
 }
 
 fn plot(file: &str) -> Result<(), CliError> {
-    let value: serde_json::Value = read_document(file)?;
+    let bytes = read_input(file)?;
+    let value: serde_json::Value = parse(file, &bytes)?;
     let svg = if value.get("start").is_some() && value.get("goal").is_some() {
-        let doc: PlanRequestDoc =
-            serde_json::from_value(value).map_err(|e| CliError::Refused(e.to_string()))?;
+        let doc: PlanRequestDoc = parse(file, &bytes)?;
         let problem = validate_plan_request(&doc, &Limits::default())?;
         let plan = run_plan(&problem)?;
         let map = match &problem.space {
@@ -158,30 +153,27 @@ fn plot(file: &str) -> Result<(), CliError> {
         };
         render::plot_plan(map, &plan, None)
     } else if value.get("map").is_some() {
-        let doc: DecomposeRequestDoc =
-            serde_json::from_value(value).map_err(|e| CliError::Refused(e.to_string()))?;
+        let doc: DecomposeRequestDoc = parse(file, &bytes)?;
         let space = validate_decompose_request(&doc, &Limits::default())?;
         render::plot_decomposition(&space, &run_decompose(&space)?)
     } else if value.get("scenario").is_some() {
-        let doc: RolloutRequestDoc =
-            serde_json::from_value(value).map_err(|e| CliError::Refused(e.to_string()))?;
+        let doc: RolloutRequestDoc = parse(file, &bytes)?;
         let (scenario, solution, spec) = prepare(&doc)?;
         render::check_drawable(&scenario).map_err(refused)?;
         let report = solution
             .controllers()
             .ok()
-            .map(|c| splinetrack::rollout::simulate(&scenario, &c, &spec));
+            .map(|c| simulate(&scenario, &c, &spec));
         render::plot(&scenario, Some(&solution), report.as_ref())
     } else {
-        let doc: ScenarioDoc =
-            serde_json::from_value(value).map_err(|e| CliError::Refused(e.to_string()))?;
+        let doc: ScenarioDoc = parse(file, &bytes)?;
         let scenario = validate_scenario(&doc, &Limits::default(), "")?;
         render::check_drawable(&scenario).map_err(refused)?;
         let solution = solve_scenario(&scenario, &SynthesisSettings::default());
         render::plot(&scenario, Some(&solution), None)
     }
     .map_err(refused)?;
-    splinetrack::cli::print_text(&svg)
+    print_text(&svg)
 }
 
 fn refused(e: RenderError) -> CliError {
@@ -195,18 +187,18 @@ fn decompose(file: &str) -> Result<(), CliError> {
 }
 
 fn run_decompose(space: &FreeSpace) -> Result<Decomposition, CliError> {
-    splinetrack::geometry::decompose(space, &Default::default())
+    splinetrack_core::geometry::decompose(space, &Default::default())
         .map_err(|e| CliError::Refused(e.to_string()))
 }
 
 fn plan(file: &str) -> Result<(), CliError> {
     let doc: PlanRequestDoc = read_document(file)?;
     let problem = validate_plan_request(&doc, &Limits::default())?;
-    print_json(&PlanReport::from(run_plan(&problem)?))
+    print_json(&PlanReport::from(&run_plan(&problem)?))
 }
 
 fn run_plan(problem: &PlanProblem) -> Result<Plan, CliError> {
-    splinetrack::planning::plan(problem, &PlanSettings::default()).map_err(|e| match e {
+    splinetrack_core::planning::plan(problem, &PlanSettings::default()).map_err(|e| match e {
         PlanError::Invalid(inv) => CliError::Invalid(inv),
         PlanError::Internal(why) => CliError::Refused(why),
     })

@@ -11,8 +11,9 @@ use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use utoipa::ToSchema;
 
-use crate::error::{FieldError, Invalid};
 use crate::service::ServiceError;
+use splinetrack_core::error::{FieldError, Invalid};
+use splinetrack_core::render::RenderError;
 
 /// The media type of problem documents.
 pub const PROBLEM_JSON: &str = "application/problem+json";
@@ -62,7 +63,7 @@ pub enum ProblemCode {
 /// One thing wrong with a request, located by a JSON pointer (RFC 6901) into its body.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 pub struct ProblemItem {
-    /// A [`crate::error::ErrorCode`] for document rules, or the problem's own code.
+    /// An `ErrorCode` for document rules, or the problem's own code.
     #[schema(example = "outside_cell")]
     pub code: String,
     #[schema(example = "/segments/0/control_points/2")]
@@ -244,12 +245,8 @@ impl ApiError {
                 format!("the body exceeds the limit of {limit} bytes")
             }
             ApiError::TooLarge(inv) | ApiError::Invalid(inv) => {
-                p.errors = inv.0.iter().map(ProblemItem::from).collect();
-                format!(
-                    "the document has {} error(s); first: {}",
-                    inv.0.len(),
-                    inv.0[0]
-                )
+                p.errors = inv.errors().iter().map(ProblemItem::from).collect();
+                inv.to_string()
             }
             ApiError::UnsupportedMediaType => {
                 "the body must be JSON sent with `Content-Type: application/json`".into()
@@ -316,6 +313,20 @@ impl From<Invalid> for ApiError {
     }
 }
 
+/// A figure the core refuses to draw: a dimension it cannot draw is the client's to change (422
+/// `unsupported`); anything else means the service handed the renderer inconsistent data (500).
+impl From<RenderError> for ApiError {
+    fn from(e: RenderError) -> Self {
+        match e {
+            RenderError::UnsupportedDimension { .. } => ApiError::Unsupported(e.to_string()),
+            other => {
+                tracing::error!(error = %other, "the renderer refused the service's own data");
+                ApiError::Internal
+            }
+        }
+    }
+}
+
 /// Converts a service failure; `deadline` is the request's, for the message.
 pub fn from_service(e: ServiceError, deadline: Duration) -> ApiError {
     match e {
@@ -334,15 +345,11 @@ pub fn from_service(e: ServiceError, deadline: Duration) -> ApiError {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::error::ErrorCode;
+    use splinetrack_core::error::ErrorCode;
 
     #[test]
     fn statuses_and_codes() {
-        let inv = Invalid(vec![FieldError {
-            code: ErrorCode::TooLarge,
-            pointer: "/cells".into(),
-            message: "too many".into(),
-        }]);
+        let inv = Invalid::one(ErrorCode::TooLarge, "/cells", "too many");
         let e = ApiError::from(inv);
         assert_eq!(e.status(), StatusCode::PAYLOAD_TOO_LARGE);
         let p = e.problem();

@@ -11,7 +11,7 @@ use serde::de::DeserializeOwned;
 
 use super::error::ApiError;
 use super::state::AppState;
-use crate::cli::parse_document;
+use splinetrack_documents::{parse_document, ParseFailureKind};
 
 /// A JSON request body parsed as `T`.
 ///
@@ -55,31 +55,18 @@ impl FromRequest<AppState> for JsonBody {
     }
 }
 
-/// Parses a body, telling malformed JSON from JSON of the wrong shape.
+/// Parses a body with the documents' one parser, telling malformed JSON from JSON of the wrong
+/// shape.
 pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
-    // The common case without path tracking; the tracking parse runs only to explain a failure.
-    if let Ok(v) = serde_json::from_slice(bytes) {
-        return Ok(v);
-    }
-    let text = std::str::from_utf8(bytes).map_err(|e| ApiError::MalformedJson {
-        pointer: String::new(),
-        message: format!("the body is not UTF-8: {e}"),
-    })?;
-    parse_document::<T>(text).map_err(|f| {
-        // Only on failure, parse again to learn serde_json's category of the same first error:
-        // syntax and premature end (and numbers out of range such as 1e999) are malformed JSON.
-        let category = serde_json::from_str::<T>(text).err().map(|e| e.classify());
-        if !matches!(category, Some(serde_json::error::Category::Data)) {
-            ApiError::MalformedJson {
-                pointer: f.pointer,
-                message: f.message,
-            }
-        } else {
-            ApiError::SchemaMismatch {
-                pointer: f.pointer,
-                message: f.message,
-            }
-        }
+    parse_document(bytes).map_err(|f| match f.kind {
+        ParseFailureKind::MalformedJson => ApiError::MalformedJson {
+            pointer: f.pointer,
+            message: f.message,
+        },
+        ParseFailureKind::SchemaMismatch => ApiError::SchemaMismatch {
+            pointer: f.pointer,
+            message: f.message,
+        },
     })
 }
 
@@ -116,7 +103,7 @@ impl<S: Send + Sync> FromRequestParts<S> for Arrival {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::document::ScenarioDoc;
+    use splinetrack_documents::ScenarioDoc;
 
     #[test]
     fn malformed_and_mismatched_bodies_are_told_apart() {

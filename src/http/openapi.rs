@@ -15,7 +15,7 @@ use utoipa_swagger_ui::{Config, SwaggerUi};
 use super::error::{Problem, ProblemCode, ProblemItem};
 use super::routes::{ops, planning, plot, rollouts, scenarios};
 use super::state::AppState;
-use crate::error::ErrorCode;
+use splinetrack_documents::ErrorCodeSchema;
 
 #[derive(OpenApi)]
 #[openapi(
@@ -41,7 +41,7 @@ with a stable `code`; validation errors list every problem with its JSON pointer
         ops::metrics,
         openapi_json,
     ),
-    components(schemas(Problem, ProblemCode, ProblemItem, ErrorCode)),
+    components(schemas(Problem, ProblemCode, ProblemItem, ErrorCodeSchema)),
     tags(
         (name = "scenarios", description = "Synthesize and fetch certified controllers, draw them."),
         (name = "rollouts", description = "Simulate agents under the certified controllers."),

@@ -6,8 +6,8 @@ use std::time::Duration;
 
 use super::memo::BodyMemo;
 use super::metrics::HttpMetrics;
-use crate::document::Limits;
 use crate::service::Service;
+use splinetrack_core::Limits;
 
 /// The part of the configuration handlers read.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -19,9 +19,9 @@ use tokio::sync::watch;
 
 use super::pool::{Job, Ticket};
 use super::{panic_message, submit, Inner, ServiceError};
-use crate::document::CellStatus;
-use crate::scenario::Scenario;
-use crate::synthesis::{CellProblem, CellSolution};
+use splinetrack_core::scenario::Scenario;
+use splinetrack_core::synthesis::CellStatus;
+use splinetrack_core::synthesis::{CellProblem, CellSolution};
 
 /// What a flight delivers: the cell's solution, or why there is none.
 pub(super) type Outcome = Result<Arc<CellSolution>, ServiceError>;

@@ -4,7 +4,7 @@
 //!
 //! Invariants:
 //! - every solve and every rollout or picture runs on a [`pool::Pool`] worker thread;
-//! - at most one solve per cell key is queued or running at any time ([`flight`]);
+//! - at most one solve per cell key is queued or running at any time (module `flight`);
 //! - a cell result enters the cache only when it is deterministic (certified or infeasible; a
 //!   numerical failure may be the time limit of a busy machine and is solved again next time).
 
@@ -18,11 +18,12 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
-use crate::document::{CellStatus, ScenarioDoc, SolveReport};
-use crate::scenario::Scenario;
-use crate::synthesis::{
+use splinetrack_core::scenario::Scenario;
+use splinetrack_core::synthesis::CellStatus;
+use splinetrack_core::synthesis::{
     solve_cell, CellProblem, CellSolution, ScenarioSolution, SynthesisSettings,
 };
+use splinetrack_documents::{ScenarioDoc, SolveReport};
 
 use cache::ClockCache;
 use flight::Flights;
@@ -105,7 +106,7 @@ impl Stored {
 
     /// The report, each cell's `cached` flag from `cached[e]`.
     pub fn report(&self, cached: &[bool]) -> SolveReport {
-        let mut r = self.solution.to_report();
+        let mut r = SolveReport::from(&self.solution);
         for (c, &hit) in r.cells.iter_mut().zip(cached) {
             c.cached = Some(hit);
         }
@@ -367,7 +368,8 @@ pub fn validation_cost(doc: &ScenarioDoc) -> u64 {
         if let Some(h) = &c.halfspaces {
             let d = h.normals.first().map_or(0, Vec::len) as u64;
             cost = cost.saturating_add(
-                crate::geometry::binomial(h.normals.len() as u64, d).saturating_mul(d.max(1)),
+                splinetrack_core::geometry::binomial(h.normals.len() as u64, d)
+                    .saturating_mul(d.max(1)),
             );
         }
     }

@@ -2,7 +2,7 @@
 
 use super::metrics::{encode_histogram, header, sample, Counter, Histogram};
 use super::Inner;
-use crate::document::CellStatus;
+use splinetrack_core::synthesis::CellStatus;
 
 /// Solve-time buckets (seconds): 100 µs to 60 s.
 pub const SOLVE_BUCKETS: &[f64] = &[

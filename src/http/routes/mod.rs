@@ -14,9 +14,9 @@ use serde::Serialize;
 
 use super::error::{from_service, ApiError};
 use super::state::AppState;
-use crate::document::{validate_scenario, ScenarioDoc};
-use crate::scenario::Scenario;
 use crate::service::{validation_cost, Stored};
+use splinetrack_core::scenario::Scenario;
+use splinetrack_documents::{validate_scenario, ScenarioDoc};
 
 /// The instant past which the request gets 503 `deadline_exceeded`.
 fn deadline(st: &AppState, arrival: Instant) -> Instant {
@@ -72,28 +72,4 @@ fn stored(st: &AppState, id: &str) -> Result<std::sync::Arc<Stored>, ApiError> {
     st.service
         .stored(id)
         .ok_or_else(|| ApiError::UnknownScenario(id.to_string()))
-}
-
-/// What the core's rollout and render functions return, whether a bare value or a `Result`
-/// (so the shell keeps compiling when a core signature grows an error type).
-pub trait CoreOutput<T> {
-    fn into_result(self) -> Result<T, String>;
-}
-
-impl CoreOutput<String> for String {
-    fn into_result(self) -> Result<String, String> {
-        Ok(self)
-    }
-}
-
-impl CoreOutput<crate::document::RolloutReport> for crate::document::RolloutReport {
-    fn into_result(self) -> Result<crate::document::RolloutReport, String> {
-        Ok(self)
-    }
-}
-
-impl<T, E: std::fmt::Display> CoreOutput<T> for Result<T, E> {
-    fn into_result(self) -> Result<T, String> {
-        self.map_err(|e| e.to_string())
-    }
 }

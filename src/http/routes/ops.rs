@@ -65,7 +65,7 @@ pub async fn version() -> Json<Version> {
     Json(Version {
         name: env!("CARGO_PKG_NAME"),
         version: env!("CARGO_PKG_VERSION"),
-        solver_version: crate::scenario::SOLVER_VERSION,
+        solver_version: splinetrack_core::scenario::SOLVER_VERSION,
     })
 }
 

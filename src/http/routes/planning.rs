@@ -11,15 +11,15 @@ use axum::routing::post;
 use axum::Router;
 
 use super::{deadline, json};
-use crate::document::{
-    validate_decompose_request, validate_plan_request, DecomposeReport, DecomposeRequestDoc,
-    PlanReport, PlanRequestDoc,
-};
-use crate::geometry::{decompose as decompose_space, DecomposeSettings};
 use crate::http::error::{from_service, ApiError, Problem};
 use crate::http::extract::{Arrival, Document};
 use crate::http::state::AppState;
-use crate::planning::{plan as plan_route, PlanError, PlanSettings};
+use splinetrack_core::geometry::{decompose as decompose_space, DecomposeSettings};
+use splinetrack_core::planning::{plan as plan_route, PlanError, PlanSettings};
+use splinetrack_documents::{
+    validate_decompose_request, validate_plan_request, DecomposeReport, DecomposeRequestDoc,
+    PlanReport, PlanRequestDoc,
+};
 
 pub fn router() -> Router<AppState> {
     Router::new()
@@ -114,7 +114,7 @@ pub async fn plan(
             let _in_request = span.enter();
             let problem = validate_plan_request(&doc, &limits)?;
             match plan_route(&problem, &settings) {
-                Ok(p) => Ok(PlanReport::from(p)),
+                Ok(p) => Ok(PlanReport::from(&p)),
                 Err(PlanError::Invalid(inv)) => Err(ApiError::from(inv)),
                 Err(PlanError::Internal(why)) => {
                     tracing::error!(why, "planning failed on a valid request");

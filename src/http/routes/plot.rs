@@ -10,14 +10,14 @@ use serde::Deserialize;
 use utoipa::IntoParams;
 
 use super::scenarios::path_id;
-use super::{deadline, stored, CoreOutput};
-use crate::document::{validate_rollout, NoiseDoc, RandomAgentsDoc, RolloutDoc};
-use crate::error::{FieldError, Invalid};
+use super::{deadline, stored};
 use crate::http::error::{from_service, ApiError, Problem};
 use crate::http::extract::Arrival;
 use crate::http::state::AppState;
-use crate::render::{check_drawable, plot as render};
-use crate::rollout::simulate_on;
+use splinetrack_core::error::Invalid;
+use splinetrack_core::render::{check_drawable, plot as render};
+use splinetrack_core::rollout::simulate_on;
+use splinetrack_documents::{validate_rollout, NoiseDoc, RandomAgentsDoc, RolloutDoc};
 
 pub fn router() -> Router<AppState> {
     Router::new().route("/v1/scenarios/{id}/plot.svg", get(plot))
@@ -89,17 +89,12 @@ pub async fn plot(
     let svg = st
         .service
         .compute(u64::MAX, deadline, move || {
-            let report = match rollout {
-                Some((controllers, spec)) => {
-                    Some(simulate_on(&job.scenario, &controllers, &spec, 1).into_result()?)
-                }
-                None => None,
-            };
-            render(&job.scenario, Some(&job.solution), report.as_ref()).into_result()
+            let outcome = rollout
+                .map(|(controllers, spec)| simulate_on(&job.scenario, &controllers, &spec, 1));
+            render(&job.scenario, Some(&job.solution), outcome.as_ref())
         })
         .await
-        .map_err(|e| from_service(e, st.settings.deadline))?
-        .map_err(ApiError::Unsupported)?;
+        .map_err(|e| from_service(e, st.settings.deadline))??;
     let mut resp = svg.into_response();
     resp.headers_mut().insert(
         header::CONTENT_TYPE,
@@ -110,17 +105,9 @@ pub async fn plot(
 
 /// Re-points rollout-document errors at the query parameters they came from.
 fn query_pointers(inv: Invalid) -> Invalid {
-    Invalid(
-        inv.0
-            .into_iter()
-            .map(|e| FieldError {
-                pointer: match e.pointer.as_str() {
-                    "/random_agents/count" | "/random_agents" | "/agents" => "/agents".into(),
-                    p if p.starts_with("/noise") => "/noise".into(),
-                    p => p.to_string(),
-                },
-                ..e
-            })
-            .collect(),
-    )
+    inv.map_pointers(|p| match p {
+        "/random_agents/count" | "/random_agents" | "/agents" => "/agents".into(),
+        p if p.starts_with("/noise") => "/noise".into(),
+        p => p.to_string(),
+    })
 }

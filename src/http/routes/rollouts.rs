@@ -10,14 +10,14 @@ use axum::routing::post;
 use axum::Router;
 
 use super::scenarios::path_id;
-use super::{deadline, json, stored, validate, CoreOutput};
-use crate::document::{validate_rollout, RolloutDoc, RolloutReport, RolloutRequestDoc};
+use super::{deadline, json, stored, validate};
 use crate::http::error::{from_service, ApiError, Problem};
 use crate::http::extract::{Arrival, Document};
 use crate::http::state::AppState;
-use crate::rollout::{simulate_on, RolloutSpec};
-use crate::scenario::Scenario;
-use crate::synthesis::ScenarioSolution;
+use splinetrack_core::rollout::{simulate_on, RolloutSpec};
+use splinetrack_core::scenario::Scenario;
+use splinetrack_core::synthesis::ScenarioSolution;
+use splinetrack_documents::{validate_rollout, RolloutDoc, RolloutReport, RolloutRequestDoc};
 
 pub fn router() -> Router<AppState> {
     Router::new()
@@ -36,11 +36,10 @@ pub(crate) async fn run_rollout(
     let controllers = solution.controllers().map_err(ApiError::NotCertified)?;
     st.service
         .compute(u64::MAX, deadline, move || {
-            simulate_on(&scenario, &controllers, &spec, 1).into_result()
+            RolloutReport::from(simulate_on(&scenario, &controllers, &spec, 1))
         })
         .await
-        .map_err(|e| from_service(e, st.settings.deadline))?
-        .map_err(ApiError::Unsupported)
+        .map_err(|e| from_service(e, st.settings.deadline))
 }
 
 /// Simulate agents under the certified controllers of a stored scenario.

@@ -8,11 +8,11 @@ use axum::routing::{get, post};
 use axum::Router;
 
 use super::{cached_json, deadline, json, stored, validate};
-use crate::document::{ScenarioDoc, SolveReport};
 use crate::http::error::{from_service, ApiError, Problem};
 use crate::http::extract::{parse, Arrival, JsonBody};
 use crate::http::state::AppState;
 use crate::service::Solved;
+use splinetrack_documents::{ScenarioDoc, SolveReport};
 
 pub fn router() -> Router<AppState> {
     Router::new()

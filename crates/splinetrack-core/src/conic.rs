@@ -1,0 +1,317 @@
+//! A small builder for conic programs and the one place that calls Clarabel.
+//!
+//! Rows are written the way the mathematics reads: `a·x ≤ rhs` (nonnegative cone), `a·x = rhs` (zero
+//! cone), and symmetric matrices `M(x) = M₀ + Σ xₖ Mₖ ⪰ 0` given entry by entry (PSD triangle cone).
+//! Clarabel's form is `A x + s = b, s ∈ K`, with a PSD block stored as the upper triangle of `M`,
+//! column by column, off-diagonal entries scaled by √2; the translation happens only in [`ConicProgram::solve`].
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+/// An affine expression `constant + Σ coef·x[var]`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Affine {
+    pub constant: f64,
+    pub terms: Vec<(usize, f64)>,
+}
+
+impl Affine {
+    pub fn constant(c: f64) -> Self {
+        Affine {
+            constant: c,
+            terms: Vec::new(),
+        }
+    }
+
+    pub fn var(v: usize, coef: f64) -> Self {
+        Affine {
+            constant: 0.0,
+            terms: vec![(v, coef)],
+        }
+    }
+
+    pub fn add_term(&mut self, v: usize, coef: f64) -> &mut Self {
+        if coef != 0.0 {
+            self.terms.push((v, coef));
+        }
+        self
+    }
+
+    pub fn eval(&self, x: &[f64]) -> f64 {
+        self.constant + self.terms.iter().map(|&(v, c)| c * x[v]).sum::<f64>()
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Psd {
+    dim: usize,
+    /// Upper-triangle entries in Clarabel's order: for column j, rows 0..=j.
+    entries: Vec<Affine>,
+}
+
+/// `minimize cᵀx` subject to equalities, inequalities and PSD blocks.
+#[derive(Debug, Clone, Default)]
+pub struct ConicProgram {
+    vars: usize,
+    objective: Vec<(usize, f64)>,
+    equalities: Vec<Affine>,
+    inequalities: Vec<Affine>,
+    psd: Vec<Psd>,
+}
+
+/// Where a program stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ConicStatus {
+    /// An optimum; `accurate` is false for Clarabel's reduced-accuracy answers.
+    Solved { accurate: bool },
+    /// A certificate of primal infeasibility.
+    Infeasible,
+    /// A certificate that the objective is unbounded (dual infeasibility).
+    Unbounded,
+    /// Iteration or time limit, or numerical trouble (named).
+    Failed(String),
+}
+
+#[derive(Debug, Clone)]
+pub struct ConicSolution {
+    pub status: ConicStatus,
+    pub x: Vec<f64>,
+    pub iterations: u32,
+}
+
+/// Bounds that make every solve finish.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverLimits {
+    pub max_iter: u32,
+    pub time_limit_s: f64,
+}
+
+impl Default for SolverLimits {
+    fn default() -> Self {
+        SolverLimits {
+            max_iter: 200,
+            time_limit_s: 10.0,
+        }
+    }
+}
+
+impl ConicProgram {
+    /// Adds `count` free variables and returns the index of the first.
+    pub fn add_vars(&mut self, count: usize) -> usize {
+        let first = self.vars;
+        self.vars += count;
+        first
+    }
+
+    pub fn vars(&self) -> usize {
+        self.vars
+    }
+
+    pub fn minimize(&mut self, var: usize, coef: f64) {
+        self.objective.push((var, coef));
+    }
+
+    /// `expr ≤ 0`.
+    pub fn nonpositive(&mut self, expr: Affine) {
+        self.inequalities.push(expr);
+    }
+
+    /// `expr = 0`.
+    pub fn zero(&mut self, expr: Affine) {
+        self.equalities.push(expr);
+    }
+
+    /// The symmetric `dim × dim` matrix with upper-triangle entries `entry(i, j)` (i ≤ j) is PSD.
+    pub fn psd(&mut self, dim: usize, mut entry: impl FnMut(usize, usize) -> Affine) {
+        let mut entries = Vec::with_capacity(dim * (dim + 1) / 2);
+        for j in 0..dim {
+            for i in 0..=j {
+                entries.push(entry(i, j));
+            }
+        }
+        self.psd.push(Psd { dim, entries });
+    }
+
+    /// Solves with Clarabel.
+    pub fn solve(&self, limits: SolverLimits) -> ConicSolution {
+        let n = self.vars;
+        // Rows in cone order: zero, nonnegative, then each PSD block. Row r stands for s_r = b_r - A_r x.
+        let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
+        let mut b: Vec<f64> = Vec::new();
+        let mut row = 0;
+        let mut push_le = |expr: &Affine,
+                           scale: f64,
+                           triplets: &mut Vec<(usize, usize, f64)>,
+                           b: &mut Vec<f64>| {
+            // expr ≤ 0  ⇔  s = -constant - Σ coef x ≥ 0  ⇔  A = coef, b = -constant (times scale)
+            for &(v, c) in &expr.terms {
+                triplets.push((row, v, c * scale));
+            }
+            b.push(-expr.constant * scale);
+            row += 1;
+        };
+        for e in &self.equalities {
+            push_le(e, 1.0, &mut triplets, &mut b);
+        }
+        for e in &self.inequalities {
+            push_le(e, 1.0, &mut triplets, &mut b);
+        }
+        for block in &self.psd {
+            let mut k = 0;
+            for j in 0..block.dim {
+                for i in 0..=j {
+                    // s = svec(M): an entry M_ij = c + Σ a x is s = scale·c - A x with A = -scale·a,
+                    // i.e. the `≤` row of the expression -M_ij.
+                    let scale = if i == j {
+                        1.0
+                    } else {
+                        std::f64::consts::SQRT_2
+                    };
+                    let e = &block.entries[k];
+                    let neg = Affine {
+                        constant: -e.constant,
+                        terms: e.terms.iter().map(|&(v, c)| (v, -c)).collect(),
+                    };
+                    push_le(&neg, scale, &mut triplets, &mut b);
+                    k += 1;
+                }
+            }
+        }
+        let m = b.len();
+        let a = csc_from_triplets(m, n, triplets);
+        let p = CscMatrix::<f64>::zeros((n, n));
+        let mut q = vec![0.0; n];
+        for &(v, c) in &self.objective {
+            q[v] += c;
+        }
+        let mut cones = Vec::new();
+        if !self.equalities.is_empty() {
+            cones.push(SupportedConeT::ZeroConeT(self.equalities.len()));
+        }
+        if !self.inequalities.is_empty() {
+            cones.push(SupportedConeT::NonnegativeConeT(self.inequalities.len()));
+        }
+        for block in &self.psd {
+            cones.push(SupportedConeT::PSDTriangleConeT(block.dim));
+        }
+        let failed = |why: String| ConicSolution {
+            status: ConicStatus::Failed(why),
+            x: vec![0.0; n],
+            iterations: 0,
+        };
+        let settings = match DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(limits.max_iter)
+            .time_limit(limits.time_limit_s)
+            .presolve_enable(false)
+            .build()
+        {
+            Ok(s) => s,
+            Err(e) => return failed(format!("solver settings: {e}")),
+        };
+        let mut solver = match DefaultSolver::new(&p, &q, &a, &b, &cones, settings) {
+            Ok(s) => s,
+            Err(e) => return failed(format!("solver setup: {e}")),
+        };
+        solver.solve();
+        let sol = &solver.solution;
+        let status = match sol.status {
+            SolverStatus::Solved => ConicStatus::Solved { accurate: true },
+            SolverStatus::AlmostSolved => ConicStatus::Solved { accurate: false },
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                ConicStatus::Infeasible
+            }
+            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+                ConicStatus::Unbounded
+            }
+            other => ConicStatus::Failed(format!("{other:?}")),
+        };
+        ConicSolution {
+            status,
+            x: sol.x.clone(),
+            iterations: sol.iterations,
+        }
+    }
+}
+
+fn csc_from_triplets(m: usize, n: usize, mut t: Vec<(usize, usize, f64)>) -> CscMatrix<f64> {
+    t.sort_by_key(|a| (a.1, a.0));
+    let mut colptr = vec![0usize; n + 1];
+    let mut rowval = Vec::with_capacity(t.len());
+    let mut nzval: Vec<f64> = Vec::with_capacity(t.len());
+    let mut last: Option<(usize, usize)> = None;
+    for (r, c, v) in t {
+        if last == Some((r, c)) {
+            if let Some(x) = nzval.last_mut() {
+                *x += v; // duplicate entries add up
+            }
+            continue;
+        }
+        last = Some((r, c));
+        colptr[c + 1] += 1;
+        rowval.push(r);
+        nzval.push(v);
+    }
+    for c in 0..n {
+        colptr[c + 1] += colptr[c];
+    }
+    CscMatrix::new(m, n, colptr, rowval, nzval)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A PSD block whose off-diagonal entry is coupled to a variable checks the triangle order and the
+    /// √2 scaling: maximize x subject to [[1, x, 0], [x, 1, 0], [0, 0, 2]] ⪰ 0 gives x = 1; and with
+    /// the coupling in entry (0, 2) of [[1,0,x],[0,4,0],[x,0,4]] gives x = 2.
+    #[test]
+    fn psd_triangle_order_and_scaling() {
+        for (pos, expect) in [((0usize, 1usize), 1.0), ((0, 2), 2.0)] {
+            let mut p = ConicProgram::default();
+            let x = p.add_vars(1);
+            p.minimize(x, -1.0);
+            let diag = if pos == (0, 1) {
+                [1.0, 1.0, 2.0]
+            } else {
+                [1.0, 4.0, 4.0]
+            };
+            p.psd(3, |i, j| {
+                if i == j {
+                    Affine::constant(diag[i])
+                } else if (i, j) == pos {
+                    Affine::var(x, 1.0)
+                } else {
+                    Affine::constant(0.0)
+                }
+            });
+            let s = p.solve(SolverLimits::default());
+            assert_eq!(s.status, ConicStatus::Solved { accurate: true });
+            assert!(
+                (s.x[x] - expect).abs() < 1e-6,
+                "{pos:?}: {} vs {expect}",
+                s.x[x]
+            );
+        }
+    }
+
+    #[test]
+    fn infeasible_is_reported() {
+        let mut p = ConicProgram::default();
+        let x = p.add_vars(1);
+        p.nonpositive(Affine {
+            constant: 1.0,
+            terms: vec![(x, 1.0)],
+        }); // x ≤ -1
+        p.nonpositive(Affine {
+            constant: 0.0,
+            terms: vec![(x, -1.0)],
+        }); // x ≥ 0
+        assert_eq!(
+            p.solve(SolverLimits::default()).status,
+            ConicStatus::Infeasible
+        );
+    }
+}

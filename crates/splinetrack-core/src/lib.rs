@@ -1,0 +1,38 @@
+//! splinetrack's functional core: certified per-cell tracking controllers for Bézier references in
+//! convex cells, and everything around them that a robot's software may use as a library.
+//!
+//! - [`geometry`]: convex polytopes and polygons, polygonal maps and their decomposition into
+//!   overlapping convex cells;
+//! - [`spline`]: Bézier segments, their derivative hulls and reference states;
+//! - [`dynamics`]: `ẋ = A x + B (u + w)` with `B` of full row rank;
+//! - [`scenario`]: cells, segments, dynamics and parameters, built only by checked constructors;
+//! - [`synthesis`]: per cell, the conic program of the certificate, solved with Clarabel
+//!   ([`conic`]), its independent check and the diagnosis of infeasible cells;
+//! - [`rollout`]: simulated agents of the switched closed loop;
+//! - [`planning`]: certified routes from a start to a goal;
+//! - [`render`]: deterministic SVG pictures.
+//!
+//! No I/O, no wire format, no threads but those a caller asks for ([`parallel`]); errors are
+//! domain values ([`error::Invalid`] for input that breaks a rule). The mathematics is documented in
+//! the repository's `docs/method.md`; comments cite it by section (method §3).
+
+#![forbid(unsafe_code)]
+
+pub mod conic;
+pub mod dynamics;
+pub mod error;
+pub mod geometry;
+pub mod limits;
+pub mod parallel;
+pub mod planning;
+pub mod render;
+pub mod rollout;
+pub mod scenario;
+pub mod spline;
+pub mod synthesis;
+pub mod tolerance;
+
+pub use limits::Limits;
+
+#[cfg(test)]
+mod testing;

@@ -1,0 +1,205 @@
+//! Planning a certified route: from a free space (a map, decomposed, or convex cells), a start, a
+//! goal and a nominal speed to a scenario whose every cell is (as far as adjustments reach)
+//! certified.
+//!
+//! 1. the overlap graph of the cells shrunk by the clearance, and a shortest route through it
+//!    ([`route`]);
+//! 2. switching points, cubic control points and durations along it ([`mod@reference`]);
+//! 3. synthesis, and adjustments of the cells that do not certify (module `certify`).
+//!
+//! Pure: no I/O; errors are [`Invalid`] (start or goal outside, no route) or internal.
+
+mod certify;
+pub mod reference;
+pub mod route;
+
+use crate::dynamics::Dynamics;
+use crate::error::{ErrorCode, Errors, Invalid};
+use crate::geometry::decompose::overlaps;
+use crate::geometry::{decompose, ConvexPolygon, DecomposeSettings, FreeSpace, Location, P2};
+use crate::limits::Limits;
+use crate::scenario::{Cell, Parameters, Scenario};
+use crate::synthesis::{ScenarioSolution, SynthesisSettings};
+
+pub use certify::{Adjustment, AdjustmentKind};
+
+use route::Graph;
+
+/// A convex cell given in a plan request: its polygon, and the cell as given (shrunk by no
+/// clearance), which the planned scenario keeps while the planner does not cut it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanCell {
+    pub polygon: ConvexPolygon,
+    pub cell: Cell,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlanSpace {
+    Map(FreeSpace),
+    Cells(Vec<PlanCell>),
+}
+
+/// A planning problem. Invariants: finite start and goal; `speed > 0`; `params` valid; 2-D
+/// `dynamics`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanProblem {
+    pub space: PlanSpace,
+    pub start: P2,
+    pub goal: P2,
+    pub speed: f64,
+    pub params: Parameters,
+    pub dynamics: Dynamics,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanSettings {
+    pub decompose: DecomposeSettings,
+    pub synthesis: SynthesisSettings,
+    /// Rounds of adjustments after the first synthesis.
+    pub max_rounds: usize,
+    /// The limits every planned scenario is built under.
+    pub limits: Limits,
+}
+
+impl Default for PlanSettings {
+    fn default() -> Self {
+        PlanSettings {
+            decompose: DecomposeSettings::default(),
+            synthesis: SynthesisSettings::default(),
+            max_rounds: 16,
+            limits: Limits::default(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// The request cannot be planned (start or goal outside, no route): a 422.
+    #[error("{0}")]
+    Invalid(#[from] Invalid),
+    /// A step that cannot fail on valid input did (a bug): a 500.
+    #[error("planning failed: {0}")]
+    Internal(String),
+}
+
+/// A planned route: the answer of `plan`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// For each cell of `scenario`, the free-space cell it is (or, when split, lies in).
+    pub route: Vec<usize>,
+    pub scenario: Scenario,
+    pub solution: ScenarioSolution,
+    /// What the planner changed to certify cells, in order.
+    pub adjustments: Vec<Adjustment>,
+}
+
+pub fn plan(problem: &PlanProblem, settings: &PlanSettings) -> Result<Plan, PlanError> {
+    let (cells, given): (Vec<ConvexPolygon>, Option<Vec<Cell>>) = match &problem.space {
+        PlanSpace::Map(space) => {
+            let d = decompose(space, &settings.decompose)
+                .map_err(|e| PlanError::Internal(e.to_string()))?;
+            (d.cells, None)
+        }
+        PlanSpace::Cells(cs) => (
+            cs.iter().map(|c| c.polygon.clone()).collect(),
+            Some(cs.iter().map(|c| c.cell.clone()).collect()),
+        ),
+    };
+    let pairs: Vec<(usize, usize)> = overlaps(&cells).iter().map(|o| (o.a, o.b)).collect();
+    let clearance = problem.params.clearance;
+    let graph = Graph::new(&cells, &pairs, clearance);
+    let scale = cells.iter().map(|c| c.diameter()).fold(1.0, f64::max);
+    let tol = 1e-12 * scale;
+    let from = graph.cells_containing(&problem.start, tol);
+    let to = graph.cells_containing(&problem.goal, tol);
+    let mut errors = Errors::default();
+    for (cells_at, p, code, pointer, what) in [
+        (
+            &from,
+            problem.start,
+            ErrorCode::StartOutside,
+            "/start",
+            "start",
+        ),
+        (&to, problem.goal, ErrorCode::GoalOutside, "/goal", "goal"),
+    ] {
+        if cells_at.is_empty() {
+            errors.push(
+                code,
+                pointer,
+                outside_message(what, &p, &problem.space, clearance),
+            );
+        }
+    }
+    errors.finish(|| ())?;
+    let Some(route) = graph.search(problem.start, problem.goal, &from, &to) else {
+        return Err(Invalid::one(
+            ErrorCode::NoRoute,
+            "/goal",
+            no_route_message(problem, &cells, &pairs, &from, &to),
+        )
+        .into());
+    };
+    let mut design = reference::design(
+        &route,
+        &graph,
+        &cells,
+        given.as_deref(),
+        problem.start,
+        problem.goal,
+        problem.speed,
+    );
+    let done = certify::certify(&mut design, problem, settings)?;
+    Ok(Plan {
+        route: design.route,
+        scenario: done.scenario,
+        solution: done.solution,
+        adjustments: done.adjustments,
+    })
+}
+
+fn outside_message(what: &str, p: &P2, space: &PlanSpace, clearance: f64) -> String {
+    let at = format!("the {what} ({}, {})", p.x, p.y);
+    match space {
+        PlanSpace::Map(f) => match f.locate(p) {
+            Location::Outside => format!("{at} lies outside the map"),
+            Location::Hole { polygon, hole } if f.polygons().len() > 1 => {
+                format!("{at} lies inside hole {hole} of polygon {polygon} (an obstacle)")
+            }
+            Location::Hole { hole, .. } => format!("{at} lies inside hole {hole} (an obstacle)"),
+            Location::Free { .. } => format!(
+                "{at} lies in the free space but closer to a wall than the clearance {clearance} m"
+            ),
+        },
+        PlanSpace::Cells(_) => {
+            format!("{at} lies in no cell shrunk by the clearance {clearance} m")
+        }
+    }
+}
+
+fn no_route_message(
+    problem: &PlanProblem,
+    cells: &[ConvexPolygon],
+    pairs: &[(usize, usize)],
+    from: &[usize],
+    to: &[usize],
+) -> String {
+    if let PlanSpace::Map(f) = &problem.space {
+        if let (Location::Free { polygon: a }, Location::Free { polygon: b }) =
+            (f.locate(&problem.start), f.locate(&problem.goal))
+        {
+            if a != b {
+                return format!(
+                    "the start lies in polygon {a} of the map and the goal in polygon {b}: they are not connected"
+                );
+            }
+        }
+    }
+    if problem.params.clearance > 0.0 && Graph::new(cells, pairs, 0.0).connected(from, to) {
+        return format!(
+            "the start and the goal are connected only through passages narrower than twice the clearance {} m",
+            problem.params.clearance
+        );
+    }
+    "no chain of overlapping cells links the start to the goal: they lie in disconnected parts of the free space".into()
+}

@@ -1,0 +1,284 @@
+//! The reference along a route: switching points, cubic control points and durations.
+//!
+//! * **Switching points.** Point `i` (between route cells `i − 1` and `i`) lies in the joint of the
+//!   two cells shrunk by the clearance, itself shrunk by a margin `μᵢ` of half its width (area over
+//!   perimeter, at most the inscribed radius, so something is left). It starts at that region's
+//!   centroid and is then pulled, a few sweeps over the route, towards the straight line between its
+//!   neighbours (nearest point of the region to that line): a short route that keeps off the walls.
+//! * **Velocities.** At a switching point the reference moves along `tᵢ`, the direction from the
+//!   previous point to the next (Catmull–Rom), at speed `σᵢ`: the nominal speed, lowered where the
+//!   arms would leave their cells. It starts and ends at rest.
+//! * **Control points.** Segment `e` runs from point `e` to point `e + 1` in time `T_e`:
+//!   `P₀ = s_e`, `P₁ = s_e + σ_e T_e/3 · t_e`, `P₂ = s_{e+1} − σ_{e+1} T_e/3 · t_{e+1}`, `P₃ = s_{e+1}`.
+//!   Both segments meeting at a point have the velocity `σᵢ tᵢ` there: the reference is C¹. Each arm
+//!   stays in its cell shrunk by the clearance plus a margin `ν_e` (half the smallest `μ` of its
+//!   switching points), so every control point lies inside its shrunk cell.
+//! * **Durations.** `T_e` = the segment's arc length over the nominal speed (a few fixed-point
+//!   sweeps, since the arms depend on `T_e`).
+
+use super::route::{Graph, Route};
+use nalgebra::{DMatrix, Vector2};
+
+use crate::dynamics::Dynamics;
+use crate::error::{ptr, Errors, Invalid};
+use crate::geometry::{ConvexPolygon, P2};
+use crate::limits::Limits;
+use crate::scenario::{Cell, Parameters, Scenario};
+use crate::spline::Bezier;
+
+/// Sweeps of the switching-point pull and of the duration fixed point.
+const PULL_SWEEPS: usize = 12;
+const DURATION_SWEEPS: usize = 4;
+/// No segment is shorter than this (s).
+const MIN_DURATION: f64 = 1e-3;
+
+/// The route's reference as the planner edits it. Invariants: `points`, `tangents` and `speeds`
+/// have one entry more than the per-segment vectors; `speeds[0]` and the last are zero; tangents
+/// are unit vectors (or zero where the speed is zero).
+#[derive(Debug, Clone)]
+pub struct Design {
+    /// The free-space cell each segment lies in.
+    pub route: Vec<usize>,
+    /// Each segment's cell (the free-space cell, or a part of it after a split).
+    pub cells: Vec<ConvexPolygon>,
+    /// The cell as given in the request (shrunk by no clearance), while the cell is unchanged.
+    pub given: Vec<Option<Cell>>,
+    pub points: Vec<P2>,
+    pub tangents: Vec<P2>,
+    pub speeds: Vec<f64>,
+    pub durations: Vec<f64>,
+    /// How often each segment was pulled inward and split (the adjustment policy reads them).
+    pub pulled: Vec<u32>,
+    pub splits: Vec<u32>,
+    /// Width (area over perimeter) of the free-space cell shrunk by the clearance, per segment.
+    pub widths: Vec<f64>,
+}
+
+impl Design {
+    pub fn segments(&self) -> usize {
+        self.durations.len()
+    }
+
+    /// `P₀..P₃` of segment `e`.
+    pub fn control_points(&self, e: usize) -> [P2; 4] {
+        let t = self.durations[e];
+        let (a, b) = (self.points[e], self.points[e + 1]);
+        [
+            a,
+            a + self.tangents[e] * (self.speeds[e] * t / 3.0),
+            b - self.tangents[e + 1] * (self.speeds[e + 1] * t / 3.0),
+            b,
+        ]
+    }
+
+    /// The scenario of the reference, through the core's checked constructors under `limits`
+    /// (`-0.0` written as `0.0`). A given cell keeps the form it was given in; a cell the planner
+    /// made is a counter-clockwise polygon.
+    pub fn to_scenario(
+        &self,
+        dynamics: &Dynamics,
+        params: &Parameters,
+        limits: &Limits,
+    ) -> Result<Scenario, Invalid> {
+        let mut errs = Errors::default();
+        let mut cells = Vec::with_capacity(self.segments());
+        let mut segments = Vec::with_capacity(self.segments());
+        for e in 0..self.segments() {
+            let cell = match &self.given[e] {
+                Some(given) => given.with_clearance(params.clearance, limits),
+                None => Cell::from_polygon(
+                    self.cells[e]
+                        .vertices()
+                        .iter()
+                        .map(|v| Vector2::new(v.x + 0.0, v.y + 0.0))
+                        .collect(),
+                    params.clearance,
+                    limits,
+                ),
+            };
+            let points = self.control_points(e);
+            let segment = Bezier::new(
+                DMatrix::from_fn(2, 4, |k, i| points[i][k] + 0.0),
+                self.durations[e],
+            );
+            cells.extend(errs.take(cell, &ptr("/cells", e)));
+            segments.extend(errs.take(segment, &ptr("/segments", e)));
+        }
+        errs.finish(|| ())?;
+        Scenario::new(dynamics.clone(), cells, segments, *params, limits)
+    }
+}
+
+/// The reference for `route` from `start` to `goal` at the nominal `speed`. `cells` and `given` are
+/// the free space's; `graph` holds them shrunk by the clearance.
+pub fn design(
+    route: &Route,
+    graph: &Graph,
+    cells: &[ConvexPolygon],
+    given: Option<&[Cell]>,
+    start: P2,
+    goal: P2,
+    speed: f64,
+) -> Design {
+    let k = route.cells.len();
+    // switching regions: joints shrunk by their margin
+    let mut margins = vec![0.0; k + 1];
+    let mut regions: Vec<Option<ConvexPolygon>> = vec![None; k + 1];
+    for i in 1..k {
+        if let Some(j) = graph.joint(route.cells[i - 1], route.cells[i]) {
+            let mu = 0.5 * j.width();
+            let (region, mu) = match j.shrink(mu) {
+                Some(r) => (r, mu),
+                None => (j.clone(), 0.0),
+            };
+            margins[i] = mu;
+            regions[i] = Some(region);
+        }
+    }
+    let mut points = vec![start; k + 1];
+    points[k] = goal;
+    for i in 1..k {
+        if let Some(r) = &regions[i] {
+            points[i] = r.centroid();
+        }
+    }
+    for _ in 0..PULL_SWEEPS {
+        for i in 1..k {
+            if let Some(r) = &regions[i] {
+                points[i] = pull(r, &points[i - 1], &points[i + 1], &points[i]);
+            }
+        }
+    }
+    let mut tangents = vec![P2::zeros(); k + 1];
+    for i in 1..k {
+        let d = points[i + 1] - points[i - 1];
+        let d = if d.norm() > 0.0 {
+            d
+        } else {
+            points[i + 1] - points[i]
+        };
+        tangents[i] = if d.norm() > 0.0 {
+            d.normalize()
+        } else {
+            P2::new(1.0, 0.0)
+        };
+    }
+    // the polygons the arms must stay in: the shrunk cell, shrunk again by ν_e
+    let arm_cells: Vec<Option<ConvexPolygon>> = (0..k)
+        .map(|e| {
+            let ends = [e, e + 1].into_iter().filter(|&i| i > 0 && i < k);
+            let nu = 0.5 * ends.map(|i| margins[i]).fold(f64::INFINITY, f64::min);
+            let shrunk = graph.shrunk(route.cells[e])?;
+            if nu.is_finite() && nu > 0.0 {
+                shrunk.shrink(nu).or_else(|| Some(shrunk.clone()))
+            } else {
+                Some(shrunk.clone())
+            }
+        })
+        .collect();
+    let mut design = Design {
+        route: route.cells.clone(),
+        cells: route.cells.iter().map(|&c| cells[c].clone()).collect(),
+        given: route
+            .cells
+            .iter()
+            .map(|&c| given.and_then(|d| d.get(c).cloned()))
+            .collect(),
+        points,
+        tangents,
+        speeds: vec![0.0; k + 1],
+        durations: vec![0.0; k],
+        pulled: vec![0; k],
+        splits: vec![0; k],
+        widths: route
+            .cells
+            .iter()
+            .map(|&c| graph.shrunk(c).map_or(0.0, ConvexPolygon::width))
+            .collect(),
+    };
+    for e in 0..k {
+        let chord = (design.points[e + 1] - design.points[e]).norm();
+        design.durations[e] = duration(chord, speed);
+    }
+    for sweep in 0..=DURATION_SWEEPS {
+        for i in 1..k {
+            let back = arm_cells[i - 1]
+                .as_ref()
+                .map_or(0.0, |c| c.ray_exit(&design.points[i], &-design.tangents[i]));
+            let ahead = arm_cells[i]
+                .as_ref()
+                .map_or(0.0, |c| c.ray_exit(&design.points[i], &design.tangents[i]));
+            design.speeds[i] = speed
+                .min(3.0 * back / design.durations[i - 1])
+                .min(3.0 * ahead / design.durations[i])
+                .max(0.0);
+        }
+        if sweep == DURATION_SWEEPS {
+            break;
+        }
+        for e in 0..k {
+            design.durations[e] = duration(arc_length(&design.control_points(e)), speed);
+        }
+    }
+    design
+}
+
+fn duration(length: f64, speed: f64) -> f64 {
+    if length > 0.0 {
+        (length / speed).max(MIN_DURATION)
+    } else {
+        1.0
+    }
+}
+
+/// The point of `region` nearest the segment `a b`, preferring the one nearest `current`.
+fn pull(region: &ConvexPolygon, a: &P2, b: &P2, current: &P2) -> P2 {
+    let d = b - a;
+    let len2 = d.norm_squared();
+    if len2 <= 0.0 {
+        return region.project(a);
+    }
+    let t = ((current - a).dot(&d) / len2).clamp(0.0, 1.0);
+    if let Some((t0, t1)) = region.clip_segment(a, b, 0.0) {
+        return a + d * t.clamp(t0, t1);
+    }
+    region.project(&(a + d * t))
+}
+
+/// Arc length of a cubic Bézier (8-point Gauss–Legendre on `|B'|`).
+pub fn arc_length(p: &[P2; 4]) -> f64 {
+    const NODES: [(f64, f64); 4] = [
+        (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+        (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+        (0.796_666_477_413_626_7, 0.222_381_034_453_374_5),
+        (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+    ];
+    let speed = |s: f64| {
+        let u = 1.0 - s;
+        ((p[1] - p[0]) * (3.0 * u * u)
+            + (p[2] - p[1]) * (6.0 * u * s)
+            + (p[3] - p[2]) * (3.0 * s * s))
+            .norm()
+    };
+    NODES
+        .iter()
+        .map(|&(x, w)| w * (speed(0.5 * (1.0 - x)) + speed(0.5 * (1.0 + x))))
+        .sum::<f64>()
+        * 0.5
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arc_length_of_a_straight_cubic() {
+        let p = [
+            P2::new(0.0, 0.0),
+            P2::new(1.0, 0.0),
+            P2::new(2.0, 0.0),
+            P2::new(3.0, 0.0),
+        ];
+        assert!((arc_length(&p) - 3.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,483 @@
+//! One agent's journey: the modes and events of SPEC §6 and what is measured along the way.
+
+use nalgebra::DVector;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+use super::linear::ClosedLoop;
+use super::outcome::{AgentError, AgentErrorCode, AgentOutcome, Switch};
+use super::spec::{AgentStart, Model, RolloutSpec};
+use super::start::{clearance, start_cell};
+use super::unicycle::Unicycle;
+use crate::scenario::Scenario;
+use crate::synthesis::Controller;
+
+/// Two times closer than this fraction of `dt` are the same instant (a segment ending at a step's end).
+const EVENT_EPS: f64 = crate::tolerance::EVENT_REL;
+/// Arrival: within this fraction of the scenario's scale of the final point (plus the noise floor).
+const ARRIVAL_REL: f64 = 1e-3;
+/// Decay bound slack: relative, and absolute as a fraction of the scenario's scale.
+const DECAY_REL: f64 = 1e-9;
+const DECAY_ABS_EXACT: f64 = 1e-9;
+/// The unicycle is integrated (RK4), not stepped exactly: its look-ahead point carries that error.
+const DECAY_ABS_UNICYCLE: f64 = 1e-7;
+
+/// Everything agents share: the scenario, one discretized closed loop per cell, and the rollout's
+/// settings. Built once per rollout.
+pub(super) struct World<'a> {
+    scenario: &'a Scenario,
+    loops: Vec<ClosedLoop>,
+    dt: f64,
+    horizon: f64,
+    steps: u64,
+    sample_every: u64,
+    /// `(σ, seed)`, only for `σ > 0`.
+    noise: Option<(f64, u64)>,
+    model: Model,
+    max_gain: f64,
+    goal: DVector<f64>,
+    arrival_tolerance: f64,
+    decay_abs: f64,
+}
+
+impl<'a> World<'a> {
+    /// Needs one controller per cell (anything else is refused before a rollout starts).
+    pub fn new(
+        scenario: &'a Scenario,
+        controllers: &[Controller],
+        spec: &RolloutSpec,
+    ) -> Result<World<'a>, AgentError> {
+        let cells = scenario.cells().len();
+        let goal = scenario.segments().last().map(|s| s.last());
+        let (Some(goal), true) = (goal, controllers.len() == cells) else {
+            return Err(AgentError {
+                code: AgentErrorCode::NoController,
+                message: format!(
+                    "{} controllers for {cells} cells: every cell needs a certified controller",
+                    controllers.len()
+                ),
+            });
+        };
+        let loops: Vec<ClosedLoop> = controllers
+            .iter()
+            .map(|c| ClosedLoop::new(scenario.dynamics(), c, spec.dt))
+            .collect();
+        let noise = spec.noise.filter(|n| n.std > 0.0).map(|n| (n.std, n.seed));
+        let scale = scale(scenario);
+        let arrival_tolerance = ARRIVAL_REL * scale
+            + noise.map_or(0.0, |(std, _)| {
+                loops
+                    .last()
+                    .map_or(0.0, |lp| 3.0 * noise_floor(lp, std, spec.dt))
+            });
+        let decay_abs = match spec.model {
+            Model::Integrator => DECAY_ABS_EXACT,
+            Model::Unicycle { .. } => DECAY_ABS_UNICYCLE,
+        } * scale;
+        Ok(World {
+            scenario,
+            loops,
+            dt: spec.dt,
+            horizon: spec.horizon,
+            steps: ((spec.horizon / spec.dt) - 1e-6).ceil().max(1.0) as u64,
+            sample_every: spec.sample_every.max(1),
+            noise,
+            model: spec.model,
+            max_gain: scenario.params().max_gain,
+            goal,
+            arrival_tolerance,
+            decay_abs,
+        })
+    }
+
+    /// Simulates agent `index` (its noise stream) from `start`, or says why it cannot.
+    pub fn run(&self, index: usize, start: &AgentStart) -> AgentOutcome {
+        match start_cell(self.scenario, start) {
+            Ok(cell) => {
+                let mut agent = Agent::new(self, index, start, cell);
+                agent.run();
+                agent.report(start)
+            }
+            Err(error) => failed(start.start.as_slice().to_vec(), error),
+        }
+    }
+}
+
+/// The report of an agent that was not simulated: no path, clearance and error 0 (meaningless; the
+/// summary ignores it), and the reason.
+pub(super) fn failed(start: Vec<f64>, error: AgentError) -> AgentOutcome {
+    AgentOutcome {
+        start,
+        start_cell: None,
+        path: Vec::new(),
+        min_clearance: 0.0,
+        collided: false,
+        arrived: false,
+        arrival_time: None,
+        final_error: 0.0,
+        switches: Vec::new(),
+        decay_bound_held: None,
+        saturated_steps: None,
+        error: Some(error),
+    }
+}
+
+/// The diagonal of the bounding box of every shrunk vertex, at least 1 m.
+fn scale(scenario: &Scenario) -> f64 {
+    let d = scenario.dim();
+    let mut lo = vec![f64::INFINITY; d];
+    let mut hi = vec![f64::NEG_INFINITY; d];
+    for v in scenario.cells().iter().flat_map(|c| c.shrunk_vertices()) {
+        for k in 0..d {
+            lo[k] = lo[k].min(v[k]);
+            hi[k] = hi[k].max(v[k]);
+        }
+    }
+    let diag = lo
+        .iter()
+        .zip(&hi)
+        .map(|(l, h)| (h - l).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    if diag.is_finite() {
+        diag.max(1.0)
+    } else {
+        1.0
+    }
+}
+
+/// A bound on the stationary RMS tracking error under held noise `σ`: with `e⁺ = Φ_e e + Γ w`,
+/// `‖Φ_e‖ ≤ e^{−γ dt}`, `E‖e⁺‖² ≤ e^{−2γ dt} E‖e‖² + σ²‖Γ‖²_F`.
+fn noise_floor(lp: &ClosedLoop, std: f64, dt: f64) -> f64 {
+    let contraction = 1.0 - (-2.0 * lp.gamma * dt).exp();
+    std * lp.full.gamma_x.norm() / contraction.max(f64::MIN_POSITIVE).sqrt()
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mode {
+    /// Following segment `seg` at reference time `tau`.
+    Tracking { tau: f64 },
+    /// At rest at the end of `seg` until the state enters the next shrunk cell.
+    Waiting,
+    /// At rest at the final point, for good.
+    Done,
+}
+
+/// `‖e(t)‖ ≤ e^{−γ(t−t_s)} ‖e(t_s)‖` on the current interval (a mode or cell change starts one).
+#[derive(Debug, Clone, Copy)]
+struct DecayCheck {
+    held: bool,
+    t_s: f64,
+    e_s: f64,
+    gamma: f64,
+}
+
+struct Agent<'w, 'a> {
+    world: &'w World<'a>,
+    start_cell: usize,
+    seg: usize,
+    mode: Mode,
+    t: f64,
+    /// `(x, x_p)`: the controlled point (the unicycle's look-ahead point) and the reference state.
+    z: DVector<f64>,
+    tmp: DVector<f64>,
+    unicycle: Option<Unicycle>,
+    rng: Option<(ChaCha8Rng, f64)>,
+    w: DVector<f64>,
+    min_clearance: f64,
+    decay: Option<DecayCheck>,
+    arrival_time: Option<f64>,
+    switches: Vec<Switch>,
+    path: Vec<Vec<f64>>,
+    saturated_steps: u64,
+}
+
+impl<'w, 'a> Agent<'w, 'a> {
+    fn new(world: &'w World<'a>, index: usize, start: &AgentStart, cell: usize) -> Self {
+        let x0 = &start.start;
+        let seg = &world.scenario.segments()[cell];
+        let tau = seg.closest_time(x0);
+        let z = stack(x0, &seg.reference_state(tau));
+        let unicycle = match world.model {
+            Model::Integrator => None,
+            Model::Unicycle {
+                lookahead,
+                max_speed,
+                max_turn_rate,
+            } => Some(Unicycle::new(
+                x0.as_slice(),
+                start.heading,
+                lookahead,
+                max_speed,
+                max_turn_rate,
+                world.max_gain,
+            )),
+        };
+        let rng = world.noise.map(|(std, seed)| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(index as u64);
+            (rng, std)
+        });
+        let capacity = (world.steps / world.sample_every + 2) as usize;
+        let mut agent = Agent {
+            world,
+            start_cell: cell,
+            seg: cell,
+            mode: Mode::Tracking { tau },
+            t: 0.0,
+            tmp: DVector::zeros(z.len()),
+            z,
+            unicycle,
+            rng,
+            w: DVector::zeros(world.scenario.dynamics().inputs()),
+            min_clearance: f64::INFINITY,
+            // without noise the decay bound is checked, from t = 0
+            decay: world.noise.is_none().then_some(DecayCheck {
+                held: true,
+                t_s: 0.0,
+                e_s: 0.0,
+                gamma: 0.0,
+            }),
+            arrival_time: None,
+            switches: Vec::new(),
+            path: Vec::with_capacity(capacity),
+            saturated_steps: 0,
+        };
+        agent.new_interval();
+        agent
+    }
+
+    fn d(&self) -> usize {
+        self.world.scenario.dim()
+    }
+
+    fn run(&mut self) {
+        let world = self.world;
+        self.observe();
+        self.sample();
+        for k in 1..=world.steps {
+            let end = if k == world.steps {
+                world.horizon
+            } else {
+                k as f64 * world.dt
+            };
+            self.step(end);
+            if self.unicycle.as_mut().is_some_and(Unicycle::take_saturated) {
+                self.saturated_steps += 1;
+            }
+            self.observe();
+            if self.mode == Mode::Waiting && self.in_next_cell() {
+                self.switch();
+            }
+            if k % world.sample_every == 0 || k == world.steps {
+                self.sample();
+            }
+        }
+    }
+
+    /// One integration step from `t` to `end`, split where the segment ends; on return `t = end`.
+    fn step(&mut self, end: f64) {
+        self.draw_noise();
+        let dt = self.world.dt;
+        let eps = EVENT_EPS * dt;
+        let mut left = end - self.t;
+        let mut full = (left - dt).abs() <= eps;
+        loop {
+            if let Mode::Tracking { tau } = self.mode {
+                let to_end = self.world.scenario.segments()[self.seg].duration() - tau;
+                if to_end <= left + eps {
+                    // the segment ends within this step (at its end, if within eps of it)
+                    let at_step_end = (left - to_end).abs() <= eps;
+                    let piece = if at_step_end { left } else { to_end.max(0.0) };
+                    self.advance(piece, full && at_step_end);
+                    left -= piece;
+                    self.t = if at_step_end { end } else { self.t + piece };
+                    self.observe();
+                    self.end_of_segment();
+                    if at_step_end || left <= eps {
+                        self.t = end;
+                        return;
+                    }
+                    // an event at the step's start (τ₀ = T_e) leaves the whole step to the cached Φ
+                    full &= piece <= 0.0;
+                    continue;
+                }
+            }
+            self.advance(left, full);
+            self.t = end;
+            return;
+        }
+    }
+
+    fn advance(&mut self, h: f64, full: bool) {
+        if h <= 0.0 {
+            return;
+        }
+        let lp = &self.world.loops[self.seg];
+        let tracking = matches!(self.mode, Mode::Tracking { .. });
+        let w = self.rng.as_ref().map(|_| &self.w);
+        match &mut self.unicycle {
+            Some(robot) => robot.advance(lp, &mut self.z, tracking, w, h),
+            None => {
+                if full {
+                    lp.full.step(&self.z, w, tracking, &mut self.tmp);
+                } else {
+                    lp.partial(h).step(&self.z, w, tracking, &mut self.tmp);
+                }
+                std::mem::swap(&mut self.z, &mut self.tmp);
+            }
+        }
+        if let Mode::Tracking { tau } = &mut self.mode {
+            *tau += h;
+        }
+    }
+
+    /// `w ~ N(0, σ² I_m)`, held over the coming step.
+    fn draw_noise(&mut self) {
+        if let Some((rng, std)) = &mut self.rng {
+            for v in self.w.iter_mut() {
+                *v = *std * rng.sample::<f64, _>(StandardNormal);
+            }
+        }
+    }
+
+    /// τ reached `T_e`: rest for good on the last segment; else switch if the state is in the next
+    /// shrunk cell, or rest at the switching point until it is.
+    fn end_of_segment(&mut self) {
+        let last = self.seg + 1 == self.world.scenario.segments().len();
+        if !last && self.in_next_cell() {
+            self.switch();
+            return;
+        }
+        self.mode = if last { Mode::Done } else { Mode::Waiting };
+        let d = self.d();
+        let end = self.world.scenario.segments()[self.seg].last();
+        let mut xp = self.z.rows_mut(d, self.z.len() - d);
+        xp.fill(0.0);
+        xp.rows_mut(0, d).copy_from(&end);
+        self.new_interval();
+        self.observe();
+    }
+
+    fn in_next_cell(&self) -> bool {
+        self.world
+            .scenario
+            .cells()
+            .get(self.seg + 1)
+            .is_some_and(|c| clearance(c.shrunk(), self.position()) >= 0.0)
+    }
+
+    /// To segment `seg + 1` at τ = 0, under its cell's controller.
+    fn switch(&mut self) {
+        let (from, to) = (self.seg, self.seg + 1);
+        self.switches.push(Switch {
+            t: self.t,
+            from,
+            to,
+        });
+        self.seg = to;
+        let x = DVector::from_column_slice(self.position());
+        self.z = stack(&x, &self.world.scenario.segments()[to].reference_state(0.0));
+        self.tmp = DVector::zeros(self.z.len());
+        self.mode = Mode::Tracking { tau: 0.0 };
+        self.new_interval();
+        self.observe();
+    }
+
+    fn position(&self) -> &[f64] {
+        &self.z.as_slice()[..self.d()]
+    }
+
+    /// `‖x − p‖`.
+    fn tracking_error(&self) -> f64 {
+        let d = self.d();
+        let z = self.z.as_slice();
+        (0..d)
+            .map(|k| (z[k] - z[d + k]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    fn new_interval(&mut self) {
+        let e = self.tracking_error();
+        let gamma = self.world.loops[self.seg].gamma;
+        let t = self.t;
+        if let Some(check) = &mut self.decay {
+            check.t_s = t;
+            check.e_s = e;
+            check.gamma = gamma;
+        }
+    }
+
+    /// Clearance in the active cell, the decay bound, and arrival, at the current state.
+    fn observe(&mut self) {
+        let cell = &self.world.scenario.cells()[self.seg];
+        self.min_clearance = self
+            .min_clearance
+            .min(clearance(cell.shrunk(), self.position()));
+        let e = self.tracking_error();
+        let (t, abs) = (self.t, self.world.decay_abs);
+        if let Some(check) = &mut self.decay {
+            let bound = (-check.gamma * (t - check.t_s)).exp() * check.e_s;
+            if e > bound * (1.0 + DECAY_REL) + abs {
+                check.held = false;
+            }
+        }
+        if self.mode == Mode::Done
+            && self.arrival_time.is_none()
+            && self.goal_distance() <= self.world.arrival_tolerance
+        {
+            self.arrival_time = Some(self.t);
+        }
+    }
+
+    fn goal_distance(&self) -> f64 {
+        self.position()
+            .iter()
+            .zip(self.world.goal.iter())
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    fn sample(&mut self) {
+        let mut row = Vec::with_capacity(self.d() + 2);
+        row.push(self.t);
+        row.extend_from_slice(self.position());
+        if let Some(robot) = &self.unicycle {
+            row.push(robot.heading());
+        }
+        self.path.push(row);
+    }
+
+    fn report(self, start: &AgentStart) -> AgentOutcome {
+        let limited = matches!(
+            self.world.model,
+            Model::Unicycle { max_speed, max_turn_rate, .. }
+                if max_speed.is_some() || max_turn_rate.is_some()
+        );
+        let final_error = self.goal_distance();
+        AgentOutcome {
+            start: start.start.as_slice().to_vec(),
+            start_cell: Some(self.start_cell),
+            path: self.path,
+            min_clearance: self.min_clearance,
+            collided: self.min_clearance < 0.0,
+            arrived: self.arrival_time.is_some(),
+            arrival_time: self.arrival_time,
+            final_error,
+            switches: self.switches,
+            decay_bound_held: self.decay.map(|c| c.held),
+            saturated_steps: limited.then_some(self.saturated_steps),
+            error: None,
+        }
+    }
+}
+
+fn stack(x: &DVector<f64>, xp: &DVector<f64>) -> DVector<f64> {
+    let mut z = DVector::zeros(x.len() + xp.len());
+    z.rows_mut(0, x.len()).copy_from(x);
+    z.rows_mut(x.len(), xp.len()).copy_from(xp);
+    z
+}

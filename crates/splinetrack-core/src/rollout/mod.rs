@@ -1,0 +1,178 @@
+//! Simulated agents (SPEC §6): exact stepping of the switched closed loop, input noise, unicycles.
+//!
+//! # What one agent does
+//!
+//! - **Start.** Its cell is the one it names, which must contain the start in its shrunk region
+//!   (else the per-agent error `start_outside_cell`), or the lowest-index cell whose shrunk region
+//!   contains it (else `outside_cells`). An agent that is not simulated keeps its place in the
+//!   report with `error` set, an empty path, `min_clearance` and `final_error` 0 (placeholders, not
+//!   measurements) and `start_cell` null; the summary counts only simulated agents. (A random start
+//!   that cannot be drawn, `sampling_failed`, has an empty `start`.) The reference
+//!   starts at the closest point `τ₀ = argmin ‖p_e(τ) − x₀‖`, `x_p(0) = x_p(τ₀)`.
+//! - **Modes.** Tracking (τ advances) or at rest at the segment's end `(P_{e,n}, 0, …)`. When τ
+//!   reaches `T_e` (the step is split there, so the event happens at exactly that time): on the last
+//!   segment the agent rests for good; otherwise it switches to segment `e+1` at τ = 0 if its state is
+//!   in `X_{e+1,r}` (clearance ≥ 0, boundary included), else it rests under cell `e`'s controller
+//!   (certificate (4)) and switches at the end of the first step that finds it in `X_{e+1,r}`.
+//!   Switch events `{t, from, to}` are recorded. (A switching point on the boundary of `X_{e+1,r}`
+//!   can leave an agent that approaches it from outside resting there until the horizon: it is then
+//!   reported as not arrived, never switched early into a cell whose certificate does not cover it.)
+//! - **Stepping.** Between events the closed loop is linear in `z = (x, x_p)`; it is stepped with the
+//!   exact matrix exponential of the system augmented with the held noise (module `linear`), precomputed
+//!   once per cell for `dt` (the at-rest mode uses the same matrix: its reference is an equilibrium).
+//!   Only split steps (at a segment's end, a short last step) compute an exponential on the fly.
+//! - **Noise.** `w_k ~ N(0, σ² I_m)` i.i.d., held over step `k` (also across a split). Agent `i` (its
+//!   place in the report) draws from ChaCha8 seeded with the noise seed on stream `i`, so reports are
+//!   reproducible on every machine and independent of the thread count. `σ = 0` is no noise.
+//! - **Unicycle** (module `unicycle`): `start` is the look-ahead point `q₀` (so starts compare with
+//!   integrator agents), `heading` is `θ₀`, the axle starts at `q₀ − ℓ(cosθ₀, sinθ₀)`. The robot is
+//!   integrated with RK4; every measurement below is of `q`, and path rows are `[t, q_x, q_y, θ]`.
+//!   `saturated_steps` (only with a speed limit) counts the steps where `v` or `ω` was clipped.
+//!
+//! # What is measured, after every integration step (and at every event)
+//!
+//! - `min_clearance = min_t min_i h_i(x(t))`, `h_i = g_i − r − f_iᵀx` over the walls of the **active**
+//!   cell's shrunk region; `collided` means it went below zero, i.e. the agent left the shrunk cell
+//!   whose certificate was in force (not necessarily the unshrunk one).
+//! - `decay_bound_held` (only without noise): every mode or cell change at `t_s` starts an interval
+//!   on which `‖e(t)‖ ≤ e^{−γ(t−t_s)} ‖e(t_s)‖ (1 + 10⁻⁹) + ε` must hold, `e = x − p` while tracking and
+//!   `e = x − P_{e,n}` at rest, γ the active cell's rate; ε is 10⁻⁹ (integrator) or 10⁻⁷ (unicycle,
+//!   integration error) times the scenario's scale `L` (the diagonal of the shrunk cells' bounding box,
+//!   at least 1 m).
+//! - **Arrival**: the first time the agent, at rest at the final point, is within `10⁻³ L` of it, plus
+//!   with noise 3× a bound on the stationary RMS error `σ‖Γ‖_F / √(1 − e^{−2γ dt})` of the last cell.
+//!   Without noise, `‖e‖` only decreases at rest, so the agent stays within the tolerance afterwards.
+//!   `final_error` is `‖x − P_final‖` at the horizon.
+//! - `path`: `[t, x_1, …, x_d]` at step 0, every `sample_every` steps, and the last step.
+
+mod agent;
+mod linear;
+mod outcome;
+mod spec;
+mod start;
+mod unicycle;
+
+pub use outcome::*;
+pub use spec::*;
+
+use crate::scenario::Scenario;
+use crate::synthesis::Controller;
+use agent::{failed, World};
+
+/// Simulates every agent of `spec` (the explicit ones, then the random ones) on `scenario` with one
+/// certified controller per cell, in parallel over the available cores. Never panics on validated
+/// input: an agent that cannot be simulated gets a per-agent `error`.
+pub fn simulate(
+    scenario: &Scenario,
+    controllers: &[Controller],
+    spec: &RolloutSpec,
+) -> RolloutOutcome {
+    simulate_on(
+        scenario,
+        controllers,
+        spec,
+        crate::parallel::default_threads(),
+    )
+}
+
+/// [`simulate`] on at most `threads` threads (the HTTP service runs each rollout on one of its
+/// bounded workers, so it asks for one).
+pub fn simulate_on(
+    scenario: &Scenario,
+    controllers: &[Controller],
+    spec: &RolloutSpec,
+    threads: usize,
+) -> RolloutOutcome {
+    let mut starts: Vec<Result<AgentStart, AgentError>> =
+        spec.agents.iter().cloned().map(Ok).collect();
+    if let Some(random) = spec.random {
+        starts.extend(start::random_starts(scenario, random));
+    }
+    let agents = match World::new(scenario, controllers, spec) {
+        Ok(world) => run_all(&world, &starts, threads),
+        Err(error) => starts.iter().map(|s| not_simulated(s, &error)).collect(),
+    };
+    RolloutOutcome {
+        summary: summarize(&agents),
+        agents,
+    }
+}
+
+/// Agents on the available cores; each result goes to its agent's place, so the report does not
+/// depend on the schedule.
+fn run_all(
+    world: &World,
+    starts: &[Result<AgentStart, AgentError>],
+    threads: usize,
+) -> Vec<AgentOutcome> {
+    let reports = crate::parallel::map_indexed(starts.len(), threads, |i| match &starts[i] {
+        Ok(a) => world.run(i, a),
+        Err(error) => failed(Vec::new(), error.clone()),
+    });
+    let crashed = AgentError::new(
+        AgentErrorCode::SimulationFailed,
+        "the simulation of this agent failed unexpectedly",
+    );
+    let diverged = AgentError::new(
+        AgentErrorCode::SimulationDiverged,
+        "the simulated state left the floating-point range (are the dynamics' entries enormous?)",
+    );
+    reports
+        .into_iter()
+        .zip(starts)
+        .map(|(r, s)| match r {
+            Some(r) if is_finite(&r) => r,
+            Some(_) => not_simulated(s, &diverged),
+            None => not_simulated(s, &crashed),
+        })
+        .collect()
+}
+
+/// Every number of a report is finite: JSON has no NaN, and a serializer would write `null`.
+fn is_finite(r: &AgentOutcome) -> bool {
+    let numbers = [
+        r.min_clearance,
+        r.final_error,
+        r.arrival_time.unwrap_or(0.0),
+    ];
+    numbers.iter().all(|v| v.is_finite())
+        && r.path.iter().flatten().all(|v| v.is_finite())
+        && r.switches.iter().all(|s| s.t.is_finite())
+}
+
+/// The report of an agent that was not simulated because of `error` (a random start that could not
+/// be drawn keeps the reason it failed, and an empty `start`).
+fn not_simulated(start: &Result<AgentStart, AgentError>, error: &AgentError) -> AgentOutcome {
+    match start {
+        Ok(a) => failed(a.start.as_slice().to_vec(), error.clone()),
+        Err(own) => failed(Vec::new(), own.clone()),
+    }
+}
+
+fn summarize(agents: &[AgentOutcome]) -> RolloutSummary {
+    let simulated: Vec<&AgentOutcome> = agents.iter().filter(|a| a.error.is_none()).collect();
+    RolloutSummary {
+        agents: simulated.len(),
+        collisions: simulated.iter().filter(|a| a.collided).count(),
+        arrived: simulated.iter().filter(|a| a.arrived).count(),
+        min_clearance: simulated.iter().map(|a| a.min_clearance).reduce(f64::min),
+    }
+}
+
+#[cfg(test)]
+mod finiteness_tests {
+    use super::*;
+
+    #[test]
+    fn a_report_with_a_non_finite_number_is_caught() {
+        let err = AgentError::new(AgentErrorCode::SimulationFailed, "y");
+        let mut r = failed(vec![0.0, 0.0], err);
+        r.path = vec![vec![0.0, 1.0, 2.0]];
+        assert!(is_finite(&r));
+        r.path.push(vec![0.01, f64::NAN, 2.0]);
+        assert!(!is_finite(&r));
+        r.path.pop();
+        r.final_error = f64::INFINITY;
+        assert!(!is_finite(&r));
+    }
+}

@@ -1,0 +1,251 @@
+//! Where agents start: the start cell of SPEC §6 and random starts uniform over the union of the
+//! cells' shrunk interiors.
+
+use nalgebra::DVector;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::outcome::{AgentError, AgentErrorCode};
+use super::spec::{AgentStart, RandomAgents};
+use crate::geometry::Polytope;
+use crate::scenario::{Cell, Scenario};
+
+/// Rejections from one cell's bounding box before a random start is given up (only cells that
+/// fill a tiny fraction of their box, which no sensible scenario has, come near this).
+const MAX_BOX_ATTEMPTS: usize = 100_000;
+
+/// `min_i (g_i − r − f_iᵀx)` of a shrunk cell without allocating: ≥ 0 inside `X_r`.
+pub(super) fn clearance(shrunk: &Polytope, x: &[f64]) -> f64 {
+    let (f, g) = (shrunk.normals(), shrunk.offsets());
+    (0..f.nrows())
+        .map(|i| g[i] - (0..f.ncols()).map(|j| f[(i, j)] * x[j]).sum::<f64>())
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The agent's cell: the one it names, which must contain its start, else the lowest-index cell
+/// whose shrunk region contains it (`x ∈ X_r` means a clearance ≥ 0, boundary included).
+pub(super) fn start_cell(scenario: &Scenario, agent: &AgentStart) -> Result<usize, AgentError> {
+    let x = agent.start.as_slice();
+    let cells = scenario.cells();
+    match agent.cell {
+        Some(e) => match cells.get(e) {
+            Some(cell) if clearance(cell.shrunk(), x) >= 0.0 => Ok(e),
+            Some(cell) => Err(AgentError {
+                code: AgentErrorCode::StartOutsideCell,
+                message: format!(
+                    "the start is at least {} m outside cell {e} shrunk by the clearance, the cell it names",
+                    metres(-clearance(cell.shrunk(), x))
+                ),
+            }),
+            None => Err(AgentError {
+                code: AgentErrorCode::StartOutsideCell,
+                message: format!("cell {e} does not exist (the scenario has {})", cells.len()),
+            }),
+        },
+        None => cells
+            .iter()
+            .position(|c| clearance(c.shrunk(), x) >= 0.0)
+            .ok_or_else(|| {
+                let nearest = cells
+                    .iter()
+                    .map(|c| -clearance(c.shrunk(), x))
+                    .fold(f64::INFINITY, f64::min);
+                AgentError {
+                    code: AgentErrorCode::OutsideCells,
+                    message: format!(
+                        "the start lies outside every cell shrunk by the clearance (by at least {} m)",
+                        metres(nearest)
+                    ),
+                }
+            }),
+    }
+}
+
+/// A distance for a message: millimetre precision, or two digits when smaller.
+fn metres(v: f64) -> String {
+    if v.abs() >= 1e-3 {
+        format!("{v:.3}")
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
+/// Axis-aligned bounding box of a shrunk cell (from its vertices).
+struct BoundingBox {
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+}
+
+impl BoundingBox {
+    fn of(cell: &Cell) -> BoundingBox {
+        let d = cell.shrunk().dim();
+        let mut lo = vec![f64::INFINITY; d];
+        let mut hi = vec![f64::NEG_INFINITY; d];
+        for v in cell.shrunk_vertices() {
+            for k in 0..d {
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
+            }
+        }
+        BoundingBox { lo, hi }
+    }
+
+    fn volume(&self) -> f64 {
+        self.lo
+            .iter()
+            .zip(&self.hi)
+            .map(|(l, h)| (h - l).max(0.0))
+            .product()
+    }
+
+    fn contains(&self, x: &[f64]) -> bool {
+        x.iter()
+            .zip(self.lo.iter().zip(&self.hi))
+            .all(|(v, (l, h))| l <= v && v <= h)
+    }
+
+    fn sample(&self, rng: &mut ChaCha8Rng, x: &mut [f64]) {
+        for (k, v) in x.iter_mut().enumerate() {
+            *v = self.lo[k] + (self.hi[k] - self.lo[k]) * rng.random::<f64>();
+        }
+    }
+}
+
+/// `count` starts i.i.d. uniform over `∪_e X_{e,r}`, reproducible from `seed`, each with a heading
+/// uniform in `[−π, π)` (drawn for every model, so the positions do not depend on the model).
+///
+/// Sampling: a cell `e` with probability ∝ the volume of its bounding box `R_e`, a point uniform in
+/// `R_e`, kept if it lies in `X_{e,r}` and then with probability `1/k(x)`, `k(x)` the number of shrunk
+/// cells containing it. The density of a kept point is `∝ Σ_e 1[x ∈ X_{e,r}] / k(x) = 1` on the union.
+pub(super) fn random_starts(
+    scenario: &Scenario,
+    random: RandomAgents,
+) -> Vec<Result<AgentStart, AgentError>> {
+    let cells = scenario.cells();
+    let boxes: Vec<BoundingBox> = cells.iter().map(BoundingBox::of).collect();
+    let cumulative: Vec<f64> = boxes
+        .iter()
+        .scan(0.0, |acc, b| {
+            *acc += b.volume();
+            Some(*acc)
+        })
+        .collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(random.seed);
+    (0..random.count)
+        .map(|_| {
+            let start = sample_union(cells, &boxes, &cumulative, &mut rng)?;
+            let heading = std::f64::consts::PI * (2.0 * rng.random::<f64>() - 1.0);
+            Ok(AgentStart {
+                start,
+                cell: None,
+                heading,
+            })
+        })
+        .collect()
+}
+
+fn sample_union(
+    cells: &[Cell],
+    boxes: &[BoundingBox],
+    cumulative: &[f64],
+    rng: &mut ChaCha8Rng,
+) -> Result<DVector<f64>, AgentError> {
+    let total = cumulative.last().copied().unwrap_or(0.0);
+    let d = cells.first().map_or(0, |c| c.shrunk().dim());
+    let mut x = vec![0.0; d];
+    for _ in 0..MAX_BOX_ATTEMPTS {
+        let pick = total * rng.random::<f64>();
+        let e = cumulative
+            .iter()
+            .position(|&c| pick < c)
+            .unwrap_or(cells.len().saturating_sub(1));
+        let (Some(cell), Some(bbox)) = (cells.get(e), boxes.get(e)) else {
+            break;
+        };
+        bbox.sample(rng, &mut x);
+        if clearance(cell.shrunk(), &x) < 0.0 {
+            continue;
+        }
+        let k = cells
+            .iter()
+            .zip(boxes)
+            .filter(|(c, b)| b.contains(&x) && clearance(c.shrunk(), &x) >= 0.0)
+            .count()
+            .max(1);
+        if k == 1 || rng.random::<f64>() * (k as f64) < 1.0 {
+            return Ok(DVector::from_vec(x));
+        }
+    }
+    Err(AgentError {
+        code: AgentErrorCode::SamplingFailed,
+        message: format!(
+            "no random start found in {MAX_BOX_ATTEMPTS} draws: the cells fill too little of their bounding boxes"
+        ),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Parameters;
+    use crate::testing::{polygon, scenario};
+
+    /// Two overlapping squares `[0,2]²` and `[1,3]×[0,2]`: the union is `[0,3]×[0,2]`.
+    fn two_squares() -> Scenario {
+        scenario(
+            &[
+                polygon(&[[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]),
+                polygon(&[[1.0, 0.0], [3.0, 0.0], [3.0, 2.0], [1.0, 2.0]]),
+            ],
+            &[
+                (&[&[0.5, 1.0], &[1.5, 1.0]], 1.0),
+                (&[&[1.5, 1.0], &[2.5, 1.0]], 1.0),
+            ],
+            Parameters::default(),
+        )
+    }
+
+    #[test]
+    fn default_start_cell_is_the_lowest_index_containing_the_start() {
+        let s = two_squares();
+        let at = |x: f64, cell| AgentStart {
+            start: DVector::from_vec(vec![x, 1.0]),
+            cell,
+            heading: 0.0,
+        };
+        assert_eq!(start_cell(&s, &at(1.5, None)), Ok(0));
+        assert_eq!(start_cell(&s, &at(2.5, None)), Ok(1));
+        assert_eq!(start_cell(&s, &at(1.5, Some(1))), Ok(1));
+        assert_eq!(
+            start_cell(&s, &at(3.5, None)).unwrap_err().code,
+            AgentErrorCode::OutsideCells
+        );
+        assert_eq!(
+            start_cell(&s, &at(0.5, Some(1))).unwrap_err().code,
+            AgentErrorCode::StartOutsideCell
+        );
+    }
+
+    /// Uniform over the union: the overlap `[1,2]×[0,2]` holds a third of the points, not a half
+    /// (which sampling each cell equally without the `1/k` acceptance would give).
+    #[test]
+    fn random_starts_are_uniform_over_the_union() {
+        let s = two_squares();
+        let n = 30_000;
+        let starts = random_starts(&s, RandomAgents { count: n, seed: 3 });
+        let xs: Vec<f64> = starts
+            .iter()
+            .map(|a| a.as_ref().unwrap().start[0])
+            .collect();
+        let frac =
+            |lo: f64, hi: f64| xs.iter().filter(|&&x| lo <= x && x < hi).count() as f64 / n as f64;
+        for (lo, hi) in [(0.0, 1.0), (1.0, 2.0), (2.0, 3.0)] {
+            let f = frac(lo, hi);
+            assert!((f - 1.0 / 3.0).abs() < 0.015, "[{lo},{hi}): {f}");
+        }
+        let again = random_starts(&s, RandomAgents { count: n, seed: 3 });
+        assert_eq!(starts, again);
+        let other = random_starts(&s, RandomAgents { count: n, seed: 4 });
+        assert_ne!(starts, other);
+    }
+}

@@ -1,0 +1,134 @@
+//! The independent check of SPEC §3: every constraint (1)–(5) recomputed from the returned gain
+//! alone, with eigenvalues and each maximum evaluated directly over the vertices of `X_r`, the
+//! control points and the derivative control points. It shares no code with the program assembly.
+
+use nalgebra::DVector;
+
+use super::constraints::Constraint;
+use super::gain::Gain;
+use super::program::CellProblem;
+
+/// Largest violation, relative to the data's scale, that still passes.
+pub const CHECK_TOLERANCE: f64 = crate::tolerance::CHECK;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckOutcome {
+    /// `−λ_max(sym G)`: the rate the gain certifies in (1).
+    pub gamma: f64,
+    /// Largest relative violation of (2)–(5) (negative: every constraint has slack).
+    pub max_violation: f64,
+    /// Each constraint's relative slack (`(rhs − lhs) / scale`).
+    pub slacks: Vec<(Constraint, f64)>,
+    /// `γ > 0` and `max_violation ≤ CHECK_TOLERANCE`.
+    pub passed: bool,
+}
+
+impl CheckOutcome {
+    /// The constraints whose relative slack is at most `tol`.
+    pub fn binding(&self, tol: f64) -> Vec<Constraint> {
+        self.slacks
+            .iter()
+            .filter(|(_, s)| *s <= tol)
+            .map(|(c, _)| *c)
+            .collect()
+    }
+}
+
+fn max_over<'a>(points: impl IntoIterator<Item = &'a DVector<f64>>, w: &DVector<f64>) -> f64 {
+    points
+        .into_iter()
+        .map(|p| w.dot(p))
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Relative slack of `Σ terms ≤ rhs`.
+fn slack(terms: &[f64], rhs: f64) -> f64 {
+    let lhs: f64 = terms.iter().sum();
+    let scale = terms.iter().fold(rhs.abs().max(1.0), |s, t| s.max(t.abs()));
+    (rhs - lhs) / scale
+}
+
+pub fn check_gain(p: &CellProblem, gain: &Gain) -> CheckOutcome {
+    let g = &gain.g;
+    let sym = (g + g.transpose()) * 0.5;
+    let gamma = -sym.symmetric_eigenvalues().max();
+    let alpha = p.params.barrier_rate;
+    let wbar = p.params.disturbance_bound;
+    let verts = p.cell.shrunk_vertices();
+    let cps: Vec<DVector<f64>> = p
+        .segment
+        .points()
+        .column_iter()
+        .map(|c| c.into_owned())
+        .collect();
+    let d1: Vec<DVector<f64>> = p
+        .segment
+        .derivative_points(1)
+        .column_iter()
+        .map(|c| c.into_owned())
+        .collect();
+    let last = p.segment.last();
+    let mut slacks = Vec::new();
+
+    // (2) ‖G‖₂ ≤ k̄
+    let norm = g.clone().svd(false, false).singular_values.max();
+    slacks.push((
+        Constraint::MaxGain,
+        (p.params.max_gain - norm) / p.params.max_gain.max(1.0),
+    ));
+
+    // (3), (4): ḣ_i + α h_i ≥ 0, i.e. fᵀ(G(x − p) + v) + α fᵀx + w̄‖Bᵀf‖₁ ≤ α(g − r)
+    let f = p.cell.shrunk().normals();
+    let offsets = p.cell.shrunk().offsets();
+    for i in 0..f.nrows() {
+        let fi: DVector<f64> = f.row(i).transpose();
+        let gtf = g.transpose() * &fi;
+        let x_term = max_over(verts, &(&gtf + &fi * alpha));
+        let p_term = max_over(&cps, &(-&gtf));
+        let v_term = max_over(&d1, &fi);
+        let robust = wbar * (p.dynamics.b().transpose() * &fi).lp_norm(1);
+        let rhs = alpha * offsets[i];
+        slacks.push((
+            Constraint::Wall(i),
+            slack(&[x_term, p_term, v_term, robust], rhs),
+        ));
+        let rest = -gtf.dot(&last);
+        slacks.push((
+            Constraint::WallAtRest(i),
+            slack(&[x_term, rest, robust], rhs),
+        ));
+    }
+
+    // (5): σ e_jᵀ(K_y x + K_0 p + K_1 v) ≤ ū over X_r × 𝒫₀ × co(𝒫₁ ∪ {0})
+    if let Some(umax) = p.params.max_input {
+        let zero = DVector::zeros(p.dynamics.dim());
+        for j in 0..p.dynamics.inputs() {
+            for positive in [true, false] {
+                let s = if positive { 1.0 } else { -1.0 };
+                let ky: DVector<f64> = gain.k_y.row(j).transpose() * s;
+                let k0: DVector<f64> = gain.k_p[0].row(j).transpose() * s;
+                let k1: DVector<f64> = gain.k_p[1].row(j).transpose() * s;
+                let terms = [
+                    max_over(verts, &ky),
+                    max_over(&cps, &k0),
+                    max_over(d1.iter().chain([&zero]), &k1),
+                ];
+                slacks.push((
+                    Constraint::MaxInput { input: j, positive },
+                    slack(&terms, umax),
+                ));
+            }
+        }
+    }
+    let max_violation = slacks
+        .iter()
+        .map(|(_, s)| -s)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let passed = gamma > 0.0 && max_violation <= CHECK_TOLERANCE;
+    CheckOutcome {
+        gamma,
+        max_violation,
+        slacks,
+        passed,
+    }
+}

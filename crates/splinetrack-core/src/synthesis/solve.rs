@@ -1,0 +1,246 @@
+//! One cell from problem to certified (or diagnosed) controller; a whole scenario in parallel.
+
+use std::time::Instant;
+
+use super::check::check_gain;
+use super::constraints::Constraint;
+use super::diagnosis::{diagnose, Diagnosis};
+use super::gain::Gain;
+use super::program::{run, CellProblem, HullSystem, Objective};
+use crate::conic::{ConicStatus, SolverLimits};
+use crate::scenario::Scenario;
+
+/// Constraints with at most this relative slack are reported as binding.
+const BINDING_TOLERANCE: f64 = crate::tolerance::BINDING;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SynthesisSettings {
+    pub solver: SolverLimits,
+    /// Diagnose infeasible cells (extra solves: the gain needed and a duration bisection).
+    pub diagnose: bool,
+    /// Threads for `solve_scenario`.
+    pub threads: usize,
+}
+
+impl Default for SynthesisSettings {
+    fn default() -> Self {
+        SynthesisSettings {
+            solver: SolverLimits::default(),
+            diagnose: true,
+            threads: crate::parallel::default_threads(),
+        }
+    }
+}
+
+/// What synthesis concluded for one cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum CellStatus {
+    /// Solved with γ > 0 and the independent check passed.
+    Certified,
+    /// The solver proved infeasibility, or the best rate is γ ≤ 0.
+    Infeasible,
+    /// The solver stopped without a usable answer, or its answer failed the check.
+    NumericalFailure,
+}
+
+/// What synthesis concluded for a whole scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ScenarioStatus {
+    /// Every cell certified.
+    Certified,
+    /// Some cells certified, some not.
+    Partial,
+    /// No cell certified.
+    Infeasible,
+}
+
+/// The outcome for one cell. `gain` is present only when `status` is certified.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellSolution {
+    pub status: CellStatus,
+    pub gamma: Option<f64>,
+    pub gain: Option<Gain>,
+    pub binding: Vec<Constraint>,
+    pub max_violation: Option<f64>,
+    pub diagnosis: Option<Diagnosis>,
+    pub solve_time_ms: f64,
+}
+
+/// A certified cell's controller and rate, as rollouts use it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Controller {
+    pub gain: Gain,
+    pub gamma: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioSolution {
+    pub id: String,
+    pub cells: Vec<CellSolution>,
+}
+
+impl CellProblem {
+    pub fn from_scenario(s: &Scenario, e: usize) -> CellProblem {
+        CellProblem {
+            cell: s.cells()[e].clone(),
+            segment: s.segments()[e].clone(),
+            dynamics: s.dynamics().clone(),
+            params: *s.params(),
+        }
+    }
+}
+
+/// What one maximize-γ solve concluded.
+pub(super) enum Attempt {
+    Certified {
+        gain: Gain,
+        gamma: f64,
+        check: super::CheckOutcome,
+    },
+    /// Proven infeasible, or the best rate is not positive.
+    Infeasible,
+    /// No usable answer; `max_violation` when a gain came back but failed the check.
+    Failed {
+        why: String,
+        max_violation: Option<f64>,
+    },
+}
+
+pub(super) fn attempt(p: &CellProblem, limits: SolverLimits) -> Attempt {
+    let sys = HullSystem::new(p);
+    let (sol, g, _) = run(&sys, Objective::MaxRate, p.params.max_gain, limits);
+    match sol.status {
+        ConicStatus::Solved { .. } => {
+            let gain = Gain::from_g(g, &p.dynamics, p.segment.degree());
+            let check = check_gain(p, &gain);
+            if check.gamma <= crate::tolerance::ZERO_RATE_REL * p.params.max_gain
+                && check.max_violation <= super::CHECK_TOLERANCE
+            {
+                Attempt::Infeasible
+            } else if check.passed {
+                Attempt::Certified {
+                    gamma: check.gamma,
+                    gain,
+                    check,
+                }
+            } else {
+                Attempt::Failed {
+                    why: format!(
+                        "the solver's answer failed the independent check (violation {:.2e})",
+                        check.max_violation
+                    ),
+                    max_violation: Some(check.max_violation),
+                }
+            }
+        }
+        ConicStatus::Infeasible => Attempt::Infeasible,
+        ConicStatus::Unbounded => Attempt::Failed {
+            why: "the solver reported an unbounded problem".into(),
+            max_violation: None,
+        },
+        ConicStatus::Failed(why) => Attempt::Failed {
+            why: format!("the solver stopped: {why}"),
+            max_violation: None,
+        },
+    }
+}
+
+pub fn solve_cell(p: &CellProblem, settings: &SynthesisSettings) -> CellSolution {
+    let started = Instant::now();
+    let mut out = CellSolution::failed(None);
+    match attempt(p, settings.solver) {
+        Attempt::Certified { gain, gamma, check } => {
+            out.status = CellStatus::Certified;
+            out.gamma = Some(gamma);
+            out.binding = check.binding(BINDING_TOLERANCE);
+            out.max_violation = Some(check.max_violation);
+            out.gain = Some(gain);
+        }
+        Attempt::Infeasible => {
+            out.status = CellStatus::Infeasible;
+            if settings.diagnose {
+                out.diagnosis = Some(diagnose(p, settings.solver));
+            }
+        }
+        Attempt::Failed { why, max_violation } => {
+            out.max_violation = max_violation;
+            out.diagnosis = Some(Diagnosis::numerical(why));
+        }
+    }
+    out.solve_time_ms = started.elapsed().as_secs_f64() * 1e3;
+    out
+}
+
+/// Every cell of a scenario, on `settings.threads` threads.
+pub fn solve_scenario(s: &Scenario, settings: &SynthesisSettings) -> ScenarioSolution {
+    let n = s.cells().len();
+    let cells = crate::parallel::map_indexed(n, settings.threads, |e| {
+        solve_cell(&CellProblem::from_scenario(s, e), settings)
+    });
+    let cells = cells
+        .into_iter()
+        .map(|c| {
+            c.unwrap_or_else(|| {
+                CellSolution::failed(Some(Diagnosis::numerical(
+                    "the solve of this cell panicked".into(),
+                )))
+            })
+        })
+        .collect();
+    ScenarioSolution {
+        id: s.id().to_string(),
+        cells,
+    }
+}
+
+impl ScenarioSolution {
+    pub fn status(&self) -> ScenarioStatus {
+        let certified = self
+            .cells
+            .iter()
+            .filter(|c| c.status == CellStatus::Certified)
+            .count();
+        if certified == self.cells.len() {
+            ScenarioStatus::Certified
+        } else if certified == 0 {
+            ScenarioStatus::Infeasible
+        } else {
+            ScenarioStatus::Partial
+        }
+    }
+
+    /// Every cell's controller, or the indices of the cells that are not certified.
+    pub fn controllers(&self) -> Result<Vec<Controller>, Vec<usize>> {
+        let missing: Vec<usize> = (0..self.cells.len())
+            .filter(|&e| self.cells[e].gain.is_none())
+            .collect();
+        if !missing.is_empty() {
+            return Err(missing);
+        }
+        Ok(self
+            .cells
+            .iter()
+            .filter_map(|c| {
+                Some(Controller {
+                    gain: c.gain.clone()?,
+                    gamma: c.gamma?,
+                })
+            })
+            .collect())
+    }
+}
+
+impl CellSolution {
+    /// A numerical failure with nothing to show but, perhaps, why.
+    pub fn failed(diagnosis: Option<Diagnosis>) -> CellSolution {
+        CellSolution {
+            status: CellStatus::NumericalFailure,
+            gamma: None,
+            gain: None,
+            binding: Vec::new(),
+            max_violation: None,
+            diagnosis,
+            solve_time_ms: 0.0,
+        }
+    }
+}

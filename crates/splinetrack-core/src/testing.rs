@@ -1,0 +1,60 @@
+//! Small builders for the core's own tests: scenarios from literal numbers, through the same
+//! checked constructors every caller uses.
+
+use nalgebra::{DMatrix, DVector, Vector2};
+
+use crate::dynamics::Dynamics;
+use crate::limits::Limits;
+use crate::scenario::{Cell, Parameters, Scenario};
+use crate::spline::Bezier;
+
+/// A cell as a test writes it.
+pub enum CellSpec<'a> {
+    Vertices(&'a [[f64; 2]]),
+    Halfspaces(&'a [&'a [f64]], &'a [f64]),
+}
+
+pub fn polygon(v: &[[f64; 2]]) -> CellSpec<'_> {
+    CellSpec::Vertices(v)
+}
+
+pub fn halfspaces<'a>(normals: &'a [&'a [f64]], offsets: &'a [f64]) -> CellSpec<'a> {
+    CellSpec::Halfspaces(normals, offsets)
+}
+
+/// The scenario of `cells` and `segments` (control points, duration), single-integrator dynamics
+/// of the cells' dimension. Panics on an invalid scenario: a test's fixture is wrong then.
+pub fn scenario(cells: &[CellSpec], segments: &[(&[&[f64]], f64)], params: Parameters) -> Scenario {
+    let limits = Limits::default();
+    let cells: Vec<Cell> = cells
+        .iter()
+        .map(|c| match c {
+            CellSpec::Vertices(v) => Cell::from_polygon(
+                v.iter().map(|p| Vector2::new(p[0], p[1])).collect(),
+                params.clearance,
+                &limits,
+            ),
+            CellSpec::Halfspaces(n, g) => Cell::from_halfspaces(
+                DMatrix::from_fn(n.len(), n[0].len(), |i, j| n[i][j]),
+                DVector::from_column_slice(g),
+                params.clearance,
+                &limits,
+            ),
+        })
+        .collect::<Result<_, _>>()
+        .expect("valid test cells");
+    let d = cells[0].dim();
+    let segments: Vec<Bezier> = segments
+        .iter()
+        .map(|(pts, t)| Bezier::new(DMatrix::from_fn(d, pts.len(), |k, i| pts[i][k]), *t))
+        .collect::<Result<_, _>>()
+        .expect("valid test segments");
+    Scenario::new(
+        Dynamics::single_integrator(d),
+        cells,
+        segments,
+        params,
+        &limits,
+    )
+    .expect("a valid test scenario")
+}

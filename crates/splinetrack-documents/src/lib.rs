@@ -1,0 +1,24 @@
+//! The JSON documents splinetrack reads and writes: the wire types shared by the CLI and the HTTP
+//! service (serde, with their OpenAPI schemas), their validation into the core's domain types
+//! (`validate_*`), the conversions of the core's results into answers, and the one parser both
+//! front ends use ([`parse_document`]). Nothing here computes.
+
+#![forbid(unsafe_code)]
+
+mod error;
+mod map;
+mod parse;
+mod plan;
+mod report;
+mod rollout;
+mod scenario;
+mod validate;
+
+pub use error::*;
+pub use map::*;
+pub use parse::{parse_document, ParseFailure, ParseFailureKind};
+pub use plan::*;
+pub use report::*;
+pub use rollout::*;
+pub use scenario::*;
+pub use validate::{validate_rollout, validate_scenario};

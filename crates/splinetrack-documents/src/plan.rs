@@ -1,0 +1,298 @@
+//! Decomposition and planning on the wire: requests, answers, and the validation of requests into
+//! the core's types. A handler needs only `parse → validate_* → core → answer`:
+//!
+//! ```no_run
+//! # use splinetrack_documents::*;
+//! # use splinetrack_core::planning::{plan, PlanError, PlanSettings};
+//! # use splinetrack_core::Limits;
+//! # fn handlers(decompose_body: &str, plan_body: &str) -> Result<(), Box<dyn std::error::Error>> {
+//! let limits = Limits::default();
+//! // POST /v1/decompose
+//! let doc: DecomposeRequestDoc = serde_json::from_str(decompose_body)?;
+//! let space = validate_decompose_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
+//! let cells = splinetrack_core::geometry::decompose(&space, &Default::default())?; // failure: 500
+//! let answer = DecomposeReport::from(&cells);
+//! // POST /v1/plan
+//! let doc: PlanRequestDoc = serde_json::from_str(plan_body)?;
+//! let problem = validate_plan_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
+//! let answer: PlanReport = match plan(&problem, &PlanSettings::default()) {
+//!     Ok(p) => PlanReport::from(&p),
+//!     Err(PlanError::Invalid(e)) => return Err(e.into()), // start/goal outside, no route: 422
+//!     Err(PlanError::Internal(why)) => return Err(why.into()), // 500
+//! };
+//! # let _ = answer; Ok(()) }
+//! ```
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::map::{validate_map, MapDoc};
+use super::validate::{cell, dynamics, parameters, point};
+use super::{CellDoc, DynamicsDoc, ParametersDoc, ScenarioDoc, SolveReport};
+use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
+use splinetrack_core::geometry::{ConvexPolygon, Decomposition, FreeSpace};
+use splinetrack_core::planning::{self, Adjustment, Plan, PlanCell, PlanProblem, PlanSpace};
+use splinetrack_core::Limits;
+
+/// `POST /v1/decompose`, `splinetrack decompose`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"map": {"type": "Polygon", "coordinates": [
+    [[0,0],[10,0],[10,4],[0,4],[0,0]], [[4,1.5],[6,1.5],[6,2.5],[4,2.5],[4,1.5]]]}}))]
+pub struct DecomposeRequestDoc {
+    pub map: MapDoc,
+}
+
+/// Convex cells whose union is the free space, and which of them overlap.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct DecomposeReport {
+    /// Convex polygons (counter-clockwise vertex lists), as in scenarios.
+    pub cells: Vec<CellDoc>,
+    /// Pairs of cells whose intersection has positive area, `a < b`, sorted.
+    pub overlaps: Vec<OverlapDoc>,
+    /// The area of the free space (m²), which the cells' union equals.
+    pub free_area: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct OverlapDoc {
+    pub a: usize,
+    pub b: usize,
+    /// Area of the intersection (m²).
+    pub area: f64,
+}
+
+/// `POST /v1/plan`, `splinetrack plan`: exactly one of `map` and `cells`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "map": {"boundary": [[0,0],[10,0],[10,4],[0,4]], "holes": [[[4,1.5],[6,1.5],[6,2.5],[4,2.5]]]},
+    "start": [1.0, 1.0], "goal": [9.0, 3.0], "speed": 1.0,
+    "parameters": {"clearance": 0.1}
+}))]
+pub struct PlanRequestDoc {
+    /// The free space as a map; it is decomposed as by `decompose`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<MapDoc>,
+    /// The free space as convex cells (2-D, as in scenarios); overlapping cells are connected.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cells: Option<Vec<CellDoc>>,
+    pub start: Vec<f64>,
+    pub goal: Vec<f64>,
+    /// Nominal speed (m/s) along the route: each segment's duration is its length over it.
+    pub speed: f64,
+    /// As in scenarios; 2-D.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamics: Option<DynamicsDoc>,
+    /// As in scenarios; `clearance` also keeps the route away from walls.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parameters: Option<ParametersDoc>,
+}
+
+/// A planned, synthesized route.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PlanReport {
+    /// For each cell of `scenario`, the index of the free-space cell it is (or, when split, lies in).
+    pub route: Vec<usize>,
+    /// Cells of the route, one cubic segment each, ready for `solve`, `rollout` and `plot`.
+    pub scenario: ScenarioDoc,
+    /// The synthesis of `scenario`.
+    pub result: SolveReport,
+    /// What the planner changed to certify cells, in order.
+    pub adjustments: Vec<AdjustmentDoc>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct AdjustmentDoc {
+    /// Index of the scenario cell (segment) changed, at the time of the change.
+    pub cell: usize,
+    pub kind: AdjustmentKind,
+    /// What changed, with numbers.
+    pub detail: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AdjustmentKind {
+    /// The segment's duration was raised to the shortest certified one (the speeds at its switching
+    /// points lowered with it, keeping the reference C¹).
+    Slowed,
+    /// The segment's inner control points were pulled towards its switching points.
+    PulledInward,
+    /// The cell was cut in two across the middle of its segment, the segment split there.
+    Split,
+}
+
+impl From<&Plan> for PlanReport {
+    fn from(p: &Plan) -> Self {
+        PlanReport {
+            route: p.route.clone(),
+            scenario: ScenarioDoc::from(&p.scenario),
+            result: SolveReport::from(&p.solution),
+            adjustments: p.adjustments.iter().map(AdjustmentDoc::from).collect(),
+        }
+    }
+}
+
+impl From<&Adjustment> for AdjustmentDoc {
+    fn from(a: &Adjustment) -> Self {
+        AdjustmentDoc {
+            cell: a.cell,
+            kind: match a.kind {
+                planning::AdjustmentKind::Slowed => AdjustmentKind::Slowed,
+                planning::AdjustmentKind::PulledInward => AdjustmentKind::PulledInward,
+                planning::AdjustmentKind::Split => AdjustmentKind::Split,
+            },
+            detail: a.detail.clone(),
+        }
+    }
+}
+
+impl From<&Decomposition> for DecomposeReport {
+    fn from(d: &Decomposition) -> Self {
+        DecomposeReport {
+            cells: d.cells.iter().map(cell_doc).collect(),
+            overlaps: d
+                .overlaps
+                .iter()
+                .map(|o| OverlapDoc {
+                    a: o.a,
+                    b: o.b,
+                    area: o.area,
+                })
+                .collect(),
+            free_area: d.free_area,
+        }
+    }
+}
+
+/// A convex polygon as a scenario cell (`-0.0` written as `0.0`).
+pub fn cell_doc(c: &ConvexPolygon) -> CellDoc {
+    CellDoc {
+        vertices: Some(
+            c.vertices()
+                .iter()
+                .map(|v| vec![v.x + 0.0, v.y + 0.0])
+                .collect(),
+        ),
+        halfspaces: None,
+    }
+}
+
+/// Validates a decomposition request.
+pub fn validate_decompose_request(
+    doc: &DecomposeRequestDoc,
+    limits: &Limits,
+) -> Result<FreeSpace, Invalid> {
+    validate_map(&doc.map, limits, "/map")
+}
+
+/// Validates a planning request: the free space, start, goal, speed, dynamics (2-D) and parameters.
+/// Whether start and goal lie in the free space is the planner's to say (it needs the cells).
+pub fn validate_plan_request(
+    doc: &PlanRequestDoc,
+    limits: &Limits,
+) -> Result<PlanProblem, Invalid> {
+    let mut errs = Errors::default();
+    let params = parameters(doc.parameters.as_ref(), "/parameters", &mut errs);
+    let dynamics = dynamics(doc.dynamics.as_ref(), 2, limits, "/dynamics", &mut errs);
+    let start = point(&doc.start, 2, "/start", &mut errs);
+    let goal = point(&doc.goal, 2, "/goal", &mut errs);
+    let speed = errs.finite(doc.speed, "/speed").and_then(|v| {
+        if v > 0.0 {
+            Some(v)
+        } else {
+            errs.push(
+                C::NonPositive,
+                "/speed",
+                format!("speed must be positive, got {v} m/s"),
+            );
+            None
+        }
+    });
+    let space = match (&doc.map, &doc.cells) {
+        (Some(map), None) => match validate_map(map, limits, "/map") {
+            Ok(f) => Some(PlanSpace::Map(f)),
+            Err(e) => {
+                errs.absorb(e, "");
+                None
+            }
+        },
+        (None, Some(cells)) => plan_cells(cells, limits, &mut errs).map(PlanSpace::Cells),
+        _ => {
+            errs.push(
+                C::AmbiguousFreeSpace,
+                "",
+                "a plan request has exactly one of `map` and `cells`",
+            );
+            None
+        }
+    };
+    match (errs.is_empty(), space, start, goal, speed, params, dynamics) {
+        (true, Some(space), Some(s), Some(g), Some(speed), Some(params), Some(dynamics)) => {
+            Ok(PlanProblem {
+                space,
+                start: Vector2::new(s[0], s[1]),
+                goal: Vector2::new(g[0], g[1]),
+                speed,
+                params,
+                dynamics,
+            })
+        }
+        _ => Err(errs.into_invalid().unwrap_or_else(|| {
+            Invalid::one(C::OutOfRange, "", "the plan request is inconsistent")
+        })),
+    }
+}
+
+fn plan_cells(docs: &[CellDoc], limits: &Limits, errs: &mut Errors) -> Option<Vec<PlanCell>> {
+    if docs.is_empty() {
+        errs.push(C::TooSmall, "/cells", "a plan needs at least one cell");
+        return None;
+    }
+    if docs.len() > limits.max_cells {
+        errs.push(
+            C::TooLarge,
+            "/cells",
+            format!(
+                "{} cells exceed the limit of {}",
+                docs.len(),
+                limits.max_cells
+            ),
+        );
+        return None;
+    }
+    let mut out = Vec::with_capacity(docs.len());
+    for (e, doc) in docs.iter().enumerate() {
+        let at = ptr("/cells", e);
+        let Some(c) = cell(doc, 2, 0.0, limits, &at, errs) else {
+            continue;
+        };
+        let pts: Vec<Vector2<f64>> = match c.polygon() {
+            Some(ccw) => ccw.to_vec(),
+            None => around_centroid(
+                c.shrunk_vertices()
+                    .iter()
+                    .map(|v| Vector2::new(v[0], v[1]))
+                    .collect(),
+            ),
+        };
+        match ConvexPolygon::new(pts) {
+            Some(polygon) => out.push(PlanCell { polygon, cell: c }),
+            None => errs.push(C::Degenerate, at, "the cell has (nearly) no area"),
+        }
+    }
+    (out.len() == docs.len()).then_some(out)
+}
+
+/// The vertices of a convex polygon in counter-clockwise order.
+fn around_centroid(mut pts: Vec<Vector2<f64>>) -> Vec<Vector2<f64>> {
+    let c = pts.iter().sum::<Vector2<f64>>() / pts.len().max(1) as f64;
+    pts.sort_by(|a, b| {
+        (a.y - c.y)
+            .atan2(a.x - c.x)
+            .total_cmp(&(b.y - c.y).atan2(b.x - c.x))
+    });
+    pts
+}

@@ -1,0 +1,268 @@
+//! What splinetrack answers: solve results and rollout results on the wire, and their
+//! conversions from the core's outcomes.
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use splinetrack_core::rollout::{
+    AgentError, AgentOutcome, RolloutOutcome, RolloutSummary as Summary, Switch,
+};
+use splinetrack_core::synthesis::{self, CellSolution, ScenarioSolution};
+
+/// The outcome of synthesizing every cell of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SolveReport {
+    /// Hex SHA-256 of the canonical validated scenario.
+    pub id: String,
+    pub status: ScenarioStatus,
+    pub cells: Vec<CellReport>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ScenarioStatus {
+    /// Every cell certified.
+    Certified,
+    /// Some cells certified, some not.
+    Partial,
+    /// No cell certified.
+    Infeasible,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CellStatus {
+    /// Solved with γ > 0 and the independent check of SPEC §3 passed.
+    Certified,
+    /// The solver proved infeasibility, or the best rate is γ ≤ 0.
+    Infeasible,
+    /// The solver stopped without a usable answer, or its answer failed the check.
+    NumericalFailure,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CellReport {
+    pub index: usize,
+    pub status: CellStatus,
+    /// The certified convergence rate (s⁻¹): `−λ_max(sym G)`.
+    pub gamma: Option<f64>,
+    pub gain: Option<GainDoc>,
+    /// Constraints active at the optimum, e.g. `wall 2`, `wall 0 at rest`, `max_input u0+`, `max_gain`.
+    pub binding: Vec<String>,
+    pub check: Option<CheckDoc>,
+    pub diagnosis: Option<DiagnosisDoc>,
+    pub solve_time_ms: f64,
+    /// Whether this cell's result came from the cache (HTTP only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cached: Option<bool>,
+}
+
+/// `u = K_y x + Σ_q K_p[q] p^{(q)}(τ)`; the error dynamics are `ė = G e + B w`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct GainDoc {
+    /// `d × d`.
+    pub g: Vec<Vec<f64>>,
+    /// `m × d`.
+    pub k_y: Vec<Vec<f64>>,
+    /// `n + 1` matrices `m × d`, on the reference and its derivatives.
+    pub k_p: Vec<Vec<Vec<f64>>>,
+}
+
+/// The independent re-check of SPEC §3, recomputed from `G` alone.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CheckDoc {
+    /// Largest violation of (1)–(5), relative to the data's scale (≤ 1e-7 to pass; negative is slack).
+    pub max_violation: f64,
+}
+
+/// Why a cell is not certified, and what would fix it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct DiagnosisDoc {
+    /// A sentence a person can act on.
+    pub message: String,
+    /// The constraints that block certification.
+    pub blocking: Vec<String>,
+    /// The smallest `max_gain` that would certify this cell with everything else unchanged (none: no gain suffices).
+    pub required_max_gain: Option<f64>,
+    /// The shortest duration of this segment that is certified with the given parameters (none: no duration).
+    pub shortest_duration: Option<f64>,
+}
+
+/// Simulated agents and what the certificate promised.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct RolloutReport {
+    pub agents: Vec<AgentReport>,
+    pub summary: RolloutSummary,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct AgentReport {
+    pub start: Vec<f64>,
+    pub start_cell: Option<usize>,
+    /// Rows `[t, x_1, …, x_d]` (unicycle: the look-ahead point, then the heading).
+    pub path: Vec<Vec<f64>>,
+    /// `min_t min_i h_i(x(t))` over the active cell, at every integration step (m).
+    pub min_clearance: f64,
+    pub collided: bool,
+    pub arrived: bool,
+    pub arrival_time: Option<f64>,
+    pub final_error: f64,
+    pub switches: Vec<SwitchDoc>,
+    /// Without noise: whether `‖e(τ)‖ ≤ e^{−γτ}‖e(τ_s)‖` held on every segment; with noise: null.
+    pub decay_bound_held: Option<bool>,
+    /// Unicycle with speed limits: the steps on which `v` or `ω` saturated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub saturated_steps: Option<u64>,
+    /// Set when this agent could not be simulated (e.g. its start lies outside every cell).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<AgentErrorDoc>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct AgentErrorDoc {
+    pub code: String,
+    pub message: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SwitchDoc {
+    pub t: f64,
+    pub from: usize,
+    pub to: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct RolloutSummary {
+    pub agents: usize,
+    pub collisions: usize,
+    pub arrived: usize,
+    /// Over all simulated agents; null when none was simulated.
+    pub min_clearance: Option<f64>,
+}
+
+impl From<synthesis::ScenarioStatus> for ScenarioStatus {
+    fn from(s: synthesis::ScenarioStatus) -> Self {
+        match s {
+            synthesis::ScenarioStatus::Certified => ScenarioStatus::Certified,
+            synthesis::ScenarioStatus::Partial => ScenarioStatus::Partial,
+            synthesis::ScenarioStatus::Infeasible => ScenarioStatus::Infeasible,
+        }
+    }
+}
+
+impl From<synthesis::CellStatus> for CellStatus {
+    fn from(s: synthesis::CellStatus) -> Self {
+        match s {
+            synthesis::CellStatus::Certified => CellStatus::Certified,
+            synthesis::CellStatus::Infeasible => CellStatus::Infeasible,
+            synthesis::CellStatus::NumericalFailure => CellStatus::NumericalFailure,
+        }
+    }
+}
+
+impl From<&ScenarioSolution> for SolveReport {
+    fn from(s: &ScenarioSolution) -> Self {
+        SolveReport {
+            id: s.id.clone(),
+            status: s.status().into(),
+            cells: s
+                .cells
+                .iter()
+                .enumerate()
+                .map(|(e, c)| CellReport::new(e, c))
+                .collect(),
+        }
+    }
+}
+
+/// A matrix as a list of rows (`-0.0` written as `0.0`).
+pub(crate) fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    m.row_iter()
+        .map(|r| r.iter().map(|v| v + 0.0).collect())
+        .collect()
+}
+
+impl CellReport {
+    /// The report of cell `index`'s solution (`cached` unset: only the service knows it).
+    pub fn new(index: usize, c: &CellSolution) -> Self {
+        CellReport {
+            index,
+            status: c.status.into(),
+            gamma: c.gamma,
+            gain: c.gain.as_ref().map(|g| GainDoc {
+                g: rows(&g.g),
+                k_y: rows(&g.k_y),
+                k_p: g.k_p.iter().map(rows).collect(),
+            }),
+            binding: c.binding.iter().map(ToString::to_string).collect(),
+            check: c.max_violation.map(|v| CheckDoc { max_violation: v }),
+            diagnosis: c.diagnosis.as_ref().map(|d| DiagnosisDoc {
+                message: d.message.clone(),
+                blocking: d.blocking.iter().map(ToString::to_string).collect(),
+                required_max_gain: d.required_max_gain,
+                shortest_duration: d.shortest_duration,
+            }),
+            solve_time_ms: c.solve_time_ms,
+            cached: None,
+        }
+    }
+}
+
+impl From<RolloutOutcome> for RolloutReport {
+    fn from(r: RolloutOutcome) -> Self {
+        RolloutReport {
+            agents: r.agents.into_iter().map(AgentReport::from).collect(),
+            summary: r.summary.into(),
+        }
+    }
+}
+
+impl From<AgentOutcome> for AgentReport {
+    fn from(a: AgentOutcome) -> Self {
+        AgentReport {
+            start: a.start,
+            start_cell: a.start_cell,
+            path: a.path,
+            min_clearance: a.min_clearance,
+            collided: a.collided,
+            arrived: a.arrived,
+            arrival_time: a.arrival_time,
+            final_error: a.final_error,
+            switches: a.switches.iter().map(SwitchDoc::from).collect(),
+            decay_bound_held: a.decay_bound_held,
+            saturated_steps: a.saturated_steps,
+            error: a.error.map(AgentErrorDoc::from),
+        }
+    }
+}
+
+impl From<&Switch> for SwitchDoc {
+    fn from(s: &Switch) -> Self {
+        SwitchDoc {
+            t: s.t,
+            from: s.from,
+            to: s.to,
+        }
+    }
+}
+
+impl From<AgentError> for AgentErrorDoc {
+    fn from(e: AgentError) -> Self {
+        AgentErrorDoc {
+            code: e.code.as_str().to_string(),
+            message: e.message,
+        }
+    }
+}
+
+impl From<Summary> for RolloutSummary {
+    fn from(s: Summary) -> Self {
+        RolloutSummary {
+            agents: s.agents,
+            collisions: s.collisions,
+            arrived: s.arrived,
+            min_clearance: s.min_clearance,
+        }
+    }
+}

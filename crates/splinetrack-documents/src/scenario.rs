@@ -1,0 +1,143 @@
+//! The scenario document, and the document of a validated scenario.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::report::rows;
+use splinetrack_core::scenario::{Cell, Parameters, Scenario};
+
+/// A free space of overlapping convex cells, one Bézier reference segment per cell, the robot's linear
+/// dynamics and the synthesis parameters (SPEC §1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "cells": [{"vertices": [[0,0],[4,0],[4,2],[0,2]]}],
+    "segments": [{"control_points": [[0.5,0.6],[1.5,1.5],[2.5,0.5],[3.5,1.4]], "duration": 4.0}],
+    "parameters": {"max_input": 6}
+}))]
+pub struct ScenarioDoc {
+    /// `ẋ = A x + B (u + w)`; default the single integrator `A = 0`, `B = I`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamics: Option<DynamicsDoc>,
+    /// Convex cells; consecutive cells must overlap.
+    pub cells: Vec<CellDoc>,
+    /// Segment `e` lies in cell `e`; as many segments as cells.
+    pub segments: Vec<SegmentDoc>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parameters: Option<ParametersDoc>,
+}
+
+/// Linear dynamics `ẋ = A x + B (u + w)`, matrices as lists of rows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DynamicsDoc {
+    /// `d × d`; default zero.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a: Option<Vec<Vec<f64>>>,
+    /// `d × m`, full row rank `d`; default the identity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub b: Option<Vec<Vec<f64>>>,
+}
+
+/// A convex cell: exactly one of `vertices` (2-D, convex polygon, either orientation) or `halfspaces`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CellDoc {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vertices: Option<Vec<Vec<f64>>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub halfspaces: Option<HalfspacesDoc>,
+}
+
+/// `{y : normals · y ≤ offsets}`; rows need not be unit length (they are normalized).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct HalfspacesDoc {
+    pub normals: Vec<Vec<f64>>,
+    pub offsets: Vec<f64>,
+}
+
+/// A Bézier reference segment of degree `n = control_points.len() − 1 ≥ 1`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SegmentDoc {
+    pub control_points: Vec<Vec<f64>>,
+    /// Seconds, > 0.
+    pub duration: f64,
+}
+
+/// Synthesis parameters (SPEC §1); every one optional.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ParametersDoc {
+    /// k̄, bound on the spectral norm of `G` (s⁻¹); default 10.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_gain: Option<f64>,
+    /// α of the barrier condition `ḣ + α h ≥ 0` (s⁻¹); default 20.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub barrier_rate: Option<f64>,
+    /// r, metres the cells are shrunk by; default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clearance: Option<f64>,
+    /// w̄, ∞-norm bound on the input disturbance; default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbance_bound: Option<f64>,
+    /// ū, ∞-norm bound on the input; default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_input: Option<f64>,
+}
+
+/// The document of a validated scenario: it validates to the same scenario (the same id). Cells
+/// given by vertices keep their vertex lists; others are written as their normalized half-spaces.
+/// Every parameter is written; the dynamics only when they are not the single integrator.
+impl From<&Scenario> for ScenarioDoc {
+    fn from(s: &Scenario) -> Self {
+        let dynamics = (!s.dynamics().is_single_integrator()).then(|| DynamicsDoc {
+            a: Some(rows(s.dynamics().a())),
+            b: Some(rows(s.dynamics().b())),
+        });
+        ScenarioDoc {
+            dynamics,
+            cells: s.cells().iter().map(CellDoc::from).collect(),
+            segments: s
+                .segments()
+                .iter()
+                .map(|seg| SegmentDoc {
+                    control_points: rows(&seg.points().transpose()),
+                    duration: seg.duration(),
+                })
+                .collect(),
+            parameters: Some(ParametersDoc::from(s.params())),
+        }
+    }
+}
+
+impl From<&Cell> for CellDoc {
+    fn from(c: &Cell) -> Self {
+        match c.polygon() {
+            Some(vs) => CellDoc {
+                vertices: Some(vs.iter().map(|v| vec![v.x + 0.0, v.y + 0.0]).collect()),
+                halfspaces: None,
+            },
+            None => CellDoc {
+                vertices: None,
+                halfspaces: Some(HalfspacesDoc {
+                    normals: rows(c.region().normals()),
+                    offsets: c.region().offsets().iter().map(|v| v + 0.0).collect(),
+                }),
+            },
+        }
+    }
+}
+
+impl From<&Parameters> for ParametersDoc {
+    fn from(p: &Parameters) -> Self {
+        ParametersDoc {
+            max_gain: Some(p.max_gain),
+            barrier_rate: Some(p.barrier_rate),
+            clearance: Some(p.clearance),
+            disturbance_bound: Some(p.disturbance_bound),
+            max_input: p.max_input,
+        }
+    }
+}

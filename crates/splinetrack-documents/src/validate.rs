@@ -1,0 +1,597 @@
+//! Documents into validated domain types ("parse, don't validate"): the shape of every document
+//! (dimensions, finiteness, sizes before allocation) is checked here, every rule of the method by
+//! the core's checked constructors ([`Cell`], [`Bezier`], [`Scenario::new`], …); each failure with
+//! its code and pointer, all failures of a document together.
+
+use nalgebra::{DMatrix, DVector, Vector2};
+
+use super::{CellDoc, DynamicsDoc, ModelDoc, ParametersDoc, RolloutDoc, ScenarioDoc};
+use splinetrack_core::dynamics::Dynamics;
+use splinetrack_core::error::{ptr, ErrorCode as C, Errors, FieldError, Invalid};
+use splinetrack_core::rollout::{
+    AgentStart, Model, Noise, RandomAgents, RolloutSpec, DEFAULT_DT, DEFAULT_EXTRA_HORIZON,
+    DEFAULT_SAMPLE_EVERY,
+};
+use splinetrack_core::scenario::{check_containment, Cell, Parameters, Scenario};
+use splinetrack_core::spline::Bezier;
+use splinetrack_core::Limits;
+
+/// Validates a scenario document. `base` is the JSON pointer of the document inside its request
+/// (`""` at the top level, `"/scenario"` inside a rollout request).
+pub fn validate_scenario(
+    doc: &ScenarioDoc,
+    limits: &Limits,
+    base: &str,
+) -> Result<Scenario, Invalid> {
+    let mut errs = Errors::default();
+    let cells_ptr = ptr(base, "cells");
+    let segs_ptr = ptr(base, "segments");
+    // sizes first: nothing below allocates by a count the document chose before this
+    for (count, at, what) in [
+        (doc.cells.len(), &cells_ptr, "cells"),
+        (doc.segments.len(), &segs_ptr, "segments"),
+    ] {
+        if count > limits.max_cells {
+            errs.push(
+                C::TooLarge,
+                at,
+                format!("{count} {what} exceed the limit of {}", limits.max_cells),
+            );
+        }
+    }
+    if let Some(e) = errs.into_invalid() {
+        return Err(e);
+    }
+    let mut errs = Errors::default();
+    let params = parameters(doc.parameters.as_ref(), &ptr(base, "parameters"), &mut errs);
+    let Some(d) = dimension(doc, limits, base, &mut errs) else {
+        return Err(scenario_errors(doc, errs, base));
+    };
+    let dynamics = dynamics(
+        doc.dynamics.as_ref(),
+        d,
+        limits,
+        &ptr(base, "dynamics"),
+        &mut errs,
+    );
+    let clearance = params.as_ref().map_or(0.0, |p| p.clearance);
+    let cells: Vec<Option<Cell>> = doc
+        .cells
+        .iter()
+        .enumerate()
+        .map(|(e, c)| cell(c, d, clearance, limits, &ptr(&cells_ptr, e), &mut errs))
+        .collect();
+    let segments: Vec<Option<Bezier>> = doc
+        .segments
+        .iter()
+        .enumerate()
+        .map(|(e, s)| {
+            segment(
+                &s.control_points,
+                s.duration,
+                d,
+                limits,
+                &ptr(&segs_ptr, e),
+                &mut errs,
+            )
+        })
+        .collect();
+    if !errs.is_empty() {
+        // the rules between cells and segments, for the parts that are valid on their own
+        let cell_refs: Vec<Option<&Cell>> = cells.iter().map(Option::as_ref).collect();
+        let segment_refs: Vec<Option<&Bezier>> = segments.iter().map(Option::as_ref).collect();
+        if let Err(e) = check_containment(&cell_refs, &segment_refs, clearance) {
+            errs.absorb(e, base);
+        }
+    }
+    let cells: Option<Vec<Cell>> = cells.into_iter().collect();
+    let segments: Option<Vec<Bezier>> = segments.into_iter().collect();
+    match (dynamics, cells, segments, params) {
+        (Some(dy), Some(c), Some(s), Some(p)) if errs.is_empty() => {
+            Scenario::new(dy, c, s, p, limits).map_err(|e| e.within(base))
+        }
+        _ => Err(scenario_errors(doc, errs, base)),
+    }
+}
+
+/// The errors found in the parts, with the count rules the scenario would check too (a
+/// document with bad parts still hears that it has no cell or too few segments).
+fn scenario_errors(doc: &ScenarioDoc, mut errs: Errors, base: &str) -> Invalid {
+    if doc.cells.is_empty() {
+        errs.push(
+            C::TooSmall,
+            ptr(base, "cells"),
+            "a scenario needs at least one cell",
+        );
+    }
+    if doc.segments.len() != doc.cells.len() {
+        errs.push(
+            C::CountMismatch,
+            ptr(base, "segments"),
+            format!(
+                "{} segments for {} cells: segment e belongs to cell e, one each",
+                doc.segments.len(),
+                doc.cells.len()
+            ),
+        );
+    }
+    errs.into_invalid().unwrap_or_else(|| {
+        Invalid::from(FieldError {
+            code: C::DimensionMismatch,
+            pointer: base.to_string(),
+            message: "the document is inconsistent".into(),
+        })
+    })
+}
+
+/// The dimension `d`, from the first cell that tells it; every other size is checked against it.
+fn dimension(doc: &ScenarioDoc, limits: &Limits, base: &str, errs: &mut Errors) -> Option<usize> {
+    let from_cell = doc
+        .cells
+        .iter()
+        .find_map(|c| match (&c.vertices, &c.halfspaces) {
+            (Some(_), None) => Some(2),
+            (None, Some(h)) => h.normals.first().map(Vec::len),
+            _ => None,
+        });
+    let from_segment = doc
+        .segments
+        .iter()
+        .find_map(|s| s.control_points.first().map(Vec::len));
+    let d = from_cell.or(from_segment);
+    match d {
+        None => {
+            if !doc.cells.is_empty() {
+                errs.push(
+                    C::DimensionMismatch,
+                    ptr(base, "cells"),
+                    "no cell tells the dimension (give vertices or normals)",
+                );
+            }
+            None
+        }
+        Some(0) => {
+            errs.push(
+                C::TooSmall,
+                ptr(base, "cells"),
+                "the dimension must be at least 1",
+            );
+            None
+        }
+        Some(d) if d > limits.max_dimension => {
+            errs.push(
+                C::TooLarge,
+                ptr(base, "cells"),
+                format!(
+                    "dimension {d} exceeds the limit of {}",
+                    limits.max_dimension
+                ),
+            );
+            None
+        }
+        Some(d) => Some(d),
+    }
+}
+
+pub(crate) fn parameters(
+    doc: Option<&ParametersDoc>,
+    base: &str,
+    errs: &mut Errors,
+) -> Option<Parameters> {
+    let mut p = Parameters::default();
+    let Some(doc) = doc else { return Some(p) };
+    p.max_gain = doc.max_gain.unwrap_or(p.max_gain);
+    p.barrier_rate = doc.barrier_rate.unwrap_or(p.barrier_rate);
+    p.clearance = doc.clearance.unwrap_or(p.clearance);
+    p.disturbance_bound = doc.disturbance_bound.unwrap_or(p.disturbance_bound);
+    p.max_input = doc.max_input;
+    errs.take(p.validate(), base).map(|()| p)
+}
+
+/// A list of rows as a matrix with `cols` columns (`None` if ragged or non-finite; errors pushed).
+fn matrix(rows: &[Vec<f64>], cols: usize, at: &str, errs: &mut Errors) -> Option<DMatrix<f64>> {
+    let mut ok = true;
+    for (i, row) in rows.iter().enumerate() {
+        if row.len() != cols {
+            errs.push(
+                C::DimensionMismatch,
+                ptr(at, i),
+                format!("row has {} entries, expected {cols}", row.len()),
+            );
+            ok = false;
+            continue;
+        }
+        for (j, v) in row.iter().enumerate() {
+            // the pointer is built only for a bad value: this loop is on every request's path
+            if !v.is_finite() {
+                ok &= errs.finite(*v, &ptr(&ptr(at, i), j)).is_some();
+            }
+        }
+    }
+    ok.then(|| DMatrix::from_fn(rows.len(), cols, |i, j| rows[i][j]))
+}
+
+pub(crate) fn dynamics(
+    doc: Option<&DynamicsDoc>,
+    d: usize,
+    limits: &Limits,
+    base: &str,
+    errs: &mut Errors,
+) -> Option<Dynamics> {
+    let Some(doc) = doc else {
+        return Some(Dynamics::single_integrator(d));
+    };
+    let a = match &doc.a {
+        None => Some(DMatrix::zeros(d, d)),
+        Some(rows) => {
+            let at = ptr(base, "a");
+            if rows.len() != d {
+                errs.push(
+                    C::DimensionMismatch,
+                    &at,
+                    format!("A has {} rows, expected d = {d}", rows.len()),
+                );
+                None
+            } else {
+                matrix(rows, d, &at, errs)
+            }
+        }
+    };
+    let b = match &doc.b {
+        None => Some(DMatrix::identity(d, d)),
+        Some(rows) => {
+            let at = ptr(base, "b");
+            let m = rows.first().map_or(0, Vec::len);
+            if rows.len() != d {
+                errs.push(
+                    C::DimensionMismatch,
+                    &at,
+                    format!("B has {} rows, expected d = {d}", rows.len()),
+                );
+                None
+            } else if m == 0 {
+                errs.push(C::TooSmall, &at, "B needs at least one column (input)");
+                None
+            } else if m > limits.max_inputs {
+                errs.push(
+                    C::TooLarge,
+                    &at,
+                    format!("{m} inputs exceed the limit of {}", limits.max_inputs),
+                );
+                None
+            } else {
+                matrix(rows, m, &at, errs)
+            }
+        }
+    };
+    match Dynamics::new(a?, b?) {
+        Ok(dy) => Some(dy),
+        Err(e) => {
+            errs.push(
+                C::NotFullyActuated,
+                ptr(base, "b"),
+                format!(
+                    "B has rank {} but the method needs rank d = {}: every position direction must be directly \
+                     actuated (a system whose position is not, like a double integrator, has relative degree two)",
+                    e.rank, e.dim
+                ),
+            );
+            None
+        }
+    }
+}
+
+pub(crate) fn point(p: &[f64], d: usize, at: &str, errs: &mut Errors) -> Option<DVector<f64>> {
+    if p.len() != d {
+        errs.push(
+            C::DimensionMismatch,
+            at,
+            format!("point has {} coordinates, expected d = {d}", p.len()),
+        );
+        return None;
+    }
+    let mut ok = true;
+    for (k, v) in p.iter().enumerate() {
+        if !v.is_finite() {
+            ok &= errs.finite(*v, &ptr(at, k)).is_some();
+        }
+    }
+    ok.then(|| DVector::from_column_slice(p))
+}
+
+/// A cell document as a [`Cell`] of dimension `d` shrunk by `clearance`.
+pub(crate) fn cell(
+    doc: &CellDoc,
+    d: usize,
+    clearance: f64,
+    limits: &Limits,
+    at: &str,
+    errs: &mut Errors,
+) -> Option<Cell> {
+    match (&doc.vertices, &doc.halfspaces) {
+        (Some(vs), None) => {
+            let vat = ptr(at, "vertices");
+            if d != 2 {
+                errs.push(
+                    C::DimensionMismatch,
+                    &vat,
+                    format!("vertex lists describe 2-D cells; this scenario has d = {d}"),
+                );
+                return None;
+            }
+            if vs.len() > limits.max_walls_per_cell {
+                errs.push(
+                    C::TooLarge,
+                    &vat,
+                    format!(
+                        "{} vertices exceed the limit of {} walls",
+                        vs.len(),
+                        limits.max_walls_per_cell
+                    ),
+                );
+                return None;
+            }
+            let pts: Option<Vec<DVector<f64>>> = vs
+                .iter()
+                .enumerate()
+                .map(|(i, v)| point(v, 2, &ptr(&vat, i), errs))
+                .collect();
+            let pts: Vec<Vector2<f64>> = pts?.iter().map(|p| Vector2::new(p[0], p[1])).collect();
+            errs.take(Cell::from_polygon(pts, clearance, limits), at)
+        }
+        (None, Some(h)) => {
+            let hat = ptr(at, "halfspaces");
+            let nat = ptr(&hat, "normals");
+            let m = h.normals.len();
+            if m > limits.max_walls_per_cell {
+                errs.push(
+                    C::TooLarge,
+                    &nat,
+                    format!(
+                        "{m} walls exceed the limit of {}",
+                        limits.max_walls_per_cell
+                    ),
+                );
+                return None;
+            }
+            if h.offsets.len() != m {
+                errs.push(
+                    C::DimensionMismatch,
+                    ptr(&hat, "offsets"),
+                    format!("{} offsets for {m} normals", h.offsets.len()),
+                );
+            }
+            let f = matrix(&h.normals, d, &nat, errs);
+            let mut ok = true;
+            for (i, v) in h.offsets.iter().enumerate() {
+                ok &= errs.finite(*v, &ptr(&ptr(&hat, "offsets"), i)).is_some();
+            }
+            let f = f?;
+            if !ok || h.offsets.len() != m {
+                return None;
+            }
+            let g = DVector::from_column_slice(&h.offsets);
+            errs.take(Cell::from_halfspaces(f, g, clearance, limits), at)
+        }
+        _ => {
+            errs.push(
+                C::AmbiguousCell,
+                at,
+                "a cell has exactly one of `vertices` and `halfspaces`",
+            );
+            None
+        }
+    }
+}
+
+fn segment(
+    points: &[Vec<f64>],
+    duration: f64,
+    d: usize,
+    limits: &Limits,
+    at: &str,
+    errs: &mut Errors,
+) -> Option<Bezier> {
+    let pat = ptr(at, "control_points");
+    if points.len().saturating_sub(1) > limits.max_degree {
+        errs.push(
+            C::TooLarge,
+            &pat,
+            format!(
+                "degree {} exceeds the limit of {}",
+                points.len() - 1,
+                limits.max_degree
+            ),
+        );
+        return None;
+    }
+    let pts: Option<Vec<DVector<f64>>> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| point(p, d, &ptr(&pat, i), errs))
+        .collect();
+    let pts = pts?;
+    let matrix = if pts.is_empty() {
+        DMatrix::zeros(d, 0)
+    } else {
+        DMatrix::from_columns(&pts)
+    };
+    errs.take(Bezier::new(matrix, duration), at)
+}
+
+/// Validates a rollout document against a validated scenario. `base` as in [`validate_scenario`].
+pub fn validate_rollout(
+    doc: &RolloutDoc,
+    scenario: &Scenario,
+    limits: &Limits,
+    base: &str,
+) -> Result<RolloutSpec, Invalid> {
+    let mut errs = Errors::default();
+    let d = scenario.dim();
+    let aat = ptr(base, "agents");
+    let random = doc.random_agents.as_ref().map(|r| RandomAgents {
+        count: r.count,
+        seed: r.seed,
+    });
+    let total = doc
+        .agents
+        .len()
+        .saturating_add(random.map_or(0, |r| r.count));
+    if total > limits.max_agents {
+        let at = if doc.agents.len() > limits.max_agents {
+            aat.clone()
+        } else {
+            ptr(&ptr(base, "random_agents"), "count")
+        };
+        return Err(Invalid::one(
+            C::TooLarge,
+            at,
+            format!("{total} agents exceed the limit of {}", limits.max_agents),
+        ));
+    }
+    let mut agents = Vec::with_capacity(doc.agents.len());
+    for (k, a) in doc.agents.iter().enumerate() {
+        let at = ptr(&aat, k);
+        let start = point(&a.start, d, &ptr(&at, "start"), &mut errs);
+        let heading = a
+            .heading
+            .map_or(Some(0.0), |h| errs.finite(h, &ptr(&at, "heading")));
+        if let Some(c) = a.cell {
+            if c >= scenario.cells().len() {
+                errs.push(
+                    C::UnknownCell,
+                    ptr(&at, "cell"),
+                    format!(
+                        "cell {c} does not exist (the scenario has {})",
+                        scenario.cells().len()
+                    ),
+                );
+                continue;
+            }
+        }
+        if let (Some(start), Some(heading)) = (start, heading) {
+            agents.push(AgentStart {
+                start,
+                cell: a.cell,
+                heading,
+            });
+        }
+    }
+    let positive = |v: f64, at: &str, errs: &mut Errors| -> Option<f64> {
+        let v = errs.finite(v, at)?;
+        if v <= 0.0 {
+            errs.push(C::NonPositive, at, format!("must be positive, got {v}"));
+            return None;
+        }
+        Some(v)
+    };
+    let dt = doc.dt.map_or(Some(DEFAULT_DT), |v| {
+        positive(v, &ptr(base, "dt"), &mut errs)
+    });
+    let total_duration: f64 = scenario.segments().iter().map(Bezier::duration).sum();
+    let horizon = doc
+        .horizon
+        .map_or(Some(total_duration + DEFAULT_EXTRA_HORIZON), |v| {
+            positive(v, &ptr(base, "horizon"), &mut errs)
+        });
+    let sample_every = doc.sample_every.unwrap_or(DEFAULT_SAMPLE_EVERY);
+    if sample_every == 0 {
+        errs.push(
+            C::NonPositive,
+            ptr(base, "sample_every"),
+            "sample_every must be at least 1",
+        );
+    }
+    if let (Some(dt), Some(h)) = (dt, horizon) {
+        let steps = (h / dt).ceil();
+        if steps > limits.max_steps_per_agent as f64 {
+            errs.push(
+                C::TooLarge,
+                ptr(base, "horizon"),
+                format!(
+                    "horizon / dt = {steps} steps per agent exceed the limit of {}",
+                    limits.max_steps_per_agent
+                ),
+            );
+        } else if sample_every > 0 {
+            let samples = (steps / sample_every as f64 + 2.0) * total as f64;
+            if samples > limits.max_path_samples as f64 {
+                errs.push(
+                    C::TooLarge,
+                    ptr(base, "sample_every"),
+                    format!(
+                        "{samples} path samples exceed the limit of {}: sample less often",
+                        limits.max_path_samples
+                    ),
+                );
+            }
+        }
+        if dt > h {
+            errs.push(
+                C::OutOfRange,
+                ptr(base, "dt"),
+                format!("dt = {dt} s exceeds the horizon {h} s"),
+            );
+        }
+    }
+    let noise = doc.noise.as_ref().and_then(|n| {
+        let at = ptr(&ptr(base, "noise"), "std");
+        let std = errs.finite(n.std, &at)?;
+        if std < 0.0 {
+            errs.push(
+                C::Negative,
+                at,
+                format!("noise std must not be negative, got {std}"),
+            );
+            return None;
+        }
+        Some(Noise { std, seed: n.seed })
+    });
+    let model = match &doc.model {
+        None | Some(ModelDoc::Integrator) => Some(Model::Integrator),
+        Some(ModelDoc::Unicycle {
+            lookahead,
+            max_speed,
+            max_turn_rate,
+        }) => {
+            let mat = ptr(base, "model");
+            if d != 2 || !scenario.dynamics().is_single_integrator() {
+                errs.push(
+                    C::OutOfRange,
+                    ptr(&mat, "kind"),
+                    "the unicycle model needs a 2-D scenario with single-integrator dynamics (its look-ahead point obeys q̇ = u)",
+                );
+            }
+            let l = positive(*lookahead, &ptr(&mat, "lookahead"), &mut errs);
+            let vmax = max_speed.map(|v| positive(v, &ptr(&mat, "max_speed"), &mut errs));
+            let wmax = max_turn_rate.map(|v| positive(v, &ptr(&mat, "max_turn_rate"), &mut errs));
+            match (l, vmax, wmax) {
+                (Some(l), None | Some(Some(_)), None | Some(Some(_))) => Some(Model::Unicycle {
+                    lookahead: l,
+                    max_speed: vmax.flatten(),
+                    max_turn_rate: wmax.flatten(),
+                }),
+                _ => None,
+            }
+        }
+    };
+    if let Some(e) = errs.into_invalid() {
+        return Err(e);
+    }
+    match (dt, horizon, model) {
+        (Some(dt), Some(horizon), Some(model)) => Ok(RolloutSpec {
+            agents,
+            random,
+            dt,
+            horizon,
+            noise,
+            model,
+            sample_every,
+        }),
+        _ => Err(Invalid::one(
+            C::OutOfRange,
+            base,
+            "the rollout document is inconsistent",
+        )),
+    }
+}

@@ -1,0 +1,133 @@
+//! Rollouts and pictures over HTTP: by id, stateless, and the SVG with random agents.
+
+use crate::helpers::*;
+use serde_json::{json, Value};
+
+#[tokio::test]
+async fn a_rollout_by_id_and_a_stateless_rollout_give_the_same_report() {
+    let app = spawn().await;
+    let file = example("worked-example-1-rollout.json");
+    let (status, solved) = json_of(app.post("/v1/scenarios", &file["scenario"]).await).await;
+    assert_eq!(status, 200);
+    let id = solved["id"].as_str().unwrap();
+    let (status, by_id) = json_of(
+        app.post(&format!("/v1/scenarios/{id}/rollouts"), &file["rollout"])
+            .await,
+    )
+    .await;
+    assert_eq!(status, 200, "{by_id}");
+    let agents = file["rollout"]["agents"].as_array().unwrap().len()
+        + file["rollout"]["random_agents"]["count"].as_u64().unwrap() as usize;
+    assert_eq!(by_id["summary"]["agents"], agents);
+    assert_eq!(by_id["summary"]["collisions"], 0);
+    let path = by_id["agents"][0]["path"].as_array().unwrap();
+    assert_eq!(path[0].as_array().unwrap().len(), 3, "rows [t, x, y]");
+
+    let (status, stateless) = json_of(app.post("/v1/rollouts", &file).await).await;
+    assert_eq!(status, 200, "{stateless}");
+    assert_eq!(stateless, by_id, "the same seeds give the same paths");
+    assert_eq!(
+        app.service.solver_calls(),
+        1,
+        "the stateless request used the cache"
+    );
+    assert_statuses_declared(&app).await;
+}
+
+#[tokio::test]
+async fn the_stateless_rollout_of_the_figure_eight() {
+    let app = spawn().await;
+    let file = example("figure-eight-rollout.json");
+    let (status, r) = json_of(app.post("/v1/rollouts", &file).await).await;
+    assert_eq!(status, 200, "{r}");
+    assert_eq!(r["summary"]["agents"], 20);
+    assert_eq!(r["summary"]["collisions"], 0);
+    // its scenario is now stored under its id
+    let (_, solved) = json_of(app.post("/v1/scenarios", &file["scenario"]).await).await;
+    assert!(solved["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|c| c["cached"] == true));
+}
+
+#[tokio::test]
+async fn the_picture_is_svg_and_draws_the_agents_asked_for() {
+    let app = spawn().await;
+    let (_, solved) = json_of(
+        app.post("/v1/scenarios", &example("figure-eight.json"))
+            .await,
+    )
+    .await;
+    let id = solved["id"].as_str().unwrap();
+    let svg_of = |q: &'static str| {
+        let url = format!("/v1/scenarios/{id}/plot.svg{q}");
+        let app = &app;
+        async move {
+            let r = app.get(&url).await;
+            assert_eq!(r.status(), 200, "{url}");
+            assert_eq!(r.headers()["content-type"], "image/svg+xml");
+            r.text().await.unwrap()
+        }
+    };
+    let bare = svg_of("").await;
+    assert!(bare.contains("<svg"), "an SVG document");
+    let with_agents = svg_of("?agents=5&seed=3").await;
+    let noisy = svg_of("?agents=5&seed=3&noise=0.5").await;
+    assert!(
+        with_agents.len() > bare.len(),
+        "the agents' paths are drawn"
+    );
+    assert_ne!(with_agents, noisy, "noise moves the paths");
+    assert_eq!(
+        with_agents,
+        svg_of("?agents=5&seed=3").await,
+        "seeded: reproducible"
+    );
+    let (s, c, _, _) = problem_of(
+        app.get(&format!("/v1/scenarios/{id}/plot.svg?colour=red"))
+            .await,
+    )
+    .await;
+    assert_eq!((s, c.as_str()), (400, "invalid_query"));
+    assert_statuses_declared(&app).await;
+}
+
+/// A 3-D scenario: a cube cell and a straight segment inside it.
+fn cube() -> Value {
+    json!({
+        "cells": [{"halfspaces": {
+            "normals": [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
+            "offsets": [1, 1, 1, 1, 1, 1]}}],
+        "segments": [{"control_points": [[-0.5, 0, 0], [0.5, 0, 0]], "duration": 2.0}]
+    })
+}
+
+#[tokio::test]
+async fn a_scenario_that_cannot_be_drawn_is_a_422_not_a_500() {
+    let app = spawn().await;
+    let (status, solved) = json_of(app.post("/v1/scenarios", &cube()).await).await;
+    assert_eq!(status, 200, "{solved}");
+    assert_eq!(solved["status"], "certified", "{solved}");
+    let id = solved["id"].as_str().unwrap();
+    let (s, c, _, p) = problem_of(app.get(&format!("/v1/scenarios/{id}/plot.svg")).await).await;
+    assert_eq!((s, c.as_str()), (422, "unsupported"), "{p}");
+    assert!(p["detail"].as_str().unwrap().contains("2-D"), "{p}");
+    let (s, c, _, _) = problem_of(
+        app.get(&format!("/v1/scenarios/{id}/plot.svg?agents=3"))
+            .await,
+    )
+    .await;
+    assert_eq!((s, c.as_str()), (422, "unsupported"));
+    // 3-D rollouts work
+    let r = app
+        .post(
+            &format!("/v1/scenarios/{id}/rollouts"),
+            &json!({"agents": [{"start": [0.2, 0.3, -0.4]}]}),
+        )
+        .await;
+    let (s, v) = json_of(r).await;
+    assert_eq!(s, 200, "{v}");
+    assert_eq!(v["agents"][0]["path"][0].as_array().unwrap().len(), 4);
+    assert_statuses_declared(&app).await;
+}

@@ -1,0 +1,22 @@
+//! splinetrack's integration tests, in one binary (one link for the whole suite): the method
+//! through the documents (worked examples, certificate properties, validation, rollouts,
+//! decomposition, planning) and the HTTP service over a real server on port 0.
+//!
+//! `TEST_LOG=1 cargo test` shows the service's logs (`RUST_LOG` sets the level, default `info`);
+//! the test harness prints them only for failing tests.
+
+mod helpers;
+
+mod certificate;
+mod decompose;
+mod pictures;
+mod plan;
+mod rollouts;
+mod validation;
+mod worked_examples;
+
+mod http_api;
+mod http_plan;
+mod http_pool;
+mod http_rollouts;
+mod http_signal;
