@@ -1,4 +1,4 @@
-//! Decomposition and planning speed (issue 4): the 20-pillar room (target ≤ 50 ms each) from
+//! Decomposition and planning speed: the 20-pillar room (target ≤ 50 ms each) from
 //! `examples/`, and for scale a room of 400 round pillars (12 800 vertices).
 
 use criterion::{criterion_group, criterion_main, Criterion};

@@ -1,4 +1,4 @@
-//! Rollout speed (issue 2 §7): 100 agents over 60 s at dt = 0.01 (600 000 exact steps), without and
+//! Rollout speed: 100 agents over 60 s at dt = 0.01 (600 000 exact steps), without and
 //! with input noise, and the unicycle; one agent over the same horizon is the same-run baseline
 //! (the ratio shows how the cost scales with agents on this machine's cores).
 

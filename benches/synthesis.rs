@@ -1,6 +1,6 @@
-//! Synthesis speed (issue 2 §7): one cell (d = 2, cubic, 4 and 8 walls, with and without
+//! Synthesis speed: one cell (d = 2, cubic, 4 and 8 walls, with and without
 //! `max_input`), the figure-eight scenario, and as a baseline in the same run the unreduced LMI of
-//! SPEC §4 for the 4-wall cell (what the theorem of §3 saves).
+//! method §4 for the 4-wall cell (what the theorem of §3 saves).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use serde_json::json;

@@ -44,7 +44,7 @@ pub enum ProblemCode {
     TooLarge,
     /// 415: the body must be `application/json`.
     UnsupportedMediaType,
-    /// 422: the document breaks rules of SPEC §1 or §6; every error is in `errors`.
+    /// 422: the document breaks rules of docs/method.md §1 or §6; every error is in `errors`.
     InvalidDocument,
     /// 422: a rollout needs every cell certified; `cells` names those that are not.
     NotCertified,

@@ -35,7 +35,7 @@ pub trait CellSolver: Send + Sync + 'static {
     fn solve(&self, problem: &CellProblem, settings: &SynthesisSettings) -> CellSolution;
 }
 
-/// The synthesis of SPEC §3 through Clarabel.
+/// The synthesis of method §3 through Clarabel.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Clarabel;
 

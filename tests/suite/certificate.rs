@@ -1,4 +1,4 @@
-//! The certificate of SPEC §3, checked from outside the synthesis:
+//! The certificate of method §3, checked from outside the synthesis:
 //! - the theorem: the reduced SDP and the unreduced LMI in `z = (x, x_p)` give the same rate;
 //! - every certified cell keeps `ḣ_i + α h_i ≥ 0`, `V̇ + 2γV ≤ 0` and `|u| ≤ ū` on sampled states.
 

@@ -1,4 +1,4 @@
-//! Decomposition of polygonal maps (issue 4): every cell convex and inside the free space, the
+//! Decomposition of polygonal maps: every cell convex and inside the free space, the
 //! cells' union equal to the free space (area to 1e-9 relative), the overlap graph right and
 //! connected, every cell a valid scenario cell; and invalid maps refused with code and pointer.
 

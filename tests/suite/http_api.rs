@@ -23,7 +23,7 @@ async fn a_scenario_is_solved_once_then_served_from_the_cache() {
     assert_eq!(first["status"], "certified");
     assert_eq!(first["cells"][0]["cached"], false);
     let gamma = first["cells"][0]["gamma"].as_f64().unwrap();
-    assert!((gamma - 1.5).abs() < 1e-6, "SPEC §5 example 1: {gamma}");
+    assert!((gamma - 1.5).abs() < 1e-6, "method §5 example 1: {gamma}");
     assert_eq!(app.service.solver_calls(), 1);
 
     let (status, again) = json_of(app.post("/v1/scenarios", &doc).await).await;

@@ -1,4 +1,4 @@
-//! Decomposition and planning over HTTP: `POST /v1/decompose` and `POST /v1/plan` (issue 4).
+//! Decomposition and planning over HTTP: `POST /v1/decompose` and `POST /v1/plan`.
 
 use crate::helpers::*;
 use serde_json::{json, Value};

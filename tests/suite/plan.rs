@@ -1,4 +1,4 @@
-//! Planning certified routes (issue 4): routes over the test maps validate and certify,
+//! Planning certified routes: routes over the test maps validate and certify,
 //! consecutive cells overlap, the reference is C¹ with its control points inside; cells instead of
 //! a map; adjustments; and the errors when there is no route.
 

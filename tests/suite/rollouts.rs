@@ -1,4 +1,4 @@
-//! SPEC §6: rollouts of certified scenarios, as the CLI and the service run them.
+//! method §6: rollouts of certified scenarios, as the CLI and the service run them.
 
 use serde_json::{json, Value};
 use splinetrack_core::rollout::simulate;

@@ -1,4 +1,4 @@
-//! One test per class of bad input (issue 2 §2): each gives its own stable code and a JSON pointer
+//! One test per class of bad input: each gives its own stable code and a JSON pointer
 //! to the offending field, and a document's errors are reported together.
 
 use serde_json::{json, Value};

@@ -1,4 +1,4 @@
-//! SPEC §5: the worked examples, to 1e-6.
+//! method §5: the worked examples, to 1e-6.
 
 use splinetrack_core::synthesis::{solve_scenario, SynthesisSettings};
 use splinetrack_core::Limits;

@@ -1,4 +1,4 @@
-//! The robot's linear dynamics `ẋ = A x + B (u + w)` with position output (SPEC §1).
+//! The robot's linear dynamics `ẋ = A x + B (u + w)` with position output (method §1).
 
 use nalgebra::DMatrix;
 

@@ -1,4 +1,4 @@
-//! Bézier reference segments (SPEC §2): evaluation, derivative control points (hulls of the
+//! Bézier reference segments (method §2): evaluation, derivative control points (hulls of the
 //! derivatives), monomial coefficients and the reference state `x_p = (p, ṗ, …, p⁽ⁿ⁾)`.
 
 use nalgebra::{DMatrix, DVector};

@@ -33,7 +33,7 @@ pub enum ScenarioStatus {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum CellStatus {
-    /// Solved with γ > 0 and the independent check of SPEC §3 passed.
+    /// Solved with γ > 0 and the independent check of docs/method.md §3 passed.
     Certified,
     /// The solver proved infeasibility, or the best rate is γ ≤ 0.
     Infeasible,
@@ -69,7 +69,7 @@ pub struct GainDoc {
     pub k_p: Vec<Vec<Vec<f64>>>,
 }
 
-/// The independent re-check of SPEC §3, recomputed from `G` alone.
+/// The independent re-check of docs/method.md §3, recomputed from `G` alone.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct CheckDoc {
     /// Largest violation of (1)–(5), relative to the data's scale (≤ 1e-7 to pass; negative is slack).

@@ -3,7 +3,7 @@ use utoipa::ToSchema;
 
 use super::ScenarioDoc;
 
-/// Simulated agents over a synthesized scenario (SPEC §6).
+/// Simulated agents over a synthesized scenario (docs/method.md §6).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({

@@ -7,7 +7,7 @@ use crate::report::rows;
 use splinetrack_core::scenario::{Cell, Parameters, Scenario};
 
 /// A free space of overlapping convex cells, one Bézier reference segment per cell, the robot's linear
-/// dynamics and the synthesis parameters (SPEC §1).
+/// dynamics and the synthesis parameters (docs/method.md §1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({
@@ -66,7 +66,7 @@ pub struct SegmentDoc {
     pub duration: f64,
 }
 
-/// Synthesis parameters (SPEC §1); every one optional.
+/// Synthesis parameters (docs/method.md §1); every one optional.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ParametersDoc {

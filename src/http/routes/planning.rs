@@ -1,5 +1,5 @@
 //! `/v1/decompose` and `/v1/plan`: a polygonal map cut into overlapping convex cells, and a
-//! certified route across it (issue 4).
+//! certified route across it.
 //!
 //! Both run as one job on the worker pool under the request's deadline: validating a large map,
 //! decomposing it and planning (which synthesizes and re-solves cells) all take CPU time that
@@ -34,7 +34,7 @@ pub fn router() -> Router<AppState> {
     tag = "planning",
     request_body(content = DecomposeRequestDoc, content_type = "application/json",
         description = "`{\"map\": …}`: a GeoJSON Polygon, MultiPolygon or Feature holding one, or \
-`{\"boundary\": ring, \"holes\": [ring, …]}` (issue 4, Documents). Pointers in errors start with `/map`.",
+`{\"boundary\": ring, \"holes\": [ring, …]}`. Pointers in errors start with `/map`.",
         example = json!(crate::http::openapi::decompose_request_example())),
     responses(
         (status = 200, description = "Convex cells (the scenario cell format) whose union is the free space, which of them overlap, and the free area.",
@@ -82,7 +82,7 @@ pub async fn decompose(
     path = "/v1/plan",
     tag = "planning",
     request_body(content = PlanRequestDoc, content_type = "application/json",
-        description = "The decomposition request (or `cells` instead of `map`) with `start`, `goal`, `speed`, and optional `dynamics` and `parameters` as in scenarios (issue 4, Documents).",
+        description = "The decomposition request (or `cells` instead of `map`) with `start`, `goal`, `speed`, and optional `dynamics` and `parameters` as in scenarios.",
         example = json!(crate::http::openapi::plan_request_example())),
     responses(
         (status = 200, description = "The route (free-space cell per scenario cell), the scenario, its solve result, and the adjustments made.",

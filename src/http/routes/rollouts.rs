@@ -48,7 +48,7 @@ pub(crate) async fn run_rollout(
     path = "/v1/scenarios/{id}/rollouts",
     tag = "rollouts",
     params(("id" = String, Path, description = "The scenario's id, as returned by POST /v1/scenarios")),
-    request_body(content = RolloutDoc, content_type = "application/json", description = "The rollout document (issue 2 §4).",
+    request_body(content = RolloutDoc, content_type = "application/json", description = "The rollout document (docs/method.md §6).",
         example = json!({"agents": [{"start": [1.0, 0.5]}], "random_agents": {"count": 5, "seed": 1}, "noise": {"std": 0.5, "seed": 7}})),
     responses(
         (status = 200, description = "Every agent's path and what the certificate promised.", body = RolloutReport,

@@ -1,4 +1,4 @@
-//! One agent's journey: the modes and events of SPEC §6 and what is measured along the way.
+//! One agent's journey: the modes and events of method §6 and what is measured along the way.
 
 use nalgebra::DVector;
 use rand::{Rng, SeedableRng};

@@ -1,7 +1,7 @@
 //! One cell's closed loop as a linear system, and its exact zero-order-hold discretization.
 //!
 //! With the state `z = (x, x_p)` (`x ∈ ℝ^d`, `x_p ∈ ℝ^{d(n+1)}`) and the noise `w ∈ ℝ^m` held over a
-//! step, the closed loop of SPEC §3 is
+//! step, the closed loop of method §3 is
 //!
 //! ```text
 //! ẋ   = (A + B K_y) x + Σ_q B K_q p⁽q⁾ + B w

@@ -1,4 +1,4 @@
-//! Simulated agents (SPEC §6): exact stepping of the switched closed loop, input noise, unicycles.
+//! Simulated agents (method §6): exact stepping of the switched closed loop, input noise, unicycles.
 //!
 //! # What one agent does
 //!

@@ -1,4 +1,4 @@
-//! What a rollout simulates, validated (SPEC §6).
+//! What a rollout simulates, validated (method §6).
 
 use nalgebra::DVector;
 

@@ -1,4 +1,4 @@
-//! Where agents start: the start cell of SPEC §6 and random starts uniform over the union of the
+//! Where agents start: the start cell of method §6 and random starts uniform over the union of the
 //! cells' shrunk interiors.
 
 use nalgebra::DVector;

@@ -1,4 +1,4 @@
-//! The differential-drive robot of SPEC §6, steered through its look-ahead point.
+//! The differential-drive robot of method §6, steered through its look-ahead point.
 //!
 //! State: the axle centre `(x, y)` and heading `θ`; `ẋ = v cosθ, ẏ = v sinθ, θ̇ = ω`. The look-ahead
 //! point `q = (x + ℓcosθ, y + ℓsinθ)` is the point the cell's controller drives:

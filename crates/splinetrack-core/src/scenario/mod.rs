@@ -14,7 +14,7 @@ use crate::limits::Limits;
 use crate::spline::Bezier;
 use crate::tolerance::POINT_REL;
 
-/// Synthesis parameters (SPEC §1). Invariants: all finite; `max_gain`, `barrier_rate` > 0;
+/// Synthesis parameters (method §1). Invariants: all finite; `max_gain`, `barrier_rate` > 0;
 /// `clearance`, `disturbance_bound` ≥ 0; `max_input` > 0 when given.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Parameters {
@@ -72,7 +72,7 @@ impl Default for Parameters {
     }
 }
 
-/// Cells, one reference segment per cell, dynamics and parameters, all validated against SPEC §1.
+/// Cells, one reference segment per cell, dynamics and parameters, all validated against method §1.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     dynamics: Dynamics,

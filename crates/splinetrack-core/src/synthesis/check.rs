@@ -1,4 +1,4 @@
-//! The independent check of SPEC §3: every constraint (1)–(5) recomputed from the returned gain
+//! The independent check of method §3: every constraint (1)–(5) recomputed from the returned gain
 //! alone, with eigenvalues and each maximum evaluated directly over the vertices of `X_r`, the
 //! control points and the derivative control points. It shares no code with the program assembly.
 

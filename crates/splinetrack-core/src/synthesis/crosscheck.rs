@@ -1,6 +1,6 @@
-//! The unreduced problem of SPEC §4, for cross-checks in tests and benchmarks only: the LMI
+//! The unreduced problem of method §4, for cross-checks in tests and benchmarks only: the LMI
 //! `S ⪯ −2γM` in `z = (x, x_p)` with the full gain `K = [K_y K_0 … K_n]` as variables. The service
-//! never solves it; SPEC §3's theorem reduces it to the problem in `program`.
+//! never solves it; method §3's theorem reduces it to the problem in `program`.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -12,7 +12,7 @@ use crate::conic::{Affine, ConicProgram, ConicStatus, SolverLimits};
 /// with the full gain (every derivative's hull). Returns the best γ and the largest eigenvalue of
 /// `MÂ + ÂᵀM + 2γM` at the solver's answer (≤ 0 when the answer is honest), or None if infeasible.
 ///
-/// That LMI has no strictly feasible point (SPEC §4), so an interior-point answer may violate it a
+/// That LMI has no strictly feasible point (method §4), so an interior-point answer may violate it a
 /// little and, through the barrier rows, buy a rate the exact problem does not have.
 pub fn unreduced_rate(problem: &CellProblem) -> Option<(f64, f64)> {
     let (cell, seg, par) = (&problem.cell, &problem.segment, &problem.params);

@@ -2,7 +2,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::dynamics::Dynamics;
 
-/// The controller `u = K_y x + Σ_q K_q p⁽q⁾(τ)` of SPEC §3 built from the error matrix `G` with the
+/// The controller `u = K_y x + Σ_q K_q p⁽q⁾(τ)` of method §3 built from the error matrix `G` with the
 /// minimum-norm gains `K_y = B⁺(G − A)`, `K_0 = −B⁺G`, `K_1 = B⁺`, `K_q = 0` (q ≥ 2); the closed loop
 /// then has `ė = G e + B w`.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,4 +1,4 @@
-//! Per-cell controller synthesis (SPEC §3): the reduced SDP assembled for Clarabel (`program`), the
+//! Per-cell controller synthesis (method §3): the reduced SDP assembled for Clarabel (`program`), the
 //! independent check of a returned `G` (`check`), and the diagnosis of infeasible cells (`diagnosis`).
 //!
 //! A gain is called certified only after the check passed.

@@ -1,4 +1,4 @@
-//! The reduced SDP of SPEC §3 for one cell, assembled for Clarabel.
+//! The reduced SDP of method §3 for one cell, assembled for Clarabel.
 //!
 //! Variables: `vec(G)` (column-major, `d²`), `γ`, and one epigraph variable per *block*. Each of the
 //! constraints (3)–(5) is a sum of independent maxima, `Σ_b max_{r∈b} (aᵣ·vec(G) + cᵣ) + const ≤ rhs`;
@@ -31,7 +31,7 @@ struct Block {
 /// `Σ_{b ∈ blocks} max(block b) + constant ≤ rhs`.
 #[derive(Debug, Clone)]
 pub(super) struct HullConstraint {
-    /// Which constraint of SPEC §3 this is (for debugging output).
+    /// Which constraint of method §3 this is (for debugging output).
     #[allow(dead_code)]
     pub label: Constraint,
     blocks: Vec<usize>,
@@ -246,7 +246,7 @@ pub(super) fn assemble(
             p.nonpositive(e);
         }
     }
-    // No back-off: SPEC §5's first example has a single feasible rate (a wall needs γ ≥ 1.5, the input
+    // No back-off: method §5's first example has a single feasible rate (a wall needs γ ≥ 1.5, the input
     // bound allows γ ≤ 1.5), which any tightening would make infeasible. The check's tolerance
     // absorbs the solver's residuals instead.
     for c in &sys.constraints {

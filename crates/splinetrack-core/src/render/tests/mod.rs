@@ -287,7 +287,7 @@ fn the_legend_lists_every_cell_with_its_rate() {
     let titles = texts(&draw(&s, None, None), "legend-title");
     assert_eq!(titles, vec!["Cells", "Reference"]);
 
-    // SPEC §5 example 2 with max_gain 100: certified, γ* = 188/9
+    // method §5 example 2 with max_gain 100: certified, γ* = 188/9
     let s = worked_example(Some(100.0));
     let labels = texts(&draw(&s, Some(&quick_solve(&s)), None), "legend-label");
     assert!(
