@@ -17,7 +17,9 @@ fn main() {
     println!("cargo:rerun-if-env-changed=LIBRARY_PATH");
     let explicit_lib = std::env::var("SPLINETRACK_BLAS_LIB").ok();
     let explicit_dir = std::env::var_os("SPLINETRACK_BLAS_LIB_DIR").map(PathBuf::from);
-    let lib = explicit_lib.clone().unwrap_or_else(|| "openblas".to_string());
+    let lib = explicit_lib
+        .clone()
+        .unwrap_or_else(|| "openblas".to_string());
     if let Some(dir) = &explicit_dir {
         println!("cargo:rustc-link-search=native={}", dir.display());
     }

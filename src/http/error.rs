@@ -327,17 +327,18 @@ impl From<RenderError> for ApiError {
     }
 }
 
-/// Converts a service failure; `deadline` is the request's, for the message.
-pub fn from_service(e: ServiceError, deadline: Duration) -> ApiError {
-    match e {
-        ServiceError::Overloaded { retry_after, .. } => ApiError::Overloaded {
-            retry_after,
-            detail: e.to_string(),
-        },
-        ServiceError::DeadlineExceeded => ApiError::DeadlineExceeded(deadline),
-        ServiceError::JobFailed(why) => {
-            tracing::error!(why, "a job failed");
-            ApiError::Internal
+impl From<ServiceError> for ApiError {
+    fn from(e: ServiceError) -> Self {
+        match e {
+            ServiceError::Overloaded { retry_after, .. } => ApiError::Overloaded {
+                retry_after,
+                detail: e.to_string(),
+            },
+            ServiceError::DeadlineExceeded { budget } => ApiError::DeadlineExceeded(budget),
+            ServiceError::JobFailed(why) => {
+                tracing::error!(why, "a job failed");
+                ApiError::Internal
+            }
         }
     }
 }

@@ -78,9 +78,9 @@ pub enum ServiceError {
         wanted: usize,
         retry_after: Duration,
     },
-    /// The request's deadline passed; its queued jobs were dropped.
-    #[error("the request's deadline passed before its jobs finished")]
-    DeadlineExceeded,
+    /// The request's deadline (`budget` after it arrived) passed; its queued jobs were dropped.
+    #[error("the request's deadline of {} ms passed before its jobs finished", .budget.as_millis())]
+    DeadlineExceeded { budget: Duration },
     /// A job panicked or was lost (the pool closed); logged where it happened.
     #[error("a job failed: {0}")]
     JobFailed(&'static str),
@@ -151,6 +151,46 @@ impl Solved {
 /// Work below this estimate (see [`validation_cost`]) runs inline on the caller's thread.
 pub const INLINE_COST: u64 = 20_000;
 
+/// How much work a request hands the service, as far as it is known before the work starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cost {
+    /// An estimate in the units of [`validation_cost`]: below [`INLINE_COST`] the work runs inline
+    /// on the caller's task, above it on a worker.
+    Estimated(u64),
+    /// Work whose size is not estimated (a decomposition, a plan, a rollout, a picture): always on
+    /// a worker.
+    Unestimated,
+}
+
+impl Cost {
+    fn runs_inline(self) -> bool {
+        matches!(self, Cost::Estimated(units) if units < INLINE_COST)
+    }
+}
+
+/// When a request must be answered: `at`, its arrival plus `budget`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Deadline {
+    pub at: Instant,
+    pub budget: Duration,
+}
+
+impl Deadline {
+    /// The deadline of a request that arrived at `arrival` with `budget` to be answered in.
+    pub fn after(arrival: Instant, budget: Duration) -> Deadline {
+        Deadline {
+            at: arrival + budget,
+            budget,
+        }
+    }
+
+    fn exceeded(self) -> ServiceError {
+        ServiceError::DeadlineExceeded {
+            budget: self.budget,
+        }
+    }
+}
+
 pub(crate) struct Inner {
     pool: Pool,
     cells: ClockCache<Arc<CellSolution>>,
@@ -189,7 +229,7 @@ impl Service {
     pub async fn solve(
         &self,
         scenario: Scenario,
-        deadline: Instant,
+        deadline: Deadline,
     ) -> Result<Solved, ServiceError> {
         let inner = &self.inner;
         let n = scenario.cells().len();
@@ -217,7 +257,7 @@ impl Service {
         }
         if !missing.is_empty() {
             let waits = flight::join_or_start(&self.inner, &scenario, &keys, &missing)?;
-            let gathered = tokio::time::timeout_at(deadline.into(), async move {
+            let gathered = tokio::time::timeout_at(deadline.at.into(), async move {
                 let mut out = Vec::with_capacity(waits.len());
                 for mut w in waits {
                     let r = w.wait().await;
@@ -228,7 +268,7 @@ impl Service {
             .await;
             let Ok(gathered) = gathered else {
                 inner.stats.deadline_exceeded.inc();
-                return Err(ServiceError::DeadlineExceeded);
+                return Err(deadline.exceeded());
             };
             for (cells, from_cache, r) in gathered {
                 let sol = r?;
@@ -270,15 +310,15 @@ impl Service {
         self.inner.scenarios.get(id).filter(|s| s.is_final())
     }
 
-    /// Runs `f` as one job on a worker (or inline when `cost` < [`INLINE_COST`]), waiting at most
+    /// Runs `f` as one job on a worker (or inline when `cost` is small), waiting at most
     /// until `deadline`. A job still queued at the deadline is dropped.
     pub async fn compute<T: Send + 'static>(
         &self,
-        cost: u64,
-        deadline: Instant,
+        cost: Cost,
+        deadline: Deadline,
         f: impl FnOnce() -> T + Send + 'static,
     ) -> Result<T, ServiceError> {
-        if cost < INLINE_COST {
+        if cost.runs_inline() {
             return catch_unwind(AssertUnwindSafe(f)).map_err(|p| {
                 tracing::error!(panic = %panic_message(&*p), "inline work panicked");
                 ServiceError::JobFailed("inline work panicked")
@@ -290,14 +330,14 @@ impl Service {
         });
         let ticket = job.ticket.clone();
         self.submit(vec![job])?;
-        match tokio::time::timeout_at(deadline.into(), rx).await {
+        match tokio::time::timeout_at(deadline.at.into(), rx).await {
             Ok(Ok(v)) => Ok(v),
             // the sender was dropped unsent: the job panicked (the worker logged it) or was dropped
             Ok(Err(_)) => Err(ServiceError::JobFailed("the job panicked or was dropped")),
             Err(_) => {
                 self.inner.pool.cancel(&ticket);
                 self.inner.stats.deadline_exceeded.inc();
-                Err(ServiceError::DeadlineExceeded)
+                Err(deadline.exceeded())
             }
         }
     }

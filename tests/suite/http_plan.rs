@@ -2,6 +2,7 @@
 
 use crate::helpers::*;
 use serde_json::{json, Value};
+use splinetrack::service::{Cost, Deadline};
 
 fn vertices(cell: &Value) -> Vec<(f64, f64)> {
     cell["vertices"]
@@ -229,10 +230,13 @@ async fn decomposition_and_planning_wait_on_the_pool_under_the_deadline() {
     let hold = Gate::new();
     let holder = {
         let (app, job) = (app.clone(), hold.clone());
-        let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+        let until = Deadline::after(
+            std::time::Instant::now(),
+            std::time::Duration::from_secs(120),
+        );
         tokio::spawn(async move {
             app.service
-                .compute(u64::MAX, until, move || job.block())
+                .compute(Cost::Unestimated, until, move || job.block())
                 .await
         })
     };

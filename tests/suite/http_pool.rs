@@ -8,6 +8,7 @@ use std::time::Duration;
 use crate::helpers::*;
 use axum::routing::get;
 use serde_json::json;
+use splinetrack::service::{Cost, Deadline};
 use splinetrack_core::synthesis::{solve_cell, CellProblem, CellSolution, SynthesisSettings};
 
 #[tokio::test]
@@ -318,10 +319,10 @@ async fn a_rollout_or_a_picture_past_the_deadline_is_a_503_too() {
     let hold = Gate::new();
     let holder = {
         let (app, job) = (app.clone(), hold.clone());
-        let until = std::time::Instant::now() + Duration::from_secs(120);
+        let until = Deadline::after(std::time::Instant::now(), Duration::from_secs(120));
         tokio::spawn(async move {
             app.service
-                .compute(u64::MAX, until, move || job.block())
+                .compute(Cost::Unestimated, until, move || job.block())
                 .await
         })
     };

@@ -12,15 +12,15 @@ use axum::http::{header, HeaderValue};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 
-use super::error::{from_service, ApiError};
+use super::error::ApiError;
 use super::state::AppState;
-use crate::service::{validation_cost, Stored};
+use crate::service::{validation_cost, Cost, Deadline, Stored};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_documents::{validate_scenario, ScenarioDoc};
 
-/// The instant past which the request gets 503 `deadline_exceeded`.
-fn deadline(st: &AppState, arrival: Instant) -> Instant {
-    arrival + st.settings.deadline
+/// The deadline past which the request gets 503 `deadline_exceeded`.
+fn deadline(st: &AppState, arrival: Instant) -> Deadline {
+    Deadline::after(arrival, st.settings.deadline)
 }
 
 /// A JSON response from bytes already serialized.
@@ -54,16 +54,16 @@ async fn validate(
     st: &AppState,
     doc: ScenarioDoc,
     base: &'static str,
-    deadline: Instant,
+    deadline: Deadline,
 ) -> Result<Scenario, ApiError> {
     let limits = st.settings.limits;
     let cost = validation_cost(&doc);
     st.service
-        .compute(cost, deadline, move || {
+        .compute(Cost::Estimated(cost), deadline, move || {
             validate_scenario(&doc, &limits, base)
         })
         .await
-        .map_err(|e| from_service(e, st.settings.deadline))?
+        .map_err(ApiError::from)?
         .map_err(ApiError::from)
 }
 

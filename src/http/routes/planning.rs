@@ -11,9 +11,10 @@ use axum::routing::post;
 use axum::Router;
 
 use super::{deadline, json};
-use crate::http::error::{from_service, ApiError, Problem};
+use crate::http::error::{ApiError, Problem};
 use crate::http::extract::{Arrival, Document};
 use crate::http::state::AppState;
+use crate::service::Cost;
 use splinetrack_core::geometry::{decompose as decompose_space, DecomposeSettings};
 use splinetrack_core::planning::{plan as plan_route, PlanError, PlanSettings};
 use splinetrack_documents::{
@@ -58,7 +59,7 @@ pub async fn decompose(
     let span = tracing::Span::current();
     let report = st
         .service
-        .compute(u64::MAX, deadline, move || {
+        .compute(Cost::Unestimated, deadline, move || {
             let _in_request = span.enter();
             let space = validate_decompose_request(&doc, &limits)?;
             let d = decompose_space(&space, &DecomposeSettings::default()).map_err(|e| {
@@ -68,7 +69,7 @@ pub async fn decompose(
             Ok::<_, ApiError>(DecomposeReport::from(&d))
         })
         .await
-        .map_err(|e| from_service(e, st.settings.deadline))??;
+        .map_err(ApiError::from)??;
     Ok(json(&report))
 }
 
@@ -110,7 +111,7 @@ pub async fn plan(
     let span = tracing::Span::current();
     let report = st
         .service
-        .compute(u64::MAX, deadline, move || {
+        .compute(Cost::Unestimated, deadline, move || {
             let _in_request = span.enter();
             let problem = validate_plan_request(&doc, &limits)?;
             match plan_route(&problem, &settings) {
@@ -123,6 +124,6 @@ pub async fn plan(
             }
         })
         .await
-        .map_err(|e| from_service(e, st.settings.deadline))??;
+        .map_err(ApiError::from)??;
     Ok(json(&report))
 }

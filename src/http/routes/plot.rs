@@ -11,9 +11,10 @@ use utoipa::IntoParams;
 
 use super::scenarios::path_id;
 use super::{deadline, stored};
-use crate::http::error::{from_service, ApiError, Problem};
+use crate::http::error::{ApiError, Problem};
 use crate::http::extract::Arrival;
 use crate::http::state::AppState;
+use crate::service::Cost;
 use splinetrack_core::error::Invalid;
 use splinetrack_core::render::{check_drawable, plot as render};
 use splinetrack_core::rollout::simulate_on;
@@ -88,13 +89,13 @@ pub async fn plot(
     let job = s.clone();
     let svg = st
         .service
-        .compute(u64::MAX, deadline, move || {
+        .compute(Cost::Unestimated, deadline, move || {
             let outcome = rollout
                 .map(|(controllers, spec)| simulate_on(&job.scenario, &controllers, &spec, 1));
             render(&job.scenario, Some(&job.solution), outcome.as_ref())
         })
         .await
-        .map_err(|e| from_service(e, st.settings.deadline))??;
+        .map_err(ApiError::from)??;
     let mut resp = svg.into_response();
     resp.headers_mut().insert(
         header::CONTENT_TYPE,

@@ -1,7 +1,6 @@
 //! Rollouts: agents simulated under a stored scenario's controllers, or statelessly in one request.
 
 use std::sync::Arc;
-use std::time::Instant;
 
 use axum::extract::rejection::PathRejection;
 use axum::extract::{Path, State};
@@ -11,9 +10,10 @@ use axum::Router;
 
 use super::scenarios::path_id;
 use super::{deadline, json, stored, validate};
-use crate::http::error::{from_service, ApiError, Problem};
+use crate::http::error::{ApiError, Problem};
 use crate::http::extract::{Arrival, Document};
 use crate::http::state::AppState;
+use crate::service::{Cost, Deadline};
 use splinetrack_core::rollout::{simulate_on, RolloutSpec};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::ScenarioSolution;
@@ -31,15 +31,15 @@ pub(crate) async fn run_rollout(
     scenario: Arc<Scenario>,
     solution: &ScenarioSolution,
     spec: RolloutSpec,
-    deadline: Instant,
+    deadline: Deadline,
 ) -> Result<RolloutReport, ApiError> {
     let controllers = solution.controllers().map_err(ApiError::NotCertified)?;
     st.service
-        .compute(u64::MAX, deadline, move || {
+        .compute(Cost::Unestimated, deadline, move || {
             RolloutReport::from(simulate_on(&scenario, &controllers, &spec, 1))
         })
         .await
-        .map_err(|e| from_service(e, st.settings.deadline))
+        .map_err(ApiError::from)
 }
 
 /// Simulate agents under the certified controllers of a stored scenario.
@@ -116,7 +116,7 @@ pub async fn stateless(
         .service
         .solve(scenario, deadline)
         .await
-        .map_err(|e| from_service(e, st.settings.deadline))?;
+        .map_err(ApiError::from)?;
     let s = solved.stored;
     let report = run_rollout(&st, s.scenario.clone(), &s.solution, spec, deadline).await?;
     Ok(json(&report))

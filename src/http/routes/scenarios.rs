@@ -8,7 +8,7 @@ use axum::routing::{get, post};
 use axum::Router;
 
 use super::{cached_json, deadline, json, stored, validate};
-use crate::http::error::{from_service, ApiError, Problem};
+use crate::http::error::{ApiError, Problem};
 use crate::http::extract::{parse, Arrival, JsonBody};
 use crate::http::state::AppState;
 use crate::service::Solved;
@@ -80,7 +80,7 @@ pub async fn solve(
         .service
         .solve(scenario, deadline)
         .await
-        .map_err(|e| from_service(e, st.settings.deadline))?;
+        .map_err(ApiError::from)?;
     Ok(solved_response(&solved))
 }
 
