@@ -13,6 +13,7 @@ use utoipa::ToSchema;
 
 use crate::service::ServiceError;
 use splinetrack_core::error::{FieldError, Invalid};
+use splinetrack_core::planning::PlanError;
 use splinetrack_core::render::RenderError;
 
 /// The media type of problem documents.
@@ -321,6 +322,20 @@ impl From<RenderError> for ApiError {
             RenderError::UnsupportedDimension { .. } => ApiError::Unsupported(e.to_string()),
             other => {
                 tracing::error!(error = %other, "the renderer refused the service's own data");
+                ApiError::Internal
+            }
+        }
+    }
+}
+
+/// A plan that cannot be made is the client's to change (start or goal outside, no route: 422); a
+/// planner that fails on a valid request is a bug (500, logged).
+impl From<PlanError> for ApiError {
+    fn from(e: PlanError) -> Self {
+        match e {
+            PlanError::Invalid(inv) => ApiError::from(inv),
+            PlanError::Internal(why) => {
+                tracing::error!(why, "planning failed on a valid request");
                 ApiError::Internal
             }
         }

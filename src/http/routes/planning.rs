@@ -16,7 +16,7 @@ use crate::http::extract::{Arrival, Document};
 use crate::http::state::AppState;
 use crate::service::Cost;
 use splinetrack_core::geometry::{decompose as decompose_space, DecomposeSettings};
-use splinetrack_core::planning::{plan as plan_route, PlanError, PlanSettings};
+use splinetrack_core::planning::{plan as plan_route, PlanSettings};
 use splinetrack_documents::{
     validate_decompose_request, validate_plan_request, DecomposeReport, DecomposeRequestDoc,
     PlanReport, PlanRequestDoc,
@@ -106,6 +106,7 @@ pub async fn plan(
     let limits = st.settings.limits;
     let settings = PlanSettings {
         synthesis: st.service.synthesis_settings(),
+        limits,
         ..PlanSettings::default()
     };
     let span = tracing::Span::current();
@@ -114,14 +115,8 @@ pub async fn plan(
         .compute(Cost::Unestimated, deadline, move || {
             let _in_request = span.enter();
             let problem = validate_plan_request(&doc, &limits)?;
-            match plan_route(&problem, &settings) {
-                Ok(p) => Ok(PlanReport::from(&p)),
-                Err(PlanError::Invalid(inv)) => Err(ApiError::from(inv)),
-                Err(PlanError::Internal(why)) => {
-                    tracing::error!(why, "planning failed on a valid request");
-                    Err(ApiError::Internal)
-                }
-            }
+            let plan = plan_route(&problem, &settings)?;
+            Ok::<_, ApiError>(PlanReport::from(&plan))
         })
         .await
         .map_err(ApiError::from)??;
