@@ -20,3 +20,4 @@ mod http_plan;
 mod http_pool;
 mod http_rollouts;
 mod http_signal;
+mod layers;

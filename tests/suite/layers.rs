@@ -1,0 +1,158 @@
+//! The boundaries of the house, checked from the lock file's resolved graph: the functional core
+//! pulls in no service, CLI or wire-format framework; the documents no service or CLI; and every
+//! crate's `rust-version` is at least that of everything it builds.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::process::Command;
+
+use serde_json::Value;
+
+/// `cargo metadata` of the workspace, as resolved in the lock file.
+fn metadata() -> Value {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .args(["metadata", "--format-version", "1", "--locked"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("cargo metadata runs");
+    assert!(
+        out.status.success(),
+        "cargo metadata failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("cargo metadata prints JSON")
+}
+
+struct Graph {
+    names: BTreeMap<String, String>,
+    rust_versions: BTreeMap<String, Option<String>>,
+    /// Normal and build dependencies (what a user of the crate builds), by package id.
+    deps: BTreeMap<String, Vec<String>>,
+}
+
+impl Graph {
+    fn new(m: &Value) -> Graph {
+        let mut names = BTreeMap::new();
+        let mut rust_versions = BTreeMap::new();
+        for p in m["packages"].as_array().expect("packages") {
+            let id = p["id"].as_str().expect("id").to_string();
+            names.insert(id.clone(), p["name"].as_str().expect("name").to_string());
+            rust_versions.insert(id, p["rust_version"].as_str().map(str::to_string));
+        }
+        let mut deps = BTreeMap::new();
+        for n in m["resolve"]["nodes"].as_array().expect("resolve") {
+            let id = n["id"].as_str().expect("id").to_string();
+            let out: Vec<String> = n["deps"]
+                .as_array()
+                .expect("deps")
+                .iter()
+                .filter(|d| {
+                    d["dep_kinds"].as_array().is_some_and(|ks| {
+                        ks.iter()
+                            .any(|k| k["kind"].is_null() || k["kind"] == "build")
+                    })
+                })
+                .map(|d| d["pkg"].as_str().expect("pkg").to_string())
+                .collect();
+            deps.insert(id, out);
+        }
+        Graph {
+            names,
+            rust_versions,
+            deps,
+        }
+    }
+
+    fn id(&self, name: &str) -> String {
+        self.names
+            .iter()
+            .find(|(_, n)| n.as_str() == name)
+            .map(|(id, _)| id.clone())
+            .unwrap_or_else(|| panic!("no package {name}"))
+    }
+
+    /// Every package `name` builds, itself included.
+    fn closure(&self, name: &str) -> BTreeSet<String> {
+        let mut seen = BTreeSet::new();
+        let mut stack = vec![self.id(name)];
+        while let Some(id) = stack.pop() {
+            if seen.insert(id.clone()) {
+                stack.extend(self.deps.get(&id).into_iter().flatten().cloned());
+            }
+        }
+        seen
+    }
+
+    fn names_in(&self, ids: &BTreeSet<String>) -> BTreeSet<&str> {
+        ids.iter().map(|id| self.names[id].as_str()).collect()
+    }
+}
+
+/// `1.89` and `1.89.0` as `[1, 89, 0]`.
+fn version(v: &str) -> [u64; 3] {
+    let mut out = [0; 3];
+    for (slot, part) in out.iter_mut().zip(v.split('.')) {
+        *slot = part.parse().expect("a number");
+    }
+    out
+}
+
+#[test]
+fn the_core_builds_no_service_cli_or_wire_framework() {
+    let g = Graph::new(&metadata());
+    let core = g.closure("splinetrack-core");
+    let names = g.names_in(&core);
+    for forbidden in [
+        "axum",
+        "tokio",
+        "hyper",
+        "tower",
+        "utoipa",
+        "clap",
+        "tracing-subscriber",
+        "splinetrack-documents",
+    ] {
+        assert!(
+            !names.contains(forbidden),
+            "splinetrack-core depends on {forbidden}"
+        );
+    }
+    let documents = g.closure("splinetrack-documents");
+    let names = g.names_in(&documents);
+    for forbidden in [
+        "axum",
+        "tokio",
+        "hyper",
+        "tower",
+        "clap",
+        "tracing-subscriber",
+    ] {
+        assert!(
+            !names.contains(forbidden),
+            "splinetrack-documents depends on {forbidden}"
+        );
+    }
+    assert!(names.contains("splinetrack-core") && names.contains("utoipa"));
+}
+
+#[test]
+fn every_crate_declares_a_rust_version_its_dependencies_allow() {
+    let g = Graph::new(&metadata());
+    for member in ["splinetrack", "splinetrack-core", "splinetrack-documents"] {
+        let own = g.rust_versions[&g.id(member)]
+            .clone()
+            .unwrap_or_else(|| panic!("{member} declares no rust-version"));
+        let closure = g.closure(member);
+        let needed = closure
+            .iter()
+            .filter_map(|id| g.rust_versions[id].as_deref().map(|v| (version(v), id)))
+            .max()
+            .expect("some dependency declares one");
+        assert!(
+            version(&own) >= needed.0,
+            "{member} declares rust-version {own}, but {} needs {:?}",
+            g.names[needed.1],
+            needed.0
+        );
+    }
+}
