@@ -12,6 +12,7 @@ mod decompose;
 mod pictures;
 mod plan;
 mod rollouts;
+mod tube;
 mod validation;
 mod worked_examples;
 

@@ -1,7 +1,8 @@
 //! A small builder for conic programs and the one place that calls Clarabel.
 //!
 //! Rows are written the way the mathematics reads: `a·x ≤ rhs` (nonnegative cone), `a·x = rhs` (zero
-//! cone), and symmetric matrices `M(x) = M₀ + Σ xₖ Mₖ ⪰ 0` given entry by entry (PSD triangle cone).
+//! cone), symmetric matrices `M(x) = M₀ + Σ xₖ Mₖ ⪰ 0` given entry by entry (PSD triangle cone), and
+//! norm bounds `‖(e₁(x), …, e_k(x))‖₂ ≤ t(x)` (second-order cone).
 //! Clarabel's form is `A x + s = b, s ∈ K`, with a PSD block stored as the upper triangle of `M`,
 //! column by column, off-diagonal entries scaled by √2; the translation happens only in [`ConicProgram::solve`].
 
@@ -59,6 +60,8 @@ pub struct ConicProgram {
     equalities: Vec<Affine>,
     inequalities: Vec<Affine>,
     psd: Vec<Psd>,
+    /// `(t, e)`: `‖e‖₂ ≤ t`.
+    soc: Vec<(Affine, Vec<Affine>)>,
 }
 
 /// Where a program stopped.
@@ -134,6 +137,11 @@ impl ConicProgram {
         self.psd.push(Psd { dim, entries });
     }
 
+    /// `‖(e₁, …, e_k)‖₂ ≤ t`.
+    pub fn norm_at_most(&mut self, t: Affine, e: Vec<Affine>) {
+        self.soc.push((t, e));
+    }
+
     /// Solves with Clarabel.
     pub fn solve(&self, limits: SolverLimits) -> ConicSolution {
         let n = self.vars;
@@ -179,6 +187,16 @@ impl ConicProgram {
                 }
             }
         }
+        for (t, e) in &self.soc {
+            // s = (t, e₁, …): each entry is s = c + a·x, the `≤` row of its negation (as for PSD)
+            for entry in std::iter::once(t).chain(e) {
+                let neg = Affine {
+                    constant: -entry.constant,
+                    terms: entry.terms.iter().map(|&(v, c)| (v, -c)).collect(),
+                };
+                push_le(&neg, 1.0, &mut triplets, &mut b);
+            }
+        }
         let m = b.len();
         let a = csc_from_triplets(m, n, triplets);
         let p = CscMatrix::<f64>::zeros((n, n));
@@ -195,6 +213,9 @@ impl ConicProgram {
         }
         for block in &self.psd {
             cones.push(SupportedConeT::PSDTriangleConeT(block.dim));
+        }
+        for (_, e) in &self.soc {
+            cones.push(SupportedConeT::SecondOrderConeT(e.len() + 1));
         }
         let failed = |why: String| ConicSolution {
             status: ConicStatus::Failed(why),
@@ -295,6 +316,29 @@ mod tests {
                 s.x[x]
             );
         }
+    }
+
+    /// maximize x + y subject to ‖(x − 1, y)‖₂ ≤ 2: the optimum is (1 + √2, √2).
+    #[test]
+    fn a_norm_bound_is_a_second_order_cone() {
+        let mut p = ConicProgram::default();
+        let x = p.add_vars(2);
+        p.minimize(x, -1.0);
+        p.minimize(x + 1, -1.0);
+        p.norm_at_most(
+            Affine::constant(2.0),
+            vec![
+                Affine {
+                    constant: -1.0,
+                    terms: vec![(x, 1.0)],
+                },
+                Affine::var(x + 1, 1.0),
+            ],
+        );
+        let s = p.solve(SolverLimits::default());
+        assert_eq!(s.status, ConicStatus::Solved { accurate: true });
+        let r = std::f64::consts::SQRT_2;
+        assert!((s.x[x] - (1.0 + r)).abs() < 1e-6 && (s.x[x + 1] - r).abs() < 1e-6);
     }
 
     #[test]

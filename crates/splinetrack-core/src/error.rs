@@ -37,6 +37,8 @@ pub enum ErrorCode {
     ZeroNormal,
     /// A control point lies outside its cell shrunk by the clearance.
     OutsideCell,
+    /// A control point lies closer to a wall of its cell than the clearance plus the tube radius.
+    TubeOutsideCell,
     /// A switching point lies outside the next cell shrunk by the clearance.
     SwitchingPointOutside,
     /// The last control point of a segment differs from the first of the next.
@@ -71,7 +73,7 @@ pub enum ErrorCode {
 
 impl ErrorCode {
     /// Every code, in the order of the table above.
-    pub const ALL: [ErrorCode; 28] = [
+    pub const ALL: [ErrorCode; 29] = [
         ErrorCode::NonFinite,
         ErrorCode::DimensionMismatch,
         ErrorCode::TooLarge,
@@ -85,6 +87,7 @@ impl ErrorCode {
         ErrorCode::UnboundedCell,
         ErrorCode::ZeroNormal,
         ErrorCode::OutsideCell,
+        ErrorCode::TubeOutsideCell,
         ErrorCode::SwitchingPointOutside,
         ErrorCode::Discontinuous,
         ErrorCode::NonPositive,
@@ -117,6 +120,7 @@ impl ErrorCode {
             ErrorCode::UnboundedCell => "unbounded_cell",
             ErrorCode::ZeroNormal => "zero_normal",
             ErrorCode::OutsideCell => "outside_cell",
+            ErrorCode::TubeOutsideCell => "tube_outside_cell",
             ErrorCode::SwitchingPointOutside => "switching_point_outside",
             ErrorCode::Discontinuous => "discontinuous",
             ErrorCode::NonPositive => "non_positive",

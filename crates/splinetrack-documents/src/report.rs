@@ -87,6 +87,10 @@ pub struct DiagnosisDoc {
     pub required_max_gain: Option<f64>,
     /// The shortest duration of this segment that is certified with the given parameters (none: no duration).
     pub shortest_duration: Option<f64>,
+    /// Tube certificates: the smallest tube radius (m) that certifies this cell, when a larger
+    /// radius helps (only the gain bound caps the rate) and the cell's control points admit it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub required_tube_radius: Option<f64>,
 }
 
 /// Simulated agents and what the certificate promised.
@@ -202,6 +206,7 @@ impl CellReport {
                 blocking: d.blocking.iter().map(ToString::to_string).collect(),
                 required_max_gain: d.required_max_gain,
                 shortest_duration: d.shortest_duration,
+                required_tube_radius: d.required_tube_radius,
             }),
             solve_time_ms: c.solve_time_ms,
             cached: None,

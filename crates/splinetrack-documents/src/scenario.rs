@@ -85,6 +85,29 @@ pub struct ParametersDoc {
     /// ū, ∞-norm bound on the input; default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_input: Option<f64>,
+    /// v̄, 2-norm bound on the input (a speed limit for the single integrator), with either
+    /// certificate; default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 1.5)]
+    pub max_speed: Option<f64>,
+    /// `cell` (default: every start in the cell, docs/method.md §3) or `tube` (starts within
+    /// `tube_radius` of the reference, §7).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub certificate: Option<CertificateDoc>,
+    /// ρ (m), the tube's radius: required for, and only allowed with, `"certificate": "tube"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 0.15)]
+    pub tube_radius: Option<f64>,
+}
+
+/// Which certificate the cells' controllers are synthesized with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CertificateDoc {
+    /// Every start in the shrunk cell; a barrier per wall (docs/method.md §3).
+    Cell,
+    /// Starts within `tube_radius` of the reference; the error stays in that tube (docs/method.md §7).
+    Tube,
 }
 
 /// The document of a validated scenario: it validates to the same scenario (the same id). Cells
@@ -132,12 +155,17 @@ impl From<&Cell> for CellDoc {
 
 impl From<&Parameters> for ParametersDoc {
     fn from(p: &Parameters) -> Self {
+        let tube = p.certificate.tube_radius();
         ParametersDoc {
             max_gain: Some(p.max_gain),
-            barrier_rate: Some(p.barrier_rate),
+            // a tube certificate refuses the barrier rate it does not use
+            barrier_rate: tube.is_none().then_some(p.barrier_rate),
             clearance: Some(p.clearance),
             disturbance_bound: Some(p.disturbance_bound),
             max_input: p.max_input,
+            max_speed: p.max_speed,
+            certificate: tube.map(|_| CertificateDoc::Tube),
+            tube_radius: tube,
         }
     }
 }

@@ -5,14 +5,16 @@
 
 use nalgebra::{DMatrix, DVector, Vector2};
 
-use super::{CellDoc, DynamicsDoc, ModelDoc, ParametersDoc, RolloutDoc, ScenarioDoc};
+use super::{
+    CellDoc, CertificateDoc, DynamicsDoc, ModelDoc, ParametersDoc, RolloutDoc, ScenarioDoc,
+};
 use splinetrack_core::dynamics::Dynamics;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, FieldError, Invalid};
 use splinetrack_core::rollout::{
     AgentStart, Model, Noise, RandomAgents, RolloutSpec, DEFAULT_DT, DEFAULT_EXTRA_HORIZON,
     DEFAULT_SAMPLE_EVERY,
 };
-use splinetrack_core::scenario::{check_containment, Cell, Parameters, Scenario};
+use splinetrack_core::scenario::{check_containment, Cell, Certificate, Parameters, Scenario};
 use splinetrack_core::spline::Bezier;
 use splinetrack_core::Limits;
 
@@ -80,7 +82,8 @@ pub fn validate_scenario(
         // the rules between cells and segments, for the parts that are valid on their own
         let cell_refs: Vec<Option<&Cell>> = cells.iter().map(Option::as_ref).collect();
         let segment_refs: Vec<Option<&Bezier>> = segments.iter().map(Option::as_ref).collect();
-        if let Err(e) = check_containment(&cell_refs, &segment_refs, clearance) {
+        let rules = params.unwrap_or_default();
+        if let Err(e) = check_containment(&cell_refs, &segment_refs, &rules) {
             errs.absorb(e, base);
         }
     }
@@ -185,7 +188,37 @@ pub(crate) fn parameters(
     p.clearance = doc.clearance.unwrap_or(p.clearance);
     p.disturbance_bound = doc.disturbance_bound.unwrap_or(p.disturbance_bound);
     p.max_input = doc.max_input;
-    errs.take(p.validate(), base).map(|()| p)
+    p.max_speed = doc.max_speed;
+    let before = errs.len();
+    match (doc.certificate, doc.tube_radius) {
+        (None | Some(CertificateDoc::Cell), None) => {}
+        (None | Some(CertificateDoc::Cell), Some(_)) => errs.push(
+            C::OutOfRange,
+            ptr(base, "tube_radius"),
+            "tube_radius is only allowed with \"certificate\": \"tube\"",
+        ),
+        (Some(CertificateDoc::Tube), None) => errs.push(
+            C::TooSmall,
+            ptr(base, "tube_radius"),
+            "a tube certificate needs tube_radius, the radius ρ (m) of the tube around the reference \
+             within which the robot starts",
+        ),
+        (Some(CertificateDoc::Tube), Some(radius)) => {
+            p.certificate = Certificate::Tube { radius };
+            if doc.barrier_rate.is_some() {
+                errs.push(
+                    C::OutOfRange,
+                    ptr(base, "barrier_rate"),
+                    "barrier_rate has no meaning for a tube certificate (it keeps the robot in its tube, \
+                     not off each wall): leave it out",
+                );
+            }
+        }
+    }
+    let valid = errs.take(p.validate(), base);
+    (errs.len() == before)
+        .then_some(p)
+        .filter(|_| valid.is_some())
 }
 
 /// A list of rows as a matrix with `cols` columns (`None` if ragged or non-finite; errors pushed).

@@ -14,15 +14,39 @@ use crate::limits::Limits;
 use crate::spline::Bezier;
 use crate::tolerance::POINT_REL;
 
-/// Synthesis parameters (method §1). Invariants: all finite; `max_gain`, `barrier_rate` > 0;
-/// `clearance`, `disturbance_bound` ≥ 0; `max_input` > 0 when given.
+/// Which certificate a cell's controller is synthesized with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Certificate {
+    /// Method §3: every start in the shrunk cell, a barrier per wall.
+    Cell,
+    /// Method §7: starts within `radius` (ρ, m) of the reference; the error stays in that tube.
+    Tube { radius: f64 },
+}
+
+impl Certificate {
+    /// ρ for a tube certificate.
+    pub fn tube_radius(&self) -> Option<f64> {
+        match self {
+            Certificate::Cell => None,
+            Certificate::Tube { radius } => Some(*radius),
+        }
+    }
+}
+
+/// Synthesis parameters (method §1, §7). Invariants ([`Parameters::validate`]): all finite;
+/// `max_gain`, `barrier_rate` > 0; `clearance`, `disturbance_bound` ≥ 0; `max_input`, `max_speed`
+/// and a tube's radius > 0 when given. A tube certificate ignores `barrier_rate`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Parameters {
     pub max_gain: f64,
     pub barrier_rate: f64,
     pub clearance: f64,
     pub disturbance_bound: f64,
+    /// ū: an ∞-norm bound on `u`.
     pub max_input: Option<f64>,
+    /// v̄: a 2-norm bound on `u`.
+    pub max_speed: Option<f64>,
+    pub certificate: Certificate,
 }
 
 impl Parameters {
@@ -56,6 +80,12 @@ impl Parameters {
         if let Some(u) = self.max_input {
             check(u, "max_input", true);
         }
+        if let Some(v) = self.max_speed {
+            check(v, "max_speed", true);
+        }
+        if let Some(rho) = self.certificate.tube_radius() {
+            check(rho, "tube_radius", true);
+        }
         errs.finish(|| ())
     }
 }
@@ -68,6 +98,8 @@ impl Default for Parameters {
             clearance: 0.0,
             disturbance_bound: 0.0,
             max_input: None,
+            max_speed: None,
+            certificate: Certificate::Cell,
         }
     }
 }
@@ -106,7 +138,7 @@ impl Scenario {
         check_parts(&dynamics, &cells, &segments, &params, limits)?;
         let cell_refs: Vec<Option<&Cell>> = cells.iter().map(Some).collect();
         let segment_refs: Vec<Option<&Bezier>> = segments.iter().map(Some).collect();
-        check_containment(&cell_refs, &segment_refs, params.clearance)?;
+        check_containment(&cell_refs, &segment_refs, &params)?;
         Ok(Scenario::assemble(dynamics, cells, segments, params))
     }
 
@@ -219,6 +251,15 @@ impl CanonicalHasher {
             }
             None => self.usize(0),
         }
+        // Written only when used, so that documents without them keep their ids and cache keys.
+        if let Some(v) = p.max_speed {
+            self.bytes(b"max_speed");
+            self.f64(v);
+        }
+        if let Certificate::Tube { radius } = p.certificate {
+            self.bytes(b"tube");
+            self.f64(radius);
+        }
     }
 
     fn cell(&mut self, cell: &Cell, seg: &Bezier) {
@@ -296,6 +337,28 @@ fn check_parts(
             );
         }
     }
+    if let (Some(_), Certificate::Cell) = (params.max_speed, params.certificate) {
+        // condition (6) has one cone row per vertex of X_r, control point and velocity (or rest)
+        let rows: u64 = cells
+            .iter()
+            .zip(segments)
+            .map(|(c, s)| {
+                let n = s.degree() as u64 + 1;
+                (c.shrunk_vertices().len() as u64).saturating_mul(n * n)
+            })
+            .max()
+            .unwrap_or(0);
+        if rows > limits.max_vertex_subsets {
+            errs.push(
+                C::TooLarge,
+                "/parameters/max_speed",
+                format!(
+                    "max_speed with the cell certificate needs {rows} cone rows in one cell, over the limit of {}",
+                    limits.max_vertex_subsets
+                ),
+            );
+        }
+    }
     for (e, seg) in segments.iter().enumerate() {
         let at = ptr(&ptr("/segments", e), "control_points");
         if seg.dim() != d {
@@ -329,8 +392,10 @@ fn check_parts(
 pub fn check_containment(
     cells: &[Option<&Cell>],
     segments: &[Option<&Bezier>],
-    clearance: f64,
+    params: &Parameters,
 ) -> Result<(), Invalid> {
+    let clearance = params.clearance;
+    let tube = params.certificate.tube_radius();
     let mut errs = Errors::default();
     for (e, (cell, seg)) in cells.iter().zip(segments).enumerate() {
         let (Some(cell), Some(seg)) = (cell, seg) else {
@@ -340,12 +405,25 @@ pub fn check_containment(
         let sat = ptr("/segments", e);
         for i in 0..=seg.degree() {
             let p = seg.points().column(i).into_owned();
-            let slack = cell.shrunk().min_slack(&p);
+            let (wall, slack) = cell.shrunk().min_slack_wall(&p);
+            let at = ptr(&ptr(&sat, "control_points"), i);
             if slack < -tol {
                 errs.push(
                     C::OutsideCell,
-                    ptr(&ptr(&sat, "control_points"), i),
+                    at,
                     format!("control point is {:.3} m outside cell {e} shrunk by the clearance {clearance} m", -slack),
+                );
+            } else if let Some(rho) = tube.filter(|&rho| slack < rho - tol) {
+                errs.push(
+                    C::TubeOutsideCell,
+                    at,
+                    format!(
+                        "control point is {:.3} m from wall {wall} of cell {e}; a tube certificate needs at least \
+                         clearance + tube_radius = {clearance} + {rho} = {:.3} m, so that the tube around the \
+                         reference stays in the cell",
+                        slack + clearance,
+                        clearance + rho
+                    ),
                 );
             }
         }

@@ -1,4 +1,4 @@
-//! The independent check of method §3: every constraint (1)–(5) recomputed from the returned gain
+//! The independent check of method §3: every constraint (1)–(6) recomputed from the returned gain
 //! alone, with eigenvalues and each maximum evaluated directly over the vertices of `X_r`, the
 //! control points and the derivative control points. It shares no code with the program assembly.
 
@@ -7,6 +7,7 @@ use nalgebra::DVector;
 use super::constraints::Constraint;
 use super::gain::Gain;
 use super::program::CellProblem;
+use crate::scenario::Certificate;
 
 /// Largest violation, relative to the data's scale, that still passes.
 pub const CHECK_TOLERANCE: f64 = crate::tolerance::CHECK;
@@ -48,7 +49,16 @@ fn slack(terms: &[f64], rhs: f64) -> f64 {
     (rhs - lhs) / scale
 }
 
+/// The independent check of the cell's certificate: method §3's (1)–(6) for a cell certificate,
+/// §7's (1), (2), (T1)–(T3) for a tube.
 pub fn check_gain(p: &CellProblem, gain: &Gain) -> CheckOutcome {
+    match p.params.certificate {
+        Certificate::Cell => check_cell(p, gain),
+        Certificate::Tube { .. } => super::tube::check(p, gain),
+    }
+}
+
+fn check_cell(p: &CellProblem, gain: &Gain) -> CheckOutcome {
     let g = &gain.g;
     let sym = (g + g.transpose()) * 0.5;
     let gamma = -sym.symmetric_eigenvalues().max();
@@ -119,6 +129,22 @@ pub fn check_gain(p: &CellProblem, gain: &Gain) -> CheckOutcome {
                 ));
             }
         }
+    }
+    // (6): ‖B⁺((G − A)x − G P_i + v)‖₂ ≤ v̄ over X_r × 𝒫₀ × co(V₀), at its vertex triples
+    if let Some(vmax) = p.params.max_speed {
+        let zero = DVector::zeros(p.dynamics.dim());
+        let bp = p.dynamics.b_pinv();
+        let a = p.dynamics.a();
+        let mut worst = f64::NEG_INFINITY;
+        for x in verts {
+            for c in &cps {
+                for v in d1.iter().chain([&zero]) {
+                    let bu = g * (x - c) - a * x + v;
+                    worst = worst.max((bp * bu).norm());
+                }
+            }
+        }
+        slacks.push((Constraint::MaxSpeed, slack(&[worst], vmax)));
     }
     let max_violation = slacks
         .iter()

@@ -9,6 +9,10 @@ pub enum Constraint {
     WallAtRest(usize),
     /// (5): `σ u_j ≤ ū`.
     MaxInput { input: usize, positive: bool },
+    /// (6) for cells, (T3) for tubes: `‖u‖₂ ≤ v̄`.
+    MaxSpeed,
+    /// (T1): `γ ρ ≥ β`, the tube holds against the disturbance bound.
+    TubeDisturbance,
     /// (2): `‖G‖₂ ≤ k̄`.
     MaxGain,
     /// (1): `sym(G) + γ I ⪯ 0`.
@@ -23,6 +27,8 @@ impl fmt::Display for Constraint {
             Constraint::MaxInput { input, positive } => {
                 write!(f, "max_input u{input}{}", if *positive { '+' } else { '-' })
             }
+            Constraint::MaxSpeed => f.write_str("max_speed"),
+            Constraint::TubeDisturbance => f.write_str("disturbance_bound"),
             Constraint::MaxGain => f.write_str("max_gain"),
             Constraint::Convergence => f.write_str("convergence"),
         }

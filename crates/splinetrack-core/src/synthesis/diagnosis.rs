@@ -6,7 +6,9 @@ use super::constraints::Constraint;
 use super::gain::Gain;
 use super::program::{run, CellProblem, HullSystem, Objective};
 use super::solve::{attempt, Attempt};
+use super::tube;
 use crate::conic::{ConicStatus, SolverLimits};
+use crate::scenario::Certificate;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Diagnosis {
@@ -14,6 +16,9 @@ pub struct Diagnosis {
     pub blocking: Vec<Constraint>,
     pub required_max_gain: Option<f64>,
     pub shortest_duration: Option<f64>,
+    /// Tube certificates: the smallest tube radius that certifies the cell, when a larger radius
+    /// helps and the containment rule admits it.
+    pub required_tube_radius: Option<f64>,
 }
 
 impl Diagnosis {
@@ -23,16 +28,22 @@ impl Diagnosis {
             blocking: Vec::new(),
             required_max_gain: None,
             shortest_duration: None,
+            required_tube_radius: None,
         }
     }
 }
 
 /// Relative slack under which a constraint counts as tight at a diagnostic optimum.
 const TIGHT: f64 = 1e-5;
-/// Relative precision of the duration bisection.
+/// Relative precision of the duration bisection (cell certificates; a tube's program is smaller,
+/// and its shortest duration is bisected further).
 const DURATION_PRECISION: f64 = 1e-4;
+const TUBE_DURATION_PRECISION: f64 = 1e-8;
 
 pub(super) fn diagnose(p: &CellProblem, limits: SolverLimits) -> Diagnosis {
+    if let Certificate::Tube { .. } = p.params.certificate {
+        return diagnose_tube(p, limits);
+    }
     let sys = HullSystem::new(p);
     let scale = sys.scale();
     // The gain the cell needs: min ‖G‖₂ subject to sym(G) ⪯ 0 and (3)–(5).
@@ -82,14 +93,147 @@ pub(super) fn diagnose(p: &CellProblem, limits: SolverLimits) -> Diagnosis {
             }
         }
     }
-    let shortest_duration = shortest_duration(p, limits);
+    let shortest_duration = shortest_duration(p, limits, DURATION_PRECISION);
     let message = message(p, &blocking, required_max_gain, shortest_duration);
     Diagnosis {
         message,
         blocking,
         required_max_gain,
         shortest_duration,
+        required_tube_radius: None,
     }
+}
+
+/// A tube cell: what caps its rate (the constraints tight at the largest rate), whether that rate
+/// falls short of (T1)'s `β/ρ`, whether a larger `max_gain` or tube radius would help (only when
+/// the gain bound alone caps the rate: (T2) and (T3) cap `γρ` whatever ρ), and the shortest
+/// certified duration.
+fn diagnose_tube(p: &CellProblem, limits: SolverLimits) -> Diagnosis {
+    let rho = p.params.certificate.tube_radius().unwrap_or(0.0);
+    let beta = tube::disturbance_speed(&p.dynamics, p.params.disturbance_bound);
+    let (sol, g) = tube::run(p, limits);
+    let mut blocking = Vec::new();
+    let mut required_max_gain = None;
+    let mut required_tube_radius = None;
+    match sol.status {
+        ConicStatus::Solved { .. } => {
+            let gain = Gain::from_g(g, &p.dynamics, p.segment.degree());
+            let check = check_gain(p, &gain);
+            blocking = check
+                .binding(TIGHT)
+                .into_iter()
+                .filter(|c| *c != Constraint::TubeDisturbance)
+                .collect();
+            if check.gamma * rho < beta {
+                blocking.push(Constraint::TubeDisturbance);
+            }
+            if blocking == [Constraint::MaxGain, Constraint::TubeDisturbance] {
+                let k = round_up(beta / rho);
+                let mut q = p.clone();
+                q.params.max_gain = k;
+                if matches!(attempt(&q, limits), Attempt::Certified { .. }) {
+                    required_max_gain = Some(k);
+                }
+                let r = round_up(beta / p.params.max_gain);
+                let mut q = p.clone();
+                q.params.certificate = Certificate::Tube { radius: r };
+                if r <= tube::largest_radius(p)
+                    && matches!(attempt(&q, limits), Attempt::Certified { .. })
+                {
+                    required_tube_radius = Some(r);
+                }
+            }
+        }
+        ConicStatus::Infeasible => {
+            // (T2) or (T3) fail with G = anything: the reference's own feed-forward breaks them
+            let q = p.clone();
+            let zero = Gain::from_g(
+                nalgebra::DMatrix::zeros(p.dynamics.dim(), p.dynamics.dim()),
+                &q.dynamics,
+                q.segment.degree(),
+            );
+            let check = check_gain(&q, &zero);
+            blocking = check
+                .slacks
+                .iter()
+                .filter(|(c, s)| {
+                    matches!(c, Constraint::MaxInput { .. } | Constraint::MaxSpeed) && *s < 0.0
+                })
+                .map(|(c, _)| *c)
+                .collect();
+        }
+        _ => {}
+    }
+    if blocking.is_empty() {
+        blocking.push(Constraint::Convergence);
+    }
+    let shortest_duration = shortest_duration(p, limits, TUBE_DURATION_PRECISION);
+    let message = tube_message(
+        p,
+        &blocking,
+        beta,
+        required_max_gain,
+        required_tube_radius,
+        shortest_duration,
+    );
+    Diagnosis {
+        message,
+        blocking,
+        required_max_gain,
+        shortest_duration,
+        required_tube_radius,
+    }
+}
+
+fn tube_message(
+    p: &CellProblem,
+    blocking: &[Constraint],
+    beta: f64,
+    gain: Option<f64>,
+    radius: Option<f64>,
+    duration: Option<f64>,
+) -> String {
+    let rho = p.params.certificate.tube_radius().unwrap_or(0.0);
+    let caps: Vec<String> = blocking
+        .iter()
+        .filter(|c| **c != Constraint::TubeDisturbance)
+        .map(ToString::to_string)
+        .collect();
+    let mut parts = Vec::new();
+    if blocking.contains(&Constraint::TubeDisturbance) {
+        parts.push(format!(
+            "the tube of radius {rho} m does not hold against the disturbance bound: it needs a rate of at \
+             least β/ρ = {:.4} s⁻¹ (β = {beta:.4} m/s), and {} {} the rate below that",
+            beta / rho,
+            if caps.is_empty() { "the program".to_string() } else { caps.join(", ") },
+            if caps.len() > 1 { "cap" } else { "caps" }
+        ));
+    } else {
+        parts.push(format!(
+            "{} cannot be satisfied with any gain: the reference's own velocity (its feed-forward) \
+             already exceeds the bound",
+            caps.join(", ")
+        ));
+    }
+    if let Some(k) = gain {
+        parts.push(format!("a max_gain of {k} s⁻¹ would certify it"));
+    }
+    match radius {
+        Some(r) => parts.push(format!("a tube radius of {r} m would certify it")),
+        None if blocking.contains(&Constraint::TubeDisturbance) => parts.push(
+            "a larger tube radius does not help here (the input and speed bounds cap the rate times the radius)"
+                .to_string(),
+        ),
+        None => {}
+    }
+    match duration {
+        Some(t) => parts.push(format!(
+            "the shortest duration of this segment that is certified is {t:.5} s (it is {} s)",
+            p.segment.duration()
+        )),
+        None => parts.push("no duration certifies this segment".to_string()),
+    }
+    parts.join("; ")
 }
 
 fn round_up(x: f64) -> f64 {
@@ -105,7 +249,7 @@ fn certifies(p: &CellProblem, duration: f64, limits: SolverLimits) -> bool {
 
 /// The shortest duration of the segment that is certified, or `None` when even a reference that
 /// barely moves is not (the position hull or the rest condition blocks, not the speed).
-fn shortest_duration(p: &CellProblem, limits: SolverLimits) -> Option<f64> {
+fn shortest_duration(p: &CellProblem, limits: SolverLimits, precision: f64) -> Option<f64> {
     let t0 = p.segment.duration();
     if !certifies(p, t0 * 1e9, limits) {
         return None;
@@ -120,7 +264,7 @@ fn shortest_duration(p: &CellProblem, limits: SolverLimits) -> Option<f64> {
             return None;
         }
     }
-    while (hi - lo) > DURATION_PRECISION * hi {
+    while (hi - lo) > precision * hi {
         let mid = 0.5 * (lo + hi);
         if certifies(p, mid, limits) {
             hi = mid;

@@ -1,5 +1,6 @@
-//! Per-cell controller synthesis (method §3): the reduced SDP assembled for Clarabel (`program`), the
-//! independent check of a returned `G` (`check`), and the diagnosis of infeasible cells (`diagnosis`).
+//! Per-cell controller synthesis: the reduced SDP of method §3 assembled for Clarabel (`program`),
+//! the tube certificate's program of §7 (`tube`), the independent check of a returned `G` (`check`),
+//! and the diagnosis of infeasible cells (`diagnosis`).
 //!
 //! A gain is called certified only after the check passed.
 
@@ -10,6 +11,7 @@ mod diagnosis;
 mod gain;
 mod program;
 mod solve;
+mod tube;
 
 pub use check::{check_gain, CheckOutcome, CHECK_TOLERANCE};
 pub use constraints::Constraint;
@@ -20,3 +22,4 @@ pub use solve::{
     solve_cell, solve_scenario, CellSolution, CellStatus, Controller, ScenarioSolution,
     ScenarioStatus, SynthesisSettings,
 };
+pub use tube::disturbance_speed;

@@ -39,12 +39,16 @@ pub(super) struct HullConstraint {
     pub rhs: f64,
 }
 
-/// The constraints (3)–(5) of a cell in block form.
+/// The constraints (3)–(5) of a cell in block form, and the cone rows of (6).
 #[derive(Debug, Clone)]
 pub(super) struct HullSystem {
     d: usize,
     blocks: Vec<Block>,
     pub constraints: Vec<HullConstraint>,
+    /// (6): for every vertex `x` of `X_r`, control point `P_i` and `v ∈ V₀`, the entries of
+    /// `B⁺((G − A)x − G P_i + v)` as `(coef · vec(G), constant)`, whose norm is at most `max_speed`.
+    speed_rows: Vec<Vec<(DVector<f64>, f64)>>,
+    max_speed: Option<f64>,
 }
 
 /// `coef · vec(G)` equals `uᵀ G v`: the coefficient of `G[a, b]` (index `b·d + a`) is `u_a v_b`.
@@ -73,6 +77,8 @@ impl HullSystem {
             d,
             blocks: Vec::new(),
             constraints: Vec::new(),
+            speed_rows: Vec::new(),
+            max_speed: p.params.max_speed,
         };
         for i in 0..f.nrows() {
             let fi: DVector<f64> = f.row(i).transpose();
@@ -130,6 +136,31 @@ impl HullSystem {
                 }
             }
         }
+        if p.params.max_speed.is_some() {
+            let bp_inv = p.dynamics.b_pinv();
+            let a = p.dynamics.a();
+            let zero = DVector::zeros(d);
+            for x in verts {
+                let drift = a * x;
+                for c in &cps {
+                    let w = x - c;
+                    for v in d1
+                        .column_iter()
+                        .map(|v| v.into_owned())
+                        .chain([zero.clone()])
+                    {
+                        let offset = bp_inv * (&v - &drift);
+                        let row = (0..p.dynamics.inputs())
+                            .map(|j| {
+                                let bj: DVector<f64> = bp_inv.row(j).transpose();
+                                (bilinear(&bj, &w), offset[j])
+                            })
+                            .collect();
+                        sys.speed_rows.push(row);
+                    }
+                }
+            }
+        }
         sys
     }
 
@@ -149,7 +180,13 @@ impl HullSystem {
             .constraints
             .iter()
             .map(|c| c.rhs.abs().max(c.constant.abs()));
-        rows.chain(rhs).fold(1.0, f64::max)
+        let speed = self
+            .speed_rows
+            .iter()
+            .flatten()
+            .map(|(c, k)| c.amax().max(k.abs()))
+            .chain(self.max_speed);
+        rows.chain(rhs).chain(speed).fold(1.0, f64::max)
     }
 }
 
@@ -201,37 +238,11 @@ pub(super) fn assemble(
             p.nonpositive(Affine::var(nu, -1.0));
         }
     }
-    let gi = |a: usize, b: usize| g + b * d + a;
-    // (1) −sym(G) − γI ⪰ 0
-    p.psd(d, |i, j| {
-        let mut e = Affine::constant(0.0);
-        if i == j {
-            e.add_term(gi(i, i), -1.0);
-            e.add_term(gamma, -1.0);
-        } else {
-            e.add_term(gi(i, j), -0.5);
-            e.add_term(gi(j, i), -0.5);
-        }
-        e
-    });
-    // (2) [kI G; Gᵀ kI] ⪰ 0
-    let k = if objective == Objective::MinGain {
-        extra
-    } else {
-        None
+    let k = match (objective, extra) {
+        (Objective::MinGain, Some(kv)) => Affine::var(kv, 1.0),
+        _ => Affine::constant(max_gain),
     };
-    p.psd(2 * d, |i, j| {
-        if i == j {
-            match k {
-                Some(kv) => Affine::var(kv, 1.0),
-                None => Affine::constant(max_gain),
-            }
-        } else if i < d && j >= d {
-            Affine::var(gi(i, j - d), 1.0)
-        } else {
-            Affine::constant(0.0)
-        }
-    });
+    rate_and_gain(&mut p, d, g, gamma, k);
     // (3)–(5) by epigraph variables; a block of one row is substituted directly instead
     let mut epigraph: Vec<Option<usize>> = vec![None; sys.blocks.len()];
     for (b, block) in sys.blocks.iter().enumerate() {
@@ -271,7 +282,46 @@ pub(super) fn assemble(
         }
         p.nonpositive(e);
     }
+    // (6) ‖B⁺((G − A)x − G P_i + v)‖₂ ≤ v̄ (relaxed by ν like the rest)
+    if let Some(vmax) = sys.max_speed {
+        for row in &sys.speed_rows {
+            let mut t = Affine::constant(vmax);
+            if let (Objective::MinRelaxation, Some(nu)) = (objective, extra) {
+                t.add_term(nu, 1.0);
+            }
+            let entries = row.iter().map(|(c, k)| affine_in_g(g, c, *k)).collect();
+            p.norm_at_most(t, entries);
+        }
+    }
     (p, Vars { g, extra })
+}
+
+/// Conditions (1) `sym(G) + γI ⪯ 0` and (2) `‖G‖₂ ≤ k`, shared by both certificates, for `vec(G)`
+/// (column-major, `d²` variables) starting at `g`.
+pub(super) fn rate_and_gain(p: &mut ConicProgram, d: usize, g: usize, gamma: usize, k: Affine) {
+    let gi = |a: usize, b: usize| g + b * d + a;
+    // (1) −sym(G) − γI ⪰ 0
+    p.psd(d, |i, j| {
+        let mut e = Affine::constant(0.0);
+        if i == j {
+            e.add_term(gi(i, i), -1.0);
+            e.add_term(gamma, -1.0);
+        } else {
+            e.add_term(gi(i, j), -0.5);
+            e.add_term(gi(j, i), -0.5);
+        }
+        e
+    });
+    // (2) [kI G; Gᵀ kI] ⪰ 0
+    p.psd(2 * d, |i, j| {
+        if i == j {
+            k.clone()
+        } else if i < d && j >= d {
+            Affine::var(gi(i, j - d), 1.0)
+        } else {
+            Affine::constant(0.0)
+        }
+    });
 }
 
 /// `coef · vec(G) + constant` with `vec(G)` starting at variable `g`.

@@ -7,8 +7,9 @@ use super::constraints::Constraint;
 use super::diagnosis::{diagnose, Diagnosis};
 use super::gain::Gain;
 use super::program::{run, CellProblem, HullSystem, Objective};
+use super::tube;
 use crate::conic::{ConicStatus, SolverLimits};
-use crate::scenario::Scenario;
+use crate::scenario::{Certificate, Scenario};
 
 /// Constraints with at most this relative slack are reported as binding.
 const BINDING_TOLERANCE: f64 = crate::tolerance::BINDING;
@@ -107,15 +108,21 @@ pub(super) enum Attempt {
 }
 
 pub(super) fn attempt(p: &CellProblem, limits: SolverLimits) -> Attempt {
-    let sys = HullSystem::new(p);
-    let (sol, g, _) = run(&sys, Objective::MaxRate, p.params.max_gain, limits);
+    let (sol, g) = match p.params.certificate {
+        Certificate::Cell => {
+            let sys = HullSystem::new(p);
+            let (sol, g, _) = run(&sys, Objective::MaxRate, p.params.max_gain, limits);
+            (sol, g)
+        }
+        Certificate::Tube { .. } => tube::run(p, limits),
+    };
     match sol.status {
         ConicStatus::Solved { .. } => {
             let gain = Gain::from_g(g, &p.dynamics, p.segment.degree());
             let check = check_gain(p, &gain);
-            if check.gamma <= crate::tolerance::ZERO_RATE_REL * p.params.max_gain
-                && check.max_violation <= super::CHECK_TOLERANCE
-            {
+            let no_rate = check.gamma <= crate::tolerance::ZERO_RATE_REL * p.params.max_gain
+                && check.max_violation <= super::CHECK_TOLERANCE;
+            if no_rate || tube::only_disturbance_fails(&check) {
                 Attempt::Infeasible
             } else if check.passed {
                 Attempt::Certified {
