@@ -447,3 +447,66 @@ fn plans_between_random_points_of_random_rooms_validate() {
     }
     assert!(planned >= 8, "only {planned} plans");
 }
+
+/// Arc length of a cubic Bézier, sampled finely (a test's independent measure).
+fn arc_length(c: &[Vec<f64>]) -> f64 {
+    let at = |s: f64| {
+        let u = 1.0 - s;
+        let w = [u * u * u, 3.0 * u * u * s, 3.0 * u * s * s, s * s * s];
+        let x: f64 = (0..4).map(|i| w[i] * c[i][0]).sum();
+        let y: f64 = (0..4).map(|i| w[i] * c[i][1]).sum();
+        (x, y)
+    };
+    let n = 400;
+    (0..n)
+        .map(|i| {
+            let (a, b) = (at(i as f64 / n as f64), at((i + 1) as f64 / n as f64));
+            ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt()
+        })
+        .sum()
+}
+
+/// The warehouse of `examples/map-warehouse.json` (two blocks of rack rows, 2.8 m aisles, a cross
+/// aisle with columns) and a robot of radius 0.35 m steered through a look-ahead point 0.2 m ahead:
+/// with the tube certificate every route certifies at nearly its nominal speed.
+#[test]
+fn tube_routes_through_the_warehouse_keep_their_nominal_speed() {
+    let map = crate::helpers::example("map-warehouse.json")["map"].clone();
+    let routes = [
+        ([2.0, 1.5], [48.0, 22.0]),
+        ([8.0, 5.6], [40.0, 13.6]),
+        ([44.0, 9.6], [6.0, 17.6]),
+        ([2.0, 13.6], [48.0, 5.6]),
+        ([3.0, 22.0], [47.0, 22.5]),
+    ];
+    for (k, (start, goal)) in routes.into_iter().enumerate() {
+        let report = run(json!({
+            "map": map, "start": start, "goal": goal, "speed": 1.0,
+            "parameters": {"clearance": 0.55, "certificate": "tube", "tube_radius": 0.15,
+                           "max_speed": 1.5, "disturbance_bound": 0.05}
+        }))
+        .unwrap_or_else(|e| panic!("route {k}: {e}"));
+        let name = format!("warehouse route {k}");
+        check(&name, &map, start, goal, &report);
+        assert_eq!(report.result.status, ScenarioStatus::Certified, "{name}");
+        let segments = &report.scenario.segments;
+        let length: f64 = segments.iter().map(|s| arc_length(&s.control_points)).sum();
+        let duration: f64 = segments.iter().map(|s| s.duration).sum();
+        let mean = length / duration;
+        assert!(mean >= 0.8, "{name}: mean reference speed {mean:.3} m/s");
+        // every adjustment a tube gets is a slow-down, and few are needed
+        assert!(
+            report
+                .adjustments
+                .iter()
+                .all(|a| a.kind == AdjustmentKind::Slowed),
+            "{name}: {:?}",
+            report.adjustments
+        );
+        assert!(
+            report.adjustments.len() <= 10,
+            "{name}: {} adjustments",
+            report.adjustments.len()
+        );
+    }
+}

@@ -27,8 +27,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use super::reference::Design;
 use super::{PlanError, PlanProblem, PlanSettings};
 use crate::geometry::{Halfplane, P2};
-use crate::scenario::Parameters;
 use crate::scenario::Scenario;
+use crate::scenario::{Certificate, Parameters};
 use crate::synthesis::{
     solve_cell, CellProblem, CellSolution, CellStatus, ScenarioSolution, SynthesisSettings,
 };
@@ -37,6 +37,9 @@ const MAX_PULLS: u32 = 2;
 const MAX_SPLITS: u32 = 4;
 /// Slowing a segment by more than this factor is a last resort (a split is tried first).
 const MAX_SLOWDOWN: f64 = 10.0;
+/// A slowed tube segment gets this much more than its shortest certified duration (bisected to
+/// 1e-8): enough for the neighbours' re-solves to see it certified, little enough to keep speed.
+const TUBE_SLOWDOWN_MARGIN: f64 = 1e-6;
 
 /// One change the planner made to certify a cell.
 #[derive(Debug, Clone, PartialEq)]
@@ -167,16 +170,21 @@ fn adjust(
     sol: &CellSolution,
     params: &Parameters,
 ) -> Option<Adjustment> {
-    let clearance = params.clearance;
-    // smaller cells help only the input bound and the disturbance margin (which grow with the
-    // cell's size); against speed alone, slowing is the remedy
-    let split_helps = params.max_input.is_some() || params.disturbance_bound > 0.0;
+    let clearance = super::route_margin(params);
     let t = design.durations[e];
     let shortest = sol
         .diagnosis
         .as_ref()
         .and_then(|d| d.shortest_duration)
         .filter(|&s| s > t && sol.status == CellStatus::Infeasible);
+    if let Certificate::Tube { .. } = params.certificate {
+        // a tube's bounds cap γρ by the reference's own velocity: slowing is the one remedy (the
+        // cell's size does not enter, so pulling and splitting do not help)
+        return shortest.map(|s| slow(design, e, s * (1.0 + TUBE_SLOWDOWN_MARGIN), s));
+    }
+    // smaller cells help only the input bound and the disturbance margin (which grow with the
+    // cell's size); against speed alone, slowing is the remedy
+    let split_helps = params.max_input.is_some() || params.disturbance_bound > 0.0;
     if let Some(s) = shortest {
         // a segment slowed more than tenfold is better split, while it can be and it helps
         if s <= MAX_SLOWDOWN * t || design.splits[e] >= MAX_SPLITS || !split_helps {

@@ -25,6 +25,11 @@ pub use certify::{Adjustment, AdjustmentKind};
 
 use route::Graph;
 
+/// With a tube certificate the route is cut into pieces of at most this many widths (area over
+/// perimeter) of their cells: short enough that the reference keeps its nominal speed through
+/// corners (its arms fit), which a tube's speed and input bounds need (method §7).
+const TUBE_PIECE_WIDTHS: f64 = 5.0;
+
 /// A convex cell given in a plan request: its polygon, and the cell as given (shrunk by no
 /// clearance), which the planned scenario keeps while the planner does not cut it.
 #[derive(Debug, Clone, PartialEq)]
@@ -106,7 +111,8 @@ pub fn plan(problem: &PlanProblem, settings: &PlanSettings) -> Result<Plan, Plan
         ),
     };
     let pairs: Vec<(usize, usize)> = overlaps(&cells).iter().map(|o| (o.a, o.b)).collect();
-    let clearance = problem.params.clearance;
+    // the reference keeps this far from the walls: the clearance, and a tube's radius around it
+    let clearance = route_margin(&problem.params);
     let graph = Graph::new(&cells, &pairs, clearance);
     let scale = cells.iter().map(|c| c.diameter()).fold(1.0, f64::max);
     let tol = 1e-12 * scale;
@@ -148,6 +154,11 @@ pub fn plan(problem: &PlanProblem, settings: &PlanSettings) -> Result<Plan, Plan
         problem.start,
         problem.goal,
         problem.speed,
+        problem
+            .params
+            .certificate
+            .tube_radius()
+            .map(|_| TUBE_PIECE_WIDTHS),
     );
     let done = certify::certify(&mut design, problem, settings)?;
     Ok(Plan {
@@ -156,6 +167,12 @@ pub fn plan(problem: &PlanProblem, settings: &PlanSettings) -> Result<Plan, Plan
         solution: done.solution,
         adjustments: done.adjustments,
     })
+}
+
+/// How far the reference keeps from every wall: the clearance `r`, plus the tube radius `ρ` for a
+/// tube certificate (whose control points must lie in the cells shrunk by `r + ρ`, method §7).
+pub fn route_margin(params: &Parameters) -> f64 {
+    params.clearance + params.certificate.tube_radius().unwrap_or(0.0)
 }
 
 fn outside_message(what: &str, p: &P2, space: &PlanSpace, clearance: f64) -> String {
@@ -168,11 +185,15 @@ fn outside_message(what: &str, p: &P2, space: &PlanSpace, clearance: f64) -> Str
             }
             Location::Hole { hole, .. } => format!("{at} lies inside hole {hole} (an obstacle)"),
             Location::Free { .. } => format!(
-                "{at} lies in the free space but closer to a wall than the clearance {clearance} m"
+                "{at} lies in the free space but closer to a wall than {clearance} m (the clearance, \
+                 plus the tube radius for a tube certificate)"
             ),
         },
         PlanSpace::Cells(_) => {
-            format!("{at} lies in no cell shrunk by the clearance {clearance} m")
+            format!(
+                "{at} lies in no cell shrunk by {clearance} m (the clearance, plus the tube radius for \
+                 a tube certificate)"
+            )
         }
     }
 }
@@ -195,10 +216,11 @@ fn no_route_message(
             }
         }
     }
-    if problem.params.clearance > 0.0 && Graph::new(cells, pairs, 0.0).connected(from, to) {
+    let margin = route_margin(&problem.params);
+    if margin > 0.0 && Graph::new(cells, pairs, 0.0).connected(from, to) {
         return format!(
-            "the start and the goal are connected only through passages narrower than twice the clearance {} m",
-            problem.params.clearance
+            "the start and the goal are connected only through passages narrower than twice {margin} m \
+             (the clearance, plus the tube radius for a tube certificate)"
         );
     }
     "no chain of overlapping cells links the start to the goal: they lie in disconnected parts of the free space".into()

@@ -31,6 +31,8 @@ const PULL_SWEEPS: usize = 12;
 const DURATION_SWEEPS: usize = 4;
 /// No segment is shorter than this (s).
 const MIN_DURATION: f64 = 1e-3;
+/// No stretch of the route in one cell is cut into more pieces than this.
+const MAX_PIECES: usize = 64;
 
 /// The route's reference as the planner edits it. Invariants: `points`, `tangents` and `speeds`
 /// have one entry more than the per-segment vectors; `speeds[0]` and the last are zero; tangents
@@ -119,6 +121,7 @@ pub fn design(
     start: P2,
     goal: P2,
     speed: f64,
+    pieces: Option<f64>,
 ) -> Design {
     let k = route.cells.len();
     // switching regions: joints shrunk by their margin
@@ -149,6 +152,16 @@ pub fn design(
             }
         }
     }
+    // short pieces: a cell's stretch of the route is cut into pieces of at most `pieces` times the
+    // cell's width, so that the arms (a third of a piece at the nominal speed) fit at every corner
+    // and the reference keeps its speed through it (what a tube's speed bound needs)
+    let (route_cells, points, margins) = match pieces {
+        Some(factor) => subdivide(&route.cells, points, margins, |c| {
+            factor * graph.shrunk(c).map_or(0.0, ConvexPolygon::width)
+        }),
+        None => (route.cells.clone(), points, margins),
+    };
+    let k = route_cells.len();
     let mut tangents = vec![P2::zeros(); k + 1];
     for i in 1..k {
         let d = points[i + 1] - points[i - 1];
@@ -168,7 +181,7 @@ pub fn design(
         .map(|e| {
             let ends = [e, e + 1].into_iter().filter(|&i| i > 0 && i < k);
             let nu = 0.5 * ends.map(|i| margins[i]).fold(f64::INFINITY, f64::min);
-            let shrunk = graph.shrunk(route.cells[e])?;
+            let shrunk = graph.shrunk(route_cells[e])?;
             if nu.is_finite() && nu > 0.0 {
                 shrunk.shrink(nu).or_else(|| Some(shrunk.clone()))
             } else {
@@ -177,10 +190,9 @@ pub fn design(
         })
         .collect();
     let mut design = Design {
-        route: route.cells.clone(),
-        cells: route.cells.iter().map(|&c| cells[c].clone()).collect(),
-        given: route
-            .cells
+        route: route_cells.clone(),
+        cells: route_cells.iter().map(|&c| cells[c].clone()).collect(),
+        given: route_cells
             .iter()
             .map(|&c| given.and_then(|d| d.get(c).cloned()))
             .collect(),
@@ -190,8 +202,7 @@ pub fn design(
         durations: vec![0.0; k],
         pulled: vec![0; k],
         splits: vec![0; k],
-        widths: route
-            .cells
+        widths: route_cells
             .iter()
             .map(|&c| graph.shrunk(c).map_or(0.0, ConvexPolygon::width))
             .collect(),
@@ -221,6 +232,41 @@ pub fn design(
         }
     }
     design
+}
+
+/// Cuts each route segment (from switching point `e` to `e + 1`, in cell `cells[e]`) into equal
+/// pieces no longer than `longest(cell)`, on the straight line between its switching points (it
+/// lies in the convex shrunk cell). The new points are interior to one cell, so they get no joint
+/// margin (`∞`, which the arms' margin ignores).
+fn subdivide(
+    cells: &[usize],
+    points: Vec<P2>,
+    margins: Vec<f64>,
+    longest: impl Fn(usize) -> f64,
+) -> (Vec<usize>, Vec<P2>, Vec<f64>) {
+    let mut out_cells = Vec::with_capacity(cells.len());
+    let mut out_points = vec![points[0]];
+    let mut out_margins = vec![margins[0]];
+    for (e, &c) in cells.iter().enumerate() {
+        let (a, b) = (points[e], points[e + 1]);
+        let limit = longest(c);
+        let chord = (b - a).norm();
+        let n = if limit > 0.0 {
+            ((chord / limit).ceil() as usize).clamp(1, MAX_PIECES)
+        } else {
+            1
+        };
+        for j in 1..=n {
+            out_cells.push(c);
+            out_points.push(a + (b - a) * (j as f64 / n as f64));
+            out_margins.push(if j == n {
+                margins[e + 1]
+            } else {
+                f64::INFINITY
+            });
+        }
+    }
+    (out_cells, out_points, out_margins)
 }
 
 fn duration(length: f64, speed: f64) -> f64 {
