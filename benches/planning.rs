@@ -1,5 +1,6 @@
 //! Decomposition and planning speed: the 20-pillar room (target ≤ 50 ms each) from
-//! `examples/`, and for scale a room of 400 round pillars (12 800 vertices).
+//! `examples/`, a warehouse route with the tube certificate beside the cell certificate, and for
+//! scale a room of 400 round pillars (12 800 vertices).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use serde_json::{json, Value};
@@ -49,6 +50,33 @@ fn bench(c: &mut Criterion) {
     c.bench_function("plan/room_20_pillars", |b| {
         b.iter(|| plan(&problem, &settings))
     });
+
+    // the warehouse (examples/map-warehouse.json), route 1 (aisle to aisle across the cross aisle)
+    // for the robot of the README's "Which certificate?": the tube certificate, and as the
+    // baseline in the same run the cell certificate with the equivalent per-axis input bound
+    let map = example("map-warehouse.json")["map"].clone();
+    let mut group = c.benchmark_group("plan_warehouse");
+    group.sample_size(10);
+    for (name, parameters) in [
+        (
+            "tube",
+            json!({"clearance": 0.55, "certificate": "tube", "tube_radius": 0.15,
+                   "max_speed": 1.5, "disturbance_bound": 0.05}),
+        ),
+        (
+            "cell_max_input_baseline",
+            json!({"clearance": 0.55, "max_input": 1.5 / 2f64.sqrt(), "disturbance_bound": 0.05}),
+        ),
+    ] {
+        let request: PlanRequestDoc = serde_json::from_value(json!({
+            "map": map, "start": [8.0, 5.6], "goal": [40.0, 13.6], "speed": 1.0,
+            "parameters": parameters
+        }))
+        .expect("warehouse plan request");
+        let problem = validate_plan_request(&request, &limits).expect("valid request");
+        group.bench_function(name, |b| b.iter(|| plan(&problem, &settings)));
+    }
+    group.finish();
 
     let big: DecomposeRequestDoc = serde_json::from_value(big_room()).expect("big room");
     let big = validate_decompose_request(&big, &limits).expect("valid big room");

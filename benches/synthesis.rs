@@ -1,6 +1,7 @@
 //! Synthesis speed: one cell (d = 2, cubic, 4 and 8 walls, with and without
-//! `max_input`), the figure-eight scenario, and as a baseline in the same run the unreduced LMI of
-//! method §4 for the 4-wall cell (what the theorem of §3 saves).
+//! `max_input`; the tube certificate and `max_speed`), the figure-eight scenario, and as a baseline
+//! in the same run the unreduced LMI of method §4 for the 4-wall cell (what the theorem of §3
+//! saves).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use serde_json::json;
@@ -70,6 +71,33 @@ fn bench(c: &mut Criterion) {
     group.bench_function("4_walls_unreduced_lmi_baseline", |b| {
         b.iter(|| unreduced_rate(&p))
     });
+    // worked example 3 (docs/method.md §7): the tube certificate of the 4-wall cell, with the
+    // speed bound and a disturbance, beside the cell certificate with the same speed bound
+    for (name, params) in [
+        (
+            "4_walls_tube_max_speed",
+            json!({"certificate": "tube", "tube_radius": 0.2, "max_speed": 1.5, "disturbance_bound": 0.05}),
+        ),
+        (
+            "4_walls_tube_max_input",
+            json!({"certificate": "tube", "tube_radius": 0.2, "max_input": 1.0}),
+        ),
+        ("4_walls_cell_max_speed", json!({"max_speed": 8.0})),
+    ] {
+        let s = scenario(json!({
+            "cells": [{"vertices": [[0, 0], [4, 0], [4, 2], [0, 2]]}],
+            "segments": [{"control_points": [[0.5, 0.6], [1.5, 1.5], [2.5, 0.5], [3.5, 1.4]], "duration": 4.0}],
+            "parameters": params,
+        }));
+        let p = CellProblem::from_scenario(&s, 0);
+        let status = solve_cell(&p, &SynthesisSettings::default()).status;
+        assert_eq!(
+            status,
+            splinetrack_core::synthesis::CellStatus::Certified,
+            "{name}"
+        );
+        group.bench_function(name, |b| b.iter(|| solve_cell(&p, &settings)));
+    }
     group.finish();
 
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/figure-eight.json");

@@ -40,6 +40,24 @@ impl Affine {
         self
     }
 
+    /// `self + coef · other`.
+    pub fn plus(&self, other: &Affine, coef: f64) -> Affine {
+        let mut out = self.clone();
+        out.constant += coef * other.constant;
+        for &(v, c) in &other.terms {
+            out.add_term(v, coef * c);
+        }
+        out
+    }
+
+    /// `coef · self`.
+    pub fn scaled(&self, coef: f64) -> Affine {
+        Affine {
+            constant: coef * self.constant,
+            terms: self.terms.iter().map(|&(v, c)| (v, coef * c)).collect(),
+        }
+    }
+
     pub fn eval(&self, x: &[f64]) -> f64 {
         self.constant + self.terms.iter().map(|&(v, c)| c * x[v]).sum::<f64>()
     }
@@ -140,6 +158,31 @@ impl ConicProgram {
     /// `‖(e₁, …, e_k)‖₂ ≤ t`.
     pub fn norm_at_most(&mut self, t: Affine, e: Vec<Affine>) {
         self.soc.push((t, e));
+    }
+
+    /// The symmetric 2×2 matrix `[[s11, s12], [s12, s22]]` is PSD, as one second-order cone:
+    /// `s11 + s22 ≥ ‖(s11 − s22, 2 s12)‖₂` (trace and determinant non-negative). No BLAS call.
+    pub fn psd_2x2(&mut self, s11: Affine, s12: Affine, s22: Affine) {
+        self.norm_at_most(
+            s11.clone().plus(&s22, 1.0),
+            vec![s11.plus(&s22, -1.0), s12.scaled(2.0)],
+        );
+    }
+
+    /// `σ_max([[a, b], [c, d]]) ≤ k`, with two auxiliary variables: the singular values of a 2×2
+    /// matrix are `(p ± q)/2` with `p = ‖(a + d, b − c)‖₂`, `q = ‖(a − d, b + c)‖₂`, so the bound is
+    /// `p ≤ s`, `q ≤ t`, `s + t ≤ 2k`: two second-order cones and a row, instead of a 4×4 PSD cone.
+    pub fn spectral_norm_2x2_at_most(&mut self, m: [[Affine; 2]; 2], k: Affine) {
+        let [[a, b], [c, d]] = m;
+        let s = self.add_vars(1);
+        let t = self.add_vars(1);
+        self.norm_at_most(Affine::var(s, 1.0), vec![a.plus(&d, 1.0), b.plus(&c, -1.0)]);
+        self.norm_at_most(Affine::var(t, 1.0), vec![a.plus(&d, -1.0), b.plus(&c, 1.0)]);
+        // s + t − 2k ≤ 0
+        let mut row = k.scaled(-2.0);
+        row.add_term(s, 1.0);
+        row.add_term(t, 1.0);
+        self.nonpositive(row);
     }
 
     /// Solves with Clarabel.
@@ -339,6 +382,39 @@ mod tests {
         assert_eq!(s.status, ConicStatus::Solved { accurate: true });
         let r = std::f64::consts::SQRT_2;
         assert!((s.x[x] - (1.0 + r)).abs() < 1e-6 && (s.x[x + 1] - r).abs() < 1e-6);
+    }
+
+    /// The 2×2 forms agree with their definitions: maximize x with `[[1, x], [x, 4]] ⪰ 0` gives
+    /// x = 2; maximize a with `σ_max([[a, 1], [0, a]]) ≤ 3` gives the a with `σ_max = 3`.
+    #[test]
+    fn two_by_two_cones() {
+        let mut p = ConicProgram::default();
+        let x = p.add_vars(1);
+        p.minimize(x, -1.0);
+        p.psd_2x2(
+            Affine::constant(1.0),
+            Affine::var(x, 1.0),
+            Affine::constant(4.0),
+        );
+        let s = p.solve(SolverLimits::default());
+        assert!((s.x[x] - 2.0).abs() < 1e-6, "{}", s.x[x]);
+
+        let mut p = ConicProgram::default();
+        let a = p.add_vars(1);
+        p.minimize(a, -1.0);
+        p.spectral_norm_2x2_at_most(
+            [
+                [Affine::var(a, 1.0), Affine::constant(1.0)],
+                [Affine::constant(0.0), Affine::var(a, 1.0)],
+            ],
+            Affine::constant(3.0),
+        );
+        let s = p.solve(SolverLimits::default());
+        let v = s.x[a];
+        let sigma = nalgebra::Matrix2::new(v, 1.0, 0.0, v)
+            .singular_values()
+            .max();
+        assert!((sigma - 3.0).abs() < 1e-6, "a = {v}, σ = {sigma}");
     }
 
     #[test]

@@ -300,6 +300,18 @@ pub(super) fn assemble(
 /// (column-major, `d²` variables) starting at `g`.
 pub(super) fn rate_and_gain(p: &mut ConicProgram, d: usize, g: usize, gamma: usize, k: Affine) {
     let gi = |a: usize, b: usize| g + b * d + a;
+    if d == 2 {
+        // the common case as second-order cones (no BLAS/LAPACK call in the solver)
+        let entry = |r: usize, c: usize| Affine::var(gi(r, c), 1.0);
+        let minus_gamma = Affine::var(gamma, -1.0);
+        p.psd_2x2(
+            entry(0, 0).scaled(-1.0).plus(&minus_gamma, 1.0),
+            entry(0, 1).plus(&entry(1, 0), 1.0).scaled(-0.5),
+            entry(1, 1).scaled(-1.0).plus(&minus_gamma, 1.0),
+        );
+        p.spectral_norm_2x2_at_most([[entry(0, 0), entry(0, 1)], [entry(1, 0), entry(1, 1)]], k);
+        return;
+    }
     // (1) −sym(G) − γI ⪰ 0
     p.psd(d, |i, j| {
         let mut e = Affine::constant(0.0);

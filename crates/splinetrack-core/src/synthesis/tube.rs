@@ -131,15 +131,23 @@ pub(super) fn run(p: &CellProblem, limits: SolverLimits) -> (ConicSolution, DMat
     // (T3) ρ σ_max(B⁺(G − A)) + feed-forward ≤ v̄: [sI M; Mᵀ sI] ⪰ 0 with s = (v̄ − ff)/ρ
     if let Some(vmax) = p.params.max_speed {
         let s = (vmax - reference.speed_feedforward(&p.dynamics)) / rho;
-        prog.psd(m + d, |i, j| {
-            if i == j {
-                Affine::constant(s)
-            } else if i < m && j >= m {
-                feedback(i, j - m)
-            } else {
-                Affine::constant(0.0)
-            }
-        });
+        if (m, d) == (2, 2) {
+            let entries = [
+                [feedback(0, 0), feedback(0, 1)],
+                [feedback(1, 0), feedback(1, 1)],
+            ];
+            prog.spectral_norm_2x2_at_most(entries, Affine::constant(s));
+        } else {
+            prog.psd(m + d, |i, j| {
+                if i == j {
+                    Affine::constant(s)
+                } else if i < m && j >= m {
+                    feedback(i, j - m)
+                } else {
+                    Affine::constant(0.0)
+                }
+            });
+        }
     }
     let sol = prog.solve(limits);
     let gm = DMatrix::from_column_slice(d, d, &sol.x[g..g + d * d]);
