@@ -8,6 +8,7 @@
 //! cargo run --example warehouse > examples/map-warehouse.json
 //! cargo run --example warehouse -- plan-tube 0 > examples/plan-warehouse-tube.json
 //! cargo run --example warehouse -- plan-cell 0 > examples/plan-warehouse-cell.json
+//! cargo run --release --example warehouse -- compare   # both certificates on every route
 //! ```
 //!
 //! ```text
@@ -29,8 +30,13 @@
 //! the equivalent per-axis input bound `max_input = 1.5/√2 ≈ 1.06`.
 
 use std::process::ExitCode;
+use std::time::Instant;
 
 use serde_json::{json, Value};
+use splinetrack_core::planning::{plan, PlanSettings};
+use splinetrack_core::synthesis::CellStatus;
+use splinetrack_core::Limits;
+use splinetrack_documents::{validate_plan_request, PlanRequestDoc};
 
 /// Hall size (m).
 const WIDTH: f64 = 50.0;
@@ -99,6 +105,56 @@ pub fn plan_request(k: usize, tube: bool) -> Value {
     json!({"map": map(), "start": start, "goal": goal, "speed": 1.0, "parameters": parameters})
 }
 
+/// Plans every route with both certificates and prints, per route and certificate: the cells
+/// certified, the reference's mean speed (arc length over duration), the adjustments made and the
+/// planning time (one run, release build).
+fn compare() -> Result<(), String> {
+    println!("| route | certificate | certified cells | mean speed (m/s) | adjustments | planning time |");
+    println!("|---|---|---|---|---|---|");
+    for k in 0..ROUTES.len() {
+        for tube in [true, false] {
+            let doc: PlanRequestDoc =
+                serde_json::from_value(plan_request(k, tube)).map_err(|e| e.to_string())?;
+            let problem =
+                validate_plan_request(&doc, &Limits::default()).map_err(|e| e.to_string())?;
+            let started = Instant::now();
+            let p = plan(&problem, &PlanSettings::default()).map_err(|e| e.to_string())?;
+            let elapsed = started.elapsed();
+            let segments = p.scenario.segments();
+            let length: f64 = segments
+                .iter()
+                .map(|s| {
+                    let n = 200;
+                    (0..n)
+                        .map(|i| {
+                            let t = s.duration();
+                            let a = s.eval(t * i as f64 / n as f64);
+                            let b = s.eval(t * (i + 1) as f64 / n as f64);
+                            (b - a).norm()
+                        })
+                        .sum::<f64>()
+                })
+                .sum();
+            let duration: f64 = segments.iter().map(|s| s.duration()).sum();
+            let certified = p
+                .solution
+                .cells
+                .iter()
+                .filter(|c| c.status == CellStatus::Certified)
+                .count();
+            println!(
+                "| {k} | {} | {certified} of {} | {:.3} | {} | {:.0} ms |",
+                if tube { "tube" } else { "cell" },
+                segments.len(),
+                length / duration,
+                p.adjustments.len(),
+                elapsed.as_secs_f64() * 1e3
+            );
+        }
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let route = |i: usize| {
@@ -108,6 +164,15 @@ fn main() -> ExitCode {
     };
     let out = match args.first().map(String::as_str) {
         None => json!({"map": map()}),
+        Some("compare") => {
+            return match compare() {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("{e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
         Some(kind @ ("plan-tube" | "plan-cell")) => match route(1) {
             Some(k) => plan_request(k, kind == "plan-tube"),
             None => {
@@ -119,7 +184,7 @@ fn main() -> ExitCode {
             }
         },
         Some(other) => {
-            eprintln!("unknown argument {other}; usage: warehouse [plan-tube|plan-cell ROUTE]");
+            eprintln!("unknown argument {other}; usage: warehouse [compare | plan-tube ROUTE | plan-cell ROUTE]");
             return ExitCode::from(2);
         }
     };
