@@ -146,11 +146,14 @@ pub fn plan(problem: &PlanProblem, settings: &PlanSettings) -> Result<Plan, Plan
         )
         .into());
     };
+    let space = reference::Space {
+        cells: &cells,
+        given: given.as_deref(),
+        graph: &graph,
+    };
     let mut design = reference::design(
         &route,
-        &graph,
-        &cells,
-        given.as_deref(),
+        &space,
         problem.start,
         problem.goal,
         problem.speed,

@@ -111,18 +111,29 @@ impl Design {
     }
 }
 
-/// The reference for `route` from `start` to `goal` at the nominal `speed`. `cells` and `given` are
-/// the free space's; `graph` holds them shrunk by the clearance.
+/// The free space a route runs through: its cells, the cells as given in the request (when it gave
+/// cells), and the overlap graph of the cells shrunk by the route's margin.
+pub struct Space<'a> {
+    pub cells: &'a [ConvexPolygon],
+    pub given: Option<&'a [Cell]>,
+    pub graph: &'a Graph,
+}
+
+/// The reference for `route` from `start` to `goal` at the nominal `speed`, each cell's stretch cut
+/// into pieces of at most `pieces` widths of the cell when given.
 pub fn design(
     route: &Route,
-    graph: &Graph,
-    cells: &[ConvexPolygon],
-    given: Option<&[Cell]>,
+    space: &Space<'_>,
     start: P2,
     goal: P2,
     speed: f64,
     pieces: Option<f64>,
 ) -> Design {
+    let Space {
+        cells,
+        given,
+        graph,
+    } = *space;
     let k = route.cells.len();
     // switching regions: joints shrunk by their margin
     let mut margins = vec![0.0; k + 1];
