@@ -12,6 +12,7 @@ pub mod memo;
 pub mod metrics;
 pub mod openapi;
 pub mod probe;
+pub mod responses;
 pub mod routes;
 pub mod state;
 

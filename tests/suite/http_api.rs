@@ -617,6 +617,33 @@ async fn the_openapi_document_is_served_checked_in_and_shown() {
     ] {
         assert!(!doc["paths"][path][method].is_null(), "{method} {path}");
     }
+    // the shared problem responses (src/http/responses.rs) reach every document endpoint, and an
+    // endpoint's own entry listed after them replaces theirs
+    for path in [
+        "/v1/scenarios",
+        "/v1/scenarios/{id}/rollouts",
+        "/v1/rollouts",
+        "/v1/decompose",
+        "/v1/plan",
+    ] {
+        let responses = &doc["paths"][path]["post"]["responses"];
+        for status in ["400", "413", "415", "422", "500", "503"] {
+            let r = &responses[status];
+            assert_eq!(
+                r["content"]["application/problem+json"]["schema"]["$ref"],
+                "#/components/schemas/Problem",
+                "{status} of POST {path}"
+            );
+        }
+        assert!(!responses["503"]["headers"]["Retry-After"].is_null(), "{path}");
+    }
+    let by_id = &doc["paths"]["/v1/scenarios/{id}/rollouts"]["post"]["responses"];
+    assert!(by_id["400"]["description"]
+        .as_str()
+        .is_some_and(|d| d.contains("invalid_path") && d.contains("malformed_json")));
+    assert!(by_id["404"]["description"]
+        .as_str()
+        .is_some_and(|d| d.contains("/v1/rollouts")));
     let post = &doc["paths"]["/v1/scenarios"]["post"];
     assert!(!post["requestBody"]["content"]["application/json"]["example"].is_null());
     assert!(!post["responses"]["200"]["content"]["application/json"]["example"].is_null());

@@ -13,6 +13,7 @@ use axum::Router;
 use super::{deadline, json};
 use crate::http::error::{ApiError, Problem};
 use crate::http::extract::{Arrival, Document};
+use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
 use crate::service::Cost;
 use splinetrack_core::geometry::{decompose as decompose_space, DecomposeSettings};
@@ -40,13 +41,8 @@ pub fn router() -> Router<AppState> {
     responses(
         (status = 200, description = "Convex cells (the scenario cell format) whose union is the free space, which of them overlap, and the free area.",
             body = DecomposeReport, example = json!(crate::http::openapi::decompose_report_example())),
-        (status = 400, description = "Malformed JSON or wrong shape (`malformed_json`, `schema_mismatch`).", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over the limit, or a map over the limits (`payload_too_large`, `too_large`).", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not `application/json`.", body = Problem, content_type = "application/problem+json"),
+        DocumentProblems,
         (status = 422, description = "An invalid map (`invalid_document`): self-intersecting rings, holes outside the boundary, zero area…, each with its pointer.", body = Problem, content_type = "application/problem+json"),
-        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
     )
 )]
 pub async fn decompose(
@@ -88,13 +84,8 @@ pub async fn decompose(
     responses(
         (status = 200, description = "The route (free-space cell per scenario cell), the scenario, its solve result, and the adjustments made.",
             body = PlanReport, example = json!(crate::http::openapi::plan_report_example())),
-        (status = 400, description = "Malformed JSON or wrong shape (`malformed_json`, `schema_mismatch`).", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over the limit, or a map or cells over the limits (`payload_too_large`, `too_large`).", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not `application/json`.", body = Problem, content_type = "application/problem+json"),
+        DocumentProblems,
         (status = 422, description = "An invalid request (`invalid_document`): an invalid map, speed, dynamics or parameters, or no plan: `start_outside`, `goal_outside` (in an obstacle, outside the map, or nearer a wall than the clearance), `no_route` (disconnected); each with its pointer.", body = Problem, content_type = "application/problem+json"),
-        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
     )
 )]
 pub async fn plan(

@@ -13,6 +13,7 @@ use super::scenarios::path_id;
 use super::{deadline, stored};
 use crate::http::error::{ApiError, Problem};
 use crate::http::extract::Arrival;
+use crate::http::responses::{Internal, Unavailable, UnknownScenario};
 use crate::http::state::AppState;
 use crate::service::Cost;
 use splinetrack_core::error::Invalid;
@@ -50,12 +51,11 @@ pub struct PlotQuery {
     responses(
         (status = 200, description = "The picture.", content_type = "image/svg+xml", body = String),
         (status = 400, description = "Malformed path or query (`invalid_path`, `invalid_query`).", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "Unknown or evicted scenario (`unknown_scenario`): POST it again.", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Too many agents (`too_large`).", body = Problem, content_type = "application/problem+json"),
+        UnknownScenario,
+        (status = 413, description = "Too many agents (`too_large` at `/agents`), or more integration steps or path samples than the limits allow for the scenario's default horizon (`too_large`).", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid query values (`invalid_document`), cells not certified while agents are asked (`not_certified`), or a scenario that cannot be drawn (`unsupported`).", body = Problem, content_type = "application/problem+json"),
-        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
+        Internal,
+        Unavailable,
     )
 )]
 pub async fn plot(

@@ -12,6 +12,7 @@ use super::scenarios::path_id;
 use super::{deadline, json, stored, validate};
 use crate::http::error::{ApiError, Problem};
 use crate::http::extract::{Arrival, Document};
+use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
 use crate::service::{Cost, Deadline};
 use splinetrack_core::rollout::{simulate_on, RolloutSpec};
@@ -53,14 +54,11 @@ pub(crate) async fn run_rollout(
     responses(
         (status = 200, description = "Every agent's path and what the certificate promised.", body = RolloutReport,
             example = json!(crate::http::openapi::rollout_report_example())),
-        (status = 400, description = "Malformed JSON or wrong shape (`malformed_json`, `schema_mismatch`, `invalid_path`).", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "Unknown or evicted scenario (`unknown_scenario`): POST it again, or use /v1/rollouts.", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over the limit, or too many agents or steps (`payload_too_large`, `too_large`).", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not `application/json`.", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid rollout (`invalid_document`), or cells not certified (`not_certified`, naming them).", body = Problem, content_type = "application/problem+json"),
-        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
+        DocumentProblems,
+        // after DocumentProblems, replacing its 400: this path also has an id to get wrong
+        (status = 400, description = "Malformed JSON (`malformed_json`), JSON not of the rollout document's shape (`schema_mismatch`), a body that could not be read (`bad_request`), or a malformed path (`invalid_path`). The first two give the JSON pointer of the failing value in `errors`.", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "Unknown or evicted scenario (`unknown_scenario`): POST it to /v1/scenarios again, or send scenario and rollout together to /v1/rollouts.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid rollout (`invalid_document`), or cells not certified (`not_certified`, naming them in `cells`).", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn by_id(
@@ -94,13 +92,8 @@ pub async fn by_id(
         })),
     responses(
         (status = 200, description = "Every agent's path and what the certificate promised.", body = RolloutReport),
-        (status = 400, description = "Malformed JSON or wrong shape (`malformed_json`, `schema_mismatch`).", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over the limit, or a size over the limits (`payload_too_large`, `too_large`).", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not `application/json`.", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid scenario or rollout (`invalid_document`), or cells not certified (`not_certified`).", body = Problem, content_type = "application/problem+json"),
-        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
+        DocumentProblems,
+        (status = 422, description = "Invalid scenario or rollout (`invalid_document`, pointers under `/scenario` or `/rollout`), or cells not certified (`not_certified`, naming them in `cells`).", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn stateless(

@@ -10,6 +10,7 @@ use axum::Router;
 use super::{cached_json, deadline, json, stored, validate};
 use crate::http::error::{ApiError, Problem};
 use crate::http::extract::{parse, Arrival, JsonBody};
+use crate::http::responses::{DocumentProblems, Internal, UnknownScenario};
 use crate::http::state::AppState;
 use crate::service::Solved;
 use splinetrack_documents::{ScenarioDoc, SolveReport};
@@ -50,13 +51,8 @@ pub(crate) fn path_id(p: Result<Path<String>, PathRejection>) -> Result<String, 
             body = SolveReport,
             headers(("Content-Location" = String, description = "Where the result can be fetched again")),
             example = json!(crate::http::openapi::solve_report_example())),
-        (status = 400, description = "Malformed JSON, or JSON not of the document's shape (`malformed_json`, `schema_mismatch`).", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over the limit (`payload_too_large`) or a size over the core's limits (`too_large`).", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not `application/json` (`unsupported_media_type`).", body = Problem, content_type = "application/problem+json"),
+        DocumentProblems,
         (status = 422, description = "The document breaks rules of docs/method.md §1 (`invalid_document`); every error with its pointer.", body = Problem, content_type = "application/problem+json"),
-        (status = 500, description = "Internal error (`internal`); no details.", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
     )
 )]
 pub async fn solve(
@@ -109,8 +105,8 @@ fn with_location(mut resp: Response, id: &str) -> Response {
     responses(
         (status = 200, description = "The stored solve result.", body = SolveReport),
         (status = 400, description = "Malformed path (`invalid_path`).", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "Unknown or evicted (`unknown_scenario`): POST the scenario again.", body = Problem, content_type = "application/problem+json"),
-        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
+        UnknownScenario,
+        Internal,
     )
 )]
 pub async fn fetch(
