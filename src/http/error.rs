@@ -4,11 +4,12 @@
 //! one stable [`ProblemCode`]. A client's mistake is a 4xx; a 500 says nothing about internals (they
 //! are logged, with the request id the client also got in `x-request-id`).
 
+use std::borrow::Cow;
 use std::time::Duration;
 
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::service::ServiceError;
@@ -20,7 +21,7 @@ use splinetrack_core::render::RenderError;
 pub const PROBLEM_JSON: &str = "application/problem+json";
 
 /// Stable machine-readable classes of failure; the string form is part of the API.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ProblemCode {
     /// 400: the body is not JSON (syntax, encoding, or a number out of range such as `1e999`).
@@ -62,7 +63,7 @@ pub enum ProblemCode {
 }
 
 /// One thing wrong with a request, located by a JSON pointer (RFC 6901) into its body.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ProblemItem {
     /// An `ErrorCode` for document rules, or the problem's own code.
     #[schema(example = "outside_cell")]
@@ -83,8 +84,10 @@ impl From<&FieldError> for ProblemItem {
     }
 }
 
+// `Deserialize` is for clients and tests (the service only writes problems): the strings the
+// service writes are static, those read are owned.
 /// A problem document (RFC 9457) with splinetrack's extension members.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 #[schema(example = json!({
     "type": "about:blank", "title": "Unprocessable Entity", "status": 422,
     "detail": "the document has 1 error(s)", "code": "invalid_document",
@@ -94,9 +97,9 @@ impl From<&FieldError> for ProblemItem {
 pub struct Problem {
     /// Always `about:blank`: `code` tells the class.
     #[serde(rename = "type")]
-    pub kind: &'static str,
+    pub kind: Cow<'static, str>,
     /// The HTTP status phrase.
-    pub title: &'static str,
+    pub title: Cow<'static, str>,
     pub status: u16,
     /// A sentence a person can act on.
     pub detail: String,
@@ -199,8 +202,8 @@ impl ApiError {
     pub fn problem(&self) -> Problem {
         let status = self.status();
         let mut p = Problem {
-            kind: "about:blank",
-            title: status.canonical_reason().unwrap_or("Error"),
+            kind: Cow::Borrowed("about:blank"),
+            title: Cow::Borrowed(status.canonical_reason().unwrap_or("Error")),
             status: status.as_u16(),
             detail: String::new(),
             code: self.code(),

@@ -123,7 +123,7 @@ async fn problems_for_bare_errors(req: Request, next: Next) -> Response {
     };
     let mut problem: Problem = api.problem();
     problem.status = status.as_u16();
-    problem.title = status.canonical_reason().unwrap_or("Error");
+    problem.title = status.canonical_reason().unwrap_or("Error").into();
     let (_, body) = problem_response(&problem).into_parts();
     parts.headers.remove(header::CONTENT_LENGTH);
     parts

@@ -5,7 +5,9 @@ use axum::http::{header, HeaderValue};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
-use serde::Serialize;
+use std::borrow::Cow;
+
+use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::http::error::{ApiError, Problem};
@@ -20,28 +22,31 @@ pub fn router() -> Router<AppState> {
         .route("/metrics", get(metrics))
 }
 
-#[derive(Debug, Serialize, ToSchema)]
+// `Deserialize` (here and for `Version`) is for clients and tests: the service only writes them.
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
 pub struct Health {
     #[schema(example = "ok")]
-    pub status: &'static str,
+    pub status: Cow<'static, str>,
 }
 
-#[derive(Debug, Serialize, ToSchema)]
+#[derive(Debug, Serialize, Deserialize, ToSchema)]
 pub struct Version {
     #[schema(example = "splinetrack")]
-    pub name: &'static str,
+    pub name: Cow<'static, str>,
     #[schema(example = "0.1.0")]
-    pub version: &'static str,
+    pub version: Cow<'static, str>,
     /// Part of every cell's cache key: results change only when it does.
     #[schema(example = "splinetrack-0.1.0/clarabel-0.11/formulation-1")]
-    pub solver_version: &'static str,
+    pub solver_version: Cow<'static, str>,
 }
 
 /// The process is alive.
 #[utoipa::path(get, path = "/healthz", tag = "operations",
     responses((status = 200, description = "Alive.", body = Health)))]
 pub async fn healthz() -> Json<Health> {
-    Json(Health { status: "ok" })
+    Json(Health {
+        status: "ok".into(),
+    })
 }
 
 /// Ready for traffic; 503 `draining` once shutdown has begun.
@@ -52,7 +57,9 @@ pub async fn healthz() -> Json<Health> {
     ))]
 pub async fn readyz(State(st): State<AppState>) -> Result<Json<Health>, ApiError> {
     if st.readiness.is_ready() {
-        Ok(Json(Health { status: "ready" }))
+        Ok(Json(Health {
+            status: "ready".into(),
+        }))
     } else {
         Err(ApiError::Draining)
     }
@@ -63,9 +70,9 @@ pub async fn readyz(State(st): State<AppState>) -> Result<Json<Health>, ApiError
     responses((status = 200, description = "Versions.", body = Version)))]
 pub async fn version() -> Json<Version> {
     Json(Version {
-        name: env!("CARGO_PKG_NAME"),
-        version: env!("CARGO_PKG_VERSION"),
-        solver_version: splinetrack_core::scenario::SOLVER_VERSION,
+        name: env!("CARGO_PKG_NAME").into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        solver_version: splinetrack_core::scenario::SOLVER_VERSION.into(),
     })
 }
 
