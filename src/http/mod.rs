@@ -7,6 +7,7 @@
 //! opaque 500) → the body limit → the routes.
 
 pub mod error;
+pub mod examples;
 pub mod extract;
 pub mod memo;
 pub mod metrics;

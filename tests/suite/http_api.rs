@@ -635,7 +635,10 @@ async fn the_openapi_document_is_served_checked_in_and_shown() {
                 "{status} of POST {path}"
             );
         }
-        assert!(!responses["503"]["headers"]["Retry-After"].is_null(), "{path}");
+        assert!(
+            !responses["503"]["headers"]["Retry-After"].is_null(),
+            "{path}"
+        );
     }
     let by_id = &doc["paths"]["/v1/scenarios/{id}/rollouts"]["post"]["responses"];
     assert!(by_id["400"]["description"]
@@ -645,8 +648,9 @@ async fn the_openapi_document_is_served_checked_in_and_shown() {
         .as_str()
         .is_some_and(|d| d.contains("/v1/rollouts")));
     let post = &doc["paths"]["/v1/scenarios"]["post"];
-    assert!(!post["requestBody"]["content"]["application/json"]["example"].is_null());
-    assert!(!post["responses"]["200"]["content"]["application/json"]["example"].is_null());
+    // the examples themselves: tests/suite/openapi_examples.rs
+    assert!(!post["requestBody"]["content"]["application/json"]["examples"].is_null());
+    assert!(!post["responses"]["200"]["content"]["application/json"]["examples"].is_null());
     for schema in [
         "ScenarioDoc",
         "SolveReport",

@@ -22,3 +22,4 @@ mod http_pool;
 mod http_rollouts;
 mod http_signal;
 mod layers;
+mod openapi_examples;

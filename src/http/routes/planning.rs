@@ -12,6 +12,7 @@ use axum::Router;
 
 use super::{deadline, json};
 use crate::http::error::{ApiError, Problem};
+use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document};
 use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
@@ -37,10 +38,19 @@ pub fn router() -> Router<AppState> {
     request_body(content = DecomposeRequestDoc, content_type = "application/json",
         description = "`{\"map\": …}`: a GeoJSON Polygon, MultiPolygon or Feature holding one, or \
 `{\"boundary\": ring, \"holes\": [ring, …]}`. Pointers in errors start with `/map`.",
-        example = json!(crate::http::openapi::decompose_request_example())),
+        examples(("map-corridor" = (
+            summary = "examples/map-corridor.json",
+            description = "A 10 m × 4 m corridor with a 2 m × 1 m pillar.",
+            value = json!(examples().decompose.request)
+        )))),
     responses(
         (status = 200, description = "Convex cells (the scenario cell format) whose union is the free space, which of them overlap, and the free area.",
-            body = DecomposeReport, example = json!(crate::http::openapi::decompose_report_example())),
+            body = DecomposeReport,
+            examples(("map-corridor" = (
+                summary = "The answer to examples/map-corridor.json",
+                description = "Computed by the core from the request example when this document was built; numbers are rounded to 6 decimals, so that the document is the same on every machine.",
+                value = json!(examples().decompose.answer)
+            )))),
         DocumentProblems,
         (status = 422, description = "An invalid map (`invalid_document`): self-intersecting rings, holes outside the boundary, zero area…, each with its pointer.", body = Problem, content_type = "application/problem+json"),
     )
@@ -80,10 +90,19 @@ pub async fn decompose(
     tag = "planning",
     request_body(content = PlanRequestDoc, content_type = "application/json",
         description = "The decomposition request (or `cells` instead of `map`) with `start`, `goal`, `speed`, and optional `dynamics` and `parameters` as in scenarios.",
-        example = json!(crate::http::openapi::plan_request_example())),
+        examples(("plan-corridor" = (
+            summary = "examples/plan-corridor.json",
+            description = "Across the corridor of examples/map-corridor.json, around its pillar, at 1 m/s with a clearance of 0.1 m.",
+            value = json!(examples().plan.request)
+        )))),
     responses(
         (status = 200, description = "The route (free-space cell per scenario cell), the scenario, its solve result, and the adjustments made.",
-            body = PlanReport, example = json!(crate::http::openapi::plan_report_example())),
+            body = PlanReport,
+            examples(("plan-corridor" = (
+                summary = "The answer to examples/plan-corridor.json",
+                description = "Computed by the core from the request example when this document was built; `solve_time_ms` is fixed at 1 (not measured) and numbers are rounded to 6 decimals, so that the document is the same on every machine.",
+                value = json!(examples().plan.answer)
+            )))),
         DocumentProblems,
         (status = 422, description = "An invalid request (`invalid_document`): an invalid map, speed, dynamics or parameters, or no plan: `start_outside`, `goal_outside` (in an obstacle, outside the map, or nearer a wall than the clearance), `no_route` (disconnected); each with its pointer.", body = Problem, content_type = "application/problem+json"),
     )

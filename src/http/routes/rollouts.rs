@@ -11,6 +11,7 @@ use axum::Router;
 use super::scenarios::path_id;
 use super::{deadline, json, stored, validate};
 use crate::http::error::{ApiError, Problem};
+use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document};
 use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
@@ -50,10 +51,18 @@ pub(crate) async fn run_rollout(
     tag = "rollouts",
     params(("id" = String, Path, description = "The scenario's id, as returned by POST /v1/scenarios")),
     request_body(content = RolloutDoc, content_type = "application/json", description = "The rollout document (docs/method.md §6).",
-        example = json!({"agents": [{"start": [1.0, 0.5]}], "random_agents": {"count": 5, "seed": 1}, "noise": {"std": 0.5, "seed": 7}})),
+        examples(("worked-example-1-rollout" = (
+            summary = "The rollout of examples/worked-example-1-rollout.json, over examples/worked-example-1.json",
+            description = "Its three listed agents (without the file's 20 random ones), their paths sampled every 500 steps (5 s) to keep the answer short.",
+            value = json!(examples().rollout_by_id.request)
+        )))),
     responses(
         (status = 200, description = "Every agent's path and what the certificate promised.", body = RolloutReport,
-            example = json!(crate::http::openapi::rollout_report_example())),
+            examples(("worked-example-1-rollout" = (
+                summary = "The answer to the request example",
+                description = "Computed by the core from the request example when this document was built; numbers are rounded to 6 decimals, so that the document is the same on every machine.",
+                value = json!(examples().rollout_by_id.answer)
+            )))),
         DocumentProblems,
         // after DocumentProblems, replacing its 400: this path also has an id to get wrong
         (status = 400, description = "Malformed JSON (`malformed_json`), JSON not of the rollout document's shape (`schema_mismatch`), a body that could not be read (`bad_request`), or a malformed path (`invalid_path`). The first two give the JSON pointer of the failing value in `errors`.", body = Problem, content_type = "application/problem+json"),
@@ -82,16 +91,18 @@ pub async fn by_id(
     tag = "rollouts",
     request_body(content = RolloutRequestDoc, content_type = "application/json",
         description = "`{\"scenario\": …, \"rollout\": …}`; pointers in errors start with `/scenario` or `/rollout`.",
-        example = json!({
-            "scenario": {
-                "cells": [{"vertices": [[0, 0], [4, 0], [4, 2], [0, 2]]}],
-                "segments": [{"control_points": [[0.5, 0.6], [1.5, 1.5], [2.5, 0.5], [3.5, 1.4]], "duration": 4.0}],
-                "parameters": {"max_input": 6}
-            },
-            "rollout": {"agents": [{"start": [1.0, 0.5]}], "random_agents": {"count": 5, "seed": 1}}
-        })),
+        examples(("two-cells-rollout" = (
+            summary = "examples/two-cells-rollout.json",
+            description = "Two overlapping cells, a vertex cell and a half-space cell; its four listed agents (without the file's 10 random ones), their paths sampled every 500 steps (5 s) to keep the answer short.",
+            value = json!(examples().rollouts.request)
+        )))),
     responses(
-        (status = 200, description = "Every agent's path and what the certificate promised.", body = RolloutReport),
+        (status = 200, description = "Every agent's path and what the certificate promised.", body = RolloutReport,
+            examples(("two-cells-rollout" = (
+                summary = "The answer to the request example",
+                description = "Computed by the core from the request example when this document was built; numbers are rounded to 6 decimals, so that the document is the same on every machine.",
+                value = json!(examples().rollouts.answer)
+            )))),
         DocumentProblems,
         (status = 422, description = "Invalid scenario or rollout (`invalid_document`, pointers under `/scenario` or `/rollout`), or cells not certified (`not_certified`, naming them in `cells`).", body = Problem, content_type = "application/problem+json"),
     )

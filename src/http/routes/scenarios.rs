@@ -9,6 +9,7 @@ use axum::Router;
 
 use super::{cached_json, deadline, json, stored, validate};
 use crate::http::error::{ApiError, Problem};
+use crate::http::examples::examples;
 use crate::http::extract::{parse, Arrival, JsonBody};
 use crate::http::responses::{DocumentProblems, Internal, UnknownScenario};
 use crate::http::state::AppState;
@@ -40,17 +41,21 @@ pub(crate) fn path_id(p: Result<Path<String>, PathRejection>) -> Result<String, 
         content = ScenarioDoc,
         content_type = "application/json",
         description = "The scenario document (docs/method.md §1).",
-        example = json!({
-            "cells": [{"vertices": [[0, 0], [4, 0], [4, 2], [0, 2]]}],
-            "segments": [{"control_points": [[0.5, 0.6], [1.5, 1.5], [2.5, 0.5], [3.5, 1.4]], "duration": 4.0}],
-            "parameters": {"max_input": 6}
-        })
+        examples(("worked-example-1" = (
+            summary = "examples/worked-example-1.json",
+            description = "One 4 m × 2 m cell, one cubic segment of 4 s, inputs bounded by 6.",
+            value = json!(examples().solve.request)
+        )))
     ),
     responses(
         (status = 200, description = "Every cell synthesized (certified, infeasible with a diagnosis, or a numerical failure).",
             body = SolveReport,
             headers(("Content-Location" = String, description = "Where the result can be fetched again")),
-            example = json!(crate::http::openapi::solve_report_example())),
+            examples(("worked-example-1" = (
+                summary = "The answer to examples/worked-example-1.json (the x-input bound binds)",
+                description = "Computed by the core from the request example when this document was built; `solve_time_ms` is fixed at 1 (not measured) and numbers are rounded to 6 decimals, so that the document is the same on every machine.",
+                value = json!(examples().solve.answer)
+            )))),
         DocumentProblems,
         (status = 422, description = "The document breaks rules of docs/method.md §1 (`invalid_document`); every error with its pointer.", body = Problem, content_type = "application/problem+json"),
     )

@@ -1,0 +1,340 @@
+//! The request and answer examples of the OpenAPI document, made from the checked-in files of
+//! `examples/` and from the core's answers to them.
+//!
+//! Requests are the files as they are, except the two rollouts, which keep only the agents they
+//! list (no `random_agents`) and sample their paths every [`SAMPLE_EVERY`] steps, so that their
+//! answers stay a few lines per agent. Answers are computed when the document is first built, the
+//! way the service computes them (its default limits and solver settings, one thread), then made
+//! the same on every run and machine, so that `openapi/openapi.json` stays byte-stable:
+//!
+//! - `solve_time_ms` is set to [`SOLVE_TIME_MS`] instead of the time measured;
+//! - every non-integer number is rounded to 6 decimals: the conic solver's last digits (and its
+//!   round-off, such as a `max_violation` of 1e-11) follow the BLAS build and the CPU. A value
+//!   within such a difference of a rounding boundary would still differ; the checked-in document's
+//!   test would show it.
+//!
+//! The work is small (two scenarios of one and two cells, a corridor decomposed and planned
+//! across, seven agents): measured once on 2 cores with a release build, `splinetrack openapi`
+//! took 10–14 ms against 4–8 ms for `splinetrack --version`, so the document, examples included,
+//! builds in about 6 ms. [`examples`] builds them once per process all the same (the tests start
+//! many servers). Tests hold every example to its schema's Rust type and every answer to what the
+//! running service answers its request.
+
+use std::sync::LazyLock;
+
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+use serde_json::Value;
+
+use splinetrack_core::geometry::{decompose, DecomposeSettings};
+use splinetrack_core::planning::{plan, PlanSettings};
+use splinetrack_core::rollout::simulate_on;
+use splinetrack_core::scenario::Scenario;
+use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SynthesisSettings};
+use splinetrack_core::Limits;
+use splinetrack_documents::{
+    validate_decompose_request, validate_plan_request, validate_rollout, validate_scenario,
+    DecomposeReport, DecomposeRequestDoc, PlanReport, PlanRequestDoc, RolloutDoc, RolloutReport,
+    RolloutRequestDoc, ScenarioDoc, SolveReport,
+};
+
+/// The `solve_time_ms` of every cell in the answer examples (not a measurement).
+pub const SOLVE_TIME_MS: f64 = 1.0;
+
+/// The rollout examples' `sample_every`: a path row every 5 s of simulated time at `dt` = 0.01.
+pub const SAMPLE_EVERY: u64 = 500;
+
+/// Decimals kept in the answer examples.
+const DECIMALS: i32 = 6;
+
+/// The files the examples come from, by name in `examples/`.
+const FILES: &[(&str, &str)] = &[
+    (
+        "worked-example-1.json",
+        include_str!("../../examples/worked-example-1.json"),
+    ),
+    (
+        "worked-example-1-rollout.json",
+        include_str!("../../examples/worked-example-1-rollout.json"),
+    ),
+    (
+        "two-cells-rollout.json",
+        include_str!("../../examples/two-cells-rollout.json"),
+    ),
+    (
+        "map-corridor.json",
+        include_str!("../../examples/map-corridor.json"),
+    ),
+    (
+        "plan-corridor.json",
+        include_str!("../../examples/plan-corridor.json"),
+    ),
+];
+
+/// A request example and the answer to it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Exchange {
+    pub request: Value,
+    pub answer: Value,
+}
+
+/// Every example of the document.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Examples {
+    /// POST /v1/scenarios: `examples/worked-example-1.json`.
+    pub solve: Exchange,
+    /// POST /v1/scenarios/{id}/rollouts, over the scenario of [`Examples::solve`]: the `rollout`
+    /// of `examples/worked-example-1-rollout.json`, shortened.
+    pub rollout_by_id: Exchange,
+    /// POST /v1/rollouts: `examples/two-cells-rollout.json`, shortened.
+    pub rollouts: Exchange,
+    /// POST /v1/decompose: `examples/map-corridor.json`.
+    pub decompose: Exchange,
+    /// POST /v1/plan: `examples/plan-corridor.json`.
+    pub plan: Exchange,
+}
+
+/// Why the examples could not be made: a checked-in file that no longer parses, validates or
+/// certifies (a bug of the repository, which the tests catch).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("examples/{file}: {why}")]
+pub struct ExampleError {
+    pub file: &'static str,
+    pub why: String,
+}
+
+/// The examples, built on first use. Should they fail to build, each example says why instead
+/// (and the failure is logged): the service still starts, and its tests fail.
+pub fn examples() -> &'static Examples {
+    static EXAMPLES: LazyLock<Examples> = LazyLock::new(|| {
+        Examples::build().unwrap_or_else(|e| {
+            tracing::error!(error = %e, "the OpenAPI examples could not be built");
+            let broken = Exchange {
+                request: Value::String(format!("example unavailable: {e}")),
+                answer: Value::String(format!("example unavailable: {e}")),
+            };
+            Examples {
+                solve: broken.clone(),
+                rollout_by_id: broken.clone(),
+                rollouts: broken.clone(),
+                decompose: broken.clone(),
+                plan: broken,
+            }
+        })
+    });
+    &EXAMPLES
+}
+
+impl Examples {
+    /// Reads the files and computes every answer (a few milliseconds; see the module docs).
+    pub fn build() -> Result<Examples, ExampleError> {
+        let limits = Limits::default();
+        let synthesis = SynthesisSettings {
+            threads: 1,
+            ..SynthesisSettings::default()
+        };
+        let (solve, stored) = solve_example(&limits, &synthesis)?;
+        Ok(Examples {
+            solve,
+            rollout_by_id: rollout_by_id_example(&stored, &limits)?,
+            rollouts: rollouts_example(&limits, &synthesis)?,
+            decompose: decompose_example(&limits)?,
+            plan: plan_example(&limits, &synthesis)?,
+        })
+    }
+}
+
+/// A scenario as the service stores it after a solve: its document, validated, and solved.
+struct Solved {
+    doc: ScenarioDoc,
+    scenario: Scenario,
+    solution: ScenarioSolution,
+}
+
+fn solve_example(
+    limits: &Limits,
+    synthesis: &SynthesisSettings,
+) -> Result<(Exchange, Solved), ExampleError> {
+    let file = "worked-example-1.json";
+    let request = json_of(file)?;
+    let doc: ScenarioDoc = typed(file, &request)?;
+    let scenario = validate_scenario(&doc, limits, "").map_err(fail(file))?;
+    let solution = solve_scenario(&scenario, synthesis);
+    let mut report = SolveReport::from(&solution);
+    for cell in &mut report.cells {
+        cell.solve_time_ms = SOLVE_TIME_MS;
+        // what a first POST answers
+        cell.cached = Some(false);
+    }
+    let exchange = Exchange {
+        request,
+        answer: answer(file, &report)?,
+    };
+    let solved = Solved {
+        doc,
+        scenario,
+        solution,
+    };
+    Ok((exchange, solved))
+}
+
+/// The rollout of `worked-example-1-rollout.json` over the scenario of [`solve_example`] (the
+/// file's own scenario, which must be the same).
+fn rollout_by_id_example(stored: &Solved, limits: &Limits) -> Result<Exchange, ExampleError> {
+    let file = "worked-example-1-rollout.json";
+    let raw = json_of(file)?;
+    let both: RolloutRequestDoc = typed(file, &raw)?;
+    if both.scenario != stored.doc {
+        return Err(fail(file)(
+            "its scenario is no longer that of worked-example-1.json",
+        ));
+    }
+    let request = shortened(file, raw["rollout"].clone())?;
+    let rollout: RolloutDoc = typed(file, &request)?;
+    let report = run_rollout(
+        file,
+        (&stored.scenario, &stored.solution),
+        &rollout,
+        "",
+        limits,
+    )?;
+    Ok(Exchange {
+        request,
+        answer: answer(file, &report)?,
+    })
+}
+
+fn rollouts_example(
+    limits: &Limits,
+    synthesis: &SynthesisSettings,
+) -> Result<Exchange, ExampleError> {
+    let file = "two-cells-rollout.json";
+    let mut request = json_of(file)?;
+    let part = request
+        .get_mut("rollout")
+        .ok_or_else(|| fail(file)("no `rollout`"))?;
+    *part = shortened(file, part.take())?;
+    let both: RolloutRequestDoc = typed(file, &request)?;
+    let scenario = validate_scenario(&both.scenario, limits, "/scenario").map_err(fail(file))?;
+    let solution = solve_scenario(&scenario, synthesis);
+    let report = run_rollout(
+        file,
+        (&scenario, &solution),
+        &both.rollout,
+        "/rollout",
+        limits,
+    )?;
+    Ok(Exchange {
+        request,
+        answer: answer(file, &report)?,
+    })
+}
+
+fn decompose_example(limits: &Limits) -> Result<Exchange, ExampleError> {
+    let file = "map-corridor.json";
+    let request = json_of(file)?;
+    let doc: DecomposeRequestDoc = typed(file, &request)?;
+    let space = validate_decompose_request(&doc, limits).map_err(fail(file))?;
+    let cells = decompose(&space, &DecomposeSettings::default()).map_err(fail(file))?;
+    Ok(Exchange {
+        request,
+        answer: answer(file, &DecomposeReport::from(&cells))?,
+    })
+}
+
+fn plan_example(limits: &Limits, synthesis: &SynthesisSettings) -> Result<Exchange, ExampleError> {
+    let file = "plan-corridor.json";
+    let request = json_of(file)?;
+    let doc: PlanRequestDoc = typed(file, &request)?;
+    let problem = validate_plan_request(&doc, limits).map_err(fail(file))?;
+    let settings = PlanSettings {
+        synthesis: *synthesis,
+        limits: *limits,
+        ..PlanSettings::default()
+    };
+    let planned = plan(&problem, &settings).map_err(fail(file))?;
+    let mut report = PlanReport::from(&planned);
+    for cell in &mut report.result.cells {
+        cell.solve_time_ms = SOLVE_TIME_MS;
+    }
+    Ok(Exchange {
+        request,
+        answer: answer(file, &report)?,
+    })
+}
+
+fn fail<E: std::fmt::Display>(file: &'static str) -> impl Fn(E) -> ExampleError {
+    move |e| ExampleError {
+        file,
+        why: e.to_string(),
+    }
+}
+
+/// The file's JSON, as checked in.
+fn json_of(file: &'static str) -> Result<Value, ExampleError> {
+    let text = FILES
+        .iter()
+        .find(|(name, _)| *name == file)
+        .map(|(_, text)| *text)
+        .ok_or_else(|| fail(file)("not among the files of src/http/examples.rs"))?;
+    serde_json::from_str(text).map_err(fail(file))
+}
+
+fn typed<T: DeserializeOwned>(file: &'static str, value: &Value) -> Result<T, ExampleError> {
+    T::deserialize(value).map_err(fail(file))
+}
+
+/// A rollout document with only its listed agents, sampled every [`SAMPLE_EVERY`] steps.
+fn shortened(file: &'static str, mut rollout: Value) -> Result<Value, ExampleError> {
+    let fields = rollout
+        .as_object_mut()
+        .ok_or_else(|| fail(file)("the rollout is not an object"))?;
+    fields.remove("random_agents");
+    fields.insert("sample_every".into(), SAMPLE_EVERY.into());
+    Ok(rollout)
+}
+
+/// Validates a rollout (pointers under `base`) and simulates it on one thread, as the service does.
+fn run_rollout(
+    file: &'static str,
+    (scenario, solution): (&Scenario, &ScenarioSolution),
+    doc: &RolloutDoc,
+    base: &str,
+    limits: &Limits,
+) -> Result<RolloutReport, ExampleError> {
+    let spec = validate_rollout(doc, scenario, limits, base).map_err(fail(file))?;
+    let controllers = solution
+        .controllers()
+        .map_err(|cells| fail(file)(format!("cells {cells:?} are not certified")))?;
+    Ok(RolloutReport::from(simulate_on(
+        scenario,
+        &controllers,
+        &spec,
+        1,
+    )))
+}
+
+/// An answer as the document shows it: serialized, non-integers rounded to [`DECIMALS`].
+fn answer<T: Serialize>(file: &'static str, report: &T) -> Result<Value, ExampleError> {
+    let mut value = serde_json::to_value(report).map_err(fail(file))?;
+    round(&mut value);
+    Ok(value)
+}
+
+fn round(value: &mut Value) {
+    match value {
+        Value::Number(n) if n.is_f64() => {
+            if let Some(x) = n.as_f64() {
+                let scale = 10f64.powi(DECIMALS);
+                // `+ 0.0` writes -0.0 as 0.0
+                let r = (x * scale).round() / scale + 0.0;
+                if r.is_finite() {
+                    *value = Value::from(r);
+                }
+            }
+        }
+        Value::Array(items) => items.iter_mut().for_each(round),
+        Value::Object(fields) => fields.values_mut().for_each(round),
+        _ => {}
+    }
+}
