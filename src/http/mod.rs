@@ -7,11 +7,13 @@
 //! opaque 500) → the body limit → the routes.
 
 pub mod error;
+pub mod examples;
 pub mod extract;
 pub mod memo;
 pub mod metrics;
 pub mod openapi;
 pub mod probe;
+pub mod responses;
 pub mod routes;
 pub mod state;
 
@@ -122,7 +124,7 @@ async fn problems_for_bare_errors(req: Request, next: Next) -> Response {
     };
     let mut problem: Problem = api.problem();
     problem.status = status.as_u16();
-    problem.title = status.canonical_reason().unwrap_or("Error");
+    problem.title = status.canonical_reason().unwrap_or("Error").into();
     let (_, body) = problem_response(&problem).into_parts();
     parts.headers.remove(header::CONTENT_LENGTH);
     parts

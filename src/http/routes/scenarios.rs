@@ -9,7 +9,9 @@ use axum::Router;
 
 use super::{cached_json, deadline, json, stored, validate};
 use crate::http::error::{ApiError, Problem};
+use crate::http::examples::examples;
 use crate::http::extract::{parse, Arrival, JsonBody};
+use crate::http::responses::{DocumentProblems, Internal, UnknownScenario};
 use crate::http::state::AppState;
 use crate::service::Solved;
 use splinetrack_documents::{ScenarioDoc, SolveReport};
@@ -39,24 +41,23 @@ pub(crate) fn path_id(p: Result<Path<String>, PathRejection>) -> Result<String, 
         content = ScenarioDoc,
         content_type = "application/json",
         description = "The scenario document (docs/method.md §1).",
-        example = json!({
-            "cells": [{"vertices": [[0, 0], [4, 0], [4, 2], [0, 2]]}],
-            "segments": [{"control_points": [[0.5, 0.6], [1.5, 1.5], [2.5, 0.5], [3.5, 1.4]], "duration": 4.0}],
-            "parameters": {"max_input": 6}
-        })
+        examples(("worked-example-1" = (
+            summary = "examples/worked-example-1.json",
+            description = "One 4 m × 2 m cell, one cubic segment of 4 s, inputs bounded by 6.",
+            value = json!(examples().solve.request)
+        )))
     ),
     responses(
         (status = 200, description = "Every cell synthesized (certified, infeasible with a diagnosis, or a numerical failure).",
             body = SolveReport,
             headers(("Content-Location" = String, description = "Where the result can be fetched again")),
-            example = json!(crate::http::openapi::solve_report_example())),
-        (status = 400, description = "Malformed JSON, or JSON not of the document's shape (`malformed_json`, `schema_mismatch`).", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body over the limit (`payload_too_large`) or a size over the core's limits (`too_large`).", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not `application/json` (`unsupported_media_type`).", body = Problem, content_type = "application/problem+json"),
+            examples(("worked-example-1" = (
+                summary = "The answer to examples/worked-example-1.json (the x-input bound binds)",
+                description = "Computed by the core from the request example when this document was built; `solve_time_ms` is fixed at 1 (not measured) and numbers are rounded to 6 decimals, so that the document is the same on every machine.",
+                value = json!(examples().solve.answer)
+            )))),
+        DocumentProblems,
         (status = 422, description = "The document breaks rules of docs/method.md §1 (`invalid_document`); every error with its pointer.", body = Problem, content_type = "application/problem+json"),
-        (status = 500, description = "Internal error (`internal`); no details.", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full (`overloaded`, with `Retry-After`) or deadline passed (`deadline_exceeded`).", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))),
     )
 )]
 pub async fn solve(
@@ -109,8 +110,8 @@ fn with_location(mut resp: Response, id: &str) -> Response {
     responses(
         (status = 200, description = "The stored solve result.", body = SolveReport),
         (status = 400, description = "Malformed path (`invalid_path`).", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "Unknown or evicted (`unknown_scenario`): POST the scenario again.", body = Problem, content_type = "application/problem+json"),
-        (status = 500, description = "Internal error (`internal`).", body = Problem, content_type = "application/problem+json"),
+        UnknownScenario,
+        Internal,
     )
 )]
 pub async fn fetch(
