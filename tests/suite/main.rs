@@ -21,5 +21,6 @@ mod http_plan;
 mod http_pool;
 mod http_rollouts;
 mod http_signal;
+mod http_tube;
 mod layers;
 mod openapi_examples;

@@ -26,7 +26,6 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use super::reference::Design;
 use super::{PlanError, PlanProblem, PlanSettings};
-use crate::geometry::{Halfplane, P2};
 use crate::scenario::Scenario;
 use crate::scenario::{Certificate, Parameters};
 use crate::synthesis::{
@@ -171,7 +170,7 @@ fn adjust(
     params: &Parameters,
 ) -> Option<Adjustment> {
     let clearance = super::route_margin(params);
-    let t = design.durations[e];
+    let t = design.duration(e);
     let shortest = sol
         .diagnosis
         .as_ref()
@@ -187,47 +186,31 @@ fn adjust(
     let split_helps = params.max_input.is_some() || params.disturbance_bound > 0.0;
     if let Some(s) = shortest {
         // a segment slowed more than tenfold is better split, while it can be and it helps
-        if s <= MAX_SLOWDOWN * t || design.splits[e] >= MAX_SPLITS || !split_helps {
+        if s <= MAX_SLOWDOWN * t || design.splits(e) >= MAX_SPLITS || !split_helps {
             return Some(slow(design, e, s * (1.0 + 1e-3), s));
         }
         return split(design, e, clearance).or_else(|| Some(slow(design, e, s * (1.0 + 1e-3), s)));
     }
-    let last = design.segments();
-    let interior: Vec<usize> = [e, e + 1]
-        .into_iter()
-        .filter(|&i| i > 0 && i < last && design.speeds[i] > 0.0)
-        .collect();
-    if design.pulled[e] < MAX_PULLS && !interior.is_empty() {
-        for &i in &interior {
-            design.speeds[i] *= 0.5;
-        }
-        design.pulled[e] += 1;
+    if design.pulled(e) < MAX_PULLS && design.pull_inward(e) {
         return Some(Adjustment {
             cell: e,
             kind: AdjustmentKind::PulledInward,
             detail: format!(
                 "no duration certifies this segment; the speeds at its switching points were halved, \
                  pulling its inner control points towards them (pull {} of {MAX_PULLS})",
-                design.pulled[e]
+                design.pulled(e)
             ),
         });
     }
-    if design.splits[e] < MAX_SPLITS {
+    if design.splits(e) < MAX_SPLITS {
         return split(design, e, clearance);
     }
     None
 }
 
 fn slow(design: &mut Design, e: usize, to: f64, shortest: f64) -> Adjustment {
-    let from = design.durations[e];
-    let lambda = to / from;
-    design.durations[e] = to;
-    let last = design.segments();
-    for i in [e, e + 1] {
-        if i > 0 && i < last {
-            design.speeds[i] /= lambda;
-        }
-    }
+    let from = design.duration(e);
+    let lambda = design.slow(e, to);
     Adjustment {
         cell: e,
         kind: AdjustmentKind::Slowed,
@@ -238,97 +221,16 @@ fn slow(design: &mut Design, e: usize, to: f64, shortest: f64) -> Adjustment {
     }
 }
 
-/// Splits segment `e` at `p(T/2)` into two halves (de Casteljau) and cell `e` into two smaller
-/// cells: the cell cut to a box (in the frame of the velocity at the split) around each half's
-/// control points, padded by the clearance plus half the width of the free-space cell's shrunk
-/// copy. Both parts contain the split point well inside, so they overlap there; the cells shrink
-/// with every split while the pad does not, which is what the input bound and the barriers need.
-/// `None` when a part would have no room.
+/// Splits segment `e` in two (see [`Design::split`]).
 fn split(design: &mut Design, e: usize, clearance: f64) -> Option<Adjustment> {
-    let p = design.control_points(e);
-    let t = design.durations[e];
-    let m = (p[0] + p[1] * 3.0 + p[2] * 3.0 + p[3]) / 8.0;
-    let v = (p[3] + p[2] - p[1] - p[0]) * (0.75 / t);
-    let (tangent, speed) = if v.norm() > 0.0 {
-        (v.normalize(), v.norm())
-    } else {
-        let d = p[3] - p[0];
-        (
-            if d.norm() > 0.0 {
-                d.normalize()
-            } else {
-                P2::new(1.0, 0.0)
-            },
-            0.0,
-        )
-    };
-    let halves = [
-        [
-            p[0],
-            (p[0] + p[1]) * 0.5,
-            (p[0] + p[1] * 2.0 + p[2]) * 0.25,
-            m,
-        ],
-        [
-            m,
-            (p[1] + p[2] * 2.0 + p[3]) * 0.25,
-            (p[2] + p[3]) * 0.5,
-            p[3],
-        ],
-    ];
-    let pad = clearance + 0.5 * design.widths[e];
-    let normal = P2::new(-tangent.y, tangent.x);
-    let cell = &design.cells[e];
-    let part = |half: &[P2; 4]| -> Option<crate::geometry::ConvexPolygon> {
-        let mut c = Some(cell.clone());
-        for dir in [tangent, -tangent, normal, -normal] {
-            let reach = half
-                .iter()
-                .map(|q| dir.dot(q))
-                .fold(f64::NEG_INFINITY, f64::max);
-            c = c.and_then(|c| {
-                c.clip(&Halfplane {
-                    n: dir,
-                    c: reach + pad,
-                })
-            });
-        }
-        c
-    };
-    let (left, right) = (part(&halves[0])?, part(&halves[1])?);
-    let tol = 1e-12 * cell.diameter().max(1.0);
-    for (part, half) in [(&left, &halves[0]), (&right, &halves[1])] {
-        let shrunk = part.shrink(clearance)?;
-        if !half.iter().all(|q| shrunk.contains(q, -tol)) {
-            return None;
-        }
-    }
-    let splits = design.splits[e] + 1;
-    let (from_cell, pulled, width) = (design.route[e], design.pulled[e], design.widths[e]);
-    design.route.insert(e + 1, from_cell);
-    design.cells[e] = left;
-    design.cells.insert(e + 1, right);
-    design.given[e] = None;
-    design.given.insert(e + 1, None);
-    design.points.insert(e + 1, m);
-    design.tangents.insert(e + 1, tangent);
-    design.speeds.insert(e + 1, speed);
-    design.durations[e] = 0.5 * t;
-    design.durations.insert(e + 1, 0.5 * t);
-    design.pulled.insert(e + 1, pulled);
-    design.splits[e] = splits;
-    design.splits.insert(e + 1, splits);
-    design.widths.insert(e + 1, width);
+    let done = design.split(e, clearance)?;
     Some(Adjustment {
         cell: e,
         kind: AdjustmentKind::Split,
         detail: format!(
             "its cell was cut in two around the halves of its segment, split at p(T/2) = ({:.3}, {:.3}) \
              into two of {:.4} s (parts padded by {:.3} m around each half)",
-            m.x,
-            m.y,
-            0.5 * t,
-            pad
+            done.at.x, done.at.y, done.half, done.pad
         ),
     })
 }

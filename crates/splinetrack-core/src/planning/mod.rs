@@ -165,7 +165,7 @@ pub fn plan(problem: &PlanProblem, settings: &PlanSettings) -> Result<Plan, Plan
     );
     let done = certify::certify(&mut design, problem, settings)?;
     Ok(Plan {
-        route: design.route,
+        route: design.into_route(),
         scenario: done.scenario,
         solution: done.solution,
         adjustments: done.adjustments,

@@ -21,7 +21,7 @@ use nalgebra::{DMatrix, Vector2};
 
 use crate::dynamics::Dynamics;
 use crate::error::{ptr, Errors, Invalid};
-use crate::geometry::{ConvexPolygon, P2};
+use crate::geometry::{ConvexPolygon, Halfplane, P2};
 use crate::limits::Limits;
 use crate::scenario::{Cell, Parameters, Scenario};
 use crate::spline::Bezier;
@@ -34,26 +34,27 @@ const MIN_DURATION: f64 = 1e-3;
 /// No stretch of the route in one cell is cut into more pieces than this.
 const MAX_PIECES: usize = 64;
 
-/// The route's reference as the planner edits it. Invariants: `points`, `tangents` and `speeds`
-/// have one entry more than the per-segment vectors; `speeds[0]` and the last are zero; tangents
-/// are unit vectors (or zero where the speed is zero).
+/// The route's reference as the planner edits it. Invariants (private fields; only the methods
+/// below change them): `points`, `tangents` and `speeds` have one entry more than the per-segment
+/// vectors; `speeds[0]` and the last are zero; tangents are unit vectors (or zero where the speed
+/// is zero); every control point lies in its cell shrunk by the route's margin.
 #[derive(Debug, Clone)]
 pub struct Design {
     /// The free-space cell each segment lies in.
-    pub route: Vec<usize>,
+    route: Vec<usize>,
     /// Each segment's cell (the free-space cell, or a part of it after a split).
-    pub cells: Vec<ConvexPolygon>,
+    cells: Vec<ConvexPolygon>,
     /// The cell as given in the request (shrunk by no clearance), while the cell is unchanged.
-    pub given: Vec<Option<Cell>>,
-    pub points: Vec<P2>,
-    pub tangents: Vec<P2>,
-    pub speeds: Vec<f64>,
-    pub durations: Vec<f64>,
+    given: Vec<Option<Cell>>,
+    points: Vec<P2>,
+    tangents: Vec<P2>,
+    speeds: Vec<f64>,
+    durations: Vec<f64>,
     /// How often each segment was pulled inward and split (the adjustment policy reads them).
-    pub pulled: Vec<u32>,
-    pub splits: Vec<u32>,
+    pulled: Vec<u32>,
+    splits: Vec<u32>,
     /// Width (area over perimeter) of the free-space cell shrunk by the clearance, per segment.
-    pub widths: Vec<f64>,
+    widths: Vec<f64>,
 }
 
 impl Design {
@@ -108,6 +109,154 @@ impl Design {
         }
         errs.finish(|| ())?;
         Scenario::new(dynamics.clone(), cells, segments, *params, limits)
+    }
+}
+
+/// Where a segment was split, each half's duration, and the pad of the two parts.
+pub struct Split {
+    pub at: P2,
+    pub half: f64,
+    pub pad: f64,
+}
+
+impl Design {
+    /// Segment `e`'s duration.
+    pub fn duration(&self, e: usize) -> f64 {
+        self.durations[e]
+    }
+
+    /// How often segment `e` was pulled inward and split.
+    pub fn pulled(&self, e: usize) -> u32 {
+        self.pulled[e]
+    }
+
+    pub fn splits(&self, e: usize) -> u32 {
+        self.splits[e]
+    }
+
+    /// For each segment, the free-space cell it lies in.
+    pub fn into_route(self) -> Vec<usize> {
+        self.route
+    }
+
+    /// Slows segment `e` to `to` seconds, dividing the speeds at its interior switching points by
+    /// the same factor `λ` (returned): its control points stay, the neighbours' arms shorten, and
+    /// the reference stays C¹.
+    pub(super) fn slow(&mut self, e: usize, to: f64) -> f64 {
+        let lambda = to / self.durations[e];
+        self.durations[e] = to;
+        let last = self.segments();
+        for i in [e, e + 1] {
+            if i > 0 && i < last {
+                self.speeds[i] /= lambda;
+            }
+        }
+        lambda
+    }
+
+    /// Halves the speeds at segment `e`'s interior switching points that move, pulling its inner
+    /// control points towards them; false when there is none.
+    pub(super) fn pull_inward(&mut self, e: usize) -> bool {
+        let last = self.segments();
+        let interior: Vec<usize> = [e, e + 1]
+            .into_iter()
+            .filter(|&i| i > 0 && i < last && self.speeds[i] > 0.0)
+            .collect();
+        for &i in &interior {
+            self.speeds[i] *= 0.5;
+        }
+        if !interior.is_empty() {
+            self.pulled[e] += 1;
+        }
+        !interior.is_empty()
+    }
+
+    /// Splits segment `e` at `p(T/2)` into two halves (de Casteljau) and cell `e` into two smaller
+    /// cells: the cell cut to a box (in the frame of the velocity at the split) around each half's
+    /// control points, padded by the clearance plus half the width of the free-space cell's shrunk
+    /// copy. Both parts contain the split point well inside, so they overlap there; the cells shrink
+    /// with every split while the pad does not, which is what the input bound and the barriers need.
+    /// `None` when a part would have no room.
+    pub(super) fn split(&mut self, e: usize, clearance: f64) -> Option<Split> {
+        let p = self.control_points(e);
+        let t = self.durations[e];
+        let m = (p[0] + p[1] * 3.0 + p[2] * 3.0 + p[3]) / 8.0;
+        let v = (p[3] + p[2] - p[1] - p[0]) * (0.75 / t);
+        let (tangent, speed) = if v.norm() > 0.0 {
+            (v.normalize(), v.norm())
+        } else {
+            let d = p[3] - p[0];
+            (
+                if d.norm() > 0.0 {
+                    d.normalize()
+                } else {
+                    P2::new(1.0, 0.0)
+                },
+                0.0,
+            )
+        };
+        let halves = [
+            [
+                p[0],
+                (p[0] + p[1]) * 0.5,
+                (p[0] + p[1] * 2.0 + p[2]) * 0.25,
+                m,
+            ],
+            [
+                m,
+                (p[1] + p[2] * 2.0 + p[3]) * 0.25,
+                (p[2] + p[3]) * 0.5,
+                p[3],
+            ],
+        ];
+        let pad = clearance + 0.5 * self.widths[e];
+        let normal = P2::new(-tangent.y, tangent.x);
+        let cell = &self.cells[e];
+        let part = |half: &[P2; 4]| -> Option<crate::geometry::ConvexPolygon> {
+            let mut c = Some(cell.clone());
+            for dir in [tangent, -tangent, normal, -normal] {
+                let reach = half
+                    .iter()
+                    .map(|q| dir.dot(q))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                c = c.and_then(|c| {
+                    c.clip(&Halfplane {
+                        n: dir,
+                        c: reach + pad,
+                    })
+                });
+            }
+            c
+        };
+        let (left, right) = (part(&halves[0])?, part(&halves[1])?);
+        let tol = 1e-12 * cell.diameter().max(1.0);
+        for (part, half) in [(&left, &halves[0]), (&right, &halves[1])] {
+            let shrunk = part.shrink(clearance)?;
+            if !half.iter().all(|q| shrunk.contains(q, -tol)) {
+                return None;
+            }
+        }
+        let splits = self.splits[e] + 1;
+        let (from_cell, pulled, width) = (self.route[e], self.pulled[e], self.widths[e]);
+        self.route.insert(e + 1, from_cell);
+        self.cells[e] = left;
+        self.cells.insert(e + 1, right);
+        self.given[e] = None;
+        self.given.insert(e + 1, None);
+        self.points.insert(e + 1, m);
+        self.tangents.insert(e + 1, tangent);
+        self.speeds.insert(e + 1, speed);
+        self.durations[e] = 0.5 * t;
+        self.durations.insert(e + 1, 0.5 * t);
+        self.pulled.insert(e + 1, pulled);
+        self.splits[e] = splits;
+        self.splits.insert(e + 1, splits);
+        self.widths.insert(e + 1, width);
+        Some(Split {
+            at: m,
+            half: 0.5 * t,
+            pad,
+        })
     }
 }
 

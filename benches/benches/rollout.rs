@@ -10,7 +10,7 @@ use splinetrack_documents::{validate_rollout, validate_scenario, RolloutRequestD
 
 fn bench(c: &mut Criterion) {
     // the figure-eight when it is there, else the two-cell example
-    let dir = env!("CARGO_MANIFEST_DIR");
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
     let text = std::fs::read_to_string(format!("{dir}/examples/figure-eight-rollout.json"))
         .or_else(|_| std::fs::read_to_string(format!("{dir}/examples/two-cells-rollout.json")))
         .expect("a rollout example");

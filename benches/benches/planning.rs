@@ -11,11 +11,7 @@ use splinetrack_documents::{
     validate_decompose_request, validate_plan_request, DecomposeRequestDoc, PlanRequestDoc,
 };
 
-fn example(name: &str) -> Value {
-    let path = format!("{}/examples/{name}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).expect("example file");
-    serde_json::from_str(&text).expect("example parses")
-}
+use splinetrack_benches::example;
 
 /// 60 × 60 m with 20 × 20 round pillars of 32 vertices.
 fn big_room() -> Value {

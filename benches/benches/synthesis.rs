@@ -100,7 +100,7 @@ fn bench(c: &mut Criterion) {
     }
     group.finish();
 
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/figure-eight.json");
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/figure-eight.json");
     if let Ok(text) = std::fs::read_to_string(path) {
         let doc: ScenarioDoc = serde_json::from_str(&text).expect("figure-eight parses");
         // what every POST that misses the body memo pays before the cache lookup
