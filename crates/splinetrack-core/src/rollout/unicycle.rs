@@ -1,9 +1,13 @@
-//! The differential-drive robot of method §6, steered through its look-ahead point.
+//! The differential-drive robot of method §6 and §7 ("Unicycle limits"), steered through its
+//! look-ahead point.
 //!
-//! State: the axle centre `(x, y)` and heading `θ`; `ẋ = v cosθ, ẏ = v sinθ, θ̇ = ω`. The look-ahead
-//! point `q = (x + ℓcosθ, y + ℓsinθ)` is the point the cell's controller drives:
-//! `[v, ω]ᵀ = [[cosθ, sinθ], [−sinθ/ℓ, cosθ/ℓ]] (u + w)` gives `q̇ = u + w` exactly, so the certificate
-//! of the 2-D single integrator holds for `q` as long as `v` and `ω` are not saturated.
+//! State: the axle centre `(x, y)` and heading `θ`; `(ẋ, ẏ) = v_s (cosθ, sinθ) + w`, `θ̇ = ω_s`. The
+//! look-ahead point `q = (x + ℓcosθ, y + ℓsinθ)` is the point the cell's controller drives:
+//! `(v_s, ω_s) = sat(M(θ) u)` with `M(θ) = [[cosθ, sinθ], [−sinθ/ℓ, cosθ/ℓ]]`, so
+//! `q̇ = M(θ)⁻¹ sat(M(θ) u) + w`: the disturbance moves the body (and so `q`), the wheels execute the
+//! commanded `u` within their limits. While nothing saturates `q̇ = u + w` exactly, so the
+//! certificate of the 2-D single integrator holds for `q`. A step counts as saturated when `M(θ) u`
+//! strictly exceeds a limit at some stage of it.
 //!
 //! The real (nonlinear) robot is integrated with classical RK4 on `(x, y, θ)`, with the reference
 //! evaluated exactly at every stage time and the held noise constant over the step. The number of
@@ -33,7 +37,7 @@ pub(super) struct Unicycle {
     /// A bound on the rate of the closed loop (s⁻¹), `max_gain`: with the turn rate `‖u‖/ℓ` it sets
     /// the substep.
     loop_rate: f64,
-    /// Whether `v` or `ω` saturated at some stage since the flag was last taken.
+    /// Whether `M(θ) u` exceeded a limit at some stage since the flag was last taken.
     saturated: bool,
     /// Stage workspace `(q, x_p)`, the reference at the substep's start and end, and `u`.
     stage: DVector<f64>,
@@ -82,7 +86,7 @@ impl Unicycle {
     }
 
     /// Advances by `h` under cell `lp`'s controller; `z = (q, x_p)` is updated (the reference exactly,
-    /// only while `tracking`), `w` the held noise.
+    /// only while `tracking`), `w` the held noise on the body's velocity.
     pub fn advance(
         &mut self,
         lp: &ClosedLoop,
@@ -99,7 +103,7 @@ impl Unicycle {
         }
         self.xp0.copy_from_slice(&z.as_slice()[2..]);
         self.stage.copy_from(z);
-        let speed = self.input(lp, w, [self.axle[0], self.axle[1], self.theta]);
+        let speed = self.input(lp, [self.axle[0], self.axle[1], self.theta]);
         let turn = h * speed / self.lookahead / MAX_TURN_PER_SUBSTEP;
         let stiffness = h * self.loop_rate / MAX_LOOP_PER_SUBSTEP;
         let substeps = (turn.max(stiffness).ceil() as usize).clamp(1, MAX_SUBSTEPS);
@@ -145,7 +149,7 @@ impl Unicycle {
         if tracking {
             shift_reference(&self.xp0, &mut self.stage.as_mut_slice()[2..], 2, delta);
         }
-        self.input(lp, w, y);
+        self.input(lp, y);
         let (s, c) = y[2].sin_cos();
         let (ux, uy) = (self.u[0], self.u[1]);
         let v = c * ux + s * uy;
@@ -153,18 +157,19 @@ impl Unicycle {
         let (v, sv) = saturate(v, self.max_speed);
         let (omega, so) = saturate(omega, self.max_turn_rate);
         self.saturated |= sv || so;
-        [v * c, v * s, omega]
+        match w.map(|w| w.as_slice()) {
+            Some(&[wx, wy]) => [v * c + wx, v * s + wy, omega],
+            _ => [v * c, v * s, omega],
+        }
     }
 
-    /// `u + w` at state `y` with the reference already in `stage`; returns `‖u + w‖`.
-    fn input(&mut self, lp: &ClosedLoop, w: Option<&DVector<f64>>, y: [f64; 3]) -> f64 {
+    /// `u` at state `y` with the reference already in `stage`; returns `‖u‖` (which bounds the
+    /// unsaturated turn rate times ℓ).
+    fn input(&mut self, lp: &ClosedLoop, y: [f64; 3]) -> f64 {
         let q = look_ahead(&[y[0], y[1]], y[2], self.lookahead);
         self.stage[0] = q[0];
         self.stage[1] = q[1];
         self.u.gemv(1.0, &lp.k_full, &self.stage, 0.0);
-        if let Some(w) = w {
-            self.u += w;
-        }
         self.u.norm()
     }
 }
@@ -183,5 +188,56 @@ fn saturate(v: f64, limit: Option<f64>) -> (f64, bool) {
     match limit {
         Some(l) if v.abs() > l => (v.clamp(-l, l), true),
         _ => (v, false),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::Dynamics;
+    use crate::spline::rest_state;
+    use crate::synthesis::{Controller, Gain};
+    use nalgebra::DMatrix;
+
+    /// `G = 0` at rest: `u = 0`. A robot heading along x with tiny limits, pushed by
+    /// `w = (0.5, 0.5)` for 0.1 s: the body moves by `0.1 w` (sideways too, which its wheels could
+    /// not do), the heading stays, and nothing saturates, because the limits bound `M(θ) u`, not
+    /// the disturbance.
+    #[test]
+    fn noise_moves_the_body_and_is_neither_clipped_nor_counted_as_saturation() {
+        let dynamics = Dynamics::single_integrator(2);
+        let controller = Controller {
+            gain: Gain::from_g(DMatrix::zeros(2, 2), &dynamics, 1),
+            gamma: 0.0,
+        };
+        let lp = ClosedLoop::new(&dynamics, &controller, 0.1);
+        let rest = rest_state(&DVector::from_vec(vec![1.0, 1.0]), 1);
+        let mut z = DVector::zeros(6);
+        z.rows_mut(2, 4).copy_from(&rest);
+        z[0] = 1.0;
+        z[1] = 1.0;
+        let mut robot = Unicycle::new(&[1.0, 1.0], 0.0, 0.2, Some(0.01), Some(0.01), 10.0);
+        let w = DVector::from_vec(vec![0.5, 0.5]);
+        robot.advance(&lp, &mut z, false, Some(&w), 0.1);
+        assert!(
+            (z[0] - 1.05).abs() < 1e-12 && (z[1] - 1.05).abs() < 1e-12,
+            "{z}"
+        );
+        assert_eq!(robot.heading(), 0.0);
+        assert!(!robot.take_saturated());
+        // the command itself does saturate: a reference 1 m ahead at rest asks for u = −G·e
+        let pull = Controller {
+            gain: Gain::from_g(-DMatrix::identity(2, 2), &dynamics, 1),
+            gamma: 1.0,
+        };
+        let lp = ClosedLoop::new(&dynamics, &pull, 0.1);
+        z.rows_mut(2, 4)
+            .copy_from(&rest_state(&DVector::from_vec(vec![2.05, 1.05]), 1));
+        robot.advance(&lp, &mut z, false, None, 0.1);
+        assert!(robot.take_saturated());
+        assert!(
+            (z[0] - 1.05 - 0.001).abs() < 1e-9,
+            "v clipped to 0.01 m/s: {z}"
+        );
     }
 }
