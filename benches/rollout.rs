@@ -50,7 +50,7 @@ fn bench(c: &mut Criterion) {
         }))
         .expect("rollout document");
         if name.ends_with("noise") {
-            doc.rollout.noise = Some(splinetrack_documents::NoiseDoc { std: 0.5, seed: 7 });
+            doc.rollout.noise = Some(splinetrack_documents::NoiseDoc::gaussian(0.5, 7));
         }
         let spec =
             validate_rollout(&doc.rollout, &scenario, &limits, "/rollout").expect("valid rollout");

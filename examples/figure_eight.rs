@@ -208,7 +208,7 @@ fn rollout(noise: bool) -> RolloutRequestDoc {
         rollout: RolloutDoc {
             random_agents: Some(RandomAgentsDoc { count: 20, seed: 1 }),
             dt: Some(0.01),
-            noise: noise.then_some(NoiseDoc { std: 0.5, seed: 7 }),
+            noise: noise.then_some(NoiseDoc::gaussian(0.5, 7)),
             sample_every: Some(10),
             ..RolloutDoc::default()
         },

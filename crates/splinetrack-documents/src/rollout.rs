@@ -1,9 +1,16 @@
+use std::borrow::Cow;
+use std::fmt;
+
 use serde::{Deserialize, Serialize};
+use utoipa::openapi::schema::{
+    AdditionalProperties, ObjectBuilder, OneOfBuilder, Schema, SchemaFormat, Type,
+};
+use utoipa::openapi::{KnownFormat, RefOr};
 use utoipa::ToSchema;
 
 use super::ScenarioDoc;
 
-/// Simulated agents over a synthesized scenario (docs/method.md §6).
+/// Simulated agents over a synthesized scenario (docs/method.md §6, §7).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({
@@ -25,7 +32,7 @@ pub struct RolloutDoc {
     /// Simulated time (s); default the total duration plus 20 s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub horizon: Option<f64>,
-    /// Gaussian input noise held over each step.
+    /// Input noise held over each step: Gaussian (the default kind) or uniform.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise: Option<NoiseDoc>,
     /// Default `{"kind": "integrator"}`.
@@ -56,13 +63,156 @@ pub struct RandomAgentsDoc {
     pub seed: u64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+/// Input noise `w_k`, i.i.d. over the steps and held over each (docs/method.md §6, §7), seeded:
+/// the same seed gives the same report. `{"std", "seed"}` without `kind` is Gaussian.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", try_from = "NoiseFields")]
+pub enum NoiseDoc {
+    /// `w_k ~ N(0, σ² I_m)`, the noise of the paper's experiment: unbounded, so no certificate
+    /// covers it with certainty.
+    Gaussian {
+        /// σ ≥ 0; 0 is no noise.
+        std: f64,
+        seed: u64,
+    },
+    /// `w_k` uniform in `[−w̄, w̄]^m`: the bounded disturbance `‖w‖∞ ≤ w̄` the certificates
+    /// speak of (`disturbance_bound`).
+    Uniform {
+        /// w̄ ≥ 0; 0 is no noise.
+        bound: f64,
+        seed: u64,
+    },
+}
+
+impl NoiseDoc {
+    /// Gaussian noise of standard deviation `std`.
+    pub fn gaussian(std: f64, seed: u64) -> Self {
+        NoiseDoc::Gaussian { std, seed }
+    }
+
+    /// Uniform noise in `[−bound, bound]` per input.
+    pub fn uniform(bound: f64, seed: u64) -> Self {
+        NoiseDoc::Uniform { bound, seed }
+    }
+}
+
+/// The fields a noise object may have; [`NoiseDoc`] says which go together.
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct NoiseDoc {
-    /// σ of `w_k ~ N(0, σ² I)`.
-    pub std: f64,
+struct NoiseFields {
     #[serde(default)]
-    pub seed: u64,
+    kind: Option<NoiseKind>,
+    #[serde(default)]
+    std: Option<f64>,
+    #[serde(default)]
+    bound: Option<f64>,
+    #[serde(default)]
+    seed: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum NoiseKind {
+    Gaussian,
+    Uniform,
+}
+
+/// Why the fields of a noise object do not make a noise.
+#[derive(Debug)]
+pub struct NoiseShapeError(&'static str);
+
+impl fmt::Display for NoiseShapeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.0)
+    }
+}
+
+impl TryFrom<NoiseFields> for NoiseDoc {
+    type Error = NoiseShapeError;
+
+    fn try_from(n: NoiseFields) -> Result<Self, Self::Error> {
+        match (n.kind.unwrap_or(NoiseKind::Gaussian), n.std, n.bound) {
+            (NoiseKind::Gaussian, Some(std), None) => Ok(NoiseDoc::gaussian(std, n.seed)),
+            (NoiseKind::Uniform, None, Some(bound)) => Ok(NoiseDoc::uniform(bound, n.seed)),
+            (NoiseKind::Gaussian, _, Some(_)) => Err(NoiseShapeError(
+                "Gaussian noise has `std`, not `bound` (uniform noise needs \"kind\": \"uniform\")",
+            )),
+            (NoiseKind::Gaussian, None, None) => Err(NoiseShapeError(
+                "Gaussian noise (the kind when `kind` is left out) needs `std`, its standard deviation",
+            )),
+            (NoiseKind::Uniform, Some(_), _) => Err(NoiseShapeError(
+                "uniform noise has `bound`, not `std`",
+            )),
+            (NoiseKind::Uniform, None, None) => Err(NoiseShapeError(
+                "uniform noise needs `bound`, the largest magnitude of each input's noise",
+            )),
+        }
+    }
+}
+
+/// By hand: `kind` is optional for the Gaussian form (the form without `kind` came first), which a
+/// derived schema of a tagged enum cannot say.
+impl utoipa::PartialSchema for NoiseDoc {
+    fn schema() -> RefOr<Schema> {
+        let number = |description: &str| {
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .format(Some(SchemaFormat::KnownFormat(KnownFormat::Double)))
+                .minimum(Some(0.0))
+                .description(Some(description))
+        };
+        let seed = || {
+            ObjectBuilder::new()
+                .schema_type(Type::Integer)
+                .format(Some(SchemaFormat::KnownFormat(KnownFormat::Int64)))
+                .minimum(Some(0.0))
+                .description(Some(
+                    "Seed of the noise; default 0. Agent i draws on its own stream.",
+                ))
+        };
+        let kind = |name: &str| {
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .enum_values(Some([name]))
+        };
+        let gaussian = ObjectBuilder::new()
+            .schema_type(Type::Object)
+            .description(Some(
+                "`w_k ~ N(0, σ² I_m)`, the noise of the paper's experiment: unbounded, so no \
+                 certificate covers it with certainty. The default kind: `kind` may be left out.",
+            ))
+            .property("kind", kind("gaussian"))
+            .property("std", number("σ ≥ 0; 0 is no noise."))
+            .property("seed", seed())
+            .required("std")
+            .additional_properties(Some(AdditionalProperties::FreeForm(false)));
+        let uniform = ObjectBuilder::new()
+            .schema_type(Type::Object)
+            .description(Some(
+                "`w_k` uniform in `[−w̄, w̄]^m`: the bounded disturbance `‖w‖∞ ≤ w̄` the \
+                 certificates speak of (`disturbance_bound`).",
+            ))
+            .property("kind", kind("uniform"))
+            .property("bound", number("w̄ ≥ 0; 0 is no noise."))
+            .property("seed", seed())
+            .required("kind")
+            .required("bound")
+            .additional_properties(Some(AdditionalProperties::FreeForm(false)));
+        OneOfBuilder::new()
+            .item(gaussian)
+            .item(uniform)
+            .description(Some(
+                "Input noise `w_k`, i.i.d. over the steps and held over each (docs/method.md §6, \
+                 §7), seeded: the same seed gives the same report.",
+            ))
+            .into()
+    }
+}
+
+impl ToSchema for NoiseDoc {
+    fn name() -> Cow<'static, str> {
+        Cow::Borrowed("NoiseDoc")
+    }
 }
 
 /// The simulated robot.

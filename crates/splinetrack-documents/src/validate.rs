@@ -6,7 +6,8 @@
 use nalgebra::{DMatrix, DVector, Vector2};
 
 use super::{
-    CellDoc, CertificateDoc, DynamicsDoc, ModelDoc, ParametersDoc, RolloutDoc, ScenarioDoc,
+    CellDoc, CertificateDoc, DynamicsDoc, ModelDoc, NoiseDoc, ParametersDoc, RolloutDoc,
+    ScenarioDoc,
 };
 use splinetrack_core::dynamics::Dynamics;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, FieldError, Invalid};
@@ -568,17 +569,25 @@ pub fn validate_rollout(
         }
     }
     let noise = doc.noise.as_ref().and_then(|n| {
-        let at = ptr(&ptr(base, "noise"), "std");
-        let std = errs.finite(n.std, &at)?;
-        if std < 0.0 {
+        let nat = ptr(base, "noise");
+        let (size, field) = match *n {
+            NoiseDoc::Gaussian { std, .. } => (std, "std"),
+            NoiseDoc::Uniform { bound, .. } => (bound, "bound"),
+        };
+        let at = ptr(&nat, field);
+        let size = errs.finite(size, &at)?;
+        if size < 0.0 {
             errs.push(
                 C::Negative,
                 at,
-                format!("noise std must not be negative, got {std}"),
+                format!("noise {field} must not be negative, got {size}"),
             );
             return None;
         }
-        Some(Noise { std, seed: n.seed })
+        Some(match *n {
+            NoiseDoc::Gaussian { seed, .. } => Noise::Gaussian { std: size, seed },
+            NoiseDoc::Uniform { seed, .. } => Noise::Uniform { bound: size, seed },
+        })
     });
     let model = match &doc.model {
         None | Some(ModelDoc::Integrator) => Some(Model::Integrator),

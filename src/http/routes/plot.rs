@@ -76,7 +76,7 @@ pub async fn plot(
                 count: q.agents,
                 seed: q.seed,
             }),
-            noise: q.noise.map(|std| NoiseDoc { std, seed: q.seed }),
+            noise: q.noise.map(|std| NoiseDoc::gaussian(std, q.seed)),
             ..RolloutDoc::default()
         };
         let spec = validate_rollout(&doc, &s.scenario, &st.settings.limits, "")

@@ -7,11 +7,11 @@ use rand_distr::StandardNormal;
 
 use super::linear::ClosedLoop;
 use super::outcome::{AgentError, AgentErrorCode, AgentOutcome, Switch};
-use super::spec::{AgentStart, Model, RolloutSpec};
+use super::spec::{AgentStart, Model, Noise, RolloutSpec};
 use super::start::{clearance, start_cell};
 use super::unicycle::Unicycle;
 use crate::scenario::Scenario;
-use crate::synthesis::Controller;
+use crate::synthesis::{disturbance_speed, Controller};
 
 /// Two times closer than this fraction of `dt` are the same instant (a segment ending at a step's end).
 const EVENT_EPS: f64 = crate::tolerance::EVENT_REL;
@@ -23,6 +23,15 @@ const DECAY_ABS_EXACT: f64 = 1e-9;
 /// The unicycle is integrated (RK4), not stepped exactly: its look-ahead point carries that error.
 const DECAY_ABS_UNICYCLE: f64 = 1e-7;
 
+/// How the held noise of a step is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Draw {
+    /// `σ · N(0, 1)` per component.
+    Gaussian(f64),
+    /// `w̄ (2U − 1)` per component, `U` uniform in `[0, 1)`: `|w_j| ≤ w̄` exactly.
+    Uniform(f64),
+}
+
 /// Everything agents share: the scenario, one discretized closed loop per cell, and the rollout's
 /// settings. Built once per rollout.
 pub(super) struct World<'a> {
@@ -32,8 +41,8 @@ pub(super) struct World<'a> {
     horizon: f64,
     steps: u64,
     sample_every: u64,
-    /// `(σ, seed)`, only for `σ > 0`.
-    noise: Option<(f64, u64)>,
+    /// How noise is drawn and its seed, only for a positive size.
+    noise: Option<(Draw, u64)>,
     model: Model,
     max_gain: f64,
     goal: DVector<f64>,
@@ -63,13 +72,19 @@ impl<'a> World<'a> {
             .iter()
             .map(|c| ClosedLoop::new(scenario.dynamics(), c, spec.dt))
             .collect();
-        let noise = spec.noise.filter(|n| n.std > 0.0).map(|n| (n.std, n.seed));
+        let noise = spec.noise.filter(|n| n.size() > 0.0).map(|n| match n {
+            Noise::Gaussian { std, seed } => (Draw::Gaussian(std), seed),
+            Noise::Uniform { bound, seed } => (Draw::Uniform(bound), seed),
+        });
         let scale = scale(scenario);
         let arrival_tolerance = ARRIVAL_REL * scale
-            + noise.map_or(0.0, |(std, _)| {
-                loops
-                    .last()
-                    .map_or(0.0, |lp| 3.0 * noise_floor(lp, std, spec.dt))
+            + noise.map_or(0.0, |(draw, _)| {
+                loops.last().map_or(0.0, |lp| match draw {
+                    Draw::Gaussian(std) => 3.0 * noise_floor(lp, std, spec.dt),
+                    Draw::Uniform(bound) => {
+                        disturbance_speed(scenario.dynamics(), bound) / lp.gamma
+                    }
+                })
             });
         let decay_abs = match spec.model {
             Model::Integrator => DECAY_ABS_EXACT,
@@ -183,7 +198,7 @@ struct Agent<'w, 'a> {
     z: DVector<f64>,
     tmp: DVector<f64>,
     unicycle: Option<Unicycle>,
-    rng: Option<(ChaCha8Rng, f64)>,
+    rng: Option<(ChaCha8Rng, Draw)>,
     w: DVector<f64>,
     min_clearance: f64,
     decay: Option<DecayCheck>,
@@ -214,10 +229,10 @@ impl<'w, 'a> Agent<'w, 'a> {
                 world.max_gain,
             )),
         };
-        let rng = world.noise.map(|(std, seed)| {
+        let rng = world.noise.map(|(draw, seed)| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(index as u64);
-            (rng, std)
+            (rng, draw)
         });
         let capacity = (world.steps / world.sample_every + 2) as usize;
         let mut agent = Agent {
@@ -333,12 +348,20 @@ impl<'w, 'a> Agent<'w, 'a> {
         }
     }
 
-    /// `w ~ N(0, σ² I_m)`, held over the coming step.
+    /// `w ~ N(0, σ² I_m)` or uniform in `[−w̄, w̄]^m`, held over the coming step.
     fn draw_noise(&mut self) {
-        if let Some((rng, std)) = &mut self.rng {
-            for v in self.w.iter_mut() {
-                *v = *std * rng.sample::<f64, _>(StandardNormal);
+        match &mut self.rng {
+            Some((rng, Draw::Gaussian(std))) => {
+                for v in self.w.iter_mut() {
+                    *v = *std * rng.sample::<f64, _>(StandardNormal);
+                }
             }
+            Some((rng, Draw::Uniform(bound))) => {
+                for v in self.w.iter_mut() {
+                    *v = *bound * (2.0 * rng.random::<f64>() - 1.0);
+                }
+            }
+            None => {}
         }
     }
 
@@ -480,4 +503,82 @@ fn stack(x: &DVector<f64>, xp: &DVector<f64>) -> DVector<f64> {
     z.rows_mut(0, x.len()).copy_from(x);
     z.rows_mut(x.len(), xp.len()).copy_from(xp);
     z
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Parameters;
+    use crate::synthesis::Gain;
+    use crate::testing::{polygon, scenario};
+    use nalgebra::DMatrix;
+
+    /// The held noise of `steps` steps of agent `index`, component by component.
+    fn draws(noise: Noise, index: usize, steps: usize) -> Vec<f64> {
+        let s = scenario(
+            &[polygon(&[[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]])],
+            &[(&[&[0.5, 1.0], &[3.5, 1.0]], 3.0)],
+            Parameters::default(),
+        );
+        let gain = Gain::from_g(-DMatrix::identity(2, 2), s.dynamics(), 1);
+        let controllers = [Controller { gain, gamma: 1.0 }];
+        let spec = RolloutSpec {
+            agents: Vec::new(),
+            random: None,
+            dt: 0.01,
+            horizon: 1.0,
+            noise: Some(noise),
+            model: Model::Integrator,
+            sample_every: 1,
+        };
+        let world = World::new(&s, &controllers, &spec).unwrap();
+        let start = AgentStart {
+            start: DVector::from_vec(vec![0.5, 1.0]),
+            cell: None,
+            heading: 0.0,
+        };
+        let mut agent = Agent::new(&world, index, &start, 0);
+        (0..steps)
+            .flat_map(|_| {
+                agent.draw_noise();
+                agent.w.iter().copied().collect::<Vec<f64>>()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn uniform_noise_stays_within_its_bound_and_has_the_uniform_moments() {
+        let bound = 0.3;
+        let w = draws(Noise::Uniform { bound, seed: 9 }, 0, 20_000);
+        assert!(w.iter().all(|v| v.abs() <= bound), "a draw beyond w̄");
+        let largest = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(largest > 0.999 * bound, "{largest}");
+        let n = w.len() as f64;
+        let mean = w.iter().sum::<f64>() / n;
+        let var = w.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+        // mean 0 (its standard error is ≈ 0.001 here), variance w̄²/3, and a flat histogram
+        assert!(mean.abs() < 0.005, "{mean}");
+        assert!((var / (bound * bound / 3.0) - 1.0).abs() < 0.03, "{var}");
+        for k in 0..6 {
+            let lo = -bound + k as f64 * bound / 3.0;
+            let share = w
+                .iter()
+                .filter(|&&v| lo <= v && v < lo + bound / 3.0)
+                .count() as f64
+                / n;
+            assert!((share - 1.0 / 6.0).abs() < 0.01, "bin {k}: {share}");
+        }
+    }
+
+    #[test]
+    fn noise_is_reproducible_per_seed_and_agent() {
+        let uniform = |seed, index| draws(Noise::Uniform { bound: 1.0, seed }, index, 50);
+        assert_eq!(uniform(1, 0), uniform(1, 0));
+        assert_ne!(uniform(1, 0), uniform(2, 0));
+        assert_ne!(uniform(1, 0), uniform(1, 1));
+        // Gaussian and uniform noise of one seed and agent are different draws of one stream
+        let gaussian = draws(Noise::Gaussian { std: 1.0, seed: 1 }, 0, 50);
+        assert_ne!(gaussian, uniform(1, 0));
+        assert!(gaussian.iter().any(|v| v.abs() > 1.0));
+    }
 }

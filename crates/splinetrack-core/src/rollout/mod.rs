@@ -21,9 +21,11 @@
 //!   exact matrix exponential of the system augmented with the held noise (module `linear`), precomputed
 //!   once per cell for `dt` (the at-rest mode uses the same matrix: its reference is an equilibrium).
 //!   Only split steps (at a segment's end, a short last step) compute an exponential on the fly.
-//! - **Noise.** `w_k ~ N(0, σ² I_m)` i.i.d., held over step `k` (also across a split). Agent `i` (its
-//!   place in the report) draws from ChaCha8 seeded with the noise seed on stream `i`, so reports are
-//!   reproducible on every machine and independent of the thread count. `σ = 0` is no noise.
+//! - **Noise.** Gaussian `w_k ~ N(0, σ² I_m)` or uniform `w_k ∈ [−w̄, w̄]^m` (each component
+//!   `w̄ (2U − 1)`, `U` uniform in `[0, 1)`, so `|w_k,j| ≤ w̄` exactly), i.i.d., held over step `k`
+//!   (also across a split). Agent `i` (its place in the report) draws from ChaCha8 seeded with the
+//!   noise seed on stream `i`, so reports are reproducible on every machine and independent of the
+//!   thread count. A size of 0 is no noise.
 //! - **Unicycle** (module `unicycle`): `start` is the look-ahead point `q₀` (so starts compare with
 //!   integrator agents), `heading` is `θ₀`, the axle starts at `q₀ − ℓ(cosθ₀, sinθ₀)`. The robot is
 //!   integrated with RK4; every measurement below is of `q`, and path rows are `[t, q_x, q_y, θ]`.
@@ -39,9 +41,12 @@
 //!   `e = x − P_{e,n}` at rest, γ the active cell's rate; ε is 10⁻⁹ (integrator) or 10⁻⁷ (unicycle,
 //!   integration error) times the scenario's scale `L` (the diagonal of the shrunk cells' bounding box,
 //!   at least 1 m).
-//! - **Arrival**: the first time the agent, at rest at the final point, is within `10⁻³ L` of it, plus
-//!   with noise 3× a bound on the stationary RMS error `σ‖Γ‖_F / √(1 − e^{−2γ dt})` of the last cell.
-//!   Without noise, `‖e‖` only decreases at rest, so the agent stays within the tolerance afterwards.
+//! - **Arrival**: the first time the agent, at rest at the final point, is within `10⁻³ L` of it,
+//!   plus with Gaussian noise 3× a bound on the stationary RMS error `σ‖Γ‖_F / √(1 − e^{−2γ dt})` of
+//!   the last cell, and with uniform noise the ultimate bound `β/γ` of the last cell (`β` the
+//!   largest `‖B w‖₂` over `‖w‖∞ ≤ w̄`: `D⁺‖e‖ ≤ −γ‖e‖ + β` at rest). Without noise, and with
+//!   uniform noise, the ball `‖e‖ ≤ tolerance` is invariant at rest, so the agent stays within it
+//!   afterwards.
 //!   `final_error` is `‖x − P_final‖` at the horizon.
 //! - `path`: `[t, x_1, …, x_d]` at step 0, every `sample_every` steps, and the last step.
 

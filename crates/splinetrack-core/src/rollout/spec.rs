@@ -3,7 +3,8 @@
 use nalgebra::DVector;
 
 /// Invariants: finite data; `dt > 0`; `horizon ≥ dt`; `sample_every ≥ 1`; starts of dimension `d`;
-/// named cells exist; the unicycle only on a 2-D single integrator with `lookahead > 0`.
+/// named cells exist; the unicycle only on a 2-D single integrator with `lookahead > 0`; noise
+/// sizes ≥ 0.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RolloutSpec {
     pub agents: Vec<AgentStart>,
@@ -29,11 +30,30 @@ pub struct RandomAgents {
     pub seed: u64,
 }
 
-/// `w_k ~ N(0, σ² I_m)` i.i.d., held over each step.
+/// Input noise, i.i.d. over the steps and held over each; agent `i` draws on stream `i` of `seed`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Noise {
-    pub std: f64,
-    pub seed: u64,
+pub enum Noise {
+    /// `w_k ~ N(0, σ² I_m)` (method §6), `std` = σ ≥ 0.
+    Gaussian { std: f64, seed: u64 },
+    /// `w_k` uniform in `[−w̄, w̄]^m` (method §7), `bound` = w̄ ≥ 0: the bounded disturbance
+    /// `‖w‖∞ ≤ w̄` of the certificates.
+    Uniform { bound: f64, seed: u64 },
+}
+
+impl Noise {
+    pub fn seed(&self) -> u64 {
+        match *self {
+            Noise::Gaussian { seed, .. } | Noise::Uniform { seed, .. } => seed,
+        }
+    }
+
+    /// σ or w̄: zero is no noise.
+    pub fn size(&self) -> f64 {
+        match *self {
+            Noise::Gaussian { std, .. } => std,
+            Noise::Uniform { bound, .. } => bound,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
