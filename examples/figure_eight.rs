@@ -206,7 +206,11 @@ fn rollout(noise: bool) -> RolloutRequestDoc {
     RolloutRequestDoc {
         scenario: scenario(),
         rollout: RolloutDoc {
-            random_agents: Some(RandomAgentsDoc { count: 20, seed: 1 }),
+            random_agents: Some(RandomAgentsDoc {
+                count: 20,
+                seed: 1,
+                region: None,
+            }),
             dt: Some(0.01),
             noise: noise.then_some(NoiseDoc::gaussian(0.5, 7)),
             sample_every: Some(10),

@@ -112,10 +112,23 @@ pub struct AgentReport {
     pub arrived: bool,
     pub arrival_time: Option<f64>,
     pub final_error: f64,
+    /// The largest tracking error `‖x − p‖` (m) over every integration step, `p` the reference in
+    /// use (while tracking; at rest, the segment's end point). 0 when not simulated.
+    pub max_error: f64,
+    /// Tube certificates only: whether the start was within `tube_radius` of the point where its
+    /// reference starts, the closest point of its segment (`‖x₀ − p(τ₀)‖ ≤ ρ (1 + 10⁻⁹)`). If
+    /// not, the agent is simulated but outside its certificate: nothing is promised for it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub started_in_tube: Option<bool>,
+    /// Tube certificates only: whether `‖x − p‖ ≤ ρ (1 + 10⁻⁹)` held at every integration step
+    /// (what the certificate promises for a start in the tube and noise within `disturbance_bound`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tube_held: Option<bool>,
     pub switches: Vec<SwitchDoc>,
     /// Without noise: whether `‖e(τ)‖ ≤ e^{−γτ}‖e(τ_s)‖` held on every segment; with noise: null.
     pub decay_bound_held: Option<bool>,
-    /// Unicycle with speed limits: the steps on which `v` or `ω` saturated.
+    /// Unicycle with speed limits: the steps on which the commanded `(v, ω) = M(θ) u` exceeded a
+    /// limit (and was clipped).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub saturated_steps: Option<u64>,
     /// Set when this agent could not be simulated (e.g. its start lies outside every cell).
@@ -136,6 +149,7 @@ pub struct SwitchDoc {
     pub to: usize,
 }
 
+/// Counts over the simulated agents (agents with an `error` are not counted).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct RolloutSummary {
     pub agents: usize,
@@ -143,6 +157,14 @@ pub struct RolloutSummary {
     pub arrived: usize,
     /// Over all simulated agents; null when none was simulated.
     pub min_clearance: Option<f64>,
+    /// The largest `max_error` of the simulated agents (m); null when none was simulated.
+    pub max_error: Option<f64>,
+    /// Tube certificates only: how many agents started inside their tube.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub started_in_tube: Option<usize>,
+    /// Tube certificates only: how many agents stayed in their tube at every step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tube_held: Option<usize>,
 }
 
 impl From<synthesis::ScenarioStatus> for ScenarioStatus {
@@ -234,6 +256,9 @@ impl From<AgentOutcome> for AgentReport {
             arrived: a.arrived,
             arrival_time: a.arrival_time,
             final_error: a.final_error,
+            max_error: a.max_error,
+            started_in_tube: a.started_in_tube,
+            tube_held: a.tube_held,
             switches: a.switches.iter().map(SwitchDoc::from).collect(),
             decay_bound_held: a.decay_bound_held,
             saturated_steps: a.saturated_steps,
@@ -268,6 +293,9 @@ impl From<Summary> for RolloutSummary {
             collisions: s.collisions,
             arrived: s.arrived,
             min_clearance: s.min_clearance,
+            max_error: s.max_error,
+            started_in_tube: s.started_in_tube,
+            tube_held: s.tube_held,
         }
     }
 }

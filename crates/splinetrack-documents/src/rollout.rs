@@ -23,7 +23,7 @@ pub struct RolloutDoc {
     /// Agents with given starts.
     #[serde(default)]
     pub agents: Vec<AgentDoc>,
-    /// Agents drawn uniformly over the cells' shrunk interiors.
+    /// Agents drawn at random: uniformly over the cells' shrunk interiors, or in the tube.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub random_agents: Option<RandomAgentsDoc>,
     /// Integration step (s); default 0.01.
@@ -55,12 +55,28 @@ pub struct AgentDoc {
     pub heading: Option<f64>,
 }
 
+/// `count` agents with random starts (and, for a unicycle, headings uniform in `[−π, π)`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RandomAgentsDoc {
     pub count: usize,
     #[serde(default)]
     pub seed: u64,
+    /// Where they start; default `cells`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<StartRegionDoc>,
+}
+
+/// Where random agents start (docs/method.md §6, §7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum StartRegionDoc {
+    /// Uniformly over the union of the cells shrunk by the clearance.
+    Cells,
+    /// Uniformly in the ball of radius `tube_radius` around the first segment's first control point
+    /// (for a unicycle, of its look-ahead point): inside the tube certificate. Tube certificates
+    /// only.
+    Tube,
 }
 
 /// Input noise `w_k`, i.i.d. over the steps and held over each (docs/method.md §6, §7), seeded:

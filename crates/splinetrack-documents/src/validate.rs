@@ -7,13 +7,13 @@ use nalgebra::{DMatrix, DVector, Vector2};
 
 use super::{
     CellDoc, CertificateDoc, DynamicsDoc, ModelDoc, NoiseDoc, ParametersDoc, RolloutDoc,
-    ScenarioDoc,
+    ScenarioDoc, StartRegionDoc,
 };
 use splinetrack_core::dynamics::Dynamics;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, FieldError, Invalid};
 use splinetrack_core::rollout::{
-    AgentStart, Model, Noise, RandomAgents, RolloutSpec, DEFAULT_DT, DEFAULT_EXTRA_HORIZON,
-    DEFAULT_SAMPLE_EVERY,
+    AgentStart, Model, Noise, RandomAgents, RolloutSpec, StartRegion, DEFAULT_DT,
+    DEFAULT_EXTRA_HORIZON, DEFAULT_SAMPLE_EVERY,
 };
 use splinetrack_core::scenario::{check_containment, Cell, Certificate, Parameters, Scenario};
 use splinetrack_core::spline::Bezier;
@@ -466,6 +466,10 @@ pub fn validate_rollout(
     let random = doc.random_agents.as_ref().map(|r| RandomAgents {
         count: r.count,
         seed: r.seed,
+        region: match r.region {
+            None | Some(StartRegionDoc::Cells) => StartRegion::Cells,
+            Some(StartRegionDoc::Tube) => StartRegion::Tube,
+        },
     });
     let total = doc
         .agents
@@ -482,6 +486,16 @@ pub fn validate_rollout(
             at,
             format!("{total} agents exceed the limit of {}", limits.max_agents),
         ));
+    }
+    if random.is_some_and(|r| r.region == StartRegion::Tube)
+        && scenario.params().certificate.tube_radius().is_none()
+    {
+        errs.push(
+            C::OutOfRange,
+            ptr(&ptr(base, "random_agents"), "region"),
+            "the region \"tube\" needs a tube certificate (\"certificate\": \"tube\" and a \
+             tube_radius in the scenario's parameters): a cell certificate has no tube to start in",
+        );
     }
     let mut agents = Vec::with_capacity(doc.agents.len());
     for (k, a) in doc.agents.iter().enumerate() {

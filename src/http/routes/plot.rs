@@ -75,6 +75,7 @@ pub async fn plot(
             random_agents: Some(RandomAgentsDoc {
                 count: q.agents,
                 seed: q.seed,
+                region: None,
             }),
             noise: q.noise.map(|std| NoiseDoc::gaussian(std, q.seed)),
             ..RolloutDoc::default()

@@ -22,6 +22,11 @@ const DECAY_REL: f64 = 1e-9;
 const DECAY_ABS_EXACT: f64 = 1e-9;
 /// The unicycle is integrated (RK4), not stepped exactly: its look-ahead point carries that error.
 const DECAY_ABS_UNICYCLE: f64 = 1e-7;
+/// The tube holds while `‖e‖ ≤ ρ (1 + TUBE_REL)` (method §7).
+const TUBE_REL: f64 = 1e-9;
+/// With a tube certificate an agent is in the next shrunk cell when its clearance there is at least
+/// `−SWITCH_REL · L` (method §7: `‖e‖ = ρ` puts it on that cell's boundary).
+const SWITCH_REL: f64 = crate::tolerance::POINT_REL;
 
 /// How the held noise of a step is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,6 +53,11 @@ pub(super) struct World<'a> {
     goal: DVector<f64>,
     arrival_tolerance: f64,
     decay_abs: f64,
+    /// ρ of a tube certificate.
+    tube_radius: Option<f64>,
+    /// The least clearance in the next shrunk cell that lets an agent switch: 0, or `−10⁻⁹ L`
+    /// with a tube certificate.
+    switch_clearance: f64,
 }
 
 impl<'a> World<'a> {
@@ -86,6 +96,7 @@ impl<'a> World<'a> {
                     }
                 })
             });
+        let tube_radius = scenario.params().certificate.tube_radius();
         let decay_abs = match spec.model {
             Model::Integrator => DECAY_ABS_EXACT,
             Model::Unicycle { .. } => DECAY_ABS_UNICYCLE,
@@ -103,6 +114,8 @@ impl<'a> World<'a> {
             goal,
             arrival_tolerance,
             decay_abs,
+            tube_radius,
+            switch_clearance: tube_radius.map_or(0.0, |_| -SWITCH_REL * scale),
         })
     }
 
@@ -131,6 +144,9 @@ pub(super) fn failed(start: Vec<f64>, error: AgentError) -> AgentOutcome {
         arrived: false,
         arrival_time: None,
         final_error: 0.0,
+        max_error: 0.0,
+        started_in_tube: None,
+        tube_held: None,
         switches: Vec::new(),
         decay_bound_held: None,
         saturated_steps: None,
@@ -201,6 +217,12 @@ struct Agent<'w, 'a> {
     rng: Option<(ChaCha8Rng, Draw)>,
     w: DVector<f64>,
     min_clearance: f64,
+    /// `max_t ‖e(t)‖`.
+    max_error: f64,
+    /// `‖e(0)‖`.
+    initial_error: f64,
+    /// `‖e‖ ≤ ρ (1 + 10⁻⁹)` so far (tube certificates).
+    tube_held: bool,
     decay: Option<DecayCheck>,
     arrival_time: Option<f64>,
     switches: Vec<Switch>,
@@ -247,6 +269,9 @@ impl<'w, 'a> Agent<'w, 'a> {
             rng,
             w: DVector::zeros(world.scenario.dynamics().inputs()),
             min_clearance: f64::INFINITY,
+            max_error: 0.0,
+            initial_error: 0.0,
+            tube_held: true,
             // without noise the decay bound is checked, from t = 0
             decay: world.noise.is_none().then_some(DecayCheck {
                 held: true,
@@ -260,6 +285,7 @@ impl<'w, 'a> Agent<'w, 'a> {
             saturated_steps: 0,
         };
         agent.new_interval();
+        agent.initial_error = agent.tracking_error();
         agent
     }
 
@@ -383,12 +409,13 @@ impl<'w, 'a> Agent<'w, 'a> {
         self.observe();
     }
 
+    /// The state is in `X_{e+1,r}` (with a tube certificate, to `10⁻⁹ L`).
     fn in_next_cell(&self) -> bool {
         self.world
             .scenario
             .cells()
             .get(self.seg + 1)
-            .is_some_and(|c| clearance(c.shrunk(), self.position()) >= 0.0)
+            .is_some_and(|c| clearance(c.shrunk(), self.position()) >= self.world.switch_clearance)
     }
 
     /// To segment `seg + 1` at τ = 0, under its cell's controller.
@@ -433,13 +460,18 @@ impl<'w, 'a> Agent<'w, 'a> {
         }
     }
 
-    /// Clearance in the active cell, the decay bound, and arrival, at the current state.
+    /// Clearance in the active cell, the error and its tube, the decay bound, and arrival, at the
+    /// current state.
     fn observe(&mut self) {
         let cell = &self.world.scenario.cells()[self.seg];
         self.min_clearance = self
             .min_clearance
             .min(clearance(cell.shrunk(), self.position()));
         let e = self.tracking_error();
+        self.max_error = self.max_error.max(e);
+        if let Some(rho) = self.world.tube_radius {
+            self.tube_held &= in_tube(e, rho);
+        }
         let (t, abs) = (self.t, self.world.decay_abs);
         if let Some(check) = &mut self.decay {
             let bound = (-check.gamma * (t - check.t_s)).exp() * check.e_s;
@@ -481,6 +513,7 @@ impl<'w, 'a> Agent<'w, 'a> {
                 if max_speed.is_some() || max_turn_rate.is_some()
         );
         let final_error = self.goal_distance();
+        let rho = self.world.tube_radius;
         AgentOutcome {
             start: start.start.as_slice().to_vec(),
             start_cell: Some(self.start_cell),
@@ -490,12 +523,20 @@ impl<'w, 'a> Agent<'w, 'a> {
             arrived: self.arrival_time.is_some(),
             arrival_time: self.arrival_time,
             final_error,
+            max_error: self.max_error,
+            started_in_tube: rho.map(|rho| in_tube(self.initial_error, rho)),
+            tube_held: rho.map(|_| self.tube_held),
             switches: self.switches,
             decay_bound_held: self.decay.map(|c| c.held),
             saturated_steps: limited.then_some(self.saturated_steps),
             error: None,
         }
     }
+}
+
+/// An error of `e` is inside the tube of radius `rho` (method §7's `‖e‖ ≤ ρ (1 + 10⁻⁹)`).
+fn in_tube(e: f64, rho: f64) -> bool {
+    e <= rho * (1.0 + TUBE_REL)
 }
 
 fn stack(x: &DVector<f64>, xp: &DVector<f64>) -> DVector<f64> {

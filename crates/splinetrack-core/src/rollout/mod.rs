@@ -1,19 +1,27 @@
-//! Simulated agents (method §6): exact stepping of the switched closed loop, input noise, unicycles.
+//! Simulated agents (method §6, §7): exact stepping of the switched closed loop, input noise,
+//! unicycles.
 //!
 //! # What one agent does
 //!
 //! - **Start.** Its cell is the one it names, which must contain the start in its shrunk region
 //!   (else the per-agent error `start_outside_cell`), or the lowest-index cell whose shrunk region
 //!   contains it (else `outside_cells`). An agent that is not simulated keeps its place in the
-//!   report with `error` set, an empty path, `min_clearance` and `final_error` 0 (placeholders, not
-//!   measurements) and `start_cell` null; the summary counts only simulated agents. (A random start
-//!   that cannot be drawn, `sampling_failed`, has an empty `start`.) The reference
-//!   starts at the closest point `τ₀ = argmin ‖p_e(τ) − x₀‖`, `x_p(0) = x_p(τ₀)`.
+//!   report with `error` set, an empty path, `min_clearance`, `final_error` and `max_error` 0
+//!   (placeholders, not measurements) and `start_cell` null; the summary counts only simulated
+//!   agents. (A random start that cannot be drawn, `sampling_failed`, has an empty `start`.) The
+//!   reference starts at the closest point `τ₀ = argmin ‖p_e(τ) − x₀‖`, `x_p(0) = x_p(τ₀)`.
+//!   Random agents start uniformly over the union of the shrunk cells, or (region `Tube`, tube
+//!   certificates) uniformly in the ball of radius ρ around the first control point `P_{0,0}`:
+//!   such a start follows the same rule, so it gets cell 0 (`P_{0,0}` lies in cell 0 shrunk by
+//!   `r + ρ`) and `‖x₀ − p(τ₀)‖ ≤ ‖x₀ − P_{0,0}‖ ≤ ρ`.
 //! - **Modes.** Tracking (τ advances) or at rest at the segment's end `(P_{e,n}, 0, …)`. When τ
 //!   reaches `T_e` (the step is split there, so the event happens at exactly that time): on the last
 //!   segment the agent rests for good; otherwise it switches to segment `e+1` at τ = 0 if its state is
 //!   in `X_{e+1,r}` (clearance ≥ 0, boundary included), else it rests under cell `e`'s controller
 //!   (certificate (4)) and switches at the end of the first step that finds it in `X_{e+1,r}`.
+//!   With a tube certificate the test is `clearance ≥ −10⁻⁹ L` (`L` the scale below): an agent in
+//!   its tube is within ρ of `P_{e,n}`, so in `X_{e+1,r}`, and `‖e‖ = ρ` puts it on the boundary,
+//!   where rounding must not keep it waiting (method §7: it switches at once).
 //!   Switch events `{t, from, to}` are recorded. (A switching point on the boundary of `X_{e+1,r}`
 //!   can leave an agent that approaches it from outside resting there until the horizon: it is then
 //!   reported as not arrived, never switched early into a cell whose certificate does not cover it.)
@@ -29,25 +37,28 @@
 //! - **Unicycle** (module `unicycle`): `start` is the look-ahead point `q₀` (so starts compare with
 //!   integrator agents), `heading` is `θ₀`, the axle starts at `q₀ − ℓ(cosθ₀, sinθ₀)`. The robot is
 //!   integrated with RK4; every measurement below is of `q`, and path rows are `[t, q_x, q_y, θ]`.
-//!   `saturated_steps` (only with a speed limit) counts the steps where `v` or `ω` was clipped.
+//!   The noise moves the body, `(ẋ, ẏ) = v_s (cosθ, sinθ) + w`, so `q̇ = M(θ)⁻¹ sat(M(θ) u) + w`.
+//!   `saturated_steps` (only with a speed limit) counts the steps where `M(θ) u` exceeded a limit.
 //!
 //! # What is measured, after every integration step (and at every event)
 //!
 //! - `min_clearance = min_t min_i h_i(x(t))`, `h_i = g_i − r − f_iᵀx` over the walls of the **active**
 //!   cell's shrunk region; `collided` means it went below zero, i.e. the agent left the shrunk cell
 //!   whose certificate was in force (not necessarily the unshrunk one).
+//! - `max_error = max_t ‖e(t)‖`, `e = x − p` while tracking and `e = x − P_{e,n}` at rest. With a
+//!   tube certificate of radius ρ, `started_in_tube` is `‖e(0)‖ ≤ ρ (1 + 10⁻⁹)` (inside the
+//!   certificate: nothing is promised otherwise) and `tube_held` is `‖e(t)‖ ≤ ρ (1 + 10⁻⁹)` at
+//!   every step (so an agent that starts outside never holds it).
 //! - `decay_bound_held` (only without noise): every mode or cell change at `t_s` starts an interval
-//!   on which `‖e(t)‖ ≤ e^{−γ(t−t_s)} ‖e(t_s)‖ (1 + 10⁻⁹) + ε` must hold, `e = x − p` while tracking and
-//!   `e = x − P_{e,n}` at rest, γ the active cell's rate; ε is 10⁻⁹ (integrator) or 10⁻⁷ (unicycle,
-//!   integration error) times the scenario's scale `L` (the diagonal of the shrunk cells' bounding box,
-//!   at least 1 m).
+//!   on which `‖e(t)‖ ≤ e^{−γ(t−t_s)} ‖e(t_s)‖ (1 + 10⁻⁹) + ε` must hold, γ the active cell's rate;
+//!   ε is 10⁻⁹ (integrator) or 10⁻⁷ (unicycle, integration error) times the scenario's scale `L`
+//!   (the diagonal of the shrunk cells' bounding box, at least 1 m).
 //! - **Arrival**: the first time the agent, at rest at the final point, is within `10⁻³ L` of it,
 //!   plus with Gaussian noise 3× a bound on the stationary RMS error `σ‖Γ‖_F / √(1 − e^{−2γ dt})` of
 //!   the last cell, and with uniform noise the ultimate bound `β/γ` of the last cell (`β` the
 //!   largest `‖B w‖₂` over `‖w‖∞ ≤ w̄`: `D⁺‖e‖ ≤ −γ‖e‖ + β` at rest). Without noise, and with
 //!   uniform noise, the ball `‖e‖ ≤ tolerance` is invariant at rest, so the agent stays within it
-//!   afterwards.
-//!   `final_error` is `‖x − P_final‖` at the horizon.
+//!   afterwards. `final_error` is `‖x − P_final‖` at the horizon.
 //! - `path`: `[t, x_1, …, x_d]` at step 0, every `sample_every` steps, and the last step.
 
 mod agent;
@@ -55,6 +66,8 @@ mod linear;
 mod outcome;
 mod spec;
 mod start;
+#[cfg(test)]
+mod tests;
 mod unicycle;
 
 pub use outcome::*;
@@ -97,8 +110,9 @@ pub fn simulate_on(
         Ok(world) => run_all(&world, &starts, threads),
         Err(error) => starts.iter().map(|s| not_simulated(s, &error)).collect(),
     };
+    let tube = scenario.params().certificate.tube_radius().is_some();
     RolloutOutcome {
-        summary: summarize(&agents),
+        summary: summarize(&agents, tube),
         agents,
     }
 }
@@ -138,6 +152,7 @@ fn is_finite(r: &AgentOutcome) -> bool {
     let numbers = [
         r.min_clearance,
         r.final_error,
+        r.max_error,
         r.arrival_time.unwrap_or(0.0),
     ];
     numbers.iter().all(|v| v.is_finite())
@@ -154,13 +169,20 @@ fn not_simulated(start: &Result<AgentStart, AgentError>, error: &AgentError) -> 
     }
 }
 
-fn summarize(agents: &[AgentOutcome]) -> RolloutSummary {
+/// Counts over the simulated agents; the tube counts only for a tube certificate (`tube`).
+fn summarize(agents: &[AgentOutcome], tube: bool) -> RolloutSummary {
     let simulated: Vec<&AgentOutcome> = agents.iter().filter(|a| a.error.is_none()).collect();
+    let count = |flag: fn(&AgentOutcome) -> Option<bool>| {
+        tube.then(|| simulated.iter().filter(|a| flag(a) == Some(true)).count())
+    };
     RolloutSummary {
         agents: simulated.len(),
         collisions: simulated.iter().filter(|a| a.collided).count(),
         arrived: simulated.iter().filter(|a| a.arrived).count(),
         min_clearance: simulated.iter().map(|a| a.min_clearance).reduce(f64::min),
+        max_error: simulated.iter().map(|a| a.max_error).reduce(f64::max),
+        started_in_tube: count(|a| a.started_in_tube),
+        tube_held: count(|a| a.tube_held),
     }
 }
 

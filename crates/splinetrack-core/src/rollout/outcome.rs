@@ -15,10 +15,19 @@ pub struct AgentOutcome {
     pub arrived: bool,
     pub arrival_time: Option<f64>,
     pub final_error: f64,
+    /// The largest tracking error `‖x − p‖` over every integration step (m), `p` the reference in
+    /// use (tracking, or at rest at a segment's end).
+    pub max_error: f64,
+    /// Tube certificates: whether `‖x₀ − p(τ₀)‖ ≤ ρ (1 + 10⁻⁹)`, i.e. the agent started inside
+    /// its certificate; `None` for cell certificates.
+    pub started_in_tube: Option<bool>,
+    /// Tube certificates: whether `‖x − p‖ ≤ ρ (1 + 10⁻⁹)` at every integration step; `None` for
+    /// cell certificates.
+    pub tube_held: Option<bool>,
     pub switches: Vec<Switch>,
     /// Without noise: whether `‖e‖ ≤ e^{−γ(t−t_s)}‖e(t_s)‖` held on every interval; with noise: `None`.
     pub decay_bound_held: Option<bool>,
-    /// Unicycle with speed limits: the steps on which `v` or `ω` saturated.
+    /// Unicycle with speed limits: the steps on which `M(θ) u` exceeded a limit (`v` or `ω` clipped).
     pub saturated_steps: Option<u64>,
     /// Set when this agent could not be simulated.
     pub error: Option<AgentError>,
@@ -92,6 +101,12 @@ pub struct RolloutSummary {
     pub arrived: usize,
     /// Over all simulated agents; `None` when none was simulated.
     pub min_clearance: Option<f64>,
+    /// The largest `max_error` of the simulated agents; `None` when none was simulated.
+    pub max_error: Option<f64>,
+    /// Tube certificates: the simulated agents that started inside their tube; else `None`.
+    pub started_in_tube: Option<usize>,
+    /// Tube certificates: the simulated agents whose tube held at every step; else `None`.
+    pub tube_held: Option<usize>,
 }
 
 /// Every agent in the order of the rollout (explicit agents, then random ones), and the summary.

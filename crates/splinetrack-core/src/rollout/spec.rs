@@ -4,11 +4,11 @@ use nalgebra::DVector;
 
 /// Invariants: finite data; `dt > 0`; `horizon ≥ dt`; `sample_every ≥ 1`; starts of dimension `d`;
 /// named cells exist; the unicycle only on a 2-D single integrator with `lookahead > 0`; noise
-/// sizes ≥ 0.
+/// sizes ≥ 0; a tube region only with a tube certificate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RolloutSpec {
     pub agents: Vec<AgentStart>,
-    /// `count` agents drawn uniformly over the cells' shrunk interiors from `seed`.
+    /// `count` agents drawn uniformly over their region from `seed`.
     pub random: Option<RandomAgents>,
     pub dt: f64,
     pub horizon: f64,
@@ -28,6 +28,18 @@ pub struct AgentStart {
 pub struct RandomAgents {
     pub count: usize,
     pub seed: u64,
+    pub region: StartRegion,
+}
+
+/// Where random agents start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StartRegion {
+    /// Uniform over the union of the cells' shrunk interiors (method §6).
+    #[default]
+    Cells,
+    /// Uniform in the ball of radius ρ around the first segment's first control point (method §7;
+    /// tube certificates only, validation refuses it otherwise).
+    Tube,
 }
 
 /// Input noise, i.i.d. over the steps and held over each; agent `i` draws on stream `i` of `seed`.

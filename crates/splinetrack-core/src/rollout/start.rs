@@ -1,12 +1,13 @@
-//! Where agents start: the start cell of method §6 and random starts uniform over the union of the
-//! cells' shrunk interiors.
+//! Where agents start: the start cell of method §6, and random starts uniform over the union of the
+//! cells' shrunk interiors (§6) or in the tube around the route's first point (§7).
 
 use nalgebra::DVector;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 
 use super::outcome::{AgentError, AgentErrorCode};
-use super::spec::{AgentStart, RandomAgents};
+use super::spec::{AgentStart, RandomAgents, StartRegion};
 use crate::geometry::Polytope;
 use crate::scenario::{Cell, Scenario};
 
@@ -111,16 +112,79 @@ impl BoundingBox {
     }
 }
 
-/// `count` starts i.i.d. uniform over `∪_e X_{e,r}`, reproducible from `seed`, each with a heading
+/// `count` starts i.i.d. uniform over the region, reproducible from `seed`, each with a heading
 /// uniform in `[−π, π)` (drawn for every model, so the positions do not depend on the model).
-///
-/// Sampling: a cell `e` with probability ∝ the volume of its bounding box `R_e`, a point uniform in
-/// `R_e`, kept if it lies in `X_{e,r}` and then with probability `1/k(x)`, `k(x)` the number of shrunk
-/// cells containing it. The density of a kept point is `∝ Σ_e 1[x ∈ X_{e,r}] / k(x) = 1` on the union.
 pub(super) fn random_starts(
     scenario: &Scenario,
     random: RandomAgents,
 ) -> Vec<Result<AgentStart, AgentError>> {
+    match random.region {
+        StartRegion::Cells => union_starts(scenario, random),
+        StartRegion::Tube => tube_starts(scenario, random),
+    }
+}
+
+/// Uniform in the ball of radius ρ around `P_{0,0}` (tube certificates; validation refuses the
+/// region otherwise, and here every agent then gets `sampling_failed`).
+///
+/// Sampling: a direction from `d` independent standard normals (normalized: uniform on the sphere)
+/// and a radius `ρ U^{1/d}`, `U` uniform in `[0, 1)`; the density is then uniform in the ball.
+fn tube_starts(scenario: &Scenario, random: RandomAgents) -> Vec<Result<AgentStart, AgentError>> {
+    let (Some(rho), Some(first)) = (
+        scenario.params().certificate.tube_radius(),
+        scenario.segments().first(),
+    ) else {
+        let error = AgentError::new(
+            AgentErrorCode::SamplingFailed,
+            "random agents in the tube need a tube certificate",
+        );
+        return vec![Err(error); random.count];
+    };
+    let centre = first.first();
+    let d = centre.len();
+    let mut rng = ChaCha8Rng::seed_from_u64(random.seed);
+    (0..random.count)
+        .map(|_| {
+            let start = sample_ball(&centre, rho, &mut rng).ok_or_else(|| {
+                AgentError::new(
+                    AgentErrorCode::SamplingFailed,
+                    format!("no direction found in {MAX_BALL_ATTEMPTS} draws of {d} normals"),
+                )
+            })?;
+            let heading = std::f64::consts::PI * (2.0 * rng.random::<f64>() - 1.0);
+            Ok(AgentStart {
+                start,
+                cell: None,
+                heading,
+            })
+        })
+        .collect()
+}
+
+/// Draws of a direction before giving up (a draw fails only when every normal is 0).
+const MAX_BALL_ATTEMPTS: usize = 100;
+
+/// A point uniform in the ball of radius `radius` around `centre`.
+fn sample_ball(centre: &DVector<f64>, radius: f64, rng: &mut ChaCha8Rng) -> Option<DVector<f64>> {
+    let d = centre.len();
+    for _ in 0..MAX_BALL_ATTEMPTS {
+        let dir = DVector::from_fn(d, |_, _| rng.sample::<f64, _>(StandardNormal));
+        let norm = dir.norm();
+        if !(norm > 0.0 && norm.is_finite()) {
+            continue;
+        }
+        let r = radius * rng.random::<f64>().powf(1.0 / d as f64);
+        return Some(centre + dir * (r / norm));
+    }
+    None
+}
+
+/// Uniform over `∪_e X_{e,r}`.
+///
+/// Sampling: a cell `e` with probability ∝ the volume of its bounding box `R_e`, a point uniform in
+/// `R_e`, kept if it lies in `X_{e,r}` and then with probability `1/k(x)`, `k(x)` the number of shrunk
+/// cells containing it. The density of a kept point is `∝ Σ_e 1[x ∈ X_{e,r}] / k(x) = 1` on the union.
+fn union_starts(scenario: &Scenario, random: RandomAgents) -> Vec<Result<AgentStart, AgentError>> {
     let cells = scenario.cells();
     let boxes: Vec<BoundingBox> = cells.iter().map(BoundingBox::of).collect();
     let cumulative: Vec<f64> = boxes
@@ -226,13 +290,66 @@ mod tests {
         );
     }
 
+    /// Tube starts: inside the ball of radius ρ around `P_{0,0}`, uniform in it (the share within
+    /// `ρ/√2` is a half, the share of each quadrant a quarter), reproducible from the seed; without
+    /// a tube certificate every agent gets `sampling_failed`.
+    #[test]
+    fn tube_starts_are_uniform_in_the_ball_around_the_first_control_point() {
+        let rho = 0.4;
+        let tube = scenario(
+            &[polygon(&[[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])],
+            &[(&[&[0.5, 1.0], &[1.5, 1.0]], 1.0)],
+            Parameters {
+                certificate: crate::scenario::Certificate::Tube { radius: rho },
+                ..Parameters::default()
+            },
+        );
+        let n = 20_000;
+        let random = RandomAgents {
+            count: n,
+            seed: 5,
+            region: StartRegion::Tube,
+        };
+        let starts: Vec<AgentStart> = random_starts(&tube, random)
+            .into_iter()
+            .map(|a| a.unwrap())
+            .collect();
+        let offsets: Vec<[f64; 2]> = starts
+            .iter()
+            .map(|a| [a.start[0] - 0.5, a.start[1] - 1.0])
+            .collect();
+        let radius = |o: &[f64; 2]| o[0].hypot(o[1]);
+        assert!(offsets.iter().all(|o| radius(o) <= rho * (1.0 + 1e-12)));
+        let share = |f: &dyn Fn(&[f64; 2]) -> bool| {
+            offsets.iter().filter(|o| f(o)).count() as f64 / n as f64
+        };
+        let inner = share(&|o| radius(o) <= rho / 2f64.sqrt());
+        assert!((inner - 0.5).abs() < 0.015, "{inner}");
+        let quadrant = share(&|o| o[0] > 0.0 && o[1] > 0.0);
+        assert!((quadrant - 0.25).abs() < 0.015, "{quadrant}");
+        assert!(starts.iter().all(|a| start_cell(&tube, a) == Ok(0)));
+        assert!(starts.iter().any(|a| a.heading < -3.0) && starts.iter().any(|a| a.heading > 3.0));
+        assert_eq!(random_starts(&tube, random), random_starts(&tube, random));
+        let cells = random_starts(&two_squares(), RandomAgents { count: 2, ..random });
+        for a in cells {
+            assert_eq!(a.unwrap_err().code, AgentErrorCode::SamplingFailed);
+        }
+    }
+
     /// Uniform over the union: the overlap `[1,2]×[0,2]` holds a third of the points, not a half
     /// (which sampling each cell equally without the `1/k` acceptance would give).
     #[test]
     fn random_starts_are_uniform_over_the_union() {
         let s = two_squares();
         let n = 30_000;
-        let starts = random_starts(&s, RandomAgents { count: n, seed: 3 });
+        let starts = random_starts(
+            &s,
+            RandomAgents {
+                count: n,
+                seed: 3,
+                region: StartRegion::Cells,
+            },
+        );
         let xs: Vec<f64> = starts
             .iter()
             .map(|a| a.as_ref().unwrap().start[0])
@@ -243,9 +360,23 @@ mod tests {
             let f = frac(lo, hi);
             assert!((f - 1.0 / 3.0).abs() < 0.015, "[{lo},{hi}): {f}");
         }
-        let again = random_starts(&s, RandomAgents { count: n, seed: 3 });
+        let again = random_starts(
+            &s,
+            RandomAgents {
+                count: n,
+                seed: 3,
+                region: StartRegion::Cells,
+            },
+        );
         assert_eq!(starts, again);
-        let other = random_starts(&s, RandomAgents { count: n, seed: 4 });
+        let other = random_starts(
+            &s,
+            RandomAgents {
+                count: n,
+                seed: 4,
+                region: StartRegion::Cells,
+            },
+        );
         assert_ne!(starts, other);
     }
 }
