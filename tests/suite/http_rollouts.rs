@@ -131,3 +131,31 @@ async fn a_scenario_that_cannot_be_drawn_is_a_422_not_a_500() {
     assert_eq!(v["agents"][0]["path"][0].as_array().unwrap().len(), 4);
     assert_statuses_declared(&app).await;
 }
+
+/// A tube rollout (method §7): agents drawn in the tube under uniform noise at the disturbance
+/// bound all hold their tube; the tube region over a cell certificate is a 422 pointing at it.
+#[tokio::test]
+async fn a_stateless_tube_rollout_reports_every_agent_in_its_tube() {
+    let app = spawn().await;
+    let file = example("tube-two-cells-rollout.json");
+    let (status, r) = json_of(app.post("/v1/rollouts", &file).await).await;
+    assert_eq!(status, 200, "{r}");
+    let summary = &r["summary"];
+    assert_eq!(summary["agents"], 23, "{summary}");
+    assert_eq!(summary["started_in_tube"], 23, "{summary}");
+    assert_eq!(summary["tube_held"], 23, "{summary}");
+    assert_eq!(summary["collisions"], 0, "{summary}");
+    assert!(summary["max_error"].as_f64().unwrap() <= 0.3, "{summary}");
+    for a in r["agents"].as_array().unwrap() {
+        assert_eq!(a["tube_held"], true, "{a}");
+        assert_eq!(a["started_in_tube"], true, "{a}");
+        assert_eq!(a["arrived"], true, "{a}");
+    }
+    // the same random agents over a cell certificate: refused, pointing into the request
+    let mut cells = file.clone();
+    cells["scenario"] = example("two-cells.json");
+    let (s, code, pointers, p) = problem_of(app.post("/v1/rollouts", &cells).await).await;
+    assert_eq!((s, code.as_str()), (422, "invalid_document"), "{p}");
+    assert_eq!(pointers, ["/rollout/random_agents/region"], "{p}");
+    assert_statuses_declared(&app).await;
+}

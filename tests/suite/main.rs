@@ -13,6 +13,7 @@ mod pictures;
 mod plan;
 mod rollouts;
 mod tube;
+mod tube_rollouts;
 mod validation;
 mod worked_examples;
 

@@ -9,25 +9,25 @@ use splinetrack_documents::{validate_rollout, AgentReport, RolloutDoc, RolloutRe
 
 use crate::helpers::{example, scenario_of as scenario};
 
-fn certified(s: &Scenario) -> Vec<Controller> {
+pub(crate) fn certified(s: &Scenario) -> Vec<Controller> {
     solve_scenario(s, &SynthesisSettings::default())
         .controllers()
         .expect("every cell certified")
 }
 
-fn run_with(s: &Scenario, controllers: &[Controller], rollout: &Value) -> RolloutReport {
+pub(crate) fn run_with(s: &Scenario, controllers: &[Controller], rollout: &Value) -> RolloutReport {
     let doc: RolloutDoc = serde_json::from_value(rollout.clone()).unwrap();
     let spec = validate_rollout(&doc, s, &Limits::default(), "").unwrap();
     RolloutReport::from(simulate(s, controllers, &spec))
 }
 
 /// Validates, synthesizes and simulates a `{"scenario", "rollout"}` document.
-fn run(doc: &Value) -> RolloutReport {
+pub(crate) fn run(doc: &Value) -> RolloutReport {
     let s = scenario(&doc["scenario"]);
     run_with(&s, &certified(&s), &doc["rollout"])
 }
 
-fn with_rollout(mut doc: Value, rollout: Value) -> Value {
+pub(crate) fn with_rollout(mut doc: Value, rollout: Value) -> Value {
     doc["rollout"] = rollout;
     doc
 }
