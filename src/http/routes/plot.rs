@@ -75,8 +75,9 @@ pub async fn plot(
             random_agents: Some(RandomAgentsDoc {
                 count: q.agents,
                 seed: q.seed,
+                region: None,
             }),
-            noise: q.noise.map(|std| NoiseDoc { std, seed: q.seed }),
+            noise: q.noise.map(|std| NoiseDoc::gaussian(std, q.seed)),
             ..RolloutDoc::default()
         };
         let spec = validate_rollout(&doc, &s.scenario, &st.settings.limits, "")

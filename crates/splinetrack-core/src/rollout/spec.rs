@@ -3,11 +3,12 @@
 use nalgebra::DVector;
 
 /// Invariants: finite data; `dt > 0`; `horizon ≥ dt`; `sample_every ≥ 1`; starts of dimension `d`;
-/// named cells exist; the unicycle only on a 2-D single integrator with `lookahead > 0`.
+/// named cells exist; the unicycle only on a 2-D single integrator with `lookahead > 0`; noise
+/// sizes ≥ 0; a tube region only with a tube certificate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RolloutSpec {
     pub agents: Vec<AgentStart>,
-    /// `count` agents drawn uniformly over the cells' shrunk interiors from `seed`.
+    /// `count` agents drawn uniformly over their region from `seed`.
     pub random: Option<RandomAgents>,
     pub dt: f64,
     pub horizon: f64,
@@ -27,13 +28,44 @@ pub struct AgentStart {
 pub struct RandomAgents {
     pub count: usize,
     pub seed: u64,
+    pub region: StartRegion,
 }
 
-/// `w_k ~ N(0, σ² I_m)` i.i.d., held over each step.
+/// Where random agents start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StartRegion {
+    /// Uniform over the union of the cells' shrunk interiors (method §6).
+    #[default]
+    Cells,
+    /// Uniform in the ball of radius ρ around the first segment's first control point (method §7;
+    /// tube certificates only, validation refuses it otherwise).
+    Tube,
+}
+
+/// Input noise, i.i.d. over the steps and held over each; agent `i` draws on stream `i` of `seed`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Noise {
-    pub std: f64,
-    pub seed: u64,
+pub enum Noise {
+    /// `w_k ~ N(0, σ² I_m)` (method §6), `std` = σ ≥ 0.
+    Gaussian { std: f64, seed: u64 },
+    /// `w_k` uniform in `[−w̄, w̄]^m` (method §7), `bound` = w̄ ≥ 0: the bounded disturbance
+    /// `‖w‖∞ ≤ w̄` of the certificates.
+    Uniform { bound: f64, seed: u64 },
+}
+
+impl Noise {
+    pub fn seed(&self) -> u64 {
+        match *self {
+            Noise::Gaussian { seed, .. } | Noise::Uniform { seed, .. } => seed,
+        }
+    }
+
+    /// σ or w̄: zero is no noise.
+    pub fn size(&self) -> f64 {
+        match *self {
+            Noise::Gaussian { std, .. } => std,
+            Noise::Uniform { bound, .. } => bound,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
