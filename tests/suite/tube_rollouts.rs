@@ -411,3 +411,60 @@ fn a_tube_report_round_trips_through_json() {
     let back: RolloutReport = serde_json::from_value(v).unwrap();
     assert_eq!(back, r);
 }
+
+/// The warehouse routes of the README's "Which certificate?" (robot radius 0.35 m, look-ahead
+/// 0.2 m, ρ 0.15 m, `max_speed` 1.5, `disturbance_bound` 0.05): 20 unicycles per route with the
+/// robot's real limits (1.5 m/s, 7.5 rad/s = v̄/ℓ), uniform noise at the bound and starts in the tube
+/// never collide, never saturate, hold their tube and end within ρ of the goal.
+#[test]
+fn unicycles_on_the_warehouse_tube_routes_keep_every_promise() {
+    use splinetrack_core::planning::{plan, PlanSettings};
+    let map = example("map-warehouse.json")["map"].clone();
+    let rho = 0.15;
+    for (k, (start, goal)) in [
+        ([2.0, 1.5], [48.0, 22.0]),
+        ([8.0, 5.6], [40.0, 13.6]),
+        ([44.0, 9.6], [6.0, 17.6]),
+        ([2.0, 13.6], [48.0, 5.6]),
+        ([3.0, 22.0], [47.0, 22.5]),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let request: splinetrack_documents::PlanRequestDoc = serde_json::from_value(json!({
+            "map": map, "start": start, "goal": goal, "speed": 1.0,
+            "parameters": {"clearance": 0.55, "certificate": "tube", "tube_radius": rho,
+                           "max_speed": 1.5, "disturbance_bound": 0.05}
+        }))
+        .unwrap();
+        let problem =
+            splinetrack_documents::validate_plan_request(&request, &Limits::default()).unwrap();
+        let planned = plan(&problem, &PlanSettings::default()).unwrap();
+        let scenario_doc =
+            serde_json::to_value(splinetrack_documents::ScenarioDoc::from(&planned.scenario))
+                .unwrap();
+        let r = run(&json!({
+            "scenario": scenario_doc,
+            "rollout": {
+                "random_agents": {"count": 20, "seed": k, "region": "tube"},
+                "noise": {"kind": "uniform", "bound": 0.05, "seed": 11 + k},
+                "model": {"kind": "unicycle", "lookahead": 0.2, "max_speed": 1.5, "max_turn_rate": 7.5},
+                "dt": 0.01,
+                "sample_every": 100
+            }
+        }));
+        let s = &r.summary;
+        assert_eq!(s.agents, 20, "route {k}");
+        assert_eq!(s.collisions, 0, "route {k}: {s:?}");
+        assert_eq!(s.started_in_tube, Some(20), "route {k}: {s:?}");
+        assert_eq!(s.tube_held, Some(20), "route {k}: {s:?}");
+        for (i, a) in r.agents.iter().enumerate() {
+            assert_eq!(a.saturated_steps, Some(0), "route {k} agent {i}");
+            assert!(
+                a.final_error <= rho,
+                "route {k} agent {i}: {}",
+                a.final_error
+            );
+        }
+    }
+}
