@@ -473,3 +473,42 @@ fn custom_layers_join_the_figure_and_their_text_is_escaped() {
     assert_eq!(texts(&svg, "legend-label"), vec!["it's 'quoted'"]);
     assert_eq!(texts(&svg, "figure-title"), vec!["title & <subtitle>"]);
 }
+
+/// The cells, reference and agents of [`two_cells`] as drawn before tube certificates could be
+/// drawn (a cell certificate): features for other certificates must leave these bytes alone.
+fn golden_figure() -> String {
+    let s = two_cells();
+    // arithmetic only (no libm), so that every platform computes the same bytes
+    let arc = |x0: f64, y: f64| -> Vec<Vec<f64>> {
+        (0..40)
+            .map(|k| {
+                let u = (k as f64 - 20.0) / 20.0;
+                vec![
+                    k as f64 * 0.1,
+                    x0 + k as f64 * 0.07,
+                    y + 0.3 * (1.0 - u * u),
+                ]
+            })
+            .collect()
+    };
+    let r = report(vec![
+        agent(Some(0), arc(0.5, 1.0), false),
+        agent(Some(1), arc(3.5, 0.8), false),
+        agent(Some(0), arc(0.8, 0.6), true),
+    ]);
+    plot(&s, None, Some(&r)).expect("drawn")
+}
+
+#[test]
+fn cell_certificate_figures_are_byte_for_byte_as_recorded() {
+    let svg = golden_figure();
+    // to record a deliberate change: run once with SPLINETRACK_WRITE_GOLDEN=1, review the diff
+    if std::env::var_os("SPLINETRACK_WRITE_GOLDEN").is_some() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/src/render/tests/golden/two-cells.svg"
+        );
+        std::fs::write(path, &svg).expect("the golden file is written");
+    }
+    assert_eq!(svg, include_str!("golden/two-cells.svg"));
+}
