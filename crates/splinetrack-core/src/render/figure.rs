@@ -327,6 +327,16 @@ impl LegendBox {
                 }
                 svg.empty(el);
             }
+            Swatch::Band { colour, opacity } => svg.empty(
+                Element::new("rect")
+                    .num("x", x0)
+                    .num("y", mid - 6.0)
+                    .num("width", LEGEND_SWATCH)
+                    .num("height", 12.0)
+                    .num("rx", 6.0)
+                    .attr("fill", colour)
+                    .num("fill-opacity", *opacity),
+            ),
             Swatch::Filled { colour } => svg.empty(
                 Element::new("rect")
                     .num("x", x0 + 2.0)

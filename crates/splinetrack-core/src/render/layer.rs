@@ -11,6 +11,8 @@ pub mod depth {
     pub const REGIONS: i32 = 0;
     /// A map's boundary and obstacles, over the cells' light fills.
     pub const MAP: i32 = 5;
+    /// The band of a tube certificate: over the cells' fills, under the paths and the reference.
+    pub const TUBE: i32 = 7;
     /// Simulated paths.
     pub const PATHS: i32 = 10;
     /// Reference curves and routes.
@@ -71,6 +73,8 @@ pub enum Swatch {
         width: f64,
         dashed: bool,
     },
+    /// A translucent band without outline (a tube certificate's tube).
+    Band { colour: String, opacity: f64 },
     /// A solidly filled region (obstacles).
     Filled { colour: String },
     /// A filled dot (control points).

@@ -4,10 +4,12 @@
 //! equal-aspect world-to-picture [`Frame`], and contributes a section to the legend. The figure
 //! lays out the plot area, the grid, the axes (ticks and labels in metres) and the legend around
 //! them. [`plot`] assembles the scenario figure from the layers of this module: the cells'
-//! walls ([`CellsLayer`]), the agents' paths ([`AgentsLayer`]) and the reference
-//! ([`ReferenceLayer`]). The pictures of maps and plans add a map's boundary and holes
-//! ([`MapLayer`]) and a route's start and goal ([`EndsLayer`]): [`plot_decomposition`] draws a map
-//! with its convex cells, [`plot_plan`] a planned route.
+//! walls ([`CellsLayer`]), the agents' paths ([`AgentsLayer`]), the reference
+//! ([`ReferenceLayer`]) and, for a tube certificate (method §7), the band of radius ρ around the
+//! reference ([`TubeLayer`]; figures of cell certificates are drawn exactly as without it). The
+//! pictures of maps and plans add a map's boundary and holes ([`MapLayer`]) and a route's start
+//! and goal ([`EndsLayer`]): [`plot_decomposition`] draws a map with its convex cells,
+//! [`plot_plan`] a planned route.
 //!
 //! Output is deterministic: the same input gives byte-identical SVG, every number written with at
 //! most three decimals.
@@ -23,6 +25,7 @@ mod plan;
 mod reference;
 mod route;
 mod svg;
+mod tube;
 
 #[cfg(test)]
 mod tests;
@@ -38,6 +41,7 @@ pub use plan::{plot_decomposition, plot_plan};
 pub use reference::{ReferenceLayer, SegmentShape};
 pub use route::EndsLayer;
 pub use svg::{escape, format_number, Element, Num, Svg};
+pub use tube::TubeLayer;
 
 use crate::rollout::RolloutOutcome;
 use crate::scenario::Scenario;
@@ -68,8 +72,9 @@ pub fn check_drawable(scenario: &Scenario) -> Result<(), RenderError> {
 }
 
 /// Draws every cell's walls in its own colour (dashed when `solution` says it is not certified),
-/// the reference curve, the control points coloured by cell and the agents' paths coloured by
-/// their start cell, with axes in metres and a legend. 2-D scenarios only.
+/// the reference curve, the control points coloured by cell, for a tube certificate the tube of
+/// radius ρ around the reference, and the agents' paths coloured by their start cell, with axes in
+/// metres and a legend. 2-D scenarios only.
 pub fn plot(
     scenario: &Scenario,
     solution: Option<&ScenarioSolution>,
@@ -82,6 +87,9 @@ pub fn plot(
     let mut figure = Figure::new(title(scenario), subtitle(scenario, solution, rollout));
     figure.push(CellsLayer::new(scenario, solution)?);
     figure.push(ReferenceLayer::new(scenario));
+    if let Some(tube) = TubeLayer::new(scenario) {
+        figure.push(tube);
+    }
     if let Some(report) = rollout {
         figure.push(AgentsLayer::new(report, scenario.cells().len()));
     }

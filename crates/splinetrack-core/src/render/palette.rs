@@ -23,6 +23,9 @@ pub const AXIS: &str = "#333333";
 pub const GRID: &str = "#e6e6e6";
 /// Agents whose start cell is unknown.
 pub const NEUTRAL: &str = "#8c8c8c";
+/// The band of a tube certificate: a cool grey, distinct from every cell colour and quiet under
+/// the agents' paths.
+pub const TUBE: &str = "#5f7386";
 /// Collisions.
 pub const ALERT: &str = "#d62728";
 /// Obstacles (a map's holes).

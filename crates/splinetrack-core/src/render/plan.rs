@@ -8,6 +8,7 @@ use super::map::MapLayer;
 use super::reference::ReferenceLayer;
 use super::route::EndsLayer;
 use super::svg::format_number;
+use super::tube::TubeLayer;
 use super::{check_drawable, AgentsLayer, Frame, RenderError};
 use crate::geometry::{Decomposition, FreeSpace};
 use crate::planning::Plan;
@@ -41,8 +42,9 @@ pub fn plot_decomposition(
 }
 
 /// A planned route: the map (when the plan was made on one), the route's cells coloured as in
-/// [`super::plot`] with the status of each from the plan's solve result, the reference, the start
-/// and goal, and the agents of `rollout` (of the plan's scenario) when given.
+/// [`super::plot`] with the status of each from the plan's solve result, the reference (with its
+/// tube for a tube certificate), the start and goal, and the agents of `rollout` (of the plan's
+/// scenario) when given.
 pub fn plot_plan(
     space: Option<&FreeSpace>,
     plan: &Plan,
@@ -97,6 +99,9 @@ pub fn plot_plan(
     }
     figure.push(RouteCells(CellsLayer::from_shapes(shapes)));
     figure.push(ReferenceLayer::new(scenario));
+    if let Some(tube) = TubeLayer::new(scenario) {
+        figure.push(tube);
+    }
     if let Some(report) = rollout {
         figure.push(AgentsLayer::new(report, scenario.cells().len()));
     }

@@ -26,9 +26,14 @@ pub struct SegmentShape {
 }
 
 impl SegmentShape {
+    /// The number `N` of sample intervals of a segment.
+    pub fn sample_count(seg: &Bezier) -> usize {
+        (SAMPLES_PER_DEGREE * seg.degree()).max(MIN_SAMPLES)
+    }
+
     /// Samples `p(τ)` at `τ = kT/N`, `k = 0..=N`.
     pub fn of(seg: &Bezier) -> Self {
-        let n = (SAMPLES_PER_DEGREE * seg.degree()).max(MIN_SAMPLES);
+        let n = SegmentShape::sample_count(seg);
         let t = seg.duration();
         let curve = (0..=n)
             .map(|k| {

@@ -6,7 +6,7 @@ use crate::dynamics::Dynamics;
 use crate::geometry::{decompose, FreeSpace, P2};
 use crate::planning::{plan, Plan, PlanProblem, PlanSettings, PlanSpace};
 use crate::render::{plot_decomposition, plot_plan, RenderError};
-use crate::scenario::Parameters;
+use crate::scenario::{Certificate, Parameters};
 
 /// Offset of the test map from the origin: the free space stores its rings re-centred, the picture
 /// must show them where they are.
@@ -31,16 +31,20 @@ fn parse(svg: &str) -> Node {
 }
 
 fn planned() -> (FreeSpace, Plan) {
+    planned_with(Parameters {
+        clearance: 0.1,
+        ..Parameters::default()
+    })
+}
+
+fn planned_with(params: Parameters) -> (FreeSpace, Plan) {
     let space = corridor();
     let problem = PlanProblem {
         space: PlanSpace::Map(space.clone()),
         start: P2::new(DX + 1.0, DY + 1.0),
         goal: P2::new(DX + 9.0, DY + 3.0),
         speed: 1.0,
-        params: Parameters {
-            clearance: 0.1,
-            ..Parameters::default()
-        },
+        params,
         dynamics: Dynamics::single_integrator(2),
     };
     let p = plan(&problem, &PlanSettings::default()).expect("a route");
@@ -169,5 +173,43 @@ fn a_plan_whose_result_does_not_match_its_scenario_is_refused() {
             expected: n,
             found: n - 1
         })
+    );
+}
+
+#[test]
+fn a_planned_route_with_a_tube_certificate_draws_its_tube() {
+    let (space, p) = planned_with(Parameters {
+        clearance: 0.1,
+        certificate: Certificate::Tube { radius: 0.15 },
+        ..Parameters::default()
+    });
+    let svg = parse(&plot_plan(Some(&space), &p, None).expect("drawn"));
+    let bands = svg.find_class("tube");
+    assert_eq!(bands.len(), 1);
+    assert_eq!(
+        bands[0].subpaths().len(),
+        p.route.len(),
+        "one outline per segment"
+    );
+    let titles = texts(&svg, "legend-title");
+    assert_eq!(
+        titles,
+        ["Map", "Route cells", "Reference", "Certificate", "Route"]
+    );
+    let labels = texts(&svg, "legend-label");
+    assert!(labels.iter().any(|l| l == "tube ρ = 0.15 m"), "{labels:?}");
+    let order: Vec<&str> = svg
+        .descendants()
+        .iter()
+        .filter_map(|n| n.attr("id"))
+        .filter(|id| ["cells", "map", "tube", "reference"].contains(id))
+        .collect();
+    assert_eq!(order, ["cells", "map", "tube", "reference"]);
+
+    let (space, p) = planned();
+    let svg = parse(&plot_plan(Some(&space), &p, None).expect("drawn"));
+    assert!(
+        svg.find_class("tube").is_empty(),
+        "a cell certificate has no tube"
     );
 }

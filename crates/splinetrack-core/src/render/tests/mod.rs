@@ -3,6 +3,7 @@
 //! legend, agents, refusals and determinism.
 
 mod maps;
+mod tube;
 mod xml;
 
 use super::*;

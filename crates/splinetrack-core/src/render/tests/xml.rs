@@ -64,6 +64,29 @@ impl Node {
             })
             .collect()
     }
+
+    /// The subpaths of a `d` attribute written as `M x,y L x,y x,y … Z`, one list of points per
+    /// `M`; any other command or a malformed pair gives a NaN point (so that geometry checks fail).
+    pub fn subpaths(&self) -> Vec<Vec<(f64, f64)>> {
+        let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+        for token in self.attr("d").unwrap_or("").split_whitespace() {
+            match token {
+                "M" => out.push(Vec::new()),
+                "L" | "Z" => {}
+                pair => {
+                    let point = pair
+                        .split_once(',')
+                        .and_then(|(x, y)| Some((x.parse().ok()?, y.parse().ok()?)))
+                        .unwrap_or((f64::NAN, f64::NAN));
+                    match out.last_mut() {
+                        Some(subpath) => subpath.push(point),
+                        None => out.push(vec![(f64::NAN, f64::NAN)]),
+                    }
+                }
+            }
+        }
+        out
+    }
 }
 
 /// Parses a whole document: optional declaration, comments, exactly one root element.
