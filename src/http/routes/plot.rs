@@ -40,8 +40,9 @@ pub struct PlotQuery {
     pub noise: Option<f64>,
 }
 
-/// Draw a stored scenario: every cell's walls, the reference, the control points, and the paths of
-/// `agents` random agents (with input noise `noise`).
+/// Draw a stored scenario: every cell's walls, the reference, the control points, for a tube
+/// certificate the tube of radius ρ around the reference, and the paths of `agents` random agents
+/// (with input noise `noise`).
 #[utoipa::path(
     get,
     path = "/v1/scenarios/{id}/plot.svg",
