@@ -228,20 +228,22 @@ fn the_noise_form_without_kind_is_gaussian_and_gives_the_same_report_as_before()
         rollout(json!({"kind": "gaussian", "std": 0.5, "seed": 7})),
     ));
     assert_eq!(a, b);
-    // the numbers this document gave before the uniform kind existed, to the last bit
+    // pinned to the bit, so that a change of the Gaussian draws (their seeding, order or
+    // distribution) shows here; the random start depends on the draws alone, the paths also on
+    // the solver's gain (these are the second-order-cone formulation's)
+    assert_eq!(a.agents[1].start, [0.2792714188326735, 1.7569844031160864]);
     assert_eq!(
         a.agents[0].path,
         [
             [0.0, 2.0, 1.0],
-            [1.0, 2.760108285766435, 1.0310635010541689],
-            [2.0, 3.476756689529845, 1.4034264058452237]
+            [1.0, 2.7601082857655648, 1.0310642877985876],
+            [2.0, 3.476756689527897, 1.403430249176071]
         ]
     );
-    assert_eq!(a.agents[0].final_error, 0.023494504434616034);
-    assert_eq!(a.agents[1].start, [0.2792714188326735, 1.7569844031160864]);
+    assert_eq!(a.agents[0].final_error, 0.02349506525022886);
     assert_eq!(
         a.agents[1].path[2],
-        [2.0, 2.296770854826189, 1.0033581804193408]
+        [2.0, 2.296770854840883, 1.0033483833238865]
     );
     // written back, the noise says its kind, and reads back the same
     let text = serde_json::to_value(&old).unwrap();
