@@ -27,14 +27,7 @@ fn errors(map: Value) -> Vec<(ErrorCode, String)> {
 
 fn errors_with(map: Value, limits: &Limits) -> Vec<(ErrorCode, String)> {
     let doc: DecomposeRequestDoc = serde_json::from_value(json!({ "map": map })).expect("parses");
-    match validate_decompose_request(&doc, limits) {
-        Ok(_) => Vec::new(),
-        Err(e) => e
-            .into_errors()
-            .into_iter()
-            .map(|f| (f.code, f.pointer))
-            .collect(),
-    }
+    crate::helpers::codes_and_pointers(validate_decompose_request(&doc, limits))
 }
 
 fn assert_error(map: Value, code: ErrorCode, pointer: &str) {
@@ -498,6 +491,7 @@ fn random_star_rooms_with_random_obstacles() {
 #[test]
 fn random_point_soups_are_refused_or_decomposed_never_a_panic() {
     use rand::{Rng, SeedableRng};
+    let (mut decomposed, mut refused) = (0, 0);
     for seed in 0..200u64 {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let ring: Vec<[f64; 2]> = (0..rng.random_range(3..9))
@@ -519,8 +513,21 @@ fn random_point_soups_are_refused_or_decomposed_never_a_panic() {
         let holes = if hole.is_empty() { vec![] } else { vec![hole] };
         let doc: DecomposeRequestDoc =
             serde_json::from_value(json!({"map": {"boundary": ring, "holes": holes}})).unwrap();
-        if let Ok(f) = validate_decompose_request(&doc, &Limits::default()) {
-            check(&format!("soup {seed}"), &f);
+        match validate_decompose_request(&doc, &Limits::default()) {
+            Ok(f) => {
+                check(&format!("soup {seed}"), &f);
+                decomposed += 1;
+            }
+            Err(e) => {
+                assert!(!e.errors().is_empty(), "soup {seed}: a refusal says why");
+                refused += 1;
+            }
         }
     }
+    // both branches are exercised, so the test checks decompositions and refusals alike
+    assert!(
+        decomposed >= 20,
+        "only {decomposed} of 200 soups decomposed"
+    );
+    assert!(refused >= 20, "only {refused} of 200 soups refused");
 }

@@ -17,14 +17,7 @@ fn errors_of(v: Value) -> Vec<(ErrorCode, String)> {
 
 fn errors_with(v: Value, limits: &Limits) -> Vec<(ErrorCode, String)> {
     let doc: ScenarioDoc = serde_json::from_value(v).expect("the test document parses");
-    match validate_scenario(&doc, limits, "") {
-        Ok(_) => Vec::new(),
-        Err(e) => e
-            .into_errors()
-            .into_iter()
-            .map(|f| (f.code, f.pointer))
-            .collect(),
-    }
+    crate::helpers::codes_and_pointers(validate_scenario(&doc, limits, ""))
 }
 
 fn assert_error(v: Value, code: ErrorCode, pointer: &str) {

@@ -180,6 +180,20 @@ pub async fn problem_of(r: reqwest::Response) -> (u16, String, Vec<String>, Valu
     (status, v["code"].as_str().unwrap().to_string(), pointers, v)
 }
 
+/// The `(code, pointer)` of every error of a validation (none when it passed).
+pub fn codes_and_pointers<T>(
+    result: Result<T, splinetrack_core::error::Invalid>,
+) -> Vec<(splinetrack_core::error::ErrorCode, String)> {
+    match result {
+        Ok(_) => Vec::new(),
+        Err(e) => e
+            .into_errors()
+            .into_iter()
+            .map(|f| (f.code, f.pointer))
+            .collect(),
+    }
+}
+
 /// `examples/NAME` as JSON.
 pub fn example(name: &str) -> Value {
     let path = format!("{}/examples/{name}", env!("CARGO_MANIFEST_DIR"));
