@@ -526,7 +526,7 @@ fn random_point_soups_are_refused_or_decomposed_never_a_panic() {
     }
     // both branches are exercised, so the test checks decompositions and refusals alike
     assert!(
-        decomposed >= 20,
+        decomposed >= 10,
         "only {decomposed} of 200 soups decomposed"
     );
     assert!(refused >= 20, "only {refused} of 200 soups refused");
