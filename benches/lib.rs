@@ -1,5 +1,7 @@
 //! What the benchmarks share: the repository's examples.
 
+#![forbid(unsafe_code)]
+
 /// `examples/NAME` of the repository, as JSON.
 pub fn example(name: &str) -> serde_json::Value {
     let path = format!("{}/../examples/{name}", env!("CARGO_MANIFEST_DIR"));
