@@ -4,7 +4,7 @@
 #   docker build -f docker/Dockerfile -t splinetrack .
 # or `docker compose -f docker/compose.yaml up --build`.
 #
-# Two stages: a Rust builder with the OpenBLAS development files (build.rs links the system
+# Two stages: a Rust builder with the OpenBLAS development files (the core crate's build script links the system
 # OpenBLAS, which Clarabel's SDP cones call for BLAS and LAPACK), and a slim Debian runtime with
 # only the OpenBLAS runtime library, running as a non-root user.
 
