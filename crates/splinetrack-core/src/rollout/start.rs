@@ -151,12 +151,7 @@ fn tube_starts(scenario: &Scenario, random: RandomAgents) -> Vec<Result<AgentSta
                     format!("no direction found in {MAX_BALL_ATTEMPTS} draws of {d} normals"),
                 )
             })?;
-            let heading = std::f64::consts::PI * (2.0 * rng.random::<f64>() - 1.0);
-            Ok(AgentStart {
-                start,
-                cell: None,
-                heading,
-            })
+            Ok(with_random_heading(start, &mut rng))
         })
         .collect()
 }
@@ -198,12 +193,7 @@ fn union_starts(scenario: &Scenario, random: RandomAgents) -> Vec<Result<AgentSt
     (0..random.count)
         .map(|_| {
             let start = sample_union(cells, &boxes, &cumulative, &mut rng)?;
-            let heading = std::f64::consts::PI * (2.0 * rng.random::<f64>() - 1.0);
-            Ok(AgentStart {
-                start,
-                cell: None,
-                heading,
-            })
+            Ok(with_random_heading(start, &mut rng))
         })
         .collect()
 }
@@ -246,6 +236,17 @@ fn sample_union(
             "no random start found in {MAX_BOX_ATTEMPTS} draws: the cells fill too little of their bounding boxes"
         ),
     })
+}
+
+/// A random agent at `start` (no named cell), its heading drawn uniformly in `[−π, π)` from the
+/// same stream as its start.
+fn with_random_heading(start: DVector<f64>, rng: &mut ChaCha8Rng) -> AgentStart {
+    let heading = std::f64::consts::PI * (2.0 * rng.random::<f64>() - 1.0);
+    AgentStart {
+        start,
+        cell: None,
+        heading,
+    }
 }
 
 #[cfg(test)]
