@@ -21,7 +21,9 @@ impl Dynamics {
         let d = b.nrows();
         let svd = b.clone().svd(true, true);
         let smax = svd.singular_values.max();
-        let tol = 1e-10 * smax.max(f64::MIN_POSITIVE) * d.max(b.ncols()) as f64;
+        let tol = crate::tolerance::ACTUATION_RANK_REL
+            * smax.max(f64::MIN_POSITIVE)
+            * d.max(b.ncols()) as f64;
         let rank = svd.rank(tol);
         if rank < d || smax == 0.0 {
             return Err(NotFullyActuated { rank, dim: d });

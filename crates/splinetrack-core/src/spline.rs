@@ -232,7 +232,7 @@ fn golden_min(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
     let mut c = b - r * (b - a);
     let mut d = a + r * (b - a);
     let (mut fc, mut fd) = (f(c), f(d));
-    while b - a > 1e-13 {
+    while b - a > crate::tolerance::CLOSEST_TIME {
         if fc <= fd {
             b = d;
             d = c;

@@ -1,13 +1,52 @@
 //! The numerical tolerances of the core, each named and documented once (in the manner of a
-//! solver's settings): every comparison of floating-point results against a rule of the method
-//! uses one of these, scaled as its documentation says.
+//! solver's settings): every comparison of floating-point results against a rule of the method,
+//! and every precision a numerical search stops at, uses one of these, scaled as its
+//! documentation says.
 //!
 //! "Relative" tolerances are multiplied by the data's scale (a cell's extent, the largest entry of
 //! a matrix, the gain bound), so that results do not depend on units or on where a cell lies.
 
+// ---------------------------------------------------------------------------------------------
+// Certificates (synthesis, the independent check, the diagnosis)
+// ---------------------------------------------------------------------------------------------
+
 /// The independent check of a certificate passes when every condition holds to this, relative to
 /// the data's scale (method §3, §7).
 pub const CHECK: f64 = 1e-7;
+
+/// A rate `γ` at most this times `max_gain` is not positive: the cell is infeasible, not certified.
+pub const ZERO_RATE_REL: f64 = 1e-9;
+
+/// A constraint with at most this relative slack at an optimum is reported as binding (in a
+/// solve result and in a diagnosis).
+pub const BINDING: f64 = 1e-5;
+
+/// A diagnosis names as blocking the binding constraints whose slack is within this fraction of
+/// the tightest one's.
+pub const BLOCKING_SPREAD: f64 = 1e-3;
+
+/// A diagnostic gain norm above `max_gain · (1 + GAIN_EXCESS_REL)` means a larger gain bound
+/// would help.
+pub const GAIN_EXCESS_REL: f64 = 1e-6;
+
+/// A convergence multiplier at most this relative to the data's scale means the rate itself is
+/// not what blocks the cell.
+pub const CONVERGENCE_REL: f64 = 1e-7;
+
+/// Relative precision of the shortest-duration bisection of a cell certificate's diagnosis.
+pub const DURATION_PRECISION: f64 = 1e-4;
+
+/// Relative precision of the shortest-duration bisection of a tube certificate's diagnosis (its
+/// program is smaller, and the planner slows segments to just above this duration).
+pub const TUBE_DURATION_PRECISION: f64 = 1e-8;
+
+/// Suggested values are rounded up in the third significant digit; a value this close (relative)
+/// to a rounding step stays on it.
+pub const ROUND_UP_GUARD: f64 = 1e-9;
+
+// ---------------------------------------------------------------------------------------------
+// Dynamics, cells and polygons
+// ---------------------------------------------------------------------------------------------
 
 /// A point lies in a cell, and two points are equal, to this relative to the cell's scale.
 pub const POINT_REL: f64 = 1e-9;
@@ -16,18 +55,99 @@ pub const POINT_REL: f64 = 1e-9;
 /// cell's vertices, rank of a wall matrix).
 pub const RANK_REL: f64 = 1e-9;
 
+/// Unit wall normals span fewer than `d` directions when a singular value is below this.
+pub const NORMALS_RANK: f64 = 1e-10;
+
+/// `B` lacks full row rank when a singular value is below this times its largest singular value
+/// and its larger dimension.
+pub const ACTUATION_RANK_REL: f64 = 1e-10;
+
 /// A wall normal shorter than this relative to the largest entry of its row is zero.
 pub const ZERO_NORMAL_REL: f64 = 1e-12;
 
-/// A rate `γ` at most this times `max_gain` is not positive: the cell is infeasible, not certified.
-pub const ZERO_RATE_REL: f64 = 1e-9;
-
-/// A constraint with at most this relative slack at the optimum is reported as binding.
-pub const BINDING: f64 = 1e-5;
+/// A half-space cell whose largest inscribed ball has a radius at most this relative to its
+/// scale has empty interior.
+pub const INTERIOR_REL: f64 = 1e-9;
 
 /// Three consecutive polygon vertices whose turn is at most this relative to the squared scale are
-/// collinear; two edges closer than this relative to the scale touch.
+/// collinear; two edges closer than this relative to the scale touch; a ring whose area is at most
+/// this relative to its squared diagonal has zero area.
 pub const POLYGON_REL: f64 = 1e-12;
+
+/// Cleaning a computed convex polygon drops vertices closer than this relative to its scale, and
+/// turns flatter than this: larger than [`POLYGON_REL`], so that a cleaned polygon passes
+/// validation.
+pub const CLEAN_REL: f64 = 1e-10;
+
+// ---------------------------------------------------------------------------------------------
+// Maps and their decomposition
+// ---------------------------------------------------------------------------------------------
+
+/// Features of a map closer than this fraction of the map's extent touch.
+pub const MAP_REL: f64 = 1e-9;
+
+/// Local map coordinates below this fraction of the extent are snapped to zero (below the
+/// triangulation's underflow guard, far below [`MAP_REL`]).
+pub const UNDERFLOW_REL: f64 = 1e-30;
+
+/// Grown cells are snapped to the map's corners within this fraction of the map's extent.
+pub const CORNER_SNAP_REL: f64 = 1e-12;
+
+/// Two cells overlap when their intersection's area exceeds this fraction of the smaller one's.
+pub const OVERLAP_AREA_REL: f64 = 1e-10;
+
+// ---------------------------------------------------------------------------------------------
+// Planning
+// ---------------------------------------------------------------------------------------------
+
+/// A start, a goal or a split point counts as inside a cell to this relative to the cells' size.
+pub const CONTAINS_REL: f64 = 1e-12;
+
+/// A joint narrower than this fraction of its cells' size cannot hold a switching point.
+pub const JOINT_WIDTH_REL: f64 = 1e-6;
+
+/// A slowed cell-certificate segment gets this fraction more than its shortest certified duration.
+pub const SLOWDOWN_MARGIN: f64 = 1e-3;
+
+/// A slowed tube segment gets this fraction more than its shortest certified duration (bisected
+/// to [`TUBE_DURATION_PRECISION`]): enough for the neighbours' re-solves to see it certified,
+/// little enough to keep speed.
+pub const TUBE_SLOWDOWN_MARGIN: f64 = 1e-6;
+
+// ---------------------------------------------------------------------------------------------
+// Splines and rollouts
+// ---------------------------------------------------------------------------------------------
+
+/// The closest-point search on a segment stops when its bracket in `τ` is this narrow (s).
+pub const CLOSEST_TIME: f64 = 1e-13;
 
 /// Two rollout times closer than this fraction of `dt` are the same instant.
 pub const EVENT_REL: f64 = 1e-9;
+
+/// A horizon within this fraction of a step of a whole number of steps takes that number.
+pub const STEP_COUNT_REL: f64 = 1e-6;
+
+/// An agent has arrived within this fraction of the scenario's scale of the final point (plus
+/// the noise floor).
+pub const ARRIVAL_REL: f64 = 1e-3;
+
+/// The decay bound of a rollout holds with this relative slack...
+pub const DECAY_REL: f64 = 1e-9;
+
+/// ...and this absolute slack, as a fraction of the scenario's scale, for exactly stepped linear
+/// agents...
+pub const DECAY_ABS_EXACT: f64 = 1e-9;
+
+/// ...and this for unicycles, which are integrated (RK4), not stepped exactly: their look-ahead
+/// point carries that error.
+pub const DECAY_ABS_UNICYCLE: f64 = 1e-7;
+
+/// The tube holds while `‖e‖ ≤ ρ (1 + TUBE_REL)` (method §7).
+pub const TUBE_REL: f64 = 1e-9;
+
+// ---------------------------------------------------------------------------------------------
+// Rendering
+// ---------------------------------------------------------------------------------------------
+
+/// An axis step this close (relative) to 1, 2 or 5 times a power of ten is taken as it.
+pub const TICK_REL: f64 = 1e-9;

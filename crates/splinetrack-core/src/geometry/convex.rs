@@ -7,11 +7,9 @@
 
 use nalgebra::Vector2;
 
-pub type P2 = Vector2<f64>;
+use crate::tolerance::CLEAN_REL;
 
-/// Turns with `|sin θ|` at or below this (relative) count as collinear and are dropped by [`clean`].
-/// Larger than `validate_polygon`'s 1e-12, so a cleaned polygon passes it.
-const COLLINEAR: f64 = 1e-10;
+pub type P2 = Vector2<f64>;
 
 /// `{x : n·x ≤ c}` with `‖n‖ = 1`, so `c − n·x` is the distance to the line (positive inside).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,7 +80,7 @@ pub fn clip(pts: &[P2], h: &Halfplane) -> Vec<P2> {
 /// every turn is strictly left; `None` when fewer than three vertices or no area remain.
 /// `scale` is the length against which "near" is measured.
 pub fn clean(mut pts: Vec<P2>, scale: f64) -> Option<ConvexPolygon> {
-    let dup = 1e-10 * scale;
+    let dup = CLEAN_REL * scale;
     loop {
         let n = pts.len();
         if n < 3 {
@@ -98,7 +96,7 @@ pub fn clean(mut pts: Vec<P2>, scale: f64) -> Option<ConvexPolygon> {
         for i in 0..n {
             let (a, b, c) = (pts[(i + n - 1) % n], pts[i], pts[(i + 1) % n]);
             let t = cross(&a, &b, &c) / ((b - a).norm() * (c - b).norm());
-            if t <= COLLINEAR && flattest.is_none_or(|(_, f)| t < f) {
+            if t <= CLEAN_REL && flattest.is_none_or(|(_, f)| t < f) {
                 flattest = Some((i, t));
             }
         }
@@ -110,7 +108,7 @@ pub fn clean(mut pts: Vec<P2>, scale: f64) -> Option<ConvexPolygon> {
             break;
         }
     }
-    if signed_area(&pts) <= COLLINEAR * scale * scale {
+    if signed_area(&pts) <= CLEAN_REL * scale * scale {
         return None;
     }
     Some(ConvexPolygon { vertices: pts })

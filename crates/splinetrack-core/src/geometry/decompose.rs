@@ -120,7 +120,13 @@ pub fn decompose(
     // in world coordinates; a grown cell that does not survive the move falls back to its piece,
     // so that the pieces' cover of the free space is kept
     let origin = space.origin();
-    let snap = |c: &ConvexPolygon| snap_to_corners(c, &walls, 1e-12 * space.extent());
+    let snap = |c: &ConvexPolygon| {
+        snap_to_corners(
+            c,
+            &walls,
+            crate::tolerance::CORNER_SNAP_REL * space.extent(),
+        )
+    };
     let mut world: Vec<ConvexPolygon> = Vec::with_capacity(cells.len() + bridges.len());
     for (piece, cell) in pieces.iter().zip(&cells) {
         let moved = cell
@@ -534,7 +540,7 @@ pub fn overlaps(cells: &[ConvexPolygon]) -> Vec<Overlap> {
         for b in near {
             if let Some(region) = ca.intersection(&cells[b]) {
                 let area = region.area();
-                if area > 1e-10 * ca.area().min(cells[b].area()) {
+                if area > crate::tolerance::OVERLAP_AREA_REL * ca.area().min(cells[b].area()) {
                     out.push(Overlap { a, b, area });
                 }
             }

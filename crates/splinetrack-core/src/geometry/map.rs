@@ -13,9 +13,8 @@ use rstar::{RTree, RTreeObject, AABB};
 
 use super::convex::{bbox, closest_on_segment, segment_distance, signed_area, P2};
 use super::walls::{Wall, WallIndex};
+use crate::tolerance::{MAP_REL, POLYGON_REL, UNDERFLOW_REL};
 
-/// Relative tolerance of a map: features closer than this fraction of the map's extent touch.
-pub const MAP_TOLERANCE: f64 = 1e-9;
 /// The smallest extent (m) of a map.
 pub const MIN_EXTENT: f64 = 1e-6;
 /// At most this many defects are reported for one map.
@@ -150,9 +149,15 @@ impl FreeSpace {
             return Err(vec![MapDefect::TooSmallExtent { extent }]);
         }
         let origin = (lo + hi) * 0.5;
-        let tol = MAP_TOLERANCE * extent;
+        let tol = MAP_REL * extent;
         // local coordinates; values below spade's underflow guard are snapped to zero (far below tol)
-        let snap = |v: f64| if v.abs() < 1e-30 * extent { 0.0 } else { v };
+        let snap = |v: f64| {
+            if v.abs() < UNDERFLOW_REL * extent {
+                0.0
+            } else {
+                v
+            }
+        };
         let mut local: Vec<Vec<Vec<P2>>> = polygons
             .iter()
             .map(|rs| {
@@ -183,7 +188,7 @@ impl FreeSpace {
                     }
                 }
                 let (rlo, rhi) = bbox(pts);
-                if signed_area(pts).abs() <= 1e-12 * (rhi - rlo).norm_squared() {
+                if signed_area(pts).abs() <= POLYGON_REL * (rhi - rlo).norm_squared() {
                     defects.push(MapDefect::ZeroArea { ring: id });
                 }
             }
@@ -231,7 +236,7 @@ impl FreeSpace {
 
     /// Distances below this count as zero.
     pub fn tolerance(&self) -> f64 {
-        MAP_TOLERANCE * self.extent
+        MAP_REL * self.extent
     }
 
     /// Rings in local coordinates, per polygon: boundary (counter-clockwise), then holes (clockwise).

@@ -124,7 +124,7 @@ impl Polytope {
         c[d] = 1.0;
         match maximize_linear(&f, &self.offsets, &c) {
             LpOutcome::Optimal { y, value } => {
-                if value <= 1e-9 * self.scale() {
+                if value <= crate::tolerance::INTERIOR_REL * self.scale() {
                     Err(PolytopeError::Empty {
                         radius: value.max(0.0),
                     })
@@ -152,7 +152,14 @@ impl Polytope {
     /// and some strictly positive combination of them vanishes (`Fᵀλ = 0`, `λ ≥ 1`).
     fn check_bounded(&self) -> Result<(), PolytopeError> {
         let (m, d) = (self.walls(), self.dim());
-        if m <= d || self.normals.clone().svd(false, false).rank(1e-10) < d {
+        if m <= d
+            || self
+                .normals
+                .clone()
+                .svd(false, false)
+                .rank(crate::tolerance::NORMALS_RANK)
+                < d
+        {
             return Err(PolytopeError::Unbounded);
         }
         let mut p = ConicProgram::default();

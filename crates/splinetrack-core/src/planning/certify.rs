@@ -31,14 +31,12 @@ use crate::scenario::{Certificate, Parameters};
 use crate::synthesis::{
     solve_cell, CellProblem, CellSolution, CellStatus, ScenarioSolution, SynthesisSettings,
 };
+use crate::tolerance::{SLOWDOWN_MARGIN, TUBE_SLOWDOWN_MARGIN};
 
 const MAX_PULLS: u32 = 2;
 const MAX_SPLITS: u32 = 4;
 /// Slowing a segment by more than this factor is a last resort (a split is tried first).
 const MAX_SLOWDOWN: f64 = 10.0;
-/// A slowed tube segment gets this much more than its shortest certified duration (bisected to
-/// 1e-8): enough for the neighbours' re-solves to see it certified, little enough to keep speed.
-const TUBE_SLOWDOWN_MARGIN: f64 = 1e-6;
 
 /// One change the planner made to certify a cell.
 #[derive(Debug, Clone, PartialEq)]
@@ -187,9 +185,10 @@ fn adjust(
     if let Some(s) = shortest {
         // a segment slowed more than tenfold is better split, while it can be and it helps
         if s <= MAX_SLOWDOWN * t || design.splits(e) >= MAX_SPLITS || !split_helps {
-            return Some(slow(design, e, s * (1.0 + 1e-3), s));
+            return Some(slow(design, e, s * (1.0 + SLOWDOWN_MARGIN), s));
         }
-        return split(design, e, clearance).or_else(|| Some(slow(design, e, s * (1.0 + 1e-3), s)));
+        return split(design, e, clearance)
+            .or_else(|| Some(slow(design, e, s * (1.0 + SLOWDOWN_MARGIN), s)));
     }
     if design.pulled(e) < MAX_PULLS && design.pull_inward(e) {
         return Some(Adjustment {

@@ -115,7 +115,7 @@ pub fn plan(problem: &PlanProblem, settings: &PlanSettings) -> Result<Plan, Plan
     let clearance = route_margin(&problem.params);
     let graph = Graph::new(&cells, &pairs, clearance);
     let scale = cells.iter().map(|c| c.diameter()).fold(1.0, f64::max);
-    let tol = 1e-12 * scale;
+    let tol = crate::tolerance::CONTAINS_REL * scale;
     let from = graph.cells_containing(&problem.start, tol);
     let to = graph.cells_containing(&problem.goal, tol);
     let mut errors = Errors::default();

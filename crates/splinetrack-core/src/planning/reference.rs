@@ -25,6 +25,7 @@ use crate::geometry::{ConvexPolygon, Halfplane, P2};
 use crate::limits::Limits;
 use crate::scenario::{Cell, Parameters, Scenario};
 use crate::spline::Bezier;
+use crate::tolerance;
 
 /// Sweeps of the switching-point pull and of the duration fixed point.
 const PULL_SWEEPS: usize = 12;
@@ -229,7 +230,7 @@ impl Design {
             c
         };
         let (left, right) = (part(&halves[0])?, part(&halves[1])?);
-        let tol = 1e-12 * cell.diameter().max(1.0);
+        let tol = tolerance::CONTAINS_REL * cell.diameter().max(1.0);
         for (part, half) in [(&left, &halves[0]), (&right, &halves[1])] {
             let shrunk = part.shrink(clearance)?;
             if !half.iter().all(|q| shrunk.contains(q, -tol)) {

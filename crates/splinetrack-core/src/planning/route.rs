@@ -11,9 +11,7 @@ use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
 
 use crate::geometry::{ConvexPolygon, P2};
-
-/// A joint narrower than this fraction of its cells' size cannot hold a switching point.
-const MIN_JOINT_WIDTH: f64 = 1e-6;
+use crate::tolerance::JOINT_WIDTH_REL;
 
 #[derive(Debug, Clone)]
 struct Joint {
@@ -56,7 +54,7 @@ impl Graph {
                 continue;
             };
             let size = cells[a].diameter().max(cells[b].diameter());
-            if region.width() <= MIN_JOINT_WIDTH * size {
+            if region.width() <= JOINT_WIDTH_REL * size {
                 continue;
             }
             let k = joints.len();

@@ -1,6 +1,8 @@
 //! World extents and the world-to-picture transform: equal aspect ratio (one metre is as many pixels
 //! horizontally as vertically), the y axis pointing up, and tick positions at round numbers.
 
+use crate::tolerance::TICK_REL;
+
 /// An axis-aligned box in metres; empty until a finite point is included.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bounds {
@@ -188,11 +190,11 @@ pub fn nice_step(raw: f64) -> f64 {
     }
     let power = 10f64.powf(raw.log10().floor());
     let mantissa = raw / power;
-    let nice = if mantissa <= 1.0 + 1e-9 {
+    let nice = if mantissa <= 1.0 + TICK_REL {
         1.0
-    } else if mantissa <= 2.0 + 1e-9 {
+    } else if mantissa <= 2.0 + TICK_REL {
         2.0
-    } else if mantissa <= 5.0 + 1e-9 {
+    } else if mantissa <= 5.0 + TICK_REL {
         5.0
     } else {
         10.0
@@ -205,7 +207,7 @@ pub fn step_decimals(step: f64) -> usize {
     if step >= 1.0 || !positive(step) {
         0
     } else {
-        (-(step.log10() + 1e-9).floor()).max(0.0) as usize
+        (-(step.log10() + TICK_REL).floor()).max(0.0) as usize
     }
 }
 

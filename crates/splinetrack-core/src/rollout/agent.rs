@@ -12,18 +12,10 @@ use super::start::{clearance, start_cell};
 use super::unicycle::Unicycle;
 use crate::scenario::Scenario;
 use crate::synthesis::{disturbance_speed, Controller};
-
-/// Two times closer than this fraction of `dt` are the same instant (a segment ending at a step's end).
-const EVENT_EPS: f64 = crate::tolerance::EVENT_REL;
-/// Arrival: within this fraction of the scenario's scale of the final point (plus the noise floor).
-const ARRIVAL_REL: f64 = 1e-3;
-/// Decay bound slack: relative, and absolute as a fraction of the scenario's scale.
-const DECAY_REL: f64 = 1e-9;
-const DECAY_ABS_EXACT: f64 = 1e-9;
-/// The unicycle is integrated (RK4), not stepped exactly: its look-ahead point carries that error.
-const DECAY_ABS_UNICYCLE: f64 = 1e-7;
-/// The tube holds while `‖e‖ ≤ ρ (1 + TUBE_REL)` (method §7).
-const TUBE_REL: f64 = 1e-9;
+use crate::tolerance::{
+    ARRIVAL_REL, DECAY_ABS_EXACT, DECAY_ABS_UNICYCLE, DECAY_REL, EVENT_REL, STEP_COUNT_REL,
+    TUBE_REL,
+};
 /// With a tube certificate an agent is in the next shrunk cell when its clearance there is at least
 /// `−SWITCH_REL · L` (method §7: `‖e‖ = ρ` puts it on that cell's boundary).
 const SWITCH_REL: f64 = crate::tolerance::POINT_REL;
@@ -106,7 +98,7 @@ impl<'a> World<'a> {
             loops,
             dt: spec.dt,
             horizon: spec.horizon,
-            steps: ((spec.horizon / spec.dt) - 1e-6).ceil().max(1.0) as u64,
+            steps: ((spec.horizon / spec.dt) - STEP_COUNT_REL).ceil().max(1.0) as u64,
             sample_every: spec.sample_every.max(1),
             noise,
             model: spec.model,
@@ -321,7 +313,7 @@ impl<'w, 'a> Agent<'w, 'a> {
     fn step(&mut self, end: f64) {
         self.draw_noise();
         let dt = self.world.dt;
-        let eps = EVENT_EPS * dt;
+        let eps = EVENT_REL * dt;
         let mut left = end - self.t;
         let mut full = (left - dt).abs() <= eps;
         loop {

@@ -9,6 +9,10 @@ use super::solve::{attempt, Attempt};
 use super::tube;
 use crate::conic::{ConicStatus, SolverLimits};
 use crate::scenario::Certificate;
+use crate::tolerance::{
+    BINDING, BLOCKING_SPREAD, CONVERGENCE_REL, DURATION_PRECISION, GAIN_EXCESS_REL, ROUND_UP_GUARD,
+    TUBE_DURATION_PRECISION,
+};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Diagnosis {
@@ -33,13 +37,6 @@ impl Diagnosis {
     }
 }
 
-/// Relative slack under which a constraint counts as tight at a diagnostic optimum.
-const TIGHT: f64 = 1e-5;
-/// Relative precision of the duration bisection (cell certificates; a tube's program is smaller,
-/// and its shortest duration is bisected further).
-const DURATION_PRECISION: f64 = 1e-4;
-const TUBE_DURATION_PRECISION: f64 = 1e-8;
-
 pub(super) fn diagnose(p: &CellProblem, limits: SolverLimits) -> Diagnosis {
     if let Certificate::Tube { .. } = p.params.certificate {
         return diagnose_tube(p, limits);
@@ -57,11 +54,11 @@ pub(super) fn diagnose(p: &CellProblem, limits: SolverLimits) -> Diagnosis {
         relaxed.params.max_gain = norm.max(f64::MIN_POSITIVE);
         let check = check_gain(&relaxed, &gain);
         blocking = check
-            .binding(TIGHT)
+            .binding(BINDING)
             .into_iter()
             .filter(|c| *c != Constraint::MaxGain)
             .collect();
-        if norm > p.params.max_gain * (1.0 + 1e-6) {
+        if norm > p.params.max_gain * (1.0 + GAIN_EXCESS_REL) {
             // round up in the third significant digit, so that the suggestion certifies
             required_max_gain = Some(round_up(norm));
             blocking.push(Constraint::MaxGain);
@@ -85,10 +82,12 @@ pub(super) fn diagnose(p: &CellProblem, limits: SolverLimits) -> Diagnosis {
             let worst = tight.first().map_or(0.0, |t| t.1);
             blocking = tight
                 .into_iter()
-                .filter(|(_, s)| *s <= worst * (1.0 - 1e-3) + TIGHT.min(-worst * 1e-3))
+                .filter(|(_, s)| {
+                    *s <= worst * (1.0 - BLOCKING_SPREAD) + BINDING.min(-worst * BLOCKING_SPREAD)
+                })
                 .map(|(c, _)| c)
                 .collect();
-            if blocking.is_empty() && nu <= 1e-7 * scale {
+            if blocking.is_empty() && nu <= CONVERGENCE_REL * scale {
                 blocking.push(Constraint::Convergence);
             }
         }
@@ -120,7 +119,7 @@ fn diagnose_tube(p: &CellProblem, limits: SolverLimits) -> Diagnosis {
             let gain = Gain::from_g(g, &p.dynamics, p.segment.degree());
             let check = check_gain(p, &gain);
             blocking = check
-                .binding(TIGHT)
+                .binding(BINDING)
                 .into_iter()
                 .filter(|c| *c != Constraint::TubeDisturbance)
                 .collect();
@@ -238,7 +237,7 @@ fn tube_message(
 
 fn round_up(x: f64) -> f64 {
     let mag = 10f64.powf(x.abs().log10().floor() - 2.0);
-    (x / mag - 1e-9).ceil() * mag
+    (x / mag - ROUND_UP_GUARD).ceil() * mag
 }
 
 fn certifies(p: &CellProblem, duration: f64, limits: SolverLimits) -> bool {
