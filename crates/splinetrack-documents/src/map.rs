@@ -255,12 +255,13 @@ pub fn validate_map(doc: &MapDoc, limits: &Limits, base: &str) -> Result<FreeSpa
 fn positions(ring: &RingSource<'_>, errs: &mut Errors) -> (Vec<Vector2<f64>>, Vec<usize>) {
     let mut pts: Vec<Vector2<f64>> = Vec::with_capacity(ring.coordinates.len());
     let mut idx = Vec::with_capacity(ring.coordinates.len());
+    // pointers are written only for a position that is refused: a map has up to 10⁵ of them
+    let at = |i: usize| ptr(&ring.pointer, i);
     for (i, c) in ring.coordinates.iter().enumerate() {
-        let at = ptr(&ring.pointer, i);
         if c.len() != 2 {
             errs.push(
                 C::DimensionMismatch,
-                &at,
+                at(i),
                 format!(
                     "a position is [x, y], got {} numbers (altitudes are not supported)",
                     c.len()
@@ -268,16 +269,17 @@ fn positions(ring: &RingSource<'_>, errs: &mut Errors) -> (Vec<Vector2<f64>>, Ve
             );
             continue;
         }
-        let (Some(x), Some(y)) = (
-            errs.finite(c[0], &ptr(&at, 0)),
-            errs.finite(c[1], &ptr(&at, 1)),
-        ) else {
+        let (x, y) = (c[0], c[1]);
+        if !(x.is_finite() && y.is_finite()) {
+            for (k, v) in [x, y].into_iter().enumerate() {
+                errs.finite(v, &ptr(&at(i), k));
+            }
             continue;
-        };
+        }
         if x.abs() > MAX_COORDINATE || y.abs() > MAX_COORDINATE {
             errs.push(
                 C::OutOfRange,
-                &at,
+                at(i),
                 format!("coordinates beyond ±{MAX_COORDINATE:e} m are not supported"),
             );
             continue;

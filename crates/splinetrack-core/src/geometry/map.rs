@@ -331,7 +331,9 @@ fn in_ring(p: &P2, ring: &[P2]) -> bool {
     inside
 }
 
-/// Crossings, touchings and fold-backs of edges, found through an R-tree of edge boxes.
+/// Crossings, touchings and fold-backs of edges. Candidate pairs come from a sort and sweep of the
+/// edges' boxes along x (each pair once, no tree to build); the defects found are reported in the
+/// order of their first edge.
 fn edge_defects(polygons: &[Vec<Vec<P2>>], tol: f64, defects: &mut Vec<MapDefect>) {
     let ids: Vec<RingId> = polygons
         .iter()
@@ -344,68 +346,89 @@ fn edge_defects(polygons: &[Vec<Vec<P2>>], tol: f64, defects: &mut Vec<MapDefect
         })
         .collect();
     let sizes: Vec<usize> = polygons.iter().flatten().map(Vec::len).collect();
-    let index = WallIndex::new(walls(polygons));
+    let walls = walls(polygons);
+    let boxes: Vec<(P2, P2)> = walls
+        .iter()
+        .map(|w| (w.a.inf(&w.b), w.a.sup(&w.b)))
+        .collect();
+    let mut order: Vec<usize> = (0..walls.len()).collect();
+    order.sort_unstable_by(|&i, &j| boxes[i].0.x.total_cmp(&boxes[j].0.x).then(i.cmp(&j)));
     let mut spikes_seen = std::collections::HashSet::new();
-    for w in index.iter() {
-        if defects.len() >= MAX_DEFECTS {
-            return;
-        }
-        let (lo, hi) = (w.a.inf(&w.b), w.a.sup(&w.b));
-        let pad = P2::repeat(tol);
-        for v in index.in_box(lo - pad, hi + pad) {
-            if (v.ring, v.edge) <= (w.ring, w.edge) {
+    let mut found = Vec::new();
+    'sweep: for (k, &i) in order.iter().enumerate() {
+        let (lo, hi) = boxes[i];
+        for &j in &order[k + 1..] {
+            let (vlo, vhi) = boxes[j];
+            if vlo.x > hi.x + tol {
+                break;
+            }
+            if vlo.y > hi.y + tol || lo.y > vhi.y + tol {
                 continue;
             }
-            let n = sizes[w.ring];
-            if v.ring == w.ring && (v.edge == (w.edge + 1) % n || w.edge == (v.edge + 1) % n) {
-                // adjacent: they share one vertex; a fold-back puts the far end of one on the other
-                let (shared, first, other) = if v.edge == (w.edge + 1) % n {
-                    (v.edge, w, v)
-                } else {
-                    (w.edge, v, w)
-                };
-                let folds = (closest_on_segment(&other.b, &first.a, &first.b) - other.b).norm()
-                    <= tol
-                    || (closest_on_segment(&first.a, &other.a, &other.b) - first.a).norm() <= tol;
-                if folds && spikes_seen.insert((w.ring, shared)) {
-                    defects.push(MapDefect::Spike {
-                        ring: ids[w.ring],
-                        vertex: shared,
-                    });
+            // walls are in (ring, edge) order: `w` is the pair's first
+            let (w, v) = (&walls[i.min(j)], &walls[i.max(j)]);
+            if let Some(d) = edge_pair_defect(w, v, &sizes, &ids, tol, &mut spikes_seen) {
+                found.push((w.ring, w.edge, d));
+                if found.len() >= MAX_DEFECTS {
+                    break 'sweep;
                 }
-                continue;
-            }
-            if segment_distance(&w.a, &w.b, &v.a, &v.b) > tol {
-                continue;
-            }
-            let nv = sizes[v.ring];
-            let vertex = if segment_distance(&v.a, &v.a, &w.a, &w.b)
-                <= segment_distance(&v.b, &v.b, &w.a, &w.b)
-            {
-                v.edge
-            } else {
-                (v.edge + 1) % nv
-            };
-            if v.ring == w.ring {
-                defects.push(MapDefect::SelfIntersecting {
-                    ring: ids[w.ring],
-                    edges: (w.edge, v.edge),
-                    vertex,
-                });
-            } else {
-                defects.push(MapDefect::RingsIntersect {
-                    a: ids[w.ring],
-                    edge_a: w.edge,
-                    b: ids[v.ring],
-                    edge_b: v.edge,
-                    vertex,
-                });
-            }
-            if defects.len() >= MAX_DEFECTS {
-                return;
             }
         }
     }
+    found.sort_by_key(|(ring, edge, _)| (*ring, *edge));
+    defects.extend(found.into_iter().map(|(_, _, d)| d));
+}
+
+/// What is wrong with two distinct edges whose boxes come within `tol`, if anything; `w` comes
+/// before `v` in (ring, edge) order.
+fn edge_pair_defect(
+    w: &Wall,
+    v: &Wall,
+    sizes: &[usize],
+    ids: &[RingId],
+    tol: f64,
+    spikes_seen: &mut std::collections::HashSet<(usize, usize)>,
+) -> Option<MapDefect> {
+    let n = sizes[w.ring];
+    if v.ring == w.ring && (v.edge == (w.edge + 1) % n || w.edge == (v.edge + 1) % n) {
+        // adjacent: they share one vertex; a fold-back puts the far end of one on the other
+        let (shared, first, other) = if v.edge == (w.edge + 1) % n {
+            (v.edge, w, v)
+        } else {
+            (w.edge, v, w)
+        };
+        let folds = (closest_on_segment(&other.b, &first.a, &first.b) - other.b).norm() <= tol
+            || (closest_on_segment(&first.a, &other.a, &other.b) - first.a).norm() <= tol;
+        return (folds && spikes_seen.insert((w.ring, shared))).then(|| MapDefect::Spike {
+            ring: ids[w.ring],
+            vertex: shared,
+        });
+    }
+    if segment_distance(&w.a, &w.b, &v.a, &v.b) > tol {
+        return None;
+    }
+    let nv = sizes[v.ring];
+    let vertex =
+        if segment_distance(&v.a, &v.a, &w.a, &w.b) <= segment_distance(&v.b, &v.b, &w.a, &w.b) {
+            v.edge
+        } else {
+            (v.edge + 1) % nv
+        };
+    Some(if v.ring == w.ring {
+        MapDefect::SelfIntersecting {
+            ring: ids[w.ring],
+            edges: (w.edge, v.edge),
+            vertex,
+        }
+    } else {
+        MapDefect::RingsIntersect {
+            a: ids[w.ring],
+            edge_a: w.edge,
+            b: ids[v.ring],
+            edge_b: v.edge,
+            vertex,
+        }
+    })
 }
 
 struct RingBox {
