@@ -10,6 +10,7 @@ use serde::Deserialize;
 
 use crate::service::ServiceConfig;
 use splinetrack_core::conic::SolverLimits;
+use splinetrack_core::geometry::DecomposeSettings;
 use splinetrack_core::synthesis::SynthesisSettings;
 use splinetrack_core::Limits;
 
@@ -70,6 +71,11 @@ pub struct ServeArgs {
     /// Clarabel's iteration limit for one solve [default: 200].
     #[arg(long, env = "SPLINETRACK_SOLVER_MAX_ITER")]
     pub solver_max_iter: Option<u32>,
+    /// Largest response body, in bytes or with a suffix [default: 16MiB]; larger answers are
+    /// refused with 413 `too_large` (a rollout before it runs, from its estimated size).
+    #[arg(long, env = "SPLINETRACK_MAX_RESPONSE", value_parser = parse_size)]
+    #[serde(default, deserialize_with = "size")]
+    pub max_response: Option<usize>,
     /// A JSON file with any of the keys above (snake_case) and `limits` (the core's size limits).
     #[arg(long, env = "SPLINETRACK_CONFIG")]
     #[serde(skip)]
@@ -95,6 +101,11 @@ pub struct LimitOverrides {
     pub max_map_vertices: Option<usize>,
     pub max_map_holes: Option<usize>,
     pub max_map_polygons: Option<usize>,
+    pub max_agent_steps: Option<u64>,
+    /// The decomposition's work budget ([`DecomposeSettings::max_wall_tests`]).
+    pub max_wall_tests: Option<u64>,
+    /// The decomposition's memory budget ([`DecomposeSettings::max_overlaps`]).
+    pub max_overlaps: Option<usize>,
 }
 
 impl LimitOverrides {
@@ -113,6 +124,16 @@ impl LimitOverrides {
             max_map_vertices: self.max_map_vertices.unwrap_or(base.max_map_vertices),
             max_map_holes: self.max_map_holes.unwrap_or(base.max_map_holes),
             max_map_polygons: self.max_map_polygons.unwrap_or(base.max_map_polygons),
+            max_agent_steps: self.max_agent_steps.unwrap_or(base.max_agent_steps),
+        }
+    }
+
+    /// `base` with the decomposition's budgets replaced where given.
+    pub fn apply_decompose(&self, base: DecomposeSettings) -> DecomposeSettings {
+        DecomposeSettings {
+            max_wall_tests: self.max_wall_tests.unwrap_or(base.max_wall_tests),
+            max_overlaps: self.max_overlaps.unwrap_or(base.max_overlaps),
+            ..base
         }
     }
 }
@@ -146,8 +167,12 @@ pub struct ServeConfig {
     pub drain: Duration,
     pub solver: SolverLimits,
     pub limits: Limits,
+    /// The decomposition's settings, with the work and memory budgets of the `limits` key.
+    pub decompose: DecomposeSettings,
+    pub max_response: usize,
 }
 
+pub const DEFAULT_MAX_RESPONSE: usize = 16 * 1024 * 1024;
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8080";
 pub const DEFAULT_QUEUE: usize = 1024;
 pub const DEFAULT_DEADLINE_MS: u64 = 30_000;
@@ -169,6 +194,8 @@ impl Default for ServeConfig {
             drain: Duration::ZERO,
             solver: SolverLimits::default(),
             limits: Limits::default(),
+            decompose: DecomposeSettings::default(),
+            max_response: DEFAULT_MAX_RESPONSE,
         }
     }
 }
@@ -233,6 +260,15 @@ impl ServeArgs {
                 .as_deref()
                 .or(file.limits.as_deref())
                 .map_or(d.limits, |o| o.apply(d.limits)),
+            decompose: self
+                .limits
+                .as_deref()
+                .or(file.limits.as_deref())
+                .map_or(d.decompose, |o| o.apply_decompose(d.decompose)),
+            max_response: self
+                .max_response
+                .or(file.max_response)
+                .unwrap_or(d.max_response),
         };
         cfg.check()?;
         Ok(cfg)
@@ -255,6 +291,16 @@ impl ServeConfig {
             return bad("the solver's time and iteration limits must be positive");
         }
         Ok(())
+    }
+
+    /// The limits requests are validated under: the configured ones, with at most `queue` cells
+    /// per scenario (a scenario's cells are solved as one batch of jobs, which must fit in the
+    /// queue: a larger one could never be admitted, and is refused as too large instead).
+    pub fn request_limits(&self) -> Limits {
+        Limits {
+            max_cells: self.limits.max_cells.min(self.queue.max(1)),
+            ..self.limits
+        }
     }
 
     /// The service's part of the configuration.

@@ -5,7 +5,9 @@ use clap::{Parser, Subcommand};
 
 use splinetrack::cli::{parse, print_json, print_text, read_document, read_input, CliError};
 use splinetrack::config::ServeArgs;
-use splinetrack_core::geometry::{Decomposition, FreeSpace};
+use splinetrack_core::cancel::Cancel;
+use splinetrack_core::error::{ErrorCode, Invalid};
+use splinetrack_core::geometry::{DecomposeError, Decomposition, FreeSpace};
 use splinetrack_core::planning::{Plan, PlanError, PlanProblem, PlanSettings, PlanSpace};
 use splinetrack_core::render::{self, RenderError};
 use splinetrack_core::rollout::{simulate, RolloutSpec};
@@ -187,8 +189,16 @@ fn decompose(file: &str) -> Result<(), CliError> {
 }
 
 fn run_decompose(space: &FreeSpace) -> Result<Decomposition, CliError> {
-    splinetrack_core::geometry::decompose(space, &Default::default())
-        .map_err(|e| CliError::Refused(e.to_string()))
+    splinetrack_core::geometry::decompose(space, &Default::default(), &Cancel::never()).map_err(
+        |e| match e {
+            DecomposeError::TooMuchWork { .. } | DecomposeError::TooManyOverlaps { .. } => {
+                CliError::Invalid(Invalid::one(ErrorCode::TooLarge, "/map", e.to_string()))
+            }
+            DecomposeError::Failed(_) | DecomposeError::Cancelled(_) => {
+                CliError::Refused(e.to_string())
+            }
+        },
+    )
 }
 
 fn plan(file: &str) -> Result<(), CliError> {
@@ -201,5 +211,6 @@ fn run_plan(problem: &PlanProblem) -> Result<Plan, CliError> {
     splinetrack_core::planning::plan(problem, &PlanSettings::default()).map_err(|e| match e {
         PlanError::Invalid(inv) => CliError::Invalid(inv),
         PlanError::Internal(why) => CliError::Refused(why),
+        PlanError::Cancelled(c) => CliError::Refused(c.to_string()),
     })
 }

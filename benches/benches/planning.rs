@@ -4,6 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use serde_json::{json, Value};
+use splinetrack_core::cancel::Cancel;
 use splinetrack_core::geometry::decompose;
 use splinetrack_core::planning::{plan, PlanSettings};
 use splinetrack_core::Limits;
@@ -37,7 +38,7 @@ fn bench(c: &mut Criterion) {
         serde_json::from_value(example("map-room-20-pillars.json")).expect("decompose request");
     let space = validate_decompose_request(&room, &limits).expect("valid map");
     c.bench_function("decompose/room_20_pillars", |b| {
-        b.iter(|| decompose(&space, &Default::default()))
+        b.iter(|| decompose(&space, &Default::default(), &Cancel::never()))
     });
     let request: PlanRequestDoc =
         serde_json::from_value(example("plan-room-20-pillars.json")).expect("plan request");
@@ -82,7 +83,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| validate_decompose_request(&serde_json::from_value(big_room()).unwrap(), &limits))
     });
     group.bench_function("decompose/400_round_pillars", |b| {
-        b.iter(|| decompose(&big, &Default::default()))
+        b.iter(|| decompose(&big, &Default::default(), &Cancel::never()))
     });
     group.finish();
 }

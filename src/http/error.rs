@@ -13,7 +13,9 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::service::ServiceError;
-use splinetrack_core::error::{FieldError, Invalid};
+use splinetrack_core::cancel::Cancelled;
+use splinetrack_core::error::{ErrorCode, FieldError, Invalid};
+use splinetrack_core::geometry::DecomposeError;
 use splinetrack_core::planning::PlanError;
 use splinetrack_core::render::RenderError;
 
@@ -146,6 +148,8 @@ pub enum ApiError {
         detail: String,
     },
     DeadlineExceeded(Duration),
+    /// A job stopped at its cancellation poll: its deadline passed while it ran.
+    Cancelled,
     Draining,
     /// Logged where it is made; the client sees no detail.
     Internal,
@@ -168,9 +172,10 @@ impl ApiError {
             ApiError::Invalid(_) | ApiError::NotCertified(_) | ApiError::Unsupported(_) => {
                 StatusCode::UNPROCESSABLE_ENTITY
             }
-            ApiError::Overloaded { .. } | ApiError::DeadlineExceeded(_) | ApiError::Draining => {
-                StatusCode::SERVICE_UNAVAILABLE
-            }
+            ApiError::Overloaded { .. }
+            | ApiError::DeadlineExceeded(_)
+            | ApiError::Cancelled
+            | ApiError::Draining => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Internal => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -192,7 +197,7 @@ impl ApiError {
             ApiError::NotCertified(_) => ProblemCode::NotCertified,
             ApiError::Unsupported(_) => ProblemCode::Unsupported,
             ApiError::Overloaded { .. } => ProblemCode::Overloaded,
-            ApiError::DeadlineExceeded(_) => ProblemCode::DeadlineExceeded,
+            ApiError::DeadlineExceeded(_) | ApiError::Cancelled => ProblemCode::DeadlineExceeded,
             ApiError::Draining => ProblemCode::Draining,
             ApiError::Internal => ProblemCode::Internal,
         }
@@ -275,6 +280,9 @@ impl ApiError {
                  Retry later, or ask for less work at once",
                 d.as_millis()
             ),
+            ApiError::Cancelled => "the request's deadline passed while its work ran; the work \
+                 was stopped. Retry later, or ask for less work at once"
+                .into(),
             ApiError::Draining => "the server is shutting down".into(),
             ApiError::Internal => {
                 "an internal error occurred; it has been logged under this request's \
@@ -341,7 +349,33 @@ impl From<PlanError> for ApiError {
                 tracing::error!(why, "planning failed on a valid request");
                 ApiError::Internal
             }
+            PlanError::Cancelled(c) => c.into(),
         }
+    }
+}
+
+/// A decomposition over its work or memory budget is the request's size (413 `too_large` at
+/// `/map`); one that fails on a validated map is a bug (500, logged).
+impl From<DecomposeError> for ApiError {
+    fn from(e: DecomposeError) -> Self {
+        match e {
+            DecomposeError::TooMuchWork { .. } | DecomposeError::TooManyOverlaps { .. } => {
+                ApiError::TooLarge(Invalid::one(ErrorCode::TooLarge, "/map", e.to_string()))
+            }
+            DecomposeError::Failed(why) => {
+                tracing::error!(why, "a validated map did not decompose");
+                ApiError::Internal
+            }
+            DecomposeError::Cancelled(c) => c.into(),
+        }
+    }
+}
+
+/// The service gives every job a cancellation token that fires at the request's deadline or
+/// when its client went away; a job that stopped at a poll answers as a passed deadline.
+impl From<Cancelled> for ApiError {
+    fn from(_: Cancelled) -> Self {
+        ApiError::Cancelled
     }
 }
 

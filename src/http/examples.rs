@@ -20,6 +20,7 @@
 //! many servers). Tests hold every example to its schema's Rust type and every answer to what the
 //! running service answers its request.
 
+use splinetrack_core::cancel::Cancel;
 use std::sync::LazyLock;
 
 use serde::de::DeserializeOwned;
@@ -235,7 +236,8 @@ fn decompose_example(limits: &Limits) -> Result<Exchange, ExampleError> {
     let request = json_of(file)?;
     let doc: DecomposeRequestDoc = typed(file, &request)?;
     let space = validate_decompose_request(&doc, limits).map_err(fail(file))?;
-    let cells = decompose(&space, &DecomposeSettings::default()).map_err(fail(file))?;
+    let cells =
+        decompose(&space, &DecomposeSettings::default(), &Cancel::never()).map_err(fail(file))?;
     Ok(Exchange {
         request,
         answer: answer(file, &DecomposeReport::from(&cells))?,
@@ -306,12 +308,9 @@ fn run_rollout(
     let controllers = solution
         .controllers()
         .map_err(|cells| fail(file)(format!("cells {cells:?} are not certified")))?;
-    Ok(RolloutReport::from(simulate_on(
-        scenario,
-        &controllers,
-        &spec,
-        1,
-    )))
+    let outcome =
+        simulate_on(scenario, &controllers, &spec, 1, &Cancel::never()).map_err(fail(file))?;
+    Ok(RolloutReport::from(outcome))
 }
 
 /// An answer as the document shows it: serialized, non-integers rounded to [`DECIMALS`].

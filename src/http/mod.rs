@@ -158,9 +158,11 @@ impl Application {
         let state = AppState {
             service,
             settings: Arc::new(HttpSettings {
-                limits: config.limits,
+                limits: config.request_limits(),
+                decompose: config.decompose,
                 deadline: config.deadline,
                 body_limit: config.body_limit,
+                max_response: config.max_response,
             }),
             readiness: Readiness::new(),
             metrics: Arc::new(HttpMetrics::default()),

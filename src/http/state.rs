@@ -1,5 +1,6 @@
 //! What every handler shares.
 
+use splinetrack_core::geometry::DecomposeSettings;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -13,8 +14,11 @@ use splinetrack_core::Limits;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HttpSettings {
     pub limits: Limits,
+    pub decompose: DecomposeSettings,
     pub deadline: Duration,
     pub body_limit: usize,
+    /// Largest response body (bytes).
+    pub max_response: usize,
 }
 
 /// Shared by every handler; cloning is cheap (handles and `Arc`s).

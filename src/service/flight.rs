@@ -21,7 +21,9 @@ use super::pool::{Job, Ticket};
 use super::{panic_message, submit, Inner, ServiceError};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::CellStatus;
-use splinetrack_core::synthesis::{CellProblem, CellSolution};
+use splinetrack_core::synthesis::{
+    CellProblem, CellSolution, CellSource, Diagnosis, SynthesisSettings,
+};
 
 /// What a flight delivers: the cell's solution, or why there is none.
 pub(super) type Outcome = Result<Arc<CellSolution>, ServiceError>;
@@ -203,8 +205,7 @@ pub(super) fn join_or_start(
         .collect())
 }
 
-/// The job that solves cell `e` of `scenario` for the flight it is given, caches a deterministic
-/// result, leaves the map and then tells the waiters.
+/// The job that solves cell `e` of `scenario` for the flight it is given.
 fn solve_job(
     inner: &Arc<Inner>,
     scenario: &Arc<Scenario>,
@@ -215,39 +216,133 @@ fn solve_job(
     let scenario = scenario.clone();
     move |flight| {
         Box::new(move || {
-            let started = Instant::now();
-            let problem = CellProblem::from_scenario(&scenario, e);
-            let solved = catch_unwind(AssertUnwindSafe(|| {
-                inner.solver.solve(&problem, &inner.settings)
-            }));
-            inner.stats.record_solve(
-                started.elapsed().as_secs_f64(),
-                solved.as_ref().ok().map(|s| s.status),
-            );
-            let outcome = match solved {
-                Ok(sol) => {
-                    let sol = Arc::new(sol);
-                    if sol.status != CellStatus::NumericalFailure {
-                        inner.cells.insert(key.clone(), sol.clone());
-                    }
-                    Ok(sol)
+            // the waiters are told through the flight
+            let _ = fly(&inner, &scenario, e, &key, &flight);
+        })
+    }
+}
+
+/// Solves cell `e` of `scenario` for `flight`: caches a deterministic result, leaves the map and
+/// then tells the waiters.
+fn fly(inner: &Inner, scenario: &Scenario, e: usize, key: &str, flight: &Arc<Flight>) -> Outcome {
+    let started = Instant::now();
+    let problem = CellProblem::from_scenario(scenario, e);
+    let solved = catch_unwind(AssertUnwindSafe(|| {
+        inner.solver.solve(&problem, &inner.settings)
+    }));
+    inner.stats.record_solve(
+        started.elapsed().as_secs_f64(),
+        solved.as_ref().ok().map(|s| s.status),
+    );
+    let outcome = match solved {
+        Ok(sol) => {
+            let sol = Arc::new(sol);
+            if sol.status != CellStatus::NumericalFailure {
+                inner.cells.insert(key.to_string(), sol.clone());
+            }
+            Ok(sol)
+        }
+        Err(p) => {
+            tracing::error!(panic = %panic_message(&*p), cell = e, "a cell solve panicked");
+            Err(ServiceError::JobFailed("a cell solve panicked"))
+        }
+    };
+    {
+        let mut map = lock(inner);
+        if map
+            .0
+            .get(key)
+            .is_some_and(|entry| Arc::ptr_eq(&entry.flight, flight))
+        {
+            map.0.remove(key);
+        }
+    }
+    flight.tx.send_replace(Some(outcome.clone()));
+    outcome
+}
+
+/// Cell solutions for work that synthesizes on a worker thread (a plan's rounds): the cell cache
+/// first; else a flight of the same key that is already running on another worker is waited for
+/// (bounded by the solver's limits); else the cell is solved right here, as a flight that
+/// requests asking for the same key meanwhile join, its result cached and counted like any other.
+/// A flight that is only queued is not waited for: its job may sit behind this very one.
+pub struct WorkerCells {
+    inner: Arc<Inner>,
+    runtime: tokio::runtime::Handle,
+}
+
+impl WorkerCells {
+    /// Must be made on the async runtime (it keeps a handle to wait on flights with).
+    pub(super) fn new(inner: Arc<Inner>) -> WorkerCells {
+        WorkerCells {
+            inner,
+            runtime: tokio::runtime::Handle::current(),
+        }
+    }
+
+    fn solution(&self, scenario: &Scenario, e: usize) -> Outcome {
+        let inner = &self.inner;
+        let key = scenario.cell_key(e);
+        if let Some(c) = inner.cells.get(&key) {
+            return Ok(c);
+        }
+        let flight = {
+            let mut map = lock(inner);
+            if let Some(c) = inner.cells.peek(&key) {
+                return Ok(c);
+            }
+            match map.0.get(&key) {
+                Some(entry) if entry.flight.ticket.is_running() => {
+                    inner.stats.joins.inc();
+                    let mut rx = entry.flight.tx.subscribe();
+                    drop(map);
+                    return self.runtime.block_on(async move {
+                        match rx.wait_for(Option::is_some).await {
+                            Ok(v) => v.clone().unwrap_or(Err(ServiceError::JobFailed(
+                                "a flight ended without a result",
+                            ))),
+                            Err(_) => Err(ServiceError::JobFailed("the solve was dropped")),
+                        }
+                    });
                 }
-                Err(p) => {
-                    tracing::error!(panic = %panic_message(&*p), cell = e, "a cell solve panicked");
-                    Err(ServiceError::JobFailed("a cell solve panicked"))
-                }
-            };
-            {
-                let mut map = lock(&inner);
-                if map
-                    .0
-                    .get(&key)
-                    .is_some_and(|entry| Arc::ptr_eq(&entry.flight, &flight))
-                {
-                    map.0.remove(&key);
+                // queued: solve here, and let the queued flight be (its waiters keep it)
+                Some(_) => None,
+                None => {
+                    let (tx, _) = watch::channel(None);
+                    let flight = Arc::new(Flight {
+                        tx,
+                        ticket: Arc::new(Ticket::running()),
+                    });
+                    map.0.insert(
+                        key.clone(),
+                        Entry {
+                            flight: flight.clone(),
+                            waiters: 0,
+                        },
+                    );
+                    Some(flight)
                 }
             }
-            flight.tx.send_replace(Some(outcome));
-        })
+        };
+        match flight {
+            Some(flight) => fly(inner, scenario, e, &key, &flight),
+            None => {
+                let (tx, _) = watch::channel(None);
+                let alone = Arc::new(Flight {
+                    tx,
+                    ticket: Arc::new(Ticket::running()),
+                });
+                fly(inner, scenario, e, &key, &alone)
+            }
+        }
+    }
+}
+
+impl CellSource for WorkerCells {
+    fn cell(&self, scenario: &Scenario, e: usize, _: &SynthesisSettings) -> CellSolution {
+        match self.solution(scenario, e) {
+            Ok(c) => (*c).clone(),
+            Err(err) => CellSolution::failed(Some(Diagnosis::numerical(err.to_string()))),
+        }
     }
 }

@@ -18,6 +18,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
+use splinetrack_core::cancel::Cancel;
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::CellStatus;
 use splinetrack_core::synthesis::{
@@ -27,6 +28,7 @@ use splinetrack_documents::{ScenarioDoc, SolveReport};
 
 use cache::ClockCache;
 use flight::Flights;
+pub use flight::WorkerCells;
 use pool::{Job, Pool};
 pub use stats::ServiceStats;
 
@@ -195,6 +197,8 @@ pub(crate) struct Inner {
     pool: Pool,
     cells: ClockCache<Arc<CellSolution>>,
     scenarios: ClockCache<Arc<Stored>>,
+    /// Plan answers (their JSON) by plan key.
+    plans: ClockCache<Arc<[u8]>>,
     flights: Mutex<Flights>,
     solver: Arc<dyn CellSolver>,
     settings: SynthesisSettings,
@@ -216,6 +220,7 @@ impl Service {
                 pool: Pool::new(config.workers, config.queue)?,
                 cells: ClockCache::new(config.cache_entries),
                 scenarios: ClockCache::new(config.cache_entries),
+                plans: ClockCache::new(config.cache_entries),
                 flights: Mutex::new(Flights::default()),
                 solver,
                 settings,
@@ -300,6 +305,34 @@ impl Service {
         self.inner.settings
     }
 
+    /// The cell solutions a job that synthesizes on its worker (a plan) takes: through the cell
+    /// cache, the single flight of identical solves and the solve metrics. Call it on the async
+    /// runtime, before the job is submitted.
+    pub fn worker_cells(&self) -> WorkerCells {
+        WorkerCells::new(self.inner.clone())
+    }
+
+    /// Stores a scenario solved elsewhere (a plan's) under its id, as a POSTed one is: GET and
+    /// rollouts by id work for it. A solution with a numerical failure is stored too (it is what
+    /// the plan answered), and solved again when the scenario is POSTed.
+    pub fn store(&self, scenario: Scenario, solution: ScenarioSolution) {
+        let id = scenario.id().to_string();
+        let stored = Arc::new(Stored::new(Arc::new(scenario), solution));
+        self.inner.scenarios.insert(id, stored);
+    }
+
+    /// The answer of a plan made before under `key` (see `PlanProblem::key`), if still cached.
+    pub fn planned(&self, key: &str) -> Option<Arc<[u8]>> {
+        self.inner.plans.get(key)
+    }
+
+    /// Remembers a plan's answer under its key. A plan is deterministic only when no cell was a
+    /// numerical failure (which the solver's time limit on a busy machine may cause); the caller
+    /// remembers only such plans.
+    pub fn remember_plan(&self, key: String, body: Arc<[u8]>) {
+        self.inner.plans.insert(key, body);
+    }
+
     /// A stored scenario and its solution, if still cached.
     pub fn stored(&self, id: &str) -> Option<Arc<Stored>> {
         self.inner.scenarios.get(id)
@@ -311,22 +344,26 @@ impl Service {
     }
 
     /// Runs `f` as one job on a worker (or inline when `cost` is small), waiting at most
-    /// until `deadline`. A job still queued at the deadline is dropped.
+    /// until `deadline`. A job still queued at the deadline is dropped; a running one gets a
+    /// [`Cancel`] that fires at the deadline, or as soon as this future is dropped (its client
+    /// went away), and is expected to poll it.
     pub async fn compute<T: Send + 'static>(
         &self,
         cost: Cost,
         deadline: Deadline,
-        f: impl FnOnce() -> T + Send + 'static,
+        f: impl FnOnce(&Cancel) -> T + Send + 'static,
     ) -> Result<T, ServiceError> {
+        let cancel = Cancel::new(Some(deadline.at));
         if cost.runs_inline() {
-            return catch_unwind(AssertUnwindSafe(f)).map_err(|p| {
+            return catch_unwind(AssertUnwindSafe(|| f(&cancel))).map_err(|p| {
                 tracing::error!(panic = %panic_message(&*p), "inline work panicked");
                 ServiceError::JobFailed("inline work panicked")
             });
         }
+        let _cancel_on_drop = CancelOnDrop(cancel.clone());
         let (tx, rx) = tokio::sync::oneshot::channel();
         let job = Job::new(move || {
-            let _ = tx.send(f());
+            let _ = tx.send(f(&cancel));
         });
         let ticket = job.ticket.clone();
         self.submit(vec![job])?;
@@ -374,6 +411,16 @@ impl Service {
     /// Appends the service's metrics in the Prometheus text format.
     pub fn encode_metrics(&self, out: &mut String) {
         stats::encode(&self.inner, out);
+    }
+}
+
+/// Fires its token when dropped: when the request's future is dropped (its client went away) or
+/// finishes, its job need not go on.
+struct CancelOnDrop(Cancel);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.cancel();
     }
 }
 

@@ -23,6 +23,12 @@ const CANCELLED: u8 = 3;
 pub struct Ticket(AtomicU8);
 
 impl Ticket {
+    /// The ticket of work that runs outside the queue (a cell solved inside a plan's job): it
+    /// cannot be cancelled through the pool.
+    pub fn running() -> Ticket {
+        Ticket(AtomicU8::new(RUNNING))
+    }
+
     pub fn is_running(&self) -> bool {
         self.0.load(Ordering::Acquire) == RUNNING
     }

@@ -119,7 +119,7 @@ pub(super) fn encode(inner: &Inner, out: &mut String) {
     ] {
         let kind = if pick <= 2 { "counter" } else { "gauge" };
         header(out, name, kind, help);
-        let caches: [(&str, [u64; 5]); 2] = [
+        let caches: [(&str, [u64; 5]); 3] = [
             (
                 "cell",
                 [
@@ -138,6 +138,16 @@ pub(super) fn encode(inner: &Inner, out: &mut String) {
                     inner.scenarios.evictions.get(),
                     inner.scenarios.len() as u64,
                     inner.scenarios.capacity() as u64,
+                ],
+            ),
+            (
+                "plan",
+                [
+                    inner.plans.hits.get(),
+                    inner.plans.misses.get(),
+                    inner.plans.evictions.get(),
+                    inner.plans.len() as u64,
+                    inner.plans.capacity() as u64,
                 ],
             ),
         ];

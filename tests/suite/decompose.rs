@@ -6,6 +6,7 @@ use crate::helpers::area::union_area;
 use crate::helpers::maps;
 use geo::{Area, BooleanOps, Validation};
 use serde_json::{json, Value};
+use splinetrack_core::cancel::Cancel;
 use splinetrack_core::error::ErrorCode;
 use splinetrack_core::geometry::{
     decompose, validate_polygon, ConvexPolygon, FreeSpace, Location, P2,
@@ -53,7 +54,7 @@ fn geo_polygon(c: &ConvexPolygon) -> geo::Polygon<f64> {
 
 /// Every property the issue asks of a decomposition.
 fn check(name: &str, f: &FreeSpace) {
-    let d = decompose(f, &Default::default()).expect("decomposes");
+    let d = decompose(f, &Default::default(), &Cancel::never()).expect("decomposes");
     let free = world_geo(f);
     assert!(free.is_valid(), "{name}: geo's validation disagrees");
     assert!((d.free_area - free.unsigned_area()).abs() <= 1e-12 * d.free_area);
@@ -172,22 +173,43 @@ fn maze() {
 
 #[test]
 fn a_corridor_around_a_pillar_is_a_few_large_cells() {
-    let d = decompose(&space(maps::corridor()), &Default::default()).unwrap();
+    let d = decompose(
+        &space(maps::corridor()),
+        &Default::default(),
+        &Cancel::never(),
+    )
+    .unwrap();
     assert!(d.cells.len() <= 6, "{} cells", d.cells.len());
     // the four strips around the pillar: every cell is at least 4 × 1.5 m
     assert!(d.cells.iter().all(|c| c.area() >= 6.0 - 1e-9));
     // the U-turn is its three arms
-    let d = decompose(&space(maps::u_turn()), &Default::default()).unwrap();
+    let d = decompose(
+        &space(maps::u_turn()),
+        &Default::default(),
+        &Cancel::never(),
+    )
+    .unwrap();
     assert_eq!(d.cells.len(), 3);
 }
 
 #[test]
 fn every_map_form_gives_the_same_cells() {
-    let rings = decompose(&space(maps::corridor()), &Default::default()).unwrap();
-    let geojson = decompose(&space(maps::corridor_geojson()), &Default::default()).unwrap();
+    let rings = decompose(
+        &space(maps::corridor()),
+        &Default::default(),
+        &Cancel::never(),
+    )
+    .unwrap();
+    let geojson = decompose(
+        &space(maps::corridor_geojson()),
+        &Default::default(),
+        &Cancel::never(),
+    )
+    .unwrap();
     let feature = decompose(
         &space(json!({"type": "Feature", "properties": {"name": "corridor"}, "geometry": maps::corridor_geojson()})),
         &Default::default(),
+        &Cancel::never(),
     )
     .unwrap();
     let area = |d: &splinetrack_core::geometry::Decomposition| -> Vec<f64> {
@@ -197,7 +219,12 @@ fn every_map_form_gives_the_same_cells() {
     assert_eq!(area(&rings), area(&feature));
     assert_eq!(
         rings,
-        decompose(&space(maps::corridor()), &Default::default()).unwrap()
+        decompose(
+            &space(maps::corridor()),
+            &Default::default(),
+            &Cancel::never()
+        )
+        .unwrap()
     );
 }
 
@@ -210,7 +237,7 @@ fn a_multipolygon_and_an_island_in_a_hole() {
     ]});
     let f = space(mp);
     assert!((f.area() - (16.0 - 4.0 + 1.0 + 4.0)).abs() < 1e-12);
-    let d = decompose(&f, &Default::default()).unwrap();
+    let d = decompose(&f, &Default::default(), &Cancel::never()).unwrap();
     let polys: Vec<Vec<[f64; 2]>> = d
         .cells
         .iter()
@@ -234,7 +261,7 @@ fn a_large_round_room_keeps_cells_small_enough() {
         })
         .collect();
     let f = space(json!({"boundary": ring, "holes": [[[-1,-1],[1,-1],[1,1],[-1,1]]]}));
-    let d = decompose(&f, &Default::default()).unwrap();
+    let d = decompose(&f, &Default::default(), &Cancel::never()).unwrap();
     let settings = splinetrack_core::geometry::DecomposeSettings::default();
     assert!(d
         .cells
@@ -261,7 +288,7 @@ fn far_from_the_origin() {
         "boundary": shift(&[[0.0,0.0],[10.0,0.0],[10.0,4.0],[0.0,4.0]]),
         "holes": [shift(&[[4.0,1.5],[6.0,1.5],[6.0,2.5],[4.0,2.5]])]
     }));
-    let d = decompose(&f, &Default::default()).unwrap();
+    let d = decompose(&f, &Default::default(), &Cancel::never()).unwrap();
     for c in &d.cells {
         validate_polygon(c.vertices()).unwrap();
     }

@@ -236,7 +236,7 @@ async fn decomposition_and_planning_wait_on_the_pool_under_the_deadline() {
         );
         tokio::spawn(async move {
             app.service
-                .compute(Cost::Unestimated, until, move || job.block())
+                .compute(Cost::Unestimated, until, move |_| job.block())
                 .await
         })
     };

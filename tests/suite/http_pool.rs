@@ -75,9 +75,12 @@ async fn an_overload_is_answered_at_once_with_503_and_retry_after() {
     cfg.queue = 1;
     let gate = Gate::new();
     let app = Arc::new(spawn_with(cfg, gate.solver(), None).await);
-    // a request with more jobs than the queue holds can never fit
-    let (s, c, _, p) = problem_of(app.post("/v1/scenarios", &two_cells()).await).await;
-    assert_eq!((s, c.as_str()), (503, "overloaded"), "{p}");
+    // a request with more jobs than the queue holds can never fit: too large, not overloaded
+    let r = app.post("/v1/scenarios", &two_cells()).await;
+    assert!(r.headers().get("retry-after").is_none());
+    let (s, c, pointers, p) = problem_of(r).await;
+    assert_eq!((s, c.as_str()), (413, "too_large"), "{p}");
+    assert_eq!(pointers[0], "/cells", "{p}");
     assert_eq!(app.service.solver_calls(), 0);
 
     let busy = {
@@ -113,7 +116,8 @@ async fn an_overload_is_answered_at_once_with_503_and_retry_after() {
     let m = app.metrics().await;
     assert_eq!(
         metric(&m, "splinetrack_requests_shed_total{reason=\"queue_full\"}"),
-        Some(2.0)
+        Some(1.0),
+        "the request that can never fit was refused, not shed"
     );
     assert_statuses_declared(&app).await;
 }
@@ -322,7 +326,7 @@ async fn a_rollout_or_a_picture_past_the_deadline_is_a_503_too() {
         let until = Deadline::after(std::time::Instant::now(), Duration::from_secs(120));
         tokio::spawn(async move {
             app.service
-                .compute(Cost::Unestimated, until, move || job.block())
+                .compute(Cost::Unestimated, until, move |_| job.block())
                 .await
         })
     };

@@ -4,6 +4,7 @@
 
 use crate::helpers::maps;
 use serde_json::{json, Value};
+use splinetrack_core::cancel::Cancel;
 use splinetrack_core::error::ErrorCode;
 use splinetrack_core::geometry::decompose;
 use splinetrack_core::planning::{plan, PlanError, PlanSettings};
@@ -37,7 +38,7 @@ fn errors(v: Value) -> Vec<(ErrorCode, String, String)> {
 fn decomposition(map: &Value) -> DecomposeReport {
     let doc: DecomposeRequestDoc = serde_json::from_value(json!({ "map": map })).unwrap();
     let space = validate_decompose_request(&doc, &Limits::default()).unwrap();
-    DecomposeReport::from(&decompose(&space, &Default::default()).unwrap())
+    DecomposeReport::from(&decompose(&space, &Default::default(), &Cancel::never()).unwrap())
 }
 
 fn pt(v: &[f64]) -> [f64; 2] {

@@ -18,6 +18,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod cancel;
 pub mod conic;
 pub mod dynamics;
 pub mod error;

@@ -19,6 +19,8 @@ pub struct Limits {
     pub max_map_holes: usize,
     /// Polygons of a map (GeoJSON MultiPolygon).
     pub max_map_polygons: usize,
+    /// Integration steps of a rollout, summed over its agents (listed and random): its work.
+    pub max_agent_steps: u64,
 }
 
 fn default_max_map_vertices() -> usize {
@@ -48,6 +50,7 @@ impl Default for Limits {
             max_map_vertices: default_max_map_vertices(),
             max_map_holes: default_max_map_holes(),
             max_map_polygons: default_max_map_polygons(),
+            max_agent_steps: 20_000_000,
         }
     }
 }

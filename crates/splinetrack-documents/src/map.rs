@@ -58,6 +58,26 @@ pub enum GeometryDoc {
     },
 }
 
+impl MapDoc {
+    /// Positions over all rings, as given (closing positions included): the size validation and
+    /// decomposition work scale with.
+    pub fn vertex_count(&self) -> usize {
+        let rings = |rs: &[Vec<Vec<f64>>]| rs.iter().map(Vec::len).sum::<usize>();
+        let polygons = |ps: &[Vec<Vec<Vec<f64>>>]| ps.iter().map(|p| rings(p)).sum::<usize>();
+        match self {
+            MapDoc::Rings(r) => r.boundary.len() + rings(&r.holes),
+            MapDoc::GeoJson(GeoJsonDoc::Polygon { coordinates })
+            | MapDoc::GeoJson(GeoJsonDoc::Feature {
+                geometry: GeometryDoc::Polygon { coordinates },
+            }) => rings(coordinates),
+            MapDoc::GeoJson(GeoJsonDoc::MultiPolygon { coordinates })
+            | MapDoc::GeoJson(GeoJsonDoc::Feature {
+                geometry: GeometryDoc::MultiPolygon { coordinates },
+            }) => polygons(coordinates),
+        }
+    }
+}
+
 impl<'de> Deserialize<'de> for MapDoc {
     /// Chooses the form by its keys (`type`: GeoJSON, `boundary`: rings) and reads the chosen form
     /// with path tracking, so that an error names the field it concerns (`at coordinates[0][3]: …`)

@@ -3,6 +3,7 @@
 //!
 //! ```no_run
 //! # use splinetrack_documents::*;
+//! # use splinetrack_core::cancel::Cancel;
 //! # use splinetrack_core::planning::{plan, PlanError, PlanSettings};
 //! # use splinetrack_core::Limits;
 //! # fn handlers(decompose_body: &str, plan_body: &str) -> Result<(), Box<dyn std::error::Error>> {
@@ -10,7 +11,8 @@
 //! // POST /v1/decompose
 //! let doc: DecomposeRequestDoc = serde_json::from_str(decompose_body)?;
 //! let space = validate_decompose_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
-//! let cells = splinetrack_core::geometry::decompose(&space, &Default::default())?; // failure: 500
+//! // over a work or memory budget: 413; failure: 500
+//! let cells = splinetrack_core::geometry::decompose(&space, &Default::default(), &Cancel::never())?;
 //! let answer = DecomposeReport::from(&cells);
 //! // POST /v1/plan
 //! let doc: PlanRequestDoc = serde_json::from_str(plan_body)?;
@@ -19,6 +21,7 @@
 //!     Ok(p) => PlanReport::from(&p),
 //!     Err(PlanError::Invalid(e)) => return Err(e.into()), // start/goal outside, no route: 422
 //!     Err(PlanError::Internal(why)) => return Err(why.into()), // 500
+//!     Err(PlanError::Cancelled(c)) => return Err(c.into()), // its deadline passed: 503
 //! };
 //! # let _ = answer; Ok(()) }
 //! ```

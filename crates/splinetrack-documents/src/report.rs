@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use splinetrack_core::rollout::{
-    AgentError, AgentOutcome, RolloutOutcome, RolloutSummary as Summary, Switch,
+    AgentError, AgentOutcome, RolloutOutcome, RolloutSpec, RolloutSummary as Summary, Switch,
 };
 use splinetrack_core::synthesis::{self, CellSolution, ScenarioSolution};
 
@@ -98,6 +98,28 @@ pub struct DiagnosisDoc {
 pub struct RolloutReport {
     pub agents: Vec<AgentReport>,
     pub summary: RolloutSummary,
+}
+
+impl RolloutReport {
+    /// An upper bound on the bytes of the report of `spec` over a scenario of dimension `dim`
+    /// with `segments` segments, known before it runs: every number is counted at the longest
+    /// JSON form of a double (24 characters and a separator), each agent with its fixed fields,
+    /// its switches (at most one per segment) and its path samples.
+    pub fn size_bound(spec: &RolloutSpec, dim: usize, segments: usize) -> u64 {
+        const NUMBER: u64 = 25;
+        const AGENT_FIELDS: u64 = 600;
+        const SWITCH: u64 = 40 + 3 * NUMBER;
+        let agents = spec.agents.len() as u64 + spec.random.map_or(0, |r| r.count as u64);
+        let steps = (spec.horizon / spec.dt).ceil().max(1.0) as u64;
+        let samples = steps / spec.sample_every.max(1) + 2;
+        // a row is [t, x_1, …, x_d] (a unicycle's adds its heading), in brackets
+        let row = (dim as u64 + 2) * NUMBER + 2;
+        let agent = AGENT_FIELDS
+            + (dim as u64) * NUMBER
+            + segments as u64 * SWITCH
+            + samples.saturating_mul(row);
+        agents.saturating_mul(agent).saturating_add(1024)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]

@@ -561,6 +561,17 @@ pub fn validate_rollout(
                     limits.max_steps_per_agent
                 ),
             );
+        } else if steps * total as f64 > limits.max_agent_steps as f64 {
+            errs.push(
+                C::TooLarge,
+                ptr(base, "horizon"),
+                format!(
+                    "{total} agents × {steps} steps = {} agent-steps exceed the limit of {}: \
+                     simulate fewer agents, a shorter horizon or a longer dt",
+                    steps * total as f64,
+                    limits.max_agent_steps
+                ),
+            );
         } else if sample_every > 0 {
             let samples = (steps / sample_every as f64 + 2.0) * total as f64;
             if samples > limits.max_path_samples as f64 {

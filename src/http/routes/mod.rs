@@ -40,13 +40,18 @@ fn cached_json(stored: &Stored) -> Response {
 
 /// A JSON response; a value that does not serialize is an internal error (logged).
 fn json<T: Serialize>(value: &T) -> Response {
-    match serde_json::to_vec(value) {
+    match to_json(value) {
         Ok(body) => json_bytes(body),
-        Err(e) => {
-            tracing::error!(error = %e, "a response did not serialize");
-            ApiError::Internal.into_response()
-        }
+        Err(e) => e.into_response(),
     }
+}
+
+/// The JSON of a response body; a value that does not serialize is an internal error (logged).
+fn to_json<T: Serialize>(value: &T) -> Result<Vec<u8>, ApiError> {
+    serde_json::to_vec(value).map_err(|e| {
+        tracing::error!(error = %e, "a response did not serialize");
+        ApiError::Internal
+    })
 }
 
 /// Validates a scenario document, inline when cheap, else on a worker (large half-space cells).
@@ -59,7 +64,7 @@ async fn validate(
     let limits = st.settings.limits;
     let cost = validation_cost(&doc);
     st.service
-        .compute(Cost::Estimated(cost), deadline, move || {
+        .compute(Cost::Estimated(cost), deadline, move |_| {
             validate_scenario(&doc, &limits, base)
         })
         .await

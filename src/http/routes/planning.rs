@@ -1,27 +1,33 @@
 //! `/v1/decompose` and `/v1/plan`: a polygonal map cut into overlapping convex cells, and a
 //! certified route across it.
 //!
-//! Both run as one job on the worker pool under the request's deadline: validating a large map,
-//! decomposing it and planning (which synthesizes and re-solves cells) all take CPU time that
-//! must not block the async runtime.
+//! The request is validated first (inline for a small map, else as its own job), so that a bad
+//! one is refused without waiting behind heavy work; the decomposition or the plan then runs as
+//! one job on the worker pool, polling its cancellation token (the request's deadline, or its
+//! client gone). A plan's cell solves go through the service's cell cache, single flight and
+//! metrics; its scenario is stored under its id, and a repeated plan is answered from the plan
+//! cache.
 
 use axum::extract::State;
 use axum::response::Response;
 use axum::routing::post;
 use axum::Router;
 
-use super::{deadline, json};
+use std::sync::Arc;
+
+use super::{deadline, json, json_bytes, to_json};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document};
 use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
 use crate::service::Cost;
-use splinetrack_core::geometry::{decompose as decompose_space, DecomposeSettings};
-use splinetrack_core::planning::{plan as plan_route, PlanSettings};
+use splinetrack_core::geometry::decompose as decompose_space;
+use splinetrack_core::planning::{plan_with, PlanSettings};
+use splinetrack_core::synthesis::CellStatus;
 use splinetrack_documents::{
     validate_decompose_request, validate_plan_request, DecomposeReport, DecomposeRequestDoc,
-    PlanReport, PlanRequestDoc,
+    MapDoc, PlanReport, PlanRequestDoc,
 };
 
 pub fn router() -> Router<AppState> {
@@ -62,21 +68,29 @@ pub async fn decompose(
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
     let limits = st.settings.limits;
+    let settings = st.settings.decompose;
     let span = tracing::Span::current();
+    // validated before the decomposition is queued: a bad map is refused at once
+    let space = st
+        .service
+        .compute(map_cost(&doc.map), deadline, move |_| {
+            validate_decompose_request(&doc, &limits)
+        })
+        .await??;
     let report = st
         .service
-        .compute(Cost::Unestimated, deadline, move || {
+        .compute(Cost::Unestimated, deadline, move |cancel| {
             let _in_request = span.enter();
-            let space = validate_decompose_request(&doc, &limits)?;
-            let d = decompose_space(&space, &DecomposeSettings::default()).map_err(|e| {
-                tracing::error!(error = %e, "a validated map did not decompose");
-                ApiError::Internal
-            })?;
+            let d = decompose_space(&space, &settings, cancel)?;
             Ok::<_, ApiError>(DecomposeReport::from(&d))
         })
-        .await
-        .map_err(ApiError::from)??;
+        .await??;
     Ok(json(&report))
+}
+
+/// The validation cost of a map: its vertices (the validation is `O(n log n)` in them).
+fn map_cost(map: &MapDoc) -> Cost {
+    Cost::Estimated(map.vertex_count() as u64)
 }
 
 /// Plan a certified route from a start to a goal across a map (or convex cells).
@@ -115,20 +129,41 @@ pub async fn plan(
     let deadline = deadline(&st, arrival);
     let limits = st.settings.limits;
     let settings = PlanSettings {
+        decompose: st.settings.decompose,
         synthesis: st.service.synthesis_settings(),
         limits,
         ..PlanSettings::default()
     };
-    let span = tracing::Span::current();
-    let report = st
+    let cost = doc.map.as_ref().map_or(Cost::Estimated(0), map_cost);
+    let problem = st
         .service
-        .compute(Cost::Unestimated, deadline, move || {
-            let _in_request = span.enter();
-            let problem = validate_plan_request(&doc, &limits)?;
-            let plan = plan_route(&problem, &settings)?;
-            Ok::<_, ApiError>(PlanReport::from(&plan))
+        .compute(cost, deadline, move |_| {
+            validate_plan_request(&doc, &limits)
         })
-        .await
-        .map_err(ApiError::from)??;
-    Ok(json(&report))
+        .await??;
+    let key = problem.key(&settings);
+    if let Some(body) = st.service.planned(&key) {
+        return Ok(json_bytes(axum::body::Bytes::from_owner(body)));
+    }
+    let cells = st.service.worker_cells();
+    let span = tracing::Span::current();
+    let plan = st
+        .service
+        .compute(Cost::Unestimated, deadline, move |cancel| {
+            let _in_request = span.enter();
+            plan_with(&problem, &settings, &cells, cancel)
+        })
+        .await??;
+    let body: Arc<[u8]> = to_json(&PlanReport::from(&plan))?.into();
+    // its scenario is stored like a POSTed one: GET /v1/scenarios/{id} and its rollouts work
+    let deterministic = plan
+        .solution
+        .cells
+        .iter()
+        .all(|c| c.status != CellStatus::NumericalFailure);
+    st.service.store(plan.scenario, plan.solution);
+    if deterministic {
+        st.service.remember_plan(key, body.clone());
+    }
+    Ok(json_bytes(axum::body::Bytes::from_owner(body)))
 }

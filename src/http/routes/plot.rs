@@ -91,13 +91,15 @@ pub async fn plot(
     let job = s.clone();
     let svg = st
         .service
-        .compute(Cost::Unestimated, deadline, move || {
+        .compute(Cost::Unestimated, deadline, move |cancel| {
             let outcome = rollout
-                .map(|(controllers, spec)| simulate_on(&job.scenario, &controllers, &spec, 1));
-            render(&job.scenario, Some(&job.solution), outcome.as_ref())
+                .map(|(controllers, spec)| {
+                    simulate_on(&job.scenario, &controllers, &spec, 1, cancel)
+                })
+                .transpose()?;
+            render(&job.scenario, Some(&job.solution), outcome.as_ref()).map_err(ApiError::from)
         })
-        .await
-        .map_err(ApiError::from)??;
+        .await??;
     let mut resp = svg.into_response();
     resp.headers_mut().insert(
         header::CONTENT_TYPE,

@@ -16,6 +16,7 @@ use crate::http::extract::{Arrival, Document};
 use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
 use crate::service::{Cost, Deadline};
+use splinetrack_core::error::{ptr, ErrorCode, Invalid};
 use splinetrack_core::rollout::{simulate_on, RolloutSpec};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::ScenarioSolution;
@@ -27,21 +28,48 @@ pub fn router() -> Router<AppState> {
         .route("/v1/rollouts", post(stateless))
 }
 
-/// Simulates on a worker; 422 `not_certified` when a cell has no controller.
+/// Simulates on a worker; 422 `not_certified` when a cell has no controller, 413 `too_large`
+/// when the report could exceed the server's response limit.
 pub(crate) async fn run_rollout(
     st: &AppState,
     scenario: Arc<Scenario>,
     solution: &ScenarioSolution,
     spec: RolloutSpec,
     deadline: Deadline,
+    base: &str,
 ) -> Result<RolloutReport, ApiError> {
+    check_report_size(st, &scenario, &spec, base)?;
     let controllers = solution.controllers().map_err(ApiError::NotCertified)?;
     st.service
-        .compute(Cost::Unestimated, deadline, move || {
-            RolloutReport::from(simulate_on(&scenario, &controllers, &spec, 1))
+        .compute(Cost::Unestimated, deadline, move |cancel| {
+            simulate_on(&scenario, &controllers, &spec, 1, cancel).map(RolloutReport::from)
         })
-        .await
+        .await?
         .map_err(ApiError::from)
+}
+
+/// Refuses a rollout whose report could exceed the response limit, before it runs.
+fn check_report_size(
+    st: &AppState,
+    scenario: &Scenario,
+    spec: &RolloutSpec,
+    base: &str,
+) -> Result<(), ApiError> {
+    let bound = RolloutReport::size_bound(spec, scenario.dim(), scenario.segments().len());
+    let limit = st.settings.max_response;
+    if bound <= limit as u64 {
+        return Ok(());
+    }
+    Err(Invalid::one(
+        ErrorCode::TooLarge,
+        ptr(base, "sample_every"),
+        format!(
+            "the answer could take up to {bound} bytes, over the server's response limit of \
+             {limit} bytes: sample the paths less often (sample_every), or simulate fewer \
+             agents or a shorter horizon"
+        ),
+    )
+    .into())
 }
 
 /// Simulate agents under the certified controllers of a stored scenario.
@@ -80,7 +108,7 @@ pub async fn by_id(
     let id = path_id(id)?;
     let s = stored(&st, &id)?;
     let spec = validate_rollout(&doc, &s.scenario, &st.settings.limits, "")?;
-    let report = run_rollout(&st, s.scenario.clone(), &s.solution, spec, deadline).await?;
+    let report = run_rollout(&st, s.scenario.clone(), &s.solution, spec, deadline, "").await?;
     Ok(json(&report))
 }
 
@@ -116,12 +144,21 @@ pub async fn stateless(
     let RolloutRequestDoc { scenario, rollout } = doc;
     let scenario = validate(&st, scenario, "/scenario", deadline).await?;
     let spec = validate_rollout(&rollout, &scenario, &st.settings.limits, "/rollout")?;
+    check_report_size(&st, &scenario, &spec, "/rollout")?;
     let solved = st
         .service
         .solve(scenario, deadline)
         .await
         .map_err(ApiError::from)?;
     let s = solved.stored;
-    let report = run_rollout(&st, s.scenario.clone(), &s.solution, spec, deadline).await?;
+    let report = run_rollout(
+        &st,
+        s.scenario.clone(),
+        &s.solution,
+        spec,
+        deadline,
+        "/rollout",
+    )
+    .await?;
     Ok(json(&report))
 }

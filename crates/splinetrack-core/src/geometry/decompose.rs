@@ -28,6 +28,7 @@ use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 use super::convex::{bbox, clean, closest_between_segments, ConvexPolygon, Halfplane, P2};
 use super::map::FreeSpace;
 use super::walls::{Wall, WallIndex};
+use crate::cancel::{Cancel, Cancelled};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DecomposeSettings {
@@ -38,6 +39,13 @@ pub struct DecomposeSettings {
     /// Neighbouring cells whose overlap is narrower than this fraction of the local free width get a
     /// bridging cell.
     pub bridge_ratio: f64,
+    /// Work budget: wall tests while growing cells (each cell tests the walls nearest its seed
+    /// until they are out of its reach). A map most of whose walls are seen from one place (a
+    /// spiky star) needs a number quadratic in its vertices, and is refused beyond this.
+    pub max_wall_tests: u64,
+    /// Memory budget: pairs of overlapping cells (cells that all meet at one place overlap
+    /// pairwise). Also bounds the answer, which lists them.
+    pub max_overlaps: usize,
 }
 
 impl Default for DecomposeSettings {
@@ -46,6 +54,8 @@ impl Default for DecomposeSettings {
             max_piece_vertices: 12,
             max_cell_vertices: 24,
             bridge_ratio: 0.25,
+            max_wall_tests: 20_000_000,
+            max_overlaps: 100_000,
         }
     }
 }
@@ -66,16 +76,38 @@ pub struct Decomposition {
     pub free_area: f64,
 }
 
-/// The triangulation or partition could not be computed (not expected for a validated map).
+/// Why a decomposition has no result.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("the decomposition failed: {0}")]
-pub struct DecomposeFailure(pub String);
+pub enum DecomposeError {
+    /// The triangulation or partition could not be computed (not expected for a validated map).
+    #[error("the decomposition failed: {0}")]
+    Failed(String),
+    /// Growing the cells needs more wall tests than the budget
+    /// ([`DecomposeSettings::max_wall_tests`]).
+    #[error(
+        "cutting this map into convex cells needs more than {limit} wall tests (many walls are \
+         seen from one place, as in a star-shaped room); simplify the map or split it"
+    )]
+    TooMuchWork { limit: u64 },
+    /// The cells overlap in more pairs than the budget ([`DecomposeSettings::max_overlaps`]).
+    #[error(
+        "the cells overlap in more than {limit} pairs (many cells meet at one place); simplify \
+         the map, or give fewer, less overlapping cells"
+    )]
+    TooManyOverlaps { limit: usize },
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
+}
 
+/// Cuts the free space into overlapping convex cells (triangulation, convex partition, cells grown
+/// from the pieces, bridges across thin joints). Polls `cancel` per piece, per joint and per cell.
 pub fn decompose(
     space: &FreeSpace,
     settings: &DecomposeSettings,
-) -> Result<Decomposition, DecomposeFailure> {
+    cancel: &Cancel,
+) -> Result<Decomposition, DecomposeError> {
     let mesh = triangulate(space)?;
+    cancel.check()?;
     let partition = partition(&mesh, settings.max_piece_vertices.max(3));
     let walls = space.walls();
     let tol = space.tolerance();
@@ -90,16 +122,23 @@ pub fn decompose(
             .max(settings.max_piece_vertices)
             .max(3),
         extent: space.extent(),
+        budget: std::cell::Cell::new(settings.max_wall_tests),
+        limit: settings.max_wall_tests,
     };
     let pieces: Vec<Vec<P2>> = partition
         .pieces
         .iter()
         .map(|p| p.iter().map(|&v| mesh.points[v]).collect())
         .collect();
-    let cells: Vec<Option<ConvexPolygon>> = pieces.iter().map(|p| grower.grow(p)).collect();
+    let mut cells = Vec::with_capacity(pieces.len());
+    for p in &pieces {
+        cancel.check()?;
+        cells.push(grower.grow(p)?);
+    }
     // bridges across thin joints
     let mut bridges = Vec::new();
     for &((a, b), (u, v)) in &partition.joints {
+        cancel.check()?;
         let (Some(ca), Some(cb)) = (&cells[a], &cells[b]) else {
             continue;
         };
@@ -114,7 +153,7 @@ pub fn decompose(
                     m + P2::new(t.cos(), t.sin()) * r
                 })
                 .collect();
-            bridges.push(grower.grow(&seed));
+            bridges.push(grower.grow(&seed)?);
         }
     }
     // in world coordinates; a grown cell that does not survive the move falls back to its piece,
@@ -141,8 +180,9 @@ pub fn decompose(
             .flatten()
             .filter_map(|c| to_world(&snap(c), &origin)),
     );
+    cancel.check()?;
     let cells = prune_contained(world, tol);
-    let overlaps = overlaps(&cells);
+    let overlaps = overlaps(&cells, settings.max_overlaps, cancel)?;
     Ok(Decomposition {
         cells,
         overlaps,
@@ -183,7 +223,7 @@ struct Mesh {
     triangles: Vec<[usize; 3]>,
 }
 
-fn triangulate(space: &FreeSpace) -> Result<Mesh, DecomposeFailure> {
+fn triangulate(space: &FreeSpace) -> Result<Mesh, DecomposeError> {
     let mut points = Vec::with_capacity(space.vertex_count());
     let mut edges = Vec::with_capacity(space.vertex_count());
     for ring in space.polygons().iter().flatten() {
@@ -198,9 +238,9 @@ fn triangulate(space: &FreeSpace) -> Result<Mesh, DecomposeFailure> {
         ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(vertices, edges, |_| {
             conflicts += 1
         })
-        .map_err(|e| DecomposeFailure(format!("triangulation: {e}")))?;
+        .map_err(|e| DecomposeError::Failed(format!("triangulation: {e}")))?;
     if conflicts > 0 || cdt.num_vertices() != points.len() {
-        return Err(DecomposeFailure(format!(
+        return Err(DecomposeError::Failed(format!(
             "triangulation: {conflicts} crossing edges, {} of {} vertices",
             cdt.num_vertices(),
             points.len()
@@ -355,18 +395,28 @@ struct Grower<'a> {
     tol: f64,
     cap: usize,
     extent: f64,
+    /// Wall tests left, of `limit` ([`DecomposeSettings::max_wall_tests`]).
+    budget: std::cell::Cell<u64>,
+    limit: u64,
 }
 
 impl Grower<'_> {
     /// A convex region of the free space containing `seed` (a convex counter-clockwise point list
     /// inside the free space), with at most `cap` vertices; the cleaned seed when growth fails.
-    fn grow(&self, seed: &[P2]) -> Option<ConvexPolygon> {
-        let base = clean(seed.to_vec(), self.extent)?;
+    fn grow(&self, seed: &[P2]) -> Result<Option<ConvexPolygon>, DecomposeError> {
+        let Some(base) = clean(seed.to_vec(), self.extent) else {
+            return Ok(None);
+        };
         let grown = self
-            .grow_region(base.vertices())
+            .grow_region(base.vertices())?
             .unwrap_or_else(|| base.clone());
+        Ok(Some(self.cut_back(base, grown)))
+    }
+
+    /// `grown` when it has at most `cap` vertices, else `grown` cut back towards `base`.
+    fn cut_back(&self, base: ConvexPolygon, grown: ConvexPolygon) -> ConvexPolygon {
         if grown.len() <= self.cap {
-            return Some(grown);
+            return grown;
         }
         // too many walls: cut back to the seed dilated by a shrinking margin
         let mut delta = 0.25 * base.diameter();
@@ -376,14 +426,16 @@ impl Grower<'_> {
                 cut = cut.and_then(|c| c.clip(&h.shifted(-delta)));
             }
             if let Some(c) = cut.filter(|c| c.len() <= self.cap) {
-                return Some(c);
+                return c;
             }
             delta *= 0.25;
         }
-        (base.len() <= self.cap).then_some(base)
+        // a piece has at most `max_piece_vertices <= cap` vertices
+        base
     }
 
-    fn grow_region(&self, seed: &[P2]) -> Option<ConvexPolygon> {
+    /// The seed grown against the walls nearest it; `None` when a wall enters the seed.
+    fn grow_region(&self, seed: &[P2]) -> Result<Option<ConvexPolygon>, DecomposeError> {
         let c = seed.iter().sum::<P2>() / seed.len() as f64;
         let mut region = self.frame.clone();
         let mut reach = reach(&region, &c);
@@ -391,6 +443,11 @@ impl Grower<'_> {
             if d > reach + self.tol {
                 break;
             }
+            let left = self.budget.get();
+            if left == 0 {
+                return Err(DecomposeError::TooMuchWork { limit: self.limit });
+            }
+            self.budget.set(left - 1);
             let (lo, hi) = region.bbox();
             let outside = w.a.x.max(w.b.x) < lo.x
                 || w.a.x.min(w.b.x) > hi.x
@@ -403,11 +460,16 @@ impl Grower<'_> {
             if !crosses {
                 continue;
             }
-            let h = separate(seed, w, self.tol)?;
-            region = region.clip(&h)?;
+            let Some(h) = separate(seed, w, self.tol) else {
+                return Ok(None);
+            };
+            let Some(clipped) = region.clip(&h) else {
+                return Ok(None);
+            };
+            region = clipped;
             reach = self::reach(&region, &c);
         }
-        Some(region)
+        Ok(Some(region))
     }
 }
 
@@ -524,11 +586,17 @@ fn prune_contained(cells: Vec<ConvexPolygon>, tol: f64) -> Vec<ConvexPolygon> {
         .collect()
 }
 
-/// Overlaps with an area above `1e-10` of the smaller cell's.
-pub fn overlaps(cells: &[ConvexPolygon]) -> Vec<Overlap> {
+/// Overlaps with an area above [`OVERLAP_AREA_REL`](crate::tolerance::OVERLAP_AREA_REL) of the
+/// smaller cell's; more than `max` of them are refused. Polls `cancel` per cell.
+pub fn overlaps(
+    cells: &[ConvexPolygon],
+    max: usize,
+    cancel: &Cancel,
+) -> Result<Vec<Overlap>, DecomposeError> {
     let tree = boxes(cells);
     let mut out = Vec::new();
     for (a, ca) in cells.iter().enumerate() {
+        cancel.check()?;
         let (lo, hi) = ca.bbox();
         let env = AABB::from_corners([lo.x, lo.y], [hi.x, hi.y]);
         let mut near: Vec<usize> = tree
@@ -541,12 +609,15 @@ pub fn overlaps(cells: &[ConvexPolygon]) -> Vec<Overlap> {
             if let Some(region) = ca.intersection(&cells[b]) {
                 let area = region.area();
                 if area > crate::tolerance::OVERLAP_AREA_REL * ca.area().min(cells[b].area()) {
+                    if out.len() == max {
+                        return Err(DecomposeError::TooManyOverlaps { limit: max });
+                    }
                     out.push(Overlap { a, b, area });
                 }
             }
         }
     }
-    out
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -566,7 +637,7 @@ mod tests {
             (0.0, 2.0),
         ])]])
         .unwrap();
-        let d = decompose(&f, &DecomposeSettings::default()).unwrap();
+        let d = decompose(&f, &DecomposeSettings::default(), &Cancel::never()).unwrap();
         assert_eq!(d.cells.len(), 1);
         assert!((d.cells[0].area() - 4.0).abs() < 1e-12);
         assert!(d.overlaps.is_empty());
@@ -579,7 +650,7 @@ mod tests {
             ring(&[(4.0, 1.5), (6.0, 1.5), (6.0, 2.5), (4.0, 2.5)]),
         ]])
         .unwrap();
-        let d = decompose(&f, &DecomposeSettings::default()).unwrap();
+        let d = decompose(&f, &DecomposeSettings::default(), &Cancel::never()).unwrap();
         assert!(d.cells.len() >= 4, "{} cells", d.cells.len());
         for c in &d.cells {
             assert!(crate::geometry::validate_polygon(c.vertices()).is_ok());

@@ -11,7 +11,7 @@ mod polytope;
 pub mod walls;
 
 pub use convex::{ConvexPolygon, Halfplane, P2};
-pub use decompose::{decompose, DecomposeFailure, DecomposeSettings, Decomposition, Overlap};
+pub use decompose::{decompose, DecomposeError, DecomposeSettings, Decomposition, Overlap};
 pub use lp::{maximize_linear, LpOutcome};
 pub use map::{FreeSpace, Location, MapDefect, RingId};
 pub use polygon::{validate_polygon, Orientation, PolygonError};

@@ -1,6 +1,6 @@
 //! Synthesis of a designed reference, and the adjustments that make uncertified cells certify.
 //!
-//! Each round builds the scenario, validates it (`validate_scenario`) and synthesizes the cells not
+//! Each round builds the scenario (through its checked constructors) and synthesizes the cells not
 //! solved before (results are cached by the cell's key, so a round re-solves only what changed).
 //! Every cell that is not certified is then adjusted, last first (so that splits do not renumber the
 //! cells still to adjust):
@@ -26,11 +26,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use super::reference::Design;
 use super::{PlanError, PlanProblem, PlanSettings};
+use crate::cancel::{Cancel, Cancelled};
 use crate::scenario::Scenario;
 use crate::scenario::{Certificate, Parameters};
-use crate::synthesis::{
-    solve_cell, CellProblem, CellSolution, CellStatus, ScenarioSolution, SynthesisSettings,
-};
+use crate::synthesis::{CellSolution, CellSource, CellStatus, ScenarioSolution, SynthesisSettings};
 use crate::tolerance::{SLOWDOWN_MARGIN, TUBE_SLOWDOWN_MARGIN};
 
 const MAX_PULLS: u32 = 2;
@@ -70,6 +69,8 @@ pub fn certify(
     design: &mut Design,
     problem: &PlanProblem,
     settings: &PlanSettings,
+    source: &dyn CellSource,
+    cancel: &Cancel,
 ) -> Result<Certified, PlanError> {
     let mut cache: HashMap<String, CellSolution> = HashMap::new();
     let mut adjustments = Vec::new();
@@ -79,7 +80,7 @@ pub fn certify(
         let scenario = design
             .to_scenario(&problem.dynamics, &params, &settings.limits)
             .map_err(|e| PlanError::Internal(format!("the planned scenario is not valid: {e}")))?;
-        let solution = solve_cached(&scenario, &mut cache, &settings.synthesis);
+        let solution = solve_cached(&scenario, &mut cache, &settings.synthesis, source, cancel)?;
         let failing: Vec<usize> = (0..solution.cells.len())
             .filter(|&e| solution.cells[e].status != CellStatus::Certified)
             .collect();
@@ -103,12 +104,15 @@ pub fn certify(
     }
 }
 
-/// Every cell's solution, solving (in parallel) only those whose key is not cached.
+/// Every cell's solution, asking `source` (in parallel, polling `cancel` per cell) only for
+/// those whose key is not in the plan's own cache.
 fn solve_cached(
     scenario: &Scenario,
     cache: &mut HashMap<String, CellSolution>,
     settings: &SynthesisSettings,
-) -> ScenarioSolution {
+    source: &dyn CellSource,
+    cancel: &Cancel,
+) -> Result<ScenarioSolution, Cancelled> {
     let n = scenario.cells().len();
     let keys: Vec<String> = (0..n).map(|e| scenario.cell_key(e)).collect();
     let mut todo: Vec<usize> = Vec::new();
@@ -129,10 +133,10 @@ fn solve_cached(
                         let Some(&e) = todo.get(k) else {
                             break done;
                         };
-                        done.push((
-                            e,
-                            solve_cell(&CellProblem::from_scenario(scenario, e), settings),
-                        ));
+                        if cancel.is_cancelled() {
+                            break done;
+                        }
+                        done.push((e, source.cell(scenario, e, settings)));
                     }
                 })
             })
@@ -143,6 +147,7 @@ fn solve_cached(
             .flatten()
             .collect()
     });
+    cancel.check()?;
     for (e, s) in solved {
         cache.insert(keys[e].clone(), s);
     }
@@ -155,10 +160,10 @@ fn solve_cached(
                 .unwrap_or_else(|| CellSolution::failed(None))
         })
         .collect();
-    ScenarioSolution {
+    Ok(ScenarioSolution {
         id: scenario.id().to_string(),
         cells,
-    }
+    })
 }
 
 fn adjust(

@@ -13,13 +13,16 @@ mod certify;
 pub mod reference;
 pub mod route;
 
+use crate::cancel::{Cancel, Cancelled};
 use crate::dynamics::Dynamics;
 use crate::error::{ErrorCode, Errors, Invalid};
 use crate::geometry::decompose::overlaps;
-use crate::geometry::{decompose, ConvexPolygon, DecomposeSettings, FreeSpace, Location, P2};
+use crate::geometry::{
+    decompose, ConvexPolygon, DecomposeError, DecomposeSettings, FreeSpace, Location, P2,
+};
 use crate::limits::Limits;
-use crate::scenario::{Cell, Parameters, Scenario};
-use crate::synthesis::{ScenarioSolution, SynthesisSettings};
+use crate::scenario::{CanonicalHasher, Cell, Parameters, Scenario};
+use crate::synthesis::{CellSource, ScenarioSolution, SolveEach, SynthesisSettings};
 
 pub use certify::{Adjustment, AdjustmentKind};
 
@@ -85,6 +88,97 @@ pub enum PlanError {
     /// A step that cannot fail on valid input did (a bug): a 500.
     #[error("planning failed: {0}")]
     Internal(String),
+    /// The plan's [`Cancel`] fired.
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
+}
+
+/// Changes whenever the planner's output for a problem may change (a plan key includes it).
+const PLANNER_VERSION: &str = "planner-1";
+
+impl PlanProblem {
+    /// Hex SHA-256 of everything the plan depends on — the free space, start, goal, speed,
+    /// parameters, dynamics, the settings and the planner's and solver's versions — so that equal
+    /// keys give equal plans.
+    pub fn key(&self, settings: &PlanSettings) -> String {
+        let mut h = CanonicalHasher::new("plan");
+        h.bytes(PLANNER_VERSION.as_bytes());
+        h.bytes(crate::scenario::SOLVER_VERSION.as_bytes());
+        match &self.space {
+            PlanSpace::Map(space) => {
+                h.bytes(b"map");
+                h.f64(space.origin().x);
+                h.f64(space.origin().y);
+                h.usize(space.polygons().len());
+                for rings in space.polygons() {
+                    h.usize(rings.len());
+                    for ring in rings {
+                        h.usize(ring.len());
+                        for p in ring {
+                            h.f64(p.x);
+                            h.f64(p.y);
+                        }
+                    }
+                }
+            }
+            PlanSpace::Cells(cells) => {
+                h.bytes(b"cells");
+                h.usize(cells.len());
+                for c in cells {
+                    h.usize(c.polygon.vertices().len());
+                    for p in c.polygon.vertices() {
+                        h.f64(p.x);
+                        h.f64(p.y);
+                    }
+                    h.matrix(c.cell.region().normals());
+                    for v in c.cell.region().offsets().iter() {
+                        h.f64(*v);
+                    }
+                }
+            }
+        }
+        for v in [
+            self.start.x,
+            self.start.y,
+            self.goal.x,
+            self.goal.y,
+            self.speed,
+        ] {
+            h.f64(v);
+        }
+        h.params(&self.params);
+        h.dynamics(&self.dynamics);
+        let d = &settings.decompose;
+        for n in [
+            d.max_piece_vertices,
+            d.max_cell_vertices,
+            d.max_overlaps,
+            settings.max_rounds,
+        ] {
+            h.usize(n);
+        }
+        h.f64(d.bridge_ratio);
+        h.bytes(&d.max_wall_tests.to_le_bytes());
+        let s = &settings.synthesis;
+        h.usize(s.solver.max_iter as usize);
+        h.f64(s.solver.time_limit_s);
+        h.usize(usize::from(s.diagnose));
+        h.finish()
+    }
+}
+
+impl PlanError {
+    /// A decomposition's failure in a plan whose free space is at `pointer`: a budget exceeded is
+    /// the request's size (`too_large`), not a bug.
+    fn from_decompose(e: DecomposeError, pointer: &str) -> PlanError {
+        match e {
+            DecomposeError::Cancelled(c) => PlanError::Cancelled(c),
+            DecomposeError::Failed(why) => PlanError::Internal(why),
+            e @ (DecomposeError::TooMuchWork { .. } | DecomposeError::TooManyOverlaps { .. }) => {
+                Invalid::one(ErrorCode::TooLarge, pointer, e.to_string()).into()
+            }
+        }
+    }
 }
 
 /// A planned route: the answer of `plan`.
@@ -98,11 +192,23 @@ pub struct Plan {
     pub adjustments: Vec<Adjustment>,
 }
 
+/// Plans a certified route, solving every cell itself ([`SolveEach`]) and never cancelled.
 pub fn plan(problem: &PlanProblem, settings: &PlanSettings) -> Result<Plan, PlanError> {
+    plan_with(problem, settings, &SolveEach, &Cancel::never())
+}
+
+/// Plans a certified route with the cell solutions of `source`, polling `cancel` per
+/// decomposition step, per round of adjustments and per cell solve.
+pub fn plan_with(
+    problem: &PlanProblem,
+    settings: &PlanSettings,
+    source: &dyn CellSource,
+    cancel: &Cancel,
+) -> Result<Plan, PlanError> {
     let (cells, given): (Vec<ConvexPolygon>, Option<Vec<Cell>>) = match &problem.space {
         PlanSpace::Map(space) => {
-            let d = decompose(space, &settings.decompose)
-                .map_err(|e| PlanError::Internal(e.to_string()))?;
+            let d = decompose(space, &settings.decompose, cancel)
+                .map_err(|e| PlanError::from_decompose(e, "/map"))?;
             (d.cells, None)
         }
         PlanSpace::Cells(cs) => (
@@ -110,7 +216,15 @@ pub fn plan(problem: &PlanProblem, settings: &PlanSettings) -> Result<Plan, Plan
             Some(cs.iter().map(|c| c.cell.clone()).collect()),
         ),
     };
-    let pairs: Vec<(usize, usize)> = overlaps(&cells).iter().map(|o| (o.a, o.b)).collect();
+    let pointer = match problem.space {
+        PlanSpace::Map(_) => "/map",
+        PlanSpace::Cells(_) => "/cells",
+    };
+    let pairs: Vec<(usize, usize)> = overlaps(&cells, settings.decompose.max_overlaps, cancel)
+        .map_err(|e| PlanError::from_decompose(e, pointer))?
+        .iter()
+        .map(|o| (o.a, o.b))
+        .collect();
     // the reference keeps this far from the walls: the clearance, and a tube's radius around it
     let clearance = route_margin(&problem.params);
     let graph = Graph::new(&cells, &pairs, clearance);
@@ -163,7 +277,8 @@ pub fn plan(problem: &PlanProblem, settings: &PlanSettings) -> Result<Plan, Plan
             .tube_radius()
             .map(|_| TUBE_PIECE_WIDTHS),
     );
-    let done = certify::certify(&mut design, problem, settings)?;
+    cancel.check()?;
+    let done = certify::certify(&mut design, problem, settings, source, cancel)?;
     Ok(Plan {
         route: design.into_route(),
         scenario: done.scenario,

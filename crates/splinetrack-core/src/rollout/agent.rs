@@ -10,6 +10,7 @@ use super::outcome::{AgentError, AgentErrorCode, AgentOutcome, Switch};
 use super::spec::{AgentStart, Model, Noise, RolloutSpec};
 use super::start::{clearance, start_cell};
 use super::unicycle::Unicycle;
+use crate::cancel::{Cancel, Cancelled, POLL_STEPS};
 use crate::scenario::Scenario;
 use crate::synthesis::{disturbance_speed, Controller};
 use crate::tolerance::{
@@ -111,16 +112,23 @@ impl<'a> World<'a> {
         })
     }
 
-    /// Simulates agent `index` (its noise stream) from `start`, or says why it cannot.
-    pub fn run(&self, index: usize, start: &AgentStart) -> AgentOutcome {
-        match start_cell(self.scenario, start) {
+    /// Simulates agent `index` (its noise stream) from `start`, or says why it cannot; polls
+    /// `cancel` every [`POLL_STEPS`] steps.
+    pub fn run(
+        &self,
+        index: usize,
+        start: &AgentStart,
+        cancel: &Cancel,
+    ) -> Result<AgentOutcome, Cancelled> {
+        cancel.check()?;
+        Ok(match start_cell(self.scenario, start) {
             Ok(cell) => {
                 let mut agent = Agent::new(self, index, start, cell);
-                agent.run();
+                agent.run(cancel)?;
                 agent.report(start)
             }
             Err(error) => failed(start.start.as_slice().to_vec(), error),
-        }
+        })
     }
 }
 
@@ -285,11 +293,14 @@ impl<'w, 'a> Agent<'w, 'a> {
         self.world.scenario.dim()
     }
 
-    fn run(&mut self) {
+    fn run(&mut self, cancel: &Cancel) -> Result<(), Cancelled> {
         let world = self.world;
         self.observe();
         self.sample();
         for k in 1..=world.steps {
+            if k % POLL_STEPS == 0 {
+                cancel.check()?;
+            }
             let end = if k == world.steps {
                 world.horizon
             } else {
@@ -307,6 +318,7 @@ impl<'w, 'a> Agent<'w, 'a> {
                 self.sample();
             }
         }
+        Ok(())
     }
 
     /// One integration step from `t` to `end`, split where the segment ends; on return `t = end`.

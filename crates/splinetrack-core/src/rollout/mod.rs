@@ -73,6 +73,7 @@ mod unicycle;
 pub use outcome::*;
 pub use spec::*;
 
+use crate::cancel::{Cancel, Cancelled};
 use crate::scenario::Scenario;
 use crate::synthesis::Controller;
 use agent::{failed, World};
@@ -85,36 +86,47 @@ pub fn simulate(
     controllers: &[Controller],
     spec: &RolloutSpec,
 ) -> RolloutOutcome {
-    simulate_on(
+    let never = Cancel::never();
+    match simulate_on(
         scenario,
         controllers,
         spec,
         crate::parallel::default_threads(),
-    )
+        &never,
+    ) {
+        Ok(outcome) => outcome,
+        // a token that never fires does not cancel
+        Err(Cancelled) => RolloutOutcome {
+            agents: Vec::new(),
+            summary: summarize(&[], false),
+        },
+    }
 }
 
 /// [`simulate`] on at most `threads` threads (the HTTP service runs each rollout on one of its
-/// bounded workers, so it asks for one).
+/// bounded workers, so it asks for one), polling `cancel` per agent and every
+/// [`POLL_STEPS`](crate::cancel::POLL_STEPS) steps of each.
 pub fn simulate_on(
     scenario: &Scenario,
     controllers: &[Controller],
     spec: &RolloutSpec,
     threads: usize,
-) -> RolloutOutcome {
+    cancel: &Cancel,
+) -> Result<RolloutOutcome, Cancelled> {
     let mut starts: Vec<Result<AgentStart, AgentError>> =
         spec.agents.iter().cloned().map(Ok).collect();
     if let Some(random) = spec.random {
         starts.extend(start::random_starts(scenario, random));
     }
     let agents = match World::new(scenario, controllers, spec) {
-        Ok(world) => run_all(&world, &starts, threads),
+        Ok(world) => run_all(&world, &starts, threads, cancel)?,
         Err(error) => starts.iter().map(|s| not_simulated(s, &error)).collect(),
     };
     let tube = scenario.params().certificate.tube_radius().is_some();
-    RolloutOutcome {
+    Ok(RolloutOutcome {
         summary: summarize(&agents, tube),
         agents,
-    }
+    })
 }
 
 /// Agents on the available cores; each result goes to its agent's place, so the report does not
@@ -123,11 +135,13 @@ fn run_all(
     world: &World,
     starts: &[Result<AgentStart, AgentError>],
     threads: usize,
-) -> Vec<AgentOutcome> {
+    cancel: &Cancel,
+) -> Result<Vec<AgentOutcome>, Cancelled> {
     let reports = crate::parallel::map_indexed(starts.len(), threads, |i| match &starts[i] {
-        Ok(a) => world.run(i, a),
-        Err(error) => failed(Vec::new(), error.clone()),
+        Ok(a) => world.run(i, a, cancel),
+        Err(error) => Ok(failed(Vec::new(), error.clone())),
     });
+    cancel.check()?;
     let crashed = AgentError::new(
         AgentErrorCode::SimulationFailed,
         "the simulation of this agent failed unexpectedly",
@@ -140,9 +154,10 @@ fn run_all(
         .into_iter()
         .zip(starts)
         .map(|(r, s)| match r {
-            Some(r) if is_finite(&r) => r,
-            Some(_) => not_simulated(s, &diverged),
-            None => not_simulated(s, &crashed),
+            Some(Ok(r)) if is_finite(&r) => Ok(r),
+            Some(Ok(_)) => Ok(not_simulated(s, &diverged)),
+            Some(Err(Cancelled)) => Err(Cancelled),
+            None => Ok(not_simulated(s, &crashed)),
         })
         .collect()
 }

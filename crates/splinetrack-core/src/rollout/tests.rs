@@ -53,7 +53,10 @@ fn below_the_route(s: &Scenario, excess: f64) -> AgentOutcome {
         model: Model::Integrator,
         sample_every: 100,
     };
-    simulate_on(s, &feed_forward(s), &spec, 1).agents.remove(0)
+    simulate_on(s, &feed_forward(s), &spec, 1, &Cancel::never())
+        .expect("never cancelled")
+        .agents
+        .remove(0)
 }
 
 /// `‖e‖ = ρ (1 + 10⁻¹⁰)`: 3·10⁻¹¹ m outside `X_{1,r}` at `τ = T_0`, within the tube certificate's
@@ -106,14 +109,28 @@ fn the_summary_counts_tubes_only_for_tube_certificates() {
     };
     // on the route, 0.4 m off it, and outside every cell (not simulated, not counted)
     let starts = [[1.0, 1.0], [1.0, 1.4], [-1.0, 1.0]];
-    let out = simulate_on(&tube, &feed_forward(&tube), &spec(&starts), 1);
+    let out = simulate_on(
+        &tube,
+        &feed_forward(&tube),
+        &spec(&starts),
+        1,
+        &Cancel::never(),
+    )
+    .unwrap();
     assert_eq!(out.summary.agents, 2);
     assert_eq!(out.summary.started_in_tube, Some(1));
     assert_eq!(out.summary.tube_held, Some(1));
     assert!((out.summary.max_error.unwrap() - 0.4).abs() < 1e-9);
     assert_eq!(out.agents[2].started_in_tube, None);
     let cell = corridor(Certificate::Cell);
-    let out = simulate_on(&cell, &feed_forward(&cell), &spec(&starts), 1);
+    let out = simulate_on(
+        &cell,
+        &feed_forward(&cell),
+        &spec(&starts),
+        1,
+        &Cancel::never(),
+    )
+    .unwrap();
     assert_eq!(out.summary.started_in_tube, None);
     assert_eq!(out.summary.tube_held, None);
 }

@@ -203,31 +203,32 @@ impl Scenario {
     }
 }
 
-/// Feeds numbers into SHA-256 in a fixed order with `-0.0` folded into `0.0`.
-struct CanonicalHasher(Sha256);
+/// Feeds numbers into SHA-256 in a fixed order with `-0.0` folded into `0.0` (scenario ids, cell
+/// keys, plan keys).
+pub(crate) struct CanonicalHasher(Sha256);
 
 impl CanonicalHasher {
-    fn new(kind: &str) -> Self {
+    pub(crate) fn new(kind: &str) -> Self {
         let mut h = CanonicalHasher(Sha256::new());
         h.bytes(b"splinetrack/v1/");
         h.bytes(kind.as_bytes());
         h
     }
 
-    fn bytes(&mut self, b: &[u8]) {
+    pub(crate) fn bytes(&mut self, b: &[u8]) {
         self.usize(b.len());
         self.0.update(b);
     }
 
-    fn usize(&mut self, v: usize) {
+    pub(crate) fn usize(&mut self, v: usize) {
         self.0.update((v as u64).to_le_bytes());
     }
 
-    fn f64(&mut self, v: f64) {
+    pub(crate) fn f64(&mut self, v: f64) {
         self.0.update((v + 0.0).to_bits().to_le_bytes());
     }
 
-    fn matrix(&mut self, m: &DMatrix<f64>) {
+    pub(crate) fn matrix(&mut self, m: &DMatrix<f64>) {
         self.usize(m.nrows());
         self.usize(m.ncols());
         for v in m.iter() {
@@ -235,12 +236,12 @@ impl CanonicalHasher {
         }
     }
 
-    fn dynamics(&mut self, d: &Dynamics) {
+    pub(crate) fn dynamics(&mut self, d: &Dynamics) {
         self.matrix(d.a());
         self.matrix(d.b());
     }
 
-    fn params(&mut self, p: &Parameters) {
+    pub(crate) fn params(&mut self, p: &Parameters) {
         for v in [p.max_gain, p.barrier_rate, p.clearance, p.disturbance_bound] {
             self.f64(v);
         }
@@ -262,7 +263,7 @@ impl CanonicalHasher {
         }
     }
 
-    fn cell(&mut self, cell: &Cell, seg: &Bezier) {
+    pub(crate) fn cell(&mut self, cell: &Cell, seg: &Bezier) {
         self.matrix(cell.region().normals());
         for v in cell.region().offsets().iter() {
             self.f64(*v);
@@ -271,7 +272,7 @@ impl CanonicalHasher {
         self.f64(seg.duration());
     }
 
-    fn finish(self) -> String {
+    pub(crate) fn finish(self) -> String {
         self.0
             .finalize()
             .iter()

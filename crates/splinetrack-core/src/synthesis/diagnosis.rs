@@ -26,7 +26,8 @@ pub struct Diagnosis {
 }
 
 impl Diagnosis {
-    pub(super) fn numerical(why: String) -> Diagnosis {
+    /// The diagnosis of a numerical failure: only its reason.
+    pub fn numerical(why: String) -> Diagnosis {
         Diagnosis {
             message: why,
             blocking: Vec::new(),

@@ -178,6 +178,24 @@ pub fn solve_cell(p: &CellProblem, settings: &SynthesisSettings) -> CellSolution
     out
 }
 
+/// Where cell solutions come from for work that synthesizes many scenarios (planning):
+/// [`SolveEach`] solves every cell it is asked for; a service puts its cell cache and its solve
+/// metrics here instead.
+pub trait CellSource: Sync {
+    /// The solution of cell `e` of `scenario` under `settings` (one thread).
+    fn cell(&self, scenario: &Scenario, e: usize, settings: &SynthesisSettings) -> CellSolution;
+}
+
+/// Solves every cell it is asked for ([`solve_cell`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SolveEach;
+
+impl CellSource for SolveEach {
+    fn cell(&self, scenario: &Scenario, e: usize, settings: &SynthesisSettings) -> CellSolution {
+        solve_cell(&CellProblem::from_scenario(scenario, e), settings)
+    }
+}
+
 /// Every cell of a scenario, on `settings.threads` threads.
 pub fn solve_scenario(s: &Scenario, settings: &SynthesisSettings) -> ScenarioSolution {
     let n = s.cells().len();

@@ -2,6 +2,7 @@
 
 use super::xml::{self, Node};
 use super::{close, texts, Axes};
+use crate::cancel::Cancel;
 use crate::dynamics::Dynamics;
 use crate::geometry::{decompose, FreeSpace, P2};
 use crate::planning::{plan, Plan, PlanProblem, PlanSettings, PlanSpace};
@@ -71,7 +72,7 @@ fn same_polygon(axes: &Axes, drawn: &Node, expected: &[[f64; 2]]) {
 #[test]
 fn a_decomposition_draws_the_map_where_it_is_and_one_outline_per_cell() {
     let space = corridor();
-    let d = decompose(&space, &Default::default()).expect("a decomposition");
+    let d = decompose(&space, &Default::default(), &Cancel::never()).expect("a decomposition");
     let svg = parse(&plot_decomposition(&space, &d).expect("drawn"));
     let axes = Axes::read(&svg);
 
@@ -110,7 +111,7 @@ fn a_decomposition_draws_the_map_where_it_is_and_one_outline_per_cell() {
 #[test]
 fn the_map_is_drawn_over_the_cells_and_the_output_is_deterministic() {
     let space = corridor();
-    let d = decompose(&space, &Default::default()).expect("a decomposition");
+    let d = decompose(&space, &Default::default(), &Cancel::never()).expect("a decomposition");
     let first = plot_decomposition(&space, &d).expect("drawn");
     assert_eq!(first, plot_decomposition(&space, &d).expect("drawn"));
     let order: Vec<String> = parse(&first)
