@@ -23,5 +23,6 @@ mod http_pool;
 mod http_rollouts;
 mod http_signal;
 mod http_tube;
+mod http_work;
 mod layers;
 mod openapi_examples;

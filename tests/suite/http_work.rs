@@ -1,0 +1,196 @@
+//! Bounded work against the real server: jobs stop at their deadline or when their client goes
+//! away, work that can never fit is refused as too large (not as a temporary overload), invalid
+//! requests are refused before they queue, and plans are first-class results (stored, cached,
+//! solved through the cell cache).
+
+use std::f64::consts::TAU;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use serde_json::{json, Value};
+
+use crate::helpers::{
+    config, example, json_of, metric, problem_of, spawn, spawn_config, spawn_with, until, Gate,
+};
+
+/// The figure-eight with `agents` random unicycles over `horizon` seconds at `dt`.
+fn heavy_rollout(agents: usize, dt: f64, horizon: f64) -> Value {
+    json!({
+        "scenario": example("figure-eight.json"),
+        "rollout": {"random_agents": {"count": agents, "seed": 1}, "model": {"kind": "unicycle", "lookahead": 0.1},
+                    "dt": dt, "horizon": horizon, "sample_every": 100000}
+    })
+}
+
+#[tokio::test]
+async fn a_rollout_past_its_deadline_stops_and_frees_its_worker() {
+    let mut cfg = config();
+    cfg.workers = 1;
+    cfg.deadline = Duration::from_millis(300);
+    let app = spawn_config(cfg).await;
+    // 20 000 agents-steps short of the default limit: seconds of work on one worker
+    let body = heavy_rollout(1000, 1e-3, 19.9);
+    let r = app.post("/v1/rollouts", &body).await;
+    let (s, code, _, p) = problem_of(r).await;
+    assert_eq!((s, code.as_str()), (503, "deadline_exceeded"), "{p}");
+    let svc = app.service.clone();
+    let stopped = Instant::now();
+    until("the rollout's worker is free again", || svc.busy() == 0).await;
+    // polled every 4096 steps of one agent: far less than the rollout's own seconds
+    assert!(
+        stopped.elapsed() < Duration::from_secs(2),
+        "the job ran on for {:?} after its deadline",
+        stopped.elapsed()
+    );
+}
+
+#[tokio::test]
+async fn a_rollout_whose_client_went_away_stops() {
+    let mut cfg = config();
+    cfg.workers = 1;
+    let app = Arc::new(spawn_config(cfg).await);
+    let body = heavy_rollout(1000, 1e-3, 19.9);
+    let request = {
+        let app = app.clone();
+        tokio::spawn(async move { app.post("/v1/rollouts", &body).await })
+    };
+    let svc = app.service.clone();
+    until("the rollout runs", || svc.busy() == 1).await;
+    request.abort();
+    let gone = Instant::now();
+    until("the rollout's worker is free again", || svc.busy() == 0).await;
+    assert!(
+        gone.elapsed() < Duration::from_secs(2),
+        "the job ran on for {:?} after its client left",
+        gone.elapsed()
+    );
+}
+
+#[tokio::test]
+async fn a_small_rollout_request_for_a_huge_amount_of_work_is_too_large() {
+    let app = spawn().await;
+    // 1000 unicycles at dt 1e-4 over 100 s: 10⁹ agent-steps, minutes of work
+    let started = Instant::now();
+    let r = app.post("/v1/rollouts", &heavy_rollout(1000, 1e-4, 100.0)).await;
+    let (s, code, pointers, p) = problem_of(r).await;
+    assert_eq!((s, code.as_str()), (413, "too_large"), "{p}");
+    assert_eq!(pointers, ["/rollout/horizon"], "{p}");
+    assert!(p["errors"][0]["message"].as_str().unwrap().contains("agent-steps"));
+    assert!(started.elapsed() < Duration::from_secs(5));
+}
+
+#[tokio::test]
+async fn a_rollout_whose_answer_would_be_huge_is_refused_before_it_runs() {
+    let app = spawn().await;
+    // every step of 200 agents over 60 s sampled: ~70 MB of paths
+    let body = json!({
+        "scenario": example("figure-eight.json"),
+        "rollout": {"random_agents": {"count": 200, "seed": 1}, "dt": 0.01, "horizon": 60.0, "sample_every": 1}
+    });
+    let r = app.post("/v1/rollouts", &body).await;
+    let (s, code, pointers, p) = problem_of(r).await;
+    assert_eq!((s, code.as_str()), (413, "too_large"), "{p}");
+    assert_eq!(pointers, ["/rollout/sample_every"], "{p}");
+    assert_eq!(app.service.solver_calls(), 0, "refused before the solve");
+    // sampled less often, the same rollout is answered, and within the limit
+    let mut body = body;
+    body["rollout"]["sample_every"] = json!(100);
+    let r = app.post("/v1/rollouts", &body).await;
+    assert_eq!(r.status(), 200);
+    assert!(r.bytes().await.unwrap().len() < 16 << 20);
+}
+
+/// A star-shaped room whose `n` spikes are all seen from its centre.
+fn star(n: usize) -> Value {
+    let ring: Vec<[f64; 2]> = (0..n)
+        .map(|k| {
+            let t = TAU * k as f64 / n as f64;
+            let r = if k % 2 == 0 { 100.0 } else { 10.0 };
+            [r * t.cos(), r * t.sin()]
+        })
+        .collect();
+    json!({"map": {"boundary": ring, "holes": []}})
+}
+
+#[tokio::test]
+async fn a_star_shaped_map_is_too_much_work_for_the_decomposition() {
+    let app = spawn().await;
+    // 4000 spikes: ~10⁷ wall tests and millions of overlapping pairs, were it decomposed
+    let started = Instant::now();
+    let r = app.post("/v1/decompose", &star(8000)).await;
+    let (s, code, pointers, p) = problem_of(r).await;
+    assert_eq!((s, code.as_str()), (413, "too_large"), "{p}");
+    assert_eq!(pointers, ["/map"], "{p}");
+    assert!(started.elapsed() < Duration::from_secs(60));
+    // a small star decomposes
+    assert_eq!(app.post("/v1/decompose", &star(16)).await.status(), 200);
+}
+
+#[tokio::test]
+async fn a_plan_over_thousands_of_identical_cells_is_refused_at_once() {
+    let app = spawn().await;
+    let cell = json!({"vertices": [[0, 0], [10, 0], [10, 10], [0, 10]]});
+    let body = json!({"cells": vec![cell; 2000], "start": [1, 1], "goal": [9, 9], "speed": 1.0});
+    let started = Instant::now();
+    let r = app.post("/v1/plan", &body).await;
+    let (s, code, pointers, p) = problem_of(r).await;
+    assert_eq!((s, code.as_str()), (413, "too_large"), "{p}");
+    assert_eq!(pointers, ["/cells"], "{p}");
+    assert!(started.elapsed() < Duration::from_secs(30));
+}
+
+#[tokio::test]
+async fn an_invalid_plan_is_refused_while_the_workers_are_busy() {
+    let mut cfg = config();
+    cfg.workers = 1;
+    let gate = Gate::new();
+    let app = Arc::new(spawn_with(cfg, gate.solver(), None).await);
+    let busy = {
+        let app = app.clone();
+        tokio::spawn(async move { app.post("/v1/plan", &example("plan-corridor.json")).await })
+    };
+    gate.started(1).await; // the only worker is inside the plan
+    let mut bad = example("plan-corridor.json");
+    bad["speed"] = json!(-1.0);
+    let r = app.post("/v1/plan", &bad).await;
+    let (s, _, pointers, p) = problem_of(r).await;
+    assert_eq!((s, pointers.as_slice()), (422, &["/speed".to_string()][..]), "{p}");
+    let mut bad_map = example("map-corridor.json");
+    bad_map["map"]["coordinates"][0][2] = json!([10, -4]);
+    let r = app.post("/v1/decompose", &bad_map).await;
+    assert_eq!(r.status(), 422);
+    gate.open();
+    assert_eq!(busy.await.unwrap().status(), 200);
+}
+
+#[tokio::test]
+async fn a_plan_is_stored_cached_and_solved_through_the_cell_cache() {
+    let app = spawn().await;
+    let request = example("plan-corridor.json");
+    let (s, planned) = json_of(app.post("/v1/plan", &request).await).await;
+    assert_eq!(s, 200, "{planned}");
+    let solves = app.service.solver_calls();
+    assert!(solves > 0, "the plan's cells were solved by the service's solver");
+    // its scenario is stored: fetched and rolled out by id, without solving again
+    let id = planned["result"]["id"].as_str().unwrap();
+    let (s, got) = json_of(app.get(&format!("/v1/scenarios/{id}")).await).await;
+    assert_eq!(s, 200, "{got}");
+    assert_eq!(got["status"], planned["result"]["status"]);
+    let rollout = json!({"random_agents": {"count": 3, "seed": 2}, "sample_every": 1000});
+    let (s, rolled) =
+        json_of(app.post(&format!("/v1/scenarios/{id}/rollouts"), &rollout).await).await;
+    assert_eq!(s, 200, "{rolled}");
+    assert_eq!(rolled["summary"]["collisions"], 0);
+    // the same plan again: the same answer from the plan cache, no solve
+    let (s, again) = json_of(app.post("/v1/plan", &request).await).await;
+    assert_eq!(s, 200);
+    assert_eq!(again, planned);
+    assert_eq!(app.service.solver_calls(), solves);
+    let m = app.metrics().await;
+    assert_eq!(metric(&m, "splinetrack_cache_hits_total{cache=\"plan\"}"), Some(1.0));
+    // POSTing the plan's scenario finds every cell in the cell cache
+    let (s, solved) = json_of(app.post("/v1/scenarios", &planned["scenario"]).await).await;
+    assert_eq!(s, 200, "{solved}");
+    assert_eq!(solved["id"], planned["result"]["id"]);
+    assert_eq!(app.service.solver_calls(), solves);
+}
