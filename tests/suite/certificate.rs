@@ -192,3 +192,40 @@ fn most_random_cells_certify_so_the_property_test_tests_something() {
         "only {certified} of 30 random cells certified"
     );
 }
+
+/// A cell is solved in its own frame: the same cell far from the origin gets the same rate, to
+/// the last digits, wherever it lies (in world coordinates the conditions' terms grow with the
+/// distance and their differences lose digits: at 10⁴ m the rate differed in its fifth digit).
+#[test]
+fn a_cell_certifies_the_same_wherever_it_lies() {
+    let solve = |shift: [f64; 2]| {
+        let mut doc = crate::helpers::example("worked-example-1.json");
+        for at in ["/cells/0/vertices", "/segments/0/control_points"] {
+            for p in doc.pointer_mut(at).unwrap().as_array_mut().unwrap() {
+                p[0] = (p[0].as_f64().unwrap() + shift[0]).into();
+                p[1] = (p[1].as_f64().unwrap() + shift[1]).into();
+            }
+        }
+        let s = crate::helpers::scenario_of(&doc);
+        solve_cell(
+            &CellProblem::from_scenario(&s, 0),
+            &SynthesisSettings::default(),
+        )
+    };
+    let home = solve([0.0, 0.0]);
+    assert_eq!(home.status, CellStatus::Certified);
+    let (g0, k0) = (home.gamma.unwrap(), home.gain.as_ref().unwrap().g.clone());
+    for shift in [[228.0, 0.0], [1e4, -1e4], [-3e5, 7e4], [1e6, 1e6]] {
+        let far = solve(shift);
+        assert_eq!(far.status, CellStatus::Certified, "at {shift:?}");
+        let g = far.gamma.unwrap();
+        assert!(
+            (g - g0).abs() <= 1e-9 * g0,
+            "γ {g} at {shift:?}, {g0} at the origin"
+        );
+        // G's entries along directions no constraint binds are not unique (any value in a range
+        // certifies): they may move with the last digits of the data, within the solver's tolerance
+        let k = &far.gain.as_ref().unwrap().g;
+        assert!((k - &k0).amax() <= 1e-5, "G at {shift:?}: {k} against {k0}");
+    }
+}

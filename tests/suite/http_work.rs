@@ -71,11 +71,16 @@ async fn a_small_rollout_request_for_a_huge_amount_of_work_is_too_large() {
     let app = spawn().await;
     // 1000 unicycles at dt 1e-4 over 100 s: 10⁹ agent-steps, minutes of work
     let started = Instant::now();
-    let r = app.post("/v1/rollouts", &heavy_rollout(1000, 1e-4, 100.0)).await;
+    let r = app
+        .post("/v1/rollouts", &heavy_rollout(1000, 1e-4, 100.0))
+        .await;
     let (s, code, pointers, p) = problem_of(r).await;
     assert_eq!((s, code.as_str()), (413, "too_large"), "{p}");
     assert_eq!(pointers, ["/rollout/horizon"], "{p}");
-    assert!(p["errors"][0]["message"].as_str().unwrap().contains("agent-steps"));
+    assert!(p["errors"][0]["message"]
+        .as_str()
+        .unwrap()
+        .contains("agent-steps"));
     assert!(started.elapsed() < Duration::from_secs(5));
 }
 
@@ -154,7 +159,11 @@ async fn an_invalid_plan_is_refused_while_the_workers_are_busy() {
     bad["speed"] = json!(-1.0);
     let r = app.post("/v1/plan", &bad).await;
     let (s, _, pointers, p) = problem_of(r).await;
-    assert_eq!((s, pointers.as_slice()), (422, &["/speed".to_string()][..]), "{p}");
+    assert_eq!(
+        (s, pointers.as_slice()),
+        (422, &["/speed".to_string()][..]),
+        "{p}"
+    );
     let mut bad_map = example("map-corridor.json");
     bad_map["map"]["coordinates"][0][2] = json!([10, -4]);
     let r = app.post("/v1/decompose", &bad_map).await;
@@ -170,15 +179,21 @@ async fn a_plan_is_stored_cached_and_solved_through_the_cell_cache() {
     let (s, planned) = json_of(app.post("/v1/plan", &request).await).await;
     assert_eq!(s, 200, "{planned}");
     let solves = app.service.solver_calls();
-    assert!(solves > 0, "the plan's cells were solved by the service's solver");
+    assert!(
+        solves > 0,
+        "the plan's cells were solved by the service's solver"
+    );
     // its scenario is stored: fetched and rolled out by id, without solving again
     let id = planned["result"]["id"].as_str().unwrap();
     let (s, got) = json_of(app.get(&format!("/v1/scenarios/{id}")).await).await;
     assert_eq!(s, 200, "{got}");
     assert_eq!(got["status"], planned["result"]["status"]);
     let rollout = json!({"random_agents": {"count": 3, "seed": 2}, "sample_every": 1000});
-    let (s, rolled) =
-        json_of(app.post(&format!("/v1/scenarios/{id}/rollouts"), &rollout).await).await;
+    let (s, rolled) = json_of(
+        app.post(&format!("/v1/scenarios/{id}/rollouts"), &rollout)
+            .await,
+    )
+    .await;
     assert_eq!(s, 200, "{rolled}");
     assert_eq!(rolled["summary"]["collisions"], 0);
     // the same plan again: the same answer from the plan cache, no solve
@@ -187,7 +202,10 @@ async fn a_plan_is_stored_cached_and_solved_through_the_cell_cache() {
     assert_eq!(again, planned);
     assert_eq!(app.service.solver_calls(), solves);
     let m = app.metrics().await;
-    assert_eq!(metric(&m, "splinetrack_cache_hits_total{cache=\"plan\"}"), Some(1.0));
+    assert_eq!(
+        metric(&m, "splinetrack_cache_hits_total{cache=\"plan\"}"),
+        Some(1.0)
+    );
     // POSTing the plan's scenario finds every cell in the cell cache
     let (s, solved) = json_of(app.post("/v1/scenarios", &planned["scenario"]).await).await;
     assert_eq!(s, 200, "{solved}");

@@ -230,20 +230,20 @@ fn the_noise_form_without_kind_is_gaussian_and_gives_the_same_report_as_before()
     assert_eq!(a, b);
     // pinned to the bit, so that a change of the Gaussian draws (their seeding, order or
     // distribution) shows here; the random start depends on the draws alone, the paths also on
-    // the solver's gain (these are the second-order-cone formulation's)
+    // the solver's gain (these are the second-order-cone formulation's, solved in the cell's frame)
     assert_eq!(a.agents[1].start, [0.2792714188326735, 1.7569844031160864]);
     assert_eq!(
         a.agents[0].path,
         [
             [0.0, 2.0, 1.0],
-            [1.0, 2.7601082857655648, 1.0310642877985876],
-            [2.0, 3.476756689527897, 1.403430249176071]
+            [1.0, 2.760108285766908, 1.0310687515840875],
+            [2.0, 3.4767566895303896, 1.4034511263037939]
         ]
     );
-    assert_eq!(a.agents[0].final_error, 0.02349506525022886);
+    assert_eq!(a.agents[0].final_error, 0.023498122357997833);
     assert_eq!(
         a.agents[1].path[2],
-        [2.0, 2.296770854840883, 1.0033483833238865]
+        [2.0, 2.296770854819699, 1.0032944276721105]
     );
     // written back, the noise says its kind, and reads back the same
     let text = serde_json::to_value(&old).unwrap();

@@ -66,6 +66,18 @@ impl Bezier {
         &self.points
     }
 
+    /// The same curve in coordinates whose origin is the point `c`.
+    pub fn translated(&self, c: &DVector<f64>) -> Bezier {
+        let mut points = self.points.clone();
+        for mut col in points.column_iter_mut() {
+            col -= c;
+        }
+        Bezier {
+            points,
+            duration: self.duration,
+        }
+    }
+
     pub fn first(&self) -> DVector<f64> {
         self.points.column(0).into_owned()
     }

@@ -95,6 +95,14 @@ impl Polytope {
         }
     }
 
+    /// `{F y ≤ g − F c}`: the polytope in coordinates whose origin is the point `c`.
+    pub fn translated(&self, c: &DVector<f64>) -> Polytope {
+        Polytope {
+            normals: self.normals.clone(),
+            offsets: &self.offsets - &self.normals * c,
+        }
+    }
+
     /// `min_i (g_i − f_iᵀy)`: the distance to the nearest wall's plane, negative outside.
     pub fn min_slack(&self, y: &DVector<f64>) -> f64 {
         (&self.offsets - &self.normals * y).min()

@@ -225,6 +225,22 @@ impl Cell {
         self.polygon.as_deref()
     }
 
+    /// The same cell in coordinates whose origin is the point `c` (every invariant is kept: a
+    /// translation moves walls, vertices and polygon alike).
+    pub fn translated(&self, c: &DVector<f64>) -> Cell {
+        Cell {
+            region: self.region.translated(c),
+            shrunk: self.shrunk.translated(c),
+            shrunk_vertices: self.shrunk_vertices.iter().map(|v| v - c).collect(),
+            polygon: self.polygon.as_ref().map(|p| {
+                p.iter()
+                    .map(|v| Vector2::new(v.x - c[0], v.y - c[1]))
+                    .collect()
+            }),
+            clearance: self.clearance,
+        }
+    }
+
     /// The clearance `r` the cell is shrunk by.
     pub fn clearance(&self) -> f64 {
         self.clearance

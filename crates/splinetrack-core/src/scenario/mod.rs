@@ -118,7 +118,7 @@ pub struct Scenario {
 pub const SOLVER_VERSION: &str = concat!(
     "splinetrack-",
     env!("CARGO_PKG_VERSION"),
-    "/clarabel-0.11/formulation-2"
+    "/clarabel-0.11/formulation-3"
 );
 
 impl Scenario {

@@ -2,6 +2,8 @@
 
 use std::time::Instant;
 
+use nalgebra::DVector;
+
 use super::check::check_gain;
 use super::constraints::Constraint;
 use super::diagnosis::{diagnose, Diagnosis};
@@ -81,10 +83,31 @@ pub struct ScenarioSolution {
 }
 
 impl CellProblem {
+    /// Cell `e` of `s`, in a frame centred on the cell when the dynamics have no drift (`A = 0`).
+    ///
+    /// The certificate's conditions compare the gain applied to vertices of the cell with the
+    /// gain applied to control points; in world coordinates far from the origin, both are large
+    /// and their difference loses digits, so that the same cell could certify at one place and
+    /// fail the check at another. With `A = 0` every condition depends only on differences of
+    /// positions (and on velocities), so the cell is solved, and checked, with its vertex centroid
+    /// as the origin: the same problem, exactly. A drift `A x` depends on where the cell lies
+    /// (the feed-forward input `B⁺(ṗ − A p)` does), and such cells keep the world frame.
     pub fn from_scenario(s: &Scenario, e: usize) -> CellProblem {
+        let (cell, segment) = (&s.cells()[e], &s.segments()[e]);
+        let drift_free = s.dynamics().a().iter().all(|&v| v == 0.0);
+        let vertices = cell.shrunk_vertices();
+        if !drift_free || vertices.is_empty() {
+            return CellProblem {
+                cell: cell.clone(),
+                segment: segment.clone(),
+                dynamics: s.dynamics().clone(),
+                params: *s.params(),
+            };
+        }
+        let centre = vertices.iter().sum::<DVector<f64>>() / vertices.len() as f64;
         CellProblem {
-            cell: s.cells()[e].clone(),
-            segment: s.segments()[e].clone(),
+            cell: cell.translated(&centre),
+            segment: segment.translated(&centre),
             dynamics: s.dynamics().clone(),
             params: *s.params(),
         }
