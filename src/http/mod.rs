@@ -293,9 +293,27 @@ pub fn init_tracing(format: LogFormat) {
     };
 }
 
+/// Panics are logged through tracing only (as one JSON line with `--log-format json`), never
+/// as the default hook's text on stderr; the request's span, when there is one, says which.
+/// The catchers (the HTTP layer's, the workers') then answer or go on.
+pub fn log_panics_through_tracing() {
+    std::panic::set_hook(Box::new(|info| {
+        let location = info
+            .location()
+            .map(|l| format!("{}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        tracing::error!(
+            panic = %panic_message(info.payload()),
+            location,
+            "a thread panicked"
+        );
+    }));
+}
+
 /// `splinetrack serve`: builds the runtime and serves until a signal.
 pub fn serve(config: ServeConfig) -> std::io::Result<()> {
     init_tracing(config.log_format);
+    log_panics_through_tracing();
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .thread_name("splinetrack-io")

@@ -403,6 +403,11 @@ impl Service {
         self.inner.pool.queued()
     }
 
+    /// How long every worker has been on a job (`None` while one is free).
+    pub fn saturated_for(&self) -> Option<Duration> {
+        self.inner.pool.saturated_for()
+    }
+
     /// Workers running a job now.
     pub fn busy(&self) -> usize {
         self.inner.pool.busy()

@@ -8,8 +8,9 @@
 
 use std::collections::VecDeque;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::atomic::{AtomicU8, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicU8, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 use super::metrics::Counter;
 
@@ -72,6 +73,10 @@ struct Shared {
     busy: AtomicUsize,
     panics: Counter,
     dropped: Counter,
+    /// When each worker began its current job, in microseconds since `epoch` (plus one); 0 while
+    /// it waits for a job.
+    started: Vec<AtomicU64>,
+    epoch: Instant,
 }
 
 impl Shared {
@@ -103,12 +108,14 @@ impl Pool {
             busy: AtomicUsize::new(0),
             panics: Counter::default(),
             dropped: Counter::default(),
+            started: (0..workers).map(|_| AtomicU64::new(0)).collect(),
+            epoch: Instant::now(),
         });
         for i in 0..workers {
             let shared = shared.clone();
             std::thread::Builder::new()
                 .name(format!("splinetrack-worker-{i}"))
-                .spawn(move || work(&shared))?;
+                .spawn(move || work(&shared, i))?;
         }
         Ok(Pool { shared, workers })
     }
@@ -195,6 +202,21 @@ impl Pool {
         self.workers
     }
 
+    /// How long every worker has been on a job: the time since the latest of their current
+    /// jobs began; `None` while a worker waits for work.
+    pub fn saturated_for(&self) -> Option<Duration> {
+        let mut latest = 0;
+        for s in &self.shared.started {
+            let since = s.load(Ordering::Relaxed);
+            if since == 0 {
+                return None;
+            }
+            latest = latest.max(since);
+        }
+        let now = self.shared.epoch.elapsed().as_micros() as u64 + 1;
+        Some(Duration::from_micros(now.saturating_sub(latest)))
+    }
+
     /// Jobs whose closure panicked (caught; the worker went on).
     pub fn panics(&self) -> u64 {
         self.shared.panics.get()
@@ -212,7 +234,7 @@ impl Drop for Pool {
     }
 }
 
-fn work(shared: &Shared) {
+fn work(shared: &Shared, me: usize) {
     loop {
         let job = {
             let mut st = shared.lock();
@@ -240,10 +262,13 @@ fn work(shared: &Shared) {
             }
         };
         shared.busy.fetch_add(1, Ordering::Relaxed);
+        let since = shared.epoch.elapsed().as_micros() as u64 + 1;
+        shared.started[me].store(since, Ordering::Relaxed);
         if catch_unwind(AssertUnwindSafe(job.run)).is_err() {
             shared.panics.inc();
             tracing::error!("a worker job panicked; the worker goes on");
         }
+        shared.started[me].store(0, Ordering::Relaxed);
         shared.busy.fetch_sub(1, Ordering::Relaxed);
     }
 }

@@ -212,3 +212,43 @@ async fn a_plan_is_stored_cached_and_solved_through_the_cell_cache() {
     assert_eq!(solved["id"], planned["result"]["id"]);
     assert_eq!(app.service.solver_calls(), solves);
 }
+
+#[tokio::test]
+async fn healthz_says_degraded_while_long_jobs_hold_every_worker() {
+    let mut cfg = config();
+    cfg.workers = 1;
+    let gate = Gate::new();
+    let app = Arc::new(spawn_with(cfg, gate.solver(), None).await);
+    let health = |app: Arc<crate::helpers::TestApp>| async move {
+        let (s, v) = json_of(app.get("/healthz").await).await;
+        assert_eq!(s, 200, "alive either way");
+        v
+    };
+    assert_eq!(health(app.clone()).await["status"], "ok");
+    let busy = {
+        let app = app.clone();
+        tokio::spawn(async move {
+            app.post("/v1/scenarios", &example("worked-example-1.json"))
+                .await
+        })
+    };
+    gate.started(1).await;
+    let mut degraded = Value::Null;
+    for _ in 0..600 {
+        degraded = health(app.clone()).await;
+        if degraded["status"] == "degraded" {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    assert_eq!(degraded["status"], "degraded", "{degraded}");
+    assert!(degraded["detail"]
+        .as_str()
+        .unwrap()
+        .contains("every worker"));
+    gate.open();
+    assert_eq!(busy.await.unwrap().status(), 200);
+    let svc = app.service.clone();
+    until("the worker is free", || svc.busy() == 0).await;
+    assert_eq!(health(app.clone()).await["status"], "ok");
+}

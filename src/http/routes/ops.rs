@@ -25,9 +25,17 @@ pub fn router() -> Router<AppState> {
 // `Deserialize` (here and for `Version`) is for clients and tests: the service only writes them.
 #[derive(Debug, Serialize, Deserialize, ToSchema)]
 pub struct Health {
+    /// `ok`, `ready`, or (`/healthz`) `degraded`: alive, but every worker has been on one job
+    /// for over a second, so new work waits or is refused.
     #[schema(example = "ok")]
     pub status: Cow<'static, str>,
+    /// Why the status is `degraded`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detail: Option<String>,
 }
+
+/// `/healthz` says `degraded` once every worker has been on its current job this long.
+pub const DEGRADED_AFTER: std::time::Duration = std::time::Duration::from_secs(1);
 
 #[derive(Debug, Serialize, Deserialize, ToSchema)]
 pub struct Version {
@@ -40,13 +48,26 @@ pub struct Version {
     pub solver_version: Cow<'static, str>,
 }
 
-/// The process is alive.
+/// The process is alive; `degraded` when long jobs hold every worker (still 200: a restart would
+/// not help, but a load balancer may prefer another instance).
 #[utoipa::path(get, path = "/healthz", tag = "operations",
-    responses((status = 200, description = "Alive.", body = Health)))]
-pub async fn healthz() -> Json<Health> {
-    Json(Health {
-        status: "ok".into(),
-    })
+    responses((status = 200, description = "Alive: `ok`, or `degraded` with a `detail` when every worker has been on one job for over a second.", body = Health,
+        example = json!({"status": "ok"}))))]
+pub async fn healthz(State(st): State<AppState>) -> Json<Health> {
+    match st.service.saturated_for() {
+        Some(busy) if busy >= DEGRADED_AFTER => Json(Health {
+            status: "degraded".into(),
+            detail: Some(format!(
+                "every worker has been on one job for {} ms; {} jobs are queued",
+                busy.as_millis(),
+                st.service.queued()
+            )),
+        }),
+        _ => Json(Health {
+            status: "ok".into(),
+            detail: None,
+        }),
+    }
 }
 
 /// Ready for traffic; 503 `draining` once shutdown has begun.
@@ -59,6 +80,7 @@ pub async fn readyz(State(st): State<AppState>) -> Result<Json<Health>, ApiError
     if st.readiness.is_ready() {
         Ok(Json(Health {
             status: "ready".into(),
+            detail: None,
         }))
     } else {
         Err(ApiError::Draining)
