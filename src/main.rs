@@ -16,7 +16,7 @@ use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SynthesisSet
 use splinetrack_core::Limits;
 use splinetrack_documents::{
     validate_decompose_request, validate_plan_request, validate_rollout, validate_scenario,
-    DecomposeReport, DecomposeRequestDoc, PlanReport, PlanRequestDoc, RolloutReport,
+    DecomposeReport, DecomposeRequestDoc, PlanReport, PlanRequestDoc, PlotKind, RolloutReport,
     RolloutRequestDoc, ScenarioDoc, SolveReport,
 };
 
@@ -145,34 +145,39 @@ fn rollout(file: &str) -> Result<(), CliError> {
 fn plot(file: &str) -> Result<(), CliError> {
     let bytes = read_input(file)?;
     let value: serde_json::Value = parse(file, &bytes)?;
-    let svg = if value.get("start").is_some() && value.get("goal").is_some() {
-        let doc: PlanRequestDoc = parse(file, &bytes)?;
-        let problem = validate_plan_request(&doc, &Limits::default())?;
-        let plan = run_plan(&problem)?;
-        let map = match &problem.space {
-            PlanSpace::Map(space) => Some(space),
-            PlanSpace::Cells(_) => None,
-        };
-        render::plot_plan(map, &plan, None)
-    } else if value.get("map").is_some() {
-        let doc: DecomposeRequestDoc = parse(file, &bytes)?;
-        let space = validate_decompose_request(&doc, &Limits::default())?;
-        render::plot_decomposition(&space, &run_decompose(&space)?)
-    } else if value.get("scenario").is_some() {
-        let doc: RolloutRequestDoc = parse(file, &bytes)?;
-        let (scenario, solution, spec) = prepare(&doc)?;
-        render::check_drawable(&scenario).map_err(refused)?;
-        let report = solution
-            .controllers()
-            .ok()
-            .map(|c| simulate(&scenario, &c, &spec));
-        render::plot(&scenario, Some(&solution), report.as_ref())
-    } else {
-        let doc: ScenarioDoc = parse(file, &bytes)?;
-        let scenario = validate_scenario(&doc, &Limits::default(), "")?;
-        render::check_drawable(&scenario).map_err(refused)?;
-        let solution = solve_scenario(&scenario, &SynthesisSettings::default());
-        render::plot(&scenario, Some(&solution), None)
+    let svg = match PlotKind::of(&value) {
+        PlotKind::Plan => {
+            let doc: PlanRequestDoc = parse(file, &bytes)?;
+            let problem = validate_plan_request(&doc, &Limits::default())?;
+            let plan = run_plan(&problem)?;
+            let map = match &problem.space {
+                PlanSpace::Map(space) => Some(space),
+                PlanSpace::Cells(_) => None,
+            };
+            render::plot_plan(map, &plan, None)
+        }
+        PlotKind::Decomposition => {
+            let doc: DecomposeRequestDoc = parse(file, &bytes)?;
+            let space = validate_decompose_request(&doc, &Limits::default())?;
+            render::plot_decomposition(&space, &run_decompose(&space)?)
+        }
+        PlotKind::Rollout => {
+            let doc: RolloutRequestDoc = parse(file, &bytes)?;
+            let (scenario, solution, spec) = prepare(&doc)?;
+            render::check_drawable(&scenario).map_err(refused)?;
+            let report = solution
+                .controllers()
+                .ok()
+                .map(|c| simulate(&scenario, &c, &spec));
+            render::plot(&scenario, Some(&solution), report.as_ref())
+        }
+        PlotKind::Scenario => {
+            let doc: ScenarioDoc = parse(file, &bytes)?;
+            let scenario = validate_scenario(&doc, &Limits::default(), "")?;
+            render::check_drawable(&scenario).map_err(refused)?;
+            let solution = solve_scenario(&scenario, &SynthesisSettings::default());
+            render::plot(&scenario, Some(&solution), None)
+        }
     }
     .map_err(refused)?;
     print_text(&svg)

@@ -30,6 +30,7 @@ with a stable `code`; validation errors list every problem with its JSON pointer
         scenarios::solve,
         scenarios::fetch,
         plot::plot,
+        plot::plot_document,
         rollouts::by_id,
         rollouts::stateless,
         planning::decompose,

@@ -1,4 +1,5 @@
-//! Decomposition and planning over HTTP: `POST /v1/decompose` and `POST /v1/plan`.
+//! Decomposition and planning over HTTP: `POST /v1/decompose`, `POST /v1/plan`, and their
+//! pictures from `POST /v1/plot`.
 
 use crate::helpers::*;
 use serde_json::{json, Value};
@@ -251,5 +252,53 @@ async fn decomposition_and_planning_wait_on_the_pool_under_the_deadline() {
     assert_eq!(app.service.queued(), 0, "their jobs were dropped");
     hold.open();
     holder.await.unwrap().unwrap();
+    assert_statuses_declared(&app).await;
+}
+
+/// The SVG of a `POST /v1/plot`, after checking its status and media type.
+async fn plot_of(app: &TestApp, doc: &Value) -> String {
+    let r = app.post("/v1/plot", doc).await;
+    assert_eq!(r.status(), 200);
+    assert_eq!(r.headers()["content-type"], "image/svg+xml");
+    r.text().await.unwrap()
+}
+
+#[tokio::test]
+async fn the_plot_endpoint_draws_plans_decompositions_unicycle_rollouts_and_scenarios() {
+    let app = spawn().await;
+    // a plan over its map: the map's walls, the route's cells and the reference
+    let plan = plot_of(&app, &example("plan-corridor.json")).await;
+    let decomposition = plot_of(&app, &example("map-corridor.json")).await;
+    for svg in [&plan, &decomposition] {
+        assert!(
+            svg.starts_with("<svg") || svg.starts_with("<?xml"),
+            "{}",
+            &svg[..80]
+        );
+    }
+    assert!(plan.contains("splinetrack plan"), "the plan's title");
+    assert!(
+        decomposition.contains("splinetrack decomposition"),
+        "the decomposition's title"
+    );
+    // unicycles: their paths are drawn
+    let mut rollout = example("two-cells-rollout.json");
+    rollout["rollout"]["model"] = json!({"kind": "unicycle", "lookahead": 0.1});
+    rollout["rollout"]["sample_every"] = json!(10);
+    let with_agents = plot_of(&app, &rollout).await;
+    let scenario = plot_of(&app, &two_cells()).await;
+    assert!(
+        with_agents.len() > scenario.len(),
+        "the agents' paths add to the scenario's picture"
+    );
+    // errors point into the document, as its own endpoint's do
+    let mut bad = example("plan-corridor.json");
+    bad["speed"] = json!(0);
+    let (s, _, pointers, p) = problem_of(app.post("/v1/plot", &bad).await).await;
+    assert_eq!(
+        (s, pointers.as_slice()),
+        (422, &["/speed".to_string()][..]),
+        "{p}"
+    );
     assert_statuses_declared(&app).await;
 }

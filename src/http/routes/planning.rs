@@ -89,7 +89,7 @@ pub async fn decompose(
 }
 
 /// The validation cost of a map: its vertices (the validation is `O(n log n)` in them).
-fn map_cost(map: &MapDoc) -> Cost {
+pub(crate) fn map_cost(map: &MapDoc) -> Cost {
     Cost::Estimated(map.vertex_count() as u64)
 }
 

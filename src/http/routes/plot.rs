@@ -1,28 +1,40 @@
-//! `GET /v1/scenarios/{id}/plot.svg`: the paper's figure, with random agents if asked.
+//! Pictures: `GET /v1/scenarios/{id}/plot.svg` (a stored scenario, with random agents if asked)
+//! and `POST /v1/plot` (any document `splinetrack plot` draws: a plan, a decomposition, a
+//! rollout — unicycles included — or a scenario).
 
 use axum::extract::rejection::{PathRejection, QueryRejection};
 use axum::extract::{Path, Query, State};
 use axum::http::{header, HeaderValue};
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
+use axum::routing::{get, post};
 use axum::Router;
 use serde::Deserialize;
 use utoipa::IntoParams;
 
+use super::planning::map_cost;
+use super::rollouts::check_report_size;
 use super::scenarios::path_id;
-use super::{deadline, stored};
+use super::{deadline, stored, validate};
 use crate::http::error::{ApiError, Problem};
-use crate::http::extract::Arrival;
-use crate::http::responses::{Internal, Unavailable, UnknownScenario};
+use crate::http::extract::{parse, Arrival, JsonBody};
+use crate::http::responses::{DocumentProblems, Internal, Unavailable, UnknownScenario};
 use crate::http::state::AppState;
 use crate::service::Cost;
 use splinetrack_core::error::Invalid;
-use splinetrack_core::render::{check_drawable, plot as render};
+use splinetrack_core::geometry::decompose;
+use splinetrack_core::planning::{plan_with, PlanSettings, PlanSpace};
+use splinetrack_core::render::{self, check_drawable, plot as render};
 use splinetrack_core::rollout::simulate_on;
-use splinetrack_documents::{validate_rollout, NoiseDoc, RandomAgentsDoc, RolloutDoc};
+use splinetrack_documents::{
+    validate_decompose_request, validate_plan_request, validate_rollout, DecomposeRequestDoc,
+    NoiseDoc, PlanRequestDoc, PlotKind, PlotRequestDoc, RandomAgentsDoc, RolloutDoc,
+    RolloutRequestDoc, ScenarioDoc,
+};
 
 pub fn router() -> Router<AppState> {
-    Router::new().route("/v1/scenarios/{id}/plot.svg", get(plot))
+    Router::new()
+        .route("/v1/scenarios/{id}/plot.svg", get(plot))
+        .route("/v1/plot", post(plot_document))
 }
 
 /// Agents to draw. Errors point into the query as if it were the object `{agents, seed, noise}`.
@@ -100,12 +112,113 @@ pub async fn plot(
             render(&job.scenario, Some(&job.solution), outcome.as_ref()).map_err(ApiError::from)
         })
         .await??;
+    Ok(svg_response(svg))
+}
+
+fn svg_response(svg: String) -> Response {
     let mut resp = svg.into_response();
     resp.headers_mut().insert(
         header::CONTENT_TYPE,
         HeaderValue::from_static("image/svg+xml"),
     );
-    Ok(resp)
+    resp
+}
+
+/// Draw a document as `splinetrack plot` does: a plan request (the planned route over its map),
+/// a decomposition request (the map and its cells), a rollout request (the scenario and its
+/// simulated agents, unicycles included) or a scenario (its cells, reference and tube).
+#[utoipa::path(
+    post,
+    path = "/v1/plot",
+    tag = "planning",
+    request_body(content = PlotRequestDoc, content_type = "application/json",
+        description = "One of four documents, told apart by their keys in this order: `start` and `goal` (a plan request), `map` (a decomposition request), `scenario` (a rollout request), else a scenario. Pointers in errors are those of the document's own endpoint."),
+    responses(
+        (status = 200, description = "The picture.", content_type = "image/svg+xml", body = String),
+        DocumentProblems,
+        (status = 422, description = "An invalid document (`invalid_document`, with pointers), no plan (`start_outside`, `goal_outside`, `no_route`), cells not certified while agents are asked (`not_certified`), or a scenario that cannot be drawn (`unsupported`).", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn plot_document(
+    State(st): State<AppState>,
+    Arrival(arrival): Arrival,
+    JsonBody(bytes): JsonBody,
+) -> Result<Response, ApiError> {
+    let deadline = deadline(&st, arrival);
+    let value: serde_json::Value = parse(&bytes)?;
+    let limits = st.settings.limits;
+    let svg = match PlotKind::of(&value) {
+        PlotKind::Plan => {
+            let doc: PlanRequestDoc = parse(&bytes)?;
+            let settings = PlanSettings {
+                decompose: st.settings.decompose,
+                synthesis: st.service.synthesis_settings(),
+                limits,
+                ..PlanSettings::default()
+            };
+            let cost = doc.map.as_ref().map_or(Cost::Estimated(0), map_cost);
+            let problem = st
+                .service
+                .compute(cost, deadline, move |_| {
+                    validate_plan_request(&doc, &limits)
+                })
+                .await??;
+            let cells = st.service.worker_cells();
+            st.service
+                .compute(Cost::Unestimated, deadline, move |cancel| {
+                    let plan = plan_with(&problem, &settings, &cells, cancel)?;
+                    let map = match &problem.space {
+                        PlanSpace::Map(space) => Some(space),
+                        PlanSpace::Cells(_) => None,
+                    };
+                    render::plot_plan(map, &plan, None).map_err(ApiError::from)
+                })
+                .await??
+        }
+        PlotKind::Decomposition => {
+            let doc: DecomposeRequestDoc = parse(&bytes)?;
+            let settings = st.settings.decompose;
+            let space = st
+                .service
+                .compute(map_cost(&doc.map), deadline, move |_| {
+                    validate_decompose_request(&doc, &limits)
+                })
+                .await??;
+            st.service
+                .compute(Cost::Unestimated, deadline, move |cancel| {
+                    let d = decompose(&space, &settings, cancel)?;
+                    render::plot_decomposition(&space, &d).map_err(ApiError::from)
+                })
+                .await??
+        }
+        PlotKind::Rollout => {
+            let RolloutRequestDoc { scenario, rollout } = parse(&bytes)?;
+            let scenario = validate(&st, scenario, "/scenario", deadline).await?;
+            check_drawable(&scenario)?;
+            let spec = validate_rollout(&rollout, &scenario, &limits, "/rollout")?;
+            check_report_size(&st, &scenario, &spec, "/rollout")?;
+            let s = st.service.solve(scenario, deadline).await?.stored;
+            let controllers = s.solution.controllers().map_err(ApiError::NotCertified)?;
+            st.service
+                .compute(Cost::Unestimated, deadline, move |cancel| {
+                    let outcome = simulate_on(&s.scenario, &controllers, &spec, 1, cancel)?;
+                    render(&s.scenario, Some(&s.solution), Some(&outcome)).map_err(ApiError::from)
+                })
+                .await??
+        }
+        PlotKind::Scenario => {
+            let doc: ScenarioDoc = parse(&bytes)?;
+            let scenario = validate(&st, doc, "", deadline).await?;
+            check_drawable(&scenario)?;
+            let s = st.service.solve(scenario, deadline).await?.stored;
+            st.service
+                .compute(Cost::Unestimated, deadline, move |_| {
+                    render(&s.scenario, Some(&s.solution), None).map_err(ApiError::from)
+                })
+                .await??
+        }
+    };
+    Ok(svg_response(svg))
 }
 
 /// Re-points rollout-document errors at the query parameters they came from.

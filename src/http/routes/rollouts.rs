@@ -49,7 +49,7 @@ pub(crate) async fn run_rollout(
 }
 
 /// Refuses a rollout whose report could exceed the response limit, before it runs.
-fn check_report_size(
+pub(crate) fn check_report_size(
     st: &AppState,
     scenario: &Scenario,
     spec: &RolloutSpec,
