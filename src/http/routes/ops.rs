@@ -44,7 +44,7 @@ pub struct Version {
     #[schema(example = "0.1.0")]
     pub version: Cow<'static, str>,
     /// Part of every cell's cache key: results change only when it does.
-    #[schema(example = "splinetrack-0.1.0/clarabel-0.11/formulation-1")]
+    #[schema(example = "splinetrack-0.1.0/clarabel-0.11/formulation-3")]
     pub solver_version: Cow<'static, str>,
 }
 
