@@ -1,14 +1,17 @@
 #!/usr/bin/env bash
 # Soak of the HTTP service under hostile traffic (documented, not run in CI). Needs `wrk` and curl.
 #
-#   DURATION=180 bash benches/soak.sh
+#   DURATION=180 bash benches/soak.sh          # the hostile requests that are refused
+#   DURATION=60 HOSTILE=all bash benches/soak.sh  # and those that are admitted and hold a worker
 #
-# Starts `splinetrack serve` (release build, default limits) on 127.0.0.1 only, then for
-# $DURATION seconds:
-#   - hostile clients send, in a loop each, the requests that used to tie the service up: a plan
-#     over 2000 identical cells, 1000 unicycles at dt 1e-4 over 100 s, a 20 000-vertex star map to
-#     decompose, a rollout whose every step is sampled, and an admissible rollout that runs into
-#     its deadline (2·10⁷ agent-steps, deadline 2 s); their statuses are counted;
+# Starts `splinetrack serve` (release build, default limits, a 2 s deadline) on 127.0.0.1 only,
+# then for $DURATION seconds:
+#   - hostile clients send, in a loop each, requests that used to tie the service up: a plan over
+#     2000 identical cells, 1000 unicycles at dt 1e-4 over 100 s, and a rollout whose every step is
+#     sampled (all refused at once now); with HOSTILE=all also a 20 000-vertex star map to
+#     decompose (refused once its work budget is spent, or at the deadline) and an admissible
+#     rollout that runs into its deadline (2·10⁷ agent-steps), each holding a worker for up to the
+#     deadline; their statuses are counted;
 #   - normal traffic (wrk, 4 connections) posts the figure-eight, each request a new scenario
 #     (10 cold cells), and reports its latency quantiles;
 #   - the server's resident memory is sampled every 5 s.
@@ -88,9 +91,11 @@ hostile() { # NAME PATH FILE
 }
 hostile cells-plan /v1/plan "$WORK/cells.json" & PIDS+=($!)
 hostile unicycles /v1/rollouts "$WORK/unicycles.json" & PIDS+=($!)
-hostile star /v1/decompose "$WORK/star.json" & PIDS+=($!)
 hostile samples /v1/rollouts "$WORK/samples.json" & PIDS+=($!)
-hostile deadline /v1/rollouts "$WORK/deadline.json" & PIDS+=($!)
+if [[ "${HOSTILE:-refused}" == all ]]; then
+  hostile star /v1/decompose "$WORK/star.json" & PIDS+=($!)
+  hostile deadline /v1/rollouts "$WORK/deadline.json" & PIDS+=($!)
+fi
 (
   while (( $(date +%s) < END )); do
     awk '/VmRSS/ {print $2}' "/proc/$SERVER_PID/status" >> "$WORK/rss.log"
