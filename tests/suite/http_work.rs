@@ -252,3 +252,42 @@ async fn healthz_says_degraded_while_long_jobs_hold_every_worker() {
     until("the worker is free", || svc.busy() == 0).await;
     assert_eq!(health(app.clone()).await["status"], "ok");
 }
+
+#[tokio::test]
+async fn answers_over_the_response_limit_are_refused_with_the_limit_named() {
+    let mut cfg = config();
+    cfg.max_response = 2000;
+    let app = spawn_config(cfg).await;
+    // a decomposition's and a plan's size are known once written
+    for (path, doc, pointer) in [
+        ("/v1/decompose", example("map-room-20-pillars.json"), "/map"),
+        ("/v1/plan", example("plan-room-20-pillars.json"), ""),
+    ] {
+        let (s, code, pointers, p) = problem_of(app.post(path, &doc).await).await;
+        assert_eq!((s, code.as_str()), (413, "too_large"), "{path}: {p}");
+        assert_eq!(pointers, [pointer], "{p}");
+        assert!(
+            p["errors"][0]["message"]
+                .as_str()
+                .unwrap()
+                .contains("2000 bytes"),
+            "{p}"
+        );
+    }
+    // a picture's agents are bounded before they are simulated
+    let (_, v) = json_of(
+        app.post("/v1/scenarios", &example("figure-eight.json"))
+            .await,
+    )
+    .await;
+    let id = v["id"].as_str().unwrap();
+    let r = app
+        .get(&format!("/v1/scenarios/{id}/plot.svg?agents=50"))
+        .await;
+    let (s, _, pointers, p) = problem_of(r).await;
+    assert_eq!(
+        (s, pointers.as_slice()),
+        (413, &["/agents".to_string()][..]),
+        "{p}"
+    );
+}

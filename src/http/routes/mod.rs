@@ -15,6 +15,7 @@ use serde::Serialize;
 use super::error::ApiError;
 use super::state::AppState;
 use crate::service::{validation_cost, Cost, Deadline, Stored};
+use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_documents::{validate_scenario, ScenarioDoc};
 
@@ -44,6 +45,31 @@ fn json<T: Serialize>(value: &T) -> Response {
         Ok(body) => json_bytes(body),
         Err(e) => e.into_response(),
     }
+}
+
+/// The JSON of an answer whose size is known only once it is written (a decomposition, a plan):
+/// over the response limit, a 413 `too_large` at `pointer` says what to make smaller.
+fn to_json_within<T: Serialize>(
+    st: &AppState,
+    value: &T,
+    pointer: &str,
+    what: &str,
+) -> Result<Vec<u8>, ApiError> {
+    let body = to_json(value)?;
+    let limit = st.settings.max_response;
+    if body.len() > limit {
+        return Err(Invalid::one(
+            ErrorCode::TooLarge,
+            pointer,
+            format!(
+                "the answer takes {} bytes, over the server's response limit of {limit} bytes: \
+                 {what}",
+                body.len()
+            ),
+        )
+        .into());
+    }
+    Ok(body)
 }
 
 /// The JSON of a response body; a value that does not serialize is an internal error (logged).

@@ -15,7 +15,7 @@ use axum::Router;
 
 use std::sync::Arc;
 
-use super::{deadline, json, json_bytes, to_json};
+use super::{deadline, json_bytes, to_json_within};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document};
@@ -85,7 +85,8 @@ pub async fn decompose(
             Ok::<_, ApiError>(DecomposeReport::from(&d))
         })
         .await??;
-    Ok(json(&report))
+    let body = to_json_within(&st, &report, "/map", "simplify the map, or split it")?;
+    Ok(json_bytes(body))
 }
 
 /// The validation cost of a map: its vertices (the validation is `O(n log n)` in them).
@@ -154,7 +155,13 @@ pub async fn plan(
             plan_with(&problem, &settings, &cells, cancel)
         })
         .await??;
-    let body: Arc<[u8]> = to_json(&PlanReport::from(&plan))?.into();
+    let body: Arc<[u8]> = to_json_within(
+        &st,
+        &PlanReport::from(&plan),
+        "",
+        "plan over a smaller map or fewer cells",
+    )?
+    .into();
     // its scenario is stored like a POSTed one: GET /v1/scenarios/{id} and its rollouts work
     let deterministic = plan
         .solution

@@ -95,6 +95,10 @@ pub async fn plot(
         };
         let spec = validate_rollout(&doc, &s.scenario, &st.settings.limits, "")
             .map_err(|inv| ApiError::from(query_pointers(inv)))?;
+        check_report_size(&st, &s.scenario, &spec, "").map_err(|e| match e {
+            ApiError::TooLarge(inv) => ApiError::TooLarge(query_pointers(inv)),
+            e => e,
+        })?;
         let controllers = s.solution.controllers().map_err(ApiError::NotCertified)?;
         Some((controllers, spec))
     } else {
@@ -224,7 +228,7 @@ pub async fn plot_document(
 /// Re-points rollout-document errors at the query parameters they came from.
 fn query_pointers(inv: Invalid) -> Invalid {
     inv.map_pointers(|p| match p {
-        "/random_agents/count" | "/random_agents" | "/agents" => "/agents".into(),
+        "/random_agents/count" | "/random_agents" | "/agents" | "/sample_every" => "/agents".into(),
         p if p.starts_with("/noise") => "/noise".into(),
         p => p.to_string(),
     })
