@@ -40,10 +40,15 @@ pub enum ProblemCode {
     UnknownScenario,
     /// 405: the path exists but not with this method (see `Allow`).
     MethodNotAllowed,
+    /// 408: the request's head or body did not arrive within its timeout; the connection is
+    /// closed.
+    RequestTimeout,
     /// 413: the body exceeds the configured limit.
     PayloadTooLarge,
     /// 413: a size in the document exceeds a limit (cells, walls, degree, agents...); see `errors`.
     TooLarge,
+    /// 414: the request target (path and query) is longer than the configured limit.
+    UriTooLong,
     /// 415: the body must be `application/json`.
     UnsupportedMediaType,
     /// 422: the document breaks rules of docs/method.md §1 or §6; every error is in `errors`.
@@ -52,7 +57,10 @@ pub enum ProblemCode {
     NotCertified,
     /// 422: the request is valid but cannot be served as asked (e.g. drawing a 3-D scenario).
     Unsupported,
-    /// 503: the solver queue is full; retry after `Retry-After` seconds.
+    /// 431: the request head (request line and headers) is larger than the configured limit.
+    HeadersTooLarge,
+    /// 503: the server is at capacity (the solver queue is full, the request bodies being held
+    /// use the whole body budget, or every connection is busy); retry after `Retry-After` seconds.
     Overloaded,
     /// 503: the request's deadline passed; its queued work was dropped.
     DeadlineExceeded,
@@ -132,12 +140,23 @@ pub enum ApiError {
     NotFound,
     UnknownScenario(String),
     MethodNotAllowed,
+    /// The head (`"head"`) or the body (`"body"`) did not arrive within `after`.
+    RequestTimeout {
+        part: &'static str,
+        after: Duration,
+    },
     PayloadTooLarge {
         limit: usize,
     },
     /// A document with a size over a limit (`Invalid::is_too_large`).
     TooLarge(Invalid),
+    UriTooLong {
+        limit: usize,
+    },
     UnsupportedMediaType,
+    HeadersTooLarge {
+        limit: usize,
+    },
     Invalid(Invalid),
     NotCertified(Vec<usize>),
     Unsupported(String),
@@ -161,6 +180,9 @@ impl ApiError {
             | ApiError::BadRequest(_) => StatusCode::BAD_REQUEST,
             ApiError::NotFound | ApiError::UnknownScenario(_) => StatusCode::NOT_FOUND,
             ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
+            ApiError::RequestTimeout { .. } => StatusCode::REQUEST_TIMEOUT,
+            ApiError::UriTooLong { .. } => StatusCode::URI_TOO_LONG,
+            ApiError::HeadersTooLarge { .. } => StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
             ApiError::PayloadTooLarge { .. } | ApiError::TooLarge(_) => {
                 StatusCode::PAYLOAD_TOO_LARGE
             }
@@ -185,6 +207,9 @@ impl ApiError {
             ApiError::NotFound => ProblemCode::NotFound,
             ApiError::UnknownScenario(_) => ProblemCode::UnknownScenario,
             ApiError::MethodNotAllowed => ProblemCode::MethodNotAllowed,
+            ApiError::RequestTimeout { .. } => ProblemCode::RequestTimeout,
+            ApiError::UriTooLong { .. } => ProblemCode::UriTooLong,
+            ApiError::HeadersTooLarge { .. } => ProblemCode::HeadersTooLarge,
             ApiError::PayloadTooLarge { .. } => ProblemCode::PayloadTooLarge,
             ApiError::TooLarge(_) => ProblemCode::TooLarge,
             ApiError::UnsupportedMediaType => ProblemCode::UnsupportedMediaType,
@@ -245,6 +270,17 @@ impl ApiError {
             ApiError::MethodNotAllowed => {
                 "this path does not take this method; the Allow header lists those it takes".into()
             }
+            ApiError::RequestTimeout { part, after } => format!(
+                "the request's {part} did not arrive within {} ms; the connection is closed",
+                after.as_millis()
+            ),
+            ApiError::UriTooLong { limit } => format!(
+                "the request target (path and query) is longer than the limit of {limit} bytes"
+            ),
+            ApiError::HeadersTooLarge { limit } => format!(
+                "the request head (request line and headers) is larger than the limit of \
+                 {limit} bytes, or has more than 100 header fields"
+            ),
             ApiError::PayloadTooLarge { limit } => {
                 format!("the body exceeds the limit of {limit} bytes")
             }
@@ -303,7 +339,13 @@ pub fn problem_response(problem: &Problem) -> Response {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        problem_response(&self.problem())
+        let mut resp = problem_response(&self.problem());
+        // the request was not read to its end: its connection cannot carry another request
+        if matches!(self, ApiError::RequestTimeout { .. }) {
+            resp.headers_mut()
+                .insert(header::CONNECTION, HeaderValue::from_static("close"));
+        }
+        resp
     }
 }
 

@@ -6,7 +6,8 @@
 //! endpoint's own annotation. An entry listed after a group replaces the group's response for the
 //! same status (utoipa inserts responses in order into one map).
 //!
-//! - [`DocumentProblems`]: every endpoint that reads a JSON document (400, 413, 415, 500, 503);
+//! - [`DocumentProblems`]: every endpoint that reads a JSON document (400, 408, 413, 415, 500,
+//!   503);
 //! - [`UnknownScenario`] (404), [`Internal`] (500) and [`Unavailable`] (503) for the others.
 
 use std::collections::BTreeMap;
@@ -17,7 +18,7 @@ use utoipa::IntoResponses;
 
 use super::error::Problem;
 
-/// The problems of reading a JSON request body: 400, 413 and 415.
+/// The problems of reading a JSON request body: 400, 408, 413 and 415.
 #[derive(IntoResponses)]
 pub enum BodyProblems {
     /// 400 `malformed_json`, `schema_mismatch`, `bad_request`.
@@ -30,6 +31,14 @@ missing or unknown field), or a body that could not be read (`bad_request`). The
 give the JSON pointer of the failing value in `errors`."
     )]
     BadRequest(Problem),
+    /// 408 `request_timeout`.
+    #[response(
+        status = 408,
+        content_type = "application/problem+json",
+        description = "The body did not arrive within the body timeout (`request_timeout`); the \
+connection is closed."
+    )]
+    RequestTimeout(Problem),
     /// 413 `payload_too_large`, `too_large`.
     #[response(
         status = 413,
@@ -64,8 +73,9 @@ pub struct Internal(pub Problem);
 #[response(
     status = 503,
     content_type = "application/problem+json",
-    description = "Queue full (`overloaded`, with `Retry-After` and `retry_after`), or the \
-request's deadline passed and its queued work was dropped (`deadline_exceeded`).",
+    description = "Queue full, or the request bodies being received use the whole body budget \
+(`overloaded`, with `Retry-After` and `retry_after`), or the request's deadline passed and its \
+queued work was dropped (`deadline_exceeded`).",
     headers(("Retry-After" = u64, description = "Seconds to wait (`overloaded`)"))
 )]
 pub struct Unavailable(pub Problem);
