@@ -64,6 +64,49 @@ pub struct ServeArgs {
     /// ready, so that load balancers stop sending, in milliseconds [default: 0].
     #[arg(long, env = "SPLINETRACK_DRAIN_MS")]
     pub drain_ms: Option<u64>,
+    /// How long a client has to send a request's head (request line and headers), in
+    /// milliseconds: on a new connection from when it is accepted, on a kept-alive one from the
+    /// request's first byte; past it the connection is closed (with a 408 when part of a head
+    /// came) [default: 10000].
+    #[arg(long, env = "SPLINETRACK_HEADER_TIMEOUT_MS")]
+    pub header_timeout_ms: Option<u64>,
+    /// How long a client has to send a whole request body once the handler reads it, in
+    /// milliseconds; past it the request gets 408 `request_timeout` and the connection is closed
+    /// [default: 30000].
+    #[arg(long, env = "SPLINETRACK_BODY_TIMEOUT_MS")]
+    pub body_timeout_ms: Option<u64>,
+    /// How long a kept-alive connection may wait for its next request, in milliseconds
+    /// [default: 75000].
+    #[arg(long, env = "SPLINETRACK_IDLE_TIMEOUT_MS")]
+    pub idle_timeout_ms: Option<u64>,
+    /// How long a response write may wait for a client that does not read, in milliseconds:
+    /// past it, with no byte written meanwhile, the connection is dropped [default: 30000].
+    #[arg(long, env = "SPLINETRACK_WRITE_TIMEOUT_MS")]
+    pub write_timeout_ms: Option<u64>,
+    /// Open connections served at once; at the cap the longest-waiting connection without a
+    /// request in flight is closed for a new one. Lowered to fit the process's descriptor limit
+    /// [default: 1024].
+    #[arg(long, env = "SPLINETRACK_MAX_CONNECTIONS")]
+    pub max_connections: Option<usize>,
+    /// Connections accepted beyond `max_connections`, when every connection has a request in
+    /// flight, for `/healthz` and `/readyz` only (anything else gets 503 `overloaded`)
+    /// [default: 8].
+    #[arg(long, env = "SPLINETRACK_RESERVE_CONNECTIONS")]
+    pub reserve_connections: Option<usize>,
+    /// Request-body bytes held in memory at once, across all connections, with a suffix like
+    /// `--body-limit` [default: 256MiB]; at least the body limit.
+    #[arg(long, env = "SPLINETRACK_BODY_BUDGET", value_parser = parse_size)]
+    #[serde(default, deserialize_with = "size")]
+    pub body_budget: Option<usize>,
+    /// Longest request target (path and query); longer gets 414 `uri_too_long` [default: 8KiB].
+    #[arg(long, env = "SPLINETRACK_URI_LIMIT", value_parser = parse_size)]
+    #[serde(default, deserialize_with = "size")]
+    pub uri_limit: Option<usize>,
+    /// Largest request head (request line and headers); larger gets 431 `headers_too_large`
+    /// [default: 32KiB].
+    #[arg(long, env = "SPLINETRACK_HEADER_LIMIT", value_parser = parse_size)]
+    #[serde(default, deserialize_with = "size")]
+    pub header_limit: Option<usize>,
     /// Clarabel's time limit for one solve, in milliseconds [default: 10000].
     #[arg(long, env = "SPLINETRACK_SOLVER_TIME_LIMIT_MS")]
     pub solver_time_limit_ms: Option<u64>,
@@ -144,8 +187,49 @@ pub struct ServeConfig {
     pub log_format: LogFormat,
     pub grace: Duration,
     pub drain: Duration,
+    pub connections: ConnectionLimits,
     pub solver: SolverLimits,
     pub limits: Limits,
+}
+
+/// The limits of connections and of reading requests (README, "Limits and timeouts").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ConnectionLimits {
+    pub header_timeout: Duration,
+    pub body_timeout: Duration,
+    pub idle_timeout: Duration,
+    pub write_timeout: Duration,
+    pub max_connections: usize,
+    pub reserve_connections: usize,
+    pub body_budget: usize,
+    pub uri_limit: usize,
+    pub header_limit: usize,
+}
+
+pub const DEFAULT_HEADER_TIMEOUT_MS: u64 = 10_000;
+pub const DEFAULT_BODY_TIMEOUT_MS: u64 = 30_000;
+pub const DEFAULT_IDLE_TIMEOUT_MS: u64 = 75_000;
+pub const DEFAULT_WRITE_TIMEOUT_MS: u64 = 30_000;
+pub const DEFAULT_MAX_CONNECTIONS: usize = 1024;
+pub const DEFAULT_RESERVE_CONNECTIONS: usize = 8;
+pub const DEFAULT_BODY_BUDGET: usize = 256 * 1024 * 1024;
+pub const DEFAULT_URI_LIMIT: usize = 8 * 1024;
+pub const DEFAULT_HEADER_LIMIT: usize = 32 * 1024;
+
+impl Default for ConnectionLimits {
+    fn default() -> Self {
+        ConnectionLimits {
+            header_timeout: Duration::from_millis(DEFAULT_HEADER_TIMEOUT_MS),
+            body_timeout: Duration::from_millis(DEFAULT_BODY_TIMEOUT_MS),
+            idle_timeout: Duration::from_millis(DEFAULT_IDLE_TIMEOUT_MS),
+            write_timeout: Duration::from_millis(DEFAULT_WRITE_TIMEOUT_MS),
+            max_connections: DEFAULT_MAX_CONNECTIONS,
+            reserve_connections: DEFAULT_RESERVE_CONNECTIONS,
+            body_budget: DEFAULT_BODY_BUDGET,
+            uri_limit: DEFAULT_URI_LIMIT,
+            header_limit: DEFAULT_HEADER_LIMIT,
+        }
+    }
 }
 
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8080";
@@ -167,6 +251,7 @@ impl Default for ServeConfig {
             log_format: LogFormat::Text,
             grace: Duration::from_millis(DEFAULT_GRACE_MS),
             drain: Duration::ZERO,
+            connections: ConnectionLimits::default(),
             solver: SolverLimits::default(),
             limits: Limits::default(),
         }
@@ -218,6 +303,7 @@ impl ServeArgs {
                 self.grace_ms.or(file.grace_ms).unwrap_or(DEFAULT_GRACE_MS),
             ),
             drain: Duration::from_millis(self.drain_ms.or(file.drain_ms).unwrap_or(0)),
+            connections: self.connection_limits(&file, d.connections),
             solver: SolverLimits {
                 max_iter: self
                     .solver_max_iter
@@ -239,6 +325,45 @@ impl ServeArgs {
     }
 }
 
+impl ServeArgs {
+    fn connection_limits(&self, file: &ServeArgs, d: ConnectionLimits) -> ConnectionLimits {
+        let ms = |flag: Option<u64>, file: Option<u64>, d: Duration| {
+            flag.or(file).map_or(d, Duration::from_millis)
+        };
+        ConnectionLimits {
+            header_timeout: ms(
+                self.header_timeout_ms,
+                file.header_timeout_ms,
+                d.header_timeout,
+            ),
+            body_timeout: ms(self.body_timeout_ms, file.body_timeout_ms, d.body_timeout),
+            idle_timeout: ms(self.idle_timeout_ms, file.idle_timeout_ms, d.idle_timeout),
+            write_timeout: ms(
+                self.write_timeout_ms,
+                file.write_timeout_ms,
+                d.write_timeout,
+            ),
+            max_connections: self
+                .max_connections
+                .or(file.max_connections)
+                .unwrap_or(d.max_connections),
+            reserve_connections: self
+                .reserve_connections
+                .or(file.reserve_connections)
+                .unwrap_or(d.reserve_connections),
+            body_budget: self
+                .body_budget
+                .or(file.body_budget)
+                .unwrap_or(d.body_budget),
+            uri_limit: self.uri_limit.or(file.uri_limit).unwrap_or(d.uri_limit),
+            header_limit: self
+                .header_limit
+                .or(file.header_limit)
+                .unwrap_or(d.header_limit),
+        }
+    }
+}
+
 impl ServeConfig {
     fn check(&self) -> Result<(), ConfigError> {
         let bad = |m: &str| Err(ConfigError::Invalid(m.to_string()));
@@ -250,6 +375,31 @@ impl ServeConfig {
         }
         if self.body_limit == 0 {
             return bad("body_limit must be positive");
+        }
+        // a body's reservation of the budget is one semaphore acquisition (at most u32::MAX)
+        if self.body_limit > u32::MAX as usize {
+            return bad("body_limit must be below 4GiB");
+        }
+        let c = &self.connections;
+        if [
+            c.header_timeout,
+            c.body_timeout,
+            c.idle_timeout,
+            c.write_timeout,
+        ]
+        .iter()
+        .any(Duration::is_zero)
+        {
+            return bad("header, body, idle and write timeouts must be positive");
+        }
+        if c.max_connections == 0 {
+            return bad("max_connections must be at least 1");
+        }
+        if c.body_budget < self.body_limit {
+            return bad("body_budget must be at least body_limit (a body of the limit must fit)");
+        }
+        if c.uri_limit == 0 || c.header_limit == 0 {
+            return bad("uri_limit and header_limit must be positive");
         }
         if self.solver.max_iter == 0 || self.solver.time_limit_s <= 0.0 {
             return bad("the solver's time and iteration limits must be positive");
@@ -344,6 +494,31 @@ mod tests {
         assert!(args.resolve().is_err());
         std::fs::write(&path, r#"{"body_limit": 4096}"#).unwrap();
         assert_eq!(args.resolve().unwrap().body_limit, 4096);
+        // the connection limits: file keys (sizes with units too), defaults for the rest
+        std::fs::write(
+            &path,
+            r#"{"write_timeout_ms": 500, "body_budget": "16MiB", "uri_limit": 2048,
+                "max_connections": 10}"#,
+        )
+        .unwrap();
+        let args = ServeArgs {
+            max_connections: Some(20),
+            ..args
+        };
+        let c = args.resolve().unwrap().connections;
+        assert_eq!(c.write_timeout, Duration::from_millis(500));
+        assert_eq!((c.body_budget, c.uri_limit), (16 << 20, 2048));
+        assert_eq!(c.max_connections, 20);
+        assert_eq!(c.header_limit, DEFAULT_HEADER_LIMIT);
+        assert_eq!(
+            c.idle_timeout,
+            Duration::from_millis(DEFAULT_IDLE_TIMEOUT_MS)
+        );
+        // a budget smaller than one body of the limit could never admit it
+        std::fs::write(&path, r#"{"body_budget": "1MiB", "body_limit": "2MiB"}"#).unwrap();
+        assert!(args.resolve().is_err());
+        std::fs::write(&path, r#"{"header_timeout_ms": 0}"#).unwrap();
+        assert!(args.resolve().is_err());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -43,7 +43,7 @@ enum Command {
     /// `"goal"`: the planned route over its map).
     Plot { file: String },
     /// Serve the HTTP/JSON API (flags or SPLINETRACK_* environment variables; see --help).
-    Serve(ServeArgs),
+    Serve(Box<ServeArgs>),
     /// Print the OpenAPI 3.1 document of the HTTP API (the one checked in at openapi/openapi.json).
     Openapi,
     /// Probe a running server (for container health checks): exit 0 when GET PATH answers 2xx.
@@ -88,11 +88,22 @@ fn main() {
     }
 }
 
+/// `serve`'s exit status when the grace period ran out with requests in flight (0: every request
+/// was answered; 2: the configuration is invalid or the address cannot be bound).
+const EXIT_GRACE_EXPIRED: i32 = 3;
+
 fn serve(args: &ServeArgs) -> Result<(), CliError> {
     let config = args
         .resolve()
         .map_err(|e| CliError::Refused(e.to_string()))?;
-    splinetrack::http::serve(config).map_err(|e| CliError::Refused(format!("cannot serve: {e}")))
+    match splinetrack::http::serve(config) {
+        Ok(splinetrack::http::Stopped::Drained) => Ok(()),
+        // the runtime is gone and every log line written: nothing is left to drop
+        Ok(splinetrack::http::Stopped::GraceExpired { .. }) => {
+            std::process::exit(EXIT_GRACE_EXPIRED)
+        }
+        Err(e) => Err(CliError::Refused(format!("cannot serve: {e}"))),
+    }
 }
 
 fn healthcheck(addr: std::net::SocketAddr, path: &str, timeout_ms: u64) -> Result<(), CliError> {

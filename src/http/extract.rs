@@ -3,12 +3,13 @@
 
 use std::time::Instant;
 
-use axum::body::Bytes;
+use axum::body::{Body, Bytes};
 use axum::extract::{FromRequest, FromRequestParts, Request};
-use axum::http::{header, request::Parts, StatusCode};
-use axum::response::IntoResponse;
+use axum::http::{header, request::Parts, HeaderMap};
+use http_body_util::BodyExt;
 use serde::de::DeserializeOwned;
 
+use super::budget::{BodyBudget, Reserved, BUDGET_WAIT};
 use super::error::ApiError;
 use super::state::AppState;
 use splinetrack_documents::{parse_document, ParseFailureKind};
@@ -28,10 +29,11 @@ impl<T: DeserializeOwned> FromRequest<AppState> for Document<T> {
     }
 }
 
-/// The raw bytes of a JSON request body, not parsed yet.
+/// The raw bytes of a JSON request body, not parsed yet. They hold their room in the body budget
+/// until dropped.
 ///
 /// Rejections: 415 `unsupported_media_type` unless the content type is JSON (`application/json`
-/// or `application/…+json`); 413 `payload_too_large` over the body limit.
+/// or `application/…+json`); those of [`read_body`].
 pub struct JsonBody(pub Bytes);
 
 impl FromRequest<AppState> for JsonBody {
@@ -41,17 +43,128 @@ impl FromRequest<AppState> for JsonBody {
         if !is_json(req.headers().get(header::CONTENT_TYPE)) {
             return Err(ApiError::UnsupportedMediaType);
         }
-        let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
-            let resp = rejection.into_response();
-            if resp.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                ApiError::PayloadTooLarge {
-                    limit: state.settings.body_limit,
-                }
-            } else {
-                ApiError::BadRequest(format!("the body could not be read ({})", resp.status()))
+        let s = &state.settings;
+        let (parts, body) = req.into_parts();
+        let limits = BodyLimits {
+            limit: s.body_limit,
+            timeout: s.body_timeout,
+        };
+        read_body(&parts.headers, body, limits, &state.budget)
+            .await
+            .map(JsonBody)
+    }
+}
+
+/// What one body may be.
+#[derive(Debug, Clone, Copy)]
+pub struct BodyLimits {
+    /// Largest body, in bytes.
+    pub limit: usize,
+    /// How long the whole body may take to arrive.
+    pub timeout: std::time::Duration,
+}
+
+/// Reads a whole request body into memory within its limits and the server's body budget.
+///
+/// Rejections: 413 `payload_too_large` over the limit (at once when the declared length is);
+/// 503 `overloaded` when the budget has no room for it within [`BUDGET_WAIT`]; 408
+/// `request_timeout` when it does not arrive within the timeout; 400 `bad_request` when it
+/// cannot be read (the client went away, bad chunked encoding).
+pub async fn read_body(
+    headers: &HeaderMap,
+    body: Body,
+    limits: BodyLimits,
+    budget: &BodyBudget,
+) -> Result<Bytes, ApiError> {
+    let too_large = ApiError::PayloadTooLarge {
+        limit: limits.limit,
+    };
+    let declared = declared_length(headers)?;
+    if declared.is_some_and(|n| n > limits.limit as u64) {
+        return Err(too_large);
+    }
+    let no_room = || ApiError::Overloaded {
+        retry_after: std::time::Duration::from_secs(1),
+        detail: format!(
+            "the request bodies being received use the server's body budget ({} bytes)",
+            budget.total()
+        ),
+    };
+    let mut reservation = budget.none();
+    let expected = declared.map_or(0, |n| n as usize);
+    if !budget.grow(&mut reservation, expected, BUDGET_WAIT).await {
+        return Err(no_room());
+    }
+    let deadline = tokio::time::Instant::now() + limits.timeout;
+    let mut body = body;
+    // one chunk is kept as it came; more are copied into one buffer of the declared size
+    let mut first: Option<Bytes> = None;
+    let mut buf: Vec<u8> = Vec::new();
+    let mut len = 0usize;
+    loop {
+        let frame = match tokio::time::timeout_at(deadline, body.frame()).await {
+            Err(_) => {
+                return Err(ApiError::RequestTimeout {
+                    part: "body",
+                    after: limits.timeout,
+                })
             }
-        })?;
-        Ok(JsonBody(bytes))
+            Ok(None) => break,
+            Ok(Some(Err(e))) => {
+                return Err(ApiError::BadRequest(format!(
+                    "the body could not be read: {e}"
+                )))
+            }
+            Ok(Some(Ok(frame))) => frame,
+        };
+        let Ok(data) = frame.into_data() else {
+            continue; // trailers
+        };
+        if data.is_empty() {
+            continue;
+        }
+        len += data.len();
+        if len > limits.limit {
+            return Err(too_large);
+        }
+        if len > reservation.bytes() {
+            // chunked (or more than declared, which hyper refuses first): reserve in steps
+            let step = (len - reservation.bytes()).max(CHUNKED_STEP);
+            let step = step.min(limits.limit - reservation.bytes());
+            let wait = deadline
+                .saturating_duration_since(tokio::time::Instant::now())
+                .min(BUDGET_WAIT);
+            if !budget.grow(&mut reservation, step, wait).await {
+                return Err(no_room());
+            }
+        }
+        if first.is_none() && buf.is_empty() {
+            first = Some(data);
+        } else {
+            if let Some(chunk) = first.take() {
+                buf.reserve_exact(expected.max(len));
+                buf.extend_from_slice(&chunk);
+            }
+            buf.extend_from_slice(&data);
+        }
+    }
+    let bytes = first.unwrap_or_else(|| Bytes::from(buf));
+    Ok(Reserved { bytes, reservation }.into_bytes())
+}
+
+/// How much of the budget a chunked body reserves at a time.
+const CHUNKED_STEP: usize = 64 * 1024;
+
+/// The `Content-Length`, if any; a malformed one is refused (hyper refuses most first).
+fn declared_length(headers: &HeaderMap) -> Result<Option<u64>, ApiError> {
+    match headers.get(header::CONTENT_LENGTH) {
+        None => Ok(None),
+        Some(v) => v
+            .to_str()
+            .ok()
+            .and_then(|s| s.trim().parse::<u64>().ok())
+            .map(Some)
+            .ok_or_else(|| ApiError::BadRequest("the Content-Length is not a number".into())),
     }
 }
 

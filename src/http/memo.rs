@@ -53,7 +53,8 @@ impl BodyMemo {
             .map(|e| e.id)
     }
 
-    /// Remembers that `body` validated into the scenario `id`.
+    /// Remembers that `body` validated into the scenario `id`. The memo keeps a copy: a request's
+    /// own bytes hold their room in the body budget, which a remembered body must not.
     pub fn remember(&self, body: Bytes, id: &str) {
         if body.len() > MEMO_MAX_BODY || self.cache.capacity() == 0 {
             return;
@@ -61,7 +62,7 @@ impl BodyMemo {
         self.cache.insert(
             Self::key(&body),
             Entry {
-                body,
+                body: Bytes::copy_from_slice(&body),
                 id: Arc::from(id),
             },
         );

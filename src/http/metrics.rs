@@ -1,5 +1,7 @@
-//! Request counts and latency histograms per route, method and status, and the access log line.
+//! Request counts and latency histograms per route, method and status, the access log line, and
+//! the connections' counts (open, closed by a limit) and the body budget in use.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -13,6 +15,7 @@ use std::sync::RwLock;
 
 use axum::http::Method;
 
+use super::budget::BodyBudget;
 use crate::service::metrics::{escape, header, sample, Counter, Histogram, LATENCY_BUCKETS};
 
 /// One request series: a count and a latency histogram.
@@ -27,12 +30,103 @@ type ByMethodStatus = HashMap<(Method, u16), Arc<Series>>;
 /// Series by route template (`/v1/scenarios/{id}`, never the raw path, so the number of series
 /// stays bounded; unknown paths are `unmatched`), then by method and status. Looking an existing
 /// series up allocates nothing (a read lock, a `&str` key, then a `(Method, u16)` key).
-#[derive(Default)]
 pub struct HttpMetrics {
     series: RwLock<HashMap<String, ByMethodStatus>>,
+    pub connections: ConnMetrics,
+    pub body_budget: Arc<BodyBudget>,
+}
+
+/// What the connection layer counts (`super::server`).
+#[derive(Debug, Default)]
+pub struct ConnMetrics {
+    pub open_normal: AtomicUsize,
+    pub open_reserve: AtomicUsize,
+    pub header_timeout: Counter,
+    pub idle_timeout: Counter,
+    pub write_timeout: Counter,
+    pub evicted: Counter,
+    pub refused: Counter,
+    pub reserve_refused: Counter,
+    pub accept_errors: Counter,
+    /// Answers the connection layer made itself: 400, 414, 431.
+    pub bad_request: Counter,
+    pub uri_too_long: Counter,
+    pub headers_too_large: Counter,
+}
+
+impl ConnMetrics {
+    fn encode(&self, out: &mut String) {
+        let name = "splinetrack_http_connections";
+        header(
+            out,
+            name,
+            "gauge",
+            "Open connections by pool: normal, or the reserve kept for health checks.",
+        );
+        for (pool, n) in [
+            ("normal", &self.open_normal),
+            ("reserve", &self.open_reserve),
+        ] {
+            sample(
+                out,
+                name,
+                &format!("pool=\"{pool}\""),
+                n.load(Ordering::Relaxed),
+            );
+        }
+        let name = "splinetrack_http_connections_closed_total";
+        header(
+            out,
+            name,
+            "counter",
+            "Connections closed by a limit: head, idle or write timeout, evicted at the cap for a \
+             new one, refused over the cap and the reserve, answered 503 on the reserve.",
+        );
+        for (reason, c) in [
+            ("header_timeout", &self.header_timeout),
+            ("idle_timeout", &self.idle_timeout),
+            ("write_timeout", &self.write_timeout),
+            ("evicted", &self.evicted),
+            ("refused", &self.refused),
+            ("reserve_refused", &self.reserve_refused),
+        ] {
+            sample(out, name, &format!("reason=\"{reason}\""), c.get());
+        }
+        let name = "splinetrack_http_protocol_errors_total";
+        header(
+            out,
+            name,
+            "counter",
+            "Requests answered by the connection layer before routing: unparsable (400), target \
+             too long (414), head too large (431).",
+        );
+        for (status, c) in [
+            ("400", &self.bad_request),
+            ("414", &self.uri_too_long),
+            ("431", &self.headers_too_large),
+        ] {
+            sample(out, name, &format!("status=\"{status}\""), c.get());
+        }
+        let name = "splinetrack_http_accept_errors_total";
+        header(
+            out,
+            name,
+            "counter",
+            "Failed accepts that made the listener back off (e.g. out of file descriptors).",
+        );
+        sample(out, name, "", self.accept_errors.get());
+    }
 }
 
 impl HttpMetrics {
+    pub fn new(body_budget: Arc<BodyBudget>) -> Self {
+        HttpMetrics {
+            series: RwLock::default(),
+            connections: ConnMetrics::default(),
+            body_budget,
+        }
+    }
+
     pub fn record(&self, method: &Method, route: &str, status: u16, seconds: f64) {
         let key = (method.clone(), status);
         let found = self
@@ -106,6 +200,16 @@ impl HttpMetrics {
         for (labels, s) in &all {
             s.latency.encode(out, name, labels);
         }
+        self.connections.encode(out);
+        let name = "splinetrack_http_body_budget_bytes";
+        header(
+            out,
+            name,
+            "gauge",
+            "Bytes of request bodies held in memory now (`in_use`) and the budget (`limit`).",
+        );
+        sample(out, name, "state=\"in_use\"", self.body_budget.in_use());
+        sample(out, name, "state=\"limit\"", self.body_budget.total());
     }
 }
 

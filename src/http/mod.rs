@@ -1,11 +1,14 @@
 //! The HTTP shell: axum routes over the [`crate::service`] layer, problem documents for every
-//! failure, request ids, metrics, graceful shutdown.
+//! failure, request ids, metrics, connection limits, graceful shutdown.
 //!
-//! Layers, outermost first: request id (honour `x-request-id` or make one) → its echo on the
-//! response → the tracing span carrying it → metrics and the access log → problem documents for
-//! any bare error response (axum's own included) → the panic catcher (a handler's panic becomes an
-//! opaque 500) → the body limit → the routes.
+//! Connections are served by [`server`] (hyper's HTTP/1.1 server under the connection limits,
+//! see [`conn`]). Layers of the router, outermost first: request id (honour `x-request-id` or
+//! make one) → its echo on the response → the tracing span carrying it → metrics and the access
+//! log → problem documents for any bare error response (axum's own included) → the panic catcher
+//! (a handler's panic becomes an opaque 500) → the body limit → the routes.
 
+pub mod budget;
+pub mod conn;
 pub mod error;
 pub mod examples;
 pub mod extract;
@@ -15,9 +18,10 @@ pub mod openapi;
 pub mod probe;
 pub mod responses;
 pub mod routes;
+pub mod server;
 pub mod state;
 
-use std::future::{Future, IntoFuture};
+use std::future::Future;
 use std::net::SocketAddr;
 use std::sync::Arc;
 
@@ -35,8 +39,10 @@ use tower_http::trace::TraceLayer;
 
 use crate::config::{LogFormat, ServeConfig};
 use crate::service::{panic_message, CellSolver, Clarabel, Service};
+use budget::BodyBudget;
 use error::{problem_response, ApiError, Problem, PROBLEM_JSON};
 use metrics::HttpMetrics;
+pub use server::Stopped;
 use state::{AppState, HttpSettings, Readiness};
 
 /// Every route, with its layers, for `state`. `extra` routes (tests) get the same layers.
@@ -155,16 +161,19 @@ impl Application {
     ) -> std::io::Result<Application> {
         let listener = TcpListener::bind(config.addr).await?;
         let service = Service::new(config.service(), solver)?;
+        let budget = Arc::new(BodyBudget::new(config.connections.body_budget));
         let state = AppState {
             service,
             settings: Arc::new(HttpSettings {
                 limits: config.limits,
                 deadline: config.deadline,
                 body_limit: config.body_limit,
+                body_timeout: config.connections.body_timeout,
             }),
             readiness: Readiness::new(),
-            metrics: Arc::new(HttpMetrics::default()),
+            metrics: Arc::new(HttpMetrics::new(budget.clone())),
             memo: Arc::new(memo::BodyMemo::new(config.cache_entries)),
+            budget,
         };
         let router = router(state.clone(), extra);
         Ok(Application {
@@ -196,14 +205,19 @@ impl Application {
     /// for the drain period, new connections stop, and in-flight requests get the grace period to
     /// finish. Returns once every connection closed or the grace period ran out.
     pub async fn run_until(self, shutdown: impl Future<Output = ()> + Send + 'static) {
+        self.serve_until(shutdown).await;
+    }
+
+    /// As [`run_until`](Self::run_until), telling whether requests were still in flight when the
+    /// grace period ran out.
+    pub async fn serve_until(self, shutdown: impl Future<Output = ()> + Send + 'static) -> Stopped {
         let Application {
             listener,
             router,
             state,
             config,
         } = self;
-        let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-        let (begun_tx, begun_rx) = tokio::sync::oneshot::channel::<()>();
+        let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
         let readiness = state.readiness.clone();
         let drain = config.drain;
         tokio::spawn(async move {
@@ -214,38 +228,31 @@ impl Application {
                 "shutdown requested: not ready"
             );
             tokio::time::sleep(drain).await;
-            let _ = begun_tx.send(());
-            let _ = stop_tx.send(());
+            // (once true, the receivers see it whether or not the sender is still there)
+            let _ = stop_tx.send(true);
         });
-        let server = axum::serve(listener, router).with_graceful_shutdown(async move {
-            let _ = stop_rx.await;
-        });
+        let server = Arc::new(server::Server::new(conn::ServiceContext {
+            router,
+            limits: config.connections,
+            metrics: state.metrics.clone(),
+        }));
         let grace = config.grace;
-        let server = std::pin::pin!(server.into_future());
-        let deadline = async move {
-            if begun_rx.await.is_ok() {
-                tokio::time::sleep(grace).await;
-            } else {
-                std::future::pending::<()>().await;
-            }
-        };
-        tokio::select! {
-            r = server => {
-                if let Err(e) = r {
-                    tracing::error!(error = %e, "the server stopped with an error");
-                }
-                tracing::info!("every connection closed");
-            }
-            () = deadline => {
-                tracing::warn!(grace_ms = grace.as_millis() as u64, "grace period over; exiting with requests in flight");
-            }
+        let stopped = server.run(listener, stop_rx, grace).await;
+        match stopped {
+            Stopped::Drained => tracing::info!("every request in flight was answered"),
+            Stopped::GraceExpired { in_flight } => tracing::warn!(
+                grace_ms = grace.as_millis() as u64,
+                in_flight,
+                "grace period over; exiting with requests in flight"
+            ),
         }
         state.service.close();
+        stopped
     }
 
     /// Serves until SIGINT or SIGTERM.
-    pub async fn run_until_signalled(self) {
-        self.run_until(shutdown_signal()).await;
+    pub async fn run_until_signalled(self) -> Stopped {
+        self.serve_until(shutdown_signal()).await
     }
 }
 
@@ -292,7 +299,7 @@ pub fn init_tracing(format: LogFormat) {
 }
 
 /// `splinetrack serve`: builds the runtime and serves until a signal.
-pub fn serve(config: ServeConfig) -> std::io::Result<()> {
+pub fn serve(config: ServeConfig) -> std::io::Result<Stopped> {
     init_tracing(config.log_format);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -307,10 +314,11 @@ pub fn serve(config: ServeConfig) -> std::io::Result<()> {
             deadline_ms = config.deadline.as_millis() as u64,
             cache_entries = config.cache_entries,
             body_limit = config.body_limit,
+            max_connections = config.connections.max_connections,
             "listening"
         );
-        app.run_until_signalled().await;
+        let stopped = app.run_until_signalled().await;
         tracing::info!("stopped");
-        Ok(())
+        Ok(stopped)
     })
 }

@@ -4,6 +4,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
+use super::budget::BodyBudget;
 use super::memo::BodyMemo;
 use super::metrics::HttpMetrics;
 use crate::service::Service;
@@ -15,6 +16,8 @@ pub struct HttpSettings {
     pub limits: Limits,
     pub deadline: Duration,
     pub body_limit: usize,
+    /// How long a request body may take to arrive once it is read.
+    pub body_timeout: Duration,
 }
 
 /// Shared by every handler; cloning is cheap (handles and `Arc`s).
@@ -25,6 +28,8 @@ pub struct AppState {
     pub readiness: Readiness,
     pub metrics: Arc<HttpMetrics>,
     pub memo: Arc<BodyMemo>,
+    /// The request-body bytes all connections may hold at once.
+    pub budget: Arc<BodyBudget>,
 }
 
 /// Whether `/readyz` says ready: true from start until shutdown begins.
