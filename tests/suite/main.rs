@@ -18,6 +18,7 @@ mod validation;
 mod worked_examples;
 
 mod http_api;
+mod http_hostile;
 mod http_plan;
 mod http_pool;
 mod http_rollouts;
