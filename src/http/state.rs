@@ -5,6 +5,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
+use super::budget::BodyBudget;
 use super::memo::BodyMemo;
 use super::metrics::HttpMetrics;
 use crate::service::Service;
@@ -19,6 +20,8 @@ pub struct HttpSettings {
     pub body_limit: usize,
     /// Largest response body (bytes).
     pub max_response: usize,
+    /// How long a request body may take to arrive once it is read.
+    pub body_timeout: Duration,
 }
 
 /// Shared by every handler; cloning is cheap (handles and `Arc`s).
@@ -29,6 +32,8 @@ pub struct AppState {
     pub readiness: Readiness,
     pub metrics: Arc<HttpMetrics>,
     pub memo: Arc<BodyMemo>,
+    /// The request-body bytes all connections may hold at once.
+    pub budget: Arc<BodyBudget>,
 }
 
 /// Whether `/readyz` says ready: true from start until shutdown begins.
