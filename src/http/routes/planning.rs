@@ -21,9 +21,10 @@ use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document};
 use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
-use crate::service::Cost;
+use crate::service::{Cost, Deadline};
 use splinetrack_core::geometry::decompose as decompose_space;
-use splinetrack_core::planning::{plan_with, PlanSettings};
+use splinetrack_core::geometry::FreeSpace;
+use splinetrack_core::planning::{plan_with, PlanProblem, PlanSettings};
 use splinetrack_core::synthesis::CellStatus;
 use splinetrack_documents::{
     validate_decompose_request, validate_plan_request, DecomposeReport, DecomposeRequestDoc,
@@ -67,16 +68,9 @@ pub async fn decompose(
     Document(doc): Document<DecomposeRequestDoc>,
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
-    let limits = st.settings.limits;
     let settings = st.settings.decompose;
     let span = tracing::Span::current();
-    // validated before the decomposition is queued: a bad map is refused at once
-    let space = st
-        .service
-        .compute(map_cost(&doc.map), deadline, move |_| {
-            validate_decompose_request(&doc, &limits)
-        })
-        .await??;
+    let space = validated_map(&st, doc, deadline).await?;
     let report = st
         .service
         .compute(Cost::Unestimated, deadline, move |cancel| {
@@ -90,8 +84,50 @@ pub async fn decompose(
 }
 
 /// The validation cost of a map: its vertices (the validation is `O(n log n)` in them).
-pub(crate) fn map_cost(map: &MapDoc) -> Cost {
+fn map_cost(map: &MapDoc) -> Cost {
     Cost::Estimated(map.vertex_count() as u64)
+}
+
+/// A decomposition request validated before anything is queued (inline when its map is small):
+/// a bad map is refused at once, whatever the workers are doing.
+pub(crate) async fn validated_map(
+    st: &AppState,
+    doc: DecomposeRequestDoc,
+    deadline: Deadline,
+) -> Result<FreeSpace, ApiError> {
+    let limits = st.settings.limits;
+    Ok(st
+        .service
+        .compute(map_cost(&doc.map), deadline, move |_| {
+            validate_decompose_request(&doc, &limits)
+        })
+        .await??)
+}
+
+/// A plan request validated before anything is queued, as [`validated_map`].
+pub(crate) async fn validated_plan(
+    st: &AppState,
+    doc: PlanRequestDoc,
+    deadline: Deadline,
+) -> Result<PlanProblem, ApiError> {
+    let limits = st.settings.limits;
+    let cost = doc.map.as_ref().map_or(Cost::Estimated(0), map_cost);
+    Ok(st
+        .service
+        .compute(cost, deadline, move |_| {
+            validate_plan_request(&doc, &limits)
+        })
+        .await??)
+}
+
+/// What plans are made under: the server's limits, decomposition budgets and solver settings.
+pub(crate) fn plan_settings(st: &AppState) -> PlanSettings {
+    PlanSettings {
+        decompose: st.settings.decompose,
+        synthesis: st.service.synthesis_settings(),
+        limits: st.settings.limits,
+        ..PlanSettings::default()
+    }
 }
 
 /// Plan a certified route from a start to a goal across a map (or convex cells).
@@ -128,20 +164,8 @@ pub async fn plan(
     Document(doc): Document<PlanRequestDoc>,
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
-    let limits = st.settings.limits;
-    let settings = PlanSettings {
-        decompose: st.settings.decompose,
-        synthesis: st.service.synthesis_settings(),
-        limits,
-        ..PlanSettings::default()
-    };
-    let cost = doc.map.as_ref().map_or(Cost::Estimated(0), map_cost);
-    let problem = st
-        .service
-        .compute(cost, deadline, move |_| {
-            validate_plan_request(&doc, &limits)
-        })
-        .await??;
+    let settings = plan_settings(&st);
+    let problem = validated_plan(&st, doc, deadline).await?;
     let key = problem.key(&settings);
     if let Some(body) = st.service.planned(&key) {
         return Ok(json_bytes(axum::body::Bytes::from_owner(body)));

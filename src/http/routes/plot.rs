@@ -11,7 +11,7 @@ use axum::Router;
 use serde::Deserialize;
 use utoipa::IntoParams;
 
-use super::planning::map_cost;
+use super::planning::{plan_settings, validated_map, validated_plan};
 use super::rollouts::check_report_size;
 use super::scenarios::path_id;
 use super::{deadline, stored, validate};
@@ -22,12 +22,11 @@ use crate::http::state::AppState;
 use crate::service::Cost;
 use splinetrack_core::error::Invalid;
 use splinetrack_core::geometry::decompose;
-use splinetrack_core::planning::{plan_with, PlanSettings, PlanSpace};
+use splinetrack_core::planning::{plan_with, PlanSpace};
 use splinetrack_core::render::{self, check_drawable, plot as render};
 use splinetrack_core::rollout::simulate_on;
 use splinetrack_documents::{
-    validate_decompose_request, validate_plan_request, validate_rollout, DecomposeRequestDoc,
-    NoiseDoc, PlanRequestDoc, PlotKind, PlotRequestDoc, RandomAgentsDoc, RolloutDoc,
+    validate_rollout, NoiseDoc, PlotKind, PlotRequestDoc, RandomAgentsDoc, RolloutDoc,
     RolloutRequestDoc, ScenarioDoc,
 };
 
@@ -153,20 +152,8 @@ pub async fn plot_document(
     let limits = st.settings.limits;
     let svg = match PlotKind::of(&value) {
         PlotKind::Plan => {
-            let doc: PlanRequestDoc = parse(&bytes)?;
-            let settings = PlanSettings {
-                decompose: st.settings.decompose,
-                synthesis: st.service.synthesis_settings(),
-                limits,
-                ..PlanSettings::default()
-            };
-            let cost = doc.map.as_ref().map_or(Cost::Estimated(0), map_cost);
-            let problem = st
-                .service
-                .compute(cost, deadline, move |_| {
-                    validate_plan_request(&doc, &limits)
-                })
-                .await??;
+            let settings = plan_settings(&st);
+            let problem = validated_plan(&st, parse(&bytes)?, deadline).await?;
             let cells = st.service.worker_cells();
             st.service
                 .compute(Cost::Unestimated, deadline, move |cancel| {
@@ -180,14 +167,8 @@ pub async fn plot_document(
                 .await??
         }
         PlotKind::Decomposition => {
-            let doc: DecomposeRequestDoc = parse(&bytes)?;
             let settings = st.settings.decompose;
-            let space = st
-                .service
-                .compute(map_cost(&doc.map), deadline, move |_| {
-                    validate_decompose_request(&doc, &limits)
-                })
-                .await??;
+            let space = validated_map(&st, parse(&bytes)?, deadline).await?;
             st.service
                 .compute(Cost::Unestimated, deadline, move |cancel| {
                     let d = decompose(&space, &settings, cancel)?;
