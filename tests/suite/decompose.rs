@@ -386,7 +386,7 @@ fn bad_numbers_and_positions() {
     assert_error(
         json!({"boundary": [[0,0],[1e13,0],[10,4],[0,4]]}),
         ErrorCode::OutOfRange,
-        "/map/boundary/1",
+        "/map/boundary/1/0",
     );
     assert_error(
         json!({"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [[[0,0],[4,4],[4,0],[0,1]]]}}),
@@ -416,22 +416,38 @@ fn malformed_maps_name_what_is_wrong() {
         splinetrack_documents::parse_document::<DecomposeRequestDoc>(v.to_string().as_bytes())
             .unwrap_err()
     };
-    let e = parse(json!({"map": {"type": "Point", "coordinates": [0, 0]}}));
-    assert_eq!(e.pointer, "/map");
+    let e = splinetrack_documents::parse_document::<DecomposeRequestDoc>(
+        br#"{"map": {"type": "Point", "coordinates": [0, 0]}}"#,
+    )
+    .unwrap_err();
+    assert_eq!(e.pointer, "/map/type");
     assert!(e.message.contains("Point"), "{}", e.message);
     let e = parse(json!({"map": {"rings": []}}));
+    assert_eq!(e.pointer, "/map/rings");
+    let e = parse(json!({"map": {}}));
     assert!(e.message.contains("GeoJSON"), "{}", e.message);
+    // (`json!` writes keys in order: `coordinates` comes before `type`)
     let e = parse(json!({"map": {"type": "Polygon", "coordinates": [[[0, "a"]]]}}));
-    assert!(e.message.contains("coordinates[0][0][1]"), "{}", e.message);
+    assert_eq!(e.pointer, "/map/coordinates/0/0/1");
     let e = parse(
         json!({"map": {"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [[[0, "a"]]]}}}),
     );
-    assert!(
-        e.message.contains("geometry.coordinates[0][0][1]"),
-        "{}",
-        e.message
-    );
+    assert_eq!(e.pointer, "/map/geometry/coordinates/0/0/1");
+    let e = parse(json!({"map": {"type": "Polygon", "coordinates": [[0, 0]]}}));
+    assert_eq!(e.pointer, "/map/coordinates/0/0");
+    // the depth of the numbers and the type disagree: where, when the type came first; else the map
+    let first = |body: &str| {
+        splinetrack_documents::parse_document::<DecomposeRequestDoc>(body.as_bytes()).unwrap_err()
+    };
+    let e =
+        first(r#"{"map": {"type": "MultiPolygon", "coordinates": [[[0, 0], [1, 0], [1, 1]]]}}"#);
+    assert_eq!(e.pointer, "/map/coordinates/0/0/0");
+    let e =
+        first(r#"{"map": {"coordinates": [[[0, 0], [1, 0], [1, 1]]], "type": "MultiPolygon"}}"#);
+    assert_eq!(e.pointer, "/map");
+    assert!(e.message.contains("MultiPolygon"), "{}", e.message);
     let e = parse(json!({"map": {"boundary": [[0, 0]], "extra": 1}}));
+    assert_eq!(e.pointer, "/map/extra");
     assert!(e.message.contains("extra"), "{}", e.message);
 }
 

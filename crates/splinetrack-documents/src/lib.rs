@@ -5,6 +5,7 @@
 
 #![forbid(unsafe_code)]
 
+mod bounds;
 mod error;
 mod map;
 mod parse;
@@ -12,8 +13,13 @@ mod plan;
 mod report;
 mod rollout;
 mod scenario;
+mod strict;
 mod validate;
 
+pub use bounds::{
+    MAX_COORDINATE, MAX_DURATION, MAX_MAGNITUDE, MIN_DURATION, MIN_LENGTH, MIN_MAGNITUDE,
+    MIN_PLAN_SPEED,
+};
 pub use error::*;
 pub use map::*;
 pub use parse::{parse_document, ParseFailure, ParseFailureKind};

@@ -1,7 +1,10 @@
 //! The one parser of request documents, shared by the HTTP service and the CLI: the same bytes get
-//! the same classification, code and JSON pointer from both.
+//! the same classification, code and JSON pointer from both. Documents are read strictly
+//! ([`crate::strict`]): objects only as objects, enums only as strings, integral floats as integers.
 
 use serde::de::DeserializeOwned;
+
+use crate::strict::Strict;
 
 use splinetrack_core::error::ptr;
 
@@ -32,16 +35,22 @@ pub struct ParseFailure {
     pub message: String,
 }
 
-/// Parses a document. The common case takes serde_json's fast path; a failure is parsed again with
-/// path tracking to name the failing value's JSON pointer.
+/// Parses a document. The common case is read once, without path tracking; a failure is parsed
+/// again with path tracking to name the failing value's JSON pointer.
 pub fn parse_document<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ParseFailure> {
-    let first = match serde_json::from_slice::<T>(bytes) {
+    let first = match read::<T>(bytes) {
         Ok(v) => return Ok(v),
         Err(e) => e,
     };
-    let kind = match first.classify() {
-        serde_json::error::Category::Data => ParseFailureKind::SchemaMismatch,
-        _ => ParseFailureKind::MalformedJson,
+    // bytes that are not JSON are malformed even where a value before the fault has the wrong type
+    let (kind, first) = match first.classify() {
+        serde_json::error::Category::Data => {
+            match serde_json::from_slice::<serde::de::IgnoredAny>(bytes) {
+                Ok(_) => (ParseFailureKind::SchemaMismatch, first),
+                Err(e) => (ParseFailureKind::MalformedJson, e),
+            }
+        }
+        _ => (ParseFailureKind::MalformedJson, first),
     };
     let text = match std::str::from_utf8(bytes) {
         Ok(t) => t,
@@ -53,15 +62,36 @@ pub fn parse_document<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ParseFailu
             })
         }
     };
-    let de = &mut serde_json::Deserializer::from_str(text);
-    match serde_path_to_error::deserialize::<_, T>(de) {
-        Ok(v) => Ok(v),
+    let mut de = serde_json::Deserializer::from_str(text);
+    let tracked = match kind {
+        ParseFailureKind::SchemaMismatch => {
+            serde_path_to_error::deserialize::<_, T>(Strict(&mut de)).map(drop)
+        }
+        ParseFailureKind::MalformedJson => {
+            serde_path_to_error::deserialize::<_, serde_json::Value>(&mut de).map(drop)
+        }
+    };
+    match tracked {
+        // only what follows the document failed: trailing characters
+        Ok(()) => Err(ParseFailure {
+            kind,
+            pointer: String::new(),
+            message: first.to_string(),
+        }),
         Err(e) => Err(ParseFailure {
             kind,
             pointer: path_to_pointer(e.path()),
             message: e.into_inner().to_string(),
         }),
     }
+}
+
+/// `T` from `bytes` read strictly, the whole input (trailing characters are an error).
+fn read<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, serde_json::Error> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    let v = T::deserialize(Strict(&mut de))?;
+    de.end()?;
+    Ok(v)
 }
 
 fn path_to_pointer(path: &serde_path_to_error::Path) -> String {
@@ -100,5 +130,14 @@ mod tests {
         assert_eq!(f.pointer, "/parameters/max_gain");
         let f = parse_document::<ScenarioDoc>(b"\xff").unwrap_err();
         assert_eq!(f.kind, ParseFailureKind::MalformedJson);
+        // a wrong type before the end of malformed JSON: malformed
+        let f = parse_document::<ScenarioDoc>(br#"{"segments": 5, "cells": ["#).unwrap_err();
+        assert_eq!(f.kind, ParseFailureKind::MalformedJson);
+        // trailing characters after a document
+        let f = parse_document::<ScenarioDoc>(br#"{"cells": [], "segments": []} x"#).unwrap_err();
+        assert_eq!(
+            (f.kind, f.pointer.as_str()),
+            (ParseFailureKind::MalformedJson, "")
+        );
     }
 }

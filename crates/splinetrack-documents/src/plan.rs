@@ -30,6 +30,8 @@ use utoipa::ToSchema;
 use super::map::{validate_map, MapDoc};
 use super::validate::{cell, dynamics, parameters, point};
 use super::{CellDoc, DynamicsDoc, ParametersDoc, ScenarioDoc, SolveReport};
+use crate::bounds::schema::{PlanSpeed, Position};
+use crate::bounds::PLAN_SPEED;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::geometry::{ConvexPolygon, Decomposition, FreeSpace};
 use splinetrack_core::planning::{self, Adjustment, Plan, PlanCell, PlanProblem, PlanSpace};
@@ -77,10 +79,15 @@ pub struct PlanRequestDoc {
     pub map: Option<MapDoc>,
     /// The free space as convex cells (2-D, as in scenarios); overlapping cells are connected.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 1, max_items = 10000)]
     pub cells: Option<Vec<CellDoc>>,
+    #[schema(value_type = Position)]
     pub start: Vec<f64>,
+    #[schema(value_type = Position)]
     pub goal: Vec<f64>,
-    /// Nominal speed (m/s) along the route: each segment's duration is its length over it.
+    /// Nominal speed (m/s) along the route: each segment's duration is its length over it (at
+    /// least 1 ms).
+    #[schema(value_type = PlanSpeed)]
     pub speed: f64,
     /// As in scenarios; 2-D.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -199,18 +206,7 @@ pub fn validate_plan_request(
     let dynamics = dynamics(doc.dynamics.as_ref(), 2, limits, "/dynamics", &mut errs);
     let start = point(&doc.start, 2, "/start", &mut errs);
     let goal = point(&doc.goal, 2, "/goal", &mut errs);
-    let speed = errs.finite(doc.speed, "/speed").and_then(|v| {
-        if v > 0.0 {
-            Some(v)
-        } else {
-            errs.push(
-                C::NonPositive,
-                "/speed",
-                format!("speed must be positive, got {v} m/s"),
-            );
-            None
-        }
-    });
+    let speed = PLAN_SPEED.check(doc.speed, "speed (m/s)", "/speed", &mut errs);
     let space = match (&doc.map, &doc.cells) {
         (Some(map), None) => match validate_map(map, limits, "/map") {
             Ok(f) => Some(PlanSpace::Map(f)),

@@ -5,10 +5,11 @@ use serde::{Deserialize, Serialize};
 use utoipa::openapi::schema::{
     AdditionalProperties, ObjectBuilder, OneOfBuilder, Schema, SchemaFormat, Type,
 };
-use utoipa::openapi::{KnownFormat, RefOr};
+use utoipa::openapi::{KnownFormat, Ref, RefOr};
 use utoipa::ToSchema;
 
 use super::ScenarioDoc;
+use crate::bounds::schema::{described, Duration, Length, Magnitude, NoiseSize, Point};
 
 /// Simulated agents over a synthesized scenario (docs/method.md §6, §7).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -22,15 +23,18 @@ use super::ScenarioDoc;
 pub struct RolloutDoc {
     /// Agents with given starts.
     #[serde(default)]
+    #[schema(max_items = 1000)]
     pub agents: Vec<AgentDoc>,
     /// Agents drawn at random: uniformly over the cells' shrunk interiors, or in the tube.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub random_agents: Option<RandomAgentsDoc>,
-    /// Integration step (s); default 0.01.
+    /// Integration step (s); default 0.01; at most the horizon.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Duration>)]
     pub dt: Option<f64>,
     /// Simulated time (s); default the total duration plus 20 s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Duration>)]
     pub horizon: Option<f64>,
     /// Input noise held over each step: Gaussian (the default kind) or uniform.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -40,17 +44,21 @@ pub struct RolloutDoc {
     pub model: Option<ModelDoc>,
     /// Keep every k-th integration step in `path` (the first and last are always kept); default 10.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 1)]
     pub sample_every: Option<u64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct AgentDoc {
+    #[schema(value_type = Point)]
     pub start: Vec<f64>,
     /// The start cell; default the lowest-index cell whose shrunk interior holds `start`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(maximum = 9999)]
     pub cell: Option<usize>,
-    /// Initial heading (rad) of a unicycle; default 0.
+    /// Initial heading (rad) of a unicycle; default 0. Reduced to `[−π, π)` (a heading in
+    /// `[−π, π]` is kept as given).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heading: Option<f64>,
 }
@@ -59,8 +67,10 @@ pub struct AgentDoc {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RandomAgentsDoc {
+    #[schema(maximum = 1000)]
     pub count: usize,
     #[serde(default)]
+    #[schema(maximum = 18446744073709551615_u64)]
     pub seed: u64,
     /// Where they start; default `cells`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -170,18 +180,13 @@ impl TryFrom<NoiseFields> for NoiseDoc {
 /// derived schema of a tagged enum cannot say.
 impl utoipa::PartialSchema for NoiseDoc {
     fn schema() -> RefOr<Schema> {
-        let number = |description: &str| {
-            ObjectBuilder::new()
-                .schema_type(Type::Number)
-                .format(Some(SchemaFormat::KnownFormat(KnownFormat::Double)))
-                .minimum(Some(0.0))
-                .description(Some(description))
-        };
+        let number = |description: &str| described("NoiseSize", description);
         let seed = || {
             ObjectBuilder::new()
                 .schema_type(Type::Integer)
                 .format(Some(SchemaFormat::KnownFormat(KnownFormat::Int64)))
-                .minimum(Some(0.0))
+                .minimum(Some(0))
+                .maximum(Some(u64::MAX))
                 .description(Some(
                     "Seed of the noise; default 0. Agent i draws on its own stream.",
                 ))
@@ -229,11 +234,18 @@ impl ToSchema for NoiseDoc {
     fn name() -> Cow<'static, str> {
         Cow::Borrowed("NoiseDoc")
     }
+
+    fn schemas(out: &mut Vec<(String, RefOr<Schema>)>) {
+        out.push((
+            "NoiseSize".into(),
+            <NoiseSize as utoipa::PartialSchema>::schema(),
+        ));
+    }
 }
 
 /// The simulated robot.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", try_from = "ModelFields")]
 pub enum ModelDoc {
     /// The scenario's linear dynamics.
     Integrator,
@@ -246,6 +258,135 @@ pub enum ModelDoc {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         max_turn_rate: Option<f64>,
     },
+}
+
+/// The fields a model object may have; [`ModelDoc`] says which go with which kind.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelFields {
+    kind: ModelKind,
+    #[serde(default)]
+    lookahead: Option<f64>,
+    #[serde(default)]
+    max_speed: Option<f64>,
+    #[serde(default)]
+    max_turn_rate: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum ModelKind {
+    Integrator,
+    Unicycle,
+}
+
+/// Why the fields of a model object do not make a model.
+#[derive(Debug)]
+pub struct ModelShapeError(String);
+
+impl fmt::Display for ModelShapeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl TryFrom<ModelFields> for ModelDoc {
+    type Error = ModelShapeError;
+
+    fn try_from(m: ModelFields) -> Result<Self, Self::Error> {
+        match m.kind {
+            ModelKind::Integrator => {
+                let given = [
+                    ("lookahead", m.lookahead.is_some()),
+                    ("max_speed", m.max_speed.is_some()),
+                    ("max_turn_rate", m.max_turn_rate.is_some()),
+                ];
+                match given.iter().find(|(_, is)| *is) {
+                    Some((name, _)) => Err(ModelShapeError(format!(
+                        "`{name}` is a field of the unicycle model: the integrator has no fields \
+                         but `kind`"
+                    ))),
+                    None => Ok(ModelDoc::Integrator),
+                }
+            }
+            ModelKind::Unicycle => match m.lookahead {
+                Some(lookahead) => Ok(ModelDoc::Unicycle {
+                    lookahead,
+                    max_speed: m.max_speed,
+                    max_turn_rate: m.max_turn_rate,
+                }),
+                None => Err(ModelShapeError(
+                    "the unicycle model needs `lookahead`, the distance (m) of its look-ahead \
+                     point ahead of the axle centre"
+                        .into(),
+                )),
+            },
+        }
+    }
+}
+
+/// By hand: a derived schema of a tagged enum says nothing of unknown fields.
+impl utoipa::PartialSchema for ModelDoc {
+    fn schema() -> RefOr<Schema> {
+        let kind = |name: &str| {
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .enum_values(Some([name]))
+        };
+        let magnitude = |description: &str| {
+            OneOfBuilder::new()
+                .item(ObjectBuilder::new().schema_type(Type::Null))
+                .item(Ref::from_schema_name("Magnitude"))
+                .description(Some(description))
+        };
+        let integrator = ObjectBuilder::new()
+            .schema_type(Type::Object)
+            .description(Some("The scenario's linear dynamics."))
+            .property("kind", kind("integrator"))
+            .required("kind")
+            .additional_properties(Some(AdditionalProperties::FreeForm(false)));
+        let unicycle = ObjectBuilder::new()
+            .schema_type(Type::Object)
+            .description(Some(
+                "A differential-drive robot steered through its look-ahead point (2-D single \
+                 integrator only).",
+            ))
+            .property("kind", kind("unicycle"))
+            .property(
+                "lookahead",
+                described("Length", "ℓ, metres ahead of the axle centre."),
+            )
+            .property(
+                "max_speed",
+                magnitude("The largest forward speed |v| (m/s); default none."),
+            )
+            .property(
+                "max_turn_rate",
+                magnitude("The largest turn rate |ω| (rad/s); default none."),
+            )
+            .required("kind")
+            .required("lookahead")
+            .additional_properties(Some(AdditionalProperties::FreeForm(false)));
+        OneOfBuilder::new()
+            .item(integrator)
+            .item(unicycle)
+            .description(Some("The simulated robot."))
+            .into()
+    }
+}
+
+impl ToSchema for ModelDoc {
+    fn name() -> Cow<'static, str> {
+        Cow::Borrowed("ModelDoc")
+    }
+
+    fn schemas(out: &mut Vec<(String, RefOr<Schema>)>) {
+        out.push(("Length".into(), <Length as utoipa::PartialSchema>::schema()));
+        out.push((
+            "Magnitude".into(),
+            <Magnitude as utoipa::PartialSchema>::schema(),
+        ));
+    }
 }
 
 /// A scenario and a rollout in one document, so that any replica can answer without state.

@@ -3,6 +3,10 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+use crate::bounds::schema::{
+    Clearance, ControlPoints, Duration, Length, Magnitude, MatrixA, MatrixB, NoiseSize, Normals,
+    Offsets, Vertices,
+};
 use crate::report::rows;
 use splinetrack_core::scenario::{Cell, Parameters, Scenario};
 
@@ -20,8 +24,10 @@ pub struct ScenarioDoc {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamics: Option<DynamicsDoc>,
     /// Convex cells; consecutive cells must overlap.
+    #[schema(min_items = 1, max_items = 10000)]
     pub cells: Vec<CellDoc>,
     /// Segment `e` lies in cell `e`; as many segments as cells.
+    #[schema(min_items = 1, max_items = 10000)]
     pub segments: Vec<SegmentDoc>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parameters: Option<ParametersDoc>,
@@ -33,9 +39,11 @@ pub struct ScenarioDoc {
 pub struct DynamicsDoc {
     /// `d × d`; default zero.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<MatrixA>)]
     pub a: Option<Vec<Vec<f64>>>,
     /// `d × m`, full row rank `d`; default the identity.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<MatrixB>)]
     pub b: Option<Vec<Vec<f64>>>,
 }
 
@@ -44,6 +52,7 @@ pub struct DynamicsDoc {
 #[serde(deny_unknown_fields)]
 pub struct CellDoc {
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Vertices>)]
     pub vertices: Option<Vec<Vec<f64>>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub halfspaces: Option<HalfspacesDoc>,
@@ -53,7 +62,9 @@ pub struct CellDoc {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HalfspacesDoc {
+    #[schema(value_type = Normals)]
     pub normals: Vec<Vec<f64>>,
+    #[schema(value_type = Offsets)]
     pub offsets: Vec<f64>,
 }
 
@@ -61,8 +72,10 @@ pub struct HalfspacesDoc {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SegmentDoc {
+    #[schema(value_type = ControlPoints)]
     pub control_points: Vec<Vec<f64>>,
     /// Seconds, > 0.
+    #[schema(value_type = Duration)]
     pub duration: f64,
 }
 
@@ -72,23 +85,28 @@ pub struct SegmentDoc {
 pub struct ParametersDoc {
     /// k̄, bound on the spectral norm of `G` (s⁻¹); default 10.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Magnitude>)]
     pub max_gain: Option<f64>,
     /// α of the barrier condition `ḣ + α h ≥ 0` (s⁻¹); default 20.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Magnitude>)]
     pub barrier_rate: Option<f64>,
     /// r, metres the cells are shrunk by; default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Clearance>)]
     pub clearance: Option<f64>,
     /// w̄, ∞-norm bound on the input disturbance; default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<NoiseSize>)]
     pub disturbance_bound: Option<f64>,
     /// ū, ∞-norm bound on the input; default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Magnitude>)]
     pub max_input: Option<f64>,
     /// v̄, 2-norm bound on the input (a speed limit for the single integrator), with either
     /// certificate; default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 1.5)]
+    #[schema(value_type = Option<Magnitude>, example = 1.5)]
     pub max_speed: Option<f64>,
     /// `cell` (default: every start in the cell, docs/method.md §3) or `tube` (starts within
     /// `tube_radius` of the reference, §7).
@@ -96,7 +114,7 @@ pub struct ParametersDoc {
     pub certificate: Option<CertificateDoc>,
     /// ρ (m), the tube's radius: required for, and only allowed with, `"certificate": "tube"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 0.15)]
+    #[schema(value_type = Option<Length>, example = 0.15)]
     pub tube_radius: Option<f64>,
 }
 

@@ -1,5 +1,6 @@
 //! Documents into validated domain types ("parse, don't validate"): the shape of every document
-//! (dimensions, finiteness, sizes before allocation) is checked here, every rule of the method by
+//! (dimensions, sizes before allocation, every number finite and in its range of
+//! [`crate::bounds`]) is checked here, every rule of the method by
 //! the core's checked constructors ([`Cell`], [`Bezier`], [`Scenario::new`], …); each failure with
 //! its code and pointer, all failures of a document together.
 
@@ -8,6 +9,10 @@ use nalgebra::{DMatrix, DVector, Vector2};
 use super::{
     CellDoc, CertificateDoc, DynamicsDoc, ModelDoc, NoiseDoc, ParametersDoc, RolloutDoc,
     ScenarioDoc, StartRegionDoc,
+};
+use crate::bounds::{
+    reduce_heading, Range, CLEARANCE, COORDINATE, DURATION, ENTRY, LENGTH, MAGNITUDE,
+    MAX_COORDINATE, MIN_MAGNITUDE, NOISE,
 };
 use splinetrack_core::dynamics::Dynamics;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, FieldError, Invalid};
@@ -184,13 +189,19 @@ pub(crate) fn parameters(
 ) -> Option<Parameters> {
     let mut p = Parameters::default();
     let Some(doc) = doc else { return Some(p) };
-    p.max_gain = doc.max_gain.unwrap_or(p.max_gain);
-    p.barrier_rate = doc.barrier_rate.unwrap_or(p.barrier_rate);
-    p.clearance = doc.clearance.unwrap_or(p.clearance);
-    p.disturbance_bound = doc.disturbance_bound.unwrap_or(p.disturbance_bound);
-    p.max_input = doc.max_input;
-    p.max_speed = doc.max_speed;
     let before = errs.len();
+    // each given number in its range (the default where it is out of range: errors are pushed)
+    let mut bounded = |v: Option<f64>, name: &str, range: Range| -> Option<f64> {
+        v.and_then(|v| range.check(v, name, &ptr(base, name), errs))
+    };
+    p.max_gain = bounded(doc.max_gain, "max_gain", MAGNITUDE).unwrap_or(p.max_gain);
+    p.barrier_rate = bounded(doc.barrier_rate, "barrier_rate", MAGNITUDE).unwrap_or(p.barrier_rate);
+    p.clearance = bounded(doc.clearance, "clearance", CLEARANCE).unwrap_or(p.clearance);
+    p.disturbance_bound =
+        bounded(doc.disturbance_bound, "disturbance_bound", NOISE).unwrap_or(p.disturbance_bound);
+    p.max_input = bounded(doc.max_input, "max_input", MAGNITUDE);
+    p.max_speed = bounded(doc.max_speed, "max_speed", MAGNITUDE);
+    let tube_radius = bounded(doc.tube_radius, "tube_radius", LENGTH);
     match (doc.certificate, doc.tube_radius) {
         (None | Some(CertificateDoc::Cell), None) => {}
         (None | Some(CertificateDoc::Cell), Some(_)) => errs.push(
@@ -204,8 +215,10 @@ pub(crate) fn parameters(
             "a tube certificate needs tube_radius, the radius ρ (m) of the tube around the reference \
              within which the robot starts",
         ),
-        (Some(CertificateDoc::Tube), Some(radius)) => {
-            p.certificate = Certificate::Tube { radius };
+        (Some(CertificateDoc::Tube), Some(_)) => {
+            p.certificate = Certificate::Tube {
+                radius: tube_radius.unwrap_or(1.0),
+            };
             if doc.barrier_rate.is_some() {
                 errs.push(
                     C::OutOfRange,
@@ -222,7 +235,8 @@ pub(crate) fn parameters(
         .filter(|_| valid.is_some())
 }
 
-/// A list of rows as a matrix with `cols` columns (`None` if ragged or non-finite; errors pushed).
+/// A list of rows as a matrix with `cols` columns, every entry in the range of matrix entries
+/// (`None` if ragged or out of range; errors pushed).
 fn matrix(rows: &[Vec<f64>], cols: usize, at: &str, errs: &mut Errors) -> Option<DMatrix<f64>> {
     let mut ok = true;
     for (i, row) in rows.iter().enumerate() {
@@ -237,12 +251,35 @@ fn matrix(rows: &[Vec<f64>], cols: usize, at: &str, errs: &mut Errors) -> Option
         }
         for (j, v) in row.iter().enumerate() {
             // the pointer is built only for a bad value: this loop is on every request's path
-            if !v.is_finite() {
-                ok &= errs.finite(*v, &ptr(&ptr(at, i), j)).is_some();
+            if !ENTRY.contains(*v) {
+                ok &= ENTRY
+                    .check(*v, "a matrix entry", &ptr(&ptr(at, i), j), errs)
+                    .is_some();
             }
         }
     }
     ok.then(|| DMatrix::from_fn(rows.len(), cols, |i, j| rows[i][j]))
+}
+
+/// The largest entry of `row` in magnitude, if at least [`MIN_MAGNITUDE`] (else an error at `at`:
+/// a smaller scale would overflow what is computed from its inverse).
+fn scale(
+    row: impl Iterator<Item = f64>,
+    what: &str,
+    code: C,
+    at: &str,
+    errs: &mut Errors,
+) -> Option<f64> {
+    let m = row.fold(0.0_f64, |m, v| m.max(v.abs()));
+    if m < MIN_MAGNITUDE {
+        errs.push(
+            code,
+            at,
+            format!("{what}: its largest entry in magnitude is {m:e}, below {MIN_MAGNITUDE:e}"),
+        );
+        return None;
+    }
+    Some(m)
 }
 
 pub(crate) fn dynamics(
@@ -294,7 +331,16 @@ pub(crate) fn dynamics(
                 );
                 None
             } else {
-                matrix(rows, m, &at, errs)
+                matrix(rows, m, &at, errs).filter(|b| {
+                    scale(
+                        b.iter().copied(),
+                        "B is (nearly) zero",
+                        C::OutOfRange,
+                        &at,
+                        errs,
+                    )
+                    .is_some()
+                })
             }
         }
     };
@@ -326,8 +372,10 @@ pub(crate) fn point(p: &[f64], d: usize, at: &str, errs: &mut Errors) -> Option<
     }
     let mut ok = true;
     for (k, v) in p.iter().enumerate() {
-        if !v.is_finite() {
-            ok &= errs.finite(*v, &ptr(at, k)).is_some();
+        if !COORDINATE.contains(*v) {
+            ok &= COORDINATE
+                .check(*v, "a coordinate (m)", &ptr(at, k), errs)
+                .is_some();
         }
     }
     ok.then(|| DVector::from_column_slice(p))
@@ -396,12 +444,43 @@ pub(crate) fn cell(
                 );
             }
             let f = matrix(&h.normals, d, &nat, errs);
+            let oat = ptr(&hat, "offsets");
             let mut ok = true;
             for (i, v) in h.offsets.iter().enumerate() {
-                ok &= errs.finite(*v, &ptr(&ptr(&hat, "offsets"), i)).is_some();
+                ok &= errs.finite(*v, &ptr(&oat, i)).is_some();
             }
             let f = f?;
             if !ok || h.offsets.len() != m {
+                return None;
+            }
+            // every wall at most MAX_COORDINATE from the origin (its offset over its normal's length)
+            for (i, (row, g)) in f.row_iter().zip(&h.offsets).enumerate() {
+                if scale(
+                    row.iter().copied(),
+                    "a wall normal must not be (nearly) zero",
+                    C::ZeroNormal,
+                    &ptr(&nat, i),
+                    errs,
+                )
+                .is_none()
+                {
+                    ok = false;
+                    continue;
+                }
+                let distance = g / row.norm();
+                if !COORDINATE.contains(distance) {
+                    errs.push(
+                        C::OutOfRange,
+                        ptr(&oat, i),
+                        format!(
+                            "wall {i} lies {distance:e} m from the origin (its offset over its \
+                             normal's length): at most {MAX_COORDINATE:e} m is supported"
+                        ),
+                    );
+                    ok = false;
+                }
+            }
+            if !ok {
                 return None;
             }
             let g = DVector::from_column_slice(&h.offsets);
@@ -444,7 +523,8 @@ fn segment(
         .enumerate()
         .map(|(i, p)| point(p, d, &ptr(&pat, i), errs))
         .collect();
-    let pts = pts?;
+    let duration = DURATION.check(duration, "a duration (s)", &ptr(at, "duration"), errs);
+    let (pts, duration) = (pts?, duration?);
     let matrix = if pts.is_empty() {
         DMatrix::zeros(d, 0)
     } else {
@@ -501,9 +581,9 @@ pub fn validate_rollout(
     for (k, a) in doc.agents.iter().enumerate() {
         let at = ptr(&aat, k);
         let start = point(&a.start, d, &ptr(&at, "start"), &mut errs);
-        let heading = a
-            .heading
-            .map_or(Some(0.0), |h| errs.finite(h, &ptr(&at, "heading")));
+        let heading = a.heading.map_or(Some(0.0), |h| {
+            errs.finite(h, &ptr(&at, "heading")).map(reduce_heading)
+        });
         if let Some(c) = a.cell {
             if c >= scenario.cells().len() {
                 errs.push(
@@ -525,22 +605,14 @@ pub fn validate_rollout(
             });
         }
     }
-    let positive = |v: f64, at: &str, errs: &mut Errors| -> Option<f64> {
-        let v = errs.finite(v, at)?;
-        if v <= 0.0 {
-            errs.push(C::NonPositive, at, format!("must be positive, got {v}"));
-            return None;
-        }
-        Some(v)
-    };
     let dt = doc.dt.map_or(Some(DEFAULT_DT), |v| {
-        positive(v, &ptr(base, "dt"), &mut errs)
+        DURATION.check(v, "dt", &ptr(base, "dt"), &mut errs)
     });
     let total_duration: f64 = scenario.segments().iter().map(Bezier::duration).sum();
     let horizon = doc
         .horizon
         .map_or(Some(total_duration + DEFAULT_EXTRA_HORIZON), |v| {
-            positive(v, &ptr(base, "horizon"), &mut errs)
+            DURATION.check(v, "horizon", &ptr(base, "horizon"), &mut errs)
         });
     let sample_every = doc.sample_every.unwrap_or(DEFAULT_SAMPLE_EVERY);
     if sample_every == 0 {
@@ -588,16 +660,12 @@ pub fn validate_rollout(
             NoiseDoc::Gaussian { std, .. } => (std, "std"),
             NoiseDoc::Uniform { bound, .. } => (bound, "bound"),
         };
-        let at = ptr(&nat, field);
-        let size = errs.finite(size, &at)?;
-        if size < 0.0 {
-            errs.push(
-                C::Negative,
-                at,
-                format!("noise {field} must not be negative, got {size}"),
-            );
-            return None;
-        }
+        let size = NOISE.check(
+            size,
+            &format!("noise {field}"),
+            &ptr(&nat, field),
+            &mut errs,
+        )?;
         Some(match *n {
             NoiseDoc::Gaussian { seed, .. } => Noise::Gaussian { std: size, seed },
             NoiseDoc::Uniform { seed, .. } => Noise::Uniform { bound: size, seed },
@@ -618,9 +686,12 @@ pub fn validate_rollout(
                     "the unicycle model needs a 2-D scenario with single-integrator dynamics (its look-ahead point obeys q̇ = u)",
                 );
             }
-            let l = positive(*lookahead, &ptr(&mat, "lookahead"), &mut errs);
-            let vmax = max_speed.map(|v| positive(v, &ptr(&mat, "max_speed"), &mut errs));
-            let wmax = max_turn_rate.map(|v| positive(v, &ptr(&mat, "max_turn_rate"), &mut errs));
+            let l = LENGTH.check(*lookahead, "lookahead", &ptr(&mat, "lookahead"), &mut errs);
+            let vmax = max_speed
+                .map(|v| MAGNITUDE.check(v, "max_speed", &ptr(&mat, "max_speed"), &mut errs));
+            let wmax = max_turn_rate.map(|v| {
+                MAGNITUDE.check(v, "max_turn_rate", &ptr(&mat, "max_turn_rate"), &mut errs)
+            });
             match (l, vmax, wmax) {
                 (Some(l), None | Some(Some(_)), None | Some(Some(_))) => Some(Model::Unicycle {
                     lookahead: l,
