@@ -404,11 +404,31 @@ fn unknown_members_of_tagged_objects_are_refused() {
         ),
         (json!({"kind": "unicycle"}), "/rollout/model"),
         (json!(["unicycle", 0.2]), "/rollout/model"),
+        // a member of the other kind is refused even as `null`
+        (
+            json!({"kind": "integrator", "lookahead": null}),
+            "/rollout/model",
+        ),
     ] {
         let f = parse(json!({"model": model})).expect_err(&model.to_string());
         assert_eq!(f.kind, ParseFailureKind::SchemaMismatch, "{model}");
         assert_eq!(f.pointer, pointer, "{model}: {f:?}");
     }
+    for noise in [
+        json!({"std": 0.1, "bound": null}),
+        json!({"kind": "uniform", "bound": 0.1, "std": null}),
+        json!({"kind": "uniform", "bound": null}),
+    ] {
+        let f = parse(json!({"noise": noise})).expect_err(&noise.to_string());
+        assert_eq!(f.kind, ParseFailureKind::SchemaMismatch, "{noise}");
+        assert_eq!(f.pointer, "/rollout/noise", "{noise}: {f:?}");
+    }
+    // `null` is the default, for `kind` as for every optional member
+    parse(
+        json!({"noise": {"kind": null, "std": 0.1}, "model": {"kind": "unicycle",
+        "lookahead": 0.2, "max_speed": null}}),
+    )
+    .unwrap();
     let map =
         |m: Value| parse_document::<DecomposeRequestDoc>(json!({"map": m}).to_string().as_bytes());
     let ring = json!([[0, 0], [4, 0], [4, 2]]);
@@ -540,6 +560,20 @@ fn the_schema_carries_the_limits_and_ranges() {
         };
         assert!(same, "{pointer}: {got} in the schema, {want} in the code");
     }
+    // the query of a picture
+    let plot = &doc["paths"]["/v1/scenarios/{id}/plot.svg"]["get"]["parameters"];
+    let param = |name: &str| {
+        plot.as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == name)
+            .unwrap()["schema"]
+            .clone()
+    };
+    assert_eq!(param("agents")["maximum"], n(l.max_agents));
+    assert_eq!(param("noise")["maximum"].as_f64(), Some(MAX_MAGNITUDE));
+    assert_eq!(param("noise")["minimum"].as_f64(), Some(0.0));
+    assert_eq!(param("seed")["maximum"], json!(u64::MAX));
     // every number of a request is bounded where the schema names its range
     for (pointer, component) in [
         ("/SegmentDoc/properties/duration/$ref", "Duration"),
@@ -921,4 +955,30 @@ fn a_heading_behaves_as_its_angle() {
         "{:?}",
         huge.summary
     );
+}
+
+/// The query of a picture is checked even when it asks for no agent (a bad `noise` used to be
+/// ignored, and answered with a picture).
+#[tokio::test]
+async fn a_picture_refuses_a_bad_noise_without_agents() {
+    let app = spawn().await;
+    let r = app
+        .post("/v1/scenarios", &example("worked-example-1.json"))
+        .await;
+    let id = r.json::<Value>().await.unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    for noise in ["-1", "1e300"] {
+        let r = app
+            .get(&format!("/v1/scenarios/{id}/plot.svg?noise={noise}"))
+            .await;
+        let (status, code, pointers, p) = problem_of(r).await;
+        assert_eq!((status, code.as_str()), (422, "invalid_document"), "{p}");
+        assert_eq!(pointers, ["/noise"], "{p}");
+    }
+    let r = app
+        .get(&format!("/v1/scenarios/{id}/plot.svg?noise=0.5"))
+        .await;
+    assert_eq!(r.status().as_u16(), 200);
 }

@@ -32,8 +32,9 @@ pub const MAX_DURATION: f64 = 1e12;
 pub const MAX_MAGNITUDE: f64 = 1e6;
 pub const MIN_MAGNITUDE: f64 = 1e-6;
 
-/// A plan's nominal speed (m/s): each planned segment lasts its length over it (at least 1 ms), so
-/// that every planned duration lies within [`MIN_DURATION`, `MAX_DURATION`].
+/// A plan's nominal speed (m/s): each planned segment lasts its length over it (at least 1 ms),
+/// and a cell's diameter is at most 3·10⁷ m within the coordinates' range, so that a planned
+/// scenario's durations lie far inside [`MIN_DURATION`, `MAX_DURATION`] (3·10¹⁰ s at the slowest).
 pub const MIN_PLAN_SPEED: f64 = 1e-3;
 
 /// The range of one kind of number.

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::openapi::schema::{
     AdditionalProperties, ObjectBuilder, OneOfBuilder, Schema, SchemaFormat, Type,
 };
-use utoipa::openapi::{KnownFormat, Ref, RefOr};
+use utoipa::openapi::{Ref, RefOr};
 use utoipa::ToSchema;
 
 use super::ScenarioDoc;
@@ -44,7 +44,7 @@ pub struct RolloutDoc {
     pub model: Option<ModelDoc>,
     /// Keep every k-th integration step in `path` (the first and last are always kept); default 10.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(minimum = 1)]
+    #[schema(format = "uint64", minimum = 1, maximum = 18446744073709551615_u64)]
     pub sample_every: Option<u64>,
 }
 
@@ -70,7 +70,7 @@ pub struct RandomAgentsDoc {
     #[schema(maximum = 1000)]
     pub count: usize,
     #[serde(default)]
-    #[schema(maximum = 18446744073709551615_u64)]
+    #[schema(format = "uint64", maximum = 18446744073709551615_u64)]
     pub seed: u64,
     /// Where they start; default `cells`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -126,14 +126,21 @@ impl NoiseDoc {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct NoiseFields {
+    /// `null` is the default kind, as every optional member's `null` is its default.
     #[serde(default)]
     kind: Option<NoiseKind>,
-    #[serde(default)]
-    std: Option<f64>,
-    #[serde(default)]
-    bound: Option<f64>,
+    #[serde(default, deserialize_with = "present")]
+    std: Option<Option<f64>>,
+    #[serde(default, deserialize_with = "present")]
+    bound: Option<Option<f64>>,
     #[serde(default)]
     seed: u64,
+}
+
+/// A member that may be given as `null`: `None` when absent, `Some(None)` when `null` (a member
+/// of the other kind is refused even as `null`).
+fn present<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Option<f64>>, D::Error> {
+    Option::<f64>::deserialize(d).map(Some)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -158,18 +165,18 @@ impl TryFrom<NoiseFields> for NoiseDoc {
 
     fn try_from(n: NoiseFields) -> Result<Self, Self::Error> {
         match (n.kind.unwrap_or(NoiseKind::Gaussian), n.std, n.bound) {
-            (NoiseKind::Gaussian, Some(std), None) => Ok(NoiseDoc::gaussian(std, n.seed)),
-            (NoiseKind::Uniform, None, Some(bound)) => Ok(NoiseDoc::uniform(bound, n.seed)),
+            (NoiseKind::Gaussian, Some(Some(std)), None) => Ok(NoiseDoc::gaussian(std, n.seed)),
+            (NoiseKind::Uniform, None, Some(Some(bound))) => Ok(NoiseDoc::uniform(bound, n.seed)),
             (NoiseKind::Gaussian, _, Some(_)) => Err(NoiseShapeError(
                 "Gaussian noise has `std`, not `bound` (uniform noise needs \"kind\": \"uniform\")",
             )),
-            (NoiseKind::Gaussian, None, None) => Err(NoiseShapeError(
+            (NoiseKind::Gaussian, _, None) => Err(NoiseShapeError(
                 "Gaussian noise (the kind when `kind` is left out) needs `std`, its standard deviation",
             )),
             (NoiseKind::Uniform, Some(_), _) => Err(NoiseShapeError(
                 "uniform noise has `bound`, not `std`",
             )),
-            (NoiseKind::Uniform, None, None) => Err(NoiseShapeError(
+            (NoiseKind::Uniform, None, _) => Err(NoiseShapeError(
                 "uniform noise needs `bound`, the largest magnitude of each input's noise",
             )),
         }
@@ -184,7 +191,7 @@ impl utoipa::PartialSchema for NoiseDoc {
         let seed = || {
             ObjectBuilder::new()
                 .schema_type(Type::Integer)
-                .format(Some(SchemaFormat::KnownFormat(KnownFormat::Int64)))
+                .format(Some(SchemaFormat::Custom("uint64".into())))
                 .minimum(Some(0))
                 .maximum(Some(u64::MAX))
                 .description(Some(
@@ -202,7 +209,18 @@ impl utoipa::PartialSchema for NoiseDoc {
                 "`w_k ~ N(0, σ² I_m)`, the noise of the paper's experiment: unbounded, so no \
                  certificate covers it with certainty. The default kind: `kind` may be left out.",
             ))
-            .property("kind", kind("gaussian"))
+            .property(
+                "kind",
+                ObjectBuilder::new()
+                    .schema_type(utoipa::openapi::schema::SchemaType::from_iter([
+                        Type::String,
+                        Type::Null,
+                    ]))
+                    .enum_values(Some([
+                        serde_json::json!("gaussian"),
+                        serde_json::Value::Null,
+                    ])),
+            )
             .property("std", number("σ ≥ 0; 0 is no noise."))
             .property("seed", seed())
             .required("std")
@@ -265,12 +283,12 @@ pub enum ModelDoc {
 #[serde(deny_unknown_fields)]
 struct ModelFields {
     kind: ModelKind,
-    #[serde(default)]
-    lookahead: Option<f64>,
-    #[serde(default)]
-    max_speed: Option<f64>,
-    #[serde(default)]
-    max_turn_rate: Option<f64>,
+    #[serde(default, deserialize_with = "present")]
+    lookahead: Option<Option<f64>>,
+    #[serde(default, deserialize_with = "present")]
+    max_speed: Option<Option<f64>>,
+    #[serde(default, deserialize_with = "present")]
+    max_turn_rate: Option<Option<f64>>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -310,12 +328,12 @@ impl TryFrom<ModelFields> for ModelDoc {
                 }
             }
             ModelKind::Unicycle => match m.lookahead {
-                Some(lookahead) => Ok(ModelDoc::Unicycle {
+                Some(Some(lookahead)) => Ok(ModelDoc::Unicycle {
                     lookahead,
-                    max_speed: m.max_speed,
-                    max_turn_rate: m.max_turn_rate,
+                    max_speed: m.max_speed.flatten(),
+                    max_turn_rate: m.max_turn_rate.flatten(),
                 }),
-                None => Err(ModelShapeError(
+                None | Some(None) => Err(ModelShapeError(
                     "the unicycle model needs `lookahead`, the distance (m) of its look-ahead \
                      point ahead of the axle centre"
                         .into(),

@@ -1,6 +1,10 @@
 //! The scenario document, and the document of a validated scenario.
 
+use std::borrow::Cow;
+
 use serde::{Deserialize, Serialize};
+use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, OneOfBuilder, Schema, Type};
+use utoipa::openapi::{Ref, RefOr};
 use utoipa::ToSchema;
 
 use crate::bounds::schema::{
@@ -48,14 +52,70 @@ pub struct DynamicsDoc {
 }
 
 /// A convex cell: exactly one of `vertices` (2-D, convex polygon, either orientation) or `halfspaces`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CellDoc {
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<Vertices>)]
     pub vertices: Option<Vec<Vec<f64>>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub halfspaces: Option<HalfspacesDoc>,
+}
+
+/// By hand: "exactly one of" is a `oneOf` of the two forms, which a derived schema cannot say.
+impl utoipa::PartialSchema for CellDoc {
+    fn schema() -> RefOr<Schema> {
+        let form = |given: &str, other: &str, description: &str| {
+            ObjectBuilder::new()
+                .schema_type(Type::Object)
+                .description(Some(description))
+                .property(
+                    given,
+                    Ref::from_schema_name(if given == "vertices" {
+                        "Vertices"
+                    } else {
+                        "HalfspacesDoc"
+                    }),
+                )
+                .property(other, ObjectBuilder::new().schema_type(Type::Null))
+                .required(given)
+                .additional_properties(Some(AdditionalProperties::FreeForm(false)))
+        };
+        OneOfBuilder::new()
+            .item(form(
+                "vertices",
+                "halfspaces",
+                "A 2-D cell given by the vertices of a convex polygon, in either orientation.",
+            ))
+            .item(form(
+                "halfspaces",
+                "vertices",
+                "A cell of any dimension given by its walls.",
+            ))
+            .description(Some(
+                "A convex cell: exactly one of `vertices` (2-D, convex polygon, either \
+                 orientation) or `halfspaces`.",
+            ))
+            .into()
+    }
+}
+
+impl ToSchema for CellDoc {
+    fn name() -> Cow<'static, str> {
+        Cow::Borrowed("CellDoc")
+    }
+
+    fn schemas(out: &mut Vec<(String, RefOr<Schema>)>) {
+        out.push((
+            "Vertices".into(),
+            <Vertices as utoipa::PartialSchema>::schema(),
+        ));
+        <Vertices as ToSchema>::schemas(out);
+        out.push((
+            "HalfspacesDoc".into(),
+            <HalfspacesDoc as utoipa::PartialSchema>::schema(),
+        ));
+        <HalfspacesDoc as ToSchema>::schemas(out);
+    }
 }
 
 /// `{y : normals · y ≤ offsets}`; rows need not be unit length (they are normalized).

@@ -32,12 +32,15 @@ pub fn router() -> Router<AppState> {
 pub struct PlotQuery {
     /// Random agents drawn uniformly over the cells' shrunk interiors, simulated and drawn (default 0).
     #[serde(default)]
+    #[param(maximum = 1000)]
     pub agents: usize,
     /// Seed of the random starts and of the noise (default 0).
     #[serde(default)]
+    #[param(format = "uint64", maximum = 18446744073709551615_u64)]
     pub seed: u64,
     /// σ of the input noise held over each step (default none).
     #[serde(default)]
+    #[param(minimum = 0.0, maximum = 1e6)]
     pub noise: Option<f64>,
 }
 
@@ -71,18 +74,19 @@ pub async fn plot(
     let s = stored(&st, &id)?;
     // refuse what cannot be drawn before simulating agents for it
     check_drawable(&s.scenario).map_err(|e| ApiError::Unsupported(e.to_string()))?;
+    // the query is checked even when it asks for no agent (a bad `noise` is refused either way)
+    let doc = RolloutDoc {
+        random_agents: Some(RandomAgentsDoc {
+            count: q.agents,
+            seed: q.seed,
+            region: None,
+        }),
+        noise: q.noise.map(|std| NoiseDoc::gaussian(std, q.seed)),
+        ..RolloutDoc::default()
+    };
+    let spec = validate_rollout(&doc, &s.scenario, &st.settings.limits, "")
+        .map_err(|inv| ApiError::from(query_pointers(inv)))?;
     let rollout = if q.agents > 0 {
-        let doc = RolloutDoc {
-            random_agents: Some(RandomAgentsDoc {
-                count: q.agents,
-                seed: q.seed,
-                region: None,
-            }),
-            noise: q.noise.map(|std| NoiseDoc::gaussian(std, q.seed)),
-            ..RolloutDoc::default()
-        };
-        let spec = validate_rollout(&doc, &s.scenario, &st.settings.limits, "")
-            .map_err(|inv| ApiError::from(query_pointers(inv)))?;
         let controllers = s.solution.controllers().map_err(ApiError::NotCertified)?;
         Some((controllers, spec))
     } else {
