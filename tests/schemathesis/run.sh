@@ -66,6 +66,10 @@ status=0
   --request-timeout 60 \
   --report json --report-json-path "$OUT/report.json" \
   || status=$?
+if [ "$status" -ne 0 ]; then
+  echo "--- the server's log ($OUT/server.log), last lines:"
+  tail -n 40 "$OUT/server.log"
+fi
 
 # the number of cases and the run time, and at least MIN_CASES of them
 python3 - "$OUT/report.json" "$MIN_CASES" "$status" <<'PY'

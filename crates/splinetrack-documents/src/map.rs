@@ -96,8 +96,28 @@ const MAP_MEMBERS: &[&str] = &[
 const GEOMETRY_MEMBERS: &[&str] = &["type", "coordinates", "bbox"];
 
 impl Member {
+    const ALL: [Member; 8] = [
+        Member::Type,
+        Member::Coordinates,
+        Member::Geometry,
+        Member::Bbox,
+        Member::Properties,
+        Member::Id,
+        Member::Boundary,
+        Member::Holes,
+    ];
+
     fn name(self) -> &'static str {
-        MAP_MEMBERS[self as usize]
+        match self {
+            Member::Type => "type",
+            Member::Coordinates => "coordinates",
+            Member::Geometry => "geometry",
+            Member::Bbox => "bbox",
+            Member::Properties => "properties",
+            Member::Id => "id",
+            Member::Boundary => "boundary",
+            Member::Holes => "holes",
+        }
     }
 }
 
@@ -281,19 +301,10 @@ impl Visitor<'_> for MemberSeed {
 
     fn visit_str<E: de::Error>(self, v: &str) -> Result<Member, E> {
         let members = self.0.members();
-        match MAP_MEMBERS.iter().position(|m| *m == v) {
-            Some(i) if members.contains(&v) => Ok([
-                Member::Type,
-                Member::Coordinates,
-                Member::Geometry,
-                Member::Bbox,
-                Member::Properties,
-                Member::Id,
-                Member::Boundary,
-                Member::Holes,
-            ][i]),
-            _ => Err(E::unknown_field(v, members)),
-        }
+        Member::ALL
+            .into_iter()
+            .find(|m| m.name() == v && members.contains(&v))
+            .ok_or_else(|| E::unknown_field(v, members))
     }
 }
 
