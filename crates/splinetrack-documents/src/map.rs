@@ -838,8 +838,8 @@ fn positions(ring: &RingSource<'_>, errs: &mut Errors) -> (Vec<Vector2<f64>>, Ve
             continue;
         }
         let (Some(x), Some(y)) = (
-            COORDINATE.check(c[0], "a coordinate (m)", &ptr(&at, 0), errs),
-            COORDINATE.check(c[1], "a coordinate (m)", &ptr(&at, 1), errs),
+            COORDINATE.check(c[0], "coordinate (m)", &ptr(&at, 0), errs),
+            COORDINATE.check(c[1], "coordinate (m)", &ptr(&at, 1), errs),
         ) else {
             continue;
         };

@@ -253,7 +253,7 @@ fn matrix(rows: &[Vec<f64>], cols: usize, at: &str, errs: &mut Errors) -> Option
             // the pointer is built only for a bad value: this loop is on every request's path
             if !ENTRY.contains(*v) {
                 ok &= ENTRY
-                    .check(*v, "a matrix entry", &ptr(&ptr(at, i), j), errs)
+                    .check(*v, "matrix entry", &ptr(&ptr(at, i), j), errs)
                     .is_some();
             }
         }
@@ -374,7 +374,7 @@ pub(crate) fn point(p: &[f64], d: usize, at: &str, errs: &mut Errors) -> Option<
     for (k, v) in p.iter().enumerate() {
         if !COORDINATE.contains(*v) {
             ok &= COORDINATE
-                .check(*v, "a coordinate (m)", &ptr(at, k), errs)
+                .check(*v, "coordinate (m)", &ptr(at, k), errs)
                 .is_some();
         }
     }
@@ -523,7 +523,7 @@ fn segment(
         .enumerate()
         .map(|(i, p)| point(p, d, &ptr(&pat, i), errs))
         .collect();
-    let duration = DURATION.check(duration, "a duration (s)", &ptr(at, "duration"), errs);
+    let duration = DURATION.check(duration, "duration (s)", &ptr(at, "duration"), errs);
     let (pts, duration) = (pts?, duration?);
     let matrix = if pts.is_empty() {
         DMatrix::zeros(d, 0)
