@@ -22,6 +22,7 @@ MAX_EXAMPLES=${MAX_EXAMPLES:-100}
 SEED=${SEED:-1}
 MIN_CASES=${MIN_CASES:-2000}
 VENV=${VENV:-target/schemathesis-venv}
+case "$VENV" in /*) ;; *) VENV="$PWD/$VENV" ;; esac
 OUT=target/schemathesis
 CHECKS=not_a_server_error,status_code_conformance,content_type_conformance,response_headers_conformance,response_schema_conformance,negative_data_rejection,positive_data_acceptance
 
@@ -55,8 +56,11 @@ for _ in range(300):
 sys.exit("the server did not become ready")
 PY
 
+# from target/schemathesis, where schemathesis keeps its cache (`.schemathesis/`)
+ROOT=$(pwd)
 status=0
-"$VENV/bin/st" --config-file tests/schemathesis/schemathesis.toml run openapi/openapi.json \
+(cd "$OUT" && "$VENV/bin/st" --config-file "$ROOT/tests/schemathesis/schemathesis.toml" \
+  run "$ROOT/openapi/openapi.json" \
   --url "$BASE" \
   --checks "$CHECKS" \
   --max-examples "$MAX_EXAMPLES" \
@@ -64,7 +68,7 @@ status=0
   --seed "$SEED" \
   --workers 2 \
   --request-timeout 60 \
-  --report json --report-json-path "$OUT/report.json" \
+  --report json --report-json-path report.json) \
   || status=$?
 if [ "$status" -ne 0 ]; then
   echo "--- the server's log ($OUT/server.log), last lines:"
@@ -73,7 +77,9 @@ fi
 
 # the number of cases and the run time, and at least MIN_CASES of them
 python3 - "$OUT/report.json" "$MIN_CASES" "$status" <<'PY'
-import json, sys
+import json, os, sys
+if not os.path.exists(sys.argv[1]):
+    sys.exit(f"schemathesis wrote no report (it exited with {sys.argv[3]})")
 report, min_cases, status = json.load(open(sys.argv[1])), int(sys.argv[2]), int(sys.argv[3])
 cases = report["test_cases"]["generated"]
 print(f"schemathesis: {cases} cases over {report['operations']['tested']} operations in "
