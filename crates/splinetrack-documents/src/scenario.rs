@@ -1,8 +1,16 @@
 //! The scenario document, and the document of a validated scenario.
 
+use std::borrow::Cow;
+
 use serde::{Deserialize, Serialize};
+use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, OneOfBuilder, Schema, Type};
+use utoipa::openapi::{Ref, RefOr};
 use utoipa::ToSchema;
 
+use crate::bounds::schema::{
+    Clearance, ControlPoints, Duration, Length, Magnitude, MatrixA, MatrixB, NoiseSize, Normals,
+    Offsets, Vertices,
+};
 use crate::report::rows;
 use splinetrack_core::scenario::{Cell, Parameters, Scenario};
 
@@ -20,8 +28,10 @@ pub struct ScenarioDoc {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamics: Option<DynamicsDoc>,
     /// Convex cells; consecutive cells must overlap.
+    #[schema(min_items = 1, max_items = 10000)]
     pub cells: Vec<CellDoc>,
     /// Segment `e` lies in cell `e`; as many segments as cells.
+    #[schema(min_items = 1, max_items = 10000)]
     pub segments: Vec<SegmentDoc>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parameters: Option<ParametersDoc>,
@@ -33,14 +43,16 @@ pub struct ScenarioDoc {
 pub struct DynamicsDoc {
     /// `d × d`; default zero.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<MatrixA>)]
     pub a: Option<Vec<Vec<f64>>>,
     /// `d × m`, full row rank `d`; default the identity.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<MatrixB>)]
     pub b: Option<Vec<Vec<f64>>>,
 }
 
 /// A convex cell: exactly one of `vertices` (2-D, convex polygon, either orientation) or `halfspaces`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CellDoc {
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -49,11 +61,70 @@ pub struct CellDoc {
     pub halfspaces: Option<HalfspacesDoc>,
 }
 
+/// By hand: "exactly one of" is a `oneOf` of the two forms, which a derived schema cannot say.
+impl utoipa::PartialSchema for CellDoc {
+    fn schema() -> RefOr<Schema> {
+        let form = |given: &str, other: &str, description: &str| {
+            ObjectBuilder::new()
+                .schema_type(Type::Object)
+                .description(Some(description))
+                .property(
+                    given,
+                    Ref::from_schema_name(if given == "vertices" {
+                        "Vertices"
+                    } else {
+                        "HalfspacesDoc"
+                    }),
+                )
+                .property(other, ObjectBuilder::new().schema_type(Type::Null))
+                .required(given)
+                .additional_properties(Some(AdditionalProperties::FreeForm(false)))
+        };
+        OneOfBuilder::new()
+            .item(form(
+                "vertices",
+                "halfspaces",
+                "A 2-D cell given by the vertices of a convex polygon, in either orientation.",
+            ))
+            .item(form(
+                "halfspaces",
+                "vertices",
+                "A cell of any dimension given by its walls.",
+            ))
+            .description(Some(
+                "A convex cell: exactly one of `vertices` (2-D, convex polygon, either \
+                 orientation) or `halfspaces`.",
+            ))
+            .into()
+    }
+}
+
+impl ToSchema for CellDoc {
+    fn name() -> Cow<'static, str> {
+        Cow::Borrowed("CellDoc")
+    }
+
+    fn schemas(out: &mut Vec<(String, RefOr<Schema>)>) {
+        out.push((
+            "Vertices".into(),
+            <Vertices as utoipa::PartialSchema>::schema(),
+        ));
+        <Vertices as ToSchema>::schemas(out);
+        out.push((
+            "HalfspacesDoc".into(),
+            <HalfspacesDoc as utoipa::PartialSchema>::schema(),
+        ));
+        <HalfspacesDoc as ToSchema>::schemas(out);
+    }
+}
+
 /// `{y : normals · y ≤ offsets}`; rows need not be unit length (they are normalized).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HalfspacesDoc {
+    #[schema(value_type = Normals)]
     pub normals: Vec<Vec<f64>>,
+    #[schema(value_type = Offsets)]
     pub offsets: Vec<f64>,
 }
 
@@ -61,8 +132,10 @@ pub struct HalfspacesDoc {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SegmentDoc {
+    #[schema(value_type = ControlPoints)]
     pub control_points: Vec<Vec<f64>>,
     /// Seconds, > 0.
+    #[schema(value_type = Duration)]
     pub duration: f64,
 }
 
@@ -72,23 +145,28 @@ pub struct SegmentDoc {
 pub struct ParametersDoc {
     /// k̄, bound on the spectral norm of `G` (s⁻¹); default 10.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Magnitude>)]
     pub max_gain: Option<f64>,
     /// α of the barrier condition `ḣ + α h ≥ 0` (s⁻¹); default 20.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Magnitude>)]
     pub barrier_rate: Option<f64>,
     /// r, metres the cells are shrunk by; default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Clearance>)]
     pub clearance: Option<f64>,
     /// w̄, ∞-norm bound on the input disturbance; default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<NoiseSize>)]
     pub disturbance_bound: Option<f64>,
     /// ū, ∞-norm bound on the input; default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Magnitude>)]
     pub max_input: Option<f64>,
     /// v̄, 2-norm bound on the input (a speed limit for the single integrator), with either
     /// certificate; default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 1.5)]
+    #[schema(value_type = Option<Magnitude>, example = 1.5)]
     pub max_speed: Option<f64>,
     /// `cell` (default: every start in the cell, docs/method.md §3) or `tube` (starts within
     /// `tube_radius` of the reference, §7).
@@ -96,7 +174,7 @@ pub struct ParametersDoc {
     pub certificate: Option<CertificateDoc>,
     /// ρ (m), the tube's radius: required for, and only allowed with, `"certificate": "tube"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 0.15)]
+    #[schema(value_type = Option<Length>, example = 0.15)]
     pub tube_radius: Option<f64>,
 }
 
