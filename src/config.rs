@@ -145,6 +145,7 @@ pub struct LimitOverrides {
     pub max_map_holes: Option<usize>,
     pub max_map_polygons: Option<usize>,
     pub max_agent_steps: Option<u64>,
+    pub max_trajectory_samples: Option<u64>,
     /// The decomposition's work budget ([`DecomposeSettings::max_wall_tests`]).
     pub max_wall_tests: Option<u64>,
     /// The decomposition's memory budget ([`DecomposeSettings::max_overlaps`]).
@@ -168,6 +169,9 @@ impl LimitOverrides {
             max_map_holes: self.max_map_holes.unwrap_or(base.max_map_holes),
             max_map_polygons: self.max_map_polygons.unwrap_or(base.max_map_polygons),
             max_agent_steps: self.max_agent_steps.unwrap_or(base.max_agent_steps),
+            max_trajectory_samples: self
+                .max_trajectory_samples
+                .unwrap_or(base.max_trajectory_samples),
         }
     }
 

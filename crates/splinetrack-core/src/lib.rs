@@ -10,7 +10,9 @@
 //!   ([`conic`]), its independent check and the diagnosis of infeasible cells;
 //! - [`rollout`]: simulated agents of the switched closed loop;
 //! - [`planning`]: certified routes from a start to a goal;
-//! - [`render`]: deterministic SVG pictures.
+//! - [`render`]: deterministic SVG pictures;
+//! - [`trajectory`]: the reference sampled in time, with the command of a differential-drive
+//!   robot that follows it.
 //!
 //! No I/O, no wire format, no threads but those a caller asks for ([`parallel`]); errors are
 //! domain values ([`error::Invalid`] for input that breaks a rule). The mathematics is documented in
@@ -32,6 +34,7 @@ pub mod scenario;
 pub mod spline;
 pub mod synthesis;
 pub mod tolerance;
+pub mod trajectory;
 
 pub use limits::Limits;
 

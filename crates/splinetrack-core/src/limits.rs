@@ -21,6 +21,8 @@ pub struct Limits {
     pub max_map_polygons: usize,
     /// Integration steps of a rollout, summed over its agents (listed and random): its work.
     pub max_agent_steps: u64,
+    /// Samples of a sampled trajectory (its end included).
+    pub max_trajectory_samples: u64,
 }
 
 fn default_max_map_vertices() -> usize {
@@ -51,6 +53,7 @@ impl Default for Limits {
             max_map_holes: default_max_map_holes(),
             max_map_polygons: default_max_map_polygons(),
             max_agent_steps: 20_000_000,
+            max_trajectory_samples: crate::trajectory::DEFAULT_MAX_SAMPLES,
         }
     }
 }

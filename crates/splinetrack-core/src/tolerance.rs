@@ -124,6 +124,14 @@ pub const CLOSEST_TIME: f64 = 1e-13;
 /// Two rollout times closer than this fraction of `dt` are the same instant.
 pub const EVENT_REL: f64 = 1e-9;
 
+/// A sample time this close (relative to the reference's duration) to a segment's start is that
+/// start (trajectories).
+pub const TRAJECTORY_TIME_REL: f64 = 1e-12;
+
+/// A sampled velocity at most this times the reference's speed bound is zero: its heading is
+/// not defined there (trajectories).
+pub const ZERO_SPEED_REL: f64 = 1e-12;
+
 /// A horizon within this fraction of a step of a whole number of steps takes that number.
 pub const STEP_COUNT_REL: f64 = 1e-6;
 
