@@ -456,13 +456,22 @@ impl Plan {
             });
         };
         let duration = reference.duration();
-        let start_heading = (d == 2).then(|| initial_direction(segments).unwrap_or(0.0));
+        let zero_speed = ZERO_SPEED_REL * self.speed_bounds.iter().copied().fold(0.0, f64::max);
+        // that of the velocity at t = 0 (as the first sample's), else where the reference first
+        // goes
+        let start_heading = (d == 2).then(|| {
+            let v = segments[0].derivative(1, 0.0);
+            if v.norm() > zero_speed {
+                wrap(v[1].atan2(v[0]))
+            } else {
+                initial_direction(segments).unwrap_or(0.0)
+            }
+        });
         let robot = self.robot.map(|(lookahead, heading)| Robot {
             lookahead,
             initial_heading: heading.or(start_heading).unwrap_or(0.0),
         });
         let mut integrator = robot.map(|r| HeadingIntegrator::new(segments, &self.substeps, r));
-        let zero_speed = ZERO_SPEED_REL * self.speed_bounds.iter().copied().fold(0.0, f64::max);
         let mut heading = start_heading;
 
         let count = self.count as usize;

@@ -190,6 +190,9 @@ fn the_heading_is_that_of_the_velocity_and_holds_where_it_stops() {
     let s0 = &tr.samples[0];
     assert_eq!(s0.velocity.norm(), 0.0);
     assert!((s0.heading.unwrap() - PI / 4.0).abs() < 1e-15);
+    // and the robot starts along it by default
+    let robot = sample(&sc, 0.5, &with_robot(0.1)).unwrap().robot.unwrap();
+    assert_eq!(Some(robot.initial_heading), s0.heading);
     for s in &tr.samples[1..4] {
         assert!((s.heading.unwrap() - PI / 4.0).abs() < 1e-12, "{s:?}");
     }
@@ -261,6 +264,7 @@ fn the_look_ahead_point_driven_by_the_sampled_command_stays_on_the_reference() {
     assert_eq!(robot.lookahead, l);
     // the default θ₀ is the reference's initial heading: along P1 − P0 = +x
     assert_eq!(robot.initial_heading, 0.0);
+    assert_eq!(tr.samples[0].heading, Some(robot.initial_heading));
     let s = &tr.samples;
     assert_eq!(s.len(), 1201);
     let first = s[0].robot.unwrap();
