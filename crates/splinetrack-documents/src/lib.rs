@@ -13,6 +13,7 @@ mod plot;
 mod report;
 mod rollout;
 mod scenario;
+mod trajectory;
 mod validate;
 
 pub use error::*;
@@ -23,4 +24,5 @@ pub use plot::{PlotKind, PlotRequestDoc};
 pub use report::*;
 pub use rollout::*;
 pub use scenario::*;
+pub use trajectory::*;
 pub use validate::{validate_rollout, validate_scenario};
