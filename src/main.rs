@@ -1,5 +1,5 @@
-//! The `splinetrack` command: `solve`, `rollout`, `plot`, `decompose`, `plan`, and the service's
-//! `serve`, `openapi`, `healthcheck`.
+//! The `splinetrack` command: `solve`, `rollout`, `plot`, `trajectory`, `decompose`, `plan`, and
+//! the service's `serve`, `openapi`, `healthcheck`.
 
 use clap::{Parser, Subcommand};
 
@@ -15,9 +15,10 @@ use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SynthesisSettings};
 use splinetrack_core::Limits;
 use splinetrack_documents::{
-    validate_decompose_request, validate_plan_request, validate_rollout, validate_scenario,
-    DecomposeReport, DecomposeRequestDoc, PlanReport, PlanRequestDoc, PlotKind, RolloutReport,
-    RolloutRequestDoc, ScenarioDoc, SolveReport,
+    trajectory_csv, validate_decompose_request, validate_plan_request, validate_rollout,
+    validate_scenario, validate_trajectory, DecomposeReport, DecomposeRequestDoc, PlanReport,
+    PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport,
+    TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
 };
 
 #[derive(Parser)]
@@ -63,6 +64,26 @@ enum Command {
     /// Plan a certified route (`{"map" | "cells", "start", "goal", "speed", …}`); print the route,
     /// its scenario, the solve result and the adjustments made.
     Plan { file: String },
+    /// Sample a scenario's reference in time (JSON or CSV on stdout): time, segment, position,
+    /// velocity, acceleration, heading, and with --lookahead the command (v, ω) of a
+    /// differential-drive robot whose look-ahead point follows the reference. Nothing is solved:
+    /// the reference does not depend on the certificate.
+    Trajectory {
+        /// The scenario document (`-` for standard input).
+        file: String,
+        /// The sample step (s) [default: 0.1].
+        #[arg(long, allow_negative_numbers = true)]
+        dt: Option<f64>,
+        /// `json` (one line) or `csv` (a header row, then one row per sample).
+        #[arg(long, default_value = "json", value_parser = ["json", "csv"])]
+        format: String,
+        /// The robot's look-ahead distance ℓ (m); adds its columns (2-D scenarios only).
+        #[arg(long, allow_negative_numbers = true)]
+        lookahead: Option<f64>,
+        /// The robot's initial heading θ₀ (rad) [default: the reference's initial heading].
+        #[arg(long, allow_negative_numbers = true)]
+        heading: Option<f64>,
+    },
 }
 
 fn main() {
@@ -80,6 +101,25 @@ fn main() {
         } => healthcheck(addr, &path, timeout_ms),
         Command::Decompose { file } => decompose(&file),
         Command::Plan { file } => plan(&file),
+        Command::Trajectory {
+            file,
+            dt,
+            format,
+            lookahead,
+            heading,
+        } => trajectory(
+            &file,
+            &TrajectoryQuery {
+                dt,
+                format: Some(if format == "csv" {
+                    TrajectoryFormat::Csv
+                } else {
+                    TrajectoryFormat::Json
+                }),
+                lookahead,
+                heading,
+            },
+        ),
     };
     if let Err(e) = result {
         eprintln!(
@@ -229,4 +269,24 @@ fn run_plan(problem: &PlanProblem) -> Result<Plan, CliError> {
         PlanError::Internal(why) => CliError::Refused(why),
         PlanError::Cancelled(c) => CliError::Refused(c.to_string()),
     })
+}
+
+/// The same samples as `GET /v1/scenarios/{id}/trajectory` with the same query: the same JSON
+/// (compact, with a final newline) or the same CSV.
+fn trajectory(file: &str, query: &TrajectoryQuery) -> Result<(), CliError> {
+    let doc: ScenarioDoc = read_document(file)?;
+    let limits = Limits::default();
+    let scenario = validate_scenario(&doc, &limits, "")?;
+    let asked = validate_trajectory(query, &scenario, &limits)?;
+    let tr = splinetrack_core::trajectory::sample(&scenario, asked.dt, &asked.options)?;
+    let doc = TrajectoryDoc::from(tr);
+    match asked.format {
+        TrajectoryFormat::Json => {
+            let mut text =
+                serde_json::to_string(&doc).map_err(|e| CliError::Refused(e.to_string()))?;
+            text.push('\n');
+            print_text(&text)
+        }
+        TrajectoryFormat::Csv => print_text(&trajectory_csv(&doc)),
+    }
 }

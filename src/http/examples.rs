@@ -32,11 +32,13 @@ use splinetrack_core::planning::{plan, PlanSettings};
 use splinetrack_core::rollout::simulate_on;
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SynthesisSettings};
+use splinetrack_core::trajectory;
 use splinetrack_core::Limits;
 use splinetrack_documents::{
     validate_decompose_request, validate_plan_request, validate_rollout, validate_scenario,
-    DecomposeReport, DecomposeRequestDoc, PlanReport, PlanRequestDoc, RolloutDoc, RolloutReport,
-    RolloutRequestDoc, ScenarioDoc, SolveReport,
+    validate_trajectory, DecomposeReport, DecomposeRequestDoc, PlanReport, PlanRequestDoc,
+    RolloutDoc, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport, TrajectoryDoc,
+    TrajectoryQuery,
 };
 
 /// The `solve_time_ms` of every cell in the answer examples (not a measurement).
@@ -93,6 +95,9 @@ pub struct Examples {
     pub decompose: Exchange,
     /// POST /v1/plan: `examples/plan-corridor.json`.
     pub plan: Exchange,
+    /// GET /v1/scenarios/{id}/trajectory over the scenario of [`Examples::solve`]: the request is
+    /// the query [`TRAJECTORY_QUERY`] as an object.
+    pub trajectory: Exchange,
 }
 
 /// Why the examples could not be made: a checked-in file that no longer parses, validates or
@@ -119,7 +124,8 @@ pub fn examples() -> &'static Examples {
                 rollout_by_id: broken.clone(),
                 rollouts: broken.clone(),
                 decompose: broken.clone(),
-                plan: broken,
+                plan: broken.clone(),
+                trajectory: broken,
             }
         })
     });
@@ -141,6 +147,7 @@ impl Examples {
             rollouts: rollouts_example(&limits, &synthesis)?,
             decompose: decompose_example(&limits)?,
             plan: plan_example(&limits, &synthesis)?,
+            trajectory: trajectory_example(&stored, &limits)?,
         })
     }
 }
@@ -262,6 +269,22 @@ fn plan_example(limits: &Limits, synthesis: &SynthesisSettings) -> Result<Exchan
     Ok(Exchange {
         request,
         answer: answer(file, &report)?,
+    })
+}
+
+/// The trajectory example's query: `dt=0.5&lookahead=0.2` (nine samples of the 4 s segment).
+pub const TRAJECTORY_QUERY: &str = r#"{"dt": 0.5, "lookahead": 0.2}"#;
+
+/// The trajectory of the scenario of [`solve_example`] under [`TRAJECTORY_QUERY`].
+fn trajectory_example(stored: &Solved, limits: &Limits) -> Result<Exchange, ExampleError> {
+    let file = "worked-example-1.json";
+    let request: Value = serde_json::from_str(TRAJECTORY_QUERY).map_err(fail(file))?;
+    let query: TrajectoryQuery = typed(file, &request)?;
+    let asked = validate_trajectory(&query, &stored.scenario, limits).map_err(fail(file))?;
+    let tr = trajectory::sample(&stored.scenario, asked.dt, &asked.options).map_err(fail(file))?;
+    Ok(Exchange {
+        request,
+        answer: answer(file, &TrajectoryDoc::from(tr))?,
     })
 }
 

@@ -52,6 +52,7 @@ pub fn router(state: AppState, extra: Option<Router<AppState>>) -> Router {
         .merge(routes::rollouts::router())
         .merge(routes::plot::router())
         .merge(routes::planning::router())
+        .merge(routes::trajectory::router())
         .merge(routes::ops::router())
         .merge(openapi::router());
     if let Some(extra) = extra {

@@ -12,7 +12,7 @@ use utoipa::OpenApi;
 use utoipa_swagger_ui::{Config, SwaggerUi};
 
 use super::error::{Problem, ProblemCode, ProblemItem};
-use super::routes::{ops, planning, plot, rollouts, scenarios};
+use super::routes::{ops, planning, plot, rollouts, scenarios, trajectory};
 use super::state::AppState;
 use splinetrack_documents::ErrorCodeSchema;
 
@@ -31,6 +31,7 @@ with a stable `code`; validation errors list every problem with its JSON pointer
         scenarios::fetch,
         plot::plot,
         plot::plot_document,
+        trajectory::trajectory,
         rollouts::by_id,
         rollouts::stateless,
         planning::decompose,

@@ -12,6 +12,7 @@ mod decompose;
 mod pictures;
 mod plan;
 mod rollouts;
+mod trajectory;
 mod tube;
 mod tube_rollouts;
 mod validation;

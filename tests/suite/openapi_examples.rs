@@ -47,6 +47,7 @@ fn of_schema(schema: &str, value: &Value) -> Result<(), String> {
         "DecomposeReport" => is_a::<DecomposeReport>(value),
         "PlanRequestDoc" => is_a::<PlanRequestDoc>(value),
         "PlanReport" => is_a::<PlanReport>(value),
+        "TrajectoryDoc" => is_a::<splinetrack_documents::TrajectoryDoc>(value),
         "ParametersDoc" => is_a::<splinetrack_documents::ParametersDoc>(value),
         "Problem" => is_a::<Problem>(value),
         "ProblemItem" => is_a::<splinetrack::http::error::ProblemItem>(value),

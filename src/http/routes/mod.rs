@@ -5,6 +5,7 @@ pub mod planning;
 pub mod plot;
 pub mod rollouts;
 pub mod scenarios;
+pub mod trajectory;
 
 use std::time::Instant;
 

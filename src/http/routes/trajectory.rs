@@ -1,0 +1,116 @@
+//! `GET /v1/scenarios/{id}/trajectory`: a stored scenario's reference sampled in time, as JSON or
+//! CSV, with the command of a differential-drive robot that follows it if asked.
+
+use axum::extract::rejection::{PathRejection, QueryRejection};
+use axum::extract::{Path, Query, State};
+use axum::http::{header, HeaderValue};
+use axum::response::Response;
+use axum::routing::get;
+use axum::Router;
+
+use super::scenarios::path_id;
+use super::{deadline, json_bytes, stored, to_json};
+use crate::http::error::{ApiError, Problem};
+use crate::http::examples::examples;
+use crate::http::extract::Arrival;
+use crate::http::responses::{Internal, Unavailable, UnknownScenario};
+use crate::http::state::AppState;
+use crate::service::Cost;
+use splinetrack_core::error::{ErrorCode, Invalid};
+use splinetrack_core::trajectory::{sample_with, TrajectoryError};
+use splinetrack_documents::{
+    trajectory_csv, validate_trajectory, TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
+};
+
+/// The media type of a CSV answer.
+pub const TEXT_CSV: &str = "text/csv; charset=utf-8";
+
+pub fn router() -> Router<AppState> {
+    Router::new().route("/v1/scenarios/{id}/trajectory", get(trajectory))
+}
+
+/// Sample a stored scenario's reference every `dt` seconds: time, segment, position, velocity,
+/// acceleration and (2-D) heading per sample, and with `lookahead` the heading, forward speed,
+/// turn rate and axle of a differential-drive robot whose look-ahead point follows the reference
+/// exactly. The reference does not depend on the certificate: any stored scenario can be sampled.
+#[utoipa::path(
+    get,
+    path = "/v1/scenarios/{id}/trajectory",
+    tag = "scenarios",
+    params(("id" = String, Path, description = "The scenario's id, as returned by POST /v1/scenarios"), TrajectoryQuery),
+    responses(
+        (status = 200, description = "The samples: a `TrajectoryDoc` (`format=json`, the default), or CSV with a header row of the same column names (`format=csv`).",
+            content(
+                (TrajectoryDoc = "application/json", examples(("worked-example-1" = (
+                    summary = "examples/worked-example-1.json at dt=0.5&lookahead=0.2",
+                    description = "Computed by the core from examples/worked-example-1.json when this document was built, with the query `dt=0.5&lookahead=0.2`; numbers are rounded to 6 decimals.",
+                    value = json!(examples().trajectory.answer)
+                )))),
+                (String = "text/csv")
+            )),
+        (status = 400, description = "Malformed path or query (`invalid_path`, `invalid_query`: a value that is not a number, an unknown format or parameter).", body = Problem, content_type = "application/problem+json"),
+        UnknownScenario,
+        (status = 413, description = "More samples than the limit (`too_large` at `/dt`, `limits.max_trajectory_samples`), an answer over the response limit (`too_large` at `/dt`), or a look-ahead distance so short that the robot's heading would take too many integration substeps (`too_large` at `/lookahead`).", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid query values (`invalid_document`, the parameter as pointer: `dt` not finite and positive at `/dt`, `lookahead` not finite and positive or on a scenario that is not 2-D at `/lookahead`, `heading` not finite or without `lookahead` at `/heading`).", body = Problem, content_type = "application/problem+json"),
+        Internal,
+        Unavailable,
+    )
+)]
+pub async fn trajectory(
+    State(st): State<AppState>,
+    Arrival(arrival): Arrival,
+    id: Result<Path<String>, PathRejection>,
+    query: Result<Query<TrajectoryQuery>, QueryRejection>,
+) -> Result<Response, ApiError> {
+    let deadline = deadline(&st, arrival);
+    let id = path_id(id)?;
+    let Query(q) = query.map_err(|e| ApiError::InvalidQuery(e.body_text()))?;
+    let s = stored(&st, &id)?;
+    // refused before anything is queued: cheap, and the same checks the sampling makes
+    let request = validate_trajectory(&q, &s.scenario, &st.settings.limits)?;
+    let limit = st.settings.max_response;
+    let (body, format) = st
+        .service
+        .compute(Cost::Unestimated, deadline, move |cancel| {
+            let tr = sample_with(&s.scenario, request.dt, &request.options, cancel).map_err(
+                |e| match e {
+                    TrajectoryError::Invalid(inv) => ApiError::from(inv),
+                    TrajectoryError::Cancelled(c) => c.into(),
+                },
+            )?;
+            let doc = TrajectoryDoc::from(tr);
+            let body = match request.format {
+                TrajectoryFormat::Json => to_json(&doc)?,
+                TrajectoryFormat::Csv => trajectory_csv(&doc).into_bytes(),
+            };
+            within(body, limit, doc.samples.len()).map(|b| (b, request.format))
+        })
+        .await??;
+    Ok(match format {
+        TrajectoryFormat::Json => json_bytes(body),
+        TrajectoryFormat::Csv => {
+            let mut r = Response::new(body.into());
+            r.headers_mut()
+                .insert(header::CONTENT_TYPE, HeaderValue::from_static(TEXT_CSV));
+            r
+        }
+    })
+}
+
+/// The body, if it is within the response limit; else a 413 at `/dt`: fewer samples make it
+/// smaller.
+fn within(body: Vec<u8>, limit: usize, samples: usize) -> Result<Vec<u8>, ApiError> {
+    if body.len() <= limit {
+        return Ok(body);
+    }
+    Err(Invalid::one(
+        ErrorCode::TooLarge,
+        "/dt",
+        format!(
+            "the {samples} samples take {} bytes, over the server's response limit of {limit} \
+             bytes: use a larger dt",
+            body.len()
+        ),
+    )
+    .into())
+}
