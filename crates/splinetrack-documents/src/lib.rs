@@ -15,6 +15,7 @@ mod report;
 mod rollout;
 mod scenario;
 mod strict;
+mod trajectory;
 mod validate;
 
 pub use bounds::{
@@ -29,4 +30,5 @@ pub use plot::{PlotKind, PlotRequestDoc};
 pub use report::*;
 pub use rollout::*;
 pub use scenario::*;
+pub use trajectory::*;
 pub use validate::{validate_rollout, validate_scenario};
