@@ -291,3 +291,28 @@ async fn answers_over_the_response_limit_are_refused_with_the_limit_named() {
         "{p}"
     );
 }
+
+#[tokio::test]
+async fn a_unicycle_rollout_at_extreme_speeds_stops_at_its_deadline_too() {
+    let mut cfg = config();
+    cfg.workers = 1;
+    cfg.deadline = Duration::from_millis(300);
+    let app = spawn_config(cfg).await;
+    // a look-ahead of 1 µm: up to 4096 RK4 substeps per step, polled by substeps, not steps
+    let body = json!({
+        "scenario": example("figure-eight.json"),
+        "rollout": {"random_agents": {"count": 100, "seed": 1},
+                    "model": {"kind": "unicycle", "lookahead": 1e-6},
+                    "horizon": 10.0, "sample_every": 100000}
+    });
+    let (s, code, _, p) = problem_of(app.post("/v1/rollouts", &body).await).await;
+    assert_eq!((s, code.as_str()), (503, "deadline_exceeded"), "{p}");
+    let svc = app.service.clone();
+    let stopped = Instant::now();
+    until("the rollout's worker is free again", || svc.busy() == 0).await;
+    assert!(
+        stopped.elapsed() < Duration::from_secs(1),
+        "the job ran on for {:?} after its deadline",
+        stopped.elapsed()
+    );
+}

@@ -11,7 +11,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-/// Integration steps of one agent between two polls of its rollout's [`Cancel`].
+/// Integration steps (or a unicycle's RK4 substeps) of one agent between two polls of its
+/// rollout's [`Cancel`].
 pub const POLL_STEPS: u64 = 4096;
 
 /// The computation was cancelled (its deadline passed, or its owner gave up on it); its partial

@@ -297,8 +297,13 @@ impl<'w, 'a> Agent<'w, 'a> {
         let world = self.world;
         self.observe();
         self.sample();
+        // polled every POLL_STEPS steps, or every POLL_STEPS RK4 substeps of a unicycle (which takes
+        // up to 4096 of them per step at extreme speeds)
+        let mut work = 0;
         for k in 1..=world.steps {
-            if k % POLL_STEPS == 0 {
+            work += 1 + self.unicycle.as_mut().map_or(0, Unicycle::take_substeps);
+            if work >= POLL_STEPS {
+                work = 0;
                 cancel.check()?;
             }
             let end = if k == world.steps {

@@ -39,6 +39,8 @@ pub(super) struct Unicycle {
     loop_rate: f64,
     /// Whether `M(θ) u` exceeded a limit at some stage since the flag was last taken.
     saturated: bool,
+    /// RK4 substeps taken since the count was last taken (the work a cancellation poll measures).
+    substeps: u64,
     /// Stage workspace `(q, x_p)`, the reference at the substep's start and end, and `u`.
     stage: DVector<f64>,
     xp0: Vec<f64>,
@@ -65,6 +67,7 @@ impl Unicycle {
             max_turn_rate,
             loop_rate,
             saturated: false,
+            substeps: 0,
             stage: DVector::zeros(0),
             xp0: Vec::new(),
             xp1: Vec::new(),
@@ -111,10 +114,16 @@ impl Unicycle {
         for _ in 0..substeps {
             self.rk4(lp, tracking, w, hs);
         }
+        self.substeps += substeps as u64;
         let q = self.look_ahead();
         z[0] = q[0];
         z[1] = q[1];
         z.as_mut_slice()[2..].copy_from_slice(&self.xp0);
+    }
+
+    /// RK4 substeps since the last call.
+    pub fn take_substeps(&mut self) -> u64 {
+        std::mem::take(&mut self.substeps)
     }
 
     /// One RK4 substep; on return `xp0` holds the reference at the substep's end.
