@@ -76,3 +76,47 @@ fn sigterm_stops_the_server_cleanly() {
         .unwrap();
     assert!(access["span"]["request_id"].is_string(), "{access}");
 }
+
+/// With `--log-format json` a panic is one JSON log line, not the default hook's text on stderr
+/// (which broke log collectors): the test runs itself again as a child process that sets up the
+/// server's logging, as `serve` does, and panics on a thread.
+#[test]
+fn a_panic_is_logged_as_one_json_line() {
+    const CHILD: &str = "SPLINETRACK_PANIC_CHILD";
+    if std::env::var_os(CHILD).is_some() {
+        splinetrack::http::init_tracing(splinetrack::config::LogFormat::Json);
+        splinetrack::http::log_panics_through_tracing();
+        let _ = std::thread::spawn(|| panic!("boom from a worker")).join();
+        return;
+    }
+    let out = Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "http_signal::a_panic_is_logged_as_one_json_line",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ])
+        .env(CHILD, "1")
+        .env("RUST_LOG", "info")
+        .output()
+        .expect("the test binary runs");
+    assert!(out.status.success(), "{out:?}");
+    // the harness writes its own words around the log (`test … ` before it, `ok` after)
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let logs: Vec<serde_json::Value> = stdout
+        .lines()
+        .filter_map(|l| l.find('{').map(|i| &l[i..]))
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l}: {e}")))
+        .collect();
+    assert!(
+        logs.iter()
+            .any(|v| v["fields"]["panic"] == "boom from a worker" && v["level"] == "ERROR"),
+        "{stdout}"
+    );
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        !stderr.contains("panicked at"),
+        "the default hook wrote: {stderr}"
+    );
+}
