@@ -46,7 +46,7 @@ pub struct ServeArgs {
     /// dropped [default: 30000].
     #[arg(long, env = "SPLINETRACK_DEADLINE_MS")]
     pub deadline_ms: Option<u64>,
-    /// Entries of each result cache (cells, scenarios); 0 turns caching off [default: 4096].
+    /// Entries of each result cache (cells, scenarios, plans); 0 turns caching off [default: 4096].
     #[arg(long, env = "SPLINETRACK_CACHE_ENTRIES")]
     pub cache_entries: Option<usize>,
     /// Largest request body, in bytes or with a suffix (`512KiB`, `8MiB`) [default: 8MiB]. In the
@@ -410,6 +410,12 @@ impl ServeConfig {
         if self.workers == 0 {
             return bad("workers must be at least 1");
         }
+        if self.queue == 0 {
+            return bad("queue must be at least 1: with no room, no request could ever be solved");
+        }
+        if self.max_response == 0 {
+            return bad("max_response must be positive");
+        }
         if self.deadline.is_zero() {
             return bad("deadline_ms must be positive");
         }
@@ -447,10 +453,10 @@ impl ServeConfig {
         Ok(())
     }
 
-    /// The limits requests are validated under: the configured ones, with at most `queue` cells
-    /// per scenario (a scenario's cells are solved as one batch of jobs, which must fit in the
+    /// The limits scenarios to solve are validated under: the configured ones, with at most
+    /// `queue` cells (a scenario's cells are solved as one batch of jobs, which must fit in the
     /// queue: a larger one could never be admitted, and is refused as too large instead).
-    pub fn request_limits(&self) -> Limits {
+    pub fn scenario_limits(&self) -> Limits {
         Limits {
             max_cells: self.limits.max_cells.min(self.queue.max(1)),
             ..self.limits

@@ -166,7 +166,8 @@ impl Application {
         let state = AppState {
             service,
             settings: Arc::new(HttpSettings {
-                limits: config.request_limits(),
+                limits: config.limits,
+                scenario_limits: config.scenario_limits(),
                 decompose: config.decompose,
                 deadline: config.deadline,
                 body_limit: config.body_limit,

@@ -14,7 +14,12 @@ use splinetrack_core::Limits;
 /// The part of the configuration handlers read.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HttpSettings {
+    /// The configured limits (plans are made under them: their cells are solved inside the
+    /// plan's own job).
     pub limits: Limits,
+    /// The limits a scenario to solve is validated under: `limits` with at most `--queue` cells,
+    /// since its cells are queued as one batch of jobs.
+    pub scenario_limits: Limits,
     pub decompose: DecomposeSettings,
     pub deadline: Duration,
     pub body_limit: usize,

@@ -225,27 +225,10 @@ fn solve_job(
 /// Solves cell `e` of `scenario` for `flight`: caches a deterministic result, leaves the map and
 /// then tells the waiters.
 fn fly(inner: &Inner, scenario: &Scenario, e: usize, key: &str, flight: &Arc<Flight>) -> Outcome {
-    let started = Instant::now();
-    let problem = CellProblem::from_scenario(scenario, e);
-    let solved = catch_unwind(AssertUnwindSafe(|| {
-        inner.solver.solve(&problem, &inner.settings)
-    }));
-    inner.stats.record_solve(
-        started.elapsed().as_secs_f64(),
-        solved.as_ref().ok().map(|s| s.status),
-    );
-    let outcome = match solved {
-        Ok(sol) => {
-            let sol = Arc::new(sol);
-            if sol.status != CellStatus::NumericalFailure {
-                inner.cells.insert(key.to_string(), sol.clone());
-            }
-            Ok(sol)
-        }
-        Err(p) => {
-            tracing::error!(panic = %panic_message(&*p), cell = e, "a cell solve panicked");
-            Err(ServiceError::JobFailed("a cell solve panicked"))
-        }
+    // a plan's job may have solved this key while this flight was queued
+    let outcome = match inner.cells.peek(key) {
+        Some(done) => Ok(done),
+        None => solve_once(inner, scenario, e, key),
     };
     {
         let mut map = lock(inner);
@@ -259,6 +242,34 @@ fn fly(inner: &Inner, scenario: &Scenario, e: usize, key: &str, flight: &Arc<Fli
     }
     flight.tx.send_replace(Some(outcome.clone()));
     outcome
+}
+
+/// One call of the cell solver, timed and counted; a deterministic result is cached. A panic
+/// anywhere in it is caught: the flight must end whatever happens.
+fn solve_once(inner: &Inner, scenario: &Scenario, e: usize, key: &str) -> Outcome {
+    let started = Instant::now();
+    let solved = catch_unwind(AssertUnwindSafe(|| {
+        inner
+            .solver
+            .solve(&CellProblem::from_scenario(scenario, e), &inner.settings)
+    }));
+    inner.stats.record_solve(
+        started.elapsed().as_secs_f64(),
+        solved.as_ref().ok().map(|s| s.status),
+    );
+    match solved {
+        Ok(sol) => {
+            let sol = Arc::new(sol);
+            if sol.status != CellStatus::NumericalFailure {
+                inner.cells.insert(key.to_string(), sol.clone());
+            }
+            Ok(sol)
+        }
+        Err(p) => {
+            tracing::error!(panic = %panic_message(&*p), cell = e, "a cell solve panicked");
+            Err(ServiceError::JobFailed("a cell solve panicked"))
+        }
+    }
 }
 
 /// Cell solutions for work that synthesizes on a worker thread (a plan's rounds): the cell cache

@@ -24,7 +24,7 @@ use splinetrack_core::synthesis::CellStatus;
 use splinetrack_core::synthesis::{
     solve_cell, CellProblem, CellSolution, ScenarioSolution, SynthesisSettings,
 };
-use splinetrack_documents::{ScenarioDoc, SolveReport};
+use splinetrack_documents::{CellDoc, ScenarioDoc, SolveReport};
 
 use cache::ClockCache;
 use flight::Flights;
@@ -137,6 +137,14 @@ impl Stored {
     }
 }
 
+/// A plan's answer as the plan cache keeps it.
+#[derive(Debug)]
+struct Planned {
+    /// The id its scenario is stored under.
+    scenario: String,
+    body: Arc<[u8]>,
+}
+
 /// The answer to a solve: the stored result and which cells came from the cache.
 #[derive(Debug, Clone)]
 pub struct Solved {
@@ -197,8 +205,8 @@ pub(crate) struct Inner {
     pool: Pool,
     cells: ClockCache<Arc<CellSolution>>,
     scenarios: ClockCache<Arc<Stored>>,
-    /// Plan answers (their JSON) by plan key.
-    plans: ClockCache<Arc<[u8]>>,
+    /// Plan answers by plan key.
+    plans: ClockCache<Arc<Planned>>,
     flights: Mutex<Flights>,
     solver: Arc<dyn CellSolver>,
     settings: SynthesisSettings,
@@ -321,16 +329,21 @@ impl Service {
         self.inner.scenarios.insert(id, stored);
     }
 
-    /// The answer of a plan made before under `key` (see `PlanProblem::key`), if still cached.
+    /// The answer (its JSON) of a plan made before under `key` (see `PlanProblem::key`), while
+    /// it and its stored scenario are cached: the answer promises that the scenario can be
+    /// fetched by its id.
     pub fn planned(&self, key: &str) -> Option<Arc<[u8]>> {
-        self.inner.plans.get(key)
+        let planned = self.inner.plans.get(key)?;
+        self.inner.scenarios.get(&planned.scenario)?;
+        Some(planned.body.clone())
     }
 
-    /// Remembers a plan's answer under its key. A plan is deterministic only when no cell was a
-    /// numerical failure (which the solver's time limit on a busy machine may cause); the caller
-    /// remembers only such plans.
-    pub fn remember_plan(&self, key: String, body: Arc<[u8]>) {
-        self.inner.plans.insert(key, body);
+    /// Remembers a plan's answer under its key, with the id of its stored scenario. Only a
+    /// reproducible plan belongs here (`Plan::reproducible`).
+    pub fn remember_plan(&self, key: String, scenario: String, body: Arc<[u8]>) {
+        self.inner
+            .plans
+            .insert(key, Arc::new(Planned { scenario, body }));
     }
 
     /// A stored scenario and its solution, if still cached.
@@ -452,8 +465,17 @@ fn retry_after(inner: &Inner, queued: usize) -> Duration {
 /// A rough count of the elementary steps validation takes: vertex enumeration of half-space cells
 /// (`C(walls, d)` subsets) dominates; polygons and control points are linear.
 pub fn validation_cost(doc: &ScenarioDoc) -> u64 {
+    let mut cost = cells_cost(&doc.cells);
+    for s in &doc.segments {
+        cost = cost.saturating_add(s.control_points.len() as u64 * 4);
+    }
+    cost
+}
+
+/// The part of [`validation_cost`] that cells take (also a plan's given cells).
+pub fn cells_cost(cells: &[CellDoc]) -> u64 {
     let mut cost: u64 = 0;
-    for c in &doc.cells {
+    for c in cells {
         if let Some(v) = &c.vertices {
             cost = cost.saturating_add((v.len() as u64).saturating_mul(v.len() as u64));
         }
@@ -464,9 +486,6 @@ pub fn validation_cost(doc: &ScenarioDoc) -> u64 {
                     .saturating_mul(d.max(1)),
             );
         }
-    }
-    for s in &doc.segments {
-        cost = cost.saturating_add(s.control_points.len() as u64 * 4);
     }
     cost
 }

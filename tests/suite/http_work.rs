@@ -316,3 +316,31 @@ async fn a_unicycle_rollout_at_extreme_speeds_stops_at_its_deadline_too() {
         stopped.elapsed()
     );
 }
+
+#[tokio::test]
+async fn a_plan_is_not_bound_by_the_queue_and_a_cached_plan_keeps_its_scenario() {
+    // a queue of one job: a scenario of two cells is too large to solve, but a plan solves its
+    // cells inside its own job, and its route has several
+    let mut cfg = config();
+    cfg.queue = 1;
+    cfg.cache_entries = 1;
+    let app = spawn_config(cfg).await;
+    let (s, planned) = json_of(app.post("/v1/plan", &example("plan-corridor.json")).await).await;
+    assert_eq!(s, 200, "{planned}");
+    assert!(planned["scenario"]["cells"].as_array().unwrap().len() > 1);
+    // another scenario evicts the plan's from the one-entry scenario cache
+    let id = planned["result"]["id"].as_str().unwrap().to_string();
+    assert_eq!(
+        app.post("/v1/scenarios", &example("worked-example-1.json"))
+            .await
+            .status(),
+        200
+    );
+    assert_eq!(app.get(&format!("/v1/scenarios/{id}")).await.status(), 404);
+    // the same plan again is planned again (its cached answer would name a scenario that is
+    // gone), and its scenario can be fetched
+    let (s, again) = json_of(app.post("/v1/plan", &example("plan-corridor.json")).await).await;
+    assert_eq!(s, 200);
+    assert_eq!(again["result"]["id"], planned["result"]["id"]);
+    assert_eq!(app.get(&format!("/v1/scenarios/{id}")).await.status(), 200);
+}

@@ -113,11 +113,11 @@ impl RolloutReport {
         let steps = (spec.horizon / spec.dt).ceil().max(1.0) as u64;
         let samples = steps / spec.sample_every.max(1) + 2;
         // a row is [t, x_1, …, x_d] (a unicycle's adds its heading), in brackets
-        let row = (dim as u64 + 2) * NUMBER + 2;
+        let row = (dim as u64).saturating_add(2).saturating_mul(NUMBER) + 2;
         let agent = AGENT_FIELDS
-            + (dim as u64) * NUMBER
-            + segments as u64 * SWITCH
-            + samples.saturating_mul(row);
+            .saturating_add((dim as u64).saturating_mul(NUMBER))
+            .saturating_add((segments as u64).saturating_mul(SWITCH))
+            .saturating_add(samples.saturating_mul(row));
         agents.saturating_mul(agent).saturating_add(1024)
     }
 }

@@ -88,7 +88,7 @@ async fn validate(
     base: &'static str,
     deadline: Deadline,
 ) -> Result<Scenario, ApiError> {
-    let limits = st.settings.limits;
+    let limits = st.settings.scenario_limits;
     let cost = validation_cost(&doc);
     st.service
         .compute(Cost::Estimated(cost), deadline, move |_| {

@@ -21,11 +21,10 @@ use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document};
 use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
-use crate::service::{Cost, Deadline};
+use crate::service::{cells_cost, Cost, Deadline};
 use splinetrack_core::geometry::decompose as decompose_space;
 use splinetrack_core::geometry::FreeSpace;
 use splinetrack_core::planning::{plan_with, PlanProblem, PlanSettings};
-use splinetrack_core::synthesis::CellStatus;
 use splinetrack_documents::{
     validate_decompose_request, validate_plan_request, DecomposeReport, DecomposeRequestDoc,
     MapDoc, PlanReport, PlanRequestDoc,
@@ -111,7 +110,11 @@ pub(crate) async fn validated_plan(
     deadline: Deadline,
 ) -> Result<PlanProblem, ApiError> {
     let limits = st.settings.limits;
-    let cost = doc.map.as_ref().map_or(Cost::Estimated(0), map_cost);
+    let cost = match (&doc.map, &doc.cells) {
+        (Some(map), _) => map_cost(map),
+        (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
+        (None, None) => Cost::Estimated(0),
+    };
     Ok(st
         .service
         .compute(cost, deadline, move |_| {
@@ -187,14 +190,10 @@ pub async fn plan(
     )?
     .into();
     // its scenario is stored like a POSTed one: GET /v1/scenarios/{id} and its rollouts work
-    let deterministic = plan
-        .solution
-        .cells
-        .iter()
-        .all(|c| c.status != CellStatus::NumericalFailure);
+    let id = plan.scenario.id().to_string();
     st.service.store(plan.scenario, plan.solution);
-    if deterministic {
-        st.service.remember_plan(key, body.clone());
+    if plan.reproducible {
+        st.service.remember_plan(key, id, body.clone());
     }
     Ok(json_bytes(axum::body::Bytes::from_owner(body)))
 }

@@ -20,7 +20,7 @@ use crate::http::extract::{parse, Arrival, JsonBody};
 use crate::http::responses::{DocumentProblems, Internal, Unavailable, UnknownScenario};
 use crate::http::state::AppState;
 use crate::service::Cost;
-use splinetrack_core::error::Invalid;
+use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::geometry::decompose;
 use splinetrack_core::planning::{plan_with, PlanSpace};
 use splinetrack_core::render::{self, check_drawable, plot as render};
@@ -119,16 +119,30 @@ pub async fn plot(
             render(&job.scenario, Some(&job.solution), outcome.as_ref()).map_err(ApiError::from)
         })
         .await??;
-    Ok(svg_response(svg))
+    svg_response(&st, svg)
 }
 
-fn svg_response(svg: String) -> Response {
+/// The picture, or a 413 when it is over the response limit (its size is known once drawn).
+fn svg_response(st: &AppState, svg: String) -> Result<Response, ApiError> {
+    let limit = st.settings.max_response;
+    if svg.len() > limit {
+        return Err(Invalid::one(
+            ErrorCode::TooLarge,
+            "",
+            format!(
+                "the picture takes {} bytes, over the server's response limit of {limit} bytes: \
+                 draw fewer agents, or a smaller map or scenario",
+                svg.len()
+            ),
+        )
+        .into());
+    }
     let mut resp = svg.into_response();
     resp.headers_mut().insert(
         header::CONTENT_TYPE,
         HeaderValue::from_static("image/svg+xml"),
     );
-    resp
+    Ok(resp)
 }
 
 /// Draw a document as `splinetrack plot` does: a plan request (the planned route over its map),
@@ -207,7 +221,7 @@ pub async fn plot_document(
                 .await??
         }
     };
-    Ok(svg_response(svg))
+    svg_response(&st, svg)
 }
 
 /// Re-points rollout-document errors at the query parameters they came from.

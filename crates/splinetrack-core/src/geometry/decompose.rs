@@ -181,7 +181,7 @@ pub fn decompose(
             .filter_map(|c| to_world(&snap(c), &origin)),
     );
     cancel.check()?;
-    let cells = prune_contained(world, tol);
+    let cells = prune_contained(world, tol, cancel)?;
     let overlaps = overlaps(&cells, settings.max_overlaps, cancel)?;
     Ok(Decomposition {
         cells,
@@ -559,12 +559,17 @@ fn boxes(cells: &[ConvexPolygon]) -> RTree<CellBox> {
 }
 
 /// Drops every cell that another (kept) cell contains; keeps the order of the rest.
-fn prune_contained(cells: Vec<ConvexPolygon>, tol: f64) -> Vec<ConvexPolygon> {
+fn prune_contained(
+    cells: Vec<ConvexPolygon>,
+    tol: f64,
+    cancel: &Cancel,
+) -> Result<Vec<ConvexPolygon>, Cancelled> {
     let tree = boxes(&cells);
     let mut order: Vec<usize> = (0..cells.len()).collect();
     order.sort_by(|&x, &y| cells[x].area().total_cmp(&cells[y].area()).then(x.cmp(&y)));
     let mut removed = vec![false; cells.len()];
     for &i in &order {
+        cancel.check()?;
         let (lo, hi) = cells[i].bbox();
         let env = AABB::from_corners([lo.x, lo.y], [hi.x, hi.y]);
         let inside = tree.locate_in_envelope_intersecting(&env).any(|b| {
@@ -579,11 +584,11 @@ fn prune_contained(cells: Vec<ConvexPolygon>, tol: f64) -> Vec<ConvexPolygon> {
         });
         removed[i] = inside;
     }
-    cells
+    Ok(cells
         .into_iter()
         .zip(removed)
         .filter_map(|(c, r)| (!r).then_some(c))
-        .collect()
+        .collect())
 }
 
 /// Overlaps with an area above [`OVERLAP_AREA_REL`](crate::tolerance::OVERLAP_AREA_REL) of the

@@ -63,6 +63,9 @@ pub struct Certified {
     pub scenario: Scenario,
     pub solution: ScenarioSolution,
     pub adjustments: Vec<Adjustment>,
+    /// No round met a numerical failure (which a solver's time limit on a busy machine may
+    /// cause): the same problem is planned the same way again.
+    pub reproducible: bool,
 }
 
 pub fn certify(
@@ -76,14 +79,25 @@ pub fn certify(
     let mut adjustments = Vec::new();
     let params = problem.params;
     let mut round = 0;
+    let mut reproducible = true;
     loop {
         let scenario = design
             .to_scenario(&problem.dynamics, &params, &settings.limits)
-            .map_err(|e| PlanError::Internal(format!("the planned scenario is not valid: {e}")))?;
+            .map_err(|e| {
+                if e.is_too_large() {
+                    // the route (or its splits) needs more cells, walls... than the limits allow
+                    PlanError::Invalid(e)
+                } else {
+                    PlanError::Internal(format!("the planned scenario is not valid: {e}"))
+                }
+            })?;
         let solution = solve_cached(&scenario, &mut cache, &settings.synthesis, source, cancel)?;
         let failing: Vec<usize> = (0..solution.cells.len())
             .filter(|&e| solution.cells[e].status != CellStatus::Certified)
             .collect();
+        reproducible &= failing
+            .iter()
+            .all(|&e| solution.cells[e].status != CellStatus::NumericalFailure);
         let mut changed = false;
         if !failing.is_empty() && round < settings.max_rounds {
             for &e in failing.iter().rev() {
@@ -98,6 +112,7 @@ pub fn certify(
                 scenario,
                 solution,
                 adjustments,
+                reproducible,
             });
         }
         round += 1;

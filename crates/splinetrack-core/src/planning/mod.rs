@@ -190,6 +190,9 @@ pub struct Plan {
     pub solution: ScenarioSolution,
     /// What the planner changed to certify cells, in order.
     pub adjustments: Vec<Adjustment>,
+    /// No round of synthesis met a numerical failure: planning the same problem again gives
+    /// this plan (a cache may keep it).
+    pub reproducible: bool,
 }
 
 /// Plans a certified route, solving every cell itself ([`SolveEach`]) and never cancelled.
@@ -284,6 +287,7 @@ pub fn plan_with(
         scenario: done.scenario,
         solution: done.solution,
         adjustments: done.adjustments,
+        reproducible: done.reproducible,
     })
 }
 
