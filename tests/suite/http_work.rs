@@ -344,3 +344,30 @@ async fn a_plan_is_not_bound_by_the_queue_and_a_cached_plan_keeps_its_scenario()
     assert_eq!(again["result"]["id"], planned["result"]["id"]);
     assert_eq!(app.get(&format!("/v1/scenarios/{id}")).await.status(), 200);
 }
+
+#[tokio::test]
+async fn a_unicycle_rollout_counts_its_substeps_against_the_agent_steps_limit() {
+    let app = spawn().await;
+    // with a gain bound of 10⁵ every step of a unicycle takes 4096 RK4 substeps
+    let mut scenario = example("figure-eight.json");
+    scenario["parameters"]["max_gain"] = json!(1e5);
+    let body = json!({
+        "scenario": scenario,
+        "rollout": {"random_agents": {"count": 10, "seed": 1},
+                    "model": {"kind": "unicycle", "lookahead": 0.1}, "sample_every": 100000}
+    });
+    let (s, code, pointers, p) = problem_of(app.post("/v1/rollouts", &body).await).await;
+    assert_eq!((s, code.as_str()), (413, "too_large"), "{p}");
+    assert_eq!(pointers, ["/rollout/horizon"], "{p}");
+    assert!(
+        p["errors"][0]["message"]
+            .as_str()
+            .unwrap()
+            .contains("4096 unicycle substeps"),
+        "{p}"
+    );
+    // as integrators, the same agents are well within the limit
+    let mut body = body;
+    body["rollout"]["model"] = json!({"kind": "integrator"});
+    assert_eq!(app.post("/v1/rollouts", &body).await.status(), 200);
+}

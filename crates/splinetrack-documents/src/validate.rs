@@ -17,8 +17,8 @@ use crate::bounds::{
 use splinetrack_core::dynamics::Dynamics;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, FieldError, Invalid};
 use splinetrack_core::rollout::{
-    AgentStart, Model, Noise, RandomAgents, RolloutSpec, StartRegion, DEFAULT_DT,
-    DEFAULT_EXTRA_HORIZON, DEFAULT_SAMPLE_EVERY,
+    unicycle_substeps, AgentStart, Model, Noise, RandomAgents, RolloutSpec, StartRegion,
+    DEFAULT_DT, DEFAULT_EXTRA_HORIZON, DEFAULT_SAMPLE_EVERY,
 };
 use splinetrack_core::scenario::{check_containment, Cell, Certificate, Parameters, Scenario};
 use splinetrack_core::spline::Bezier;
@@ -623,6 +623,14 @@ pub fn validate_rollout(
         );
     }
     if let (Some(dt), Some(h)) = (dt, horizon) {
+        // a unicycle's step is RK4 substeps (as many as the closed loop's rate needs at least):
+        // the work the agent-steps limit bounds
+        let substeps = |dt: f64| match &doc.model {
+            Some(ModelDoc::Unicycle { .. }) => {
+                unicycle_substeps(dt, scenario.params().max_gain) as f64
+            }
+            _ => 1.0,
+        };
         let steps = (h / dt).ceil();
         if steps > limits.max_steps_per_agent as f64 {
             errs.push(
@@ -633,14 +641,18 @@ pub fn validate_rollout(
                     limits.max_steps_per_agent
                 ),
             );
-        } else if steps * total as f64 > limits.max_agent_steps as f64 {
+        } else if steps * total as f64 * substeps(dt) > limits.max_agent_steps as f64 {
             errs.push(
                 C::TooLarge,
                 ptr(base, "horizon"),
                 format!(
-                    "{total} agents × {steps} steps = {} agent-steps exceed the limit of {}: \
+                    "{total} agents × {steps} steps{} = {} agent-steps exceed the limit of {}: \
                      simulate fewer agents, a shorter horizon or a longer dt",
-                    steps * total as f64,
+                    match substeps(dt) {
+                        1.0 => String::new(),
+                        k => format!(" × {k} unicycle substeps per step"),
+                    },
+                    steps * total as f64 * substeps(dt),
                     limits.max_agent_steps
                 ),
             );

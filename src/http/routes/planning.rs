@@ -82,7 +82,7 @@ pub async fn decompose(
     Ok(json_bytes(body))
 }
 
-/// The validation cost of a map: its vertices (the validation is `O(n log n)` in them).
+/// The validation cost of a map: its vertices (the validation is about `n log n` in them).
 fn map_cost(map: &MapDoc) -> Cost {
     Cost::Estimated(map.vertex_count() as u64)
 }

@@ -14,6 +14,7 @@ use rstar::{RTree, RTreeObject, AABB};
 use super::convex::{bbox, closest_on_segment, segment_distance, signed_area, P2};
 use super::walls::{Wall, WallIndex};
 use crate::tolerance::{MAP_REL, POLYGON_REL, UNDERFLOW_REL};
+use std::collections::HashSet;
 
 /// The smallest extent (m) of a map.
 pub const MIN_EXTENT: f64 = 1e-6;
@@ -332,8 +333,10 @@ fn in_ring(p: &P2, ring: &[P2]) -> bool {
 }
 
 /// Crossings, touchings and fold-backs of edges. Candidate pairs come from a sort and sweep of the
-/// edges' boxes along x (each pair once, no tree to build); the defects found are reported in the
-/// order of their first edge.
+/// edges' boxes along x (each pair once, no tree to build); a map whose boxes overlap along x far
+/// more than along y (many long edges stacked above each other) would make the sweep quadratic,
+/// so past a budget of candidates the pairs come from an R-tree of the boxes instead. The defects
+/// found are reported in the order of their first edge.
 fn edge_defects(polygons: &[Vec<Vec<P2>>], tol: f64, defects: &mut Vec<MapDefect>) {
     let ids: Vec<RingId> = polygons
         .iter()
@@ -347,13 +350,33 @@ fn edge_defects(polygons: &[Vec<Vec<P2>>], tol: f64, defects: &mut Vec<MapDefect
         .collect();
     let sizes: Vec<usize> = polygons.iter().flatten().map(Vec::len).collect();
     let walls = walls(polygons);
+    let mut pair = |w: &Wall, v: &Wall, spikes: &mut HashSet<(usize, usize)>| {
+        edge_pair_defect(w, v, &sizes, &ids, tol, spikes)
+    };
+    let found = match swept_pairs(&walls, tol, &mut pair) {
+        Some(found) => found,
+        None => indexed_pairs(walls, tol, &mut pair),
+    };
+    defects.extend(found.into_iter().map(|(_, _, d)| d));
+}
+
+/// A defect found for the pair whose first edge is `(ring, edge)`.
+type Found = Vec<(usize, usize, MapDefect)>;
+
+/// The sweep along x; `None` once it has looked at more candidates than a few per edge.
+fn swept_pairs(
+    walls: &[Wall],
+    tol: f64,
+    pair: &mut impl FnMut(&Wall, &Wall, &mut HashSet<(usize, usize)>) -> Option<MapDefect>,
+) -> Option<Found> {
     let boxes: Vec<(P2, P2)> = walls
         .iter()
         .map(|w| (w.a.inf(&w.b), w.a.sup(&w.b)))
         .collect();
     let mut order: Vec<usize> = (0..walls.len()).collect();
     order.sort_unstable_by(|&i, &j| boxes[i].0.x.total_cmp(&boxes[j].0.x).then(i.cmp(&j)));
-    let mut spikes_seen = std::collections::HashSet::new();
+    let mut budget = 32 * walls.len() + 100_000;
+    let mut spikes = HashSet::new();
     let mut found = Vec::new();
     'sweep: for (k, &i) in order.iter().enumerate() {
         let (lo, hi) = boxes[i];
@@ -362,12 +385,13 @@ fn edge_defects(polygons: &[Vec<Vec<P2>>], tol: f64, defects: &mut Vec<MapDefect
             if vlo.x > hi.x + tol {
                 break;
             }
+            budget = budget.checked_sub(1)?;
             if vlo.y > hi.y + tol || lo.y > vhi.y + tol {
                 continue;
             }
             // walls are in (ring, edge) order: `w` is the pair's first
             let (w, v) = (&walls[i.min(j)], &walls[i.max(j)]);
-            if let Some(d) = edge_pair_defect(w, v, &sizes, &ids, tol, &mut spikes_seen) {
+            if let Some(d) = pair(w, v, &mut spikes) {
                 found.push((w.ring, w.edge, d));
                 if found.len() >= MAX_DEFECTS {
                     break 'sweep;
@@ -376,7 +400,37 @@ fn edge_defects(polygons: &[Vec<Vec<P2>>], tol: f64, defects: &mut Vec<MapDefect
         }
     }
     found.sort_by_key(|(ring, edge, _)| (*ring, *edge));
-    defects.extend(found.into_iter().map(|(_, _, d)| d));
+    Some(found)
+}
+
+/// The pairs from an R-tree of the edges' boxes: each edge against those after it that its box,
+/// padded by `tol`, meets.
+fn indexed_pairs(
+    walls: Vec<Wall>,
+    tol: f64,
+    pair: &mut impl FnMut(&Wall, &Wall, &mut HashSet<(usize, usize)>) -> Option<MapDefect>,
+) -> Found {
+    let index = WallIndex::new(walls);
+    let mut spikes = HashSet::new();
+    let mut found = Vec::new();
+    for w in index.iter() {
+        let (lo, hi) = (w.a.inf(&w.b), w.a.sup(&w.b));
+        let pad = P2::repeat(tol);
+        for v in index.in_box(lo - pad, hi + pad) {
+            if (v.ring, v.edge) <= (w.ring, w.edge) {
+                continue;
+            }
+            if let Some(d) = pair(w, v, &mut spikes) {
+                found.push((w.ring, w.edge, d));
+                if found.len() >= MAX_DEFECTS {
+                    found.sort_by_key(|(ring, edge, _)| (*ring, *edge));
+                    return found;
+                }
+            }
+        }
+    }
+    found.sort_by_key(|(ring, edge, _)| (*ring, *edge));
+    found
 }
 
 /// What is wrong with two distinct edges whose boxes come within `tol`, if anything; `w` comes
@@ -387,7 +441,7 @@ fn edge_pair_defect(
     sizes: &[usize],
     ids: &[RingId],
     tol: f64,
-    spikes_seen: &mut std::collections::HashSet<(usize, usize)>,
+    spikes_seen: &mut HashSet<(usize, usize)>,
 ) -> Option<MapDefect> {
     let n = sizes[w.ring];
     if v.ring == w.ring && (v.edge == (w.edge + 1) % n || w.edge == (v.edge + 1) % n) {
@@ -515,6 +569,50 @@ mod tests {
 
     fn ring(pts: &[(f64, f64)]) -> Vec<P2> {
         pts.iter().map(|&(x, y)| P2::new(x, y)).collect()
+    }
+
+    /// A comb of `n` teeth of length 100 stacked along y: `4n` edges, half of them long and
+    /// horizontal, every pair of those overlapping along x.
+    fn comb(n: usize) -> Vec<P2> {
+        let mut pts = vec![P2::new(0.0, 0.0)];
+        for k in 0..n {
+            let y = 2.0 * k as f64;
+            pts.extend([
+                P2::new(100.0, y),
+                P2::new(100.0, y + 1.0),
+                P2::new(1.0, y + 1.0),
+                P2::new(1.0, y + 2.0),
+            ]);
+        }
+        pts.push(P2::new(0.0, 2.0 * n as f64));
+        pts
+    }
+
+    #[test]
+    fn edges_stacked_along_y_are_paired_through_the_index_not_by_an_endless_sweep() {
+        let teeth = comb(2000);
+        let polygons = vec![vec![teeth.clone()]];
+        let edges = walls(&polygons);
+        let mut none = |_: &Wall, _: &Wall, _: &mut HashSet<(usize, usize)>| None;
+        assert!(
+            swept_pairs(&edges, 1e-9, &mut none).is_none(),
+            "the sweep gives up past its budget"
+        );
+        assert!(FreeSpace::new(polygons).is_ok(), "a comb is a valid map");
+        // a tooth bent onto its neighbour is found by the index
+        let mut bent = teeth;
+        bent[2001] = P2::new(100.0, 1001.0 + 1.0);
+        let defects = FreeSpace::new(vec![vec![bent]]).unwrap_err();
+        assert!(
+            defects.iter().any(|d| matches!(
+                d,
+                MapDefect::SelfIntersecting { .. } | MapDefect::Spike { .. }
+            )),
+            "{defects:?}"
+        );
+        // an ordinary map stays within the sweep's budget
+        let corridor = walls(&[corridor()]);
+        assert!(swept_pairs(&corridor, 1e-9, &mut none).is_some());
     }
 
     fn corridor() -> Vec<Vec<P2>> {

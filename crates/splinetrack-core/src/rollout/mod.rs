@@ -72,6 +72,7 @@ mod unicycle;
 
 pub use outcome::*;
 pub use spec::*;
+pub use unicycle::least_substeps as unicycle_substeps;
 
 use crate::cancel::{Cancel, Cancelled};
 use crate::scenario::Scenario;

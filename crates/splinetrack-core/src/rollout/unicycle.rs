@@ -26,6 +26,12 @@ const MAX_LOOP_PER_SUBSTEP: f64 = 0.1;
 /// Upper bound on substeps per step (only extreme speeds come near it).
 const MAX_SUBSTEPS: usize = 4096;
 
+/// The RK4 substeps a unicycle takes per step of `dt` at least, known before it runs: those the
+/// closed loop's rate (at most `max_gain`) needs. Its turn rate may ask for more while it runs.
+pub fn least_substeps(dt: f64, max_gain: f64) -> u64 {
+    ((dt * max_gain / MAX_LOOP_PER_SUBSTEP).ceil()).clamp(1.0, MAX_SUBSTEPS as f64) as u64
+}
+
 /// A unicycle and its speed limits.
 #[derive(Debug, Clone)]
 pub(super) struct Unicycle {
