@@ -363,7 +363,7 @@ fn edge_defects(polygons: &[Vec<Vec<P2>>], tol: f64, defects: &mut Vec<MapDefect
 /// A defect found for the pair whose first edge is `(ring, edge)`.
 type Found = Vec<(usize, usize, MapDefect)>;
 
-/// The sweep along x; `None` once it has looked at more candidates than a few per edge.
+/// The sweep along x; `None` once it has looked at more candidates than about a hundred per edge.
 fn swept_pairs(
     walls: &[Wall],
     tol: f64,
@@ -375,7 +375,8 @@ fn swept_pairs(
         .collect();
     let mut order: Vec<usize> = (0..walls.len()).collect();
     order.sort_unstable_by(|&i, &j| boxes[i].0.x.total_cmp(&boxes[j].0.x).then(i.cmp(&j)));
-    let mut budget = 32 * walls.len() + 100_000;
+    // the 400-pillar room (12 800 edges) looks at 755 000 candidates
+    let mut budget = 128 * walls.len() + 1_000_000;
     let mut spikes = HashSet::new();
     let mut found = Vec::new();
     'sweep: for (k, &i) in order.iter().enumerate() {
@@ -610,9 +611,22 @@ mod tests {
             )),
             "{defects:?}"
         );
-        // an ordinary map stays within the sweep's budget
+        // ordinary maps stay within the sweep's budget, a room of 400 round pillars among them
         let corridor = walls(&[corridor()]);
         assert!(swept_pairs(&corridor, 1e-9, &mut none).is_some());
+        let mut room = vec![ring(&[(0.0, 0.0), (60.0, 0.0), (60.0, 60.0), (0.0, 60.0)])];
+        for k in 0..400 {
+            let (cx, cy) = (1.5 + 3.0 * (k / 20) as f64, 1.5 + 3.0 * (k % 20) as f64);
+            room.push(
+                (0..32)
+                    .map(|i| {
+                        let t = std::f64::consts::TAU * i as f64 / 32.0;
+                        P2::new(cx + 0.5 * t.cos(), cy + 0.5 * t.sin())
+                    })
+                    .collect(),
+            );
+        }
+        assert!(swept_pairs(&walls(&[room]), 1e-9, &mut none).is_some());
     }
 
     fn corridor() -> Vec<Vec<P2>> {
