@@ -137,6 +137,10 @@ impl Stored {
     }
 }
 
+/// The largest plan answer the plan cache keeps (bytes): with `--cache-entries` 4096, at most
+/// 1 GiB.
+pub const PLAN_CACHE_MAX_BODY: usize = 256 * 1024;
+
 /// A plan's answer as the plan cache keeps it.
 #[derive(Debug)]
 struct Planned {
@@ -339,8 +343,12 @@ impl Service {
     }
 
     /// Remembers a plan's answer under its key, with the id of its stored scenario. Only a
-    /// reproducible plan belongs here (`Plan::reproducible`).
+    /// reproducible plan belongs here (`Plan::reproducible`). Answers over [`PLAN_CACHE_MAX_BODY`]
+    /// are not kept, so that the cache's memory is bounded by its entries.
     pub fn remember_plan(&self, key: String, scenario: String, body: Arc<[u8]>) {
+        if body.len() > PLAN_CACHE_MAX_BODY {
+            return;
+        }
         self.inner
             .plans
             .insert(key, Arc::new(Planned { scenario, body }));
