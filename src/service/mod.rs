@@ -138,8 +138,8 @@ impl Stored {
 }
 
 /// The largest plan answer the plan cache keeps (bytes): with `--cache-entries` 4096, at most
-/// 1 GiB.
-pub const PLAN_CACHE_MAX_BODY: usize = 256 * 1024;
+/// 256 MiB in all (the plan across the 20-pillar room answers in 15 KiB).
+pub const PLAN_CACHE_MAX_BODY: usize = 64 * 1024;
 
 /// A plan's answer as the plan cache keeps it.
 #[derive(Debug)]
