@@ -51,23 +51,6 @@ wrk.body = f:read("*a")
 f:close()
 EOF
 
-# every request a new scenario (all durations scaled by 1 + n·1e-9): 10 new cells per request,
-# so neither single flight nor a cache can absorb the load
-cat > "$WORK/unique.lua" <<EOF
-wrk.method = "POST"
-wrk.headers["Content-Type"] = "application/json"
-local f = assert(io.open("$SCENARIO", "r"))
-local template = f:read("*a")
-f:close()
-local n = 0
-request = function()
-  n = n + 1
-  local body = template:gsub('"duration":%s*([%d%.eE+-]+)', function(x)
-    return '"duration": ' .. string.format("%.15g", tonumber(x) * (1 + n * 1e-9))
-  end)
-  return wrk.format(nil, nil, nil, body)
-end
-EOF
 
 # start_server ARGS...: serve on $PORT with OpenBLAS single-threaded and warnings-only logs
 # (an access-log line per request to a terminal would measure the terminal).
@@ -111,7 +94,7 @@ stop_server
 
 echo "== 2. cold solves: a new scenario every request, 1 connection, $DURATION"
 start_server
-wrk -t1 -c1 -d"$DURATION" --latency -s "$WORK/unique.lua" "$BASE/v1/scenarios"
+SCENARIO="$SCENARIO" wrk -t1 -c1 -d"$DURATION" --latency -s benches/unique.lua "$BASE/v1/scenarios"
 curl -s "$BASE/metrics" | awk '/^splinetrack_cell_solve_duration_seconds_(sum|count)/ { v[$1] = $2 }
   END { if (v["splinetrack_cell_solve_duration_seconds_count"] > 0)
     printf "  cells solved: %d, mean cell solve: %.3f ms\n", v["splinetrack_cell_solve_duration_seconds_count"],
@@ -120,7 +103,7 @@ stop_server
 
 echo "== 3. overload: 1 worker, queue of $QUEUE jobs, cache off, 64 connections, $DURATION"
 start_server --cache-entries 0 --workers 1 --queue "$QUEUE"
-wrk -t1 -c64 -d"$DURATION" --latency -s "$WORK/unique.lua" "$BASE/v1/scenarios"
+SCENARIO="$SCENARIO" wrk -t1 -c64 -d"$DURATION" --latency -s benches/unique.lua "$BASE/v1/scenarios"
 echo "  the server's latency histograms, by status:"
 quantiles /v1/scenarios 200
 quantiles /v1/scenarios 503

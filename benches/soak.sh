@@ -59,21 +59,6 @@ json.dump({"scenario": fig, "rollout": {"random_agents": {"count": 1000, "seed":
            "sample_every": 100000}}, open(f"{w}/deadline.json", "w"))
 EOF
 
-cat > "$WORK/unique.lua" <<EOF
-wrk.method = "POST"
-wrk.headers["Content-Type"] = "application/json"
-local f = assert(io.open("examples/figure-eight.json", "r"))
-local template = f:read("*a")
-f:close()
-local n = 0
-request = function()
-  n = n + 1
-  local body = template:gsub('"duration":%s*([%d%.eE+-]+)', function(x)
-    return '"duration": ' .. string.format("%.15g", tonumber(x) * (1 + n * 1e-9))
-  end)
-  return wrk.format(nil, nil, nil, body)
-end
-EOF
 
 OPENBLAS_NUM_THREADS=1 RUST_LOG=warn "$WORK/splinetrack" serve --addr "127.0.0.1:$PORT" \
   --deadline-ms 2000 > "$WORK/server.log" 2>&1 &
@@ -103,7 +88,7 @@ fi
   done
 ) & PIDS+=($!)
 
-wrk -t1 -c4 -d"${DURATION}s" --latency -s "$WORK/unique.lua" "$BASE/v1/scenarios" | tee "$WORK/wrk.log"
+SCENARIO=examples/figure-eight.json wrk -t1 -c4 -d"${DURATION}s" --latency -s benches/unique.lua "$BASE/v1/scenarios" | tee "$WORK/wrk.log"
 wait "${PIDS[@]}" 2>/dev/null || true
 
 echo "== hostile requests: name status count"
