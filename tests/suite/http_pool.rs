@@ -13,8 +13,7 @@ use splinetrack_core::synthesis::{solve_cell, CellProblem, CellSolution, Synthes
 
 #[tokio::test]
 async fn concurrent_identical_posts_solve_once() {
-    let gate = Gate::new();
-    let app = Arc::new(spawn_with(config(), gate.solver(), None).await);
+    let (app, gate) = spawn_gated(config()).await;
     let doc = example("worked-example-1.json");
     let first = {
         let (app, doc) = (app.clone(), doc.clone());
@@ -73,8 +72,7 @@ async fn an_overload_is_answered_at_once_with_503_and_retry_after() {
     let mut cfg = config();
     cfg.workers = 1;
     cfg.queue = 1;
-    let gate = Gate::new();
-    let app = Arc::new(spawn_with(cfg, gate.solver(), None).await);
+    let (app, gate) = spawn_gated(cfg).await;
     // a request with more jobs than the queue holds can never fit: too large, not overloaded
     let r = app.post("/v1/scenarios", &two_cells()).await;
     assert!(r.headers().get("retry-after").is_none());
@@ -127,8 +125,7 @@ async fn past_the_deadline_a_request_gets_503_and_its_queued_jobs_are_dropped() 
     let mut cfg = config();
     cfg.workers = 1;
     cfg.deadline = Duration::from_millis(300);
-    let gate = Gate::new();
-    let app = Arc::new(spawn_with(cfg, gate.solver(), None).await);
+    let (app, gate) = spawn_gated(cfg).await;
     // two requests of one cell each, one worker blocked by the gate: neither can finish in time
     let a = {
         let app = app.clone();
@@ -169,8 +166,7 @@ async fn past_the_deadline_a_request_gets_503_and_its_queued_jobs_are_dropped() 
 
 #[tokio::test]
 async fn a_client_that_goes_away_does_not_cancel_a_solve_another_waits_for() {
-    let gate = Gate::new();
-    let app = Arc::new(spawn_with(config(), gate.solver(), None).await);
+    let (app, gate) = spawn_gated(config()).await;
     let doc = example("worked-example-1.json");
     let leaver = {
         let (app, doc) = (app.clone(), doc.clone());
@@ -195,8 +191,7 @@ async fn a_client_that_goes_away_does_not_cancel_a_solve_another_waits_for() {
 async fn a_queued_solve_nobody_waits_for_any_more_is_dropped() {
     let mut cfg = config();
     cfg.workers = 1;
-    let gate = Gate::new();
-    let app = Arc::new(spawn_with(cfg, gate.solver(), None).await);
+    let (app, gate) = spawn_gated(cfg).await;
     let busy = {
         let app = app.clone();
         tokio::spawn(async move { app.post("/v1/scenarios", &one_cell(4.0)).await.status() })

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use serde_json::{json, Value};
 
 use crate::helpers::{
-    config, example, json_of, metric, problem_of, spawn, spawn_config, spawn_with, until, Gate,
+    config, example, json_of, metric, problem_of, spawn, spawn_config, spawn_gated, until,
 };
 
 /// The figure-eight with `agents` random unicycles over `horizon` seconds at `dt`.
@@ -148,8 +148,7 @@ async fn a_plan_over_thousands_of_identical_cells_is_refused_at_once() {
 async fn an_invalid_plan_is_refused_while_the_workers_are_busy() {
     let mut cfg = config();
     cfg.workers = 1;
-    let gate = Gate::new();
-    let app = Arc::new(spawn_with(cfg, gate.solver(), None).await);
+    let (app, gate) = spawn_gated(cfg).await;
     let busy = {
         let app = app.clone();
         tokio::spawn(async move { app.post("/v1/plan", &example("plan-corridor.json")).await })
@@ -217,8 +216,7 @@ async fn a_plan_is_stored_cached_and_solved_through_the_cell_cache() {
 async fn healthz_says_degraded_while_long_jobs_hold_every_worker() {
     let mut cfg = config();
     cfg.workers = 1;
-    let gate = Gate::new();
-    let app = Arc::new(spawn_with(cfg, gate.solver(), None).await);
+    let (app, gate) = spawn_gated(cfg).await;
     let health = |app: Arc<crate::helpers::TestApp>| async move {
         let (s, v) = json_of(app.get("/healthz").await).await;
         assert_eq!(s, 200, "alive either way");

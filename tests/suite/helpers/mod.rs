@@ -47,6 +47,13 @@ pub async fn spawn_config(config: ServeConfig) -> TestApp {
     spawn_with(config, Arc::new(Clarabel), None).await
 }
 
+/// The real server with the [`Gate`]'s solver: every cell solve waits until the test opens it.
+pub async fn spawn_gated(config: ServeConfig) -> (Arc<TestApp>, Arc<Gate>) {
+    let gate = Gate::new();
+    let app = Arc::new(spawn_with(config, gate.solver(), None).await);
+    (app, gate)
+}
+
 /// With `TEST_LOG` set, the service's logs go to the test harness's captured output (shown for
 /// failing tests); without it, nowhere.
 fn init_test_log() {
