@@ -415,3 +415,53 @@ fn the_decay_and_collision_checks_detect_violations() {
     assert_eq!(r.summary.collisions, 1);
     assert!(!a.arrived);
 }
+
+/// Every number of `got` within `tol` (relative to max(1, |expected|)) of `want`; everything else
+/// equal. Returns the first difference, by JSON path.
+fn first_difference(got: &Value, want: &Value, tol: f64, at: &str) -> Option<String> {
+    match (got, want) {
+        (Value::Number(a), Value::Number(b)) => {
+            let (a, b) = (a.as_f64()?, b.as_f64()?);
+            ((a - b).abs() > tol * b.abs().max(1.0)).then(|| format!("{at}: {a} vs {b}"))
+        }
+        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => a
+            .iter()
+            .zip(b)
+            .enumerate()
+            .find_map(|(i, (a, b))| first_difference(a, b, tol, &format!("{at}/{i}"))),
+        (Value::Object(a), Value::Object(b)) if a.len() == b.len() => {
+            b.iter().find_map(|(k, w)| {
+                a.get(k).map_or_else(
+                    || Some(format!("{at}/{k} missing")),
+                    |g| first_difference(g, w, tol, &format!("{at}/{k}")),
+                )
+            })
+        }
+        _ => (got != want).then(|| format!("{at}: {got} vs {want}")),
+    }
+}
+
+/// The simulator runs on the controller runtime; the reports it made before, with its own
+/// closed loop (`tests/fixtures/rollouts`: the rollout examples, sampled every 50 steps, and two
+/// unicycles, with noise and with speed limits), are reproduced to 10⁻¹²: same seeds, same paths,
+/// same measurements.
+#[test]
+fn rollouts_reproduce_the_recorded_reports() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/rollouts");
+    let mut inputs: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.to_string_lossy().ends_with(".input.json"))
+        .collect();
+    inputs.sort();
+    assert_eq!(inputs.len(), 7, "{inputs:?}");
+    for input in inputs {
+        let doc: Value = serde_json::from_str(&std::fs::read_to_string(&input).unwrap()).unwrap();
+        let report = input
+            .to_string_lossy()
+            .replace(".input.json", ".report.json");
+        let want: Value = serde_json::from_str(&std::fs::read_to_string(report).unwrap()).unwrap();
+        let got = serde_json::to_value(run(&doc)).unwrap();
+        assert_eq!(first_difference(&got, &want, 1e-12, ""), None, "{input:?}");
+    }
+}

@@ -8,7 +8,9 @@
 //! - [`scenario`]: cells, segments, dynamics and parameters, built only by checked constructors;
 //! - [`synthesis`]: per cell, the conic program of the certificate, solved with Clarabel
 //!   ([`conic`]), its independent check and the diagnosis of infeasible cells;
-//! - [`rollout`]: simulated agents of the switched closed loop;
+//! - [`runtime`]: the certified controllers as a robot runs them: a bundle of everything the
+//!   robot needs and a tracker that turns measurements into commands;
+//! - [`rollout`]: simulated agents of the switched closed loop, run on the runtime's tracker;
 //! - [`planning`]: certified routes from a start to a goal;
 //! - [`render`]: deterministic SVG pictures;
 //! - [`trajectory`]: the reference sampled in time, with the command of a differential-drive
@@ -30,6 +32,7 @@ pub mod parallel;
 pub mod planning;
 pub mod render;
 pub mod rollout;
+pub mod runtime;
 pub mod scenario;
 pub mod spline;
 pub mod synthesis;

@@ -58,3 +58,19 @@ pub fn scenario(cells: &[CellSpec], segments: &[(&[&[f64]], f64)], params: Param
     )
     .expect("a valid test scenario")
 }
+
+/// The runtime leg of a one-cell scenario (the 4 m × 2 m rectangle of the worked examples) with
+/// the reference `points` over 4 s and the gain of error matrix `g` (rate `gamma`).
+pub fn leg(g: DMatrix<f64>, points: &[&[f64]], gamma: f64) -> crate::runtime::Leg {
+    let s = scenario(
+        &[polygon(&[[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]])],
+        &[(points, 4.0)],
+        Parameters::default(),
+    );
+    let gain = crate::synthesis::Gain::from_g(g, s.dynamics(), points.len() - 1);
+    let controller = crate::synthesis::Controller { gain, gamma };
+    crate::runtime::Bundle::new(&s, &[controller])
+        .expect("one controller for one cell")
+        .legs()[0]
+        .clone()
+}

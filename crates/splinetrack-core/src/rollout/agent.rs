@@ -8,18 +8,15 @@ use rand_distr::StandardNormal;
 use super::linear::ClosedLoop;
 use super::outcome::{AgentError, AgentErrorCode, AgentOutcome, Switch};
 use super::spec::{AgentStart, Model, Noise, RolloutSpec};
-use super::start::{clearance, start_cell};
 use super::unicycle::Unicycle;
 use crate::cancel::{Cancel, Cancelled, POLL_STEPS};
+use crate::runtime::{clearance, Bundle, Mode, StartError, Tracker};
 use crate::scenario::Scenario;
 use crate::synthesis::{disturbance_speed, Controller};
 use crate::tolerance::{
     ARRIVAL_REL, DECAY_ABS_EXACT, DECAY_ABS_UNICYCLE, DECAY_REL, EVENT_REL, STEP_COUNT_REL,
     TUBE_REL,
 };
-/// With a tube certificate an agent is in the next shrunk cell when its clearance there is at least
-/// `−SWITCH_REL · L` (method §7: `‖e‖ = ρ` puts it on that cell's boundary).
-const SWITCH_REL: f64 = crate::tolerance::POINT_REL;
 
 /// How the held noise of a step is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,10 +27,11 @@ enum Draw {
     Uniform(f64),
 }
 
-/// Everything agents share: the scenario, one discretized closed loop per cell, and the rollout's
-/// settings. Built once per rollout.
+/// Everything agents share: the scenario, its controllers as the runtime's bundle, one
+/// discretized closed loop per cell, and the rollout's settings. Built once per rollout.
 pub(super) struct World<'a> {
     scenario: &'a Scenario,
+    bundle: Bundle,
     loops: Vec<ClosedLoop>,
     dt: f64,
     horizon: f64,
@@ -48,9 +46,6 @@ pub(super) struct World<'a> {
     decay_abs: f64,
     /// ρ of a tube certificate.
     tube_radius: Option<f64>,
-    /// The least clearance in the next shrunk cell that lets an agent switch: 0, or `−10⁻⁹ L`
-    /// with a tube certificate.
-    switch_clearance: f64,
 }
 
 impl<'a> World<'a> {
@@ -62,24 +57,27 @@ impl<'a> World<'a> {
     ) -> Result<World<'a>, AgentError> {
         let cells = scenario.cells().len();
         let goal = scenario.segments().last().map(|s| s.last());
-        let (Some(goal), true) = (goal, controllers.len() == cells) else {
-            return Err(AgentError {
-                code: AgentErrorCode::NoController,
-                message: format!(
-                    "{} controllers for {cells} cells: every cell needs a certified controller",
-                    controllers.len()
-                ),
-            });
+        let no_controller = || AgentError {
+            code: AgentErrorCode::NoController,
+            message: format!(
+                "{} controllers for {cells} cells: every cell needs a certified controller",
+                controllers.len()
+            ),
         };
-        let loops: Vec<ClosedLoop> = controllers
+        let (Some(goal), true) = (goal, controllers.len() == cells) else {
+            return Err(no_controller());
+        };
+        let bundle = Bundle::new(scenario, controllers).map_err(|_| no_controller())?;
+        let loops: Vec<ClosedLoop> = bundle
+            .legs()
             .iter()
-            .map(|c| ClosedLoop::new(scenario.dynamics(), c, spec.dt))
+            .map(|leg| ClosedLoop::new(scenario.dynamics(), leg, spec.dt))
             .collect();
         let noise = spec.noise.filter(|n| n.size() > 0.0).map(|n| match n {
             Noise::Gaussian { std, seed } => (Draw::Gaussian(std), seed),
             Noise::Uniform { bound, seed } => (Draw::Uniform(bound), seed),
         });
-        let scale = scale(scenario);
+        let scale = scenario.scale();
         let arrival_tolerance = ARRIVAL_REL * scale
             + noise.map_or(0.0, |(draw, _)| {
                 loops.last().map_or(0.0, |lp| match draw {
@@ -96,6 +94,7 @@ impl<'a> World<'a> {
         } * scale;
         Ok(World {
             scenario,
+            bundle,
             loops,
             dt: spec.dt,
             horizon: spec.horizon,
@@ -108,7 +107,6 @@ impl<'a> World<'a> {
             arrival_tolerance,
             decay_abs,
             tube_radius,
-            switch_clearance: tube_radius.map_or(0.0, |_| -SWITCH_REL * scale),
         })
     }
 
@@ -121,14 +119,16 @@ impl<'a> World<'a> {
         cancel: &Cancel,
     ) -> Result<AgentOutcome, Cancelled> {
         cancel.check()?;
-        Ok(match start_cell(self.scenario, start) {
-            Ok(cell) => {
-                let mut agent = Agent::new(self, index, start, cell);
-                agent.run(cancel)?;
-                agent.report(start)
-            }
-            Err(error) => failed(start.start.as_slice().to_vec(), error),
-        })
+        Ok(
+            match Tracker::start(&self.bundle, start.start.as_slice(), start.cell) {
+                Ok(tracker) => {
+                    let mut agent = Agent::new(self, index, start, tracker);
+                    agent.run(cancel)?;
+                    agent.report(start)
+                }
+                Err(error) => failed(start.start.as_slice().to_vec(), start_error(error)),
+            },
+        )
     }
 }
 
@@ -154,27 +154,17 @@ pub(super) fn failed(start: Vec<f64>, error: AgentError) -> AgentOutcome {
     }
 }
 
-/// The diagonal of the bounding box of every shrunk vertex, at least 1 m.
-fn scale(scenario: &Scenario) -> f64 {
-    let d = scenario.dim();
-    let mut lo = vec![f64::INFINITY; d];
-    let mut hi = vec![f64::NEG_INFINITY; d];
-    for v in scenario.cells().iter().flat_map(|c| c.shrunk_vertices()) {
-        for k in 0..d {
-            lo[k] = lo[k].min(v[k]);
-            hi[k] = hi[k].max(v[k]);
-        }
-    }
-    let diag = lo
-        .iter()
-        .zip(&hi)
-        .map(|(l, h)| (h - l).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    if diag.is_finite() {
-        diag.max(1.0)
-    } else {
-        1.0
+/// The per-agent error of a start the tracker refuses.
+fn start_error(error: StartError) -> AgentError {
+    let code = match error {
+        StartError::OutsideNamedCell(_) => AgentErrorCode::StartOutsideCell,
+        StartError::OutsideCells(_) => AgentErrorCode::OutsideCells,
+        // validation gives every start the scenario's dimension, finite
+        StartError::BadState(_) => AgentErrorCode::SimulationFailed,
+    };
+    AgentError {
+        code,
+        message: error.to_string(),
     }
 }
 
@@ -183,16 +173,6 @@ fn scale(scenario: &Scenario) -> f64 {
 fn noise_floor(lp: &ClosedLoop, std: f64, dt: f64) -> f64 {
     let contraction = 1.0 - (-2.0 * lp.gamma * dt).exp();
     std * lp.full.gamma_x.norm() / contraction.max(f64::MIN_POSITIVE).sqrt()
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Mode {
-    /// Following segment `seg` at reference time `tau`.
-    Tracking { tau: f64 },
-    /// At rest at the end of `seg` until the state enters the next shrunk cell.
-    Waiting,
-    /// At rest at the final point, for good.
-    Done,
 }
 
 /// `‖e(t)‖ ≤ e^{−γ(t−t_s)} ‖e(t_s)‖` on the current interval (a mode or cell change starts one).
@@ -206,11 +186,12 @@ struct DecayCheck {
 
 struct Agent<'w, 'a> {
     world: &'w World<'a>,
+    /// The runtime's tracker: start, clock, switching and rest rules, the reference in use.
+    tracker: Tracker<'w>,
     start_cell: usize,
-    seg: usize,
-    mode: Mode,
     t: f64,
-    /// `(x, x_p)`: the controlled point (the unicycle's look-ahead point) and the reference state.
+    /// `(x, x_p)`: the controlled point (the unicycle's look-ahead point) and the reference in use,
+    /// as the tracker gives it.
     z: DVector<f64>,
     tmp: DVector<f64>,
     unicycle: Option<Unicycle>,
@@ -231,11 +212,11 @@ struct Agent<'w, 'a> {
 }
 
 impl<'w, 'a> Agent<'w, 'a> {
-    fn new(world: &'w World<'a>, index: usize, start: &AgentStart, cell: usize) -> Self {
+    fn new(world: &'w World<'a>, index: usize, start: &AgentStart, tracker: Tracker<'w>) -> Self {
         let x0 = &start.start;
-        let seg = &world.scenario.segments()[cell];
-        let tau = seg.closest_time(x0);
-        let z = stack(x0, &seg.reference_state(tau));
+        let cell = tracker.segment();
+        let mut z = DVector::zeros(state_len(world, cell));
+        z.rows_mut(0, x0.len()).copy_from(x0);
         let unicycle = match world.model {
             Model::Integrator => None,
             Model::Unicycle {
@@ -259,9 +240,8 @@ impl<'w, 'a> Agent<'w, 'a> {
         let capacity = (world.steps / world.sample_every + 2) as usize;
         let mut agent = Agent {
             world,
+            tracker,
             start_cell: cell,
-            seg: cell,
-            mode: Mode::Tracking { tau },
             t: 0.0,
             tmp: DVector::zeros(z.len()),
             z,
@@ -284,6 +264,7 @@ impl<'w, 'a> Agent<'w, 'a> {
             path: Vec::with_capacity(capacity),
             saturated_steps: 0,
         };
+        agent.sync_reference();
         agent.new_interval();
         agent.initial_error = agent.tracking_error();
         agent
@@ -291,6 +272,10 @@ impl<'w, 'a> Agent<'w, 'a> {
 
     fn d(&self) -> usize {
         self.world.scenario.dim()
+    }
+
+    fn seg(&self) -> usize {
+        self.tracker.segment()
     }
 
     fn run(&mut self, cancel: &Cancel) -> Result<(), Cancelled> {
@@ -316,8 +301,8 @@ impl<'w, 'a> Agent<'w, 'a> {
                 self.saturated_steps += 1;
             }
             self.observe();
-            if self.mode == Mode::Waiting && self.in_next_cell() {
-                self.switch();
+            if self.tracker.mode() == Mode::AtRest {
+                self.measure();
             }
             if k % world.sample_every == 0 || k == world.steps {
                 self.sample();
@@ -329,30 +314,32 @@ impl<'w, 'a> Agent<'w, 'a> {
     /// One integration step from `t` to `end`, split where the segment ends; on return `t = end`.
     fn step(&mut self, end: f64) {
         self.draw_noise();
+        // the measurement at the step's start: events already happened; it sets the rate
+        self.measure();
         let dt = self.world.dt;
         let eps = EVENT_REL * dt;
         let mut left = end - self.t;
         let mut full = (left - dt).abs() <= eps;
         loop {
-            if let Mode::Tracking { tau } = self.mode {
-                let to_end = self.world.scenario.segments()[self.seg].duration() - tau;
-                if to_end <= left + eps {
-                    // the segment ends within this step (at its end, if within eps of it)
-                    let at_step_end = (left - to_end).abs() <= eps;
-                    let piece = if at_step_end { left } else { to_end.max(0.0) };
-                    self.advance(piece, full && at_step_end);
-                    left -= piece;
-                    self.t = if at_step_end { end } else { self.t + piece };
-                    self.observe();
-                    self.end_of_segment();
-                    if at_step_end || left <= eps {
-                        self.t = end;
-                        return;
-                    }
-                    // an event at the step's start (τ₀ = T_e) leaves the whole step to the cached Φ
-                    full &= piece <= 0.0;
-                    continue;
+            let to_end = self.tracker.time_to_segment_end();
+            if to_end <= left + eps {
+                // the segment ends within this step (at its end, if within eps of it)
+                let at_step_end = (left - to_end).abs() <= eps;
+                let piece = if at_step_end { left } else { to_end.max(0.0) };
+                self.advance(piece, full && at_step_end);
+                self.tracker.end_segment();
+                self.sync_reference();
+                left -= piece;
+                self.t = if at_step_end { end } else { self.t + piece };
+                self.observe();
+                self.measure();
+                if at_step_end || left <= eps {
+                    self.t = end;
+                    return;
                 }
+                // an event at the step's start (τ₀ = T_e) leaves the whole step to the cached Φ
+                full &= piece <= 0.0;
+                continue;
             }
             self.advance(left, full);
             self.t = end;
@@ -360,27 +347,64 @@ impl<'w, 'a> Agent<'w, 'a> {
         }
     }
 
+    /// The tracker's measurement of the current state: it applies the switching and rest rules
+    /// (recorded here: a switch, or the start of a rest, begins a new decay interval) and sets the
+    /// rate for what follows.
+    fn measure(&mut self) {
+        let before = self.tracker.mode();
+        let from = self.seg();
+        let x = self.position().to_vec();
+        // the state has the bundle's dimension and is finite (a non-finite one ends the agent)
+        let Ok(status) = self.tracker.measure(&x) else {
+            return;
+        };
+        if status.switched {
+            self.switches.push(Switch {
+                t: self.t,
+                from,
+                to: status.segment,
+            });
+            self.z = DVector::zeros(state_len(self.world, status.segment));
+            self.z.rows_mut(0, x.len()).copy_from_slice(&x);
+            self.tmp = DVector::zeros(self.z.len());
+        }
+        self.sync_reference();
+        if status.switched || before != status.mode {
+            self.new_interval();
+            self.observe();
+        }
+    }
+
+    /// The reference part of `z` from the tracker.
+    fn sync_reference(&mut self) {
+        let d = self.d();
+        let n = self.z.len() - d;
+        self.tracker
+            .reference_state(&mut self.z.as_mut_slice()[d..d + n]);
+    }
+
     fn advance(&mut self, h: f64, full: bool) {
         if h <= 0.0 {
             return;
         }
-        let lp = &self.world.loops[self.seg];
-        let tracking = matches!(self.mode, Mode::Tracking { .. });
+        let lp = &self.world.loops[self.seg()];
+        let moving = self.tracker.mode() == Mode::Tracking && self.tracker.rate() > 0.0;
         let w = self.rng.as_ref().map(|_| &self.w);
         match &mut self.unicycle {
-            Some(robot) => robot.advance(lp, &mut self.z, tracking, w, h),
+            Some(robot) => robot.advance(lp, &mut self.z, moving, w, h),
             None => {
                 if full {
-                    lp.full.step(&self.z, w, tracking, &mut self.tmp);
+                    lp.full.step(&self.z, w, &mut self.tmp);
                 } else {
-                    lp.partial(h).step(&self.z, w, tracking, &mut self.tmp);
+                    lp.partial(h).step(&self.z, w, &mut self.tmp);
                 }
-                std::mem::swap(&mut self.z, &mut self.tmp);
+                let d = self.d();
+                let x = self.tmp.rows(0, d).into_owned();
+                self.z.rows_mut(0, d).copy_from(&x);
             }
         }
-        if let Mode::Tracking { tau } = &mut self.mode {
-            *tau += h;
-        }
+        self.tracker.advance(h);
+        self.sync_reference();
     }
 
     /// `w ~ N(0, σ² I_m)` or uniform in `[−w̄, w̄]^m`, held over the coming step.
@@ -400,50 +424,6 @@ impl<'w, 'a> Agent<'w, 'a> {
         }
     }
 
-    /// τ reached `T_e`: rest for good on the last segment; else switch if the state is in the next
-    /// shrunk cell, or rest at the switching point until it is.
-    fn end_of_segment(&mut self) {
-        let last = self.seg + 1 == self.world.scenario.segments().len();
-        if !last && self.in_next_cell() {
-            self.switch();
-            return;
-        }
-        self.mode = if last { Mode::Done } else { Mode::Waiting };
-        let d = self.d();
-        let end = self.world.scenario.segments()[self.seg].last();
-        let mut xp = self.z.rows_mut(d, self.z.len() - d);
-        xp.fill(0.0);
-        xp.rows_mut(0, d).copy_from(&end);
-        self.new_interval();
-        self.observe();
-    }
-
-    /// The state is in `X_{e+1,r}` (with a tube certificate, to `10⁻⁹ L`).
-    fn in_next_cell(&self) -> bool {
-        self.world
-            .scenario
-            .cells()
-            .get(self.seg + 1)
-            .is_some_and(|c| clearance(c.shrunk(), self.position()) >= self.world.switch_clearance)
-    }
-
-    /// To segment `seg + 1` at τ = 0, under its cell's controller.
-    fn switch(&mut self) {
-        let (from, to) = (self.seg, self.seg + 1);
-        self.switches.push(Switch {
-            t: self.t,
-            from,
-            to,
-        });
-        self.seg = to;
-        let x = DVector::from_column_slice(self.position());
-        self.z = stack(&x, &self.world.scenario.segments()[to].reference_state(0.0));
-        self.tmp = DVector::zeros(self.z.len());
-        self.mode = Mode::Tracking { tau: 0.0 };
-        self.new_interval();
-        self.observe();
-    }
-
     fn position(&self) -> &[f64] {
         &self.z.as_slice()[..self.d()]
     }
@@ -460,7 +440,7 @@ impl<'w, 'a> Agent<'w, 'a> {
 
     fn new_interval(&mut self) {
         let e = self.tracking_error();
-        let gamma = self.world.loops[self.seg].gamma;
+        let gamma = self.world.loops[self.seg()].gamma;
         let t = self.t;
         if let Some(check) = &mut self.decay {
             check.t_s = t;
@@ -472,10 +452,10 @@ impl<'w, 'a> Agent<'w, 'a> {
     /// Clearance in the active cell, the error and its tube, the decay bound, and arrival, at the
     /// current state.
     fn observe(&mut self) {
-        let cell = &self.world.scenario.cells()[self.seg];
+        let cell = &self.world.bundle.legs()[self.seg()];
         self.min_clearance = self
             .min_clearance
-            .min(clearance(cell.shrunk(), self.position()));
+            .min(clearance(cell.cell(), self.position()));
         let e = self.tracking_error();
         self.max_error = self.max_error.max(e);
         if let Some(rho) = self.world.tube_radius {
@@ -488,7 +468,7 @@ impl<'w, 'a> Agent<'w, 'a> {
                 check.held = false;
             }
         }
-        if self.mode == Mode::Done
+        if self.tracker.mode() == Mode::Done
             && self.arrival_time.is_none()
             && self.goal_distance() <= self.world.arrival_tolerance
         {
@@ -543,16 +523,14 @@ impl<'w, 'a> Agent<'w, 'a> {
     }
 }
 
+/// Length of `z = (x, x_p)` on segment `e`: `d (n_e + 2)`.
+fn state_len(world: &World, e: usize) -> usize {
+    world.loops[e].state_len()
+}
+
 /// An error of `e` is inside the tube of radius `rho` (method §7's `‖e‖ ≤ ρ (1 + 10⁻⁹)`).
 fn in_tube(e: f64, rho: f64) -> bool {
     e <= rho * (1.0 + TUBE_REL)
-}
-
-fn stack(x: &DVector<f64>, xp: &DVector<f64>) -> DVector<f64> {
-    let mut z = DVector::zeros(x.len() + xp.len());
-    z.rows_mut(0, x.len()).copy_from(x);
-    z.rows_mut(x.len(), xp.len()).copy_from(xp);
-    z
 }
 
 #[cfg(test)]
@@ -587,7 +565,8 @@ mod tests {
             cell: None,
             heading: 0.0,
         };
-        let mut agent = Agent::new(&world, index, &start, 0);
+        let tracker = Tracker::start(&world.bundle, start.start.as_slice(), None).unwrap();
+        let mut agent = Agent::new(&world, index, &start, tracker);
         (0..steps)
             .flat_map(|_| {
                 agent.draw_noise();

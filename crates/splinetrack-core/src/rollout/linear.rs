@@ -18,8 +18,8 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::dynamics::Dynamics;
+use crate::runtime::{Law, Leg};
 use crate::spline::shift_matrix;
-use crate::synthesis::Controller;
 
 /// The closed loop of one cell and its discretization at the rollout's `dt`.
 #[derive(Debug, Clone)]
@@ -28,7 +28,9 @@ pub(super) struct ClosedLoop {
     pub d: usize,
     /// The generator `M` of `(x, x_p, w)`, square of size `d(n+2) + m`.
     generator: DMatrix<f64>,
-    /// `[K_y K_0 … K_n]`, `m × d(n+2)`: `u = K z`.
+    /// The runtime's law of the cell, `u = K_y x + K_0 p + K_1 v` (`K z` with `K` zero beyond `K_1`).
+    pub law: Law,
+    /// `[K_y K_0 K_1 0 …]`, `m × d(n+2)`: `u = K z`.
     pub k_full: DMatrix<f64>,
     /// The cell's certified rate γ.
     pub gamma: f64,
@@ -37,17 +39,17 @@ pub(super) struct ClosedLoop {
 }
 
 impl ClosedLoop {
-    pub fn new(dynamics: &Dynamics, controller: &Controller, dt: f64) -> ClosedLoop {
+    /// The closed loop of a leg of the runtime's bundle: its law `[K_y K_0 K_1]`, zero beyond.
+    pub fn new(dynamics: &Dynamics, leg: &Leg, dt: f64) -> ClosedLoop {
         let (d, m) = (dynamics.dim(), dynamics.inputs());
-        let n = controller.gain.k_p.len().saturating_sub(1);
+        let n = leg.segment().degree();
         let s = d * (n + 2);
         let mut k_full = DMatrix::zeros(m, s);
+        let law = leg.law().matrix();
+        let blocks = law.ncols().min(s);
         k_full
-            .view_mut((0, 0), (m, d))
-            .copy_from(&controller.gain.k_y);
-        for (q, k) in controller.gain.k_p.iter().enumerate() {
-            k_full.view_mut((0, d * (q + 1)), (m, d)).copy_from(k);
-        }
+            .view_mut((0, 0), (m, blocks))
+            .copy_from(&law.view((0, 0), (m, blocks)));
         let b = dynamics.b();
         let mut generator = DMatrix::zeros(s + m, s + m);
         let mut top = b * &k_full;
@@ -63,7 +65,8 @@ impl ClosedLoop {
             d,
             generator,
             k_full,
-            gamma: controller.gamma,
+            law: leg.law().clone(),
+            gamma: leg.gamma(),
             full,
         }
     }
@@ -79,13 +82,12 @@ impl ClosedLoop {
     }
 }
 
-/// `z ← Φ z + Γ w` for one step length: only the rows that change are kept.
+/// `x ← Φ_x z + Γ_x w` for one step length: the `x` rows of the flow (the reference part of `z` is
+/// the runtime's, evaluated at the step's end).
 #[derive(Debug, Clone)]
 pub(super) struct Discretization {
     /// The `x` rows of `Φ`, `d × d(n+2)`.
     phi_x: DMatrix<f64>,
-    /// `exp(A_p h)`, the reference block of `Φ`.
-    phi_p: DMatrix<f64>,
     /// The `x` rows of `Γ`, `d × m` (its reference rows vanish).
     pub gamma_x: DMatrix<f64>,
 }
@@ -96,32 +98,17 @@ impl Discretization {
         let e = (generator * h).exp();
         Discretization {
             phi_x: e.view((0, 0), (d, s)).into_owned(),
-            phi_p: e.view((d, d), (s - d, s - d)).into_owned(),
             gamma_x: e.view((0, s), (d, m)).into_owned(),
         }
     }
 
-    /// One exact step of `z = (x, x_p)` into `out` (same length); the reference is propagated only
-    /// while tracking and copied unchanged at rest. No allocation.
-    pub fn step(
-        &self,
-        z: &DVector<f64>,
-        w: Option<&DVector<f64>>,
-        tracking: bool,
-        out: &mut DVector<f64>,
-    ) {
+    /// One exact step of `x` from `z = (x, x_p)` into the first `d` rows of `out`. No allocation.
+    pub fn step(&self, z: &DVector<f64>, w: Option<&DVector<f64>>, out: &mut DVector<f64>) {
         let d = self.phi_x.nrows();
-        let r = z.len() - d;
         let mut x = out.rows_mut(0, d);
         x.gemv(1.0, &self.phi_x, z, 0.0);
         if let Some(w) = w {
             x.gemv(1.0, &self.gamma_x, w, 1.0);
-        }
-        let mut xp = out.rows_mut(d, r);
-        if tracking {
-            xp.gemv(1.0, &self.phi_p, &z.rows(d, r), 0.0);
-        } else {
-            xp.copy_from(&z.rows(d, r));
         }
     }
 }
@@ -150,14 +137,11 @@ pub(super) fn shift_reference(src: &[f64], dst: &mut [f64], d: usize, delta: f64
 mod tests {
     use super::*;
     use crate::spline::Bezier;
-    use crate::synthesis::Gain;
 
-    fn controller(g: DMatrix<f64>, n: usize) -> Controller {
-        let dynamics = Dynamics::single_integrator(2);
-        Controller {
-            gain: Gain::from_g(g, &dynamics, n),
-            gamma: 1.0,
-        }
+    const CUBIC: &[&[f64]] = &[&[0.5, 0.6], &[1.5, 1.5], &[2.5, 0.5], &[3.5, 1.4]];
+
+    fn leg(g: DMatrix<f64>, points: &[&[f64]]) -> Leg {
+        crate::testing::leg(g, points, 1.0)
     }
 
     fn cubic() -> Bezier {
@@ -168,50 +152,59 @@ mod tests {
         .unwrap()
     }
 
-    /// The reference block reproduces the curve, and the error obeys `e(h) = exp(G h) e(0)`.
+    /// `(p, s p′, s² p″, s³ p‴)` at τ: the reference in use at rate `s`.
+    fn scaled(b: &Bezier, tau: f64, s: f64) -> DVector<f64> {
+        let mut x = b.reference_state(tau);
+        for q in 0..4 {
+            for k in 0..2 {
+                x[2 * q + k] *= s.powi(q as i32);
+            }
+        }
+        x
+    }
+
+    /// The error obeys `e(h) = exp(G h) e(0)` with the reference at any constant clock rate `s`:
+    /// the reference in use `(p, s p′, …)` follows the same `ẋ_p = A_p x_p` in real time, so one
+    /// generator steps every rate exactly.
     #[test]
-    fn one_step_is_the_exact_flow() {
+    fn one_step_is_the_exact_flow_at_every_clock_rate() {
         let g = DMatrix::from_row_slice(2, 2, &[-1.5, 0.4, -0.4, -2.0]);
-        let lp = ClosedLoop::new(
-            &Dynamics::single_integrator(2),
-            &controller(g.clone(), 3),
-            0.1,
-        );
+        let lp = ClosedLoop::new(&Dynamics::single_integrator(2), &leg(g.clone(), CUBIC), 0.1);
         let b = cubic();
-        let mut z = DVector::zeros(lp.state_len());
-        z.rows_mut(2, 8).copy_from(&b.reference_state(1.0));
-        let e0 = DVector::from_vec(vec![0.3, -0.2]);
-        z.rows_mut(0, 2).copy_from(&(b.eval(1.0) + &e0));
-        let mut out = DVector::zeros(z.len());
-        lp.full.step(&z, None, true, &mut out);
-        assert!((out.rows(2, 8) - b.reference_state(1.1)).norm() < 1e-13);
-        let e1 = out.rows(0, 2) - b.eval(1.1);
-        assert!((e1 - (g * 0.1).exp() * e0).norm() < 1e-13);
+        for s in [1.0, 0.37, 0.0] {
+            let mut z = DVector::zeros(lp.state_len());
+            z.rows_mut(2, 8).copy_from(&scaled(&b, 1.0, s));
+            let e0 = DVector::from_vec(vec![0.3, -0.2]);
+            z.rows_mut(0, 2).copy_from(&(b.eval(1.0) + &e0));
+            let mut out = DVector::zeros(z.len());
+            lp.full.step(&z, None, &mut out);
+            let e1 = out.rows(0, 2) - b.eval(1.0 + 0.1 * s);
+            assert!((e1 - (&g * 0.1).exp() * &e0).norm() < 1e-13, "rate {s}");
+        }
     }
 
     /// Held noise enters as `∫₀ʰ e^{G s} ds B w`.
     #[test]
     fn held_noise_is_integrated_exactly() {
         let g = DMatrix::from_row_slice(2, 2, &[-2.0, 0.0, 0.0, -3.0]);
-        let lp = ClosedLoop::new(&Dynamics::single_integrator(2), &controller(g, 1), 0.5);
+        let lp = ClosedLoop::new(&Dynamics::single_integrator(2), &leg(g, CUBIC), 0.5);
         let expect = |a: f64| (1.0 - (-a * 0.5f64).exp()) / a;
         assert!((lp.full.gamma_x[(0, 0)] - expect(2.0)).abs() < 1e-14);
         assert!((lp.full.gamma_x[(1, 1)] - expect(3.0)).abs() < 1e-14);
         assert!(lp.full.gamma_x[(0, 1)].abs() < 1e-15);
     }
 
-    /// At rest the reference is copied, and the state contracts toward the rest point.
+    /// At rest, `(c, 0, …)`, the state contracts toward the rest point.
     #[test]
-    fn rest_keeps_the_reference_constant() {
+    fn at_rest_the_state_contracts_to_the_rest_point() {
         let g = DMatrix::from_row_slice(2, 2, &[-1.0, 0.0, 0.0, -1.0]);
-        let lp = ClosedLoop::new(&Dynamics::single_integrator(2), &controller(g, 3), 0.2);
+        let lp = ClosedLoop::new(&Dynamics::single_integrator(2), &leg(g, CUBIC), 0.2);
         let c = DVector::from_vec(vec![3.5, 1.4]);
         let mut z = DVector::zeros(lp.state_len());
         z.rows_mut(2, 8)
             .copy_from(&crate::spline::rest_state(&c, 3));
         let mut out = z.clone();
-        lp.full.step(&z, None, false, &mut out);
-        assert_eq!(out.rows(2, 8), z.rows(2, 8));
+        lp.full.step(&z, None, &mut out);
         let e = out.rows(0, 2) - &c;
         assert!((e.norm() - (-0.2f64).exp() * c.norm()).abs() < 1e-13);
     }

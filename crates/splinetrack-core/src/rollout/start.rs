@@ -8,68 +8,12 @@ use rand_distr::StandardNormal;
 
 use super::outcome::{AgentError, AgentErrorCode};
 use super::spec::{AgentStart, RandomAgents, StartRegion};
-use crate::geometry::Polytope;
+use crate::runtime::clearance;
 use crate::scenario::{Cell, Scenario};
 
 /// Rejections from one cell's bounding box before a random start is given up (only cells that
 /// fill a tiny fraction of their box, which no sensible scenario has, come near this).
 const MAX_BOX_ATTEMPTS: usize = 100_000;
-
-/// `min_i (g_i − r − f_iᵀx)` of a shrunk cell without allocating: ≥ 0 inside `X_r`.
-pub(super) fn clearance(shrunk: &Polytope, x: &[f64]) -> f64 {
-    let (f, g) = (shrunk.normals(), shrunk.offsets());
-    (0..f.nrows())
-        .map(|i| g[i] - (0..f.ncols()).map(|j| f[(i, j)] * x[j]).sum::<f64>())
-        .fold(f64::INFINITY, f64::min)
-}
-
-/// The agent's cell: the one it names, which must contain its start, else the lowest-index cell
-/// whose shrunk region contains it (`x ∈ X_r` means a clearance ≥ 0, boundary included).
-pub(super) fn start_cell(scenario: &Scenario, agent: &AgentStart) -> Result<usize, AgentError> {
-    let x = agent.start.as_slice();
-    let cells = scenario.cells();
-    match agent.cell {
-        Some(e) => match cells.get(e) {
-            Some(cell) if clearance(cell.shrunk(), x) >= 0.0 => Ok(e),
-            Some(cell) => Err(AgentError {
-                code: AgentErrorCode::StartOutsideCell,
-                message: format!(
-                    "the start is at least {} m outside cell {e} shrunk by the clearance, the cell it names",
-                    metres(-clearance(cell.shrunk(), x))
-                ),
-            }),
-            None => Err(AgentError {
-                code: AgentErrorCode::StartOutsideCell,
-                message: format!("cell {e} does not exist (the scenario has {})", cells.len()),
-            }),
-        },
-        None => cells
-            .iter()
-            .position(|c| clearance(c.shrunk(), x) >= 0.0)
-            .ok_or_else(|| {
-                let nearest = cells
-                    .iter()
-                    .map(|c| -clearance(c.shrunk(), x))
-                    .fold(f64::INFINITY, f64::min);
-                AgentError {
-                    code: AgentErrorCode::OutsideCells,
-                    message: format!(
-                        "the start lies outside every cell shrunk by the clearance (by at least {} m)",
-                        metres(nearest)
-                    ),
-                }
-            }),
-    }
-}
-
-/// A distance for a message: millimetre precision, or two digits when smaller.
-fn metres(v: f64) -> String {
-    if v.abs() >= 1e-3 {
-        format!("{v:.3}")
-    } else {
-        format!("{v:.1e}")
-    }
-}
 
 /// Axis-aligned bounding box of a shrunk cell (from its vertices).
 struct BoundingBox {
@@ -252,8 +196,29 @@ fn with_random_heading(start: DVector<f64>, rng: &mut ChaCha8Rng) -> AgentStart 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::runtime::{Bundle, StartError, Tracker};
     use crate::scenario::Parameters;
+    use crate::synthesis::{Controller, Gain};
     use crate::testing::{polygon, scenario};
+    use nalgebra::DMatrix;
+
+    /// The start cell the runtime's tracker picks (method §6), or the per-agent error code.
+    fn start_cell(s: &Scenario, a: &AgentStart) -> Result<usize, AgentErrorCode> {
+        let controllers: Vec<Controller> = s
+            .segments()
+            .iter()
+            .map(|seg| Controller {
+                gain: Gain::from_g(-DMatrix::identity(2, 2), s.dynamics(), seg.degree()),
+                gamma: 1.0,
+            })
+            .collect();
+        let bundle = Bundle::new(s, &controllers).unwrap();
+        match Tracker::start(&bundle, a.start.as_slice(), a.cell) {
+            Ok(t) => Ok(t.segment()),
+            Err(StartError::OutsideCells(_)) => Err(AgentErrorCode::OutsideCells),
+            Err(_) => Err(AgentErrorCode::StartOutsideCell),
+        }
+    }
 
     /// Two overlapping squares `[0,2]²` and `[1,3]×[0,2]`: the union is `[0,3]×[0,2]`.
     fn two_squares() -> Scenario {
@@ -282,11 +247,11 @@ mod tests {
         assert_eq!(start_cell(&s, &at(2.5, None)), Ok(1));
         assert_eq!(start_cell(&s, &at(1.5, Some(1))), Ok(1));
         assert_eq!(
-            start_cell(&s, &at(3.5, None)).unwrap_err().code,
+            start_cell(&s, &at(3.5, None)).unwrap_err(),
             AgentErrorCode::OutsideCells
         );
         assert_eq!(
-            start_cell(&s, &at(0.5, Some(1))).unwrap_err().code,
+            start_cell(&s, &at(0.5, Some(1))).unwrap_err(),
             AgentErrorCode::StartOutsideCell
         );
     }

@@ -18,6 +18,7 @@
 use nalgebra::DVector;
 
 use super::linear::{shift_reference, ClosedLoop};
+use crate::runtime::unicycle::{look_ahead, wheel_command};
 
 /// Target turn (rad) per RK4 substep; the local error then is about `(ω h)⁵ / 120`.
 const MAX_TURN_PER_SUBSTEP: f64 = 0.05;
@@ -86,7 +87,7 @@ impl Unicycle {
     }
 
     pub fn look_ahead(&self) -> [f64; 2] {
-        look_ahead(&self.axle, self.theta, self.lookahead)
+        look_ahead(&[self.axle[0], self.axle[1], self.theta], self.lookahead)
     }
 
     /// Returns and clears the saturation flag.
@@ -166,9 +167,7 @@ impl Unicycle {
         }
         self.input(lp, y);
         let (s, c) = y[2].sin_cos();
-        let (ux, uy) = (self.u[0], self.u[1]);
-        let v = c * ux + s * uy;
-        let omega = (c * uy - s * ux) / self.lookahead;
+        let [v, omega] = wheel_command(y[2], [self.u[0], self.u[1]], self.lookahead);
         let (v, sv) = saturate(v, self.max_speed);
         let (omega, so) = saturate(omega, self.max_turn_rate);
         self.saturated |= sv || so;
@@ -181,17 +180,18 @@ impl Unicycle {
     /// `u` at state `y` with the reference already in `stage`; returns `‖u‖` (which bounds the
     /// unsaturated turn rate times ℓ).
     fn input(&mut self, lp: &ClosedLoop, y: [f64; 3]) -> f64 {
-        let q = look_ahead(&[y[0], y[1]], y[2], self.lookahead);
+        let q = look_ahead(&y, self.lookahead);
         self.stage[0] = q[0];
         self.stage[1] = q[1];
-        self.u.gemv(1.0, &lp.k_full, &self.stage, 0.0);
+        let stage = self.stage.as_slice();
+        lp.law.command(
+            &stage[..2],
+            &stage[2..4],
+            &stage[4..6],
+            self.u.as_mut_slice(),
+        );
         self.u.norm()
     }
-}
-
-fn look_ahead(axle: &[f64; 2], theta: f64, l: f64) -> [f64; 2] {
-    let (s, c) = theta.sin_cos();
-    [axle[0] + l * c, axle[1] + l * s]
 }
 
 fn axpy(y: [f64; 3], h: f64, k: [f64; 3]) -> [f64; 3] {
@@ -211,7 +211,7 @@ mod tests {
     use super::*;
     use crate::dynamics::Dynamics;
     use crate::spline::rest_state;
-    use crate::synthesis::{Controller, Gain};
+    use crate::testing::leg;
     use nalgebra::DMatrix;
 
     /// `G = 0` at rest: `u = 0`. A robot heading along x with tiny limits, pushed by
@@ -221,11 +221,8 @@ mod tests {
     #[test]
     fn noise_moves_the_body_and_is_neither_clipped_nor_counted_as_saturation() {
         let dynamics = Dynamics::single_integrator(2);
-        let controller = Controller {
-            gain: Gain::from_g(DMatrix::zeros(2, 2), &dynamics, 1),
-            gamma: 0.0,
-        };
-        let lp = ClosedLoop::new(&dynamics, &controller, 0.1);
+        let still = leg(DMatrix::zeros(2, 2), &[&[0.5, 1.0], &[3.5, 1.0]], 0.0);
+        let lp = ClosedLoop::new(&dynamics, &still, 0.1);
         let rest = rest_state(&DVector::from_vec(vec![1.0, 1.0]), 1);
         let mut z = DVector::zeros(6);
         z.rows_mut(2, 4).copy_from(&rest);
@@ -241,10 +238,7 @@ mod tests {
         assert_eq!(robot.heading(), 0.0);
         assert!(!robot.take_saturated());
         // the command itself does saturate: a reference 1 m ahead at rest asks for u = −G·e
-        let pull = Controller {
-            gain: Gain::from_g(-DMatrix::identity(2, 2), &dynamics, 1),
-            gamma: 1.0,
-        };
+        let pull = leg(-DMatrix::identity(2, 2), &[&[0.5, 1.0], &[3.5, 1.0]], 1.0);
         let lp = ClosedLoop::new(&dynamics, &pull, 0.1);
         z.rows_mut(2, 4)
             .copy_from(&rest_state(&DVector::from_vec(vec![2.05, 1.05]), 1));

@@ -165,6 +165,31 @@ impl Scenario {
         }
     }
 
+    /// The route's scale `L` (m): the diagonal of the bounding box of every shrunk cell's
+    /// vertices, at least 1 m. Tolerances of rollouts and of the switching rule are relative to it.
+    pub fn scale(&self) -> f64 {
+        let d = self.dim();
+        let mut lo = vec![f64::INFINITY; d];
+        let mut hi = vec![f64::NEG_INFINITY; d];
+        for v in self.cells.iter().flat_map(|c| c.shrunk_vertices()) {
+            for k in 0..d {
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
+            }
+        }
+        let diag = lo
+            .iter()
+            .zip(&hi)
+            .map(|(l, h)| (h - l).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if diag.is_finite() {
+            diag.max(1.0)
+        } else {
+            1.0
+        }
+    }
+
     /// Hex SHA-256 of the canonical validated scenario: independent of key order, `-0.0` versus
     /// `0.0`, and of defaults being omitted or written.
     pub fn id(&self) -> &str {

@@ -158,3 +158,52 @@ fn check_cell(p: &CellProblem, gain: &Gain) -> CheckOutcome {
         passed,
     }
 }
+
+/// The least clock rate `s ∈ [0, 1]` that keeps a certified gain's certificate while tracking
+/// (method §8, time scaling): with the reference at rate `s` its velocity is `s p′(τ) ∈ s 𝒫₁`, and
+/// each wall's condition (3) is affine in `s`, `c_i + s V_i ≤ 0` with `V_i = max_{v∈𝒫₁} f_iᵀv` and
+/// `c_i` the other terms minus the right-hand side. It holds at `s = 1`; it holds for every
+/// `s ≥ c_i / (−V_i)` when the velocity points away from the wall (`V_i < 0`) and the wall has no
+/// slack at rest (`c_i > 0`), and for every `s` otherwise. (5) and (6) already range over
+/// `co(𝒫₁ ∪ {0})`, and a tube certificate covers every rate (method §7): 0.
+pub fn rate_floor(p: &CellProblem, gain: &Gain) -> f64 {
+    if !matches!(p.params.certificate, Certificate::Cell) {
+        return 0.0;
+    }
+    let g = &gain.g;
+    let alpha = p.params.barrier_rate;
+    let wbar = p.params.disturbance_bound;
+    let verts = p.cell.shrunk_vertices();
+    let cps: Vec<DVector<f64>> = p
+        .segment
+        .points()
+        .column_iter()
+        .map(|c| c.into_owned())
+        .collect();
+    let d1: Vec<DVector<f64>> = p
+        .segment
+        .derivative_points(1)
+        .column_iter()
+        .map(|c| c.into_owned())
+        .collect();
+    let f = p.cell.shrunk().normals();
+    let offsets = p.cell.shrunk().offsets();
+    let mut floor = 0.0f64;
+    for i in 0..f.nrows() {
+        let fi: DVector<f64> = f.row(i).transpose();
+        let gtf = g.transpose() * &fi;
+        let x_term = max_over(verts, &(&gtf + &fi * alpha));
+        let p_term = max_over(&cps, &(-&gtf));
+        let v_term = max_over(&d1, &fi);
+        let robust = wbar * (p.dynamics.b().transpose() * &fi).lp_norm(1);
+        let rhs = alpha * offsets[i];
+        let rest = x_term + p_term + robust - rhs;
+        let scale = [x_term, p_term, v_term, robust]
+            .iter()
+            .fold(rhs.abs().max(1.0), |s, t| s.max(t.abs()));
+        if v_term < 0.0 && rest > CHECK_TOLERANCE * scale {
+            floor = floor.max((rest / -v_term).min(1.0));
+        }
+    }
+    floor
+}

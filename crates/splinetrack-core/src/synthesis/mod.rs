@@ -13,7 +13,7 @@ mod program;
 mod solve;
 mod tube;
 
-pub use check::{check_gain, CheckOutcome, CHECK_TOLERANCE};
+pub use check::{check_gain, rate_floor, CheckOutcome, CHECK_TOLERANCE};
 pub use constraints::Constraint;
 pub use diagnosis::Diagnosis;
 pub use gain::Gain;

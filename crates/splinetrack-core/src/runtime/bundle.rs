@@ -1,0 +1,429 @@
+//! The controller bundle: everything a robot needs to run a certified route, and nothing it must
+//! recompute.
+
+use nalgebra::DMatrix;
+
+use super::law::Law;
+use crate::dynamics::Dynamics;
+use crate::error::{ptr, ErrorCode as C, Errors, Invalid};
+use crate::geometry::Polytope;
+use crate::scenario::{Certificate, Scenario};
+use crate::spline::Bezier;
+use crate::synthesis::{rate_floor, CellProblem, Controller, ScenarioSolution};
+use crate::tolerance::POINT_REL;
+
+/// A solved scenario's controllers, ready to run: the dynamics, the certificate and its bounds,
+/// and per segment the reference, the gains, the certified rate, the least clock rate the
+/// certificate covers and the cell (shrunk by the clearance) to monitor.
+///
+/// Built from a scenario whose every cell is certified ([`Bundle::new`]), or from parts read back
+/// from a document ([`Bundle::from_parts`]); its invariants (consistent dimensions, finite
+/// numbers, joined segments) hold either way, so a [`super::Tracker`] never has to check them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bundle {
+    scenario_id: String,
+    dynamics: Dynamics,
+    certificate: Certificate,
+    clearance: f64,
+    disturbance_bound: f64,
+    max_input: Option<f64>,
+    max_speed: Option<f64>,
+    switch_tolerance: f64,
+    legs: Vec<Leg>,
+}
+
+/// One segment of the route and the controller of its cell.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Leg {
+    segment: Bezier,
+    /// `D^(q)`, `q = 0..=n` (`D^(0) = P`): the control points of `p^(q)`.
+    derivatives: Vec<DMatrix<f64>>,
+    law: Law,
+    gamma: f64,
+    min_rate: f64,
+    cell: Polytope,
+}
+
+/// Why a bundle cannot be built from a solved scenario.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum BundleError {
+    /// These cells have no certified controller.
+    #[error("cells {cells:?} are not certified: every cell needs a certified controller")]
+    NotCertified { cells: Vec<usize> },
+    /// A controller the runtime cannot run (a gain of the wrong shape).
+    #[error("cell {cell}: {why}")]
+    Unsupported { cell: usize, why: String },
+}
+
+/// The parts of a bundle, as a document holds them (see [`Bundle::from_parts`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BundleParts {
+    pub scenario_id: String,
+    pub dynamics: Dynamics,
+    pub certificate: Certificate,
+    pub clearance: f64,
+    pub disturbance_bound: f64,
+    pub max_input: Option<f64>,
+    pub max_speed: Option<f64>,
+    pub switch_tolerance: f64,
+    pub legs: Vec<LegParts>,
+}
+
+/// The parts of one leg.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LegParts {
+    pub segment: Bezier,
+    pub law: Law,
+    pub gamma: f64,
+    pub min_rate: f64,
+    pub cell: Polytope,
+}
+
+impl Bundle {
+    /// The bundle of a solved scenario, or the cells that are not certified.
+    pub fn from_solution(
+        scenario: &Scenario,
+        solution: &ScenarioSolution,
+    ) -> Result<Bundle, BundleError> {
+        let controllers = solution
+            .controllers()
+            .map_err(|cells| BundleError::NotCertified { cells })?;
+        Bundle::new(scenario, &controllers)
+    }
+
+    /// The bundle of `scenario` with one certified controller per cell (fewer: the missing cells
+    /// are named as not certified). The least rate of each cell is computed here from its gain
+    /// (see [`Leg::min_rate`]).
+    pub fn new(scenario: &Scenario, controllers: &[Controller]) -> Result<Bundle, BundleError> {
+        let cells = scenario.cells().len();
+        if controllers.len() < cells {
+            return Err(BundleError::NotCertified {
+                cells: (controllers.len()..cells).collect(),
+            });
+        }
+        let mut legs = Vec::with_capacity(cells);
+        for (e, controller) in controllers.iter().take(cells).enumerate() {
+            let law = Law::from_gain(&controller.gain).map_err(|why| BundleError::Unsupported {
+                cell: e,
+                why: why.0,
+            })?;
+            let problem = CellProblem::from_scenario(scenario, e);
+            legs.push(Leg::assemble(
+                scenario.segments()[e].clone(),
+                law,
+                controller.gamma,
+                rate_floor(&problem, &controller.gain),
+                scenario.cells()[e].shrunk().clone(),
+            ));
+        }
+        let params = scenario.params();
+        let switch_tolerance = match params.certificate {
+            Certificate::Cell => 0.0,
+            // method §7: ‖e‖ = ρ puts the state on the next cell's boundary
+            Certificate::Tube { .. } => POINT_REL * scenario.scale(),
+        };
+        Ok(Bundle {
+            scenario_id: scenario.id().to_string(),
+            dynamics: scenario.dynamics().clone(),
+            certificate: params.certificate,
+            clearance: params.clearance,
+            disturbance_bound: params.disturbance_bound,
+            max_input: params.max_input,
+            max_speed: params.max_speed,
+            switch_tolerance,
+            legs,
+        })
+    }
+
+    /// A bundle of parts read back from a document. Checked: at least one leg; every segment,
+    /// gain and cell of the dynamics' dimensions; rates `γ` finite and positive; least rates in
+    /// `[0, 1]`; bounds finite and non-negative (positive when given); consecutive segments
+    /// joined (to 10⁻⁹ of the route's size). Pointers: `/segments/e/…`, `/tube_radius`, ….
+    pub fn from_parts(parts: BundleParts) -> Result<Bundle, Invalid> {
+        let mut errs = Errors::default();
+        let (d, m) = (parts.dynamics.dim(), parts.dynamics.inputs());
+        if parts.legs.is_empty() {
+            errs.push(
+                C::TooSmall,
+                "/segments",
+                "a bundle has at least one segment",
+            );
+        }
+        let non_negative = |errs: &mut Errors, v: f64, at: &str| {
+            if errs.finite(v, at).is_some() && v < 0.0 {
+                errs.push(C::Negative, at, "must not be negative");
+            }
+        };
+        non_negative(&mut errs, parts.clearance, "/clearance");
+        non_negative(&mut errs, parts.disturbance_bound, "/disturbance_bound");
+        non_negative(&mut errs, parts.switch_tolerance, "/switch_tolerance");
+        for (v, at) in [
+            (parts.max_input, "/max_input"),
+            (parts.max_speed, "/max_speed"),
+            (parts.certificate.tube_radius(), "/tube_radius"),
+        ] {
+            if let Some(v) = v {
+                if errs.finite(v, at).is_some() && v <= 0.0 {
+                    errs.push(C::NonPositive, at, "must be positive");
+                }
+            }
+        }
+        let size = parts
+            .legs
+            .iter()
+            .flat_map(|l| l.segment.points().iter())
+            .fold(1.0f64, |s, v| s.max(v.abs()));
+        for (e, leg) in parts.legs.iter().enumerate() {
+            let at = |field: &str| ptr(&format!("/segments/{e}"), field);
+            if leg.segment.dim() != d {
+                errs.push(
+                    C::DimensionMismatch,
+                    at("control_points"),
+                    format!(
+                        "points of dimension {}, the dynamics' is {d}",
+                        leg.segment.dim()
+                    ),
+                );
+            }
+            if leg.law.dim() != d || leg.law.inputs() != m {
+                errs.push(
+                    C::DimensionMismatch,
+                    at("k_y"),
+                    format!(
+                        "gains for {} inputs and dimension {}, the dynamics have {m} and {d}",
+                        leg.law.inputs(),
+                        leg.law.dim()
+                    ),
+                );
+            }
+            if leg.law.matrix().iter().any(|v| !v.is_finite()) {
+                errs.push(C::NonFinite, at("k_y"), "the gains must be finite");
+            }
+            if leg.cell.dim() != d {
+                errs.push(
+                    C::DimensionMismatch,
+                    at("cell"),
+                    format!(
+                        "a cell of dimension {}, the dynamics' is {d}",
+                        leg.cell.dim()
+                    ),
+                );
+            }
+            if errs.finite(leg.gamma, &at("gamma")).is_some() && leg.gamma <= 0.0 {
+                errs.push(C::NonPositive, at("gamma"), "a certified rate is positive");
+            }
+            if errs.finite(leg.min_rate, &at("min_rate")).is_some()
+                && !(0.0..=1.0).contains(&leg.min_rate)
+            {
+                errs.push(
+                    C::OutOfRange,
+                    at("min_rate"),
+                    "a least clock rate lies in [0, 1]",
+                );
+            }
+            if let Some(next) = parts.legs.get(e + 1) {
+                let gap = (leg.segment.last() - next.segment.first()).norm();
+                if leg.segment.dim() == next.segment.dim() && gap > POINT_REL * size {
+                    errs.push(
+                        C::Discontinuous,
+                        ptr(&format!("/segments/{}", e + 1), "control_points/0"),
+                        format!("{gap:.3e} m from the end of segment {e}: segments are joined"),
+                    );
+                }
+            }
+        }
+        errs.check()?;
+        Ok(Bundle {
+            scenario_id: parts.scenario_id,
+            dynamics: parts.dynamics,
+            certificate: parts.certificate,
+            clearance: parts.clearance,
+            disturbance_bound: parts.disturbance_bound,
+            max_input: parts.max_input,
+            max_speed: parts.max_speed,
+            switch_tolerance: parts.switch_tolerance,
+            legs: parts
+                .legs
+                .into_iter()
+                .map(|l| Leg::assemble(l.segment, l.law, l.gamma, l.min_rate, l.cell))
+                .collect(),
+        })
+    }
+
+    /// The id of the scenario the bundle was built from.
+    pub fn scenario_id(&self) -> &str {
+        &self.scenario_id
+    }
+
+    pub fn dynamics(&self) -> &Dynamics {
+        &self.dynamics
+    }
+
+    /// Position dimension `d`.
+    pub fn dim(&self) -> usize {
+        self.dynamics.dim()
+    }
+
+    /// Inputs `m`.
+    pub fn inputs(&self) -> usize {
+        self.dynamics.inputs()
+    }
+
+    pub fn certificate(&self) -> Certificate {
+        self.certificate
+    }
+
+    /// ρ of a tube certificate.
+    pub fn tube_radius(&self) -> Option<f64> {
+        self.certificate.tube_radius()
+    }
+
+    /// `r` (m): the cells in [`Leg::cell`] are already shrunk by it.
+    pub fn clearance(&self) -> f64 {
+        self.clearance
+    }
+
+    /// `w̄`: the ∞-norm bound on the input disturbance the certificate covers.
+    pub fn disturbance_bound(&self) -> f64 {
+        self.disturbance_bound
+    }
+
+    /// `ū`: the certified ∞-norm bound on `u`, if any.
+    pub fn max_input(&self) -> Option<f64> {
+        self.max_input
+    }
+
+    /// `v̄`: the certified 2-norm bound on `u`, if any.
+    pub fn max_speed(&self) -> Option<f64> {
+        self.max_speed
+    }
+
+    /// The switching rule's tolerance (m): at the end of segment `e` the robot switches when its
+    /// clearance in cell `e + 1` is at least `−switch_tolerance` (0 for cell certificates; `10⁻⁹ L`
+    /// for tubes, `L` the route's scale, since `‖e‖ = ρ` puts the robot on that cell's wall).
+    pub fn switch_tolerance(&self) -> f64 {
+        self.switch_tolerance
+    }
+
+    pub fn legs(&self) -> &[Leg] {
+        &self.legs
+    }
+
+    /// The longest `D^(q)` list over all legs, times `d`: the work space a reference evaluation
+    /// needs.
+    pub(super) fn work_len(&self) -> usize {
+        self.legs
+            .iter()
+            .map(|l| l.segment.points().len())
+            .max()
+            .unwrap_or(0)
+    }
+}
+
+impl Leg {
+    fn assemble(segment: Bezier, law: Law, gamma: f64, min_rate: f64, cell: Polytope) -> Leg {
+        let derivatives = (0..=segment.degree())
+            .map(|q| segment.derivative_points(q))
+            .collect();
+        Leg {
+            segment,
+            derivatives,
+            law,
+            gamma,
+            min_rate,
+            cell,
+        }
+    }
+
+    pub fn segment(&self) -> &Bezier {
+        &self.segment
+    }
+
+    pub fn duration(&self) -> f64 {
+        self.segment.duration()
+    }
+
+    /// `D^(q)`, `d × (n − q + 1)`: `q = 1` are the velocity control points.
+    pub fn derivative_points(&self, q: usize) -> Option<&DMatrix<f64>> {
+        self.derivatives.get(q)
+    }
+
+    pub fn law(&self) -> &Law {
+        &self.law
+    }
+
+    /// γ (s⁻¹): the certified decay rate of `‖e‖`.
+    pub fn gamma(&self) -> f64 {
+        self.gamma
+    }
+
+    /// The least clock rate `s` the certificate covers while tracking: every `s ∈ [min_rate, 1]`
+    /// keeps it. 0 for tube certificates (method §7: any rate in `[0, 1]`). A cell certificate
+    /// covers a slower reference only for walls that the reference velocity approaches (or
+    /// with slack to spare); see `docs/method.md` §8.
+    pub fn min_rate(&self) -> f64 {
+        self.min_rate
+    }
+
+    /// The cell shrunk by the clearance: `clearance(x) = min_i (g_i − f_iᵀx) ≥ 0` inside.
+    pub fn cell(&self) -> &Polytope {
+        &self.cell
+    }
+
+    /// `P_{e,n}`, the switching point (or the goal on the last leg), component `k`.
+    pub(super) fn end(&self, k: usize) -> f64 {
+        let p = self.segment.points();
+        p[(k, p.ncols() - 1)]
+    }
+
+    /// `s^q p^(q)(τ)` into `out` (length `d`), τ clamped to `[0, T]`; `work` has room for
+    /// `d (n + 1)` numbers. No allocation. The same arithmetic as [`Bezier::derivative`].
+    pub(super) fn derivative_into(
+        &self,
+        q: usize,
+        tau: f64,
+        rate: f64,
+        out: &mut [f64],
+        work: &mut [f64],
+    ) {
+        let d = out.len();
+        let Some(points) = self.derivatives.get(q) else {
+            out.fill(0.0);
+            return;
+        };
+        let s = (tau / self.segment.duration()).clamp(0.0, 1.0);
+        let n = points.ncols();
+        let work = &mut work[..n * d];
+        work.copy_from_slice(points.as_slice());
+        for level in 1..n {
+            for i in 0..n - level {
+                for k in 0..d {
+                    let scaled = work[i * d + k] * (1.0 - s);
+                    work[i * d + k] = s * work[(i + 1) * d + k] + scaled;
+                }
+            }
+        }
+        let factor = rate.powi(q as i32);
+        for (o, w) in out.iter_mut().zip(work.iter()) {
+            *o = factor * w;
+        }
+    }
+
+    /// The reference in use at τ with the clock at rate `s`, `(p, s p′, s² p″, …)` (its derivatives
+    /// in real time), into `out` of length `d (n + 1)`.
+    pub(super) fn reference_into(&self, tau: f64, rate: f64, out: &mut [f64], work: &mut [f64]) {
+        let d = self.segment.dim();
+        for (q, chunk) in out.chunks_mut(d).enumerate() {
+            self.derivative_into(q, tau, rate, chunk, work);
+        }
+    }
+}
+
+/// `min_i (g_i − f_iᵀx)`: the distance to the nearest wall of a cell with unit normals, positive
+/// inside. No allocation.
+pub fn clearance(cell: &Polytope, x: &[f64]) -> f64 {
+    let (f, g) = (cell.normals(), cell.offsets());
+    (0..f.nrows())
+        .map(|i| g[i] - (0..f.ncols()).map(|j| f[(i, j)] * x[j]).sum::<f64>())
+        .fold(f64::INFINITY, f64::min)
+}
