@@ -65,9 +65,14 @@ impl Dynamics {
 
     /// True for `A = 0`, `B = I` (the unicycle's look-ahead point model).
     pub fn is_single_integrator(&self) -> bool {
+        // without allocating: a robot's runtime asks this at every step
         self.a.iter().all(|v| *v == 0.0)
             && self.b.is_square()
-            && self.b == DMatrix::identity(self.dim(), self.dim())
+            && self
+                .b
+                .iter()
+                .enumerate()
+                .all(|(k, v)| *v == if k % (self.dim() + 1) == 0 { 1.0 } else { 0.0 })
     }
 }
 

@@ -226,7 +226,7 @@ impl Bundle {
                 if leg.segment.dim() == next.segment.dim() && gap > POINT_REL * size {
                     errs.push(
                         C::Discontinuous,
-                        ptr(&format!("/segments/{}", e + 1), "control_points/0"),
+                        format!("/segments/{}/control_points/0", e + 1),
                         format!("{gap:.3e} m from the end of segment {e}: segments are joined"),
                     );
                 }
