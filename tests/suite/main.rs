@@ -8,6 +8,7 @@
 mod helpers;
 
 mod certificate;
+mod clock;
 mod decompose;
 mod pictures;
 mod plan;

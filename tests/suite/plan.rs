@@ -349,6 +349,7 @@ fn rollouts_of_planned_routes_never_collide_and_arrive() {
                 start: nalgebra::DVector::from_column_slice(&start),
                 cell: Some(0),
                 heading: 0.0,
+                pushes: Vec::new(),
             }],
             random: None,
             dt: 0.01,
@@ -356,6 +357,8 @@ fn rollouts_of_planned_routes_never_collide_and_arrive() {
             noise: None,
             model: Model::Integrator,
             sample_every: 10,
+            control: Default::default(),
+            clock: Default::default(),
         };
         let out = simulate(&scenario, &controllers, &spec);
         assert_eq!(out.summary.collisions, 0, "{name}");

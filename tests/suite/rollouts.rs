@@ -417,7 +417,7 @@ fn the_decay_and_collision_checks_detect_violations() {
 }
 
 /// Every number of `got` within `tol` (relative to max(1, |expected|)) of `want`; everything else
-/// equal. Returns the first difference, by JSON path.
+/// equal, `got` may have members `want` has not. Returns the first difference, by JSON path.
 fn first_difference(got: &Value, want: &Value, tol: f64, at: &str) -> Option<String> {
     match (got, want) {
         (Value::Number(a), Value::Number(b)) => {
@@ -429,14 +429,13 @@ fn first_difference(got: &Value, want: &Value, tol: f64, at: &str) -> Option<Str
             .zip(b)
             .enumerate()
             .find_map(|(i, (a, b))| first_difference(a, b, tol, &format!("{at}/{i}"))),
-        (Value::Object(a), Value::Object(b)) if a.len() == b.len() => {
-            b.iter().find_map(|(k, w)| {
-                a.get(k).map_or_else(
-                    || Some(format!("{at}/{k} missing")),
-                    |g| first_difference(g, w, tol, &format!("{at}/{k}")),
-                )
-            })
-        }
+        // the recorded keys (a report may say more than it did when it was recorded)
+        (Value::Object(a), Value::Object(b)) => b.iter().find_map(|(k, w)| {
+            a.get(k).map_or_else(
+                || Some(format!("{at}/{k} missing")),
+                |g| first_difference(g, w, tol, &format!("{at}/{k}")),
+            )
+        }),
         _ => (got != want).then(|| format!("{at}: {got} vs {want}")),
     }
 }

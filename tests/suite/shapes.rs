@@ -263,6 +263,10 @@ fn documents() -> Vec<(&'static str, Vec<Value>)> {
                "model": {"kind": "unicycle", "lookahead": 0.2, "max_speed": 1, "max_turn_rate": 5}}),
         json!({"noise": {"kind": "uniform", "bound": 0.1, "seed": 7}, "model": {"kind": "integrator"}}),
         json!({"noise": {"std": 0.1, "seed": 2}}),
+        json!({"agents": [{"start": [0.5, 0.6], "pushes": [{"t": 1, "by": [0.1, 0]}]}],
+               "control_period": 0.02, "latency": 0.01,
+               "rate_schedule": [{"t": 1, "rate": 0}, {"t": 2, "rate": 1}],
+               "governor": {"slow_from": 0.5}}),
     ];
     let ring = json!([[0, 0], [10, 0], [10, 4], [0, 4], [0, 0]]);
     let hole = json!([[4, 1], [6, 1], [6, 2], [4, 2]]);

@@ -121,6 +121,10 @@ pub const TUBE_SLOWDOWN_MARGIN: f64 = 1e-6;
 /// The closest-point search on a segment stops when its bracket in `τ` is this narrow (s).
 pub const CLOSEST_TIME: f64 = 1e-13;
 
+/// The runtime's clock has reached a segment's end when it is within this fraction of the
+/// segment's duration of it (a sum of many steps of `rate · dt` falls short of `T` by rounding).
+pub const CLOCK_END_REL: f64 = 1e-12;
+
 /// Two rollout times closer than this fraction of `dt` are the same instant.
 pub const EVENT_REL: f64 = 1e-9;
 

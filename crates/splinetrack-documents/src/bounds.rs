@@ -66,6 +66,10 @@ pub(crate) const MAGNITUDE: Range = Range::Positive {
     min: MIN_MAGNITUDE,
     max: MAX_MAGNITUDE,
 };
+/// Times (s) from the start of a rollout.
+pub(crate) const TIME: Range = Range::NonNegative { max: MAX_DURATION };
+/// Clock rates.
+pub(crate) const RATE: Range = Range::NonNegative { max: 1.0 };
 /// Disturbance bounds and noise sizes: 0 is none.
 pub(crate) const NOISE: Range = Range::NonNegative { max: MAX_MAGNITUDE };
 pub(crate) const ENTRY: Range = Range::Symmetric { max: MAX_MAGNITUDE };

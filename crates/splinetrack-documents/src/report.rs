@@ -146,6 +146,11 @@ pub struct AgentReport {
     /// (what the certificate promises for a start in the tube and noise within `disturbance_bound`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tube_held: Option<bool>,
+    /// Tube certificates only: the time (s) the agent spent outside its tube, summed over the
+    /// integration steps that ended with `‖x − p‖ > ρ (1 + 10⁻⁹)` (after a push, say, or under
+    /// noise beyond `disturbance_bound`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_outside_tube: Option<f64>,
     pub switches: Vec<SwitchDoc>,
     /// Without noise: whether `‖e(τ)‖ ≤ e^{−γτ}‖e(τ_s)‖` held on every segment; with noise: null.
     pub decay_bound_held: Option<bool>,
@@ -281,6 +286,7 @@ impl From<AgentOutcome> for AgentReport {
             max_error: a.max_error,
             started_in_tube: a.started_in_tube,
             tube_held: a.tube_held,
+            time_outside_tube: a.time_outside_tube,
             switches: a.switches.iter().map(SwitchDoc::from).collect(),
             decay_bound_held: a.decay_bound_held,
             saturated_steps: a.saturated_steps,

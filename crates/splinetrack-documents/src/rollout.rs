@@ -46,6 +46,65 @@ pub struct RolloutDoc {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(format = "uint64", minimum = 1, maximum = 18446744073709551615_u64)]
     pub sample_every: Option<u64>,
+    /// Run the controller as a robot does, every `control_period` seconds with the command held in
+    /// between (zero-order hold), instead of continuously as the certificate assumes; a whole
+    /// multiple of `dt`. Default: continuous. The certificate's guarantees are continuous-time:
+    /// this shows what a period costs in clearance and error.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Duration>)]
+    pub control_period: Option<f64>,
+    /// The command is computed from the state measured this long before (s, a whole multiple of
+    /// `dt`, at most 1000 steps); needs `control_period`. Default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<f64>, minimum = 0)]
+    pub latency: Option<f64>,
+    /// Changes of the requested reference clock rate: from `t` (s) the rate is `rate` ∈ [0, 1]
+    /// (1 before the first change; 0 pauses the reference), in time order, at most 1000. Each
+    /// takes effect at the first integration step that starts at or after its time. A cell
+    /// certificate raises a rate below the least one it covers to that rate.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[schema(max_items = 1000)]
+    pub rate_schedule: Vec<RateChangeDoc>,
+    /// The governor of a tube certificate (tube certificates only): the reference clock slows as
+    /// the tracking error approaches the tube radius and pauses outside the tube.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub governor: Option<GovernorDoc>,
+}
+
+/// From time `t` the requested clock rate is `rate`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RateChangeDoc {
+    /// Time (s), ≥ 0.
+    #[schema(minimum = 0)]
+    pub t: f64,
+    /// The rate, in [0, 1].
+    #[schema(minimum = 0, maximum = 1)]
+    pub rate: f64,
+}
+
+/// The clock runs at the requested rate while `‖e‖ ≤ slow_from · ρ`, slows linearly to 0 at
+/// `‖e‖ = ρ`, and is paused beyond.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GovernorDoc {
+    /// The fraction of the tube radius where slowing starts, in [0, 1); default 0.5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0, exclusive_maximum = 1)]
+    pub slow_from: Option<f64>,
+}
+
+/// At time `t` the agent is displaced by `by`: a bump, or a jump of its localization.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PushDoc {
+    /// Time (s), ≥ 0; the push happens at the first integration step boundary at or after it.
+    #[schema(minimum = 0)]
+    pub t: f64,
+    /// The displacement (m), of the scenario's dimension (a unicycle's body moves, its heading
+    /// stays).
+    #[schema(value_type = Point)]
+    pub by: Vec<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -61,6 +120,10 @@ pub struct AgentDoc {
     /// `[−π, π]` is kept as given).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heading: Option<f64>,
+    /// Displacements during the rollout, in time order, at most 100.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[schema(max_items = 100)]
+    pub pushes: Vec<PushDoc>,
 }
 
 /// `count` agents with random starts (and, for a unicycle, headings uniform in `[−π, π)`).

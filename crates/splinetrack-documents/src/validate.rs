@@ -7,18 +7,18 @@
 use nalgebra::{DMatrix, DVector, Vector2};
 
 use super::{
-    CellDoc, CertificateDoc, DynamicsDoc, ModelDoc, NoiseDoc, ParametersDoc, RolloutDoc,
+    CellDoc, CertificateDoc, DynamicsDoc, ModelDoc, NoiseDoc, ParametersDoc, PushDoc, RolloutDoc,
     ScenarioDoc, StartRegionDoc,
 };
 use crate::bounds::{
     reduce_heading, Range, CLEARANCE, COORDINATE, DURATION, ENTRY, LENGTH, MAGNITUDE,
-    MAX_COORDINATE, MIN_MAGNITUDE, NOISE,
+    MAX_COORDINATE, MIN_MAGNITUDE, NOISE, RATE, TIME,
 };
 use splinetrack_core::dynamics::Dynamics;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, FieldError, Invalid};
 use splinetrack_core::rollout::{
-    unicycle_substeps, AgentStart, Model, Noise, RandomAgents, RolloutSpec, StartRegion,
-    DEFAULT_DT, DEFAULT_EXTRA_HORIZON, DEFAULT_SAMPLE_EVERY,
+    unicycle_substeps, AgentStart, Clock, Control, Model, Noise, Push, RandomAgents, RateChange,
+    RolloutSpec, StartRegion, DEFAULT_DT, DEFAULT_EXTRA_HORIZON, DEFAULT_SAMPLE_EVERY,
 };
 use splinetrack_core::scenario::{check_containment, Cell, Certificate, Parameters, Scenario};
 use splinetrack_core::spline::Bezier;
@@ -597,11 +597,13 @@ pub fn validate_rollout(
                 continue;
             }
         }
-        if let (Some(start), Some(heading)) = (start, heading) {
+        let pushes = pushes(&a.pushes, d, &ptr(&at, "pushes"), &mut errs);
+        if let (Some(start), Some(heading), Some(pushes)) = (start, heading, pushes) {
             agents.push(AgentStart {
                 start,
                 cell: a.cell,
                 heading,
+                pushes,
             });
         }
     }
@@ -725,11 +727,37 @@ pub fn validate_rollout(
             }
         }
     };
+    let control = dt.and_then(|dt| control(doc, dt, base, &mut errs));
+    let clock = clock(doc, scenario, base, &mut errs);
+    if let Some(h) = horizon {
+        // a change or a push after the horizon would never happen
+        let late = |t: f64| t > h;
+        for (i, c) in doc.rate_schedule.iter().enumerate() {
+            if late(c.t) {
+                errs.push(
+                    C::OutOfRange,
+                    ptr(&ptr(&ptr(base, "rate_schedule"), i), "t"),
+                    format!("t = {} s is after the horizon of {h} s", c.t),
+                );
+            }
+        }
+        for (k, a) in doc.agents.iter().enumerate() {
+            for (i, p) in a.pushes.iter().enumerate() {
+                if late(p.t) {
+                    errs.push(
+                        C::OutOfRange,
+                        ptr(&ptr(&ptr(&ptr(&aat, k), "pushes"), i), "t"),
+                        format!("t = {} s is after the horizon of {h} s", p.t),
+                    );
+                }
+            }
+        }
+    }
     if let Some(e) = errs.into_invalid() {
         return Err(e);
     }
-    match (dt, horizon, model) {
-        (Some(dt), Some(horizon), Some(model)) => Ok(RolloutSpec {
+    match (dt, horizon, model, control, clock) {
+        (Some(dt), Some(horizon), Some(model), Some(control), Some(clock)) => Ok(RolloutSpec {
             agents,
             random,
             dt,
@@ -737,6 +765,8 @@ pub fn validate_rollout(
             noise,
             model,
             sample_every,
+            control,
+            clock,
         }),
         _ => Err(Invalid::one(
             C::OutOfRange,
@@ -744,4 +774,187 @@ pub fn validate_rollout(
             "the rollout document is inconsistent",
         )),
     }
+}
+
+/// The most steps a latency may span (the measurements a rollout keeps per agent).
+const MAX_LATENCY_STEPS: f64 = 1000.0;
+/// The most pushes of one agent, and rate changes of one rollout.
+const MAX_PUSHES: usize = 100;
+const MAX_RATE_CHANGES: usize = 1000;
+
+/// `v / dt` when it is a whole number (to 10⁻⁹), else an error at `at`.
+fn steps_of(v: f64, dt: f64, what: &str, at: &str, errs: &mut Errors) -> Option<f64> {
+    let k = (v / dt).round();
+    if (k * dt - v).abs() <= 1e-9 * v.max(dt) {
+        return Some(k);
+    }
+    errs.push(
+        C::OutOfRange,
+        at,
+        format!(
+            "{what} = {v} s is not a whole multiple of dt = {dt} s: the rollout integrates in \
+             steps of dt (for example {} s)",
+            (k.max(1.0) * dt)
+        ),
+    );
+    None
+}
+
+/// Continuous control, or a control period with a latency (both whole multiples of `dt`).
+fn control(doc: &RolloutDoc, dt: f64, base: &str, errs: &mut Errors) -> Option<Control> {
+    let (pat, lat) = (ptr(base, "control_period"), ptr(base, "latency"));
+    let period = match doc.control_period {
+        None => None,
+        Some(v) => {
+            let v = DURATION.check(v, "control_period", &pat, errs)?;
+            steps_of(v, dt, "control_period", &pat, errs)?;
+            Some(v)
+        }
+    };
+    let latency = match doc.latency {
+        None => 0.0,
+        Some(v) => {
+            let v = TIME.check(v, "latency", &lat, errs)?;
+            let k = steps_of(v, dt, "latency", &lat, errs)?;
+            if k > MAX_LATENCY_STEPS {
+                errs.push(
+                    C::TooLarge,
+                    &lat,
+                    format!(
+                        "a latency of {k} steps exceeds the limit of {MAX_LATENCY_STEPS}: use a \
+                         longer dt"
+                    ),
+                );
+                return None;
+            }
+            v
+        }
+    };
+    match period {
+        Some(period) => Some(Control::Sampled { period, latency }),
+        None if latency > 0.0 => {
+            errs.push(
+                C::OutOfRange,
+                lat,
+                "a latency needs a control_period: the command computed from an old measurement \
+                 is held until the next one (set control_period, for example to dt)",
+            );
+            None
+        }
+        None => Some(Control::Continuous),
+    }
+}
+
+/// The rate changes (in time order, rates in [0, 1]) and the governor (tube certificates only).
+fn clock(doc: &RolloutDoc, scenario: &Scenario, base: &str, errs: &mut Errors) -> Option<Clock> {
+    let sat = ptr(base, "rate_schedule");
+    let mut ok = true;
+    if doc.rate_schedule.len() > MAX_RATE_CHANGES {
+        errs.push(
+            C::TooLarge,
+            &sat,
+            format!(
+                "{} rate changes exceed the limit of {MAX_RATE_CHANGES}",
+                doc.rate_schedule.len()
+            ),
+        );
+        return None;
+    }
+    let mut changes = Vec::with_capacity(doc.rate_schedule.len());
+    let mut last = 0.0f64;
+    for (i, c) in doc.rate_schedule.iter().enumerate() {
+        let at = ptr(&sat, i);
+        let t = TIME.check(c.t, "t", &ptr(&at, "t"), errs);
+        let rate = RATE.check(c.rate, "rate", &ptr(&at, "rate"), errs);
+        match (t, rate) {
+            (Some(t), Some(rate)) if t >= last => {
+                last = t;
+                changes.push(RateChange { t, rate });
+            }
+            (Some(t), Some(_)) => {
+                errs.push(
+                    C::OutOfRange,
+                    ptr(&at, "t"),
+                    format!("t = {t} s comes before the previous change at {last} s: list the changes in time order"),
+                );
+                ok = false;
+            }
+            _ => ok = false,
+        }
+    }
+    let governor = match &doc.governor {
+        None => None,
+        Some(g) => {
+            let gat = ptr(base, "governor");
+            if scenario.params().certificate.tube_radius().is_none() {
+                errs.push(
+                    C::OutOfRange,
+                    &gat,
+                    "the governor needs a tube certificate: it slows the clock as the error nears \
+                     the tube's radius, and a cell certificate has no tube",
+                );
+                ok = false;
+                None
+            } else {
+                let from = g.slow_from.unwrap_or(0.5);
+                let at = ptr(&gat, "slow_from");
+                match errs
+                    .finite(from, &at)
+                    .map(splinetrack_core::runtime::Governor::new)
+                {
+                    Some(Some(governor)) => Some(governor),
+                    Some(None) => {
+                        errs.push(
+                            C::OutOfRange,
+                            at,
+                            format!("slow_from must lie in [0, 1), got {from}"),
+                        );
+                        ok = false;
+                        None
+                    }
+                    None => {
+                        ok = false;
+                        None
+                    }
+                }
+            }
+        }
+    };
+    ok.then_some(Clock { changes, governor })
+}
+
+/// An agent's pushes: in time order, displacements of dimension `d`, at most [`MAX_PUSHES`].
+fn pushes(docs: &[PushDoc], d: usize, at: &str, errs: &mut Errors) -> Option<Vec<Push>> {
+    if docs.len() > MAX_PUSHES {
+        errs.push(
+            C::TooLarge,
+            at,
+            format!("{} pushes exceed the limit of {MAX_PUSHES}", docs.len()),
+        );
+        return None;
+    }
+    let mut out = Vec::with_capacity(docs.len());
+    let mut last = 0.0f64;
+    let mut ok = true;
+    for (i, p) in docs.iter().enumerate() {
+        let pat = ptr(at, i);
+        let t = TIME.check(p.t, "t", &ptr(&pat, "t"), errs);
+        let by = point(&p.by, d, &ptr(&pat, "by"), errs);
+        match (t, by) {
+            (Some(t), Some(by)) if t >= last => {
+                last = t;
+                out.push(Push { t, by });
+            }
+            (Some(t), Some(_)) => {
+                errs.push(
+                    C::OutOfRange,
+                    ptr(&pat, "t"),
+                    format!("t = {t} s comes before the previous push at {last} s: list the pushes in time order"),
+                );
+                ok = false;
+            }
+            _ => ok = false,
+        }
+    }
+    ok.then_some(out)
 }

@@ -5,12 +5,14 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use super::linear::ClosedLoop;
+use std::collections::VecDeque;
+
+use super::linear::{ClosedLoop, OpenLoop};
 use super::outcome::{AgentError, AgentErrorCode, AgentOutcome, Switch};
-use super::spec::{AgentStart, Model, Noise, RolloutSpec};
+use super::spec::{AgentStart, Clock, Control, Model, Noise, Push, RolloutSpec};
 use super::unicycle::Unicycle;
 use crate::cancel::{Cancel, Cancelled, POLL_STEPS};
-use crate::runtime::{clearance, Bundle, Mode, StartError, Tracker};
+use crate::runtime::{clearance, Bundle, Mode, StartError, Status, Tracker};
 use crate::scenario::Scenario;
 use crate::synthesis::{disturbance_speed, Controller};
 use crate::tolerance::{
@@ -46,6 +48,17 @@ pub(super) struct World<'a> {
     decay_abs: f64,
     /// ρ of a tube certificate.
     tube_radius: Option<f64>,
+    clock: Clock,
+    /// With a control period: its length and the latency in steps, and the plant's open loop.
+    sampled: Option<Sampling>,
+}
+
+/// A control period of `period` steps, commands from the state `latency` steps old, the plant
+/// integrated exactly under the held command.
+struct Sampling {
+    period: u64,
+    latency: usize,
+    plant: OpenLoop,
 }
 
 impl<'a> World<'a> {
@@ -92,10 +105,20 @@ impl<'a> World<'a> {
             Model::Integrator => DECAY_ABS_EXACT,
             Model::Unicycle { .. } => DECAY_ABS_UNICYCLE,
         } * scale;
+        let sampled = match spec.control {
+            Control::Continuous => None,
+            Control::Sampled { period, latency } => Some(Sampling {
+                period: ((period / spec.dt).round() as u64).max(1),
+                latency: (latency / spec.dt).round() as usize,
+                plant: OpenLoop::new(scenario.dynamics(), spec.dt),
+            }),
+        };
         Ok(World {
             scenario,
             bundle,
             loops,
+            clock: spec.clock.clone(),
+            sampled,
             dt: spec.dt,
             horizon: spec.horizon,
             steps: ((spec.horizon / spec.dt) - STEP_COUNT_REL).ceil().max(1.0) as u64,
@@ -147,6 +170,7 @@ pub(super) fn failed(start: Vec<f64>, error: AgentError) -> AgentOutcome {
         max_error: 0.0,
         started_in_tube: None,
         tube_held: None,
+        time_outside_tube: None,
         switches: Vec::new(),
         decay_bound_held: None,
         saturated_steps: None,
@@ -204,17 +228,43 @@ struct Agent<'w, 'a> {
     initial_error: f64,
     /// `‖e‖ ≤ ρ (1 + 10⁻⁹)` so far (tube certificates).
     tube_held: bool,
+    /// Time in steps that ended outside the tube (tube certificates).
+    time_outside_tube: f64,
     decay: Option<DecayCheck>,
     arrival_time: Option<f64>,
     switches: Vec<Switch>,
     path: Vec<Vec<f64>>,
     saturated_steps: u64,
+    pushes: Vec<Push>,
+    /// Pushes applied so far.
+    pushed: usize,
+    /// With a control period: the held command and what it was computed from.
+    held: Option<Held>,
+}
+
+/// The command held over a control period, the tracker's status when it was computed and when,
+/// and the measured states of the latency window (newest first).
+struct Held {
+    u: Vec<f64>,
+    wheels: [f64; 2],
+    status: Status,
+    since: f64,
+    /// The axle pose `(x, y, θ)` of a unicycle, else the position.
+    history: VecDeque<Vec<f64>>,
+    /// The reference position at the current time.
+    reference: Vec<f64>,
 }
 
 impl<'w, 'a> Agent<'w, 'a> {
-    fn new(world: &'w World<'a>, index: usize, start: &AgentStart, tracker: Tracker<'w>) -> Self {
+    fn new(
+        world: &'w World<'a>,
+        index: usize,
+        start: &AgentStart,
+        mut tracker: Tracker<'w>,
+    ) -> Self {
         let x0 = &start.start;
         let cell = tracker.segment();
+        tracker.set_governor(world.clock.governor);
         let mut z = DVector::zeros(state_len(world, cell));
         z.rows_mut(0, x0.len()).copy_from(x0);
         let unicycle = match world.model {
@@ -252,8 +302,9 @@ impl<'w, 'a> Agent<'w, 'a> {
             max_error: 0.0,
             initial_error: 0.0,
             tube_held: true,
-            // without noise the decay bound is checked, from t = 0
-            decay: world.noise.is_none().then_some(DecayCheck {
+            time_outside_tube: 0.0,
+            // without noise and with continuous control the decay bound is checked, from t = 0
+            decay: (world.noise.is_none() && world.sampled.is_none()).then_some(DecayCheck {
                 held: true,
                 t_s: 0.0,
                 e_s: 0.0,
@@ -263,6 +314,25 @@ impl<'w, 'a> Agent<'w, 'a> {
             switches: Vec::new(),
             path: Vec::with_capacity(capacity),
             saturated_steps: 0,
+            pushes: start.pushes.clone(),
+            pushed: 0,
+            held: world.sampled.as_ref().map(|s| Held {
+                u: vec![0.0; world.scenario.dynamics().inputs()],
+                wheels: [0.0; 2],
+                status: Status {
+                    mode: Mode::Tracking,
+                    segment: cell,
+                    tau: 0.0,
+                    rate: 0.0,
+                    error: 0.0,
+                    clearance: 0.0,
+                    in_tube: None,
+                    switched: false,
+                },
+                since: 0.0,
+                history: VecDeque::with_capacity(s.latency + 1),
+                reference: vec![0.0; world.scenario.dim()],
+            }),
         };
         agent.sync_reference();
         agent.new_interval();
@@ -296,12 +366,22 @@ impl<'w, 'a> Agent<'w, 'a> {
             } else {
                 k as f64 * world.dt
             };
-            self.step(end);
+            self.before_step();
+            let begin = self.t;
+            match &world.sampled {
+                None => self.step(end),
+                Some(sampling) => self.step_sampled(sampling, k, end),
+            }
             if self.unicycle.as_mut().is_some_and(Unicycle::take_saturated) {
                 self.saturated_steps += 1;
             }
             self.observe();
-            if self.tracker.mode() == Mode::AtRest {
+            if let Some(rho) = world.tube_radius {
+                if !in_tube(self.tracking_error(), rho) {
+                    self.time_outside_tube += self.t - begin;
+                }
+            }
+            if world.sampled.is_none() && self.tracker.mode() == Mode::AtRest {
                 self.measure();
             }
             if k % world.sample_every == 0 || k == world.steps {
@@ -309,6 +389,123 @@ impl<'w, 'a> Agent<'w, 'a> {
             }
         }
         Ok(())
+    }
+
+    /// At a step's start: the clock's requested rate, and the pushes due (each moves the agent and
+    /// starts a new interval of the decay bound).
+    fn before_step(&mut self) {
+        self.tracker.set_rate(self.world.clock.rate_at(self.t));
+        let due = self.t + EVENT_REL * self.world.dt;
+        while let Some(push) = self.pushes.get(self.pushed).filter(|p| p.t <= due) {
+            let by = push.by.clone();
+            self.pushed += 1;
+            let d = self.d();
+            for k in 0..d {
+                self.z[k] += by[k];
+            }
+            if let Some(robot) = &mut self.unicycle {
+                robot.displace([by[0], by[1]]);
+            }
+            self.new_interval();
+            self.observe();
+        }
+    }
+
+    /// One step under sampled control: at the start of every control period the tracker computes
+    /// the command from the state measured `latency` earlier (and applies its rules to it); the
+    /// plant is integrated exactly under the held command.
+    fn step_sampled(&mut self, sampling: &Sampling, k: u64, end: f64) {
+        self.draw_noise();
+        let Some(mut held) = self.held.take() else {
+            return;
+        };
+        // the newest measurement in front, reusing the oldest's buffer once the window is full
+        let mut now = if held.history.len() > sampling.latency {
+            held.history.pop_back().unwrap_or_default()
+        } else {
+            Vec::new()
+        };
+        self.measurement(&mut now);
+        held.history.push_front(now);
+        if (k - 1) % sampling.period == 0 {
+            let measured = held.history.back().cloned().unwrap_or_default();
+            let period = sampling.period as f64 * self.world.dt;
+            let from = self.seg();
+            let before = self.tracker.mode();
+            let status = match (&self.unicycle, self.world.model) {
+                (Some(_), Model::Unicycle { lookahead, .. }) => {
+                    self.tracker
+                        .step_unicycle(period, &measured, lookahead, &mut held.wheels)
+                }
+                _ => self.tracker.step(period, &measured, &mut held.u),
+            };
+            if let Ok(status) = status {
+                if status.switched {
+                    self.switches.push(Switch {
+                        t: self.t,
+                        from,
+                        to: status.segment,
+                    });
+                }
+                held.status = status;
+                held.since = self.t;
+                if status.switched || status.mode != before {
+                    self.place_reference(&mut held);
+                    self.new_interval();
+                    self.observe();
+                }
+            }
+        }
+        let h = end - self.t;
+        let w = self.rng.as_ref().map(|_| &self.w);
+        match &mut self.unicycle {
+            Some(robot) => {
+                robot.drive(held.wheels, w, h);
+                let q = robot.look_ahead();
+                self.z[0] = q[0];
+                self.z[1] = q[1];
+            }
+            None => {
+                let d = self.d();
+                let x = sampling
+                    .plant
+                    .step(&self.z.rows(0, d).into_owned(), &held.u, w, h);
+                self.z.rows_mut(0, d).copy_from(&x);
+            }
+        }
+        self.t = end;
+        self.place_reference(&mut held);
+        self.held = Some(held);
+    }
+
+    /// Under sampled control, the reference position at the current time into `z`: where the
+    /// tracker's clock has run since the last command, at that command's rate (the rest point at
+    /// rest).
+    fn place_reference(&mut self, held: &mut Held) {
+        let d = self.d();
+        let st = held.status;
+        match st.mode {
+            Mode::Tracking => {
+                let tau = st.tau + st.rate * (self.t - held.since);
+                self.tracker.position_at(tau, &mut held.reference);
+            }
+            Mode::AtRest | Mode::Done => {
+                let points = self.world.bundle.legs()[st.segment].segment().points();
+                for (k, v) in held.reference.iter_mut().enumerate() {
+                    *v = points[(k, points.ncols() - 1)];
+                }
+            }
+        }
+        self.z.rows_mut(d, d).copy_from_slice(&held.reference);
+    }
+
+    /// What a robot's sensors give, into `out`: the axle pose of a unicycle, else the position.
+    fn measurement(&self, out: &mut Vec<f64>) {
+        out.clear();
+        match &self.unicycle {
+            Some(robot) => out.extend_from_slice(&robot.pose()),
+            None => out.extend_from_slice(self.position()),
+        }
     }
 
     /// One integration step from `t` to `end`, split where the segment ends; on return `t = end`.
@@ -515,6 +712,7 @@ impl<'w, 'a> Agent<'w, 'a> {
             max_error: self.max_error,
             started_in_tube: rho.map(|rho| in_tube(self.initial_error, rho)),
             tube_held: rho.map(|_| self.tube_held),
+            time_outside_tube: rho.map(|_| self.time_outside_tube),
             switches: self.switches,
             decay_bound_held: self.decay.map(|c| c.held),
             saturated_steps: limited.then_some(self.saturated_steps),
@@ -558,12 +756,15 @@ mod tests {
             noise: Some(noise),
             model: Model::Integrator,
             sample_every: 1,
+            control: Default::default(),
+            clock: Default::default(),
         };
         let world = World::new(&s, &controllers, &spec).unwrap();
         let start = AgentStart {
             start: DVector::from_vec(vec![0.5, 1.0]),
             cell: None,
             heading: 0.0,
+            pushes: Vec::new(),
         };
         let tracker = Tracker::start(&world.bundle, start.start.as_slice(), None).unwrap();
         let mut agent = Agent::new(&world, index, &start, tracker);

@@ -113,6 +113,64 @@ impl Discretization {
     }
 }
 
+/// The plant alone under a held command, `ẋ = A x + B (u + w)`, stepped exactly:
+/// `x(h) = e^{A h} x + ∫₀ʰ e^{A s} ds B (u + w)` (sampled control).
+#[derive(Debug, Clone)]
+pub(super) struct OpenLoop {
+    generator: DMatrix<f64>,
+    d: usize,
+    /// `e^{A dt}` and its input matrix, for the rollout's `dt`.
+    phi: DMatrix<f64>,
+    gamma: DMatrix<f64>,
+    dt: f64,
+}
+
+impl OpenLoop {
+    pub fn new(dynamics: &Dynamics, dt: f64) -> OpenLoop {
+        let (d, m) = (dynamics.dim(), dynamics.inputs());
+        let mut generator = DMatrix::zeros(d + m, d + m);
+        generator.view_mut((0, 0), (d, d)).copy_from(dynamics.a());
+        generator.view_mut((0, d), (d, m)).copy_from(dynamics.b());
+        let (phi, gamma) = Self::discretize(&generator, d, dt);
+        OpenLoop {
+            generator,
+            d,
+            phi,
+            gamma,
+            dt,
+        }
+    }
+
+    fn discretize(generator: &DMatrix<f64>, d: usize, h: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+        let m = generator.nrows() - d;
+        let e = (generator * h).exp();
+        (
+            e.view((0, 0), (d, d)).into_owned(),
+            e.view((0, d), (d, m)).into_owned(),
+        )
+    }
+
+    /// `x` after `h` under the held `u` and noise `w`.
+    pub fn step(
+        &self,
+        x: &DVector<f64>,
+        u: &[f64],
+        w: Option<&DVector<f64>>,
+        h: f64,
+    ) -> DVector<f64> {
+        let mut input = DVector::from_column_slice(u);
+        if let Some(w) = w {
+            input += w;
+        }
+        if (h - self.dt).abs() <= crate::tolerance::EVENT_REL * self.dt {
+            &self.phi * x + &self.gamma * input
+        } else {
+            let (phi, gamma) = Self::discretize(&self.generator, self.d, h);
+            phi * x + gamma * input
+        }
+    }
+}
+
 /// `x_p(τ + δ)` from `x_p(τ)` for the reference system `ẋ_p = A_p x_p` in closed form:
 /// `p⁽q⁾(τ+δ) = Σ_{j≥q} δ^{j−q}/(j−q)! p⁽ʲ⁾(τ)` (the Taylor series of a polynomial is finite).
 /// `src` and `dst` are stacked derivatives of dimension `d`. No allocation.

@@ -24,6 +24,9 @@ pub struct AgentOutcome {
     /// Tube certificates: whether `‖x − p‖ ≤ ρ (1 + 10⁻⁹)` at every integration step; `None` for
     /// cell certificates.
     pub tube_held: Option<bool>,
+    /// Tube certificates: the time (s) with `‖x − p‖ > ρ (1 + 10⁻⁹)`, summed over the integration
+    /// steps that end outside the tube; `None` for cell certificates.
+    pub time_outside_tube: Option<f64>,
     pub switches: Vec<Switch>,
     /// Without noise: whether `‖e‖ ≤ e^{−γ(t−t_s)}‖e(t_s)‖` held on every interval; with noise: `None`.
     pub decay_bound_held: Option<bool>,

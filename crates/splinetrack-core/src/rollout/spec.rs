@@ -2,9 +2,13 @@
 
 use nalgebra::DVector;
 
+use crate::runtime::Governor;
+
 /// Invariants: finite data; `dt > 0`; `horizon ≥ dt`; `sample_every ≥ 1`; starts of dimension `d`;
 /// named cells exist; the unicycle only on a 2-D single integrator with `lookahead > 0`; noise
-/// sizes ≥ 0; a tube region only with a tube certificate.
+/// sizes ≥ 0; a tube region only with a tube certificate; the control period and the latency
+/// whole multiples of `dt` (a latency only with a period); rate changes in time order with rates
+/// in `[0, 1]`; pushes of dimension `d` in time order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RolloutSpec {
     pub agents: Vec<AgentStart>,
@@ -15,6 +19,55 @@ pub struct RolloutSpec {
     pub noise: Option<Noise>,
     pub model: Model,
     pub sample_every: u64,
+    /// Continuous control (the default) or a control period with a latency.
+    pub control: Control,
+    /// The reference clock: rate changes and the governor.
+    pub clock: Clock,
+}
+
+/// How the controller is run in a rollout.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Control {
+    /// Continuously, as the certificate assumes: the closed loop is stepped exactly.
+    #[default]
+    Continuous,
+    /// Every `period` seconds the tracker computes the command from the state measured `latency`
+    /// seconds earlier, and the command is held until the next period (zero-order hold), as on
+    /// a robot. Both are whole multiples of the integration step.
+    Sampled { period: f64, latency: f64 },
+}
+
+/// The reference clock of every agent: the requested rate changes at the given times (from 1 at
+/// `t = 0`), and with a governor a tube certificate's clock slows near the tube's edge.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Clock {
+    pub changes: Vec<RateChange>,
+    pub governor: Option<Governor>,
+}
+
+impl Clock {
+    /// The requested rate at time `t`: that of the last change at or before `t`, else 1.
+    pub fn rate_at(&self, t: f64) -> f64 {
+        self.changes
+            .iter()
+            .take_while(|c| c.t <= t)
+            .last()
+            .map_or(1.0, |c| c.rate)
+    }
+}
+
+/// From time `t` (s) the requested clock rate is `rate ∈ [0, 1]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RateChange {
+    pub t: f64,
+    pub rate: f64,
+}
+
+/// At time `t` (s) the agent is displaced by `by` (m): a bump, or a localization jump.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Push {
+    pub t: f64,
+    pub by: DVector<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -22,6 +75,9 @@ pub struct AgentStart {
     pub start: DVector<f64>,
     pub cell: Option<usize>,
     pub heading: f64,
+    /// Displacements during the rollout, in time order; each happens at the first step boundary
+    /// at or after its time.
+    pub pushes: Vec<Push>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]

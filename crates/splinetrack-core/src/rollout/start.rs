@@ -190,6 +190,7 @@ fn with_random_heading(start: DVector<f64>, rng: &mut ChaCha8Rng) -> AgentStart 
         start,
         cell: None,
         heading,
+        pushes: Vec::new(),
     }
 }
 
@@ -242,6 +243,7 @@ mod tests {
             start: DVector::from_vec(vec![x, 1.0]),
             cell,
             heading: 0.0,
+            pushes: Vec::new(),
         };
         assert_eq!(start_cell(&s, &at(1.5, None)), Ok(0));
         assert_eq!(start_cell(&s, &at(2.5, None)), Ok(1));

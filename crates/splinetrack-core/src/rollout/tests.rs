@@ -45,6 +45,7 @@ fn below_the_route(s: &Scenario, excess: f64) -> AgentOutcome {
             start: DVector::from_vec(vec![0.5, 1.0 - RHO * (1.0 + excess)]),
             cell: None,
             heading: 0.0,
+            pushes: Vec::new(),
         }],
         random: None,
         dt: 0.01,
@@ -52,6 +53,8 @@ fn below_the_route(s: &Scenario, excess: f64) -> AgentOutcome {
         noise: None,
         model: Model::Integrator,
         sample_every: 100,
+        control: Default::default(),
+        clock: Default::default(),
     };
     simulate_on(s, &feed_forward(s), &spec, 1, &Cancel::never())
         .expect("never cancelled")
@@ -98,6 +101,7 @@ fn the_summary_counts_tubes_only_for_tube_certificates() {
                 start: DVector::from_column_slice(x),
                 cell: None,
                 heading: 0.0,
+                pushes: Vec::new(),
             })
             .collect(),
         random: None,
@@ -106,6 +110,8 @@ fn the_summary_counts_tubes_only_for_tube_certificates() {
         noise: None,
         model: Model::Integrator,
         sample_every: 10,
+        control: Default::default(),
+        clock: Default::default(),
     };
     // on the route, 0.4 m off it, and outside every cell (not simulated, not counted)
     let starts = [[1.0, 1.0], [1.0, 1.4], [-1.0, 1.0]];

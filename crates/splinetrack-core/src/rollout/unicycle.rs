@@ -90,6 +90,41 @@ impl Unicycle {
         look_ahead(&[self.axle[0], self.axle[1], self.theta], self.lookahead)
     }
 
+    /// The axle pose `(x, y, θ)`.
+    pub fn pose(&self) -> [f64; 3] {
+        [self.axle[0], self.axle[1], self.theta]
+    }
+
+    /// Moves the body by `by` (a push), heading unchanged.
+    pub fn displace(&mut self, by: [f64; 2]) {
+        self.axle[0] += by[0];
+        self.axle[1] += by[1];
+    }
+
+    /// Drives for `h` with the wheel command `(v, ω)` held (sampled control), saturated by the
+    /// limits, and the held noise `w` on the body's velocity: the exact arc,
+    /// `θ(h) = θ + ω h`, `(x, y)(h) = (x, y) + v h sinc(ω h / 2) (cos, sin)(θ + ω h / 2) + w h`.
+    pub fn drive(&mut self, wheels: [f64; 2], w: Option<&DVector<f64>>, h: f64) {
+        let (v, sv) = saturate(wheels[0], self.max_speed);
+        let (omega, so) = saturate(wheels[1], self.max_turn_rate);
+        self.saturated |= sv || so;
+        let half = 0.5 * omega * h;
+        let sinc = if half.abs() > 1e-4 {
+            half.sin() / half
+        } else {
+            1.0 - half * half / 6.0
+        };
+        let (s, c) = (self.theta + half).sin_cos();
+        let (wx, wy) = match w.map(|w| w.as_slice()) {
+            Some(&[wx, wy]) => (wx, wy),
+            _ => (0.0, 0.0),
+        };
+        self.axle[0] += v * h * sinc * c + wx * h;
+        self.axle[1] += v * h * sinc * s + wy * h;
+        self.theta += omega * h;
+        self.substeps += 1;
+    }
+
     /// Returns and clears the saturation flag.
     pub fn take_saturated(&mut self) -> bool {
         std::mem::take(&mut self.saturated)

@@ -2,7 +2,7 @@
 
 use super::bundle::{clearance, Bundle, Leg};
 use super::unicycle::{look_ahead, wheel_command};
-use crate::tolerance::TUBE_REL;
+use crate::tolerance::{CLOCK_END_REL, TUBE_REL};
 
 /// What the tracker is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -351,11 +351,17 @@ impl<'b> Tracker<'b> {
     }
 
     /// Advances the clock by `rate · dt`, stopping at the segment's end (the next measurement
-    /// decides what follows).
+    /// decides what follows). A clock within `10⁻¹²` of the segment's duration has reached it:
+    /// 400 steps of 0.01 s are 4 s, not 3.9999999999999…
     pub fn advance(&mut self, dt: f64) {
         if self.mode == Mode::Tracking {
             let duration = self.bundle.legs()[self.leg].duration();
-            self.tau = (self.tau + self.rate * dt).min(duration);
+            let tau = self.tau + self.rate * dt;
+            self.tau = if tau >= duration * (1.0 - CLOCK_END_REL) {
+                duration
+            } else {
+                tau
+            };
         }
     }
 

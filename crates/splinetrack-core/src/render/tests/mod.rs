@@ -85,6 +85,7 @@ fn agent(start_cell: Option<usize>, path: Vec<Vec<f64>>, collided: bool) -> Agen
         max_error: 0.0,
         started_in_tube: None,
         tube_held: None,
+        time_outside_tube: None,
         switches: Vec::new(),
         decay_bound_held: None,
         saturated_steps: None,
