@@ -427,7 +427,7 @@ impl<'w, 'a> Agent<'w, 'a> {
         };
         self.measurement(&mut now);
         held.history.push_front(now);
-        if (k - 1) % sampling.period == 0 {
+        if (k - 1).is_multiple_of(sampling.period) {
             let measured = held.history.back().cloned().unwrap_or_default();
             let period = sampling.period as f64 * self.world.dt;
             let from = self.seg();
