@@ -1,5 +1,5 @@
-//! The `splinetrack` command: `solve`, `rollout`, `plot`, `trajectory`, `decompose`, `plan`, and
-//! the service's `serve`, `openapi`, `healthcheck`.
+//! The `splinetrack` command: `solve`, `rollout`, `plot`, `trajectory`, `export`, `decompose`,
+//! `plan`, and the service's `serve`, `openapi`, `healthcheck`.
 
 use clap::{Parser, Subcommand};
 
@@ -11,12 +11,14 @@ use splinetrack_core::geometry::{DecomposeError, Decomposition, FreeSpace};
 use splinetrack_core::planning::{Plan, PlanError, PlanProblem, PlanSettings, PlanSpace};
 use splinetrack_core::render::{self, RenderError};
 use splinetrack_core::rollout::{simulate, RolloutSpec};
+use splinetrack_core::runtime::{Bundle, BundleError};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SynthesisSettings};
 use splinetrack_core::Limits;
 use splinetrack_documents::{
     trajectory_csv, validate_decompose_request, validate_plan_request, validate_rollout,
-    validate_scenario, validate_trajectory, DecomposeReport, DecomposeRequestDoc, PlanReport,
+    validate_scenario, validate_trajectory, ControllerDoc, DecomposeReport, DecomposeRequestDoc,
+    PlanReport,
     PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport,
     TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
 };
@@ -64,6 +66,16 @@ enum Command {
     /// Plan a certified route (`{"map" | "cells", "start", "goal", "speed", …}`); print the route,
     /// its scenario, the solve result and the adjustments made.
     Plan { file: String },
+    /// Export a scenario's certified controllers for a robot (on stdout): the controller bundle
+    /// as JSON (the document of GET /v1/scenarios/{id}/controller) or a self-contained C99
+    /// header (that of GET /v1/scenarios/{id}/controller.h). Every cell must be certified.
+    Export {
+        /// The scenario document (`-` for standard input).
+        file: String,
+        /// `json` or `c`.
+        #[arg(long, default_value = "json", value_parser = ["json", "c"])]
+        format: String,
+    },
     /// Sample a scenario's reference in time (JSON or CSV on stdout): time, segment, position,
     /// velocity, acceleration, heading, and with --lookahead the command (v, ω) of a
     /// differential-drive robot whose look-ahead point follows the reference. Nothing is solved:
@@ -101,6 +113,7 @@ fn main() {
         } => healthcheck(addr, &path, timeout_ms),
         Command::Decompose { file } => decompose(&file),
         Command::Plan { file } => plan(&file),
+        Command::Export { file, format } => export(&file, &format),
         Command::Trajectory {
             file,
             dt,
@@ -167,6 +180,23 @@ fn solve(file: &str) -> Result<(), CliError> {
         &scenario,
         &SynthesisSettings::default(),
     )))
+}
+
+/// The bundle of a solved scenario document, in the format asked.
+fn export(file: &str, format: &str) -> Result<(), CliError> {
+    let doc: ScenarioDoc = read_document(file)?;
+    let scenario = validate_scenario(&doc, &Limits::default(), "")?;
+    let solution = solve_scenario(&scenario, &SynthesisSettings::default());
+    let bundle = Bundle::from_solution(&scenario, &solution).map_err(|e| match e {
+        BundleError::NotCertified { cells } => CliError::Refused(format!(
+            "cells {cells:?} are not certified, so there is no controller to export; run \
+             `splinetrack solve` for their diagnosis"
+        )),
+        other => CliError::Refused(other.to_string()),
+    })?;
+    match format {
+        _ => print_json(&ControllerDoc::from(&bundle)),
+    }
 }
 
 /// Validates both parts, synthesizes, and refuses scenarios with uncertified cells.

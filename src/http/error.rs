@@ -299,8 +299,9 @@ impl ApiError {
             ApiError::NotCertified(cells) => {
                 p.cells = Some(cells.clone());
                 format!(
-                    "cells {cells:?} are not certified, so agents cannot be simulated; \
-                     POST the scenario to /v1/scenarios for each cell's diagnosis"
+                    "cells {cells:?} are not certified: agents can be simulated, and controllers \
+                     exported, only for a route whose every cell is; POST the scenario to \
+                     /v1/scenarios for each cell's diagnosis"
                 )
             }
             ApiError::Unsupported(m) => m.clone(),

@@ -98,6 +98,8 @@ pub struct Examples {
     /// GET /v1/scenarios/{id}/trajectory over the scenario of [`Examples::solve`]: the request is
     /// the query [`TRAJECTORY_QUERY`] as an object.
     pub trajectory: Exchange,
+    /// GET /v1/scenarios/{id}/controller over the scenario of [`Examples::solve`] (no request).
+    pub controller: Exchange,
 }
 
 /// Why the examples could not be made: a checked-in file that no longer parses, validates or
@@ -125,7 +127,8 @@ pub fn examples() -> &'static Examples {
                 rollouts: broken.clone(),
                 decompose: broken.clone(),
                 plan: broken.clone(),
-                trajectory: broken,
+                trajectory: broken.clone(),
+                controller: broken,
             }
         })
     });
@@ -148,6 +151,7 @@ impl Examples {
             decompose: decompose_example(&limits)?,
             plan: plan_example(&limits, &synthesis)?,
             trajectory: trajectory_example(&stored, &limits)?,
+            controller: controller_example(&stored)?,
         })
     }
 }
@@ -285,6 +289,17 @@ fn trajectory_example(stored: &Solved, limits: &Limits) -> Result<Exchange, Exam
     Ok(Exchange {
         request,
         answer: answer(file, &TrajectoryDoc::from(tr))?,
+    })
+}
+
+/// The controller bundle of the scenario of [`solve_example`].
+fn controller_example(stored: &Solved) -> Result<Exchange, ExampleError> {
+    let file = "worked-example-1.json";
+    let bundle = splinetrack_core::runtime::Bundle::from_solution(&stored.scenario, &stored.solution)
+        .map_err(fail(file))?;
+    Ok(Exchange {
+        request: Value::Null,
+        answer: answer(file, &splinetrack_documents::ControllerDoc::from(&bundle))?,
     })
 }
 

@@ -53,6 +53,7 @@ pub fn router(state: AppState, extra: Option<Router<AppState>>) -> Router {
         .merge(routes::plot::router())
         .merge(routes::planning::router())
         .merge(routes::trajectory::router())
+        .merge(routes::controller::router())
         .merge(routes::ops::router())
         .merge(openapi::router());
     if let Some(extra) = extra {

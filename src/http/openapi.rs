@@ -12,7 +12,7 @@ use utoipa::OpenApi;
 use utoipa_swagger_ui::{Config, SwaggerUi};
 
 use super::error::{Problem, ProblemCode, ProblemItem};
-use super::routes::{ops, planning, plot, rollouts, scenarios, trajectory};
+use super::routes::{controller, ops, planning, plot, rollouts, scenarios, trajectory};
 use super::state::AppState;
 use splinetrack_documents::ErrorCodeSchema;
 
@@ -32,6 +32,7 @@ with a stable `code`; validation errors list every problem with its JSON pointer
         plot::plot,
         plot::plot_document,
         trajectory::trajectory,
+        controller::controller,
         rollouts::by_id,
         rollouts::stateless,
         planning::decompose,

@@ -9,6 +9,7 @@ mod helpers;
 
 mod certificate;
 mod clock;
+mod controller;
 mod decompose;
 mod pictures;
 mod plan;

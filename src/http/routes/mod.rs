@@ -1,5 +1,6 @@
 //! One router per resource, merged by [`super::router`]; helpers the handlers share.
 
+pub mod controller;
 pub mod ops;
 pub mod planning;
 pub mod plot;

@@ -1,0 +1,314 @@
+//! The controller bundle as a document: what `GET /v1/scenarios/{id}/controller` and
+//! `splinetrack export --format json` write, and what a robot's software reads back into the
+//! runtime's [`Bundle`].
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::HalfspacesDoc;
+use splinetrack_core::dynamics::Dynamics;
+use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
+use splinetrack_core::geometry::Polytope;
+use splinetrack_core::runtime::{Bundle, BundleParts, Law, LegParts};
+use splinetrack_core::scenario::Certificate;
+use splinetrack_core::spline::Bezier;
+
+/// The version of the bundle format this build writes and reads.
+pub const CONTROLLER_VERSION: u32 = 1;
+
+/// Everything a robot needs to run a certified route, and nothing it must recompute
+/// (docs/method.md §8). Matrices are lists of rows; points are `[x_1, …, x_d]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerDoc {
+    /// The format's version, 1.
+    pub version: u32,
+    /// The scenario it was built from.
+    pub scenario_id: String,
+    /// Position dimension `d`.
+    pub dim: usize,
+    /// Inputs `m`.
+    pub inputs: usize,
+    /// `ẋ = A x + B (u + w)`: `a` is `d × d`, `b` is `d × m`.
+    pub dynamics: ControllerDynamicsDoc,
+    /// `cell` (every start in the cell) or `tube` (starts within `tube_radius` of the reference).
+    pub certificate: CertificateKindDoc,
+    /// ρ (m), tube certificates only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tube_radius: Option<f64>,
+    /// `r` (m): the cells below are already shrunk by it.
+    pub clearance: f64,
+    /// `w̄`: the ∞-norm bound on the input disturbance the certificate covers.
+    pub disturbance_bound: f64,
+    /// `ū`: the certified ∞-norm bound on `u`, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_input: Option<f64>,
+    /// `v̄`: the certified 2-norm bound on `u`, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed: Option<f64>,
+    /// The switching rule: at the end of segment `e` the robot switches to `e + 1` when its
+    /// clearance in cell `e + 1` is at least `−switch_tolerance` (m), else it rests at the
+    /// switching point until it is.
+    pub switch_tolerance: f64,
+    /// One per cell, in route order.
+    pub segments: Vec<ControllerSegmentDoc>,
+}
+
+/// The robot's dynamics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerDynamicsDoc {
+    pub a: Vec<Vec<f64>>,
+    pub b: Vec<Vec<f64>>,
+}
+
+/// Which certificate the gains carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CertificateKindDoc {
+    Cell,
+    Tube,
+}
+
+/// One segment of the route and its cell's certified controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSegmentDoc {
+    /// `T_e` (s).
+    pub duration: f64,
+    /// `P_{e,0..n}`: `p(τ) = Σ_i P_i b_{i,n}(τ / T)`.
+    pub control_points: Vec<Vec<f64>>,
+    /// `D^(1) = n/T · ΔP`: the control points of the velocity `p′(τ)`.
+    pub velocity_points: Vec<Vec<f64>>,
+    /// `K_y`, `m × d`.
+    pub k_y: Vec<Vec<f64>>,
+    /// `K_0`, `m × d`.
+    pub k_0: Vec<Vec<f64>>,
+    /// `K_1`, `m × d`: `u = K_y x + K_0 p(τ) + K_1 s p′(τ)`, `s` the clock's rate.
+    pub k_1: Vec<Vec<f64>>,
+    /// γ (s⁻¹): the certified decay rate of the tracking error.
+    pub gamma: f64,
+    /// The least clock rate the certificate covers while tracking (0 for tube certificates).
+    pub min_rate: f64,
+    /// The cell shrunk by the clearance, `{x : F x ≤ g}` with unit normals: the robot is covered by
+    /// this segment's certificate only inside it.
+    pub cell: HalfspacesDoc,
+}
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    m.row_iter().map(|r| r.iter().copied().collect()).collect()
+}
+
+fn columns(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    m.column_iter().map(|c| c.iter().copied().collect()).collect()
+}
+
+impl From<&Bundle> for ControllerDoc {
+    fn from(b: &Bundle) -> Self {
+        let segments = b
+            .legs()
+            .iter()
+            .map(|leg| {
+                let law = leg.law();
+                let velocity = leg
+                    .derivative_points(1)
+                    .map(columns)
+                    .unwrap_or_default();
+                ControllerSegmentDoc {
+                    duration: leg.duration(),
+                    control_points: columns(leg.segment().points()),
+                    velocity_points: velocity,
+                    k_y: rows(&law.k_y()),
+                    k_0: rows(&law.k_0()),
+                    k_1: rows(&law.k_1()),
+                    gamma: leg.gamma(),
+                    min_rate: leg.min_rate(),
+                    cell: HalfspacesDoc {
+                        normals: rows(leg.cell().normals()),
+                        offsets: leg.cell().offsets().iter().copied().collect(),
+                    },
+                }
+            })
+            .collect();
+        ControllerDoc {
+            version: CONTROLLER_VERSION,
+            scenario_id: b.scenario_id().to_string(),
+            dim: b.dim(),
+            inputs: b.inputs(),
+            dynamics: ControllerDynamicsDoc {
+                a: rows(b.dynamics().a()),
+                b: rows(b.dynamics().b()),
+            },
+            certificate: match b.certificate() {
+                Certificate::Cell => CertificateKindDoc::Cell,
+                Certificate::Tube { .. } => CertificateKindDoc::Tube,
+            },
+            tube_radius: b.tube_radius(),
+            clearance: b.clearance(),
+            disturbance_bound: b.disturbance_bound(),
+            max_input: b.max_input(),
+            max_speed: b.max_speed(),
+            switch_tolerance: b.switch_tolerance(),
+            segments,
+        }
+    }
+}
+
+/// `rows × cols` from a list of rows, or an error at `at`.
+fn matrix(v: &[Vec<f64>], rows: usize, cols: usize, at: &str, errs: &mut Errors) -> Option<DMatrix<f64>> {
+    if v.len() != rows || v.iter().any(|r| r.len() != cols) {
+        errs.push(
+            C::DimensionMismatch,
+            at,
+            format!("must be {rows} × {cols} (a list of {rows} rows of {cols} numbers)"),
+        );
+        return None;
+    }
+    let mut ok = true;
+    for (i, r) in v.iter().enumerate() {
+        for (j, x) in r.iter().enumerate() {
+            ok &= errs.finite(*x, &ptr(&ptr(at, i), j)).is_some();
+        }
+    }
+    ok.then(|| DMatrix::from_fn(rows, cols, |i, j| v[i][j]))
+}
+
+/// Points as the columns of a `d × n` matrix, or an error at `at`.
+fn points(v: &[Vec<f64>], d: usize, at: &str, errs: &mut Errors) -> Option<DMatrix<f64>> {
+    let m = matrix(v, v.len(), d, at, errs)?;
+    Some(m.transpose())
+}
+
+impl ControllerDoc {
+    /// The runtime's bundle of this document, for a robot's software that reads the JSON: every
+    /// part checked (the version, every size against `dim` and `inputs`, finite numbers,
+    /// `velocity_points` equal to those the control points give, to 10⁻⁹ relative), with
+    /// pointers into the document.
+    pub fn to_bundle(&self) -> Result<Bundle, Invalid> {
+        if self.version != CONTROLLER_VERSION {
+            return Err(Invalid::one(
+                C::OutOfRange,
+                "/version",
+                format!(
+                    "version {} is not the version this build reads ({CONTROLLER_VERSION})",
+                    self.version
+                ),
+            ));
+        }
+        let mut errs = Errors::default();
+        let (d, m) = (self.dim, self.inputs);
+        let a = matrix(&self.dynamics.a, d, d, "/dynamics/a", &mut errs);
+        let b = matrix(&self.dynamics.b, d, m, "/dynamics/b", &mut errs);
+        let dynamics = match (a, b) {
+            (Some(a), Some(b)) => match Dynamics::new(a, b) {
+                Ok(dynamics) => Some(dynamics),
+                Err(e) => {
+                    errs.push(
+                        C::NotFullyActuated,
+                        "/dynamics/b",
+                        format!("B has rank {} < d = {}", e.rank, e.dim),
+                    );
+                    None
+                }
+            },
+            _ => None,
+        };
+        let certificate = match (self.certificate, self.tube_radius) {
+            (CertificateKindDoc::Cell, None) => Some(Certificate::Cell),
+            (CertificateKindDoc::Tube, Some(radius)) => Some(Certificate::Tube { radius }),
+            (CertificateKindDoc::Cell, Some(_)) => {
+                errs.push(C::OutOfRange, "/tube_radius", "a cell certificate has no tube radius");
+                None
+            }
+            (CertificateKindDoc::Tube, None) => {
+                errs.push(C::OutOfRange, "/tube_radius", "a tube certificate needs its radius");
+                None
+            }
+        };
+        let mut legs = Vec::with_capacity(self.segments.len());
+        for (e, s) in self.segments.iter().enumerate() {
+            let at = |field: &str| ptr(&format!("/segments/{e}"), field);
+            let segment = points(&s.control_points, d, &at("control_points"), &mut errs).and_then(
+                |p| match Bezier::new(p, s.duration) {
+                    Ok(segment) => Some(segment),
+                    Err(inv) => {
+                        errs.absorb(inv, &format!("/segments/{e}"));
+                        None
+                    }
+                },
+            );
+            let velocity = points(&s.velocity_points, d, &at("velocity_points"), &mut errs);
+            if let (Some(segment), Some(velocity)) = (&segment, &velocity) {
+                let derived = segment.derivative_points(1);
+                let scale = derived.amax().max(1.0);
+                if derived.shape() != velocity.shape()
+                    || (&derived - velocity).amax() > 1e-9 * scale
+                {
+                    errs.push(
+                        C::OutOfRange,
+                        at("velocity_points"),
+                        "the velocity points are not those of the control points and duration \
+                         (n/T times their differences)",
+                    );
+                }
+            }
+            let law = match (
+                matrix(&s.k_y, m, d, &at("k_y"), &mut errs),
+                matrix(&s.k_0, m, d, &at("k_0"), &mut errs),
+                matrix(&s.k_1, m, d, &at("k_1"), &mut errs),
+            ) {
+                (Some(k_y), Some(k_0), Some(k_1)) => Law::new(k_y, k_0, k_1).ok(),
+                _ => None,
+            };
+            let normals = s.cell.normals.len();
+            let cell = match (
+                matrix(&s.cell.normals, normals, d, &at("cell/normals"), &mut errs),
+                DVector::from_column_slice(&s.cell.offsets),
+            ) {
+                (Some(f), g) if g.len() == normals && g.iter().all(|v| v.is_finite()) => {
+                    match Polytope::from_halfspaces(f, g) {
+                        Ok(p) => Some(p),
+                        Err(e) => {
+                            errs.push(C::ZeroNormal, at("cell/normals"), e.to_string());
+                            None
+                        }
+                    }
+                }
+                (Some(_), _) => {
+                    errs.push(
+                        C::DimensionMismatch,
+                        at("cell/offsets"),
+                        format!("{normals} finite offsets, one per normal"),
+                    );
+                    None
+                }
+                _ => None,
+            };
+            if let (Some(segment), Some(law), Some(cell)) = (segment, law, cell) {
+                legs.push(LegParts {
+                    segment,
+                    law,
+                    gamma: s.gamma,
+                    min_rate: s.min_rate,
+                    cell,
+                });
+            }
+        }
+        errs.check()?;
+        match (dynamics, certificate) {
+            (Some(dynamics), Some(certificate)) => Bundle::from_parts(BundleParts {
+                scenario_id: self.scenario_id.clone(),
+                dynamics,
+                certificate,
+                clearance: self.clearance,
+                disturbance_bound: self.disturbance_bound,
+                max_input: self.max_input,
+                max_speed: self.max_speed,
+                switch_tolerance: self.switch_tolerance,
+                legs,
+            }),
+            _ => Err(Invalid::one(C::OutOfRange, "", "the bundle is inconsistent")),
+        }
+    }
+}

@@ -1,0 +1,75 @@
+//! `GET /v1/scenarios/{id}/controller`: a stored scenario's certified controllers as the bundle a
+//! robot runs (docs/method.md §8).
+
+use axum::extract::rejection::PathRejection;
+use axum::extract::{Path, State};
+use axum::response::Response;
+use axum::routing::get;
+use axum::Router;
+
+use super::scenarios::path_id;
+use super::{json_bytes, stored, to_json_within};
+use crate::http::error::{ApiError, Problem};
+use crate::http::examples::examples;
+use crate::http::responses::{Internal, UnknownScenario};
+use crate::http::state::AppState;
+use crate::service::Stored;
+use splinetrack_core::runtime::{Bundle, BundleError};
+use splinetrack_documents::ControllerDoc;
+
+pub fn router() -> Router<AppState> {
+    Router::new().route("/v1/scenarios/{id}/controller", get(controller))
+}
+
+/// The bundle of a stored scenario whose every cell is certified, or 422 `not_certified` naming
+/// the cells that are not.
+pub(crate) fn bundle_of(s: &Stored) -> Result<Bundle, ApiError> {
+    Bundle::from_solution(&s.scenario, &s.solution).map_err(|e| match e {
+        BundleError::NotCertified { cells } => ApiError::NotCertified(cells),
+        BundleError::Unsupported { cell, why } => {
+            tracing::error!(cell, why, "a certified gain the runtime cannot run");
+            ApiError::Internal
+        }
+    })
+}
+
+/// The controller bundle of a stored scenario: versioned, self-contained, everything a robot
+/// needs to run its certified controllers (the dynamics, the certificate and its bounds, and per
+/// segment the control points, velocity control points, duration, gains `K_y`, `K_0`, `K_1`,
+/// γ, the least clock rate the certificate covers and the shrunk cell to monitor). The runtime
+/// of docs/method.md §8 reads it back; `splinetrack export --format json` writes the same
+/// document.
+#[utoipa::path(
+    get,
+    path = "/v1/scenarios/{id}/controller",
+    tag = "scenarios",
+    params(("id" = String, Path, description = "The scenario's id, as returned by POST /v1/scenarios")),
+    responses(
+        (status = 200, description = "The bundle.", body = ControllerDoc,
+            examples(("worked-example-1" = (
+                summary = "The bundle of examples/worked-example-1.json",
+                description = "Computed by the core from examples/worked-example-1.json when this document was built; numbers are rounded to 6 decimals.",
+                value = json!(examples().controller.answer)
+            )))),
+        (status = 400, description = "Malformed path (`invalid_path`).", body = Problem, content_type = "application/problem+json"),
+        UnknownScenario,
+        (status = 413, description = "A bundle over the server's response limit (`too_large`).", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Cells not certified (`not_certified`, naming them in `cells`): a robot can run only a route whose every cell is.", body = Problem, content_type = "application/problem+json"),
+        Internal,
+    )
+)]
+pub async fn controller(
+    State(st): State<AppState>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Response, ApiError> {
+    let id = path_id(id)?;
+    let s = stored(&st, &id)?;
+    let bundle = bundle_of(&s)?;
+    let body = to_json_within(
+        &st,
+        &ControllerDoc::from(&bundle),
+        "",
+        "the route has too many cells to export in one answer",
+    )?;
+    Ok(json_bytes(body))
+}
