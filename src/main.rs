@@ -18,9 +18,8 @@ use splinetrack_core::Limits;
 use splinetrack_documents::{
     trajectory_csv, validate_decompose_request, validate_plan_request, validate_rollout,
     validate_scenario, validate_trajectory, ControllerDoc, DecomposeReport, DecomposeRequestDoc,
-    PlanReport,
-    PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport,
-    TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
+    PlanReport, PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc, ScenarioDoc,
+    SolveReport, TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
 };
 
 #[derive(Parser)]

@@ -295,8 +295,9 @@ fn trajectory_example(stored: &Solved, limits: &Limits) -> Result<Exchange, Exam
 /// The controller bundle of the scenario of [`solve_example`].
 fn controller_example(stored: &Solved) -> Result<Exchange, ExampleError> {
     let file = "worked-example-1.json";
-    let bundle = splinetrack_core::runtime::Bundle::from_solution(&stored.scenario, &stored.solution)
-        .map_err(fail(file))?;
+    let bundle =
+        splinetrack_core::runtime::Bundle::from_solution(&stored.scenario, &stored.solution)
+            .map_err(fail(file))?;
     Ok(Exchange {
         request: Value::Null,
         answer: answer(file, &splinetrack_documents::ControllerDoc::from(&bundle))?,

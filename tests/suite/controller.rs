@@ -22,7 +22,10 @@ fn same_commands(a: &Bundle, b: &Bundle, start: &[f64]) {
         let sb = tb.step(0.01, &x, &mut ub).unwrap();
         assert_eq!((sa.mode, sa.segment), (sb.mode, sb.segment), "step {k}");
         for (p, q) in ua.iter().zip(&ub) {
-            assert!((p - q).abs() <= 1e-12 * p.abs().max(1.0), "step {k}: {ua:?} {ub:?}");
+            assert!(
+                (p - q).abs() <= 1e-12 * p.abs().max(1.0),
+                "step {k}: {ua:?} {ub:?}"
+            );
         }
         for (xi, ui) in x.iter_mut().zip(&ua) {
             *xi += 0.01 * ui + if k % 100 == 50 { 0.05 } else { 0.0 };
@@ -46,7 +49,15 @@ async fn the_controller_of_a_stored_scenario_is_served_and_reads_back_into_the_r
     assert_eq!(served["segments"].as_array().unwrap().len(), 2);
     for (e, seg) in served["segments"].as_array().unwrap().iter().enumerate() {
         assert_eq!(seg["gamma"], v["cells"][e]["gamma"], "segment {e}");
-        for field in ["control_points", "velocity_points", "k_y", "k_0", "k_1", "min_rate", "cell"] {
+        for field in [
+            "control_points",
+            "velocity_points",
+            "k_y",
+            "k_0",
+            "k_1",
+            "min_rate",
+            "cell",
+        ] {
             assert!(seg.get(field).is_some(), "segment {e} lacks {field}");
         }
     }
@@ -62,7 +73,11 @@ async fn the_controller_of_a_stored_scenario_is_served_and_reads_back_into_the_r
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let exported: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(exported, served);
     assert_statuses_declared(&app).await;
@@ -93,7 +108,11 @@ async fn an_uncertified_or_unknown_scenario_has_no_controller() {
         .spawn()
         .and_then(|mut child| {
             use std::io::Write;
-            child.stdin.take().unwrap().write_all(doc.to_string().as_bytes())?;
+            child
+                .stdin
+                .take()
+                .unwrap()
+                .write_all(doc.to_string().as_bytes())?;
             child.wait_with_output()
         })
         .unwrap();

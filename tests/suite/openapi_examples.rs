@@ -48,6 +48,7 @@ fn of_schema(schema: &str, value: &Value) -> Result<(), String> {
         "PlanRequestDoc" => is_a::<PlanRequestDoc>(value),
         "PlanReport" => is_a::<PlanReport>(value),
         "TrajectoryDoc" => is_a::<splinetrack_documents::TrajectoryDoc>(value),
+        "ControllerDoc" => is_a::<splinetrack_documents::ControllerDoc>(value),
         "ParametersDoc" => is_a::<splinetrack_documents::ParametersDoc>(value),
         "Problem" => is_a::<Problem>(value),
         "ProblemItem" => is_a::<splinetrack::http::error::ProblemItem>(value),

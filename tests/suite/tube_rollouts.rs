@@ -228,24 +228,29 @@ fn the_noise_form_without_kind_is_gaussian_and_gives_the_same_report_as_before()
         rollout(json!({"kind": "gaussian", "std": 0.5, "seed": 7})),
     ));
     assert_eq!(a, b);
-    // pinned to the bit, so that a change of the Gaussian draws (their seeding, order or
-    // distribution) shows here; the random start depends on the draws alone, the paths also on
-    // the solver's gain (these are the second-order-cone formulation's, solved in the cell's frame)
-    // and on the reference's arithmetic (evaluated by the runtime at every step)
+    // the random start depends on the draws alone: pinned to the bit, so that a change of the
+    // Gaussian draws (their seeding, order or distribution) shows here; the paths also depend on
+    // the solver's gain (these are the second-order-cone formulation's, solved in the cell's
+    // frame) and on the reference's arithmetic, so they are pinned to 1e-12 (a different draw
+    // moves them by centimetres)
     assert_eq!(a.agents[1].start, [0.2792714188326735, 1.7569844031160864]);
-    assert_eq!(
-        a.agents[0].path,
-        [
-            [0.0, 2.0, 1.0],
-            [1.0, 2.760108285766908, 1.0310687515840833],
-            [2.0, 3.4767566895303896, 1.403451126303763]
-        ]
-    );
-    assert_eq!(a.agents[0].final_error, 0.023498122357993298);
-    assert_eq!(
-        a.agents[1].path[2],
-        [2.0, 2.2967708548196946, 1.0032944276721052]
-    );
+    let close = |got: &[f64], want: &[f64]| {
+        got.len() == want.len() && got.iter().zip(want).all(|(g, w)| (g - w).abs() <= 1e-12)
+    };
+    let want = [
+        [0.0, 2.0, 1.0],
+        [1.0, 2.760108285766908, 1.0310687515840833],
+        [2.0, 3.4767566895303896, 1.4034511263037635],
+    ];
+    assert_eq!(a.agents[0].path.len(), want.len());
+    for (got, want) in a.agents[0].path.iter().zip(want) {
+        assert!(close(got, &want), "{got:?} against {want:?}");
+    }
+    assert!((a.agents[0].final_error - 0.023498122357993364).abs() < 1e-12);
+    assert!(close(
+        &a.agents[1].path[2],
+        &[2.0, 2.296770854819694, 1.003294427672105]
+    ));
     // written back, the noise says its kind, and reads back the same
     let text = serde_json::to_value(&old).unwrap();
     assert_eq!(text, json!({"kind": "gaussian", "std": 0.5, "seed": 7}));

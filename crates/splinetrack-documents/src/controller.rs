@@ -101,7 +101,9 @@ fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
 }
 
 fn columns(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    m.column_iter().map(|c| c.iter().copied().collect()).collect()
+    m.column_iter()
+        .map(|c| c.iter().copied().collect())
+        .collect()
 }
 
 impl From<&Bundle> for ControllerDoc {
@@ -111,10 +113,7 @@ impl From<&Bundle> for ControllerDoc {
             .iter()
             .map(|leg| {
                 let law = leg.law();
-                let velocity = leg
-                    .derivative_points(1)
-                    .map(columns)
-                    .unwrap_or_default();
+                let velocity = leg.derivative_points(1).map(columns).unwrap_or_default();
                 ControllerSegmentDoc {
                     duration: leg.duration(),
                     control_points: columns(leg.segment().points()),
@@ -156,7 +155,13 @@ impl From<&Bundle> for ControllerDoc {
 }
 
 /// `rows × cols` from a list of rows, or an error at `at`.
-fn matrix(v: &[Vec<f64>], rows: usize, cols: usize, at: &str, errs: &mut Errors) -> Option<DMatrix<f64>> {
+fn matrix(
+    v: &[Vec<f64>],
+    rows: usize,
+    cols: usize,
+    at: &str,
+    errs: &mut Errors,
+) -> Option<DMatrix<f64>> {
     if v.len() != rows || v.iter().any(|r| r.len() != cols) {
         errs.push(
             C::DimensionMismatch,
@@ -218,26 +223,35 @@ impl ControllerDoc {
             (CertificateKindDoc::Cell, None) => Some(Certificate::Cell),
             (CertificateKindDoc::Tube, Some(radius)) => Some(Certificate::Tube { radius }),
             (CertificateKindDoc::Cell, Some(_)) => {
-                errs.push(C::OutOfRange, "/tube_radius", "a cell certificate has no tube radius");
+                errs.push(
+                    C::OutOfRange,
+                    "/tube_radius",
+                    "a cell certificate has no tube radius",
+                );
                 None
             }
             (CertificateKindDoc::Tube, None) => {
-                errs.push(C::OutOfRange, "/tube_radius", "a tube certificate needs its radius");
+                errs.push(
+                    C::OutOfRange,
+                    "/tube_radius",
+                    "a tube certificate needs its radius",
+                );
                 None
             }
         };
         let mut legs = Vec::with_capacity(self.segments.len());
         for (e, s) in self.segments.iter().enumerate() {
             let at = |field: &str| ptr(&format!("/segments/{e}"), field);
-            let segment = points(&s.control_points, d, &at("control_points"), &mut errs).and_then(
-                |p| match Bezier::new(p, s.duration) {
-                    Ok(segment) => Some(segment),
-                    Err(inv) => {
-                        errs.absorb(inv, &format!("/segments/{e}"));
-                        None
+            let segment =
+                points(&s.control_points, d, &at("control_points"), &mut errs).and_then(|p| {
+                    match Bezier::new(p, s.duration) {
+                        Ok(segment) => Some(segment),
+                        Err(inv) => {
+                            errs.absorb(inv, &format!("/segments/{e}"));
+                            None
+                        }
                     }
-                },
-            );
+                });
             let velocity = points(&s.velocity_points, d, &at("velocity_points"), &mut errs);
             if let (Some(segment), Some(velocity)) = (&segment, &velocity) {
                 let derived = segment.derivative_points(1);
@@ -308,7 +322,11 @@ impl ControllerDoc {
                 switch_tolerance: self.switch_tolerance,
                 legs,
             }),
-            _ => Err(Invalid::one(C::OutOfRange, "", "the bundle is inconsistent")),
+            _ => Err(Invalid::one(
+                C::OutOfRange,
+                "",
+                "the bundle is inconsistent",
+            )),
         }
     }
 }

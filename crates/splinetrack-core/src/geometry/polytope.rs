@@ -108,6 +108,15 @@ impl Polytope {
         (&self.offsets - &self.normals * y).min()
     }
 
+    /// [`Polytope::min_slack`] of a point given as a slice, without allocating (the distance to
+    /// the nearest wall's plane, negative outside).
+    pub fn clearance(&self, y: &[f64]) -> f64 {
+        let f = &self.normals;
+        (0..f.nrows())
+            .map(|i| self.offsets[i] - (0..f.ncols()).map(|j| f[(i, j)] * y[j]).sum::<f64>())
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Index and value of the smallest slack.
     pub fn min_slack_wall(&self, y: &DVector<f64>) -> (usize, f64) {
         let s = &self.offsets - &self.normals * y;

@@ -12,7 +12,7 @@ use super::outcome::{AgentError, AgentErrorCode, AgentOutcome, Switch};
 use super::spec::{AgentStart, Clock, Control, Model, Noise, Push, RolloutSpec};
 use super::unicycle::Unicycle;
 use crate::cancel::{Cancel, Cancelled, POLL_STEPS};
-use crate::runtime::{clearance, Bundle, Mode, StartError, Status, Tracker};
+use crate::runtime::{Bundle, Mode, StartError, Status, Tracker};
 use crate::scenario::Scenario;
 use crate::synthesis::{disturbance_speed, Controller};
 use crate::tolerance::{
@@ -649,10 +649,8 @@ impl<'w, 'a> Agent<'w, 'a> {
     /// Clearance in the active cell, the error and its tube, the decay bound, and arrival, at the
     /// current state.
     fn observe(&mut self) {
-        let cell = &self.world.bundle.legs()[self.seg()];
-        self.min_clearance = self
-            .min_clearance
-            .min(clearance(cell.cell(), self.position()));
+        let leg = &self.world.bundle.legs()[self.seg()];
+        self.min_clearance = self.min_clearance.min(leg.clearance_at(self.position()));
         let e = self.tracking_error();
         self.max_error = self.max_error.max(e);
         if let Some(rho) = self.world.tube_radius {

@@ -8,7 +8,6 @@ use rand_distr::StandardNormal;
 
 use super::outcome::{AgentError, AgentErrorCode};
 use super::spec::{AgentStart, RandomAgents, StartRegion};
-use crate::runtime::clearance;
 use crate::scenario::{Cell, Scenario};
 
 /// Rejections from one cell's bounding box before a random start is given up (only cells that
@@ -161,13 +160,13 @@ fn sample_union(
             break;
         };
         bbox.sample(rng, &mut x);
-        if clearance(cell.shrunk(), &x) < 0.0 {
+        if cell.shrunk().clearance(&x) < 0.0 {
             continue;
         }
         let k = cells
             .iter()
             .zip(boxes)
-            .filter(|(c, b)| b.contains(&x) && clearance(c.shrunk(), &x) >= 0.0)
+            .filter(|(c, b)| b.contains(&x) && c.shrunk().clearance(&x) >= 0.0)
             .count()
             .max(1);
         if k == 1 || rng.random::<f64>() * (k as f64) < 1.0 {

@@ -38,10 +38,17 @@ pub struct Leg {
     segment: Bezier,
     /// `D^(q)`, `q = 0..=n` (`D^(0) = P`): the control points of `p^(q)`.
     derivatives: Vec<DMatrix<f64>>,
+    /// Per `q`, the points of `D^(q)` times their binomial weights `C(n − q, i)`, flat (point after
+    /// point): what the evaluation of [`bernstein`] reads.
+    weighted: Vec<Vec<f64>>,
     law: Law,
     gamma: f64,
     min_rate: f64,
     cell: Polytope,
+    /// The cell's normals row after row, for the clearance of a measurement.
+    normals: Vec<f64>,
+    /// `1 / T`.
+    inverse_duration: f64,
 }
 
 /// Why a bundle cannot be built from a solved scenario.
@@ -308,31 +315,49 @@ impl Bundle {
     pub fn legs(&self) -> &[Leg] {
         &self.legs
     }
-
-    /// The longest `D^(q)` list over all legs, times `d`: the work space a reference evaluation
-    /// needs.
-    pub(super) fn work_len(&self) -> usize {
-        self.legs
-            .iter()
-            .map(|l| l.segment.points().len())
-            .max()
-            .unwrap_or(0)
-    }
 }
 
 impl Leg {
     fn assemble(segment: Bezier, law: Law, gamma: f64, min_rate: f64, cell: Polytope) -> Leg {
-        let derivatives = (0..=segment.degree())
+        let derivatives: Vec<DMatrix<f64>> = (0..=segment.degree())
             .map(|q| segment.derivative_points(q))
             .collect();
+        let weighted = derivatives
+            .iter()
+            .map(|points| {
+                let n = points.ncols() - 1;
+                let mut w = points.as_slice().to_vec();
+                for (i, point) in w.chunks_mut(points.nrows()).enumerate() {
+                    let c = crate::geometry::binomial(n as u64, i as u64) as f64;
+                    point.iter_mut().for_each(|v| *v *= c);
+                }
+                w
+            })
+            .collect();
+        let normals = cell
+            .normals()
+            .row_iter()
+            .flat_map(|r| r.iter().copied().collect::<Vec<f64>>())
+            .collect();
         Leg {
+            inverse_duration: 1.0 / segment.duration(),
             segment,
             derivatives,
+            weighted,
             law,
             gamma,
             min_rate,
             cell,
+            normals,
         }
+    }
+
+    /// A leg of `segment` and `cell` with a zero gain, to test the evaluation alone.
+    #[cfg(test)]
+    pub(super) fn assemble_for_tests(segment: Bezier, cell: Polytope, d: usize) -> Leg {
+        let zero = DMatrix::zeros(d, d);
+        let law = Law::new(zero.clone(), zero.clone(), zero).expect("square gains");
+        Leg::assemble(segment, law, 1.0, 0.0, cell)
     }
 
     pub fn segment(&self) -> &Bezier {
@@ -376,54 +401,121 @@ impl Leg {
         p[(k, p.ncols() - 1)]
     }
 
-    /// `s^q p^(q)(τ)` into `out` (length `d`), τ clamped to `[0, T]`; `work` has room for
-    /// `d (n + 1)` numbers. No allocation. The same arithmetic as [`Bezier::derivative`].
-    pub(super) fn derivative_into(
-        &self,
-        q: usize,
-        tau: f64,
-        rate: f64,
-        out: &mut [f64],
-        work: &mut [f64],
-    ) {
-        let d = out.len();
-        let Some(points) = self.derivatives.get(q) else {
+    /// `s^q p^(q)(τ)` into `out` (length `d`), τ clamped to `[0, T]` (zero beyond the degree).
+    /// No allocation.
+    pub(super) fn derivative_into(&self, q: usize, tau: f64, rate: f64, out: &mut [f64]) {
+        let Some(weighted) = self.weighted.get(q) else {
             out.fill(0.0);
             return;
         };
-        let s = (tau / self.segment.duration()).clamp(0.0, 1.0);
-        let n = points.ncols();
-        let work = &mut work[..n * d];
-        work.copy_from_slice(points.as_slice());
-        for level in 1..n {
-            for i in 0..n - level {
-                for k in 0..d {
-                    let scaled = work[i * d + k] * (1.0 - s);
-                    work[i * d + k] = s * work[(i + 1) * d + k] + scaled;
-                }
-            }
+        bernstein(weighted, self.fraction(tau), out);
+        if q > 0 {
+            let factor = rate.powi(q as i32);
+            out.iter_mut().for_each(|v| *v *= factor);
         }
-        let factor = rate.powi(q as i32);
-        for (o, w) in out.iter_mut().zip(work.iter()) {
-            *o = factor * w;
+    }
+
+    /// `τ / T`, clamped to `[0, 1]`.
+    #[inline]
+    fn fraction(&self, tau: f64) -> f64 {
+        (tau * self.inverse_duration).clamp(0.0, 1.0)
+    }
+
+    /// `p(τ)` and `p′(τ)` into `p` and `v` (length `d`), τ clamped to `[0, T]`: the tracker's
+    /// evaluation, both at one `τ / T`. No allocation.
+    #[inline]
+    pub(super) fn position_velocity(&self, tau: f64, p: &mut [f64], v: &mut [f64]) {
+        let s = self.fraction(tau);
+        bernstein(&self.weighted[0], s, p);
+        match self.weighted.get(1) {
+            Some(w) => bernstein(w, s, v),
+            None => v.fill(0.0),
         }
+    }
+
+    /// `min_i (g_i − f_iᵀx)` in this leg's cell: `cell().clearance(x)`, from a row-major copy of
+    /// the normals (the tracker asks at every step). No allocation.
+    #[inline]
+    pub fn clearance_at(&self, x: &[f64]) -> f64 {
+        match x.len() {
+            2 => self.clearance_fixed::<2>(x),
+            3 => self.clearance_fixed::<3>(x),
+            _ => self.clearance_any(x),
+        }
+    }
+
+    #[inline]
+    fn clearance_fixed<const D: usize>(&self, x: &[f64]) -> f64 {
+        self.normals
+            .chunks_exact(D)
+            .zip(self.cell.offsets().iter())
+            .map(|(f, g)| g - f.iter().zip(x).map(|(a, b)| a * b).sum::<f64>())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    fn clearance_any(&self, x: &[f64]) -> f64 {
+        self.normals
+            .chunks_exact(x.len())
+            .zip(self.cell.offsets().iter())
+            .map(|(f, g)| g - f.iter().zip(x).map(|(a, b)| a * b).sum::<f64>())
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// The reference in use at τ with the clock at rate `s`, `(p, s p′, s² p″, …)` (its derivatives
     /// in real time), into `out` of length `d (n + 1)`.
-    pub(super) fn reference_into(&self, tau: f64, rate: f64, out: &mut [f64], work: &mut [f64]) {
+    pub(super) fn reference_into(&self, tau: f64, rate: f64, out: &mut [f64]) {
         let d = self.segment.dim();
         for (q, chunk) in out.chunks_mut(d).enumerate() {
-            self.derivative_into(q, tau, rate, chunk, work);
+            self.derivative_into(q, tau, rate, chunk);
         }
     }
 }
 
-/// `min_i (g_i − f_iᵀx)`: the distance to the nearest wall of a cell with unit normals, positive
-/// inside. No allocation.
-pub fn clearance(cell: &Polytope, x: &[f64]) -> f64 {
-    let (f, g) = (cell.normals(), cell.offsets());
-    (0..f.nrows())
-        .map(|i| g[i] - (0..f.ncols()).map(|j| f[(i, j)] * x[j]).sum::<f64>())
-        .fold(f64::INFINITY, f64::min)
+/// `Σ_i w_i sⁱ (1 − s)^{n−i}` for the binomially weighted points `w_i = C(n, i) P_i` (flat,
+/// `d = out.len()` numbers each): `acc ← acc (1 − s) + w_i sⁱ`, point after point, so every term
+/// is formed with powers at most 1 and no division; `O(n d)` without a work space. The
+/// dimensions of robots (1 to 3) have loops of a size known to the compiler.
+#[inline]
+fn bernstein(w: &[f64], s: f64, out: &mut [f64]) {
+    match out.len() {
+        1 => bernstein_fixed::<1>(w, s, out),
+        2 => bernstein_fixed::<2>(w, s, out),
+        3 => bernstein_fixed::<3>(w, s, out),
+        _ => bernstein_any(w, s, out),
+    }
+}
+
+#[inline]
+fn bernstein_fixed<const D: usize>(w: &[f64], s: f64, out: &mut [f64]) {
+    let r = 1.0 - s;
+    let mut points = w.chunks_exact(D);
+    let mut acc = [0.0; D];
+    if let Some(first) = points.next() {
+        acc.iter_mut().zip(first).for_each(|(a, w)| *a = *w);
+    }
+    let mut power = 1.0;
+    for point in points {
+        power *= s;
+        for (a, wi) in acc.iter_mut().zip(point) {
+            *a = *a * r + wi * power;
+        }
+    }
+    out.iter_mut().zip(acc).for_each(|(o, a)| *o = a);
+}
+
+fn bernstein_any(w: &[f64], s: f64, out: &mut [f64]) {
+    let d = out.len();
+    let r = 1.0 - s;
+    let mut points = w.chunks_exact(d);
+    match points.next() {
+        Some(first) => out.copy_from_slice(first),
+        None => out.fill(0.0),
+    }
+    let mut power = 1.0;
+    for point in points {
+        power *= s;
+        for (o, wi) in out.iter_mut().zip(point) {
+            *o = *o * r + wi * power;
+        }
+    }
 }

@@ -15,6 +15,8 @@ use crate::synthesis::Gain;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Law {
     k: DMatrix<f64>,
+    /// The same numbers row after row, for the command.
+    rows: Vec<f64>,
 }
 
 /// A gain matrix of the wrong shape, or a gain with non-zero `K_q` for some `q ≥ 2`.
@@ -54,7 +56,8 @@ impl Law {
         k.view_mut((0, 0), (m, d)).copy_from(&k_y);
         k.view_mut((0, d), (m, d)).copy_from(&k_0);
         k.view_mut((0, 2 * d), (m, d)).copy_from(&k_1);
-        Ok(Law { k })
+        let rows = k.transpose().as_slice().to_vec();
+        Ok(Law { k, rows })
     }
 
     /// Inputs `m`.
@@ -96,18 +99,43 @@ impl Law {
     ///
     /// # Panics
     /// On slices of other lengths (the tracker checks them before it calls).
+    #[inline]
     pub fn command(&self, x: &[f64], p: &[f64], v: &[f64], u: &mut [f64]) {
         let d = self.dim();
         assert!(x.len() == d && p.len() == d && v.len() == d && u.len() == self.inputs());
-        for (j, uj) in u.iter_mut().enumerate() {
-            // the columns in order: K_y x, then K_0 p, then K_1 v (the C export sums alike)
-            let mut acc = 0.0;
-            for (block, y) in [x, p, v].into_iter().enumerate() {
-                for (k, yk) in y.iter().enumerate() {
-                    acc += self.k[(j, block * d + k)] * yk;
+        // the columns in order: K_y x, then K_0 p, then K_1 v (the C export sums alike)
+        match d {
+            2 => command_fixed::<2, 6>(&self.rows, x, p, v, u),
+            3 => command_fixed::<3, 9>(&self.rows, x, p, v, u),
+            _ => {
+                for (uj, row) in u.iter_mut().zip(self.rows.chunks_exact(3 * d)) {
+                    let (k_y, rest) = row.split_at(d);
+                    let (k_0, k_1) = rest.split_at(d);
+                    *uj = dot(dot(dot(0.0, k_y, x), k_0, p), k_1, v);
                 }
             }
-            *uj = acc;
         }
+    }
+}
+
+/// `acc + k · y`, summed in order.
+#[inline]
+fn dot(acc: f64, k: &[f64], y: &[f64]) -> f64 {
+    k.iter().zip(y).fold(acc, |a, (k, y)| a + k * y)
+}
+
+/// [`Law::command`] for a dimension known to the compiler (`W = 3 D`): the same sums.
+#[inline]
+fn command_fixed<const D: usize, const W: usize>(
+    rows: &[f64],
+    x: &[f64],
+    p: &[f64],
+    v: &[f64],
+    u: &mut [f64],
+) {
+    for (uj, row) in u.iter_mut().zip(rows.chunks_exact(W)) {
+        let (k_y, rest) = row.split_at(D);
+        let (k_0, k_1) = rest.split_at(D);
+        *uj = dot(dot(dot(0.0, k_y, &x[..D]), k_0, &p[..D]), k_1, &v[..D]);
     }
 }

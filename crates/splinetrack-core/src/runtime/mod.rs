@@ -33,6 +33,6 @@ mod tests;
 mod tracker;
 pub mod unicycle;
 
-pub use bundle::{clearance, Bundle, BundleError, BundleParts, Leg, LegParts};
+pub use bundle::{Bundle, BundleError, BundleParts, Leg, LegParts};
 pub use law::{Law, LawError};
 pub use tracker::{Governor, Mode, StartError, Status, StepError, Tracker};

@@ -309,3 +309,56 @@ fn a_bundle_rebuilt_from_its_parts_is_the_same_and_bad_parts_are_refused_with_po
         ]
     );
 }
+
+/// The tracker's evaluation of the reference (a division-free Bernstein sum) is the curve's: to
+/// 10⁻¹³ of its size for every degree up to the limit of 15, in one to four dimensions, at the ends
+/// and inside; and the leg's clearance is its cell's.
+#[test]
+fn the_runtime_evaluates_the_reference_and_the_clearance_as_the_geometry_does() {
+    use crate::spline::Bezier;
+    let mut seed = 7u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for d in 1..=4 {
+        for n in 1..=15 {
+            let points = DMatrix::from_fn(d, n + 1, |_, _| 10.0 * next() - 5.0);
+            let segment = Bezier::new(points, 2.5).unwrap();
+            let cell = crate::geometry::Polytope::from_halfspaces(
+                DMatrix::from_fn(2 * d, d, |i, j| {
+                    if i % d == j {
+                        if i < d {
+                            1.0
+                        } else {
+                            -1.0
+                        }
+                    } else {
+                        0.0
+                    }
+                }),
+                nalgebra::DVector::from_element(2 * d, 6.0),
+            )
+            .unwrap();
+            let leg = Leg::assemble_for_tests(segment.clone(), cell.clone(), d);
+            let (mut p, mut v) = (vec![0.0; d], vec![0.0; d]);
+            for tau in [0.0, 0.3, 1.25, 2.0, 2.5, 3.0] {
+                leg.position_velocity(tau, &mut p, &mut v);
+                let (pe, ve) = (segment.eval(tau), segment.derivative(1, tau));
+                for k in 0..d {
+                    assert!(
+                        (p[k] - pe[k]).abs() < 1e-13 * 5.0,
+                        "d {d} n {n} τ {tau}: {p:?} {pe}"
+                    );
+                    assert!(
+                        (v[k] - ve[k]).abs() < 1e-12 * ve.amax().max(1.0),
+                        "d {d} n {n} τ {tau}"
+                    );
+                }
+                assert_eq!(leg.clearance_at(&p), cell.clearance(&p));
+            }
+        }
+    }
+}

@@ -1,6 +1,6 @@
 //! The tracker: the certified controller as a robot runs it, one measurement at a time.
 
-use super::bundle::{clearance, Bundle, Leg};
+use super::bundle::{Bundle, Leg};
 use super::unicycle::{look_ahead, wheel_command};
 use crate::tolerance::{CLOCK_END_REL, TUBE_REL};
 
@@ -158,8 +158,7 @@ pub struct Tracker<'b> {
     /// The reference position and velocity in use (`s p′`), from the last measurement.
     p: Vec<f64>,
     v: Vec<f64>,
-    /// Workspace of the reference evaluation; `u` of the unicycle command.
-    work: Vec<f64>,
+    /// `u` of the unicycle command.
     u: Vec<f64>,
 }
 
@@ -173,12 +172,12 @@ impl<'b> Tracker<'b> {
         let legs = bundle.legs();
         let leg = match cell {
             Some(e) => match legs.get(e) {
-                Some(l) if clearance(l.cell(), x0) >= 0.0 => e,
+                Some(l) if l.clearance_at(x0) >= 0.0 => e,
                 Some(l) => {
                     return Err(StartError::OutsideNamedCell(format!(
                         "the start is at least {} m outside cell {e} shrunk by the clearance, \
                          the cell it names",
-                        metres(-clearance(l.cell(), x0))
+                        metres(-l.clearance_at(x0))
                     )))
                 }
                 None => {
@@ -188,12 +187,12 @@ impl<'b> Tracker<'b> {
                     )))
                 }
             },
-            None => match legs.iter().position(|l| clearance(l.cell(), x0) >= 0.0) {
+            None => match legs.iter().position(|l| l.clearance_at(x0) >= 0.0) {
                 Some(e) => e,
                 None => {
                     let nearest = legs
                         .iter()
-                        .map(|l| -clearance(l.cell(), x0))
+                        .map(|l| -l.clearance_at(x0))
                         .fold(f64::INFINITY, f64::min);
                     return Err(StartError::OutsideCells(format!(
                         "the start lies outside every cell shrunk by the clearance (by at least \
@@ -215,7 +214,6 @@ impl<'b> Tracker<'b> {
             rate: 1.0,
             p: vec![0.0; d],
             v: vec![0.0; d],
-            work: vec![0.0; bundle.work_len()],
             u: vec![0.0; bundle.inputs()],
         };
         tracker.evaluate();
@@ -334,7 +332,7 @@ impl<'b> Tracker<'b> {
             tau: self.tau,
             rate: self.rate,
             error,
-            clearance: clearance(leg.cell(), x),
+            clearance: leg.clearance_at(x),
             in_tube: rho.map(|rho| error <= rho * (1.0 + TUBE_REL)),
             switched,
         })
@@ -344,6 +342,7 @@ impl<'b> Tracker<'b> {
     ///
     /// # Panics
     /// On slices of the wrong length.
+    #[inline]
     pub fn command(&self, x: &[f64], u: &mut [f64]) {
         self.bundle.legs()[self.leg]
             .law()
@@ -353,6 +352,7 @@ impl<'b> Tracker<'b> {
     /// Advances the clock by `rate · dt`, stopping at the segment's end (the next measurement
     /// decides what follows). A clock within `10⁻¹²` of the segment's duration has reached it:
     /// 400 steps of 0.01 s are 4 s, not 3.9999999999999…
+    #[inline]
     pub fn advance(&mut self, dt: f64) {
         if self.mode == Mode::Tracking {
             let duration = self.bundle.legs()[self.leg].duration();
@@ -394,7 +394,7 @@ impl<'b> Tracker<'b> {
     pub fn reference_state(&mut self, out: &mut [f64]) {
         let leg = &self.bundle.legs()[self.leg];
         match self.mode {
-            Mode::Tracking => leg.reference_into(self.tau, self.rate, out, &mut self.work),
+            Mode::Tracking => leg.reference_into(self.tau, self.rate, out),
             Mode::AtRest | Mode::Done => {
                 out.fill(0.0);
                 let d = self.bundle.dim();
@@ -407,7 +407,7 @@ impl<'b> Tracker<'b> {
 
     /// The reference position at `tau` on the active segment (clamped to it), into `out`.
     pub fn position_at(&mut self, tau: f64, out: &mut [f64]) {
-        self.bundle.legs()[self.leg].derivative_into(0, tau, 1.0, out, &mut self.work);
+        self.bundle.legs()[self.leg].derivative_into(0, tau, 1.0, out);
     }
 
     /// The tracking error `‖x − p‖` against the reference of the last measurement.
@@ -416,6 +416,7 @@ impl<'b> Tracker<'b> {
     }
 
     /// The switching and rest rules for the measured `x`; whether it switched.
+    #[inline]
     fn resolve(&mut self, x: &[f64]) -> bool {
         let legs = self.bundle.legs();
         let at_end = self.mode == Mode::Tracking && self.tau >= legs[self.leg].duration();
@@ -440,17 +441,15 @@ impl<'b> Tracker<'b> {
         self.bundle
             .legs()
             .get(self.leg + 1)
-            .is_some_and(|l: &Leg| clearance(l.cell(), x) >= -self.bundle.switch_tolerance())
+            .is_some_and(|l: &Leg| l.clearance_at(x) >= -self.bundle.switch_tolerance())
     }
 
     /// `p` and the unscaled `p′` at τ (the rest point and 0 at rest).
+    #[inline]
     fn evaluate(&mut self) {
         let leg = &self.bundle.legs()[self.leg];
         match self.mode {
-            Mode::Tracking => {
-                leg.derivative_into(0, self.tau, 1.0, &mut self.p, &mut self.work);
-                leg.derivative_into(1, self.tau, 1.0, &mut self.v, &mut self.work);
-            }
+            Mode::Tracking => leg.position_velocity(self.tau, &mut self.p, &mut self.v),
             Mode::AtRest | Mode::Done => {
                 for (k, p) in self.p.iter_mut().enumerate() {
                     *p = leg.end(k);
@@ -461,6 +460,7 @@ impl<'b> Tracker<'b> {
     }
 }
 
+#[inline]
 fn check_state(x: &[f64], d: usize) -> Result<(), StepError> {
     if x.len() != d {
         return Err(StepError::Dimension {
@@ -474,6 +474,7 @@ fn check_state(x: &[f64], d: usize) -> Result<(), StepError> {
     Ok(())
 }
 
+#[inline]
 fn distance(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
         .zip(b)
