@@ -6,6 +6,7 @@
 #![forbid(unsafe_code)]
 
 mod bounds;
+mod controller_c;
 mod error;
 mod map;
 mod parse;
@@ -22,6 +23,7 @@ pub use bounds::{
     MAX_COORDINATE, MAX_DURATION, MAX_MAGNITUDE, MIN_DURATION, MIN_LENGTH, MIN_MAGNITUDE,
     MIN_PLAN_SPEED,
 };
+pub use controller_c::controller_header;
 pub use error::*;
 pub use map::*;
 pub use parse::{parse_document, ParseFailure, ParseFailureKind};
