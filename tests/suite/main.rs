@@ -8,6 +8,7 @@
 mod helpers;
 
 mod certificate;
+mod controller_c;
 mod decompose;
 mod pictures;
 mod plan;
