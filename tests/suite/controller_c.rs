@@ -2,7 +2,8 @@
 //! the system's C compiler, runs the runtime's tracker exactly. Recorded rollouts are fed to the
 //! C tracker (through `tests/c/driver.c`) and to the Rust [`Tracker`] alike, and every return
 //! code, segment, clock, monitoring value and command is compared; the header compiles
-//! warning-free whichever of its functions a program uses.
+//! warning-free whichever of its functions a program uses; `examples/robot_loop.c` builds and
+//! arrives.
 //!
 //! These tests need a C compiler (`cc`, or `$CC`): without one they fail, they do not skip.
 
@@ -907,4 +908,26 @@ fn the_header_compiles_warning_free_when_a_program_uses_only_init_and_step() {
             assert!(status.success(), "{tag} {flags:?}: exit {status}: {stdout}");
         }
     }
+}
+
+/// `examples/robot_loop.c`, built against the header of `examples/two-cells.json`, runs its
+/// simulated robot to the goal (with a pause on the way) and says so.
+#[test]
+fn the_robot_loop_example_builds_runs_and_arrives() {
+    let bundle = Example::new(&example("two-cells.json")).bundle();
+    let dir = TempDir::new("robot-loop");
+    dir.header(&bundle);
+    let exe = compile(
+        dir.path(),
+        &repo("examples/robot_loop.c"),
+        "robot_loop",
+        &["-O2"],
+    );
+    let (status, stdout) = run_program(&exe, "");
+    assert!(
+        status.success(),
+        "robot_loop exited with {status}:\n{stdout}"
+    );
+    assert!(stdout.contains("arrived"), "{stdout}");
+    assert!(stdout.contains("paused"), "{stdout}");
 }
