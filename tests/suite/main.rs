@@ -10,6 +10,7 @@ mod helpers;
 mod certificate;
 mod clock;
 mod controller;
+mod controller_c;
 mod decompose;
 mod pictures;
 mod plan;

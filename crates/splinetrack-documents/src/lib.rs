@@ -7,6 +7,7 @@
 
 mod bounds;
 mod controller;
+mod controller_c;
 mod error;
 mod map;
 mod parse;
@@ -24,6 +25,7 @@ pub use bounds::{
     MIN_PLAN_SPEED,
 };
 pub use controller::*;
+pub use controller_c::controller_header;
 pub use error::*;
 pub use map::*;
 pub use parse::{parse_document, ParseFailure, ParseFailureKind};
