@@ -16,10 +16,10 @@ use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SynthesisSettings};
 use splinetrack_core::Limits;
 use splinetrack_documents::{
-    trajectory_csv, validate_decompose_request, validate_plan_request, validate_rollout,
-    validate_scenario, validate_trajectory, ControllerDoc, DecomposeReport, DecomposeRequestDoc,
-    PlanReport, PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc, ScenarioDoc,
-    SolveReport, TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
+    controller_header, trajectory_csv, validate_decompose_request, validate_plan_request,
+    validate_rollout, validate_scenario, validate_trajectory, ControllerDoc, DecomposeReport,
+    DecomposeRequestDoc, PlanReport, PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc,
+    ScenarioDoc, SolveReport, TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
 };
 
 #[derive(Parser)]
@@ -194,6 +194,7 @@ fn export(file: &str, format: &str) -> Result<(), CliError> {
         other => CliError::Refused(other.to_string()),
     })?;
     match format {
+        "c" => print_text(&controller_header(&bundle)),
         _ => print_json(&ControllerDoc::from(&bundle)),
     }
 }

@@ -33,6 +33,7 @@ with a stable `code`; validation errors list every problem with its JSON pointer
         plot::plot_document,
         trajectory::trajectory,
         controller::controller,
+        controller::controller_header,
         rollouts::by_id,
         rollouts::stateless,
         planning::decompose,

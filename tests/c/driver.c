@@ -93,8 +93,10 @@ int main(void)
             rc = splinetrack_look_ahead(pose, lookahead, q);
             if (rc == 0) {
                 rc = splinetrack_step(&tr, dt, q, u);
-                /* the wheels' command of u, even of a refused step's (unchanged) u */
-                (void)splinetrack_wheels(pose[2], u, lookahead, vw);
+                /* the wheels' command of a step that was not refused (vw stays otherwise) */
+                if (rc >= 0) {
+                    (void)splinetrack_wheels(pose[2], u, lookahead, vw);
+                }
             }
             print_step('u', rc, &tr, u, SPLINETRACK_M);
             printf(" %.17g %.17g\n", vw[0], vw[1]);

@@ -80,6 +80,19 @@ async fn the_controller_of_a_stored_scenario_is_served_and_reads_back_into_the_r
     );
     let exported: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(exported, served);
+    // and the C header, served and exported alike
+    let resp = app.get(&format!("/v1/scenarios/{id}/controller.h")).await;
+    assert_eq!(resp.status(), 200);
+    assert_eq!(resp.headers()["content-type"], "text/x-c; charset=utf-8");
+    let header = resp.text().await.unwrap();
+    assert!(header.contains("int splinetrack_step(") && header.contains(id));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
+        .args(["export", "--format", "c", "examples/two-cells.json"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert_eq!(String::from_utf8(out.stdout).unwrap(), header);
     assert_statuses_declared(&app).await;
 }
 
@@ -96,9 +109,17 @@ async fn an_uncertified_or_unknown_scenario_has_no_controller() {
         problem_of(app.get(&format!("/v1/scenarios/{id}/controller")).await).await;
     assert_eq!((status, code.as_str()), (422, "not_certified"), "{p}");
     assert_eq!(p["cells"], json!([0]));
-    let unknown = format!("/v1/scenarios/{}/controller", "0".repeat(64));
-    let (status, code, _, p) = problem_of(app.get(&unknown).await).await;
-    assert_eq!((status, code.as_str()), (404, "unknown_scenario"), "{p}");
+    let (status, code, _, p) =
+        problem_of(app.get(&format!("/v1/scenarios/{id}/controller.h")).await).await;
+    assert_eq!(
+        (status, code.as_str(), &p["cells"]),
+        (422, "not_certified", &json!([0]))
+    );
+    for path in ["controller", "controller.h"] {
+        let unknown = format!("/v1/scenarios/{}/{path}", "0".repeat(64));
+        let (status, code, _, p) = problem_of(app.get(&unknown).await).await;
+        assert_eq!((status, code.as_str()), (404, "unknown_scenario"), "{p}");
+    }
     // and the CLI says so, with the cells
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
         .args(["export", "-"])

@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde_json::{json, Value};
 use splinetrack_core::runtime::unicycle::look_ahead;
-use splinetrack_core::runtime::{clearance, Bundle, Governor, Status, Tracker};
+use splinetrack_core::runtime::{Bundle, Governor, Status, Tracker};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::Controller;
 use splinetrack_core::tolerance::TUBE_REL;
@@ -291,7 +291,7 @@ fn rust_answers(bundle: &Bundle, calls: &[Call]) -> (Vec<Answer>, Vec<Stepped>) 
                         let cell = bundle.legs()[t.segment()].cell();
                         monitors = Monitors {
                             error: t.error(x0),
-                            clearance: clearance(cell, x0),
+                            clearance: cell.clearance(x0),
                             in_tube: tube(t.error(x0)),
                             ..NO_MONITORS
                         };

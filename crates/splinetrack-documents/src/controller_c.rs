@@ -159,8 +159,8 @@ fn prologue(out: &mut String, bundle: &Bundle) {
  * segment e it switches to segment e + 1 at tau = 0 if x is in cell e + 1 shrunk by the
  * clearance, else rests at the switching point under cell e's controller until it is), computes
  * u = K_y x + K_0 p(tau) + K_1 s p'(tau) and then advances the reference clock,
- * tau = min(tau + s dt, T). The rate s in effect is the requested rate (splinetrack_set_rate,
- * in [0, 1]; 1 after init), times the governor's factor for a tube certificate
+ * tau = min(tau + s dt, T) (T once within 1e-12 of it). The rate s in effect is the requested
+ * rate (splinetrack_set_rate, in [0, 1]; 1 after init), times the governor's factor for a tube certificate
  * (splinetrack_set_governor: 1 below slow_from * rho, falling linearly to 0 at the tube's edge,
  * 0 beyond; off after init), raised to the segment's least certified rate; 0 at rest.
  *
@@ -350,11 +350,14 @@ fn data(out: &mut String, bundle: &Bundle) {
    padded with zeros to SPLINETRACK_MAX_POINTS; wall arrays are padded to SPLINETRACK_MAX_WALLS. */
 typedef struct {
     double duration;                                    /* T (s) */
+    double inverse_duration;                            /* 1 / T */
     int points;                                         /* n + 1: control points of p */
     double p[SPLINETRACK_MAX_POINTS][SPLINETRACK_D];    /* P_0 .. P_n: p(tau), tau in [0, T] */
     double v[SPLINETRACK_MAX_POINTS][SPLINETRACK_D];    /* D^(1) = n/T (P_i+1 - P_i): p'(tau) */
     double dp_ds[SPLINETRACK_MAX_POINTS][SPLINETRACK_D];   /* T D^(1): dp/ds, s = tau/T */
     double d2p_ds2[SPLINETRACK_MAX_POINTS][SPLINETRACK_D]; /* T^2 D^(2) (n - 1 points; n >= 2) */
+    double wp[SPLINETRACK_MAX_POINTS][SPLINETRACK_D];   /* C(n, i) P_i: p(tau) by splinetrack_bernstein_ */
+    double wv[SPLINETRACK_MAX_POINTS][SPLINETRACK_D];   /* C(n - 1, i) D^(1)_i: p'(tau) likewise */
     double k_y[SPLINETRACK_M][SPLINETRACK_D];           /* u = K_y x + K_0 p + K_1 v */
     double k_0[SPLINETRACK_M][SPLINETRACK_D];
     double k_1[SPLINETRACK_M][SPLINETRACK_D];
@@ -399,9 +402,11 @@ fn leg_init(out: &mut String, e: usize, leg: &Leg, max_points: usize, max_walls:
         out,
         "    {{ /* segment {e} */\n        \
          .duration = {},\n        \
+         .inverse_duration = {},\n        \
          .points = {points},\n        \
          .p = ",
-        lit(t)
+        lit(t),
+        lit(leg.inverse_duration())
     );
     let ind = "        ";
     rows_init(out, ind, &columns(segment.points()), max_points, d);
@@ -411,6 +416,15 @@ fn leg_init(out: &mut String, e: usize, leg: &Leg, max_points: usize, max_walls:
     rows_init(out, ind, &columns(&dp_ds), max_points, d);
     out.push_str(",\n        .d2p_ds2 = ");
     rows_init(out, ind, &d2p_ds2, max_points, d);
+    let weighted = |q: usize| -> Vec<Vec<f64>> {
+        leg.weighted_points(q)
+            .map(|w| w.chunks(d).map(<[f64]>::to_vec).collect())
+            .unwrap_or_default()
+    };
+    out.push_str(",\n        .wp = ");
+    rows_init(out, ind, &weighted(0), max_points, d);
+    out.push_str(",\n        .wv = ");
+    rows_init(out, ind, &weighted(1), max_points, d);
     out.push_str(",\n        .k_y = ");
     rows_init(out, ind, &rows(&law.k_y()), law.inputs(), d);
     out.push_str(",\n        .k_0 = ");
@@ -516,6 +530,24 @@ static inline void splinetrack_casteljau_(const double pts[][SPLINETRACK_D], int
     }
     for (k = 0; k < SPLINETRACK_D; ++k) {
         out[k] = w[0][k];
+    }
+}
+
+/* sum_i w_i s^i (1 - s)^(n - i) for the n + 1 = points binomially weighted points w: acc <- w_0,
+   then acc <- acc (1 - s) + w_i s^i point after point (the Rust runtime's arithmetic) */
+static inline void splinetrack_bernstein_(const double w[][SPLINETRACK_D], int points, double s,
+                                          double out[SPLINETRACK_D])
+{
+    double r = 1.0 - s, power = 1.0;
+    int i, k;
+    for (k = 0; k < SPLINETRACK_D; ++k) {
+        out[k] = w[0][k];
+    }
+    for (i = 1; i < points; ++i) {
+        power *= s;
+        for (k = 0; k < SPLINETRACK_D; ++k) {
+            out[k] = out[k] * r + w[i][k] * power;
+        }
     }
 }
 
@@ -679,15 +711,15 @@ static inline void splinetrack_reference_(const splinetrack_tracker *tr, double 
     const splinetrack_segment_data *seg = &splinetrack_segments[tr->segment];
     int k;
     if (tr->mode == SPLINETRACK_TRACKING) {
-        double s = tr->tau / seg->duration;
+        double s = tr->tau * seg->inverse_duration;
         if (s < 0.0) {
             s = 0.0;
         }
         if (s > 1.0) {
             s = 1.0;
         }
-        splinetrack_casteljau_(seg->p, seg->points, s, p);
-        splinetrack_casteljau_(seg->v, seg->points - 1, s, v);
+        splinetrack_bernstein_(seg->wp, seg->points, s, p);
+        splinetrack_bernstein_(seg->wv, seg->points - 1, s, v);
     } else {
         for (k = 0; k < SPLINETRACK_D; ++k) {
             p[k] = seg->p[seg->points - 1][k];
@@ -872,8 +904,9 @@ static inline int splinetrack_step(splinetrack_tracker *tr, double dt, const dou
     }
     /* advance: never past the segment's end (the next measurement decides what follows) */
     if (tr->mode == SPLINETRACK_TRACKING) {
+        /* within 1e-12 of T the clock has reached it (a sum of steps falls short by rounding) */
         double next = tr->tau + rate * dt;
-        tr->tau = next < seg->duration ? next : seg->duration;
+        tr->tau = next >= seg->duration * (1.0 - 1e-12) ? seg->duration : next;
     }
     return tr->mode;
 }

@@ -1,8 +1,9 @@
-//! `GET /v1/scenarios/{id}/controller`: a stored scenario's certified controllers as the bundle a
-//! robot runs (docs/method.md §8).
+//! `GET /v1/scenarios/{id}/controller` and `…/controller.h`: a stored scenario's certified
+//! controllers as the bundle a robot runs (docs/method.md §8), in JSON or as a C99 header.
 
 use axum::extract::rejection::PathRejection;
 use axum::extract::{Path, State};
+use axum::http::{header, HeaderValue};
 use axum::response::Response;
 use axum::routing::get;
 use axum::Router;
@@ -15,10 +16,15 @@ use crate::http::responses::{Internal, UnknownScenario};
 use crate::http::state::AppState;
 use crate::service::Stored;
 use splinetrack_core::runtime::{Bundle, BundleError};
-use splinetrack_documents::ControllerDoc;
+use splinetrack_documents::{controller_header as c_header, ControllerDoc};
+
+/// The media type of the C header.
+pub const TEXT_C: &str = "text/x-c; charset=utf-8";
 
 pub fn router() -> Router<AppState> {
-    Router::new().route("/v1/scenarios/{id}/controller", get(controller))
+    Router::new()
+        .route("/v1/scenarios/{id}/controller", get(controller))
+        .route("/v1/scenarios/{id}/controller.h", get(controller_header))
 }
 
 /// The bundle of a stored scenario whose every cell is certified, or 422 `not_certified` naming
@@ -72,4 +78,50 @@ pub async fn controller(
         "the route has too many cells to export in one answer",
     )?;
     Ok(json_bytes(body))
+}
+
+/// The same bundle as one self-contained C99 header for firmware: static const data, no heap,
+/// only `<math.h>` and `<stddef.h>`, and the tracker as `static inline` functions
+/// (`splinetrack_init`, `splinetrack_step`, `splinetrack_set_rate`, `splinetrack_set_governor`,
+/// and for the 2-D single integrator `splinetrack_look_ahead` and `splinetrack_wheels`) that give
+/// the commands of the runtime of docs/method.md §8. `splinetrack export --format c` writes the
+/// same header.
+#[utoipa::path(
+    get,
+    path = "/v1/scenarios/{id}/controller.h",
+    tag = "scenarios",
+    params(("id" = String, Path, description = "The scenario's id, as returned by POST /v1/scenarios")),
+    responses(
+        (status = 200, description = "The header (`text/x-c`).", body = String, content_type = "text/x-c"),
+        (status = 400, description = "Malformed path (`invalid_path`).", body = Problem, content_type = "application/problem+json"),
+        UnknownScenario,
+        (status = 413, description = "A header over the server's response limit (`too_large`).", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Cells not certified (`not_certified`, naming them in `cells`).", body = Problem, content_type = "application/problem+json"),
+        Internal,
+    )
+)]
+pub async fn controller_header(
+    State(st): State<AppState>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Response, ApiError> {
+    let id = path_id(id)?;
+    let s = stored(&st, &id)?;
+    let text = c_header(&bundle_of(&s)?);
+    let limit = st.settings.max_response;
+    if text.len() > limit {
+        return Err(splinetrack_core::error::Invalid::one(
+            splinetrack_core::error::ErrorCode::TooLarge,
+            "",
+            format!(
+                "the header takes {} bytes, over the server's response limit of {limit} bytes: \
+                 the route has too many cells to export in one answer",
+                text.len()
+            ),
+        )
+        .into());
+    }
+    let mut r = Response::new(text.into());
+    r.headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(TEXT_C));
+    Ok(r)
 }

@@ -109,7 +109,8 @@ impl Polytope {
     }
 
     /// [`Polytope::min_slack`] of a point given as a slice, without allocating (the distance to
-    /// the nearest wall's plane, negative outside).
+    /// the nearest wall's plane, negative outside). The point must be finite: a NaN coordinate
+    /// is skipped by the minimum.
     pub fn clearance(&self, y: &[f64]) -> f64 {
         let f = &self.normals;
         (0..f.nrows())

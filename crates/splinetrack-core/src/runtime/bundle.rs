@@ -373,6 +373,18 @@ impl Leg {
         self.derivatives.get(q)
     }
 
+    /// The points of `D^(q)` times their binomial weights `C(n − q, i)`, point after point: with
+    /// `s = τ · inverse_duration()` clamped to `[0, 1]`, `p^(q)(τ)` is `acc ← w_0`, then for each
+    /// further point `acc ← acc (1 − s) + w_i sⁱ` (the runtime's evaluation; exports repeat it).
+    pub fn weighted_points(&self, q: usize) -> Option<&[f64]> {
+        self.weighted.get(q).map(Vec::as_slice)
+    }
+
+    /// `1 / T`.
+    pub fn inverse_duration(&self) -> f64 {
+        self.inverse_duration
+    }
+
     pub fn law(&self) -> &Law {
         &self.law
     }

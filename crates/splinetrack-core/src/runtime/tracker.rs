@@ -92,7 +92,10 @@ pub struct Status {
     pub switched: bool,
 }
 
-/// A measurement or step the tracker refuses (the C export's negative return codes).
+/// A measurement or step the tracker refuses (the C export's negative return codes). A refused
+/// step changes nothing: neither the tracker nor the command. [`Tracker::step`] checks the time
+/// step, then the command's length, then the state; [`Tracker::step_unicycle`] checks the
+/// dynamics and the look-ahead, then the pose, then as `step`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum StepError {
     /// A slice of the wrong length (state `d`, command `m`; a unicycle pose has 3 numbers).
@@ -211,7 +214,7 @@ impl<'b> Tracker<'b> {
             mode: Mode::Tracking,
             requested: 1.0,
             governor: None,
-            rate: 1.0,
+            rate: 0.0,
             p: vec![0.0; d],
             v: vec![0.0; d],
             u: vec![0.0; bundle.inputs()],
@@ -296,7 +299,9 @@ impl<'b> Tracker<'b> {
         let q = look_ahead(pose, lookahead);
         let mut u = std::mem::take(&mut self.u);
         let status = self.step(dt, &q, &mut u);
-        *vw = wheel_command(pose[2], [u[0], u[1]], lookahead);
+        if status.is_ok() {
+            *vw = wheel_command(pose[2], [u[0], u[1]], lookahead);
+        }
         self.u = u;
         status
     }
@@ -372,7 +377,7 @@ impl<'b> Tracker<'b> {
         }
     }
 
-    /// The rate in effect since the last measurement (0 at rest).
+    /// The rate in effect since the last measurement (0 at rest, and before the first one).
     pub fn rate(&self) -> f64 {
         self.rate
     }
