@@ -100,6 +100,8 @@ pub struct Examples {
     pub trajectory: Exchange,
     /// GET /v1/scenarios/{id}/controller over the scenario of [`Examples::solve`] (no request).
     pub controller: Exchange,
+    /// GET /v1/scenarios/{id}/controller.h over the same scenario: the header, as a string.
+    pub controller_header: Exchange,
 }
 
 /// Why the examples could not be made: a checked-in file that no longer parses, validates or
@@ -128,7 +130,8 @@ pub fn examples() -> &'static Examples {
                 decompose: broken.clone(),
                 plan: broken.clone(),
                 trajectory: broken.clone(),
-                controller: broken,
+                controller: broken.clone(),
+                controller_header: broken,
             }
         })
     });
@@ -152,6 +155,7 @@ impl Examples {
             plan: plan_example(&limits, &synthesis)?,
             trajectory: trajectory_example(&stored, &limits)?,
             controller: controller_example(&stored)?,
+            controller_header: controller_header_example(&stored)?,
         })
     }
 }
@@ -301,6 +305,18 @@ fn controller_example(stored: &Solved) -> Result<Exchange, ExampleError> {
     Ok(Exchange {
         request: Value::Null,
         answer: answer(file, &splinetrack_documents::ControllerDoc::from(&bundle))?,
+    })
+}
+
+/// The C header of the scenario of [`solve_example`].
+fn controller_header_example(stored: &Solved) -> Result<Exchange, ExampleError> {
+    let file = "worked-example-1.json";
+    let bundle =
+        splinetrack_core::runtime::Bundle::from_solution(&stored.scenario, &stored.solution)
+            .map_err(fail(file))?;
+    Ok(Exchange {
+        request: Value::Null,
+        answer: Value::String(splinetrack_documents::controller_header(&bundle)),
     })
 }
 

@@ -54,6 +54,10 @@ fn of_schema(schema: &str, value: &Value) -> Result<(), String> {
         "ProblemItem" => is_a::<splinetrack::http::error::ProblemItem>(value),
         "Health" => is_a::<Health>(value),
         "Version" => is_a::<Version>(value),
+        "string" => value
+            .is_string()
+            .then_some(())
+            .ok_or_else(|| "not a string".to_string()),
         other => Err(format!(
             "no Rust type is known for schema {other}: add it to this test"
         )),
@@ -137,8 +141,11 @@ fn examples_of(doc: &Value) -> (Vec<(String, String, Value)>, BTreeSet<String>) 
     let mut found = Vec::new();
     let mut seen = BTreeSet::new();
     let mut media = |at: String, m: &Value, found: &mut Vec<(String, String, Value)>| {
-        let Some(schema) = schema_name(m) else {
-            return;
+        // a component's name, or an inline string schema (the C header's)
+        let schema = match schema_name(m) {
+            Some(name) => name,
+            None if m["schema"]["type"] == "string" => "string",
+            None => return,
         };
         if let Some(e) = m.get("example") {
             found.push((format!("{at}/example"), schema.to_string(), e.clone()));
