@@ -729,15 +729,26 @@ pub fn validate_rollout(
     };
     let control = dt.and_then(|dt| control(doc, dt, base, &mut errs));
     let clock = clock(doc, scenario, base, &mut errs);
-    if let Some(h) = horizon {
-        // a change or a push after the horizon would never happen
-        let late = |t: f64| t > h;
+    if let (Some(h), Some(dt)) = (horizon, dt) {
+        // a change or a push takes effect when a step starts: one after the last step's start
+        // would never happen
+        let steps = ((h / dt) - splinetrack_core::tolerance::STEP_COUNT_REL)
+            .ceil()
+            .max(1.0);
+        let last = (steps - 1.0) * dt;
+        let late = |t: f64| t > last + splinetrack_core::tolerance::EVENT_REL * dt;
+        let why = |t: f64| {
+            format!(
+                "t = {t} s is after the start of the last integration step ({last} s, of a \
+                 {h} s horizon): it would never take effect"
+            )
+        };
         for (i, c) in doc.rate_schedule.iter().enumerate() {
             if late(c.t) {
                 errs.push(
                     C::OutOfRange,
                     ptr(&ptr(&ptr(base, "rate_schedule"), i), "t"),
-                    format!("t = {} s is after the horizon of {h} s", c.t),
+                    why(c.t),
                 );
             }
         }
@@ -747,7 +758,7 @@ pub fn validate_rollout(
                     errs.push(
                         C::OutOfRange,
                         ptr(&ptr(&ptr(&ptr(&aat, k), "pushes"), i), "t"),
-                        format!("t = {} s is after the horizon of {h} s", p.t),
+                        why(p.t),
                     );
                 }
             }

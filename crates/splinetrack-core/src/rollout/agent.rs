@@ -147,7 +147,11 @@ impl<'a> World<'a> {
                 Ok(tracker) => {
                     let mut agent = Agent::new(self, index, start, tracker);
                     agent.run(cancel)?;
-                    agent.report(start)
+                    if agent.diverged {
+                        failed(start.start.as_slice().to_vec(), diverged())
+                    } else {
+                        agent.report(start)
+                    }
                 }
                 Err(error) => failed(start.start.as_slice().to_vec(), start_error(error)),
             },
@@ -176,6 +180,14 @@ pub(super) fn failed(start: Vec<f64>, error: AgentError) -> AgentOutcome {
         saturated_steps: None,
         error: Some(error),
     }
+}
+
+/// The per-agent error of an agent whose state left the floating-point range.
+pub(super) fn diverged() -> AgentError {
+    AgentError::new(
+        AgentErrorCode::SimulationDiverged,
+        "the simulated state left the floating-point range (are the dynamics' entries enormous?)",
+    )
 }
 
 /// The per-agent error of a start the tracker refuses.
@@ -240,6 +252,8 @@ struct Agent<'w, 'a> {
     pushed: usize,
     /// With a control period: the held command and what it was computed from.
     held: Option<Held>,
+    /// The state left the floating-point range: the agent stops and reports it.
+    diverged: bool,
 }
 
 /// The command held over a control period, the tracker's status when it was computed and when,
@@ -333,6 +347,7 @@ impl<'w, 'a> Agent<'w, 'a> {
                 history: VecDeque::with_capacity(s.latency + 1),
                 reference: vec![0.0; world.scenario.dim()],
             }),
+            diverged: false,
         };
         agent.sync_reference();
         agent.new_interval();
@@ -372,6 +387,9 @@ impl<'w, 'a> Agent<'w, 'a> {
                 None => self.step(end),
                 Some(sampling) => self.step_sampled(sampling, k, end),
             }
+            if self.diverged {
+                return Ok(());
+            }
             if self.unicycle.as_mut().is_some_and(Unicycle::take_saturated) {
                 self.saturated_steps += 1;
             }
@@ -394,8 +412,8 @@ impl<'w, 'a> Agent<'w, 'a> {
     /// At a step's start: the clock's requested rate, and the pushes due (each moves the agent and
     /// starts a new interval of the decay bound).
     fn before_step(&mut self) {
-        self.tracker.set_rate(self.world.clock.rate_at(self.t));
         let due = self.t + EVENT_REL * self.world.dt;
+        self.tracker.set_rate(self.world.clock.rate_at(due));
         while let Some(push) = self.pushes.get(self.pushed).filter(|p| p.t <= due) {
             let by = push.by.clone();
             self.pushed += 1;
@@ -439,6 +457,9 @@ impl<'w, 'a> Agent<'w, 'a> {
                 }
                 _ => self.tracker.step(period, &measured, &mut held.u),
             };
+            if status.is_err() {
+                self.diverged = true;
+            }
             if let Ok(status) = status {
                 if status.switched {
                     self.switches.push(Switch {
@@ -513,6 +534,9 @@ impl<'w, 'a> Agent<'w, 'a> {
         self.draw_noise();
         // the measurement at the step's start: events already happened; it sets the rate
         self.measure();
+        if self.diverged {
+            return;
+        }
         let dt = self.world.dt;
         let eps = EVENT_REL * dt;
         let mut left = end - self.t;
@@ -530,7 +554,7 @@ impl<'w, 'a> Agent<'w, 'a> {
                 self.t = if at_step_end { end } else { self.t + piece };
                 self.observe();
                 self.measure();
-                if at_step_end || left <= eps {
+                if self.diverged || at_step_end || left <= eps {
                     self.t = end;
                     return;
                 }
@@ -551,8 +575,9 @@ impl<'w, 'a> Agent<'w, 'a> {
         let before = self.tracker.mode();
         let from = self.seg();
         let x = self.position().to_vec();
-        // the state has the bundle's dimension and is finite (a non-finite one ends the agent)
+        // the state has the bundle's dimension; a non-finite one ends the agent
         let Ok(status) = self.tracker.measure(&x) else {
+            self.diverged = true;
             return;
         };
         if status.switched {

@@ -147,10 +147,7 @@ fn run_all(
         AgentErrorCode::SimulationFailed,
         "the simulation of this agent failed unexpectedly",
     );
-    let diverged = AgentError::new(
-        AgentErrorCode::SimulationDiverged,
-        "the simulated state left the floating-point range (are the dynamics' entries enormous?)",
-    );
+    let diverged = agent::diverged();
     reports
         .into_iter()
         .zip(starts)

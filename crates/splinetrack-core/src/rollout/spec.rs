@@ -46,13 +46,13 @@ pub struct Clock {
 }
 
 impl Clock {
-    /// The requested rate at time `t`: that of the last change at or before `t`, else 1.
+    /// The requested rate at time `t`: that of the last change at or before `t`, else 1 (a
+    /// binary search: the changes are in time order).
     pub fn rate_at(&self, t: f64) -> f64 {
-        self.changes
-            .iter()
-            .take_while(|c| c.t <= t)
-            .last()
-            .map_or(1.0, |c| c.rate)
+        match self.changes.partition_point(|c| c.t <= t) {
+            0 => 1.0,
+            i => self.changes[i - 1].rate,
+        }
     }
 }
 
