@@ -400,8 +400,7 @@ mod tests {
         assert!(run.len() > 4000 && run.len() < 10_000, "{}", run.len());
         assert_eq!(*run.legs.last().expect("steps"), bundle.legs().len() - 1);
         for k in 0..run.len() {
-            let cell = bundle.legs()[run.legs[k]].cell();
-            let c = splinetrack_core::runtime::clearance(cell, run.state(k));
+            let c = bundle.legs()[run.legs[k]].clearance_at(run.state(k));
             assert!(c >= -1e-9, "step {k}: clearance {c}");
         }
     }

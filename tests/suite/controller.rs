@@ -178,4 +178,57 @@ fn a_bundle_document_that_does_not_fit_together_is_refused_with_pointers() {
         refused(&|v| v["dynamics"]["b"] = json!([[1.0, 0.0], [2.0, 0.0]])),
         ["/dynamics/b"]
     );
+    // what would make a robot's tracker panic or command nonsense later
+    assert_eq!(
+        refused(&|v| {
+            v["dim"] = json!(0);
+            v["inputs"] = json!(0);
+        }),
+        ["/dim"]
+    );
+    assert_eq!(
+        refused(&|v| v["segments"][0]["duration"] = json!(5e-324)),
+        ["/segments/0/duration"]
+    );
+    assert_eq!(
+        refused(&|v| v["segments"][0]["cell"] = json!({"normals": [[0.0, 1.0]], "offsets": [2.0]})),
+        ["/segments/0/cell"]
+    );
+    assert_eq!(
+        refused(&|v| v["segments"][0]["k_1"] = json!([[2.0, 0.0], [0.0, 1.0]])),
+        ["/segments/0/k_1"]
+    );
+    assert_eq!(
+        refused(&|v| v["segments"][0]["k_0"] = json!([[0.0, 0.0], [0.0, 0.0]])),
+        ["/segments/0/k_0"]
+    );
+    assert_eq!(
+        refused(&|v| v["segments"][0]["gamma"] = json!(1000.0)),
+        ["/segments/0/gamma"]
+    );
+    assert_eq!(
+        refused(&|v| v["segments"][0]["control_points"][1] = json!([1.5, 9.0])),
+        ["/segments/0/velocity_points"]
+    );
+    // a control point outside its cell, with the velocity points that go with it
+    assert_eq!(
+        refused(&|v| {
+            v["segments"][0]["control_points"][1] = json!([1.5, 9.0]);
+            v["segments"][0]["velocity_points"] =
+                json!([[0.75, 6.3], [0.75, -6.375], [0.75, 0.375]]);
+        }),
+        ["/segments/0/control_points/1"]
+    );
+    let degree = 16;
+    assert_eq!(
+        refused(&|v| {
+            let line: Vec<Value> = (0..=degree)
+                .map(|i| json!([0.5 + 3.0 * i as f64 / degree as f64, 1.0]))
+                .collect();
+            let velocity: Vec<Value> = (0..degree).map(|_| json!([0.75, 0.0])).collect();
+            v["segments"][0]["control_points"] = json!(line);
+            v["segments"][0]["velocity_points"] = json!(velocity);
+        }),
+        ["/segments/0/control_points"]
+    );
 }

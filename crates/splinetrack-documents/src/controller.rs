@@ -6,6 +6,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+use crate::bounds::DURATION;
 use crate::HalfspacesDoc;
 use splinetrack_core::dynamics::Dynamics;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
@@ -203,6 +204,19 @@ impl ControllerDoc {
         }
         let mut errs = Errors::default();
         let (d, m) = (self.dim, self.inputs);
+        let limits = splinetrack_core::Limits::default();
+        for (n, max, at) in [
+            (d, limits.max_dimension, "/dim"),
+            (m, limits.max_inputs, "/inputs"),
+        ] {
+            if n == 0 || n > max {
+                return Err(Invalid::one(
+                    C::OutOfRange,
+                    at,
+                    format!("{n} is not in [1, {max}]"),
+                ));
+            }
+        }
         let a = matrix(&self.dynamics.a, d, d, "/dynamics/a", &mut errs);
         let b = matrix(&self.dynamics.b, d, m, "/dynamics/b", &mut errs);
         let dynamics = match (a, b) {
@@ -242,6 +256,12 @@ impl ControllerDoc {
         let mut legs = Vec::with_capacity(self.segments.len());
         for (e, s) in self.segments.iter().enumerate() {
             let at = |field: &str| ptr(&format!("/segments/{e}"), field);
+            if DURATION
+                .check(s.duration, "duration", &at("duration"), &mut errs)
+                .is_none()
+            {
+                continue;
+            }
             let segment =
                 points(&s.control_points, d, &at("control_points"), &mut errs).and_then(|p| {
                     match Bezier::new(p, s.duration) {

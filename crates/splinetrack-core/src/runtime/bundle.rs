@@ -143,9 +143,13 @@ impl Bundle {
     }
 
     /// A bundle of parts read back from a document. Checked: at least one leg; every segment,
-    /// gain and cell of the dynamics' dimensions; rates `γ` finite and positive; least rates in
+    /// gain and cell of the dynamics' dimensions, degrees within the limit of
+    /// [`Limits::default`](crate::Limits); rates `γ` finite and positive; least rates in
     /// `[0, 1]`; bounds finite and non-negative (positive when given); consecutive segments
-    /// joined (to 10⁻⁹ of the route's size). Pointers: `/segments/e/…`, `/tube_radius`, ….
+    /// joined (to 10⁻⁹ of the route's size); each cell bounded with at least `d + 1` walls and
+    /// holding its segment's control points and the switching point into it; and the gains of
+    /// the form of method §3 (`B K_1 = I`, `B K_0 = −(A + B K_y) = −G`) with `γ ≤ −λ_max(sym G)`,
+    /// each to `10⁻⁹` relative. Pointers: `/segments/e/…`, `/tube_radius`, ….
     pub fn from_parts(parts: BundleParts) -> Result<Bundle, Invalid> {
         let mut errs = Errors::default();
         let (d, m) = (parts.dynamics.dim(), parts.dynamics.inputs());
@@ -180,8 +184,31 @@ impl Bundle {
             .iter()
             .flat_map(|l| l.segment.points().iter())
             .fold(1.0f64, |s, v| s.max(v.abs()));
+        let limits = crate::Limits::default();
         for (e, leg) in parts.legs.iter().enumerate() {
             let at = |field: &str| ptr(&format!("/segments/{e}"), field);
+            if leg.segment.degree() > limits.max_degree {
+                errs.push(
+                    C::TooLarge,
+                    at("control_points"),
+                    format!(
+                        "degree {} exceeds the limit of {}",
+                        leg.segment.degree(),
+                        limits.max_degree
+                    ),
+                );
+                continue;
+            }
+            if !(1.0 / leg.segment.duration()).is_finite() {
+                errs.push(C::OutOfRange, at("duration"), "the duration is too short");
+                continue;
+            }
+            if leg.segment.dim() == d && leg.cell.dim() == d {
+                check_cell(leg, parts.legs.get(e + 1), &at, size, &mut errs);
+            }
+            if leg.law.dim() == d && leg.law.inputs() == m {
+                check_law(&parts.dynamics, leg, &at, &mut errs);
+            }
             if leg.segment.dim() != d {
                 errs.push(
                     C::DimensionMismatch,
@@ -314,6 +341,85 @@ impl Bundle {
 
     pub fn legs(&self) -> &[Leg] {
         &self.legs
+    }
+}
+
+/// A leg's cell: bounded, at least `d + 1` walls, holding the control points (to `10⁻⁹` of the
+/// route's size `size`) and, when there is a next leg, the switching point into that one's cell.
+fn check_cell(
+    leg: &LegParts,
+    next: Option<&LegParts>,
+    at: &dyn Fn(&str) -> String,
+    size: f64,
+    errs: &mut Errors,
+) {
+    let d = leg.cell.dim();
+    if leg.cell.walls() <= d || !leg.cell.is_bounded().unwrap_or(false) {
+        errs.push(
+            C::UnboundedCell,
+            at("cell"),
+            format!(
+                "a cell of {} walls that is not bounded: a cell in {d} dimensions is bounded by at \
+                 least {} walls",
+                leg.cell.walls(),
+                d + 1
+            ),
+        );
+        return;
+    }
+    let tol = -POINT_REL * size;
+    for (i, p) in leg.segment.points().column_iter().enumerate() {
+        let p: Vec<f64> = p.iter().copied().collect();
+        if leg.cell.clearance(&p) < tol {
+            errs.push(
+                C::OutsideCell,
+                format!("{}/{i}", at("control_points")),
+                "the control point lies outside its cell (shrunk by the clearance)",
+            );
+        }
+    }
+    if let Some(next) = next.filter(|n| n.cell.dim() == d) {
+        let end: Vec<f64> = leg.segment.last().iter().copied().collect();
+        if next.cell.clearance(&end) < tol {
+            errs.push(
+                C::SwitchingPointOutside,
+                format!("{}/{}", at("control_points"), leg.segment.degree()),
+                "the switching point lies outside the next cell (shrunk by the clearance)",
+            );
+        }
+    }
+}
+
+/// The gains of method §3: `B K_1 = I`, `B K_0 = −G` with `G = A + B K_y`, and `γ ≤ −λ_max(sym G)`
+/// (each to `10⁻⁹` relative).
+fn check_law(dynamics: &Dynamics, leg: &LegParts, at: &dyn Fn(&str) -> String, errs: &mut Errors) {
+    let law = &leg.law;
+    let (a, b) = (dynamics.a(), dynamics.b());
+    let g = a + b * law.k_y();
+    let scale = g.amax().max(1.0);
+    let d = dynamics.dim();
+    if (b * law.k_1() - DMatrix::identity(d, d)).amax() > 1e-9 {
+        errs.push(
+            C::OutOfRange,
+            at("k_1"),
+            "B K_1 is not the identity: not the gains of a certified controller",
+        );
+    }
+    if (b * law.k_0() + &g).amax() > 1e-9 * scale {
+        errs.push(
+            C::OutOfRange,
+            at("k_0"),
+            "B K_0 is not −(A + B K_y): not the gains of a certified controller",
+        );
+    }
+    let sym = (&g + g.transpose()) * 0.5;
+    let rate = -sym.symmetric_eigenvalues().max();
+    if leg.gamma.is_finite() && leg.gamma > rate + 1e-9 * scale {
+        errs.push(
+            C::OutOfRange,
+            at("gamma"),
+            format!("γ = {} exceeds the rate the gains certify, {rate}", leg.gamma),
+        );
     }
 }
 
