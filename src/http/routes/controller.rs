@@ -9,12 +9,13 @@ use axum::routing::get;
 use axum::Router;
 
 use super::scenarios::path_id;
-use super::{json_bytes, stored, to_json_within};
+use super::{deadline, json_bytes, stored, to_json_within};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
-use crate::http::responses::{Internal, UnknownScenario};
+use crate::http::extract::Arrival;
+use crate::http::responses::{Internal, Unavailable, UnknownScenario};
 use crate::http::state::AppState;
-use crate::service::Stored;
+use crate::service::{Cost, Stored};
 use splinetrack_core::runtime::{Bundle, BundleError};
 use splinetrack_documents::{controller_header as c_header, ControllerDoc};
 
@@ -62,21 +63,31 @@ pub(crate) fn bundle_of(s: &Stored) -> Result<Bundle, ApiError> {
         (status = 413, description = "A bundle over the server's response limit (`too_large`).", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Cells not certified (`not_certified`, naming them in `cells`): a robot can run only a route whose every cell is.", body = Problem, content_type = "application/problem+json"),
         Internal,
+        Unavailable,
     )
 )]
 pub async fn controller(
     State(st): State<AppState>,
+    Arrival(arrival): Arrival,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Response, ApiError> {
+    let deadline = deadline(&st, arrival);
     let id = path_id(id)?;
     let s = stored(&st, &id)?;
-    let bundle = bundle_of(&s)?;
-    let body = to_json_within(
-        &st,
-        &ControllerDoc::from(&bundle),
-        "",
-        "the route has too many cells to export in one answer",
-    )?;
+    // on the worker pool, within the request's deadline: the work grows with the route
+    let state = st.clone();
+    let body = st
+        .service
+        .compute(Cost::Unestimated, deadline, move |_| {
+            let bundle = bundle_of(&s)?;
+            to_json_within(
+                &state,
+                &ControllerDoc::from(&bundle),
+                "",
+                "the route has too many cells to export in one answer",
+            )
+        })
+        .await??;
     Ok(json_bytes(body))
 }
 
@@ -103,15 +114,23 @@ pub async fn controller(
         (status = 413, description = "A header over the server's response limit (`too_large`).", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Cells not certified (`not_certified`, naming them in `cells`).", body = Problem, content_type = "application/problem+json"),
         Internal,
+        Unavailable,
     )
 )]
 pub async fn controller_header(
     State(st): State<AppState>,
+    Arrival(arrival): Arrival,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Response, ApiError> {
+    let deadline = deadline(&st, arrival);
     let id = path_id(id)?;
     let s = stored(&st, &id)?;
-    let text = c_header(&bundle_of(&s)?);
+    let text = st
+        .service
+        .compute(Cost::Unestimated, deadline, move |_| {
+            bundle_of(&s).map(|b| c_header(&b))
+        })
+        .await??;
     let limit = st.settings.max_response;
     if text.len() > limit {
         return Err(splinetrack_core::error::Invalid::one(
