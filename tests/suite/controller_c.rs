@@ -28,6 +28,8 @@ use crate::rollouts::{certified, run_with};
 
 /// The flags every C program here is compiled with.
 const CFLAGS: &[&str] = &["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"];
+/// Optimized, without floating-point contraction: C and Rust agree bit for bit.
+const EXACT: &[&str] = &["-O2", "-ffp-contract=off"];
 
 fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
@@ -424,10 +426,15 @@ struct Differences {
 /// tracker, and compares every answer: integers exactly, commands to 10⁻⁹ relative to
 /// `max(1, |u|)`, the other numbers alike. Returns what the Rust tracker's accepted steps did and
 /// the largest differences.
-fn compare(bundle: &Bundle, calls: &[Call], tag: &str) -> (Vec<Stepped>, Differences) {
+fn compare(
+    bundle: &Bundle,
+    calls: &[Call],
+    tag: &str,
+    flags: &[&str],
+) -> (Vec<Stepped>, Differences) {
     let dir = TempDir::new(tag);
     dir.header(bundle);
-    let exe = compile(dir.path(), &repo("tests/c/driver.c"), "driver", &["-O2"]);
+    let exe = compile(dir.path(), &repo("tests/c/driver.c"), "driver", flags);
     let input: String = calls.iter().map(|c| c.line() + "\n").collect();
     let (status, stdout) = run_program(&exe, &input);
     assert!(status.success(), "{tag}: the driver exited with {status}");
@@ -619,7 +626,11 @@ fn assert_done(sequences: &[Vec<Stepped>], tag: &str) {
 /// Runs `sequences` through C and Rust (see [`compare`]) and prints the largest differences.
 fn compare_all(bundle: &Bundle, sequences: &[Vec<Call>], tag: &str) -> Vec<Vec<Stepped>> {
     let all: Vec<Call> = sequences.iter().flatten().cloned().collect();
-    let (_, diff) = compare(bundle, &all, tag);
+    let (_, diff) = compare(bundle, &all, tag, EXACT);
+    assert!(
+        diff.command == 0.0 && diff.other == 0.0,
+        "{tag}: without contraction C and Rust agree bit for bit: {diff:?}"
+    );
     eprintln!(
         "{tag}: {} calls; largest C - Rust difference: commands {:e} (relative to max(1, |u|)), \
          other numbers {:e}",
@@ -698,6 +709,29 @@ fn the_c_tracker_runs_figure_eight_recordings_as_the_rust_tracker() {
     }
     let e = Exercised::of(&steps);
     assert!(e.rests > 0 && e.slowed > 0 && e.paused > 0, "{e:?}");
+}
+
+/// Built as firmware often is, in GNU C with the build machine's instruction set and contraction
+/// on (`-std=gnu99 -O2 -march=native`: fused multiply-adds where the machine has them), the
+/// figure eight's recordings still give the Rust tracker's answers to 10⁻⁹.
+#[test]
+fn the_c_tracker_agrees_to_1e_9_with_fused_multiply_adds() {
+    let doc = example("figure-eight-rollout.json");
+    let ex = Example::new(&doc["scenario"]);
+    let bundle = ex.bundle();
+    let rollout =
+        json!({"agents": [{"start": [-4.0, -2.8]}], "random_agents": {"count": 1, "seed": 2}});
+    let calls: Vec<Call> = ex
+        .paths(rollout)
+        .iter()
+        .flat_map(|p| integrator_calls(p, 0.01, Some(0.5), SCHEDULE))
+        .collect();
+    let flags = ["-std=gnu99", "-O2", "-march=native", "-ffp-contract=fast"];
+    let (_, diff) = compare(&bundle, &calls, "figure eight, contracted", &flags);
+    eprintln!(
+        "figure eight with contraction: {} calls, {diff:?}",
+        calls.len()
+    );
 }
 
 /// The tube example with unicycles (look-ahead 0.2 m) under the example's uniform noise, commands
@@ -835,7 +869,7 @@ fn the_c_tracker_refuses_what_the_rust_tracker_refuses_with_the_same_codes() {
         step(0.01, &[nan, 1.0]),
         step(0.01, &[5.5, 1.0]),
     ];
-    let (steps, _) = compare(&ex.bundle(), &calls, "refusals, two cells");
+    let (steps, _) = compare(&ex.bundle(), &calls, "refusals, two cells", EXACT);
     assert_eq!(
         steps.iter().map(|s| s.mode).collect::<Vec<_>>(),
         [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 2, 2],
@@ -862,7 +896,7 @@ fn the_c_tracker_refuses_what_the_rust_tracker_refuses_with_the_same_codes() {
         Call::Governor(0.5),
         uni(0.01, [0.3, 1.25, 0.1], 0.2),
     ];
-    compare(&tube.bundle(), &calls, "refusals, unicycle");
+    compare(&tube.bundle(), &calls, "refusals, unicycle", EXACT);
 }
 
 /// Stricter warnings that firmware builds use (GCC and Clang know them all).

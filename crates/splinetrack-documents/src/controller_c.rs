@@ -159,7 +159,7 @@ fn prologue(out: &mut String, bundle: &Bundle) {
  * segment e it switches to segment e + 1 at tau = 0 if x is in cell e + 1 shrunk by the
  * clearance, else rests at the switching point under cell e's controller until it is), computes
  * u = K_y x + K_0 p(tau) + K_1 s p'(tau) and then advances the reference clock,
- * tau = min(tau + s dt, T) (T once within 1e-12 of it). The rate s in effect is the requested
+ * tau = min(tau + s dt, T) (T once within SPLINETRACK_CLOCK_END_REL T of it). The rate s in effect is the requested
  * rate (splinetrack_set_rate, in [0, 1]; 1 after init), times the governor's factor for a tube certificate
  * (splinetrack_set_governor: 1 below slow_from * rho, falling linearly to 0 at the tube's edge,
  * 0 beyond; off after init), raised to the segment's least certified rate; 0 at rest.
@@ -182,8 +182,9 @@ fn prologue(out: &mut String, bundle: &Bundle) {
  * -1 for cell certificates) and switched (1 if this step switched segments).
  *
  * Numerics: the functions repeat the operations of splinetrack's Rust tracker in the same order.
- * Compile without -ffast-math (isfinite must work) and without floating-point contraction
- * (GCC: -ffp-contract=off, its default with -std=c99; fused multiply-adds change the last bits).
+ * Compile without -ffast-math (isfinite must work). Without floating-point contraction (GCC and
+ * Clang: -ffp-contract=off; GCC's default with -std=c99) the commands equal the Rust tracker's
+ * bit for bit; fused multiply-adds change the last bits only.
  */
 
 #ifndef SPLINETRACK_CONTROLLER_H
@@ -201,6 +202,9 @@ fn prologue(out: &mut String, bundle: &Bundle) {
 #define SPLINETRACK_MAX_POINTS {max_points}
 #define SPLINETRACK_MAX_WALLS {max_walls}
 
+/* the clock has reached a segment's end T once within this fraction of T of it */
+#define SPLINETRACK_CLOCK_END_REL {clock_end_rel:e}
+
 /* the certificate */
 #define SPLINETRACK_CERTIFICATE_CELL 0
 #define SPLINETRACK_CERTIFICATE_TUBE 1
@@ -210,6 +214,7 @@ fn prologue(out: &mut String, bundle: &Bundle) {
         version = env!("CARGO_PKG_VERSION"),
         max_points = max_points(bundle),
         max_walls = max_walls(bundle),
+        clock_end_rel = splinetrack_core::tolerance::CLOCK_END_REL,
     );
     match bundle.certificate() {
         Certificate::Cell => {
@@ -904,9 +909,9 @@ static inline int splinetrack_step(splinetrack_tracker *tr, double dt, const dou
     }
     /* advance: never past the segment's end (the next measurement decides what follows) */
     if (tr->mode == SPLINETRACK_TRACKING) {
-        /* within 1e-12 of T the clock has reached it (a sum of steps falls short by rounding) */
+        /* near T the clock has reached it (a sum of steps falls short by rounding) */
         double next = tr->tau + rate * dt;
-        tr->tau = next >= seg->duration * (1.0 - 1e-12) ? seg->duration : next;
+        tr->tau = next >= seg->duration * (1.0 - SPLINETRACK_CLOCK_END_REL) ? seg->duration : next;
     }
     return tr->mode;
 }

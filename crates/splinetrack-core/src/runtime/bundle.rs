@@ -418,7 +418,10 @@ fn check_law(dynamics: &Dynamics, leg: &LegParts, at: &dyn Fn(&str) -> String, e
         errs.push(
             C::OutOfRange,
             at("gamma"),
-            format!("γ = {} exceeds the rate the gains certify, {rate}", leg.gamma),
+            format!(
+                "γ = {} exceeds the rate the gains certify, {rate}",
+                leg.gamma
+            ),
         );
     }
 }
