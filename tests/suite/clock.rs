@@ -77,6 +77,11 @@ fn the_governor_brings_back_an_agent_pushed_outside_its_tube() {
         free.time_outside_tube.unwrap(),
         governed.time_outside_tube.unwrap(),
     );
+    eprintln!(
+        "pushed 1 m back: outside the tube {out_governed:.3} s with the governor, {out_free:.3} s \
+         without; least clearance {:.4} m and {:.4} m",
+        governed.min_clearance, free.min_clearance
+    );
     assert!(
         out_governed < 1.0 && out_free > 1.5,
         "{out_governed} s against {out_free} s"

@@ -160,9 +160,10 @@ fn prologue(out: &mut String, bundle: &Bundle) {
  * clearance, else rests at the switching point under cell e's controller until it is), computes
  * u = K_y x + K_0 p(tau) + K_1 s p'(tau) and then advances the reference clock,
  * tau = min(tau + s dt, T) (T once within SPLINETRACK_CLOCK_END_REL T of it). The rate s in effect is the requested
- * rate (splinetrack_set_rate, in [0, 1]; 1 after init), times the governor's factor for a tube certificate
- * (splinetrack_set_governor: 1 below slow_from * rho, falling linearly to 0 at the tube's edge,
- * 0 beyond; off after init), raised to the segment's least certified rate; 0 at rest.
+ * rate (splinetrack_set_rate, in [0, 1]; 1 after init), times the governor's factor for a tube
+ * certificate (splinetrack_set_governor: 1 below max(slow_from * rho, beta / gamma), falling
+ * linearly to 0 at the tube's edge, 0 beyond; off after init), raised to the segment's least
+ * certified rate; 0 at rest.
  *
  * Return codes (of splinetrack_step; the unicycle helpers return 0 or a negative code):
  *     0  SPLINETRACK_TRACKING        following the active segment
@@ -227,9 +228,13 @@ fn prologue(out: &mut String, bundle: &Bundle) {
                  /* rho (m): the certificate keeps |x - p| within it */\n\
                  #define SPLINETRACK_TUBE_RADIUS {}\n\
                  /* in_tube is |x - p| <= rho (1 + 1e-9) */\n\
-                 #define SPLINETRACK_TUBE_EDGE {}\n",
+                 #define SPLINETRACK_TUBE_EDGE {}\n\
+                 /* beta (m/s): the largest |B w| over the disturbances covered; in a segment of\n   \
+                 rate gamma the disturbance alone can hold |e| at beta / gamma */\n\
+                 #define SPLINETRACK_DISTURBANCE_SPEED {}\n",
                 num(radius),
                 num(radius * (1.0 + TUBE_REL)),
+                num(bundle.disturbance_speed()),
             );
         }
     }
@@ -796,7 +801,8 @@ static inline void splinetrack_set_rate(splinetrack_tracker *tr, double s)
     tr->requested_rate = s;
 }
 
-/* Turns the governor on with slow_from in [0, 1) (the clock slows from |e| = slow_from * rho and
+/* Turns the governor on with slow_from in [0, 1) (the clock slows from
+   |e| = max(slow_from * rho, SPLINETRACK_DISTURBANCE_SPEED / gamma) and
    stops at |e| = rho); anything else turns it off. It acts for tube certificates only. */
 static inline void splinetrack_set_governor(splinetrack_tracker *tr, double slow_from)
 {
@@ -865,12 +871,14 @@ static inline int splinetrack_step(splinetrack_tracker *tr, double dt, const dou
 #if SPLINETRACK_CERTIFICATE == SPLINETRACK_CERTIFICATE_TUBE
         if (tr->governor) {
             const double rho = SPLINETRACK_TUBE_RADIUS;
-            const double from = tr->slow_from * rho;
+            const double settled = SPLINETRACK_DISTURBANCE_SPEED / seg->gamma;
+            const double slowed = tr->slow_from * rho;
+            const double from = slowed > settled ? slowed : settled;
             double factor;
-            if (error <= from) {
-                factor = 1.0;
-            } else if (error >= rho) {
+            if (error >= rho) {
                 factor = 0.0;
+            } else if (error <= from) {
+                factor = 1.0;
             } else {
                 factor = (rho - error) / (rho - from);
             }

@@ -9,7 +9,7 @@ use crate::error::{ptr, ErrorCode as C, Errors, Invalid};
 use crate::geometry::Polytope;
 use crate::scenario::{Certificate, Scenario};
 use crate::spline::Bezier;
-use crate::synthesis::{rate_floor, CellProblem, Controller, ScenarioSolution};
+use crate::synthesis::{disturbance_speed, rate_floor, CellProblem, Controller, ScenarioSolution};
 use crate::tolerance::POINT_REL;
 
 /// A solved scenario's controllers, ready to run: the dynamics, the certificate and its bounds,
@@ -26,6 +26,8 @@ pub struct Bundle {
     certificate: Certificate,
     clearance: f64,
     disturbance_bound: f64,
+    /// `β`: the largest `‖B w‖` over the disturbances the certificate covers.
+    disturbance_speed: f64,
     max_input: Option<f64>,
     max_speed: Option<f64>,
     switch_tolerance: f64,
@@ -135,6 +137,7 @@ impl Bundle {
             certificate: params.certificate,
             clearance: params.clearance,
             disturbance_bound: params.disturbance_bound,
+            disturbance_speed: disturbance_speed(scenario.dynamics(), params.disturbance_bound),
             max_input: params.max_input,
             max_speed: params.max_speed,
             switch_tolerance,
@@ -267,12 +270,14 @@ impl Bundle {
             }
         }
         errs.check()?;
+        let beta = disturbance_speed(&parts.dynamics, parts.disturbance_bound);
         Ok(Bundle {
             scenario_id: parts.scenario_id,
             dynamics: parts.dynamics,
             certificate: parts.certificate,
             clearance: parts.clearance,
             disturbance_bound: parts.disturbance_bound,
+            disturbance_speed: beta,
             max_input: parts.max_input,
             max_speed: parts.max_speed,
             switch_tolerance: parts.switch_tolerance,
@@ -320,6 +325,13 @@ impl Bundle {
     /// `w̄`: the ∞-norm bound on the input disturbance the certificate covers.
     pub fn disturbance_bound(&self) -> f64 {
         self.disturbance_bound
+    }
+
+    /// `β = w̄ · max_{s ∈ {−1,1}^m} ‖B s‖₂`: the largest `‖B w‖₂` over the disturbances the
+    /// certificate covers. With a segment's rate γ, `β/γ` is the error the disturbance alone can
+    /// hold.
+    pub fn disturbance_speed(&self) -> f64 {
+        self.disturbance_speed
     }
 
     /// `ū`: the certified ∞-norm bound on `u`, if any.

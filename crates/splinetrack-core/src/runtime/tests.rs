@@ -179,11 +179,18 @@ fn the_governor_slows_near_the_tube_edge_and_pauses_outside_it() {
     let s = two_cells(params);
     let b = bundle(&s, 2.0);
     let g = Governor::default();
-    assert_eq!(g.factor(0.1, 0.4), 1.0);
-    assert_eq!(g.factor(0.2, 0.4), 1.0);
-    assert!((g.factor(0.3, 0.4) - 0.5).abs() < 1e-12);
-    assert_eq!(g.factor(0.4, 0.4), 0.0);
-    assert_eq!(g.factor(1.0, 0.4), 0.0);
+    assert_eq!(g.factor(0.1, 0.4, 0.0), 1.0);
+    assert_eq!(g.factor(0.2, 0.4, 0.0), 1.0);
+    assert!((g.factor(0.3, 0.4, 0.0) - 0.5).abs() < 1e-12);
+    assert_eq!(g.factor(0.4, 0.4, 0.0), 0.0);
+    assert_eq!(g.factor(1.0, 0.4, 0.0), 0.0);
+    // where the disturbance alone can hold the error at 0.3, the clock slows only beyond it
+    assert_eq!(g.factor(0.3, 0.4, 0.3), 1.0);
+    assert!((g.factor(0.35, 0.4, 0.3) - 0.5).abs() < 1e-12);
+    assert_eq!(g.factor(0.4, 0.4, 0.3), 0.0);
+    // a settled error at the tube's edge: full speed inside, paused outside
+    assert_eq!(g.factor(0.399, 0.4, 0.4), 1.0);
+    assert_eq!(g.factor(0.4, 0.4, 0.4), 0.0);
     assert!(Governor::new(1.0).is_none() && Governor::new(-0.1).is_none());
     let mut tr = Tracker::start(&b, &[2.0, 1.0], None).unwrap();
     tr.set_governor(Some(g));

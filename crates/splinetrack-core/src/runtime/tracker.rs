@@ -29,8 +29,10 @@ impl Mode {
 
 /// The governor of a tube certificate: it slows the reference clock as the tracking error
 /// approaches the tube's radius ρ and pauses it outside the tube. The clock runs at the requested
-/// rate times `φ(‖e‖)`: 1 for `‖e‖ ≤ slow_from · ρ`, falling linearly to 0 at `‖e‖ = ρ`, and 0
-/// beyond. The certificate covers every rate in `[0, 1]` (method §7), so the governor never
+/// rate times `φ(‖e‖)`: 1 for `‖e‖ ≤ max(slow_from · ρ, β/γ)`, falling linearly to 0 at
+/// `‖e‖ = ρ`, and 0 beyond. `β/γ` is the error the disturbance alone can hold (β the largest
+/// `‖B w‖`, γ the segment's rate): below it the clock never slows, so a robot under the largest
+/// disturbance the certificate covers never crawls. The certificate covers every rate in `[0, 1]` (method §7), so the governor never
 /// leaves it; outside the tube the certificate promises nothing, and a paused reference lets the
 /// error decay toward it (`D⁺‖e‖ ≤ −γ‖e‖ + β < 0` while `‖e‖ > β/γ`, and `β/γ ≤ ρ`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,7 +48,7 @@ impl Default for Governor {
 }
 
 impl Governor {
-    /// A governor that starts slowing at `slow_from · ρ`; `slow_from ∈ [0, 1)`.
+    /// A governor that starts slowing at `max(slow_from · ρ, β/γ)`; `slow_from ∈ [0, 1)`.
     pub fn new(slow_from: f64) -> Option<Governor> {
         (0.0..1.0)
             .contains(&slow_from)
@@ -57,13 +59,14 @@ impl Governor {
         self.slow_from
     }
 
-    /// `φ(‖e‖)` for a tube of radius `rho`.
-    pub fn factor(&self, error: f64, rho: f64) -> f64 {
-        let from = self.slow_from * rho;
-        if error <= from {
-            1.0
-        } else if error >= rho {
+    /// `φ(‖e‖)` for a tube of radius `rho`, in a segment where the disturbance alone can hold the
+    /// error at `settled = β/γ` (0 without a disturbance).
+    pub fn factor(&self, error: f64, rho: f64, settled: f64) -> f64 {
+        let from = (self.slow_from * rho).max(settled);
+        if error >= rho {
             0.0
+        } else if error <= from {
+            1.0
         } else {
             (rho - error) / (rho - from)
         }
@@ -321,7 +324,10 @@ impl<'b> Tracker<'b> {
         self.rate = match self.mode {
             Mode::Tracking => {
                 let governed = match (self.governor, rho) {
-                    (Some(g), Some(rho)) => self.requested * g.factor(error, rho),
+                    (Some(g), Some(rho)) => {
+                        let settled = self.bundle.disturbance_speed() / leg.gamma();
+                        self.requested * g.factor(error, rho, settled)
+                    }
                     _ => self.requested,
                 };
                 governed.max(leg.min_rate())
