@@ -208,6 +208,31 @@ fn the_governor_slows_near_the_tube_edge_and_pauses_outside_it() {
     assert_eq!(step(&mut tr, 0.1, [2.0, 1.5]).0.rate, 1.0);
 }
 
+/// In a tube barely wider than the error the disturbance alone can hold (`β/γ = 0.35 m` in a
+/// 0.4 m tube, γ = 2), the governor does not slow the clock below `β/γ`, though that is beyond
+/// `slow_from · ρ = 0.2 m`: the robot under the largest covered disturbance keeps its speed.
+#[test]
+fn the_governor_does_not_slow_a_robot_the_disturbance_alone_holds_off_the_reference() {
+    let params = Parameters {
+        certificate: Certificate::Tube { radius: 0.4 },
+        // single integrator, B = I: β = w̄ ‖(1, 1)‖₂ = 0.7
+        disturbance_bound: 0.7 / 2f64.sqrt(),
+        ..Parameters::default()
+    };
+    let s = two_cells(params);
+    let b = bundle(&s, 2.0);
+    assert!((b.disturbance_speed() / 2.0 - 0.35).abs() < 1e-12);
+    let mut tr = Tracker::start(&b, &[2.0, 1.0], None).unwrap();
+    tr.set_governor(Some(Governor::default()));
+    let (st, _) = step(&mut tr, 0.1, [2.0, 1.34]);
+    assert_eq!(st.rate, 1.0, "{st:?}");
+    let mut p = [0.0; 2];
+    let tau = tr.tau();
+    tr.position_at(tau, &mut p);
+    let (st, _) = step(&mut tr, 0.1, [p[0], 1.375]);
+    assert!((st.rate - 0.5).abs() < 1e-6, "{st:?}");
+}
+
 /// A cell certificate covers a slower clock only down to its least rate: here the reference
 /// leaves the top wall while the disturbance pushes toward it, so a paused reference near that
 /// wall is not covered. At rates at or above `rate_floor` every wall condition holds (the
