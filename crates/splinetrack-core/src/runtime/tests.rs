@@ -5,7 +5,7 @@ use nalgebra::DMatrix;
 use super::*;
 use crate::scenario::{Certificate, Parameters, Scenario};
 use crate::synthesis::{check_gain, rate_floor, CellProblem, Constraint, Controller, Gain};
-use crate::testing::{polygon, scenario};
+use crate::testing::{halfspaces, polygon, scenario};
 
 /// Two overlapping 4 m × 2 m cells and a straight route through them, 4 s per segment.
 fn two_cells(params: Parameters) -> Scenario {
@@ -393,4 +393,66 @@ fn the_runtime_evaluates_the_reference_and_the_clearance_as_the_geometry_does() 
             }
         }
     }
+}
+
+/// A paused clock does not stop the rules of the segment's end: at `τ = T` with the rate at 0 the
+/// robot still switches once it is in the next cell, and a step of `dt = 0` gives the command
+/// without moving the clock.
+#[test]
+fn a_paused_clock_still_switches_at_the_segment_end_and_a_zero_step_moves_nothing() {
+    let s = two_cells(Parameters::default());
+    let b = bundle(&s, 2.0);
+    let mut tr = Tracker::start(&b, &[0.5, 1.0], None).unwrap();
+    step(&mut tr, 10.0, [3.5, 1.0]);
+    assert_eq!(tr.tau(), 4.0);
+    assert_eq!(tr.set_rate(0.0), 0.0);
+    let (st, _) = step(&mut tr, 0.1, [3.5, 1.0]);
+    assert_eq!(
+        (st.mode, st.segment, st.switched),
+        (Mode::Tracking, 1, true)
+    );
+    assert_eq!((st.rate, tr.tau()), (0.0, 0.0));
+    tr.set_rate(1.0);
+    let (st, u) = step(&mut tr, 0.0, [3.5, 1.0]);
+    assert_eq!((st.rate, tr.tau()), (1.0, 0.0));
+    // on the reference at its start: the command is the feed-forward only
+    assert!((u[0] - 0.75).abs() < 1e-9 && u[1].abs() < 1e-9, "{u:?}");
+}
+
+/// The tracker in one dimension: two intervals overlapping in [3, 4], a route from 0.5 to 6.5.
+#[test]
+fn the_tracker_runs_a_one_dimensional_route() {
+    let s = scenario(
+        &[
+            halfspaces(&[&[1.0], &[-1.0]], &[4.0, 0.0]),
+            halfspaces(&[&[1.0], &[-1.0]], &[7.0, -3.0]),
+        ],
+        &[(&[&[0.5], &[3.5]], 3.0), (&[&[3.5], &[6.5]], 3.0)],
+        Parameters::default(),
+    );
+    let controllers: Vec<Controller> = s
+        .segments()
+        .iter()
+        .map(|seg| Controller {
+            gain: Gain::from_g(-DMatrix::identity(1, 1) * 2.0, s.dynamics(), seg.degree()),
+            gamma: 2.0,
+        })
+        .collect();
+    let b = Bundle::new(&s, &controllers).unwrap();
+    let mut tr = Tracker::start(&b, &[2.0], None).unwrap();
+    assert!((tr.tau() - 1.5).abs() < 1e-9, "{}", tr.tau());
+    let mut u = [0.0];
+    let st = tr.step(0.5, &[2.2], &mut u).unwrap();
+    // u = −2 (2.2 − 2) + 1 m/s
+    assert!(
+        (u[0] - 0.6).abs() < 1e-9 && (st.clearance - 1.8).abs() < 1e-12,
+        "{u:?} {st:?}"
+    );
+    tr.step(10.0, &[3.4], &mut u).unwrap();
+    let st = tr.step(0.1, &[3.4], &mut u).unwrap();
+    assert_eq!((st.segment, st.switched), (1, true));
+    tr.step(10.0, &[6.5], &mut u).unwrap();
+    let st = tr.step(0.1, &[6.5], &mut u).unwrap();
+    assert_eq!(st.mode, Mode::Done);
+    assert!(u[0].abs() < 1e-12);
 }
