@@ -79,7 +79,9 @@ int main(void)
         rc = splinetrack_step(&tr, dt, measured, u);
         if (rc < 0) {
             if (rc == SPLINETRACK_ERR_NON_FINITE) {
-                /* refused, u and the tracker unchanged: stop for this tick */
+                /* refused, u and the tracker unchanged: its clock did not advance, so the robot
+                   stops for this tick too and the two wait together (passing 2 dt next time
+                   would make the reference jump ahead of a robot that stood still) */
                 printf("t = %5.2f s: bad measurement refused (code %d), holding still\n", t, rc);
                 for (k = 0; k < SPLINETRACK_M; ++k) {
                     u[k] = 0.0;
