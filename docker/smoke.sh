@@ -1,0 +1,317 @@
+#!/usr/bin/env bash
+# Smoke test of the container image, the compose file and the Kubernetes example, without a
+# registry or a Docker engine: podman (with runc, cgroupfs) as root.
+#
+#   bash docker/smoke.sh        # CI runs it (.ci/run); a few minutes the first time, then < 1 min
+#
+# 1. deploy/kubernetes/*.yaml against the Kubernetes JSON schemas (kubernetes-validate, offline),
+#    and the drain/grace/stop periods of those manifests and of docker/compose.yaml. Always runs.
+# 2. When the machine can run containers (root, podman, runc, debootstrap, installed from Debian
+#    when missing): the base image (docker/base-image.sh), the release binary, the runtime image
+#    localhost/splinetrack:latest (docker/Dockerfile, target runtime-prebuilt) and its size; a
+#    container on 127.0.0.1 with a read-only root file system: time to healthy by the image's own
+#    HEALTHCHECK, a scenario and a plan, the user 10001, the read-only root, and SIGTERM during a
+#    slow request (it completes, /readyz is 503 during the drain, exit status 0).
+# 3. docker/compose.yaml with podman-compose: config, up, healthy, down.
+# When containers cannot run here it says why and skips 2 and 3 (exit 0). Every check prints a
+# PASS or FAIL line; the exit status is non-zero when one failed. Containers it started are
+# removed; the images stay (for the next run's speed).
+#
+# Environment: SPLINETRACK (a built binary; default: cargo build --release and
+# target/release/splinetrack), HEALTHY_TARGET_S (default 2).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+KUBERNETES_VALIDATE_VERSION=1.37.0
+PODMAN_COMPOSE_VERSION=1.6.0
+STATE=target/container
+VENV=$STATE/venv
+IMAGE=localhost/splinetrack:latest
+BASE_IMAGE=localhost/debian:bookworm-minbase
+NAME=splinetrack-smoke
+PROJECT=splinetrack-smoke
+HEALTHY_TARGET_S=${HEALTHY_TARGET_S:-2}
+MAX_IMAGE_MB=200
+T0=$SECONDS
+FAILED=0
+mkdir -p "$STATE"
+
+pass() { echo "PASS $*"; }
+fail() { echo "FAIL $*"; FAILED=$((FAILED + 1)); }
+check() { # DESCRIPTION COMMAND...: PASS when the command succeeds
+  local what=$1; shift
+  if "$@"; then pass "$what"; else fail "$what"; fi
+}
+to() { # FILE COMMAND...: the command with its output in FILE (shown when it fails)
+  local out=$1; shift
+  "$@" >"$out" 2>&1 || { tail -20 "$out"; return 1; }
+}
+finish() {
+  echo "smoke: $FAILED failed check(s), $((SECONDS - T0)) s"
+  [[ $FAILED -eq 0 ]]
+}
+now() { date +%s.%N; }
+since() { python3 -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.2f}')" "$1" "$(now)"; }
+
+# --- Python tools, pinned, in their own virtual environment -----------------------------------
+if [[ ! -x "$VENV/bin/kubernetes-validate" || ! -x "$VENV/bin/podman-compose" ]] \
+  || [[ "$("$VENV/bin/kubernetes-validate" --version 2>/dev/null)" != *"$KUBERNETES_VALIDATE_VERSION"* ]] \
+  || [[ "$("$VENV/bin/podman-compose" --version 2>/dev/null)" != *"$PODMAN_COMPOSE_VERSION"* ]]; then
+  python3 -m venv "$VENV"
+  "$VENV/bin/pip" install --quiet --disable-pip-version-check \
+    "kubernetes-validate==$KUBERNETES_VALIDATE_VERSION" "podman-compose==$PODMAN_COMPOSE_VERSION"
+fi
+
+# --- 1. The Kubernetes example and the stop periods (no containers needed) ---------------------
+# kubernetes-validate carries the schemas; without a network namespace (unshare -n) it proves it
+# needs no network.
+OFFLINE=()
+unshare -n true 2>/dev/null && OFFLINE=(unshare -n)
+for k in 1.30.0 "$KUBERNETES_VALIDATE_VERSION"; do
+  check "deploy/kubernetes/*.yaml valid for Kubernetes $k (kubernetes-validate --strict, offline)" \
+    "${OFFLINE[@]}" "$VENV/bin/kubernetes-validate" --strict --quiet -k "$k" deploy/kubernetes/*.yaml
+done
+check "stop periods: drain + grace fit the compose stop_grace_period and the pod's terminationGracePeriodSeconds" \
+  "$VENV/bin/python" - <<'EOF'
+import yaml
+def seconds(s):
+    s = str(s)
+    return float(s[:-2]) / 1000 if s.endswith("ms") else float(s.rstrip("s"))
+ok = True
+svc = yaml.safe_load(open("docker/compose.yaml"))["services"]["splinetrack"]
+env = svc["environment"]
+total = (int(env["SPLINETRACK_DRAIN_MS"]) + int(env["SPLINETRACK_GRACE_MS"])) / 1000
+print(f"  compose: drain + grace = {total} s, stop_grace_period {svc['stop_grace_period']}")
+ok &= total < seconds(svc["stop_grace_period"])
+dep = yaml.safe_load(open("deploy/kubernetes/deployment.yaml"))["spec"]["template"]["spec"]
+env = {e["name"]: e["value"] for e in dep["containers"][0]["env"]}
+total = (int(env["SPLINETRACK_DRAIN_MS"]) + int(env["SPLINETRACK_GRACE_MS"])) / 1000
+print(f"  kubernetes: drain + grace = {total} s, terminationGracePeriodSeconds {dep['terminationGracePeriodSeconds']}")
+ok &= total < dep["terminationGracePeriodSeconds"]
+res = dep["containers"][0]["resources"]["limits"]
+print(f"  limits: compose {svc['deploy']['resources']['limits']}, kubernetes {res}")
+ok &= res["memory"] == "1Gi" and svc["deploy"]["resources"]["limits"]["memory"] == "1g"
+ok &= int(env["SPLINETRACK_WORKERS"]) == int(res["cpu"])
+raise SystemExit(0 if ok else 1)
+EOF
+
+# --- Can this machine run containers? -----------------------------------------------------------
+skip() {
+  echo "SKIP containers: $* -- the image, container and compose checks did not run"
+  finish
+  exit $?
+}
+[[ $(id -u) -eq 0 ]] || skip "not root (this script runs podman rootful)"
+missing=()
+for tool in podman runc debootstrap; do command -v "$tool" >/dev/null || missing+=("$tool"); done
+if [[ ${#missing[@]} -gt 0 ]]; then
+  command -v apt-get >/dev/null || skip "no apt-get to install ${missing[*]}"
+  echo "installing ${missing[*]} (Debian)"
+  export DEBIAN_FRONTEND=noninteractive
+  { timeout 300 apt-get update -qq && timeout 600 apt-get install -y -qq --no-install-recommends \
+      podman runc debootstrap >/dev/null && apt-get clean; } || skip "could not install ${missing[*]}"
+fi
+# runc and cgroupfs: no systemd here, and crun's defaults fail in some VMs; no default ulimits
+# (podman's nofile/nproc defaults may exceed what the machine allows a container).
+export CONTAINERS_CONF=$PWD/$STATE/containers.conf
+cat > "$CONTAINERS_CONF" <<'EOF'
+[containers]
+default_ulimits = []
+[engine]
+runtime = "runc"
+cgroup_manager = "cgroupfs"
+events_logger = "file"
+EOF
+PODMAN=(timeout 120 podman)
+"${PODMAN[@]}" info >/dev/null 2>"$STATE/podman-info.err" \
+  || skip "podman info failed: $(tail -1 "$STATE/podman-info.err")"
+
+cleanup() {
+  timeout 30 podman rm -f -t 0 "$NAME" >/dev/null 2>&1 || true
+  [[ -n "${COMPOSE_UP:-}" ]] && timeout 60 "$VENV/bin/podman-compose" -p "$PROJECT" -f docker/compose.yaml \
+    --in-pod false down -t 2 >/dev/null 2>&1 || true
+  [[ -n "${SLOW_PID:-}" ]] && kill "$SLOW_PID" 2>/dev/null || true
+}
+trap cleanup EXIT
+cleanup
+
+# --- 2. The images -------------------------------------------------------------------------------
+t=$(now)
+if ! podman image exists "$BASE_IMAGE"; then
+  timeout 900 bash docker/base-image.sh || { fail "base image $BASE_IMAGE (docker/base-image.sh)"; finish; exit 1; }
+fi
+echo "base image $BASE_IMAGE ready ($(since "$t") s)"
+if ! "${PODMAN[@]}" run --rm --network host --read-only "$BASE_IMAGE" true >/dev/null 2>"$STATE/run.err"; then
+  skip "podman cannot run a container here: $(grep -v 'level=error msg="unable to get systemd' "$STATE/run.err" | tail -1)"
+fi
+
+t=$(now)
+if [[ -z "${SPLINETRACK:-}" ]]; then
+  timeout 1800 cargo build --release --locked --quiet --bin splinetrack
+  SPLINETRACK=target/release/splinetrack
+fi
+echo "release binary ready ($(since "$t") s)"
+# The context holds only the binary (see docker/Dockerfile), without its debug information.
+mkdir -p "$STATE/context"
+if command -v objcopy >/dev/null; then
+  objcopy --strip-debug "$SPLINETRACK" "$STATE/context/splinetrack.new"
+else
+  cp "$SPLINETRACK" "$STATE/context/splinetrack.new"
+fi
+# the same bytes keep the same mtime, so podman's layer cache holds
+if cmp -s "$STATE/context/splinetrack.new" "$STATE/context/splinetrack"; then
+  rm "$STATE/context/splinetrack.new"
+else
+  mv "$STATE/context/splinetrack.new" "$STATE/context/splinetrack"
+fi
+t=$(now)
+if timeout 900 podman build --format docker --network host -f docker/Dockerfile --target runtime-prebuilt \
+     --build-arg RUNTIME_BASE="$BASE_IMAGE" -t "$IMAGE" "$STATE/context" >"$STATE/build.log" 2>&1; then
+  pass "image $IMAGE built ($(since "$t") s)"
+else
+  tail -20 "$STATE/build.log"; fail "image $IMAGE built"; finish; exit 1
+fi
+size=$(podman image inspect --format '{{.Size}}' "$IMAGE")
+mb=$(( size / 1000000 ))
+check "image size $mb MB ($size bytes) < $MAX_IMAGE_MB MB" test "$mb" -lt "$MAX_IMAGE_MB"
+hc=$(podman image inspect --format '{{json .HealthCheck.Test}}' "$IMAGE")
+check "the image's HEALTHCHECK is the binary's own probe: $hc" \
+  grep -q '"/usr/local/bin/splinetrack","healthcheck"' <<<"$hc"
+check "the image's user is 10001:10001" test "$(podman image inspect --format '{{.Config.User}}' "$IMAGE")" = 10001:10001
+
+# --- The container ---------------------------------------------------------------------------------
+PORT=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+URL=http://127.0.0.1:$PORT
+DRAIN_MS=1500
+# Host networking, bound to 127.0.0.1 only; the root file system read-only and, unlike podman's
+# default, no writable tmpfs on /tmp, /var/tmp, /run either (as under Docker and Kubernetes).
+t_start=$(now)
+"${PODMAN[@]}" run -d --name "$NAME" --network host --read-only --read-only-tmpfs=false \
+  --cap-drop ALL --security-opt no-new-privileges \
+  -e SPLINETRACK_ADDR="127.0.0.1:$PORT" -e SPLINETRACK_DRAIN_MS=$DRAIN_MS -e SPLINETRACK_GRACE_MS=10000 \
+  -e SPLINETRACK_WORKERS=2 "$IMAGE" >/dev/null 2>"$STATE/run.err" \
+  || { cat "$STATE/run.err"; fail "container started"; finish; exit 1; }
+# No systemd here, so podman's healthcheck timer is not set up (it says so on stderr): run the
+# image's HEALTHCHECK ourselves until it passes.
+healthy=
+for _ in $(seq 1 100); do
+  if timeout 5 podman healthcheck run "$NAME" >/dev/null 2>&1; then healthy=$(since "$t_start"); break; fi
+  sleep 0.05
+done
+if [[ -n "$healthy" ]]; then
+  check "healthy by the image's HEALTHCHECK $healthy s after podman run (target < $HEALTHY_TARGET_S s)" \
+    python3 -c "import sys; sys.exit(float('$healthy') >= float('$HEALTHY_TARGET_S'))"
+else
+  podman logs "$NAME" 2>&1 | tail -5; fail "healthy within 10 s"; finish; exit 1
+fi
+check "podman reports the container healthy" test "$(podman inspect --format '{{.State.Health.Status}}' "$NAME")" = healthy
+
+post() { # PATH FILE OUT: prints the status
+  curl -s -m 60 -o "$3" -w '%{http_code}' -X POST "$URL$1" -H 'content-type: application/json' --data-binary "@$2"
+}
+# answer CODE FILE KIND: prints a summary of the answer; exits non-zero unless it is as expected
+answer() {
+  python3 - "$@" <<'EOF'
+import json, sys
+code, path, kind = sys.argv[1:]
+try:
+    d = json.load(open(path))
+except ValueError:
+    print(f"{code}, not JSON"); sys.exit(1)
+if kind == "scenario":
+    cells = d.get("cells") or []
+    good = sum(c.get("status") == "certified" for c in cells)
+    print(f"{code}, status {d.get('status')}, {good}/{len(cells)} cells certified")
+    ok = d.get("status") == "certified" and cells and good == len(cells)
+else:
+    route, status = d.get("route") or [], (d.get("result") or {}).get("status")
+    print(f"{code}, result status {status}, a route through {len(route)} cells")
+    ok = status == "certified" and route
+sys.exit(0 if code == "200" and ok else 1)
+EOF
+}
+code=$(post /v1/scenarios examples/figure-eight.json "$STATE/scenario.json")
+if msg=$(answer "$code" "$STATE/scenario.json" scenario); then ok=pass; else ok=fail; fi
+$ok "POST /v1/scenarios examples/figure-eight.json: $msg"
+code=$(post /v1/plan examples/plan-corridor.json "$STATE/plan.json")
+if msg=$(answer "$code" "$STATE/plan.json" plan); then ok=pass; else ok=fail; fi
+$ok "POST /v1/plan examples/plan-corridor.json: $msg"
+
+pid=$(podman inspect --format '{{.State.Pid}}' "$NAME")
+uids=$(awk '/^Uid:/ {print $2, $3, $4, $5}' "/proc/$pid/status")
+check "the server process (host pid $pid) runs as uid 10001 (real, effective, saved, fs: $uids)" \
+  test "$uids" = "10001 10001 10001 10001"
+check "podman exec id: $(podman exec "$NAME" id 2>&1)" test "$(podman exec "$NAME" id -u)" = 10001
+check "root file system read-only (HostConfig.ReadonlyRootfs)" \
+  test "$(podman inspect --format '{{.HostConfig.ReadonlyRootfs}}' "$NAME")" = true
+ro=$(podman exec --user 0 "$NAME" sh -c 'for d in / /tmp /usr/local/bin; do touch "$d/.probe" 2>&1; done' || true)
+check "even root cannot write to /, /tmp, /usr/local/bin: $(grep -c 'Read-only file system' <<<"$ro")/3 refused" \
+  test "$(grep -c 'Read-only file system' <<<"$ro")" -eq 3
+mem=$(podman stats --no-stream --format '{{.MemUsage}}' "$NAME" 2>/dev/null || echo unknown)
+echo "memory in use after the scenario and the plan: $mem"
+
+# SIGTERM during a slow request: a rollout of 300 unicycles (a few seconds of one worker).
+python3 - "$STATE/slow.json" <<'EOF'
+import json, sys
+fig = json.load(open("examples/figure-eight.json"))
+json.dump({"scenario": fig, "rollout": {"random_agents": {"count": 300, "seed": 1},
+           "model": {"kind": "unicycle", "lookahead": 0.1}, "dt": 1e-3, "horizon": 19.9,
+           "sample_every": 100000}}, open(sys.argv[1], "w"))
+EOF
+rm -f "$STATE/slow.code"
+t_req=$(now)
+( curl -s -m 60 -o "$STATE/slow.out" -w '%{http_code}' -X POST "$URL/v1/rollouts" \
+    -H 'content-type: application/json' --data-binary "@$STATE/slow.json" > "$STATE/slow.code"
+  now > "$STATE/slow.end" ) &
+SLOW_PID=$!
+sleep 0.5
+t_term=$(now)
+timeout 10 podman kill --signal TERM "$NAME" >/dev/null
+ready_503=
+for _ in $(seq 1 30); do
+  c=$(curl -s -m 1 -o /dev/null -w '%{http_code}' "$URL/readyz" || true)
+  if [[ "$c" == 503 ]]; then ready_503=$(since "$t_term"); break; fi
+  sleep 0.05
+done
+check "/readyz answers 503 during the drain (${ready_503:-never} s after SIGTERM)" test -n "$ready_503"
+hz=$(curl -s -m 1 -o /dev/null -w '%{http_code}' "$URL/healthz" || true)
+check "/healthz still answers 200 during the drain ($hz)" test "$hz" = 200
+wait "$SLOW_PID" || true
+SLOW_PID=
+slow_code=$(cat "$STATE/slow.code" 2>/dev/null || echo none)
+slow_after=$(python3 -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.2f}')" "$t_term" "$(cat "$STATE/slow.end")")
+check "the slow request in flight at SIGTERM completed: $slow_code, $(python3 -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.2f}')" "$t_req" "$t_term") s after it started and $slow_after s after SIGTERM (drain $((DRAIN_MS / 1000)).$((DRAIN_MS % 1000 / 100)) s)" \
+  python3 -c '
+import json, sys; d = json.load(open(sys.argv[2]))
+sys.exit(not (sys.argv[1] == "200" and d["summary"]["agents"] == 300))' "$slow_code" "$STATE/slow.out"
+status=$(timeout 30 podman wait "$NAME" 2>/dev/null || echo timeout)
+check "the container exited with status $status ($(since "$t_term") s after SIGTERM)" test "$status" = 0
+timeout 30 podman rm -f "$NAME" >/dev/null 2>&1 || true
+
+# --- 3. docker/compose.yaml with podman-compose ------------------------------------------------------
+COMPOSE=(timeout 120 "$VENV/bin/podman-compose" -p "$PROJECT" -f docker/compose.yaml --in-pod false)
+export SPLINETRACK_PORT=$PORT
+check "podman-compose $PODMAN_COMPOSE_VERSION config" to "$STATE/compose-config.yaml" "${COMPOSE[@]}" config
+COMPOSE_UP=1
+if "${COMPOSE[@]}" up -d --no-build >"$STATE/compose-up.log" 2>&1; then
+  pass "podman-compose up -d (host port 127.0.0.1:$PORT)"
+  cname=$(podman ps --filter "label=io.podman.compose.project=$PROJECT" --format '{{.Names}}' | head -1)
+  healthy=
+  for _ in $(seq 1 100); do
+    if timeout 5 podman healthcheck run "$cname" >/dev/null 2>&1; then healthy=1; break; fi
+    sleep 0.1
+  done
+  check "compose service $cname healthy by its healthcheck" test -n "$healthy"
+  check "compose service answers /readyz on 127.0.0.1:$PORT (published port)" \
+    curl -sf -m 2 -o /dev/null "$URL/readyz"
+  check "compose service: memory limit $(podman inspect --format '{{.HostConfig.Memory}}' "$cname") bytes, read-only $(podman inspect --format '{{.HostConfig.ReadonlyRootfs}}' "$cname")" \
+    test "$(podman inspect --format '{{.HostConfig.Memory}} {{.HostConfig.ReadonlyRootfs}}' "$cname")" = "1073741824 true"
+else
+  tail -20 "$STATE/compose-up.log"; fail "podman-compose up -d"
+fi
+check "podman-compose down" to "$STATE/compose-down.log" "${COMPOSE[@]}" down -t 15
+check "no container of the smoke test is left" \
+  test -z "$(podman ps -a -q --filter "label=io.podman.compose.project=$PROJECT"; podman ps -a -q --filter "name=^$NAME\$")"
+COMPOSE_UP=
+
+finish
