@@ -2,7 +2,7 @@
 //! alone, with eigenvalues and each maximum evaluated directly over the vertices of `X_r`, the
 //! control points and the derivative control points. It shares no code with the program assembly.
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 use super::constraints::Constraint;
 use super::gain::Gain;
@@ -58,6 +58,17 @@ pub fn check_gain(p: &CellProblem, gain: &Gain) -> CheckOutcome {
     }
 }
 
+/// The segment's control points `P_i` and velocity control points `D^(1)_i`, as vectors.
+fn control_and_velocity_points(p: &CellProblem) -> (Vec<DVector<f64>>, Vec<DVector<f64>>) {
+    let columns = |m: &DMatrix<f64>| -> Vec<DVector<f64>> {
+        m.column_iter().map(|c| c.into_owned()).collect()
+    };
+    (
+        columns(p.segment.points()),
+        columns(&p.segment.derivative_points(1)),
+    )
+}
+
 fn check_cell(p: &CellProblem, gain: &Gain) -> CheckOutcome {
     let g = &gain.g;
     let sym = (g + g.transpose()) * 0.5;
@@ -65,18 +76,7 @@ fn check_cell(p: &CellProblem, gain: &Gain) -> CheckOutcome {
     let alpha = p.params.barrier_rate;
     let wbar = p.params.disturbance_bound;
     let verts = p.cell.shrunk_vertices();
-    let cps: Vec<DVector<f64>> = p
-        .segment
-        .points()
-        .column_iter()
-        .map(|c| c.into_owned())
-        .collect();
-    let d1: Vec<DVector<f64>> = p
-        .segment
-        .derivative_points(1)
-        .column_iter()
-        .map(|c| c.into_owned())
-        .collect();
+    let (cps, d1) = control_and_velocity_points(p);
     let last = p.segment.last();
     let mut slacks = Vec::new();
 
@@ -174,18 +174,7 @@ pub fn rate_floor(p: &CellProblem, gain: &Gain) -> f64 {
     let alpha = p.params.barrier_rate;
     let wbar = p.params.disturbance_bound;
     let verts = p.cell.shrunk_vertices();
-    let cps: Vec<DVector<f64>> = p
-        .segment
-        .points()
-        .column_iter()
-        .map(|c| c.into_owned())
-        .collect();
-    let d1: Vec<DVector<f64>> = p
-        .segment
-        .derivative_points(1)
-        .column_iter()
-        .map(|c| c.into_owned())
-        .collect();
+    let (cps, d1) = control_and_velocity_points(p);
     let f = p.cell.shrunk().normals();
     let offsets = p.cell.shrunk().offsets();
     let mut floor = 0.0f64;
