@@ -159,3 +159,48 @@ async fn a_stateless_tube_rollout_reports_every_agent_in_its_tube() {
     assert_eq!(pointers, ["/rollout/random_agents/region"], "{p}");
     assert_statuses_declared(&app).await;
 }
+
+/// `"monitor": true` adds, per path sample, the tracking error and the clearance: one row per
+/// sample, within the agent's extremes over every step, the first row the start's error and the
+/// last the arrival's; without it the answer has no such rows.
+#[tokio::test]
+async fn a_monitored_rollout_reports_error_and_clearance_beside_every_sample() {
+    let app = spawn().await;
+    let mut file = example("figure-eight-rollout.json");
+    let (status, plain) = json_of(app.post("/v1/rollouts", &file).await).await;
+    assert_eq!(status, 200, "{plain}");
+    assert!(plain["agents"][0].get("monitor").is_none());
+    file["rollout"]["monitor"] = json!(true);
+    let (status, r) = json_of(app.post("/v1/rollouts", &file).await).await;
+    assert_eq!(status, 200, "{r}");
+    for (i, a) in r["agents"].as_array().unwrap().iter().enumerate() {
+        let (path, monitor) = (
+            a["path"].as_array().unwrap(),
+            a["monitor"].as_array().unwrap(),
+        );
+        assert_eq!(path.len(), monitor.len(), "agent {i}");
+        assert_eq!(a["path"], plain["agents"][i]["path"], "the same simulation");
+        let rows: Vec<(f64, f64)> = monitor
+            .iter()
+            .map(|m| (m[0].as_f64().unwrap(), m[1].as_f64().unwrap()))
+            .collect();
+        let max_error = a["max_error"].as_f64().unwrap();
+        let min_clearance = a["min_clearance"].as_f64().unwrap();
+        assert!(
+            rows.iter()
+                .all(|&(e, c)| e >= 0.0 && e <= max_error + 1e-12 && c >= min_clearance - 1e-12),
+            "agent {i}"
+        );
+        // the samples (every 10th step) catch most of the largest error, which is near the start
+        let largest = rows.iter().map(|r| r.0).fold(0.0, f64::max);
+        assert!(
+            largest > 0.5 * max_error,
+            "agent {i}: {largest} against {max_error}"
+        );
+        let last = rows.last().unwrap().0;
+        assert!(
+            (last - a["final_error"].as_f64().unwrap()).abs() < 1e-6,
+            "agent {i}: {last}"
+        );
+    }
+}

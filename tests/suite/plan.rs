@@ -357,6 +357,7 @@ fn rollouts_of_planned_routes_never_collide_and_arrive() {
             noise: None,
             model: Model::Integrator,
             sample_every: 10,
+            monitor: false,
             control: Default::default(),
             clock: Default::default(),
         };

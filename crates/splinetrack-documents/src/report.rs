@@ -112,8 +112,10 @@ impl RolloutReport {
         let agents = spec.agents.len() as u64 + spec.random.map_or(0, |r| r.count as u64);
         let steps = (spec.horizon / spec.dt).ceil().max(1.0) as u64;
         let samples = steps / spec.sample_every.max(1) + 2;
-        // a row is [t, x_1, …, x_d] (a unicycle's adds its heading), in brackets
-        let row = (dim as u64).saturating_add(2).saturating_mul(NUMBER) + 2;
+        // a row is [t, x_1, …, x_d] (a unicycle's adds its heading), in brackets; a monitor row
+        // [error, clearance] beside it when asked
+        let monitor = if spec.monitor { 2 * NUMBER + 3 } else { 0 };
+        let row = (dim as u64).saturating_add(2).saturating_mul(NUMBER) + 2 + monitor;
         let agent = AGENT_FIELDS
             .saturating_add((dim as u64).saturating_mul(NUMBER))
             .saturating_add((segments as u64).saturating_mul(SWITCH))
@@ -128,6 +130,10 @@ pub struct AgentReport {
     pub start_cell: Option<usize>,
     /// Rows `[t, x_1, …, x_d]` (unicycle: the look-ahead point, then the heading).
     pub path: Vec<Vec<f64>>,
+    /// With `"monitor": true`, per row of `path`: `[‖x − p‖, clearance]` at that moment, `p` the
+    /// reference in use, the clearance `min_i h_i(x)` over the active cell (m). Absent otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub monitor: Vec<[f64; 2]>,
     /// `min_t min_i h_i(x(t))` over the active cell, at every integration step (m).
     pub min_clearance: f64,
     pub collided: bool,
@@ -278,6 +284,7 @@ impl From<AgentOutcome> for AgentReport {
             start: a.start,
             start_cell: a.start_cell,
             path: a.path,
+            monitor: a.monitor,
             min_clearance: a.min_clearance,
             collided: a.collided,
             arrived: a.arrived,

@@ -46,6 +46,10 @@ pub struct RolloutDoc {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(format = "uint64", minimum = 1, maximum = 18446744073709551615_u64)]
     pub sample_every: Option<u64>,
+    /// Beside each agent's `path`, its `monitor` rows: per sample, the tracking error `‖x − p‖`
+    /// and the clearance in the active cell (m). Default false.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub monitor: Option<bool>,
     /// Run the controller as a robot does, every `control_period` seconds with the command held in
     /// between (zero-order hold), instead of continuously as the certificate assumes; a whole
     /// multiple of `dt`. Default: continuous. The certificate's guarantees are continuous-time:

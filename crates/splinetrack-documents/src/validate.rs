@@ -776,6 +776,7 @@ pub fn validate_rollout(
             noise,
             model,
             sample_every,
+            monitor: doc.monitor.unwrap_or(false),
             control,
             clock,
         }),

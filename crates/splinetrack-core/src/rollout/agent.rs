@@ -39,6 +39,7 @@ pub(super) struct World<'a> {
     horizon: f64,
     steps: u64,
     sample_every: u64,
+    monitor: bool,
     /// How noise is drawn and its seed, only for a positive size.
     noise: Option<(Draw, u64)>,
     model: Model,
@@ -123,6 +124,7 @@ impl<'a> World<'a> {
             horizon: spec.horizon,
             steps: ((spec.horizon / spec.dt) - STEP_COUNT_REL).ceil().max(1.0) as u64,
             sample_every: spec.sample_every.max(1),
+            monitor: spec.monitor,
             noise,
             model: spec.model,
             max_gain: scenario.params().max_gain,
@@ -166,6 +168,7 @@ pub(super) fn failed(start: Vec<f64>, error: AgentError) -> AgentOutcome {
         start,
         start_cell: None,
         path: Vec::new(),
+        monitor: Vec::new(),
         min_clearance: 0.0,
         collided: false,
         arrived: false,
@@ -246,6 +249,8 @@ struct Agent<'w, 'a> {
     arrival_time: Option<f64>,
     switches: Vec<Switch>,
     path: Vec<Vec<f64>>,
+    /// `[‖e‖, clearance]` per path sample, when the spec asks.
+    monitor: Vec<[f64; 2]>,
     saturated_steps: u64,
     pushes: Vec<Push>,
     /// Pushes applied so far.
@@ -327,6 +332,7 @@ impl<'w, 'a> Agent<'w, 'a> {
             arrival_time: None,
             switches: Vec::new(),
             path: Vec::with_capacity(capacity),
+            monitor: Vec::with_capacity(if world.monitor { capacity } else { 0 }),
             saturated_steps: 0,
             pushes: start.pushes.clone(),
             pushed: 0,
@@ -713,6 +719,10 @@ impl<'w, 'a> Agent<'w, 'a> {
             row.push(robot.heading());
         }
         self.path.push(row);
+        if self.world.monitor {
+            let clearance = self.world.bundle.legs()[self.seg()].clearance_at(self.position());
+            self.monitor.push([self.tracking_error(), clearance]);
+        }
     }
 
     fn report(self, start: &AgentStart) -> AgentOutcome {
@@ -727,6 +737,7 @@ impl<'w, 'a> Agent<'w, 'a> {
             start: start.start.as_slice().to_vec(),
             start_cell: Some(self.start_cell),
             path: self.path,
+            monitor: self.monitor,
             min_clearance: self.min_clearance,
             collided: self.min_clearance < 0.0,
             arrived: self.arrival_time.is_some(),
@@ -779,6 +790,7 @@ mod tests {
             noise: Some(noise),
             model: Model::Integrator,
             sample_every: 1,
+            monitor: false,
             control: Default::default(),
             clock: Default::default(),
         };

@@ -9,6 +9,10 @@ pub struct AgentOutcome {
     pub start_cell: Option<usize>,
     /// Rows `[t, x_1, …, x_d]` (unicycle: the look-ahead point, then the heading).
     pub path: Vec<Vec<f64>>,
+    /// With [`super::RolloutSpec::monitor`], per row of `path`: `[‖x − p‖, clearance]` at that
+    /// moment, `p` the reference in use and the clearance `min_i h_i(x)` over the active cell (m);
+    /// empty otherwise.
+    pub monitor: Vec<[f64; 2]>,
     /// `min_t min_i h_i(x(t))` over the active cell, at every integration step (m).
     pub min_clearance: f64,
     pub collided: bool,

@@ -19,6 +19,9 @@ pub struct RolloutSpec {
     pub noise: Option<Noise>,
     pub model: Model,
     pub sample_every: u64,
+    /// Beside each path sample, the tracker's error `‖x − p‖` and the clearance in the active
+    /// cell ([`super::AgentOutcome::monitor`]).
+    pub monitor: bool,
     /// Continuous control (the default) or a control period with a latency.
     pub control: Control,
     /// The reference clock: rate changes and the governor.

@@ -53,6 +53,7 @@ fn below_the_route(s: &Scenario, excess: f64) -> AgentOutcome {
         noise: None,
         model: Model::Integrator,
         sample_every: 100,
+        monitor: false,
         control: Default::default(),
         clock: Default::default(),
     };
@@ -110,6 +111,7 @@ fn the_summary_counts_tubes_only_for_tube_certificates() {
         noise: None,
         model: Model::Integrator,
         sample_every: 10,
+        monitor: false,
         control: Default::default(),
         clock: Default::default(),
     };

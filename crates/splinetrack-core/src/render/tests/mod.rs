@@ -77,6 +77,7 @@ fn agent(start_cell: Option<usize>, path: Vec<Vec<f64>>, collided: bool) -> Agen
         start: path.first().map(|r| r[1..3].to_vec()).unwrap_or_default(),
         start_cell,
         path,
+        monitor: Vec::new(),
         min_clearance: 0.1,
         collided,
         arrived: !collided,
