@@ -54,6 +54,7 @@ pub fn router(state: AppState, extra: Option<Router<AppState>>) -> Router {
         .merge(routes::planning::router())
         .merge(routes::trajectory::router())
         .merge(routes::controller::router())
+        .merge(routes::viewer::router())
         .merge(routes::ops::router())
         .merge(openapi::router());
     if let Some(extra) = extra {

@@ -29,6 +29,7 @@ mod http_pool;
 mod http_rollouts;
 mod http_signal;
 mod http_tube;
+mod http_viewer;
 mod http_work;
 mod layers;
 mod openapi_examples;

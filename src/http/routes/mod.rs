@@ -7,6 +7,7 @@ pub mod plot;
 pub mod rollouts;
 pub mod scenarios;
 pub mod trajectory;
+pub mod viewer;
 
 use std::time::Instant;
 

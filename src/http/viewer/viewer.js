@@ -1,0 +1,971 @@
+// splinetrack viewer: a map, its cells, a certified route and simulated agents, all drawn from the
+// service's own answers. Plain ES module, no dependencies, no build step; every number shown is
+// one the API answered (formatted by `fmt`).
+
+const $ = (id) => document.getElementById(id);
+const SVG = 'http://www.w3.org/2000/svg';
+
+const state = {
+  kind: null, // 'map' | 'scenario'
+  example: '', // the example's name, if one was loaded
+  map: null, // the map document (boundary/holes or GeoJSON), as sent
+  base: {}, // a loaded plan request's other members (parameters, dynamics), kept as sent
+  scenario: null, // a loaded scenario document
+  start: null,
+  goal: null,
+  plan: null, // the /v1/plan answer
+  solved: null, // the scenario report (plan.result or /v1/scenarios answer)
+  shown: null, // the scenario document drawn (plan.scenario or the loaded one)
+  decomposition: null,
+  rollout: null,
+  selectedCell: null,
+  selectedAgent: 0,
+  time: 0,
+  end: 0,
+  playing: false,
+  lastFrame: 0,
+  frames: 0,
+  sent: null, // { doc } last document sent
+};
+window.splinetrackViewer = state; // for tests and the curious
+
+// ------------------------------------------------------------------------------------------------
+// Numbers and the API
+// ------------------------------------------------------------------------------------------------
+
+/** The form in which the viewer shows a number: 6 significant digits. */
+export function fmt(v) {
+  if (v === null || v === undefined) return '–';
+  if (typeof v !== 'number') return String(v);
+  if (v === 0) return '0';
+  return Number(v.toPrecision(6)).toString();
+}
+
+function status(text) {
+  $('status').textContent = text;
+}
+
+async function api(method, path, body) {
+  const init = { method, headers: {} };
+  if (body !== undefined) {
+    init.headers['content-type'] = 'application/json';
+    init.body = JSON.stringify(body);
+  }
+  const r = await fetch(path, init);
+  const text = await r.text();
+  let json = null;
+  try {
+    json = JSON.parse(text);
+  } catch (_) {
+    json = { detail: text };
+  }
+  return { ok: r.ok, status: r.status, json };
+}
+
+// ------------------------------------------------------------------------------------------------
+// Geometry
+// ------------------------------------------------------------------------------------------------
+
+/** Rings of a map document: `{outer, holes}` from `{boundary, holes}` or GeoJSON. */
+function mapRings(map) {
+  if (!map) return null;
+  if (Array.isArray(map.boundary)) return { outer: map.boundary, holes: map.holes || [] };
+  let g = map;
+  if (g.type === 'FeatureCollection') g = (g.features || [])[0] || {};
+  if (g.type === 'Feature') g = g.geometry || {};
+  let rings = null;
+  if (g.type === 'Polygon') rings = g.coordinates;
+  if (g.type === 'MultiPolygon') rings = (g.coordinates || [])[0];
+  if (!Array.isArray(rings) || rings.length === 0) return null;
+  const open = (r) => (r.length > 1 && r[0][0] === r[r.length - 1][0] && r[0][1] === r[r.length - 1][1] ? r.slice(0, -1) : r);
+  return { outer: open(rings[0]), holes: rings.slice(1).map(open) };
+}
+
+/** A 2-D cell's polygon: its vertices, or its half-spaces `n·x ≤ g` clipped from a large box. */
+function cellPolygon(cell) {
+  if (Array.isArray(cell.vertices)) return cell.vertices;
+  const h = cell.halfspaces || cell;
+  const normals = h.normals || h.a;
+  const offsets = h.offsets || h.b;
+  if (!normals || !offsets) return [];
+  const big = 1e6;
+  let poly = [[-big, -big], [big, -big], [big, big], [-big, big]];
+  normals.forEach((n, i) => {
+    const g = offsets[i];
+    const side = (p) => n[0] * p[0] + n[1] * p[1] - g;
+    const out = [];
+    poly.forEach((p, k) => {
+      const q = poly[(k + 1) % poly.length];
+      const sp = side(p);
+      const sq = side(q);
+      if (sp <= 0) out.push(p);
+      if ((sp < 0 && sq > 0) || (sp > 0 && sq < 0)) {
+        const t = sp / (sp - sq);
+        out.push([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]);
+      }
+    });
+    poly = out;
+  });
+  return poly;
+}
+
+/** The point of a Bézier curve at s ∈ [0, 1] (de Casteljau). */
+function bezier(points, s) {
+  let p = points.map((q) => q.slice());
+  for (let r = p.length - 1; r > 0; r--) {
+    for (let i = 0; i < r; i++) {
+      p[i] = [p[i][0] + s * (p[i + 1][0] - p[i][0]), p[i][1] + s * (p[i + 1][1] - p[i][1])];
+    }
+  }
+  return p[0];
+}
+
+function bounds(points) {
+  const b = { x0: Infinity, y0: Infinity, x1: -Infinity, y1: -Infinity };
+  for (const p of points) {
+    b.x0 = Math.min(b.x0, p[0]);
+    b.y0 = Math.min(b.y0, p[1]);
+    b.x1 = Math.max(b.x1, p[0]);
+    b.y1 = Math.max(b.y1, p[1]);
+  }
+  return b;
+}
+
+/** γ as a colour, from light (the smallest γ of the route) to dark blue (the largest). */
+function gammaColour(gamma, lo, hi) {
+  // rates within 10⁻⁶ of each other are one rate (a solver's last digits are not a difference)
+  const t = hi - lo > 1e-6 * Math.abs(hi) ? (gamma - lo) / (hi - lo) : 1;
+  const stops = [[253, 231, 37], [94, 201, 98], [33, 145, 140], [59, 82, 139]];
+  const x = Math.min(Math.max(t, 0), 1) * (stops.length - 1);
+  const i = Math.min(Math.floor(x), stops.length - 2);
+  const f = x - i;
+  const c = stops[i].map((v, k) => Math.round(v + f * (stops[i + 1][k] - v)));
+  return `rgb(${c[0]},${c[1]},${c[2]})`;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Drawing
+// ------------------------------------------------------------------------------------------------
+
+function el(name, attrs = {}, parent = null) {
+  const e = document.createElementNS(SVG, name);
+  for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, v);
+  if (parent) parent.appendChild(e);
+  return e;
+}
+
+const points = (ring) => ring.map((p) => `${p[0]},${p[1]}`).join(' ');
+
+let world = null; // the <g> in map coordinates (y up)
+
+function draw() {
+  const svg = $('view');
+  svg.replaceChildren();
+  const rings = mapRings(state.map);
+  const cells = state.shown ? state.shown.cells.map(cellPolygon) : [];
+  const all = [];
+  if (rings) all.push(...rings.outer);
+  cells.forEach((c) => all.push(...c));
+  if (state.start) all.push(state.start);
+  if (state.goal) all.push(state.goal);
+  if (all.length === 0) return;
+  const b = bounds(all);
+  const pad = 0.03 * Math.max(b.x1 - b.x0, b.y1 - b.y0, 1e-3);
+  svg.setAttribute('viewBox', `${b.x0 - pad} ${-b.y1 - pad} ${b.x1 - b.x0 + 2 * pad} ${b.y1 - b.y0 + 2 * pad}`);
+  svg.setAttribute('preserveAspectRatio', 'xMidYMid meet');
+  world = el('g', { transform: 'scale(1,-1)', id: 'world' }, svg);
+  state.unit = Math.max(b.x1 - b.x0, b.y1 - b.y0) / 400; // about one pixel's worth, for markers
+  if (rings) {
+    el('rect', { class: 'obstacle', x: b.x0 - pad, y: b.y0 - pad, width: b.x1 - b.x0 + 2 * pad, height: b.y1 - b.y0 + 2 * pad }, world);
+    el('polygon', { class: 'free', points: points(rings.outer) }, world);
+    rings.holes.forEach((h) => el('polygon', { class: 'obstacle', points: points(h) }, world));
+  }
+  const decomposed = el('g', { id: 'cells' }, world);
+  if (state.decomposition) {
+    state.decomposition.cells.forEach((c) => el('polygon', { class: 'cell', points: points(cellPolygon(c)) }, decomposed));
+  }
+  drawRoute(cells);
+  drawMarkers();
+  drawAgents();
+}
+
+function drawRoute(cells) {
+  if (!state.shown) return;
+  const g = el('g', { id: 'route' }, world);
+  const report = state.solved ? state.solved.cells : [];
+  const gammas = report.filter((c) => c.status === 'certified').map((c) => c.gamma);
+  const lo = Math.min(...gammas);
+  const hi = Math.max(...gammas);
+  cells.forEach((poly, i) => {
+    const r = report[i];
+    const certified = r && r.status === 'certified';
+    const p = el('polygon', {
+      class: `route-cell${certified ? '' : ' refused'}`,
+      points: points(poly),
+      tabindex: '0',
+      'data-cell': String(i),
+      'aria-label': `cell ${i}: ${r ? r.status : 'not solved'}${certified ? `, γ = ${fmt(r.gamma)}` : ''}`,
+    }, g);
+    if (certified) p.style.fill = gammaColour(r.gamma, lo, hi);
+    const select = () => showCell(i);
+    p.addEventListener('mouseenter', select);
+    p.addEventListener('focus', select);
+    p.addEventListener('click', (e) => {
+      e.stopPropagation();
+      state.selectedCell = i;
+      select();
+    });
+  });
+  // the reference and its tube
+  const d = state.shown.segments
+    .map((s, k) => {
+      const pts = [];
+      for (let j = 0; j <= 40; j++) pts.push(bezier(s.control_points, j / 40));
+      return (k === 0 ? 'M' : 'L') + pts.map((q) => `${q[0]},${q[1]}`).join(' L');
+    })
+    .join(' ');
+  const params = state.shown.parameters || {};
+  if (params.certificate === 'tube' && params.tube_radius > 0) {
+    el('path', { class: 'tube', d, 'stroke-width': 2 * params.tube_radius, id: 'tube' }, g);
+  }
+  el('path', { class: 'reference', d, id: 'reference' }, g);
+}
+
+function drawMarkers() {
+  const g = el('g', { id: 'markers' }, world);
+  const r = 4 * state.unit;
+  if (state.start) el('circle', { class: 'marker-start', cx: state.start[0], cy: state.start[1], r, id: 'start-marker' }, g);
+  if (state.goal) el('circle', { class: 'marker-goal', cx: state.goal[0], cy: state.goal[1], r, id: 'goal-marker' }, g);
+}
+
+// Agents are drawn on two canvases over the map: their trails once, their dots every frame (100
+// moving SVG circles would make the browser repaint the whole map each frame).
+
+const AGENT = '#2e7d32';
+const COLLIDED = '#b3261e';
+const SATURATED = '#f0a500';
+
+/** Sizes a canvas to its box in device pixels; its 2-D context, in map coordinates. */
+function mapContext(canvas) {
+  const ratio = window.devicePixelRatio || 1;
+  const box = canvas.getBoundingClientRect();
+  canvas.width = Math.max(1, Math.round(box.width * ratio));
+  canvas.height = Math.max(1, Math.round(box.height * ratio));
+  const g = canvas.getContext('2d');
+  g.setTransform(1, 0, 0, 1, 0, 0);
+  g.clearRect(0, 0, canvas.width, canvas.height);
+  if (!world) return null;
+  const m = world.getScreenCTM();
+  g.setTransform(m.a * ratio, m.b * ratio, m.c * ratio, m.d * ratio, (m.e - box.left) * ratio, (m.f - box.top) * ratio);
+  return { g, pixel: 1 / (Math.hypot(m.a, m.b) * ratio) };
+}
+
+function drawAgents() {
+  const trails = mapContext($('trails'));
+  state.layer = mapContext($('agents-layer'));
+  state.positions = [];
+  if (!state.rollout || !trails) return;
+  const { g, pixel } = trails;
+  g.lineWidth = pixel;
+  g.strokeStyle = 'rgba(90, 100, 120, 0.25)';
+  for (const a of state.rollout.agents) {
+    if (a.path.length === 0) continue;
+    g.beginPath();
+    a.path.forEach((p, k) => (k ? g.lineTo(p[1], p[2]) : g.moveTo(p[1], p[2])));
+    g.stroke();
+    // the first sample where the agent is outside its cell: a collision from then on
+    const m = a.monitor || [];
+    const k = m.findIndex((row) => row[1] < 0);
+    a.collidedAt = a.collided ? (k >= 0 ? a.path[k][0] : 0) : Infinity;
+  }
+  placeAgents();
+}
+
+/** The sample index at or before `t` (binary search over the path's times). */
+function sampleAt(path, t) {
+  let lo = 0;
+  let hi = path.length - 1;
+  if (t >= path[hi][0]) return hi;
+  while (hi - lo > 1) {
+    const mid = (lo + hi) >> 1;
+    if (path[mid][0] <= t) lo = mid;
+    else hi = mid;
+  }
+  return lo;
+}
+
+/** Moves every agent to where its path is at the current time (linear between samples). */
+function placeAgents() {
+  const t = state.time;
+  const layer = state.layer;
+  if (state.rollout && layer) {
+    const { g, pixel } = layer;
+    g.save();
+    g.setTransform(1, 0, 0, 1, 0, 0);
+    g.clearRect(0, 0, g.canvas.width, g.canvas.height);
+    g.restore();
+    const r = 4 * pixel;
+    state.rollout.agents.forEach((a, i) => {
+      const p = a.path;
+      if (p.length === 0) return;
+      const k = sampleAt(p, t);
+      const q = p[Math.min(k + 1, p.length - 1)];
+      const span = q[0] - p[k][0];
+      const f = span > 0 ? Math.min(Math.max((t - p[k][0]) / span, 0), 1) : 0;
+      const x = p[k][1] + f * (q[1] - p[k][1]);
+      const y = p[k][2] + f * (q[2] - p[k][2]);
+      state.positions[i] = [x, y];
+      g.fillStyle = t >= a.collidedAt ? COLLIDED : (a.saturated_steps || 0) > 0 ? SATURATED : AGENT;
+      g.beginPath();
+      g.arc(x, y, i === state.selectedAgent ? 1.6 * r : r, 0, 2 * Math.PI);
+      g.fill();
+    });
+  }
+  $('time').value = String(t);
+  $('time-value').textContent = `${t.toFixed(2)} s`;
+  drawCursor();
+}
+
+// ------------------------------------------------------------------------------------------------
+// Panels
+// ------------------------------------------------------------------------------------------------
+
+function summaryRow(dl, term, value, key) {
+  const dt = document.createElement('dt');
+  dt.textContent = term;
+  const dd = document.createElement('dd');
+  dd.textContent = value;
+  if (key) dd.dataset.key = key;
+  dl.append(dt, dd);
+}
+
+function showSummary() {
+  const dl = $('summary');
+  dl.replaceChildren();
+  if (!state.solved) return;
+  const s = state.solved;
+  summaryRow(dl, 'status', s.status, 'status');
+  summaryRow(dl, 'scenario id', s.id.slice(0, 12) + '…', 'id');
+  summaryRow(dl, 'cells', String(s.cells.length), 'cells');
+  const duration = state.shown.segments.reduce((t, seg) => t + seg.duration, 0);
+  summaryRow(dl, 'duration (s)', fmt(duration), 'duration');
+  const gammas = s.cells.filter((c) => c.status === 'certified').map((c) => c.gamma);
+  if (gammas.length) {
+    summaryRow(dl, 'least γ (1/s)', fmt(Math.min(...gammas)), 'min-gamma');
+    summaryRow(dl, 'largest γ (1/s)', fmt(Math.max(...gammas)), 'max-gamma');
+  }
+  if (state.plan) {
+    summaryRow(dl, 'route (map cells)', state.plan.route.join(' → '), 'route');
+    summaryRow(dl, 'adjustments', String(state.plan.adjustments.length), 'adjustments');
+  }
+  if (state.rollout) {
+    const r = state.rollout.summary;
+    summaryRow(dl, 'agents', String(r.agents), 'agents');
+    summaryRow(dl, 'arrived', String(r.arrived), 'arrived');
+    summaryRow(dl, 'collisions', String(r.collisions), 'collisions');
+    summaryRow(dl, 'least clearance (m)', fmt(r.min_clearance), 'min-clearance');
+    summaryRow(dl, 'largest error (m)', fmt(r.max_error), 'max-error');
+  }
+}
+
+function showCell(i) {
+  document.querySelectorAll('.route-cell').forEach((p) => p.classList.toggle('selected', p.dataset.cell === String(i)));
+  const box = $('cell-info');
+  box.replaceChildren();
+  const r = state.solved && state.solved.cells[i];
+  if (!r) return;
+  const table = document.createElement('table');
+  const row = (k, v) => {
+    const tr = table.insertRow();
+    const th = document.createElement('th');
+    th.textContent = k;
+    tr.appendChild(th);
+    tr.insertCell().textContent = v;
+  };
+  row('cell', String(i));
+  row('status', r.status);
+  row('γ (1/s)', fmt(r.gamma));
+  row('binding', (r.binding || []).join(', ') || 'none');
+  if (r.check) row('check: largest violation', fmt(r.check.max_violation));
+  if (r.diagnosis) row('diagnosis', typeof r.diagnosis === 'string' ? r.diagnosis : JSON.stringify(r.diagnosis));
+  if (state.plan) {
+    const adj = state.plan.adjustments.filter((a) => a.cell === i);
+    row('adjustments', adj.length ? adj.map((a) => `${a.kind}: ${a.detail}`).join('; ') : 'none');
+  }
+  box.appendChild(table);
+  box.dataset.cell = String(i);
+}
+
+function showError(res, doc) {
+  const box = $('error');
+  box.hidden = false;
+  box.replaceChildren();
+  const p = document.createElement('p');
+  p.textContent = `${res.status} ${res.json.code || ''}: ${res.json.detail || res.json.title || ''}`;
+  box.appendChild(p);
+  const items = res.json.errors || [];
+  if (items.length) {
+    const ul = document.createElement('ul');
+    for (const e of items) {
+      const li = document.createElement('li');
+      li.textContent = `${e.pointer || '(whole document)'}: ${e.code} — ${e.message}`;
+      ul.appendChild(li);
+    }
+    box.appendChild(ul);
+  }
+  echo(doc, items.map((e) => e.pointer).filter((x) => typeof x === 'string'));
+  status(`The service refused the request (${res.status}).`);
+}
+
+function clearError() {
+  $('error').hidden = true;
+  $('error').replaceChildren();
+}
+
+/** Pretty JSON of `doc` and where each JSON pointer's value lies in it. */
+export function locate(doc) {
+  const where = new Map();
+  let out = '';
+  const esc = (s) => s.replace(/~/g, '~0').replace(/\//g, '~1');
+  const walk = (v, ptr, indent) => {
+    const start = out.length;
+    if (Array.isArray(v)) {
+      if (v.length === 0) out += '[]';
+      else if (v.every((x) => typeof x !== 'object' || x === null)) {
+        out += '[';
+        v.forEach((x, i) => {
+          if (i) out += ', ';
+          walk(x, `${ptr}/${i}`, indent);
+        });
+        out += ']';
+      } else {
+        out += '[\n';
+        v.forEach((x, i) => {
+          out += '  '.repeat(indent + 1);
+          walk(x, `${ptr}/${i}`, indent + 1);
+          out += i + 1 < v.length ? ',\n' : '\n';
+        });
+        out += '  '.repeat(indent) + ']';
+      }
+    } else if (v && typeof v === 'object') {
+      const keys = Object.keys(v);
+      if (keys.length === 0) out += '{}';
+      else {
+        out += '{\n';
+        keys.forEach((k, i) => {
+          out += '  '.repeat(indent + 1) + JSON.stringify(k) + ': ';
+          walk(v[k], `${ptr}/${esc(k)}`, indent + 1);
+          out += i + 1 < keys.length ? ',\n' : '\n';
+        });
+        out += '  '.repeat(indent) + '}';
+      }
+    } else {
+      out += JSON.stringify(v);
+    }
+    where.set(ptr, [start, out.length]);
+  };
+  walk(doc, '', 0);
+  return { text: out, where };
+}
+
+/** Shows `doc` with the values at `pointers` marked (the nearest enclosing value if a pointer names
+ * a member that is missing). */
+function echo(doc, pointers = []) {
+  const pre = $('echo');
+  pre.replaceChildren();
+  if (doc === undefined || doc === null) return;
+  const { text, where } = locate(doc);
+  const ranges = [];
+  for (let p of pointers) {
+    while (!where.has(p) && p.length) p = p.slice(0, p.lastIndexOf('/'));
+    if (where.has(p)) ranges.push(where.get(p));
+  }
+  ranges.sort((a, b) => a[0] - b[0]);
+  const merged = [];
+  for (const r of ranges) {
+    const last = merged[merged.length - 1];
+    if (last && r[0] <= last[1]) last[1] = Math.max(last[1], r[1]);
+    else merged.push(r.slice());
+  }
+  let at = 0;
+  for (const [a, b] of merged) {
+    pre.append(text.slice(at, a));
+    const mark = document.createElement('mark');
+    mark.textContent = text.slice(a, b);
+    pre.appendChild(mark);
+    at = b;
+  }
+  pre.append(text.slice(at));
+  const first = pre.querySelector('mark');
+  if (first) first.scrollIntoView({ block: 'nearest' });
+}
+
+// ------------------------------------------------------------------------------------------------
+// Plots of error and clearance over time
+// ------------------------------------------------------------------------------------------------
+
+function setUpPlots() {
+  const box = $('plots');
+  box.replaceChildren();
+  if (!state.rollout) return;
+  const label = document.createElement('label');
+  label.htmlFor = 'agent-select';
+  label.textContent = 'Agent';
+  const select = document.createElement('select');
+  select.id = 'agent-select';
+  state.rollout.agents.forEach((a, i) => {
+    const o = document.createElement('option');
+    o.value = String(i);
+    o.textContent = `agent ${i}${a.collided ? ' (collided)' : ''}${a.arrived ? '' : ' (not arrived)'}`;
+    select.appendChild(o);
+  });
+  select.value = String(state.selectedAgent);
+  select.addEventListener('change', () => {
+    state.selectedAgent = Number(select.value);
+    drawPlots();
+    placeAgents();
+  });
+  box.append(label, select);
+  for (const [key, title] of [['error', 'tracking error ‖x − p‖ (m)'], ['clearance', 'clearance in the active cell (m)']]) {
+    const t = document.createElement('p');
+    t.className = 'plot-title';
+    t.textContent = title;
+    const c = document.createElement('canvas');
+    c.className = 'plot';
+    c.id = `plot-${key}`;
+    c.setAttribute('role', 'img');
+    c.setAttribute('aria-label', `${title} over time, every agent, the selected one in bold`);
+    box.append(t, c);
+  }
+  drawPlots();
+}
+
+function drawPlots() {
+  if (!state.rollout) return;
+  const agents = state.rollout.agents.filter((a) => a.monitor && a.monitor.length);
+  for (const [key, col] of [['error', 0], ['clearance', 1]]) {
+    const c = $(`plot-${key}`);
+    if (!c) continue;
+    const w = (c.width = c.clientWidth || 300);
+    const h = (c.height = c.clientHeight || 70);
+    const g = c.getContext('2d');
+    g.clearRect(0, 0, w, h);
+    let lo = Infinity;
+    let hi = -Infinity;
+    for (const a of agents) for (const m of a.monitor) { lo = Math.min(lo, m[col]); hi = Math.max(hi, m[col]); }
+    if (!(hi > lo)) { hi = lo + 1; }
+    lo = Math.min(lo, 0);
+    const T = state.end || 1;
+    const X = (t) => (t / T) * (w - 4) + 2;
+    const Y = (v) => h - 2 - ((v - lo) / (hi - lo)) * (h - 4);
+    if (lo < 0) {
+      g.strokeStyle = '#b3261e';
+      g.beginPath();
+      g.moveTo(0, Y(0));
+      g.lineTo(w, Y(0));
+      g.stroke();
+    }
+    const line = (a, style, width) => {
+      g.strokeStyle = style;
+      g.lineWidth = width;
+      g.beginPath();
+      a.monitor.forEach((m, k) => (k ? g.lineTo(X(a.path[k][0]), Y(m[col])) : g.moveTo(X(a.path[k][0]), Y(m[col]))));
+      g.stroke();
+    };
+    for (const a of agents) line(a, 'rgba(90,100,120,0.25)', 1);
+    const sel = state.rollout.agents[state.selectedAgent];
+    if (sel && sel.monitor && sel.monitor.length) line(sel, '#1f5fbf', 2);
+    c.cache = g.getImageData(0, 0, w, h);
+  }
+  drawCursor();
+}
+
+function drawCursor() {
+  // each frame moves the cursor only: the curves are a cached image
+  for (const key of ['error', 'clearance']) {
+    const c = $(`plot-${key}`);
+    if (!c || !c.cache) continue;
+    const g = c.getContext('2d');
+    g.putImageData(c.cache, 0, 0);
+    const x = (state.time / (state.end || 1)) * (c.width - 4) + 2;
+    g.strokeStyle = '#f0a500';
+    g.lineWidth = 1;
+    g.beginPath();
+    g.moveTo(x, 0);
+    g.lineTo(x, c.height);
+    g.stroke();
+  }
+}
+
+// ------------------------------------------------------------------------------------------------
+// Loading, planning, solving, rolling out
+// ------------------------------------------------------------------------------------------------
+
+function reset() {
+  state.plan = null;
+  state.solved = null;
+  state.shown = null;
+  state.decomposition = null;
+  state.rollout = null;
+  state.selectedCell = null;
+  state.time = 0;
+  state.end = 0;
+  state.playing = false;
+  $('plots').replaceChildren();
+  $('cell-info').replaceChildren();
+  clearError();
+}
+
+/** Takes any of the documents the viewer knows: a map, a plan request, a scenario, a rollout
+ * request (its scenario). */
+async function loadDocument(doc, example = '') {
+  reset();
+  state.example = example;
+  $('document').value = JSON.stringify(doc, null, 1).slice(0, 200000);
+  if (doc && (doc.map || doc.boundary || doc.type) && !doc.segments) {
+    const request = doc.map ? doc : { map: doc };
+    state.kind = 'map';
+    state.map = request.map;
+    state.scenario = null;
+    state.base = {};
+    for (const k of Object.keys(request)) if (!['map', 'start', 'goal', 'speed'].includes(k)) state.base[k] = request[k];
+    state.start = request.start || null;
+    state.goal = request.goal || null;
+    if (request.speed) $('speed').value = request.speed;
+    const p = request.parameters || {};
+    if (p.clearance !== undefined) $('radius').value = p.clearance;
+    if (p.max_speed !== undefined) $('max-speed').value = p.max_speed;
+    if (p.certificate) $('certificate').value = p.certificate;
+    if (p.tube_radius !== undefined) $('tube-radius').value = p.tube_radius;
+    if (p.disturbance_bound !== undefined) $('disturbance').value = p.disturbance_bound;
+    syncInputs();
+    draw();
+    echo(request);
+    await decompose();
+    if (state.start && state.goal) await plan();
+    else status('Click the map for the start, then for the goal.');
+    return;
+  }
+  const scenario = doc && doc.scenario && doc.scenario.segments ? doc.scenario : doc;
+  if (scenario && Array.isArray(scenario.cells) && Array.isArray(scenario.segments)) {
+    state.kind = 'scenario';
+    state.map = null;
+    state.scenario = scenario;
+    state.start = null;
+    state.goal = null;
+    syncInputs();
+    await solve();
+    return;
+  }
+  status('The document is neither a map, a plan request nor a scenario.');
+}
+
+async function decompose() {
+  const body = { map: state.map };
+  status('Decomposing…');
+  const res = await api('POST', '/v1/decompose', body);
+  if (!res.ok) {
+    state.sent = body;
+    showError(res, body);
+    return false;
+  }
+  state.decomposition = res.json;
+  draw();
+  status(`${res.json.cells.length} cells cover the free space.`);
+  return true;
+}
+
+function planRequest() {
+  const num = (id) => {
+    const v = $(id).value.trim();
+    return v === '' ? undefined : Number(v);
+  };
+  const parameters = Object.assign({}, state.base.parameters || {});
+  parameters.clearance = num('radius');
+  parameters.disturbance_bound = num('disturbance');
+  const maxSpeed = num('max-speed');
+  if (maxSpeed === undefined) delete parameters.max_speed;
+  else parameters.max_speed = maxSpeed;
+  parameters.certificate = $('certificate').value;
+  if (parameters.certificate === 'tube') parameters.tube_radius = num('tube-radius');
+  else delete parameters.tube_radius;
+  return Object.assign({}, state.base, { map: state.map, start: state.start, goal: state.goal, speed: num('speed'), parameters });
+}
+
+async function plan() {
+  if (!state.map || !state.start || !state.goal) {
+    status('A map, a start and a goal are needed to plan.');
+    return;
+  }
+  const body = planRequest();
+  state.sent = body;
+  clearError();
+  echo(body);
+  status('Planning…');
+  $('plan').disabled = true;
+  const res = await api('POST', '/v1/plan', body).finally(() => ($('plan').disabled = false));
+  state.rollout = null;
+  if (!res.ok) {
+    state.plan = null;
+    state.solved = null;
+    state.shown = null;
+    draw();
+    showSummary();
+    showError(res, body);
+    return;
+  }
+  state.plan = res.json;
+  state.solved = res.json.result;
+  state.shown = res.json.scenario;
+  draw();
+  showSummary();
+  status(`Planned: ${res.json.result.status}, ${res.json.scenario.segments.length} segments.`);
+  updateLink();
+}
+
+async function solve() {
+  const body = state.scenario;
+  state.sent = body;
+  clearError();
+  echo(body);
+  status('Solving…');
+  const res = await api('POST', '/v1/scenarios', body);
+  if (!res.ok) {
+    draw();
+    showError(res, body);
+    return;
+  }
+  state.solved = res.json;
+  state.shown = body;
+  draw();
+  showSummary();
+  status(`Solved: ${res.json.status}.`);
+  updateLink();
+}
+
+async function rollout() {
+  if (!state.solved) {
+    status('Plan or solve first.');
+    return;
+  }
+  const count = Math.round(Number($('agents').value));
+  const seed = Math.round(Number($('seed').value));
+  const body = { random_agents: { count, seed }, monitor: true, sample_every: 5 };
+  if ($('model').value === 'unicycle') body.model = { kind: 'unicycle', lookahead: Number($('lookahead').value) };
+  const noise = Number($('noise').value);
+  if (noise > 0) body.noise = { kind: 'uniform', bound: noise, seed };
+  state.sent = body;
+  clearError();
+  echo(body);
+  status('Rolling out…');
+  $('rollout').disabled = true;
+  const res = await api('POST', `/v1/scenarios/${state.solved.id}/rollouts`, body).finally(() => ($('rollout').disabled = false));
+  if (!res.ok) {
+    showError(res, body);
+    return;
+  }
+  state.rollout = res.json;
+  state.end = Math.max(...res.json.agents.filter((a) => a.path.length).map((a) => a.path[a.path.length - 1][0]), 0);
+  $('time').max = String(state.end);
+  state.time = 0;
+  draw();
+  showSummary();
+  setUpPlots();
+  status(`${res.json.summary.agents} agents: ${res.json.summary.arrived} arrived, ${res.json.summary.collisions} collided.`);
+}
+
+// ------------------------------------------------------------------------------------------------
+// Animation
+// ------------------------------------------------------------------------------------------------
+
+function frame(now) {
+  if (!state.playing) return;
+  const dt = state.lastFrame ? (now - state.lastFrame) / 1000 : 0;
+  state.lastFrame = now;
+  state.frames += 1;
+  state.time = Math.min(state.time + dt * Number($('rate').value), state.end);
+  placeAgents();
+  if (state.time >= state.end) {
+    setPlaying(false);
+    return;
+  }
+  requestAnimationFrame(frame);
+}
+
+function setPlaying(on) {
+  state.playing = on && !!state.rollout;
+  $('play').textContent = state.playing ? 'Pause' : 'Play';
+  $('play').setAttribute('aria-pressed', String(state.playing));
+  if (state.playing) {
+    if (state.time >= state.end) state.time = 0;
+    state.lastFrame = 0;
+    requestAnimationFrame(frame);
+  }
+}
+
+// ------------------------------------------------------------------------------------------------
+// Inputs, links, events
+// ------------------------------------------------------------------------------------------------
+
+function syncInputs() {
+  const set = (id, v) => ($(id).value = v === null || v === undefined ? '' : String(v));
+  set('start-x', state.start && state.start[0]);
+  set('start-y', state.start && state.start[1]);
+  set('goal-x', state.goal && state.goal[0]);
+  set('goal-y', state.goal && state.goal[1]);
+}
+
+function readPoint(xId, yId) {
+  const x = $(xId).value.trim();
+  const y = $(yId).value.trim();
+  return x === '' || y === '' ? null : [Number(x), Number(y)];
+}
+
+const FORM = ['radius', 'speed', 'max-speed', 'certificate', 'tube-radius', 'disturbance', 'agents', 'model', 'lookahead', 'noise', 'seed'];
+
+function viewState() {
+  const v = { start: state.start, goal: state.goal, form: {} };
+  for (const id of FORM) v.form[id] = $(id).value;
+  if (state.example) v.example = state.example;
+  else if (state.kind === 'scenario') v.document = state.scenario;
+  else if (state.map) v.document = { map: state.map };
+  return v;
+}
+
+function updateLink() {
+  const v = viewState();
+  const hash = '#' + encodeURIComponent(JSON.stringify(v));
+  if (hash.length < 60000) history.replaceState(null, '', hash);
+  return hash;
+}
+
+async function restore(hash) {
+  let v;
+  try {
+    v = JSON.parse(decodeURIComponent(hash.slice(1)));
+  } catch (_) {
+    return false;
+  }
+  for (const [id, value] of Object.entries(v.form || {})) if ($(id)) $(id).value = value;
+  let doc = v.document;
+  if (v.example) {
+    $('example').value = v.example;
+    doc = await fetchExample(v.example);
+  }
+  if (!doc) return false;
+  if (doc.segments === undefined && v.start && v.goal) {
+    doc = Object.assign({}, doc.map ? doc : { map: doc }, { start: v.start, goal: v.goal });
+  }
+  await loadDocument(doc, v.example || '');
+  return true;
+}
+
+async function fetchExample(name) {
+  const res = await api('GET', `/viewer/examples/${name}.json`);
+  if (!res.ok) {
+    status(`No example ${name}.`);
+    return null;
+  }
+  return res.json;
+}
+
+function mapPoint(event) {
+  if (!world) return null;
+  const svg = $('view');
+  const pt = svg.createSVGPoint();
+  pt.x = event.clientX;
+  pt.y = event.clientY;
+  const p = pt.matrixTransform(world.getScreenCTM().inverse());
+  return [Number(p.x.toFixed(4)), Number(p.y.toFixed(4))];
+}
+
+function wire() {
+  $('example').addEventListener('change', async () => {
+    const name = $('example').value;
+    if (!name) return;
+    const doc = await fetchExample(name);
+    if (doc) await loadDocument(doc, name);
+  });
+  $('file').addEventListener('change', async () => {
+    const f = $('file').files[0];
+    if (!f) return;
+    try {
+      await loadDocument(JSON.parse(await f.text()));
+    } catch (e) {
+      status(`${f.name} is not JSON: ${e.message}`);
+    }
+  });
+  $('load').addEventListener('click', async () => {
+    try {
+      await loadDocument(JSON.parse($('document').value));
+    } catch (e) {
+      status(`The document is not JSON: ${e.message}`);
+    }
+  });
+  $('view').addEventListener('click', async (e) => {
+    if (state.kind !== 'map') return;
+    const p = mapPoint(e);
+    if (!p) return;
+    if (!state.start || state.goal) {
+      state.start = p;
+      state.goal = null;
+      state.plan = null;
+      state.solved = null;
+      state.shown = null;
+      state.rollout = null;
+      syncInputs();
+      draw();
+      showSummary();
+      status(`Start (${p[0]}, ${p[1]}): now click the goal.`);
+    } else {
+      state.goal = p;
+      syncInputs();
+      draw();
+      await plan();
+    }
+  });
+  for (const [x, y, key] of [['start-x', 'start-y', 'start'], ['goal-x', 'goal-y', 'goal']]) {
+    for (const id of [x, y]) {
+      $(id).addEventListener('change', () => {
+        state[key] = readPoint(x, y);
+        draw();
+      });
+    }
+  }
+  $('plan').addEventListener('click', plan);
+  $('rollout').addEventListener('click', rollout);
+  $('play').addEventListener('click', () => setPlaying(!state.playing));
+  $('time').addEventListener('input', () => {
+    state.time = Number($('time').value);
+    placeAgents();
+  });
+  $('link').addEventListener('click', async () => {
+    const url = location.origin + location.pathname + updateLink();
+    try {
+      await navigator.clipboard.writeText(url);
+      status('A link to this view is in the clipboard (and in the address bar).');
+    } catch (_) {
+      status('The link to this view is in the address bar.');
+    }
+  });
+  $('download').addEventListener('click', () => {
+    const doc = state.kind === 'scenario' ? state.scenario : planRequest();
+    const blob = new Blob([JSON.stringify(doc, null, 2)], { type: 'application/json' });
+    const a = document.createElement('a');
+    a.href = URL.createObjectURL(blob);
+    a.download = state.kind === 'scenario' ? 'scenario.json' : 'plan-request.json';
+    a.click();
+    URL.revokeObjectURL(a.href);
+  });
+  window.addEventListener('resize', () => {
+    drawAgents();
+    drawPlots();
+  });
+}
+
+wire();
+if (location.hash.length > 1) {
+  restore(location.hash).then((ok) => ok || status('Choose an example or load a document.'));
+} else {
+  status('Choose an example or load a document.');
+}

@@ -1,0 +1,261 @@
+// The viewer end to end: the real service, the real page in headless Chromium (Debian's
+// `chromium`, driven by playwright-core). Run by `tests/viewer/run.sh`, which builds the binary
+// and installs what is missing. Screenshots go to tests/viewer/output/.
+//
+// Environment: SPLINETRACK_BIN (the binary; default ../../target/debug/splinetrack),
+// CHROMIUM (default /usr/bin/chromium).
+
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { mkdirSync, readFileSync } from 'node:fs';
+import { dirname, join } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const repo = join(here, '..', '..');
+const output = join(here, 'output');
+mkdirSync(output, { recursive: true });
+
+/** The viewer's number format (its `fmt`): 6 significant digits. */
+const fmt = (v) => (v === 0 ? '0' : Number(v.toPrecision(6)).toString());
+
+let server;
+let base;
+let browser;
+
+/** Starts the service on a free port and resolves with its address once it listens. */
+function startServer() {
+  const bin = process.env.SPLINETRACK_BIN || join(repo, 'target', 'debug', 'splinetrack');
+  return new Promise((resolve, reject) => {
+    const child = spawn(bin, ['serve', '--addr', '127.0.0.1:0'], { stdio: ['ignore', 'pipe', 'pipe'] });
+    let seen = '';
+    const timer = setTimeout(() => reject(new Error(`the service did not start:\n${seen}`)), 20000);
+    const look = (chunk) => {
+      seen += chunk.toString();
+      const m = seen.match(/listening addr=(127\.0\.0\.1:\d+)/);
+      if (m) {
+        clearTimeout(timer);
+        resolve({ child, addr: `http://${m[1]}` });
+      }
+    };
+    child.stdout.on('data', look);
+    child.stderr.on('data', look);
+    child.on('exit', (code) => reject(new Error(`the service exited with ${code}:\n${seen}`)));
+  });
+}
+
+before(async () => {
+  const s = await startServer();
+  server = s.child;
+  base = s.addr;
+  browser = await chromium.launch({
+    executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+    args: [
+      '--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync',
+    ],
+  });
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  if (server) server.kill('SIGTERM');
+});
+
+async function newPage() {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const problems = [];
+  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  page.on('console', (m) => m.type() === 'error' && problems.push(`console: ${m.text()}`));
+  page.on('requestfailed', (r) => problems.push(`request failed: ${r.url()}`));
+  return { page, problems };
+}
+
+/** Client coordinates of the map point `p` (the viewer draws in map coordinates, y up). */
+async function screenPoint(page, p) {
+  return page.evaluate(([x, y]) => {
+    const world = document.getElementById('world');
+    const svg = document.getElementById('view');
+    const pt = svg.createSVGPoint();
+    pt.x = x;
+    pt.y = y;
+    const q = pt.matrixTransform(world.getScreenCTM());
+    return { x: q.x, y: q.y };
+  }, p);
+}
+
+const text = (page, key) => page.locator(`#summary dd[data-key="${key}"]`).textContent();
+
+test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the time', async () => {
+  const { page, problems } = await newPage();
+  await page.goto(`${base}/viewer`);
+  const nav = await page.evaluate(() => performance.getEntriesByType('navigation')[0].toJSON());
+  console.log(`viewer: page loaded in ${nav.loadEventEnd.toFixed(1)} ms (DOMContentLoaded ${nav.domContentLoadedEventEnd.toFixed(1)} ms)`);
+
+  // the example map, decomposed by the service
+  const decomposed = page.waitForResponse((r) => r.url().endsWith('/v1/decompose'));
+  await page.selectOption('#example', 'map-room-20-pillars');
+  const decomposition = await (await decomposed).json();
+  await page.waitForFunction((n) => document.querySelectorAll('#cells .cell').length === n, decomposition.cells.length);
+
+  // start and goal by clicking the map: those of examples/plan-room-20-pillars.json
+  const request = JSON.parse(readFileSync(join(repo, 'examples', 'plan-room-20-pillars.json'), 'utf8'));
+  const start = await screenPoint(page, request.start);
+  await page.mouse.click(start.x, start.y);
+  await page.waitForSelector('#start-marker');
+  const planned = page.waitForResponse((r) => r.url().endsWith('/v1/plan'));
+  const goal = await screenPoint(page, request.goal);
+  await page.mouse.click(goal.x, goal.y);
+  const planResponse = await planned;
+  assert.equal(planResponse.status(), 200);
+  const plan = await planResponse.json();
+  const sent = JSON.parse(planResponse.request().postData());
+  for (const k of [0, 1]) {
+    assert.ok(Math.abs(sent.start[k] - request.start[k]) < 0.05, `start ${sent.start} for ${request.start}`);
+    assert.ok(Math.abs(sent.goal[k] - request.goal[k]) < 0.05, `goal ${sent.goal} for ${request.goal}`);
+  }
+  assert.equal(plan.result.status, 'certified');
+
+  // what is drawn and shown is what the API answered
+  await page.waitForFunction((n) => document.querySelectorAll('#route .route-cell').length === n, plan.scenario.cells.length);
+  assert.equal(await page.locator('#reference').count(), 1);
+  const d = await page.locator('#reference').getAttribute('d');
+  assert.ok(d.split('L').length > 40 * plan.scenario.segments.length, 'the reference is drawn along every segment');
+  assert.equal(await text(page, 'status'), plan.result.status);
+  assert.equal(await text(page, 'cells'), String(plan.result.cells.length));
+  assert.equal(await text(page, 'route'), plan.route.join(' → '));
+  const gammas = plan.result.cells.map((c) => c.gamma);
+  assert.equal(await text(page, 'min-gamma'), fmt(Math.min(...gammas)));
+  const duration = plan.scenario.segments.reduce((t, s) => t + s.duration, 0);
+  assert.equal(await text(page, 'duration'), fmt(duration));
+  // each cell's colour and panel: hover cell 1
+  const cell = page.locator('#route .route-cell[data-cell="1"]');
+  await cell.hover();
+  await page.waitForFunction(() => document.getElementById('cell-info').dataset.cell === '1');
+  const info = await page.locator('#cell-info').textContent();
+  assert.ok(info.includes(fmt(plan.result.cells[1].gamma)), `${info} shows γ = ${fmt(plan.result.cells[1].gamma)}`);
+  assert.ok(info.includes(plan.result.cells[1].binding.join(', ') || 'none'), info);
+  const fills = await page.$$eval('#route .route-cell', (ps) => ps.map((p) => p.style.fill));
+  assert.ok(fills.every((f) => f.startsWith('rgb(')), 'every certified cell is coloured by its γ');
+  await page.screenshot({ path: join(output, 'plan.png') });
+
+  // a rollout of 100 agents
+  await page.fill('#agents', '100');
+  const rolled = page.waitForResponse((r) => r.url().includes('/rollouts'));
+  await page.click('#rollout');
+  const rollout = await (await rolled).json();
+  await page.waitForFunction(() => window.splinetrackViewer.positions.length === 100);
+  assert.equal(await text(page, 'agents'), String(rollout.summary.agents));
+  assert.equal(await text(page, 'arrived'), String(rollout.summary.arrived));
+  assert.equal(await text(page, 'collisions'), String(rollout.summary.collisions));
+  assert.equal(await text(page, 'min-clearance'), fmt(rollout.summary.min_clearance));
+  assert.equal(await page.locator('#plot-error').count(), 1);
+  assert.equal(await page.locator('#plot-clearance').count(), 1);
+
+  // the time slider moves the agents to where their paths say
+  const end = Math.max(...rollout.agents.map((a) => a.path[a.path.length - 1][0]));
+  const sample = rollout.agents[0].path[Math.floor(rollout.agents[0].path.length / 2)];
+  await page.$eval('#time', (el, t) => {
+    el.value = String(t);
+    el.dispatchEvent(new Event('input', { bubbles: true }));
+  }, sample[0]);
+  const at = await page.evaluate(() => window.splinetrackViewer.positions[0]);
+  assert.ok(Math.abs(at[0] - sample[1]) < 1e-6 && Math.abs(at[1] - sample[2]) < 1e-6, `agent 0 at ${at}, its path says ${sample}`);
+  assert.equal(await page.locator('#time-value').textContent(), `${sample[0].toFixed(2)} s`);
+  await page.screenshot({ path: join(output, 'rollout.png') });
+
+  // play: the animation's frame rate with 100 agents (reported, not asserted: a timing)
+  await page.$eval('#time', (el) => {
+    el.value = '0';
+    el.dispatchEvent(new Event('input', { bubbles: true }));
+  });
+  const frames0 = await page.evaluate(() => window.splinetrackViewer.frames);
+  await page.click('#play');
+  await page.waitForTimeout(2000);
+  const frames1 = await page.evaluate(() => window.splinetrackViewer.frames);
+  await page.click('#play');
+  const t = await page.evaluate(() => window.splinetrackViewer.time);
+  assert.ok(t > 1 && t < end, `the animation ran (t = ${t})`);
+  console.log(`viewer: ${((frames1 - frames0) / 2).toFixed(1)} frames per second with 100 agents over 2 s`);
+  await page.screenshot({ path: join(output, 'playing.png') });
+
+  // the link reopens the view: same example, start, goal and answer
+  await page.click('#link');
+  const url = page.url();
+  assert.ok(url.includes('#'), url);
+  const again = await newPage();
+  const replanned = again.page.waitForResponse((r) => r.url().endsWith('/v1/plan'));
+  await again.page.goto(url);
+  const plan2 = await (await replanned).json();
+  assert.equal(plan2.result.id, plan.result.id, 'the link plans the same scenario');
+  await again.page.close();
+
+  assert.deepEqual(problems, []);
+  await page.close();
+});
+
+test('an invalid map shows the API error beside the part of the document it points at', async () => {
+  const { page, problems } = await newPage();
+  await page.goto(`${base}/viewer`);
+  // a hole that crosses the boundary
+  const doc = { map: { boundary: [[0, 0], [10, 0], [10, 5], [0, 5]], holes: [[[2, 2], [12, 2], [2, 4]]] } };
+  await page.fill('#document', JSON.stringify(doc));
+  const refused = page.waitForResponse((r) => r.url().endsWith('/v1/decompose'));
+  await page.click('#load');
+  const res = await refused;
+  assert.equal(res.status(), 422);
+  const problem = await res.json();
+  await page.waitForSelector('#error:not([hidden])');
+  const shown = await page.locator('#error').textContent();
+  assert.ok(shown.includes(problem.detail), shown);
+  for (const e of problem.errors) {
+    assert.ok(shown.includes(e.pointer) && shown.includes(e.code), `${shown} lists ${e.pointer}`);
+  }
+  // the pointed-at vertices are marked in the document echo
+  const marks = await page.$$eval('#echo mark', (ms) => ms.map((m) => m.textContent));
+  const pointed = problem.errors.map((e) => e.pointer.split('/').slice(1).reduce((v, k) => v[k], doc));
+  assert.ok(marks.length >= 1, 'something is marked');
+  for (const v of pointed) {
+    assert.ok(marks.some((m) => m.replace(/\s/g, '').includes(JSON.stringify(v))), `${JSON.stringify(v)} is marked in ${marks}`);
+  }
+  await page.screenshot({ path: join(output, 'invalid-map.png') });
+  assert.deepEqual(problems.filter((p) => !p.includes('422')), []);
+  await page.close();
+});
+
+test('by keyboard: typed start and goal, a tube certificate, and its tube drawn', async () => {
+  const { page, problems } = await newPage();
+  await page.goto(`${base}/viewer`);
+  const request = JSON.parse(readFileSync(join(repo, 'examples', 'plan-corridor.json'), 'utf8'));
+  const decomposed = page.waitForResponse((r) => r.url().endsWith('/v1/decompose'));
+  await page.focus('#example');
+  await page.selectOption('#example', 'map-corridor');
+  await decomposed;
+  for (const [id, v] of [['#start-x', request.start[0]], ['#start-y', request.start[1]], ['#goal-x', request.goal[0]], ['#goal-y', request.goal[1]]]) {
+    await page.fill(id, String(v));
+    await page.press(id, 'Tab');
+  }
+  await page.selectOption('#certificate', 'tube');
+  await page.fill('#tube-radius', '0.15');
+  const planned = page.waitForResponse((r) => r.url().endsWith('/v1/plan'));
+  await page.focus('#plan');
+  await page.keyboard.press('Enter');
+  const res = await planned;
+  const sent = JSON.parse(res.request().postData());
+  assert.deepEqual([sent.start, sent.goal], [request.start, request.goal]);
+  assert.equal(sent.parameters.certificate, 'tube');
+  assert.equal(sent.parameters.tube_radius, 0.15);
+  const plan = await res.json();
+  assert.equal(res.status(), 200, JSON.stringify(plan));
+  assert.equal(plan.scenario.parameters.tube_radius, 0.15);
+  await page.waitForSelector('#tube');
+  assert.equal(Number(await page.locator('#tube').getAttribute('stroke-width')), 0.3);
+  // the route's cells are in the tab order and say their rate
+  const label = await page.locator('#route .route-cell').first().getAttribute('aria-label');
+  assert.ok(label.startsWith('cell 0: '), label);
+  await page.screenshot({ path: join(output, 'tube.png') });
+  assert.deepEqual(problems, []);
+  await page.close();
+});
