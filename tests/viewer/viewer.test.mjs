@@ -259,3 +259,22 @@ test('by keyboard: typed start and goal, a tube certificate, and its tube drawn'
   assert.deepEqual(problems, []);
   await page.close();
 });
+
+test('a scenario is solved and drawn the same way', async () => {
+  const { page, problems } = await newPage();
+  await page.goto(`${base}/viewer`);
+  const solved = page.waitForResponse((r) => r.url().endsWith('/v1/scenarios'));
+  await page.selectOption('#example', 'figure-eight');
+  const res = await solved;
+  assert.equal(res.status(), 200);
+  const report = await res.json();
+  const scenario = JSON.parse(readFileSync(join(repo, 'examples', 'figure-eight.json'), 'utf8'));
+  await page.waitForFunction((n) => document.querySelectorAll('#route .route-cell').length === n, scenario.cells.length);
+  assert.equal(await text(page, 'status'), report.status);
+  assert.equal(await text(page, 'min-gamma'), fmt(Math.min(...report.cells.map((c) => c.gamma))));
+  await page.locator('#route .route-cell[data-cell="3"]').focus();
+  await page.waitForFunction(() => document.getElementById('cell-info').dataset.cell === '3');
+  assert.ok((await page.locator('#cell-info').textContent()).includes(fmt(report.cells[3].gamma)));
+  assert.deepEqual(problems, []);
+  await page.close();
+});
