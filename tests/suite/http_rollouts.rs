@@ -161,8 +161,8 @@ async fn a_stateless_tube_rollout_reports_every_agent_in_its_tube() {
 }
 
 /// `"monitor": true` adds, per path sample, the tracking error and the clearance: one row per
-/// sample, within the agent's extremes over every step, the first row the start's error and the
-/// last the arrival's; without it the answer has no such rows.
+/// sample, within the agent's extremes over every step, the last row the arrival's error; without
+/// it the answer has no such rows.
 #[tokio::test]
 async fn a_monitored_rollout_reports_error_and_clearance_beside_every_sample() {
     let app = spawn().await;

@@ -3,7 +3,7 @@
 # pinned playwright-core (package-lock.json) when they are missing, builds the service, and runs
 # tests/viewer/viewer.test.mjs against it (the tests start the binary on a free port themselves).
 # Screenshots land in tests/viewer/output/. Bounded: every wait in the tests has a timeout, and
-# the whole run is limited to five minutes.
+# the tests themselves are limited to five minutes (the installs and the build before them are not).
 set -euo pipefail
 cd "$(dirname "$0")"
 

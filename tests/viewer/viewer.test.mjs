@@ -192,6 +192,15 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
   assert.equal(plan2.result.id, plan.result.id, 'the link plans the same scenario');
   await again.page.close();
 
+  // a click inside a route cell places a new start (the cell's details come from hover and focus)
+  const corner = plan.scenario.cells[1].vertices;
+  const inside = [0, 1].map((k) => corner.reduce((t, v) => t + v[k], 0) / corner.length);
+  const click = await screenPoint(page, inside);
+  await page.mouse.click(click.x, click.y);
+  await page.waitForFunction(() => window.splinetrackViewer.goal === null && window.splinetrackViewer.plan === null);
+  const placed = await page.evaluate(() => window.splinetrackViewer.start);
+  assert.ok(Math.hypot(placed[0] - inside[0], placed[1] - inside[1]) < 0.05, `start ${placed} for ${inside}`);
+
   assert.deepEqual(problems, []);
   await page.close();
 });

@@ -66,19 +66,84 @@ async function api(method, path, body) {
 // Geometry
 // ------------------------------------------------------------------------------------------------
 
-/** Rings of a map document: `{outer, holes}` from `{boundary, holes}` or GeoJSON. */
-function mapRings(map) {
-  if (!map) return null;
-  if (Array.isArray(map.boundary)) return { outer: map.boundary, holes: map.holes || [] };
-  let g = map;
-  if (g.type === 'FeatureCollection') g = (g.features || [])[0] || {};
-  if (g.type === 'Feature') g = g.geometry || {};
-  let rings = null;
-  if (g.type === 'Polygon') rings = g.coordinates;
-  if (g.type === 'MultiPolygon') rings = (g.coordinates || [])[0];
-  if (!Array.isArray(rings) || rings.length === 0) return null;
+/** The polygons of a map document, each `{outer, holes}`: from `{boundary, holes}`, or a GeoJSON
+ * Polygon or MultiPolygon (bare or as a Feature's geometry). */
+function mapPolygons(map) {
+  if (!map) return [];
+  if (Array.isArray(map.boundary)) return [{ outer: map.boundary, holes: map.holes || [] }];
+  const g = map.type === 'Feature' ? map.geometry || {} : map;
+  const polygons = g.type === 'Polygon' ? [g.coordinates] : g.type === 'MultiPolygon' ? g.coordinates : [];
   const open = (r) => (r.length > 1 && r[0][0] === r[r.length - 1][0] && r[0][1] === r[r.length - 1][1] ? r.slice(0, -1) : r);
-  return { outer: open(rings[0]), holes: rings.slice(1).map(open) };
+  return (polygons || [])
+    .filter((rings) => Array.isArray(rings) && rings.length > 0 && Array.isArray(rings[0]))
+    .map((rings) => ({ outer: open(rings[0]), holes: rings.slice(1).map(open) }));
+}
+
+/** An occupancy grid's picture, as an image URL with its size in pixels (PGM P5/P2 drawn on a
+ * canvas; PNG as it is), or null. */
+async function gridPicture(grid) {
+  let bytes;
+  try {
+    bytes = Uint8Array.from(atob(grid.image.replace(/\s/g, '')), (c) => c.charCodeAt(0));
+  } catch (_) {
+    return null;
+  }
+  if (bytes[0] === 0x89 && bytes[1] === 0x50) {
+    const url = `data:image/png;base64,${grid.image.replace(/\s/g, '')}`;
+    const img = new Image();
+    img.src = url;
+    try {
+      await img.decode();
+    } catch (_) {
+      return null;
+    }
+    return { url, width: img.naturalWidth, height: img.naturalHeight };
+  }
+  if (bytes[0] !== 0x50 || (bytes[1] !== 0x35 && bytes[1] !== 0x32)) return null;
+  // the header: magic, width, height, maxval, with # comments; P5 then one byte (or two) a pixel
+  const ascii = bytes[1] === 0x32;
+  let at = 2;
+  const token = () => {
+    for (;;) {
+      while (at < bytes.length && /\s/.test(String.fromCharCode(bytes[at]))) at++;
+      if (bytes[at] !== 0x23) break;
+      while (at < bytes.length && bytes[at] !== 0x0a) at++;
+    }
+    let t = '';
+    while (at < bytes.length && !/\s/.test(String.fromCharCode(bytes[at]))) t += String.fromCharCode(bytes[at++]);
+    return Number(t);
+  };
+  const width = token();
+  const height = token();
+  const maxval = token();
+  if (!(width > 0 && height > 0 && maxval > 0) || width * height > 4e7) return null;
+  at++;
+  const canvas = document.createElement('canvas');
+  canvas.width = width;
+  canvas.height = height;
+  const g = canvas.getContext('2d');
+  const data = g.createImageData(width, height);
+  const wide = maxval > 255;
+  for (let i = 0; i < width * height; i++) {
+    let v;
+    if (ascii) v = token();
+    else if (wide) v = (bytes[at + 2 * i] << 8) | bytes[at + 2 * i + 1];
+    else v = bytes[at + i];
+    const grey = Math.round((255 * (v || 0)) / maxval);
+    data.data.set([grey, grey, grey, 255], 4 * i);
+  }
+  g.putImageData(data, 0, 0);
+  return { url: canvas.toDataURL('image/png'), width, height };
+}
+
+/** The corners of an occupancy grid in map coordinates. */
+function gridCorners(grid, picture) {
+  const [ox, oy, yaw] = grid.origin;
+  const w = picture.width * grid.resolution;
+  const h = picture.height * grid.resolution;
+  const c = Math.cos(yaw || 0);
+  const s = Math.sin(yaw || 0);
+  return [[0, 0], [w, 0], [w, h], [0, h]].map(([x, y]) => [ox + c * x - s * y, oy + s * x + c * y]);
 }
 
 /** A 2-D cell's polygon: its vertices, or its half-spaces `n·x ≤ g` clipped from a large box. */
@@ -161,24 +226,39 @@ let world = null; // the <g> in map coordinates (y up)
 function draw() {
   const svg = $('view');
   svg.replaceChildren();
-  const rings = mapRings(state.map);
+  const polygons = mapPolygons(state.map);
+  const grid = state.map && state.map.occupancy_grid;
   const cells = state.shown ? state.shown.cells.map(cellPolygon) : [];
   const all = [];
-  if (rings) all.push(...rings.outer);
+  polygons.forEach((p) => all.push(...p.outer));
+  if (grid && state.gridPicture) all.push(...gridCorners(grid, state.gridPicture));
   cells.forEach((c) => all.push(...c));
   if (state.start) all.push(state.start);
   if (state.goal) all.push(state.goal);
-  if (all.length === 0) return;
+  if (all.length === 0) {
+    world = null;
+    return;
+  }
   const b = bounds(all);
   const pad = 0.03 * Math.max(b.x1 - b.x0, b.y1 - b.y0, 1e-3);
   svg.setAttribute('viewBox', `${b.x0 - pad} ${-b.y1 - pad} ${b.x1 - b.x0 + 2 * pad} ${b.y1 - b.y0 + 2 * pad}`);
   svg.setAttribute('preserveAspectRatio', 'xMidYMid meet');
   world = el('g', { transform: 'scale(1,-1)', id: 'world' }, svg);
   state.unit = Math.max(b.x1 - b.x0, b.y1 - b.y0) / 400; // about one pixel's worth, for markers
-  if (rings) {
+  if (polygons.length) {
     el('rect', { class: 'obstacle', x: b.x0 - pad, y: b.y0 - pad, width: b.x1 - b.x0 + 2 * pad, height: b.y1 - b.y0 + 2 * pad }, world);
-    el('polygon', { class: 'free', points: points(rings.outer) }, world);
-    rings.holes.forEach((h) => el('polygon', { class: 'obstacle', points: points(h) }, world));
+    for (const p of polygons) {
+      el('polygon', { class: 'free', points: points(p.outer) }, world);
+      p.holes.forEach((h) => el('polygon', { class: 'obstacle', points: points(h) }, world));
+    }
+  }
+  if (grid && state.gridPicture) {
+    // the picture's bottom-left corner at the origin, turned by yaw; its top row is the far edge
+    const p = state.gridPicture;
+    const [ox, oy, yaw] = grid.origin;
+    const h = p.height * grid.resolution;
+    const g = el('g', { transform: `translate(${ox},${oy}) rotate(${((yaw || 0) * 180) / Math.PI}) translate(0,${h}) scale(1,-1)` }, world);
+    el('image', { href: p.url, x: 0, y: 0, width: p.width * grid.resolution, height: h, preserveAspectRatio: 'none', class: 'grid', id: 'grid' }, g);
   }
   const decomposed = el('g', { id: 'cells' }, world);
   if (state.decomposition) {
@@ -204,17 +284,14 @@ function drawRoute(cells) {
       points: points(poly),
       tabindex: '0',
       'data-cell': String(i),
+      role: 'button',
       'aria-label': `cell ${i}: ${r ? r.status : 'not solved'}${certified ? `, γ = ${fmt(r.gamma)}` : ''}`,
     }, g);
     if (certified) p.style.fill = gammaColour(r.gamma, lo, hi);
+    // hover or focus shows the cell; a click goes through to the map (it places the start or goal)
     const select = () => showCell(i);
     p.addEventListener('mouseenter', select);
     p.addEventListener('focus', select);
-    p.addEventListener('click', (e) => {
-      e.stopPropagation();
-      state.selectedCell = i;
-      select();
-    });
   });
   // the reference and its tube
   const d = state.shown.segments
@@ -273,9 +350,11 @@ function drawAgents() {
     g.beginPath();
     a.path.forEach((p, k) => (k ? g.lineTo(p[1], p[2]) : g.moveTo(p[1], p[2])));
     g.stroke();
-    // the first sample where the agent is outside its cell: a collision from then on
+    // a collision from the first sample outside the cell on; if it fell between samples, from the
+    // sample of least clearance
     const m = a.monitor || [];
-    const k = m.findIndex((row) => row[1] < 0);
+    let k = m.findIndex((row) => row[1] < 0);
+    if (k < 0 && m.length) k = m.reduce((best, row, j) => (row[1] < m[best][1] ? j : best), 0);
     a.collidedAt = a.collided ? (k >= 0 ? a.path[k][0] : 0) : Infinity;
   }
   placeAgents();
@@ -474,7 +553,8 @@ function echo(doc, pointers = []) {
   const pre = $('echo');
   pre.replaceChildren();
   if (doc === undefined || doc === null) return;
-  const { text, where } = locate(doc);
+  // what is sent: members without a value are left out, as JSON.stringify leaves them out
+  const { text, where } = locate(JSON.parse(JSON.stringify(doc)));
   const ranges = [];
   for (let p of pointers) {
     while (!where.has(p) && p.length) p = p.slice(0, p.lastIndexOf('/'));
@@ -601,7 +681,18 @@ function drawCursor() {
 // Loading, planning, solving, rolling out
 // ------------------------------------------------------------------------------------------------
 
+/** A new view generation: answers to requests of an older one are dropped when they arrive. */
+function newGeneration() {
+  state.generation = (state.generation || 0) + 1;
+  return state.generation;
+}
+
+const stale = (generation) => generation !== state.generation;
+
 function reset() {
+  newGeneration();
+  setPlaying(false);
+  $('time').max = '0';
   state.plan = null;
   state.solved = null;
   state.shown = null;
@@ -622,7 +713,7 @@ async function loadDocument(doc, example = '') {
   reset();
   state.example = example;
   $('document').value = JSON.stringify(doc, null, 1).slice(0, 200000);
-  if (doc && (doc.map || doc.boundary || doc.type) && !doc.segments) {
+  if (doc && (doc.map || doc.boundary || doc.type || doc.occupancy_grid) && !doc.segments) {
     const request = doc.map ? doc : { map: doc };
     state.kind = 'map';
     state.map = request.map;
@@ -631,6 +722,7 @@ async function loadDocument(doc, example = '') {
     for (const k of Object.keys(request)) if (!['map', 'start', 'goal', 'speed'].includes(k)) state.base[k] = request[k];
     state.start = request.start || null;
     state.goal = request.goal || null;
+    state.gridPicture = request.map && request.map.occupancy_grid ? await gridPicture(request.map.occupancy_grid) : null;
     if (request.speed) $('speed').value = request.speed;
     const p = request.parameters || {};
     if (p.clearance !== undefined) $('radius').value = p.clearance;
@@ -663,7 +755,9 @@ async function loadDocument(doc, example = '') {
 async function decompose() {
   const body = { map: state.map };
   status('Decomposing…');
+  const generation = state.generation;
   const res = await api('POST', '/v1/decompose', body);
+  if (stale(generation)) return false;
   if (!res.ok) {
     state.sent = body;
     showError(res, body);
@@ -703,7 +797,9 @@ async function plan() {
   echo(body);
   status('Planning…');
   $('plan').disabled = true;
+  const generation = newGeneration();
   const res = await api('POST', '/v1/plan', body).finally(() => ($('plan').disabled = false));
+  if (stale(generation)) return;
   state.rollout = null;
   if (!res.ok) {
     state.plan = null;
@@ -729,7 +825,9 @@ async function solve() {
   clearError();
   echo(body);
   status('Solving…');
+  const generation = state.generation;
   const res = await api('POST', '/v1/scenarios', body);
+  if (stale(generation)) return;
   if (!res.ok) {
     draw();
     showError(res, body);
@@ -759,7 +857,9 @@ async function rollout() {
   echo(body);
   status('Rolling out…');
   $('rollout').disabled = true;
+  const generation = state.generation;
   const res = await api('POST', `/v1/scenarios/${state.solved.id}/rollouts`, body).finally(() => ($('rollout').disabled = false));
+  if (stale(generation)) return;
   if (!res.ok) {
     showError(res, body);
     return;
@@ -828,14 +928,15 @@ function viewState() {
   for (const id of FORM) v.form[id] = $(id).value;
   if (state.example) v.example = state.example;
   else if (state.kind === 'scenario') v.document = state.scenario;
-  else if (state.map) v.document = { map: state.map };
+  else if (state.map) v.document = Object.assign({}, state.base, { map: state.map });
   return v;
 }
 
 function updateLink() {
   const v = viewState();
   const hash = '#' + encodeURIComponent(JSON.stringify(v));
-  if (hash.length < 60000) history.replaceState(null, '', hash);
+  if (hash.length >= 60000) return null;
+  history.replaceState(null, '', hash);
   return hash;
 }
 
@@ -846,7 +947,10 @@ async function restore(hash) {
   } catch (_) {
     return false;
   }
-  for (const [id, value] of Object.entries(v.form || {})) if ($(id)) $(id).value = value;
+  if (!v || typeof v !== 'object') return false;
+  for (const [id, value] of Object.entries(v.form || {})) {
+    if (FORM.includes(id) && (typeof value === 'string' || typeof value === 'number')) $(id).value = String(value);
+  }
   let doc = v.document;
   if (v.example) {
     $('example').value = v.example;
@@ -907,6 +1011,7 @@ function wire() {
     const p = mapPoint(e);
     if (!p) return;
     if (!state.start || state.goal) {
+      newGeneration();
       state.start = p;
       state.goal = null;
       state.plan = null;
@@ -940,7 +1045,12 @@ function wire() {
     placeAgents();
   });
   $('link').addEventListener('click', async () => {
-    const url = location.origin + location.pathname + updateLink();
+    const hash = updateLink();
+    if (!hash) {
+      status('The view is too large for a link: use Download the request instead.');
+      return;
+    }
+    const url = location.origin + location.pathname + hash;
     try {
       await navigator.clipboard.writeText(url);
       status('A link to this view is in the clipboard (and in the address bar).');
@@ -965,7 +1075,9 @@ function wire() {
 
 wire();
 if (location.hash.length > 1) {
-  restore(location.hash).then((ok) => ok || status('Choose an example or load a document.'));
+  restore(location.hash)
+    .catch(() => false)
+    .then((ok) => ok || status('The link could not be opened: choose an example or load a document.'));
 } else {
   status('Choose an example or load a document.');
 }
