@@ -123,6 +123,15 @@ fn clock_options_that_cannot_apply_are_refused_with_pointers() {
         refused(json!({"horizon": 5, "rate_schedule": [{"t": 6, "rate": 0}]})),
         pair("out_of_range", "/rollout/rate_schedule/0/t")
     );
+    // horizon 5 s at dt 0.01 s: the last step starts at 4.99 s; called every 0.5 s, the controller
+    // is last called at 4.5 s, so a rate change at 4.7 s never applies, but a push then does
+    let sampled = json!({"dt": 0.01, "horizon": 5, "control_period": 0.5,
+                         "rate_schedule": [{"t": 4.5, "rate": 0.5}, {"t": 4.7, "rate": 0}],
+                         "agents": [{"start": [0.5, 1.0], "pushes": [{"t": 4.7, "by": [0.1, 0]}]}]});
+    assert_eq!(
+        refused(sampled),
+        pair("out_of_range", "/rollout/rate_schedule/1/t")
+    );
     assert_eq!(
         refused(json!({"agents": [{"start": [0.5, 1.0], "pushes": [{"t": 1, "by": [1, 2, 3]}]}]})),
         pair("dimension_mismatch", "/rollout/agents/0/pushes/0/by")

@@ -474,7 +474,7 @@ typedef struct {
     int mode;               /* SPLINETRACK_TRACKING, _AT_REST, _DONE; or SPLINETRACK_ERR_START */
     double requested_rate;  /* set by splinetrack_set_rate, in [0, 1] */
     int governor;           /* 1: the governor is on (it acts for tube certificates only) */
-    double slow_from;       /* the governor slows the clock from |e| = slow_from * rho */
+    double slow_from;       /* the governor slows from |e| = max(slow_from rho, beta / gamma) */
     /* monitoring: what the last accepted step did (init: of x0, with rate 0) */
     double rate;            /* the clock rate in effect (0 at rest) */
     double error;           /* |x - p|: at rest, the distance to the rest point */

@@ -729,36 +729,36 @@ pub fn validate_rollout(
     };
     let control = dt.and_then(|dt| control(doc, dt, base, &mut errs));
     let clock = clock(doc, scenario, base, &mut errs);
-    if let (Some(h), Some(dt)) = (horizon, dt) {
-        // a change or a push takes effect when a step starts: one after the last step's start
-        // would never happen
-        let steps = ((h / dt) - splinetrack_core::tolerance::STEP_COUNT_REL)
-            .ceil()
-            .max(1.0);
-        let last = (steps - 1.0) * dt;
-        let late = |t: f64| t > last + splinetrack_core::tolerance::EVENT_REL * dt;
-        let why = |t: f64| {
+    if let (Some(h), Some(dt), Some(control)) = (horizon, dt, control) {
+        // a push takes effect when a step starts, a rate change when the tracker is next called
+        // (every step, or every control period): one after the last would never happen
+        let steps = splinetrack_core::rollout::step_count(h, dt) - 1;
+        let period = control.period_steps(dt);
+        let last_step = steps as f64 * dt;
+        let last_call = (steps / period * period) as f64 * dt;
+        let late = |t: f64, last: f64| t > last + splinetrack_core::tolerance::EVENT_REL * dt;
+        let why = |t: f64, last: f64, what: &str| {
             format!(
-                "t = {t} s is after the start of the last integration step ({last} s, of a \
-                 {h} s horizon): it would never take effect"
+                "t = {t} s is after the {what} ({last} s, of a {h} s horizon): it would never \
+                 take effect"
             )
         };
         for (i, c) in doc.rate_schedule.iter().enumerate() {
-            if late(c.t) {
+            if late(c.t, last_call) {
                 errs.push(
                     C::OutOfRange,
                     ptr(&ptr(&ptr(base, "rate_schedule"), i), "t"),
-                    why(c.t),
+                    why(c.t, last_call, "last call of the controller"),
                 );
             }
         }
         for (k, a) in doc.agents.iter().enumerate() {
             for (i, p) in a.pushes.iter().enumerate() {
-                if late(p.t) {
+                if late(p.t, last_step) {
                     errs.push(
                         C::OutOfRange,
                         ptr(&ptr(&ptr(&ptr(&aat, k), "pushes"), i), "t"),
-                        why(p.t),
+                        why(p.t, last_step, "start of the last integration step"),
                     );
                 }
             }

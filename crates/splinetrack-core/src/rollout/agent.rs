@@ -9,15 +9,14 @@ use std::collections::VecDeque;
 
 use super::linear::{ClosedLoop, OpenLoop};
 use super::outcome::{AgentError, AgentErrorCode, AgentOutcome, Switch};
-use super::spec::{AgentStart, Clock, Control, Model, Noise, Push, RolloutSpec};
+use super::spec::{step_count, AgentStart, Clock, Control, Model, Noise, Push, RolloutSpec};
 use super::unicycle::Unicycle;
 use crate::cancel::{Cancel, Cancelled, POLL_STEPS};
 use crate::runtime::{Bundle, Mode, StartError, Status, Tracker};
 use crate::scenario::Scenario;
 use crate::synthesis::{disturbance_speed, Controller};
 use crate::tolerance::{
-    ARRIVAL_REL, DECAY_ABS_EXACT, DECAY_ABS_UNICYCLE, DECAY_REL, EVENT_REL, STEP_COUNT_REL,
-    TUBE_REL,
+    ARRIVAL_REL, DECAY_ABS_EXACT, DECAY_ABS_UNICYCLE, DECAY_REL, EVENT_REL, TUBE_REL,
 };
 
 /// How the held noise of a step is drawn.
@@ -108,8 +107,8 @@ impl<'a> World<'a> {
         } * scale;
         let sampled = match spec.control {
             Control::Continuous => None,
-            Control::Sampled { period, latency } => Some(Sampling {
-                period: ((period / spec.dt).round() as u64).max(1),
+            Control::Sampled { latency, .. } => Some(Sampling {
+                period: spec.control.period_steps(spec.dt),
                 latency: (latency / spec.dt).round() as usize,
                 plant: OpenLoop::new(scenario.dynamics(), spec.dt),
             }),
@@ -122,7 +121,7 @@ impl<'a> World<'a> {
             sampled,
             dt: spec.dt,
             horizon: spec.horizon,
-            steps: ((spec.horizon / spec.dt) - STEP_COUNT_REL).ceil().max(1.0) as u64,
+            steps: step_count(spec.horizon, spec.dt),
             sample_every: spec.sample_every.max(1),
             monitor: spec.monitor,
             noise,

@@ -3,6 +3,7 @@
 use nalgebra::DVector;
 
 use crate::runtime::Governor;
+use crate::tolerance::STEP_COUNT_REL;
 
 /// Invariants: finite data; `dt > 0`; `horizon ≥ dt`; `sample_every ≥ 1`; starts of dimension `d`;
 /// named cells exist; the unicycle only on a 2-D single integrator with `lookahead > 0`; noise
@@ -28,6 +29,13 @@ pub struct RolloutSpec {
     pub clock: Clock,
 }
 
+/// The integration steps of a rollout of `horizon` seconds at `dt`: the horizon in whole steps,
+/// rounded up (a quotient a hair above a whole number, from rounding, is that number), at least 1.
+/// Step `k = 1, 2, …` starts at `(k − 1) dt`.
+pub fn step_count(horizon: f64, dt: f64) -> u64 {
+    ((horizon / dt) - STEP_COUNT_REL).ceil().max(1.0) as u64
+}
+
 /// How the controller is run in a rollout.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Control {
@@ -38,6 +46,17 @@ pub enum Control {
     /// seconds earlier, and the command is held until the next period (zero-order hold), as on
     /// a robot. Both are whole multiples of the integration step.
     Sampled { period: f64, latency: f64 },
+}
+
+impl Control {
+    /// Integration steps of `dt` between two calls of the tracker: 1 when continuous, else the
+    /// period in whole steps (at least 1). Calls are at the starts of steps `1, 1 + p, 1 + 2p, …`.
+    pub fn period_steps(&self, dt: f64) -> u64 {
+        match self {
+            Control::Continuous => 1,
+            Control::Sampled { period, .. } => ((period / dt).round() as u64).max(1),
+        }
+    }
 }
 
 /// The reference clock of every agent: the requested rate changes at the given times (from 1 at
