@@ -146,6 +146,7 @@ pub struct LimitOverrides {
     pub max_map_polygons: Option<usize>,
     pub max_agent_steps: Option<u64>,
     pub max_trajectory_samples: Option<u64>,
+    pub max_fleet_robots: Option<usize>,
     /// The decomposition's work budget ([`DecomposeSettings::max_wall_tests`]).
     pub max_wall_tests: Option<u64>,
     /// The decomposition's memory budget ([`DecomposeSettings::max_overlaps`]).
@@ -172,6 +173,7 @@ impl LimitOverrides {
             max_trajectory_samples: self
                 .max_trajectory_samples
                 .unwrap_or(base.max_trajectory_samples),
+            max_fleet_robots: self.max_fleet_robots.unwrap_or(base.max_fleet_robots),
         }
     }
 

@@ -69,11 +69,22 @@ pub enum ErrorCode {
     GoalOutside,
     /// No route connects a plan's start and goal.
     NoRoute,
+    /// Two robots of a fleet have the same id.
+    DuplicateId,
+    /// Two robots of a fleet start (or end) closer than their required distance: they cannot be
+    /// separated even at rest.
+    TooClose,
+    /// A fleet's robot has no tube certificate: its separation needs one.
+    TubeRequired,
+    /// A fleet's robot's route is not certified on every cell.
+    UncertifiedRoute,
+    /// A fleet's robot cannot keep its distance from a robot planned before it.
+    NotSeparable,
 }
 
 impl ErrorCode {
     /// Every code, in the order of the table above.
-    pub const ALL: [ErrorCode; 29] = [
+    pub const ALL: [ErrorCode; 34] = [
         ErrorCode::NonFinite,
         ErrorCode::DimensionMismatch,
         ErrorCode::TooLarge,
@@ -103,6 +114,11 @@ impl ErrorCode {
         ErrorCode::StartOutside,
         ErrorCode::GoalOutside,
         ErrorCode::NoRoute,
+        ErrorCode::DuplicateId,
+        ErrorCode::TooClose,
+        ErrorCode::TubeRequired,
+        ErrorCode::UncertifiedRoute,
+        ErrorCode::NotSeparable,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -136,6 +152,11 @@ impl ErrorCode {
             ErrorCode::StartOutside => "start_outside",
             ErrorCode::GoalOutside => "goal_outside",
             ErrorCode::NoRoute => "no_route",
+            ErrorCode::DuplicateId => "duplicate_id",
+            ErrorCode::TooClose => "too_close",
+            ErrorCode::TubeRequired => "tube_required",
+            ErrorCode::UncertifiedRoute => "uncertified_route",
+            ErrorCode::NotSeparable => "not_separable",
         }
     }
 }

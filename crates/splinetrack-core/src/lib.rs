@@ -12,6 +12,8 @@
 //!   robot needs and a tracker that turns measurements into commands;
 //! - [`rollout`]: simulated agents of the switched closed loop, run on the runtime's tracker;
 //! - [`planning`]: certified routes from a start to a goal;
+//! - [`fleet`]: many robots' routes on one shared clock, scheduled so that their tube certificates
+//!   keep them apart;
 //! - [`render`]: deterministic SVG pictures;
 //! - [`trajectory`]: the reference sampled in time, with the command of a differential-drive
 //!   robot that follows it.
@@ -26,6 +28,7 @@ pub mod cancel;
 pub mod conic;
 pub mod dynamics;
 pub mod error;
+pub mod fleet;
 pub mod geometry;
 pub mod limits;
 pub mod parallel;

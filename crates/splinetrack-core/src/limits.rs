@@ -23,6 +23,9 @@ pub struct Limits {
     pub max_agent_steps: u64,
     /// Samples of a sampled trajectory (its end included).
     pub max_trajectory_samples: u64,
+    /// Robots of a fleet plan (default 100): each is planned, and scheduled against every robot
+    /// before it.
+    pub max_fleet_robots: usize,
 }
 
 fn default_max_map_vertices() -> usize {
@@ -54,6 +57,7 @@ impl Default for Limits {
             max_map_polygons: default_max_map_polygons(),
             max_agent_steps: 20_000_000,
             max_trajectory_samples: crate::trajectory::DEFAULT_MAX_SAMPLES,
+            max_fleet_robots: 100,
         }
     }
 }

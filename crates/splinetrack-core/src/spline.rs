@@ -225,7 +225,9 @@ pub fn rest_state(c: &DVector<f64>, n: usize) -> DVector<f64> {
     x
 }
 
-fn de_casteljau(points: &DMatrix<f64>, s: f64) -> DVector<f64> {
+/// The point at `s ∈ [0, 1]` of the Bernstein polynomial with coefficients `points` (one per
+/// column; a single row for a scalar polynomial).
+pub(crate) fn de_casteljau(points: &DMatrix<f64>, s: f64) -> DVector<f64> {
     let mut work = points.clone();
     let n = work.ncols();
     for level in 1..n {
@@ -237,6 +239,76 @@ fn de_casteljau(points: &DMatrix<f64>, s: f64) -> DVector<f64> {
         }
     }
     work.column(0).into_owned()
+}
+
+/// The coefficients of the same polynomial on `[0, s]` and on `[s, 1]` (de Casteljau's
+/// subdivision; one coefficient per column, any number of rows).
+pub(crate) fn subdivide(points: &DMatrix<f64>, s: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = points.ncols();
+    let mut work = points.clone();
+    let mut left = DMatrix::zeros(points.nrows(), n);
+    let mut right = DMatrix::zeros(points.nrows(), n);
+    for level in 0..n {
+        left.set_column(level, &work.column(0));
+        right.set_column(n - 1 - level, &work.column(n - 1 - level));
+        for i in 0..n - 1 - level {
+            let next = work.column(i + 1).into_owned();
+            let mut col = work.column_mut(i);
+            col *= 1.0 - s;
+            col.axpy(s, &next, 1.0);
+        }
+    }
+    (left, right)
+}
+
+/// The coefficients of the same polynomial restricted to `[s0, s1] ⊆ [0, 1]` and reparametrized
+/// to `[0, 1]`.
+pub(crate) fn restrict(points: &DMatrix<f64>, s0: f64, s1: f64) -> DMatrix<f64> {
+    let head = if s1 < 1.0 {
+        subdivide(points, s1).0
+    } else {
+        points.clone()
+    };
+    if s0 > 0.0 && s1 > 0.0 {
+        subdivide(&head, (s0 / s1).clamp(0.0, 1.0)).1
+    } else {
+        head
+    }
+}
+
+/// The coefficients of the same polynomial written in degree `degree` (at least its own).
+pub(crate) fn elevate(points: &DMatrix<f64>, degree: usize) -> DMatrix<f64> {
+    let mut p = points.clone();
+    while p.ncols() < degree + 1 {
+        // degree n → n + 1: Q_i = i/(n+1) P_{i−1} + (1 − i/(n+1)) P_i
+        let n = p.ncols() - 1;
+        let mut q = DMatrix::zeros(p.nrows(), n + 2);
+        for i in 0..=n + 1 {
+            let a = i as f64 / (n + 1) as f64;
+            if i > 0 {
+                q.column_mut(i).axpy(a, &p.column(i - 1), 1.0);
+            }
+            if i <= n {
+                q.column_mut(i).axpy(1.0 - a, &p.column(i), 1.0);
+            }
+        }
+        p = q;
+    }
+    p
+}
+
+/// The Bernstein coefficients (degree `2n`) of `‖Δ(s)‖²`, where `Δ` has the Bernstein coefficients
+/// `delta` (degree `n`, one column each): `c_k = Σ_{i+j=k} C(n,i) C(n,j) / C(2n,k) ⟨Δ_i, Δ_j⟩`.
+pub(crate) fn squared_norm(delta: &DMatrix<f64>) -> DVector<f64> {
+    let n = delta.ncols() - 1;
+    let mut c = DVector::zeros(2 * n + 1);
+    for i in 0..=n {
+        for j in 0..=n {
+            let w = binom(n, i) * binom(n, j) / binom(2 * n, i + j);
+            c[i + j] += w * delta.column(i).dot(&delta.column(j));
+        }
+    }
+    c
 }
 
 fn golden_min(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
@@ -266,7 +338,7 @@ fn golden_min(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
         .fold(mid, |best, s| if f(s) < f(best) { s } else { best })
 }
 
-fn binom(n: usize, k: usize) -> f64 {
+pub(crate) fn binom(n: usize, k: usize) -> f64 {
     (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
 }
 
@@ -354,6 +426,30 @@ mod tests {
         }
         let rest = rest_state(&b.last(), n);
         assert!((&ap * rest).norm() == 0.0);
+    }
+
+    #[test]
+    fn subdivision_restriction_elevation_and_squares_keep_the_polynomial() {
+        let b = cubic();
+        let p = b.points();
+        let (l, r) = subdivide(p, 0.3);
+        let part = restrict(p, 0.2, 0.7);
+        let up = elevate(p, 5);
+        let sq = squared_norm(p);
+        let scalar = DMatrix::from_row_slice(1, sq.len(), sq.as_slice());
+        for k in 0..=20 {
+            let s = k as f64 / 20.0;
+            let at = |q: f64| de_casteljau(p, q);
+            assert!((de_casteljau(&l, s) - at(0.3 * s)).norm() < 1e-13);
+            assert!((de_casteljau(&r, s) - at(0.3 + 0.7 * s)).norm() < 1e-13);
+            assert!((de_casteljau(&part, s) - at(0.2 + 0.5 * s)).norm() < 1e-13);
+            assert!((de_casteljau(&up, s) - at(s)).norm() < 1e-13);
+            assert!((de_casteljau(&scalar, s)[0] - at(s).norm_squared()).abs() < 1e-12);
+        }
+        // a constant elevates to repeated points
+        let c = elevate(&DMatrix::from_column_slice(2, 1, &[1.0, 2.0]), 3);
+        assert_eq!(c.ncols(), 4);
+        assert!(c.column_iter().all(|col| col[0] == 1.0 && col[1] == 2.0));
     }
 
     #[test]

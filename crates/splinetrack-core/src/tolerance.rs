@@ -158,6 +158,18 @@ pub const DECAY_ABS_UNICYCLE: f64 = 1e-7;
 pub const TUBE_REL: f64 = 1e-9;
 
 // ---------------------------------------------------------------------------------------------
+// Fleets
+// ---------------------------------------------------------------------------------------------
+
+/// Two references are certified apart only by the required distance plus this fraction of their
+/// coordinates' scale (at least 1 m): more than the rounding of their positions (method §9).
+pub const SEPARATION_REL: f64 = 1e-9;
+
+/// The separation test stops subdividing an interval this short (s): one it cannot certify
+/// clear by then is a contact (method §9).
+pub const SEPARATION_TIME: f64 = 1e-7;
+
+// ---------------------------------------------------------------------------------------------
 // Rendering
 // ---------------------------------------------------------------------------------------------
 

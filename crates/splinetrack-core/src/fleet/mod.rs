@@ -1,0 +1,379 @@
+//! Fleets: many robots on one free space, each on its own certified route, with a certified
+//! separation between every two of them (method §9).
+//!
+//! With tube certificates (method §7) robot `i` stays within `ρ_i` of its reference `p_i(t)` at
+//! every moment, whatever the disturbance within its bound, and at every clock rate in `[0, 1]` —
+//! so also while its reference waits (rate 0). On a shared clock, if
+//! `‖p_i(t) − p_j(t)‖ ≥ ρ_i + ρ_j + c_i + c_j` for every `t` (`c` = each robot's clearance, its
+//! footprint about the controlled point), robots `i` and `j` never touch.
+//!
+//! 1. Prioritized planning, in request order: each robot's route is planned alone with the
+//!    single-robot planner ([`crate::planning`]), and must be certified on every cell;
+//! 2. it is scheduled against the robots before it ([`mod@schedule`]): the smallest start delay
+//!    and holds at its switching points such that its [`Track`] keeps its distance from theirs,
+//!    tested exactly ([`separation`]);
+//! 3. the smallest margin over all pairs is reported with a certified lower bound.
+//!
+//! A robot that cannot be scheduled is refused with `not_separable`, naming the pair and the
+//! place. Routes are not changed to get around a robot parked on them: waiting cannot help there,
+//! and the refusal says so.
+
+pub(crate) mod schedule;
+pub mod separation;
+pub mod track;
+
+use crate::cancel::{Cancel, Cancelled};
+use crate::dynamics::Dynamics;
+use crate::error::{ptr, ErrorCode, Errors, Invalid};
+use crate::geometry::P2;
+use crate::limits::Limits;
+use crate::planning::{
+    plan_with, route_margin, Plan, PlanError, PlanProblem, PlanSettings, PlanSpace,
+};
+use crate::scenario::Parameters;
+use crate::synthesis::{CellSource, CellStatus};
+
+pub use separation::{Closest, Contact, Stop, Work};
+pub use track::{Hold, Piece, Schedule, Track};
+
+use schedule::{Blocked, Earlier, Search};
+
+/// One robot of a fleet: its own start, goal, nominal speed and parameters (a tube certificate).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FleetRobot {
+    pub id: String,
+    pub start: P2,
+    pub goal: P2,
+    pub speed: f64,
+    pub params: Parameters,
+}
+
+impl FleetRobot {
+    /// How far the robot may be from its reference's point and still be inside its footprint:
+    /// its clearance plus its tube radius (`c + ρ`).
+    pub fn reach(&self) -> f64 {
+        route_margin(&self.params)
+    }
+}
+
+/// A fleet planning problem. Invariants ([`FleetProblem::new`]): at least one and at most
+/// `max_fleet_robots` robots, unique ids, tube certificates, and every two robots' starts (and
+/// goals) at least their required distance apart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FleetProblem {
+    space: PlanSpace,
+    dynamics: Dynamics,
+    robots: Vec<FleetRobot>,
+}
+
+impl FleetProblem {
+    /// Errors point at `/robots`, `/robots/i/id`, `/robots/i/start`, `/robots/i/goal` and
+    /// `/robots/i/parameters/certificate`.
+    pub fn new(
+        space: PlanSpace,
+        dynamics: Dynamics,
+        robots: Vec<FleetRobot>,
+        limits: &Limits,
+    ) -> Result<FleetProblem, Invalid> {
+        let mut errs = Errors::default();
+        if robots.is_empty() {
+            errs.push(
+                ErrorCode::TooSmall,
+                "/robots",
+                "a fleet needs at least one robot",
+            );
+        }
+        if robots.len() > limits.max_fleet_robots {
+            errs.push(
+                ErrorCode::TooLarge,
+                "/robots",
+                format!(
+                    "{} robots exceed the limit of {}",
+                    robots.len(),
+                    limits.max_fleet_robots
+                ),
+            );
+        }
+        errs.check()?;
+        for (j, r) in robots.iter().enumerate() {
+            let at = ptr("/robots", j);
+            if r.params.certificate.tube_radius().is_none() {
+                errs.push(
+                    ErrorCode::TubeRequired,
+                    ptr(&ptr(&at, "parameters"), "certificate"),
+                    format!(
+                        "robot `{}` has no tube certificate: a fleet's separation needs every robot \
+                         within its tube_radius of its reference at every moment",
+                        r.id
+                    ),
+                );
+            }
+            for (i, q) in robots[..j].iter().enumerate() {
+                if q.id == r.id {
+                    errs.push(
+                        ErrorCode::DuplicateId,
+                        ptr(&at, "id"),
+                        format!(
+                            "robot {j} has the id `{}` of robot {i}: ids are unique",
+                            r.id
+                        ),
+                    );
+                }
+                let need = q.reach() + r.reach();
+                for (name, a, b) in [("start", q.start, r.start), ("goal", q.goal, r.goal)] {
+                    let gap = (a - b).norm();
+                    if gap < need {
+                        errs.push(
+                            ErrorCode::TooClose,
+                            ptr(&at, name),
+                            format!(
+                                "the {name} of robot `{}` is {gap:.3} m from the {name} of robot `{}`: \
+                                 at rest they need at least {need:.3} m (both clearances and tube radii)",
+                                r.id, q.id
+                            ),
+                        );
+                    }
+                }
+            }
+        }
+        errs.finish(|| FleetProblem {
+            space,
+            dynamics,
+            robots,
+        })
+    }
+
+    pub fn robots(&self) -> &[FleetRobot] {
+        &self.robots
+    }
+
+    pub fn space(&self) -> &PlanSpace {
+        &self.space
+    }
+
+    /// Robot `i`'s single-robot planning problem.
+    pub fn plan_problem(&self, i: usize) -> Option<PlanProblem> {
+        self.robots.get(i).map(|r| PlanProblem {
+            space: self.space.clone(),
+            start: r.start,
+            goal: r.goal,
+            speed: r.speed,
+            params: r.params,
+            dynamics: self.dynamics.clone(),
+        })
+    }
+}
+
+/// What a fleet is planned under.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FleetSettings {
+    pub plan: PlanSettings,
+    /// Start delays and holds are whole multiples of this (s).
+    pub wait_step: f64,
+    /// Departures the schedule search of one robot may try.
+    pub max_search_steps: u64,
+    /// Subdivisions of the separation tests of the whole fleet's schedules.
+    pub max_subdivisions: u64,
+    /// Subdivisions of the closest-distance search of one pair, for the report.
+    pub max_report_subdivisions: u64,
+}
+
+impl Default for FleetSettings {
+    fn default() -> Self {
+        FleetSettings {
+            plan: PlanSettings::default(),
+            wait_step: 0.25,
+            max_search_steps: 20_000,
+            max_subdivisions: 20_000_000,
+            max_report_subdivisions: 20_000,
+        }
+    }
+}
+
+/// One robot's answer: its plan and when it runs it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FleetMember {
+    pub plan: Plan,
+    pub schedule: Schedule,
+}
+
+/// The smallest margin `‖p_i − p_j‖ − (ρ_i + ρ_j + c_i + c_j)` over every pair and time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Separation {
+    /// At the best point found (m).
+    pub min_margin: f64,
+    /// A certified lower bound of the margin over every pair and every time (m), at least 0.
+    pub lower_bound: f64,
+    /// The pair of `min_margin` (indices, the earlier first).
+    pub pair: (usize, usize),
+    /// Its time on the shared clock (s).
+    pub t: f64,
+}
+
+/// A planned fleet.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FleetPlan {
+    /// In the order of the problem's robots.
+    pub members: Vec<FleetMember>,
+    /// `None` for a single robot.
+    pub separation: Option<Separation>,
+}
+
+/// Plans every robot's route, schedules each against those before it and reports the fleet's
+/// separation; polls `cancel` in every plan and every [`separation::POLL_SUBDIVISIONS`]
+/// subdivisions.
+pub fn plan_fleet(
+    problem: &FleetProblem,
+    settings: &FleetSettings,
+    source: &dyn CellSource,
+    cancel: &Cancel,
+) -> Result<FleetPlan, PlanError> {
+    let robots = problem.robots();
+    let mut members: Vec<FleetMember> = Vec::with_capacity(robots.len());
+    let mut tracks: Vec<Track> = Vec::with_capacity(robots.len());
+    let mut work = Work::new(settings.max_subdivisions, cancel);
+    let search = Search {
+        wait_step: settings.wait_step,
+        max_steps: settings.max_search_steps,
+    };
+    for (j, robot) in robots.iter().enumerate() {
+        let at = ptr("/robots", j);
+        let Some(single) = problem.plan_problem(j) else {
+            return Err(PlanError::Internal(format!("robot {j} has no problem")));
+        };
+        let plan = plan_with(&single, &settings.plan, source, cancel).map_err(|e| match e {
+            PlanError::Invalid(inv) => PlanError::Invalid(inv.map_pointers(|p| {
+                if p.starts_with("/start") || p.starts_with("/goal") {
+                    format!("{at}{p}")
+                } else {
+                    p.to_string()
+                }
+            })),
+            e => e,
+        })?;
+        let failed: Vec<usize> = (plan.solution.cells.iter().enumerate())
+            .filter(|(_, c)| c.status != CellStatus::Certified)
+            .map(|(e, _)| e)
+            .collect();
+        if !failed.is_empty() {
+            return Err(Invalid::one(
+                ErrorCode::UncertifiedRoute,
+                at,
+                format!(
+                    "the route of robot `{}` is not certified on cells {failed:?} of its {}: the \
+                     fleet's separation holds only where every robot's tube certificate does \
+                     (a lower speed or a smaller tube_radius may help)",
+                    robot.id,
+                    plan.solution.cells.len()
+                ),
+            )
+            .into());
+        }
+        let earlier: Vec<Earlier<'_>> = tracks
+            .iter()
+            .zip(robots)
+            .map(|(track, r)| Earlier {
+                track,
+                reach: r.reach(),
+            })
+            .collect();
+        let segments = plan.scenario.segments();
+        let schedule = match schedule::search(segments, robot.reach(), &earlier, search, &mut work)
+        {
+            Ok(Ok(s)) => s,
+            Ok(Err(blocked)) => {
+                return Err(Invalid::one(
+                    ErrorCode::NotSeparable,
+                    at,
+                    refusal(robots, j, &tracks, &blocked),
+                )
+                .into())
+            }
+            Err(Stop::Cancelled(c)) => return Err(c.into()),
+            Err(Stop::OverBudget) => return Err(Invalid::one(
+                ErrorCode::TooLarge,
+                at,
+                format!(
+                    "scheduling robot `{}` against the {j} robot(s) before it needs more search \
+                         than the limit ({} departures, {} subdivisions for the fleet): plan fewer \
+                         robots, or shorter routes",
+                    robot.id, settings.max_search_steps, settings.max_subdivisions
+                ),
+            )
+            .into()),
+        };
+        tracks.push(Track::new(segments, &schedule));
+        members.push(FleetMember { plan, schedule });
+    }
+    let separation = report(robots, &tracks, settings, cancel)?;
+    Ok(FleetPlan {
+        members,
+        separation,
+    })
+}
+
+/// The smallest margin over every pair, with a certified lower bound.
+fn report(
+    robots: &[FleetRobot],
+    tracks: &[Track],
+    settings: &FleetSettings,
+    cancel: &Cancel,
+) -> Result<Option<Separation>, Cancelled> {
+    let mut best: Option<Separation> = None;
+    let mut lower = f64::INFINITY;
+    for j in 0..tracks.len() {
+        for i in 0..j {
+            let mut work = Work::new(settings.max_report_subdivisions, cancel);
+            let c = separation::closest(&tracks[i], &tracks[j], &mut work)?;
+            let need = robots[i].reach() + robots[j].reach();
+            lower = lower.min(c.lower_bound - need);
+            let margin = c.distance - need;
+            if best.is_none_or(|b| margin < b.min_margin) {
+                best = Some(Separation {
+                    min_margin: margin,
+                    lower_bound: 0.0,
+                    pair: (i, j),
+                    t: c.t,
+                });
+            }
+        }
+    }
+    Ok(best.map(|b| Separation {
+        lower_bound: lower,
+        ..b
+    }))
+}
+
+/// The sentence of a `not_separable` refusal: who, where, when, and why waiting does not help.
+fn refusal(robots: &[FleetRobot], j: usize, tracks: &[Track], b: &Blocked) -> String {
+    let (me, other) = (&robots[j], &robots[b.other]);
+    let there = tracks[b.other].at(b.contact.t);
+    let need = me.reach() + other.reach();
+    let doing = match b.segment {
+        Some(e) => format!("on its segment {e}"),
+        None if b.point == 0 => "waiting at its start".to_string(),
+        None => format!("holding at its switching point {}", b.point),
+    };
+    let place = format!(
+        "at t = {:.2} s robot `{}` ({doing}, at ({:.2}, {:.2})) comes within {:.3} m of robot `{}` \
+         (at ({:.2}, {:.2})); they need {need:.3} m",
+        b.contact.t, me.id, b.at[0], b.at[1], b.contact.distance, other.id, there[0], there[1]
+    );
+    if b.parked {
+        format!(
+            "robot `{}` cannot be scheduled after robot `{}`: {place}. Robot `{}` is parked at its \
+             goal there, on the route of robot `{}`, so waiting cannot help; rerouting around parked \
+             robots is not built: give `{}` a goal off that route, or list `{}` first",
+            me.id, other.id, other.id, me.id, other.id, me.id
+        )
+    } else {
+        format!(
+            "robot `{}` cannot be scheduled after robot `{}` by start delays and holds at its \
+             switching points: {place}",
+            me.id, other.id
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests;
