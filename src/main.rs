@@ -1,5 +1,5 @@
 //! The `splinetrack` command: `solve`, `rollout`, `plot`, `trajectory`, `export`, `decompose`,
-//! `plan`, and the service's `serve`, `openapi`, `healthcheck`.
+//! `plan`, `fleet`, and the service's `serve`, `openapi`, `healthcheck`.
 
 use clap::{Parser, Subcommand};
 
@@ -7,19 +7,21 @@ use splinetrack::cli::{parse, print_json, print_text, read_document, read_input,
 use splinetrack::config::ServeArgs;
 use splinetrack_core::cancel::Cancel;
 use splinetrack_core::error::{ErrorCode, Invalid};
+use splinetrack_core::fleet::{plan_fleet, FleetSettings};
 use splinetrack_core::geometry::{DecomposeError, Decomposition, FreeSpace};
 use splinetrack_core::planning::{Plan, PlanError, PlanProblem, PlanSettings, PlanSpace};
 use splinetrack_core::render::{self, RenderError};
 use splinetrack_core::rollout::{simulate, RolloutSpec};
 use splinetrack_core::runtime::{Bundle, BundleError};
 use splinetrack_core::scenario::Scenario;
-use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SynthesisSettings};
+use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SolveEach, SynthesisSettings};
 use splinetrack_core::Limits;
 use splinetrack_documents::{
-    controller_header, trajectory_csv, validate_decompose_request, validate_plan_request,
-    validate_rollout, validate_scenario, validate_trajectory, ControllerDoc, DecomposeReport,
-    DecomposeRequestDoc, PlanReport, PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc,
-    ScenarioDoc, SolveReport, TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
+    controller_header, trajectory_csv, validate_decompose_request, validate_fleet_request,
+    validate_plan_request, validate_rollout, validate_scenario, validate_trajectory, ControllerDoc,
+    DecomposeReport, DecomposeRequestDoc, FleetPlanReport, FleetPlanRequestDoc, PlanReport,
+    PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport,
+    TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
 };
 
 #[derive(Parser)]
@@ -65,6 +67,9 @@ enum Command {
     /// Plan a certified route (`{"map" | "cells", "start", "goal", "speed", …}`); print the route,
     /// its scenario, the solve result and the adjustments made.
     Plan { file: String },
+    /// Plan a fleet (`{"map" | "cells", "speed", "parameters", "robots": [{"id", "start", "goal"}, …]}`):
+    /// every robot's plan and schedule on the shared clock, and the separation they keep.
+    Fleet { file: String },
     /// Export a scenario's certified controllers for a robot (on stdout): the controller bundle
     /// as JSON (the document of GET /v1/scenarios/{id}/controller) or a self-contained C99
     /// header (that of GET /v1/scenarios/{id}/controller.h). Every cell must be certified.
@@ -112,6 +117,7 @@ fn main() {
         } => healthcheck(addr, &path, timeout_ms),
         Command::Decompose { file } => decompose(&file),
         Command::Plan { file } => plan(&file),
+        Command::Fleet { file } => fleet(&file),
         Command::Export { file, format } => export(&file, &format),
         Command::Trajectory {
             file,
@@ -294,11 +300,29 @@ fn plan(file: &str) -> Result<(), CliError> {
 }
 
 fn run_plan(problem: &PlanProblem) -> Result<Plan, CliError> {
-    splinetrack_core::planning::plan(problem, &PlanSettings::default()).map_err(|e| match e {
+    splinetrack_core::planning::plan(problem, &PlanSettings::default()).map_err(plan_failure)
+}
+
+fn plan_failure(e: PlanError) -> CliError {
+    match e {
         PlanError::Invalid(inv) => CliError::Invalid(inv),
         PlanError::Internal(why) => CliError::Refused(why),
         PlanError::Cancelled(c) => CliError::Refused(c.to_string()),
-    })
+    }
+}
+
+/// The answer of `POST /v1/fleet/plan` to the same document.
+fn fleet(file: &str) -> Result<(), CliError> {
+    let doc: FleetPlanRequestDoc = read_document(file)?;
+    let problem = validate_fleet_request(&doc, &Limits::default())?;
+    let planned = plan_fleet(
+        &problem,
+        &FleetSettings::default(),
+        &SolveEach,
+        &Cancel::never(),
+    )
+    .map_err(plan_failure)?;
+    print_json(&FleetPlanReport::new(&problem, &planned))
 }
 
 /// The same samples as `GET /v1/scenarios/{id}/trajectory` with the same query: the same JSON

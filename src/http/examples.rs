@@ -27,18 +27,19 @@ use serde::de::DeserializeOwned;
 use serde::Serialize;
 use serde_json::Value;
 
+use splinetrack_core::fleet::{plan_fleet, FleetSettings};
 use splinetrack_core::geometry::{decompose, DecomposeSettings};
 use splinetrack_core::planning::{plan, PlanSettings};
 use splinetrack_core::rollout::simulate_on;
 use splinetrack_core::scenario::Scenario;
-use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SynthesisSettings};
+use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SolveEach, SynthesisSettings};
 use splinetrack_core::trajectory;
 use splinetrack_core::Limits;
 use splinetrack_documents::{
-    validate_decompose_request, validate_plan_request, validate_rollout, validate_scenario,
-    validate_trajectory, DecomposeReport, DecomposeRequestDoc, PlanReport, PlanRequestDoc,
-    RolloutDoc, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport, TrajectoryDoc,
-    TrajectoryQuery,
+    validate_decompose_request, validate_fleet_request, validate_plan_request, validate_rollout,
+    validate_scenario, validate_trajectory, DecomposeReport, DecomposeRequestDoc, FleetPlanReport,
+    FleetPlanRequestDoc, PlanReport, PlanRequestDoc, RolloutDoc, RolloutReport, RolloutRequestDoc,
+    ScenarioDoc, SolveReport, TrajectoryDoc, TrajectoryQuery,
 };
 
 /// The `solve_time_ms` of every cell in the answer examples (not a measurement).
@@ -72,6 +73,10 @@ const FILES: &[(&str, &str)] = &[
         "plan-corridor.json",
         include_str!("../../examples/plan-corridor.json"),
     ),
+    (
+        "fleet-crossing.json",
+        include_str!("../../examples/fleet-crossing.json"),
+    ),
 ];
 
 /// A request example and the answer to it.
@@ -95,6 +100,8 @@ pub struct Examples {
     pub decompose: Exchange,
     /// POST /v1/plan: `examples/plan-corridor.json`.
     pub plan: Exchange,
+    /// POST /v1/fleet/plan: `examples/fleet-crossing.json`.
+    pub fleet: Exchange,
     /// GET /v1/scenarios/{id}/trajectory over the scenario of [`Examples::solve`]: the request is
     /// the query [`TRAJECTORY_QUERY`] as an object.
     pub trajectory: Exchange,
@@ -129,6 +136,7 @@ pub fn examples() -> &'static Examples {
                 rollouts: broken.clone(),
                 decompose: broken.clone(),
                 plan: broken.clone(),
+                fleet: broken.clone(),
                 trajectory: broken.clone(),
                 controller: broken.clone(),
                 controller_header: broken,
@@ -153,6 +161,7 @@ impl Examples {
             rollouts: rollouts_example(&limits, &synthesis)?,
             decompose: decompose_example(&limits)?,
             plan: plan_example(&limits, &synthesis)?,
+            fleet: fleet_example(&limits, &synthesis)?,
             trajectory: trajectory_example(&stored, &limits)?,
             controller: controller_example(&stored)?,
             controller_header: controller_header_example(&stored)?,
@@ -273,6 +282,33 @@ fn plan_example(limits: &Limits, synthesis: &SynthesisSettings) -> Result<Exchan
     let mut report = PlanReport::from(&planned);
     for cell in &mut report.result.cells {
         cell.solve_time_ms = SOLVE_TIME_MS;
+    }
+    Ok(Exchange {
+        request,
+        answer: answer(file, &report)?,
+    })
+}
+
+fn fleet_example(limits: &Limits, synthesis: &SynthesisSettings) -> Result<Exchange, ExampleError> {
+    let file = "fleet-crossing.json";
+    let request = json_of(file)?;
+    let doc: FleetPlanRequestDoc = typed(file, &request)?;
+    let problem = validate_fleet_request(&doc, limits).map_err(fail(file))?;
+    let settings = FleetSettings {
+        plan: PlanSettings {
+            synthesis: *synthesis,
+            limits: *limits,
+            ..PlanSettings::default()
+        },
+        ..FleetSettings::default()
+    };
+    let fleet =
+        plan_fleet(&problem, &settings, &SolveEach, &Cancel::never()).map_err(fail(file))?;
+    let mut report = FleetPlanReport::new(&problem, &fleet);
+    for robot in &mut report.robots {
+        for cell in &mut robot.plan.result.cells {
+            cell.solve_time_ms = SOLVE_TIME_MS;
+        }
     }
     Ok(Exchange {
         request,

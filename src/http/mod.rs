@@ -52,6 +52,7 @@ pub fn router(state: AppState, extra: Option<Router<AppState>>) -> Router {
         .merge(routes::rollouts::router())
         .merge(routes::plot::router())
         .merge(routes::planning::router())
+        .merge(routes::fleet::router())
         .merge(routes::trajectory::router())
         .merge(routes::controller::router())
         .merge(routes::ops::router())

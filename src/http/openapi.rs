@@ -12,7 +12,7 @@ use utoipa::OpenApi;
 use utoipa_swagger_ui::{Config, SwaggerUi};
 
 use super::error::{Problem, ProblemCode, ProblemItem};
-use super::routes::{controller, ops, planning, plot, rollouts, scenarios, trajectory};
+use super::routes::{controller, fleet, ops, planning, plot, rollouts, scenarios, trajectory};
 use super::state::AppState;
 use splinetrack_documents::ErrorCodeSchema;
 
@@ -38,6 +38,7 @@ with a stable `code`; validation errors list every problem with its JSON pointer
         rollouts::stateless,
         planning::decompose,
         planning::plan,
+        fleet::fleet_plan,
         ops::healthz,
         ops::readyz,
         ops::version,
@@ -48,7 +49,7 @@ with a stable `code`; validation errors list every problem with its JSON pointer
     tags(
         (name = "scenarios", description = "Synthesize and fetch certified controllers, draw them."),
         (name = "rollouts", description = "Simulate agents under the certified controllers."),
-        (name = "planning", description = "Decompose a polygonal map into overlapping convex cells; plan a certified route across it."),
+        (name = "planning", description = "Decompose a polygonal map into overlapping convex cells; plan a certified route across it, or a fleet of them kept apart."),
         (name = "operations", description = "Health, readiness, version, metrics, this document."),
     )
 )]

@@ -16,8 +16,9 @@ use splinetrack::http::routes::ops::{Health, Version};
 use splinetrack_core::synthesis::{solve_scenario, SynthesisSettings};
 use splinetrack_core::Limits;
 use splinetrack_documents::{
-    validate_scenario, DecomposeReport, DecomposeRequestDoc, PlanReport, PlanRequestDoc,
-    RolloutDoc, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport,
+    validate_scenario, DecomposeReport, DecomposeRequestDoc, FleetPlanReport, FleetPlanRequestDoc,
+    PlanReport, PlanRequestDoc, RolloutDoc, RolloutReport, RolloutRequestDoc, ScenarioDoc,
+    SolveReport,
 };
 
 /// The answer examples are rounded to 6 decimals.
@@ -47,6 +48,8 @@ fn of_schema(schema: &str, value: &Value) -> Result<(), String> {
         "DecomposeReport" => is_a::<DecomposeReport>(value),
         "PlanRequestDoc" => is_a::<PlanRequestDoc>(value),
         "PlanReport" => is_a::<PlanReport>(value),
+        "FleetPlanRequestDoc" => is_a::<FleetPlanRequestDoc>(value),
+        "FleetPlanReport" => is_a::<FleetPlanReport>(value),
         "TrajectoryDoc" => is_a::<splinetrack_documents::TrajectoryDoc>(value),
         "ControllerDoc" => is_a::<splinetrack_documents::ControllerDoc>(value),
         "ParametersDoc" => is_a::<splinetrack_documents::ParametersDoc>(value),
@@ -257,6 +260,10 @@ fn the_request_examples_are_the_files_of_examples() {
         named(op("/v1/plan"), "plan-corridor"),
         &example("plan-corridor.json")
     );
+    assert_eq!(
+        named(op("/v1/fleet/plan"), "fleet-crossing"),
+        &example("fleet-crossing.json")
+    );
     // the rollouts: the files' listed agents only, sampled coarsely
     let short = |mut rollout: Value| {
         let m = rollout.as_object_mut().unwrap();
@@ -346,6 +353,7 @@ async fn the_answer_examples_are_what_the_service_answers_their_requests() {
         ("/v1/rollouts", "two-cells-rollout"),
         ("/v1/decompose", "map-corridor"),
         ("/v1/plan", "plan-corridor"),
+        ("/v1/fleet/plan", "fleet-crossing"),
     ] {
         let (request, shown) = exchange(path, name);
         let got = answer(app.post(path, &request).await).await;

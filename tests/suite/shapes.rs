@@ -15,9 +15,9 @@ use splinetrack_core::error::ErrorCode;
 use splinetrack_core::Limits;
 use splinetrack_documents::{
     parse_document, validate_plan_request, validate_rollout, validate_scenario,
-    DecomposeRequestDoc, ParseFailureKind, PlanRequestDoc, RolloutDoc, RolloutRequestDoc,
-    ScenarioDoc, MAX_COORDINATE, MAX_DURATION, MAX_MAGNITUDE, MIN_DURATION, MIN_LENGTH,
-    MIN_MAGNITUDE, MIN_PLAN_SPEED,
+    DecomposeRequestDoc, FleetPlanRequestDoc, ParseFailureKind, PlanRequestDoc, RolloutDoc,
+    RolloutRequestDoc, ScenarioDoc, MAX_COORDINATE, MAX_DURATION, MAX_MAGNITUDE, MIN_DURATION,
+    MIN_LENGTH, MIN_MAGNITUDE, MIN_PLAN_SPEED,
 };
 
 fn openapi() -> Value {
@@ -307,6 +307,17 @@ fn documents() -> Vec<(&'static str, Vec<Value>)> {
                 plan(("cells", scenario["cells"].clone())),
             ],
         ),
+        (
+            "FleetPlanRequestDoc",
+            vec![
+                json!({"map": maps[4], "speed": 1, "parameters": parameters,
+                       "dynamics": {"a": [[0, 0], [0, 0]], "b": [[1, 0], [0, 1]]},
+                       "robots": [{"id": "a", "start": [1, 1], "goal": [9, 3], "speed": 0.5,
+                                   "parameters": parameters}]}),
+                json!({"cells": scenario["cells"], "speed": 1,
+                       "robots": [{"id": "a", "start": [1, 1], "goal": [9, 3]}]}),
+            ],
+        ),
     ]
 }
 
@@ -360,6 +371,7 @@ fn every_object_of_every_request_is_an_object_with_known_members_and_integers_ar
             "RolloutRequestDoc" => break_each::<RolloutRequestDoc>(&doc, schema, vs),
             "DecomposeRequestDoc" => break_each::<DecomposeRequestDoc>(&doc, schema, vs),
             "PlanRequestDoc" => break_each::<PlanRequestDoc>(&doc, schema, vs),
+            "FleetPlanRequestDoc" => break_each::<FleetPlanRequestDoc>(&doc, schema, vs),
             other => panic!("no Rust type for {other}"),
         });
     }
@@ -532,6 +544,14 @@ fn the_schema_carries_the_limits_and_ranges() {
         ("/ScenarioDoc/properties/segments/minItems", n(1)),
         ("/ScenarioDoc/properties/segments/maxItems", n(l.max_cells)),
         ("/PlanRequestDoc/properties/cells/maxItems", n(l.max_cells)),
+        (
+            "/FleetPlanRequestDoc/properties/cells/maxItems",
+            n(l.max_cells),
+        ),
+        (
+            "/FleetPlanRequestDoc/properties/robots/maxItems",
+            n(l.max_fleet_robots),
+        ),
         ("/Vertices/minItems", n(3)),
         ("/Vertices/maxItems", n(l.max_walls_per_cell)),
         ("/Normals/maxItems", n(l.max_walls_per_cell)),

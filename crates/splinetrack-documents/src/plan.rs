@@ -210,24 +210,7 @@ pub fn validate_plan_request(
     let start = point(&doc.start, 2, "/start", &mut errs);
     let goal = point(&doc.goal, 2, "/goal", &mut errs);
     let speed = PLAN_SPEED.check(doc.speed, "speed (m/s)", "/speed", &mut errs);
-    let space = match (&doc.map, &doc.cells) {
-        (Some(map), None) => match validate_map(map, limits, "/map") {
-            Ok(f) => Some(PlanSpace::Map(f)),
-            Err(e) => {
-                errs.absorb(e, "");
-                None
-            }
-        },
-        (None, Some(cells)) => plan_cells(cells, limits, &mut errs).map(PlanSpace::Cells),
-        _ => {
-            errs.push(
-                C::AmbiguousFreeSpace,
-                "",
-                "a plan request has exactly one of `map` and `cells`",
-            );
-            None
-        }
-    };
+    let space = plan_space(doc.map.as_ref(), doc.cells.as_deref(), limits, &mut errs);
     match (errs.is_empty(), space, start, goal, speed, params, dynamics) {
         (true, Some(space), Some(s), Some(g), Some(speed), Some(params), Some(dynamics)) => {
             Ok(PlanProblem {
@@ -242,6 +225,34 @@ pub fn validate_plan_request(
         _ => Err(errs.into_invalid().unwrap_or_else(|| {
             Invalid::one(C::OutOfRange, "", "the plan request is inconsistent")
         })),
+    }
+}
+
+/// The free space of a request with exactly one of `map` and `cells` (errors pushed; pointers
+/// start with `/map` or `/cells`).
+pub(crate) fn plan_space(
+    map: Option<&MapDoc>,
+    cells: Option<&[CellDoc]>,
+    limits: &Limits,
+    errs: &mut Errors,
+) -> Option<PlanSpace> {
+    match (map, cells) {
+        (Some(map), None) => match validate_map(map, limits, "/map") {
+            Ok(f) => Some(PlanSpace::Map(f)),
+            Err(e) => {
+                errs.absorb(e, "");
+                None
+            }
+        },
+        (None, Some(cells)) => plan_cells(cells, limits, errs).map(PlanSpace::Cells),
+        _ => {
+            errs.push(
+                C::AmbiguousFreeSpace,
+                "",
+                "a plan request has exactly one of `map` and `cells`",
+            );
+            None
+        }
     }
 }
 

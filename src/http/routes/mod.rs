@@ -1,6 +1,7 @@
 //! One router per resource, merged by [`super::router`]; helpers the handlers share.
 
 pub mod controller;
+pub mod fleet;
 pub mod ops;
 pub mod planning;
 pub mod plot;

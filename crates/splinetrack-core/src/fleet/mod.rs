@@ -9,7 +9,7 @@
 //!
 //! 1. Prioritized planning, in request order: each robot's route is planned alone with the
 //!    single-robot planner ([`crate::planning`]), and must be certified on every cell;
-//! 2. it is scheduled against the robots before it ([`mod@schedule`]): the smallest start delay
+//! 2. it is scheduled against the robots before it (module `schedule`): the smallest start delay
 //!    and holds at its switching points such that its [`Track`] keeps its distance from theirs,
 //!    tested exactly ([`separation`]);
 //! 3. the smallest margin over all pairs is reported with a certified lower bound.
@@ -290,17 +290,19 @@ pub fn plan_fleet(
                 .into())
             }
             Err(Stop::Cancelled(c)) => return Err(c.into()),
-            Err(Stop::OverBudget) => return Err(Invalid::one(
-                ErrorCode::TooLarge,
-                at,
-                format!(
+            Err(Stop::OverBudget) => {
+                return Err(Invalid::one(
+                    ErrorCode::TooLarge,
+                    at,
+                    format!(
                     "scheduling robot `{}` against the {j} robot(s) before it needs more search \
                          than the limit ({} departures, {} subdivisions for the fleet): plan fewer \
                          robots, or shorter routes",
                     robot.id, settings.max_search_steps, settings.max_subdivisions
                 ),
-            )
-            .into()),
+                )
+                .into())
+            }
         };
         tracks.push(Track::new(segments, &schedule));
         members.push(FleetMember { plan, schedule });

@@ -45,7 +45,8 @@ pub(crate) struct Blocked {
 struct Frame {
     arrive: f64,
     k: u64,
-    depart: f64,
+    /// The wait chosen at this point, once the search went on from it.
+    wait: f64,
     /// The first contact while resting at the point from `arrive` on (`None`: never).
     block: Option<(usize, Contact)>,
 }
@@ -126,7 +127,7 @@ pub(crate) fn search(
     let mut stack = vec![Frame {
         arrive: 0.0,
         k: 0,
-        depart: 0.0,
+        wait: 0.0,
         block: rest_from(0, 0.0, work)?,
     }];
     let mut steps = 0u64;
@@ -137,8 +138,7 @@ pub(crate) fn search(
             // at the goal: it must be clear to park for ever
             match f.block {
                 None => {
-                    let waits: Vec<f64> =
-                        stack[..count].iter().map(|f| f.depart - f.arrive).collect();
+                    let waits: Vec<f64> = stack[..count].iter().map(|f| f.wait).collect();
                     let durations: Vec<f64> = segments.iter().map(Bezier::duration).collect();
                     return Ok(Ok(Schedule::from_waits(&waits, &durations)));
                 }
@@ -155,7 +155,8 @@ pub(crate) fn search(
             stack.pop();
             continue;
         }
-        let depart = f.arrive + f.k as f64 * search.wait_step;
+        let wait = f.k as f64 * search.wait_step;
+        let depart = f.arrive + wait;
         f.k += 1;
         if let Some(b) = f.block.filter(|(_, c)| depart >= c.t) {
             // cannot rest here until then: an earlier departure from the point before may help
@@ -171,7 +172,7 @@ pub(crate) fn search(
         let piece = Piece::moving(seg, depart);
         match conflict(piece.clone(), reach, earlier, false, work)? {
             None => {
-                f.depart = depart;
+                f.wait = wait;
                 let arrive = depart + seg.duration();
                 // an arrival inside a rest already explored at the next point offers nothing new
                 if visited[e + 1]
@@ -186,7 +187,7 @@ pub(crate) fn search(
                 stack.push(Frame {
                     arrive,
                     k: 0,
-                    depart: arrive,
+                    wait: 0.0,
                     block,
                 });
             }

@@ -1,7 +1,7 @@
 //! The exact separation test of two tracks (method §9): on every interval between their merged
 //! breakpoints the difference `Δp(t)` of two polynomial pieces is a polynomial, and
 //! `q(t) = ‖Δp(t)‖²` has Bernstein coefficients of degree `2n` on the interval
-//! ([`crate::spline::squared_norm`]). The smallest coefficient is a lower bound of `q` on the
+//! (`spline::squared_norm`). The smallest coefficient is a lower bound of `q` on the
 //! interval (Bernstein polynomials are non-negative and sum to one), the first and last are its
 //! values at the ends, and de Casteljau's subdivision tightens the bound as the intervals shrink.
 //! So the test never relies on samples: an interval is **clear** only when every coefficient is at

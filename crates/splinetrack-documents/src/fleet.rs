@@ -1,0 +1,313 @@
+//! Fleets on the wire: `POST /v1/fleet/plan` and `splinetrack fleet` — many robots on one free
+//! space, each with its own plan and a schedule on the shared clock, and the separation they keep.
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::map::MapDoc;
+use super::plan::plan_space;
+use super::validate::{dynamics, parameters, point};
+use super::{CellDoc, DynamicsDoc, ParametersDoc, PlanReport};
+use crate::bounds::schema::{PlanSpeed, Position};
+use crate::bounds::PLAN_SPEED;
+use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
+use splinetrack_core::fleet::{FleetPlan, FleetProblem, FleetRobot, Hold, Schedule};
+use splinetrack_core::Limits;
+
+/// The longest robot id (characters).
+pub const MAX_ROBOT_ID: usize = 128;
+
+/// `POST /v1/fleet/plan`, `splinetrack fleet`: the free space (exactly one of `map` and `cells`),
+/// the shared `speed` and `parameters` (a tube certificate), and the robots.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "map": {"boundary": [[0,3.5],[8.5,3.5],[8.5,0],[11.5,0],[11.5,3.5],[20,3.5],[20,6.5],
+                         [11.5,6.5],[11.5,10],[8.5,10],[8.5,6.5],[0,6.5]]},
+    "speed": 1.0,
+    "parameters": {"clearance": 0.35, "certificate": "tube", "tube_radius": 0.15,
+                   "max_speed": 2.0, "disturbance_bound": 0.05},
+    "robots": [{"id": "east", "start": [5, 5], "goal": [19, 5]},
+               {"id": "north", "start": [10, 0.8], "goal": [10, 9.2]}]
+}))]
+pub struct FleetPlanRequestDoc {
+    /// The free space as a map, as in `/v1/plan`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<MapDoc>,
+    /// The free space as convex cells, as in `/v1/plan`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 1, max_items = 10000)]
+    pub cells: Option<Vec<CellDoc>>,
+    /// Every robot's nominal speed (m/s) unless it gives its own.
+    #[schema(value_type = PlanSpeed)]
+    pub speed: f64,
+    /// As in `/v1/plan`; 2-D, the same for every robot.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamics: Option<DynamicsDoc>,
+    /// Every robot's parameters unless it overrides them; with a robot's own, the tube
+    /// certificate is required (`"certificate": "tube"` and `tube_radius`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parameters: Option<ParametersDoc>,
+    /// In priority order: each robot is scheduled against those before it.
+    #[schema(min_items = 1, max_items = 100)]
+    pub robots: Vec<FleetRobotDoc>,
+}
+
+/// One robot of a fleet request.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FleetRobotDoc {
+    /// Unique in the fleet, 1 to 128 characters.
+    #[schema(min_length = 1, max_length = 128)]
+    pub id: String,
+    #[schema(value_type = Position)]
+    pub start: Vec<f64>,
+    #[schema(value_type = Position)]
+    pub goal: Vec<f64>,
+    /// Its own nominal speed (m/s); default the fleet's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<PlanSpeed>)]
+    pub speed: Option<f64>,
+    /// Its own values of some parameters (its `clearance`, `tube_radius`, `max_speed`…); the
+    /// others are the fleet's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parameters: Option<ParametersDoc>,
+}
+
+/// A planned fleet: every robot's plan and schedule, and the separation they keep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FleetPlanReport {
+    /// In the order of the request.
+    pub robots: Vec<FleetMemberDoc>,
+    /// The smallest margin over every pair and time; `null` for a single robot.
+    pub separation: Option<SeparationDoc>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FleetMemberDoc {
+    pub id: String,
+    /// The robot's route, as `/v1/plan` answers it.
+    pub plan: PlanReport,
+    /// When it runs its plan on the shared clock.
+    pub schedule: ScheduleDoc,
+}
+
+/// The robot's reference at shared time `t` is its plan's reference at
+/// `t − start_delay − (hold time before t)`: at its start before `start_delay`, and at its goal
+/// for ever after its plan's end.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ScheduleDoc {
+    /// Seconds it rests at its start first.
+    pub start_delay: f64,
+    /// Pauses of its reference at switching points, in time order.
+    pub holds: Vec<HoldDoc>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct HoldDoc {
+    /// The shared-clock time the hold begins (s).
+    pub t: f64,
+    /// Seconds it holds.
+    pub duration: f64,
+    /// The segment (scenario cell) at whose end it holds.
+    pub segment: usize,
+}
+
+/// `min_margin = ‖p_i(t) − p_j(t)‖ − (ρ_i + ρ_j + c_i + c_j)` at the closest pair and time found;
+/// `lower_bound` is certified over every pair and every time, and is never negative.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SeparationDoc {
+    /// m.
+    pub min_margin: f64,
+    /// m, ≤ `min_margin`.
+    pub lower_bound: f64,
+    /// The ids of the pair, the earlier first.
+    pub pair: [String; 2],
+    /// Shared-clock time (s).
+    pub t: f64,
+}
+
+impl From<&Schedule> for ScheduleDoc {
+    fn from(s: &Schedule) -> Self {
+        ScheduleDoc {
+            start_delay: s.start_delay,
+            holds: s.holds.iter().map(HoldDoc::from).collect(),
+        }
+    }
+}
+
+impl From<&Hold> for HoldDoc {
+    fn from(h: &Hold) -> Self {
+        HoldDoc {
+            t: h.t,
+            duration: h.duration,
+            segment: h.segment,
+        }
+    }
+}
+
+impl FleetPlanReport {
+    /// The answer of `plan` for `problem`'s robots.
+    pub fn new(problem: &FleetProblem, plan: &FleetPlan) -> FleetPlanReport {
+        let ids: Vec<&str> = problem.robots().iter().map(|r| r.id.as_str()).collect();
+        let id = |i: usize| ids.get(i).copied().unwrap_or_default().to_string();
+        FleetPlanReport {
+            robots: plan
+                .members
+                .iter()
+                .enumerate()
+                .map(|(i, m)| FleetMemberDoc {
+                    id: id(i),
+                    plan: PlanReport::from(&m.plan),
+                    schedule: ScheduleDoc::from(&m.schedule),
+                })
+                .collect(),
+            separation: plan.separation.map(|s| SeparationDoc {
+                min_margin: s.min_margin,
+                lower_bound: s.lower_bound,
+                pair: [id(s.pair.0), id(s.pair.1)],
+                t: s.t,
+            }),
+        }
+    }
+}
+
+/// The robot's parameters: its own where it gives them, the fleet's otherwise.
+fn merged(fleet: Option<&ParametersDoc>, own: &ParametersDoc) -> ParametersDoc {
+    let base = fleet.cloned().unwrap_or_default();
+    ParametersDoc {
+        max_gain: own.max_gain.or(base.max_gain),
+        barrier_rate: own.barrier_rate.or(base.barrier_rate),
+        clearance: own.clearance.or(base.clearance),
+        disturbance_bound: own.disturbance_bound.or(base.disturbance_bound),
+        max_input: own.max_input.or(base.max_input),
+        max_speed: own.max_speed.or(base.max_speed),
+        certificate: own.certificate.or(base.certificate),
+        tube_radius: own.tube_radius.or(base.tube_radius),
+    }
+}
+
+/// Whether the robot's own parameters give `name` (so that an error about it points there).
+fn gives(own: &ParametersDoc, name: &str) -> bool {
+    match name {
+        "max_gain" => own.max_gain.is_some(),
+        "barrier_rate" => own.barrier_rate.is_some(),
+        "clearance" => own.clearance.is_some(),
+        "disturbance_bound" => own.disturbance_bound.is_some(),
+        "max_input" => own.max_input.is_some(),
+        "max_speed" => own.max_speed.is_some(),
+        "certificate" => own.certificate.is_some(),
+        "tube_radius" => own.tube_radius.is_some(),
+        _ => false,
+    }
+}
+
+/// Validates a fleet request: the free space, speeds, dynamics, every robot's parameters (its
+/// own merged over the fleet's; errors point where the value was given), ids, and the rules of
+/// [`FleetProblem::new`] (unique ids, tube certificates, starts and goals apart).
+pub fn validate_fleet_request(
+    doc: &FleetPlanRequestDoc,
+    limits: &Limits,
+) -> Result<FleetProblem, Invalid> {
+    let mut errs = Errors::default();
+    if doc.robots.len() > limits.max_fleet_robots {
+        errs.push(
+            C::TooLarge,
+            "/robots",
+            format!(
+                "{} robots exceed the limit of {}",
+                doc.robots.len(),
+                limits.max_fleet_robots
+            ),
+        );
+        errs.check()?;
+    }
+    let shared = parameters(doc.parameters.as_ref(), "/parameters", &mut errs);
+    let dynamics = dynamics(doc.dynamics.as_ref(), 2, limits, "/dynamics", &mut errs);
+    let speed = PLAN_SPEED.check(doc.speed, "speed (m/s)", "/speed", &mut errs);
+    let space = plan_space(doc.map.as_ref(), doc.cells.as_deref(), limits, &mut errs);
+    let mut robots = Vec::with_capacity(doc.robots.len());
+    for (i, r) in doc.robots.iter().enumerate() {
+        let at = ptr("/robots", i);
+        let chars = r.id.chars().count();
+        if chars == 0 || chars > MAX_ROBOT_ID {
+            errs.push(
+                if chars == 0 { C::TooSmall } else { C::TooLarge },
+                ptr(&at, "id"),
+                format!("an id has 1 to {MAX_ROBOT_ID} characters, this one {chars}"),
+            );
+        }
+        let start = point(&r.start, 2, &ptr(&at, "start"), &mut errs);
+        let goal = point(&r.goal, 2, &ptr(&at, "goal"), &mut errs);
+        let own_speed = r
+            .speed
+            .and_then(|v| PLAN_SPEED.check(v, "speed (m/s)", &ptr(&at, "speed"), &mut errs));
+        let params = match (&r.parameters, shared) {
+            (None, p) => p,
+            (Some(own), Some(_)) => {
+                let mut mine = Errors::default();
+                let p = parameters(Some(&merged(doc.parameters.as_ref(), own)), "", &mut mine);
+                if let Some(inv) = mine.into_invalid() {
+                    let inv = inv.map_pointers(|p| {
+                        let name = p.trim_start_matches('/');
+                        if gives(own, name) {
+                            format!("{at}/parameters{p}")
+                        } else {
+                            format!("/parameters{p}")
+                        }
+                    });
+                    errs.absorb(inv, "");
+                }
+                p
+            }
+            // the fleet's own are wrong: reported once, at /parameters
+            (Some(_), None) => None,
+        };
+        if let (Some(s), Some(g), Some(params)) = (start, goal, params) {
+            robots.push(FleetRobot {
+                id: r.id.clone(),
+                start: Vector2::new(s[0], s[1]),
+                goal: Vector2::new(g[0], g[1]),
+                speed: own_speed.or(speed).unwrap_or(1.0),
+                params,
+            });
+        }
+    }
+    match (errs.is_empty(), space, dynamics, speed) {
+        (true, Some(space), Some(dynamics), Some(_)) if robots.len() == doc.robots.len() => {
+            FleetProblem::new(space, dynamics, robots, limits).map_err(|inv| {
+                // a robot without a tube certificate because the fleet has none: say so there,
+                // once
+                let inv = inv.map_pointers(|p| match p.strip_suffix("/parameters/certificate") {
+                    Some(robot) => match robot
+                        .strip_prefix("/robots/")
+                        .and_then(|i| i.parse::<usize>().ok())
+                        .and_then(|i| doc.robots.get(i))
+                    {
+                        Some(r)
+                            if r.parameters
+                                .as_ref()
+                                .is_some_and(|o| gives(o, "certificate")) =>
+                        {
+                            p.to_string()
+                        }
+                        _ => "/parameters/certificate".to_string(),
+                    },
+                    None => p.to_string(),
+                });
+                let mut once = Errors::default();
+                let mut seen = std::collections::HashSet::new();
+                for e in inv.errors() {
+                    if seen.insert((e.code, e.pointer.clone())) {
+                        once.push(e.code, e.pointer.clone(), e.message.clone());
+                    }
+                }
+                once.into_invalid().unwrap_or(inv)
+            })
+        }
+        _ => Err(errs.into_invalid().unwrap_or_else(|| {
+            Invalid::one(C::OutOfRange, "", "the fleet request is inconsistent")
+        })),
+    }
+}

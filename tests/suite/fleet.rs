@@ -1,0 +1,428 @@
+//! Fleets: `POST /v1/fleet/plan` and `splinetrack fleet` — every robot's plan and schedule, checked
+//! here independently of the core: each robot's reference is rebuilt from the answer's documents
+//! (its scenario's Bézier segments and its schedule, as the README defines them) and the fleet's
+//! distances are checked densely.
+
+use std::time::{Duration, Instant};
+
+use crate::helpers::*;
+use serde_json::{json, Value};
+
+/// The tube parameters of the examples: a robot of radius 0.35 m (clearance), a tube of 0.15 m.
+fn params() -> Value {
+    json!({"clearance": 0.35, "certificate": "tube", "tube_radius": 0.15, "max_speed": 2.0,
+           "disturbance_bound": 0.05})
+}
+
+/// Two 3 m aisles crossing at (10, 5).
+fn plus() -> Value {
+    json!({"boundary": [[0, 3.5], [8.5, 3.5], [8.5, 0], [11.5, 0], [11.5, 3.5], [20, 3.5], [20, 6.5],
+                        [11.5, 6.5], [11.5, 10], [8.5, 10], [8.5, 6.5], [0, 6.5]]})
+}
+
+/// A main aisle 4 m wide and a side aisle 3 m wide up from it.
+fn tee() -> Value {
+    json!({"boundary": [[0, 0], [20, 0], [20, 4], [11, 4], [11, 12], [8, 12], [8, 4], [0, 4]]})
+}
+
+fn request(map: Value, robots: Value) -> Value {
+    json!({"map": map, "speed": 1.0, "parameters": params(), "robots": robots})
+}
+
+fn lerp(a: &[f64; 2], b: &[f64; 2], s: f64) -> [f64; 2] {
+    [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])]
+}
+
+/// A robot's reference on the shared clock, rebuilt from its answer: its plan's segments, delayed
+/// by `start_delay` and paused by every hold (README, "Fleets").
+struct Reference {
+    segments: Vec<(Vec<[f64; 2]>, f64)>,
+    start_delay: f64,
+    holds: Vec<(f64, f64)>,
+}
+
+impl Reference {
+    fn of(robot: &Value) -> Reference {
+        let segments = robot["plan"]["scenario"]["segments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| {
+                let pts = s["control_points"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+                    .collect();
+                (pts, s["duration"].as_f64().unwrap())
+            })
+            .collect();
+        let schedule = &robot["schedule"];
+        Reference {
+            segments,
+            start_delay: schedule["start_delay"].as_f64().unwrap(),
+            holds: schedule["holds"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|h| (h["t"].as_f64().unwrap(), h["duration"].as_f64().unwrap()))
+                .collect(),
+        }
+    }
+
+    /// The plan's reference at plan time `tau` (at rest at the goal after the end).
+    fn planned(&self, mut tau: f64) -> [f64; 2] {
+        for (pts, t) in &self.segments {
+            if tau <= *t {
+                let mut w = pts.clone();
+                let s = (tau / t).clamp(0.0, 1.0);
+                for level in 1..w.len() {
+                    for i in 0..w.len() - level {
+                        w[i] = lerp(&w[i], &w[i + 1], s);
+                    }
+                }
+                return w[0];
+            }
+            tau -= t;
+        }
+        *self.segments.last().unwrap().0.last().unwrap()
+    }
+
+    /// At shared time `t`: the plan's reference at `t − start_delay − (hold time before t)`.
+    fn at(&self, t: f64) -> [f64; 2] {
+        let held: f64 = self.holds.iter().map(|&(h, d)| (t - h).clamp(0.0, d)).sum();
+        self.planned((t - self.start_delay - held).max(0.0))
+    }
+
+    fn end(&self) -> f64 {
+        self.start_delay
+            + self.holds.iter().map(|h| h.1).sum::<f64>()
+            + self.segments.iter().map(|s| s.1).sum::<f64>()
+    }
+}
+
+/// The smallest `‖p_i − p_j‖ − (reach_i + reach_j)` over every pair, sampled every `dt` up to the
+/// last robot's end (after which every robot is parked).
+fn dense_margin(answer: &Value, reach: f64, dt: f64) -> f64 {
+    let refs: Vec<Reference> = answer["robots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(Reference::of)
+        .collect();
+    let end = refs.iter().map(Reference::end).fold(0.0, f64::max);
+    let steps = (end / dt).ceil() as usize + 1;
+    let mut worst = f64::INFINITY;
+    for k in 0..=steps {
+        let t = (k as f64 * dt).min(end);
+        let at: Vec<[f64; 2]> = refs.iter().map(|r| r.at(t)).collect();
+        for j in 0..at.len() {
+            for i in 0..j {
+                let d = ((at[i][0] - at[j][0]).powi(2) + (at[i][1] - at[j][1]).powi(2)).sqrt();
+                worst = worst.min(d - 2.0 * reach);
+            }
+        }
+    }
+    worst
+}
+
+fn separation(answer: &Value) -> (f64, f64) {
+    let s = &answer["separation"];
+    (
+        s["min_margin"].as_f64().unwrap(),
+        s["lower_bound"].as_f64().unwrap(),
+    )
+}
+
+#[tokio::test]
+async fn a_crossing_is_scheduled_and_keeps_its_certified_margin_at_every_moment() {
+    let app = spawn().await;
+    let (status, answer) = json_of(
+        app.post("/v1/fleet/plan", &example("fleet-crossing.json"))
+            .await,
+    )
+    .await;
+    assert_eq!(status, 200, "{answer}");
+    let (margin, lower) = separation(&answer);
+    assert!(lower >= 0.0 && margin >= lower, "{answer}");
+    // rebuilt independently from the documents and sampled every millisecond: never closer
+    // than both reaches (0.5 m each), and never below the certified bound
+    let dense = dense_margin(&answer, 0.5, 1e-3);
+    assert!(dense >= lower - 1e-9, "{dense} < {lower}");
+    assert!(
+        dense <= margin + 1e-3,
+        "the reported minimum is near the dense one: {dense}, {margin}"
+    );
+    // the second robot had to wait: without its schedule they would collide
+    let mut plain = answer.clone();
+    for r in plain["robots"].as_array_mut().unwrap() {
+        r["schedule"] = json!({"start_delay": 0.0, "holds": []});
+    }
+    assert!(dense_margin(&plain, 0.5, 1e-3) < 0.0);
+    let north = &answer["robots"][1]["schedule"];
+    assert!(
+        north["start_delay"].as_f64().unwrap() > 0.0
+            || !north["holds"].as_array().unwrap().is_empty(),
+        "{north}"
+    );
+    assert_eq!(answer["separation"]["pair"], json!(["east", "north"]));
+    // every route is certified, and stored like a plan's
+    for r in answer["robots"].as_array().unwrap() {
+        assert_eq!(r["plan"]["result"]["status"], "certified");
+        let id = r["plan"]["result"]["id"].as_str().unwrap();
+        let got = app.get(&format!("/v1/scenarios/{id}")).await;
+        assert_eq!(got.status(), 200);
+    }
+}
+
+#[tokio::test]
+async fn the_cli_prints_what_the_service_answers() {
+    let app = spawn().await;
+    let (_, served) = json_of(
+        app.post("/v1/fleet/plan", &example("fleet-crossing.json"))
+            .await,
+    )
+    .await;
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
+        .args(["fleet", "examples/fleet-crossing.json"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let printed: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(printed["separation"], served["separation"]);
+    for (a, b) in printed["robots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(served["robots"].as_array().unwrap())
+    {
+        assert_eq!(a["id"], b["id"]);
+        assert_eq!(a["schedule"], b["schedule"]);
+        assert_eq!(a["plan"]["scenario"], b["plan"]["scenario"]);
+    }
+    // a bad document exits with status 2 and the service's codes
+    let dir = std::env::temp_dir().join(format!("splinetrack-fleet-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("twins.json");
+    let twins = request(
+        plus(),
+        json!([{"id": "a", "start": [2, 5], "goal": [18, 5]},
+               {"id": "a", "start": [10, 1], "goal": [10, 9]}]),
+    );
+    std::fs::write(&path, twins.to_string()).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
+        .args(["fleet", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err: Value = serde_json::from_slice(&out.stderr).unwrap();
+    assert_eq!(err["errors"][0]["code"], "duplicate_id", "{err}");
+    assert_eq!(err["errors"][0]["pointer"], "/robots/1/id", "{err}");
+}
+
+#[tokio::test]
+async fn a_head_on_encounter_is_solved_by_waiting_in_the_side_aisle() {
+    let app = spawn().await;
+    let body = request(
+        tee(),
+        json!([{"id": "through", "start": [1, 2], "goal": [19, 2]},
+               {"id": "joining", "start": [9.5, 10], "goal": [2, 2]}]),
+    );
+    let (status, answer) = json_of(app.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!(status, 200, "{answer}");
+    let (_, lower) = separation(&answer);
+    assert!(lower >= 0.0);
+    assert!(dense_margin(&answer, 0.5, 1e-3) >= lower - 1e-9);
+    let mut plain = answer.clone();
+    plain["robots"][1]["schedule"] = json!({"start_delay": 0.0, "holds": []});
+    assert!(
+        dense_margin(&plain, 0.5, 1e-3) < 0.0,
+        "they meet head-on unless one waits"
+    );
+}
+
+#[tokio::test]
+async fn a_robot_parked_on_another_route_is_refused_naming_the_pair_and_the_place() {
+    let app = spawn().await;
+    let body = request(
+        tee(),
+        json!([{"id": "first", "start": [9.5, 10], "goal": [10, 2]},
+               {"id": "second", "start": [1, 2], "goal": [19, 2]}]),
+    );
+    let (status, code, pointers, p) = problem_of(app.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!((status, code.as_str()), (422, "invalid_document"), "{p}");
+    assert_eq!(pointers, ["/robots/1"]);
+    assert_eq!(p["errors"][0]["code"], "not_separable");
+    let message = p["errors"][0]["message"].as_str().unwrap();
+    for part in [
+        "`second`",
+        "`first`",
+        "parked",
+        "waiting cannot help",
+        "t = ",
+        "(10.00, 2.00)",
+    ] {
+        assert!(message.contains(part), "{part}: {message}");
+    }
+    // the other order works: the robot that crosses goes first, the other parks after it
+    let body = request(
+        tee(),
+        json!([{"id": "second", "start": [1, 2], "goal": [19, 2]},
+               {"id": "first", "start": [9.5, 10], "goal": [10, 2]}]),
+    );
+    let (status, answer) = json_of(app.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!(status, 200, "{answer}");
+    assert!(dense_margin(&answer, 0.5, 1e-3) >= 0.0);
+}
+
+/// A request, its status, and `(code, pointer)` of errors it must have.
+type Case = (Value, u16, Vec<(&'static str, &'static str)>);
+
+#[tokio::test]
+async fn bad_fleets_are_refused_with_pointers() {
+    let app = spawn().await;
+    let cases: Vec<Case> = vec![
+        (
+            request(
+                plus(),
+                json!([{"id": "a", "start": [2, 5], "goal": [18, 5]},
+                       {"id": "a", "start": [10, 1], "goal": [10, 9]}]),
+            ),
+            422,
+            vec![("duplicate_id", "/robots/1/id")],
+        ),
+        (
+            request(
+                plus(),
+                json!([{"id": "a", "start": [2, 5], "goal": [18, 5]},
+                       {"id": "b", "start": [2.6, 5], "goal": [18, 4.2]}]),
+            ),
+            422,
+            vec![
+                ("too_close", "/robots/1/start"),
+                ("too_close", "/robots/1/goal"),
+            ],
+        ),
+        (
+            request(
+                plus(),
+                json!([{"id": "a", "start": [2, 1], "goal": [18, 5]}]),
+            ),
+            422,
+            vec![("start_outside", "/robots/0/start")],
+        ),
+        (
+            request(
+                plus(),
+                json!([{"id": "a", "start": [2, 5], "goal": [30, 5]}]),
+            ),
+            422,
+            vec![("goal_outside", "/robots/0/goal")],
+        ),
+        (
+            json!({"map": plus(), "speed": 1.0, "parameters": {"clearance": 0.35},
+                   "robots": [{"id": "a", "start": [2, 5], "goal": [18, 5]},
+                              {"id": "b", "start": [10, 1], "goal": [10, 9]}]}),
+            422,
+            vec![("tube_required", "/parameters/certificate")],
+        ),
+        (
+            request(
+                plus(),
+                json!([{"id": "a", "start": [2, 5], "goal": [18, 5],
+                        "parameters": {"tube_radius": -1}, "speed": 0}]),
+            ),
+            422,
+            vec![
+                ("non_positive", "/robots/0/speed"),
+                ("non_positive", "/robots/0/parameters/tube_radius"),
+            ],
+        ),
+        (
+            request(
+                plus(),
+                json!([{"id": "", "start": [2, 5, 1], "goal": [18, 5]}]),
+            ),
+            422,
+            vec![
+                ("too_small", "/robots/0/id"),
+                ("dimension_mismatch", "/robots/0/start"),
+            ],
+        ),
+        (
+            request(plus(), json!([])),
+            422,
+            vec![("too_small", "/robots")],
+        ),
+    ];
+    for (body, want_status, want) in cases {
+        let (status, _, _, p) = problem_of(app.post("/v1/fleet/plan", &body).await).await;
+        assert_eq!(status, want_status, "{p}");
+        let got: Vec<(String, String)> = p["errors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| {
+                (
+                    e["code"].as_str().unwrap().to_string(),
+                    e["pointer"].as_str().unwrap().to_string(),
+                )
+            })
+            .collect();
+        for (code, pointer) in want {
+            assert!(
+                got.iter().any(|(c, q)| c == code && q == pointer),
+                "{code} at {pointer} not in {got:?}"
+            );
+        }
+    }
+    // more robots than the limit: 413
+    let mut cfg = config();
+    cfg.limits.max_fleet_robots = 1;
+    let small = spawn_config(cfg).await;
+    let body = request(
+        plus(),
+        json!([{"id": "a", "start": [2, 5], "goal": [18, 5]},
+               {"id": "b", "start": [10, 1], "goal": [10, 9]}]),
+    );
+    let (status, code, pointers, _) = problem_of(small.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!((status, code.as_str()), (413, "too_large"));
+    assert_eq!(pointers, ["/robots"]);
+    // an unknown member is a schema mismatch
+    let mut extra = request(
+        plus(),
+        json!([{"id": "a", "start": [2, 5], "goal": [18, 5]}]),
+    );
+    extra["robots"][0]["priority"] = json!(1);
+    let (status, code, _, _) = problem_of(app.post("/v1/fleet/plan", &extra).await).await;
+    assert_eq!((status, code.as_str()), (400, "schema_mismatch"));
+}
+
+#[tokio::test]
+async fn a_fleet_past_its_deadline_stops() {
+    let mut cfg = config();
+    cfg.deadline = Duration::from_millis(300);
+    let app = spawn_config(cfg).await;
+    // twelve robots across the 20-pillar room, each planned through its cells in turn
+    let robots: Vec<Value> = (0..12)
+        .map(|i| {
+            let x = 1.0 + 2.4 * i as f64;
+            json!({"id": format!("r{i}"), "start": [x, 1.0], "goal": [x + 1.0, 19.0]})
+        })
+        .collect();
+    let body = json!({"map": maps::room_with_pillars(), "speed": 1.0, "parameters": params(),
+                      "robots": robots});
+    let began = Instant::now();
+    let (status, code, _, p) = problem_of(app.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!((status, code.as_str()), (503, "deadline_exceeded"), "{p}");
+    assert!(
+        began.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        began.elapsed()
+    );
+}
