@@ -426,3 +426,32 @@ async fn a_fleet_past_its_deadline_stops() {
         began.elapsed()
     );
 }
+
+/// `examples/fleet-warehouse.json`: eight robots in the 50 m × 24 m warehouse (a follower behind
+/// its leader in the bottom aisle, robots along three aisles in both directions, one joining an
+/// aisle from the cross aisle, one running up the cross aisle across all of them): every route
+/// certified, and the fleet separated at every moment.
+#[tokio::test]
+async fn eight_robots_in_the_warehouse_are_separated() {
+    let app = spawn().await;
+    let body = example("fleet-warehouse.json");
+    assert_eq!(body["robots"].as_array().unwrap().len(), 8);
+    let (status, answer) = json_of(app.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!(status, 200, "{answer}");
+    for r in answer["robots"].as_array().unwrap() {
+        assert_eq!(r["plan"]["result"]["status"], "certified", "{}", r["id"]);
+    }
+    let (margin, lower) = separation(&answer);
+    assert!(lower >= 0.0 && margin >= lower);
+    // clearance 0.55 + tube 0.15 for every robot
+    let dense = dense_margin(&answer, 0.7, 5e-3);
+    assert!(dense >= lower - 1e-9, "{dense} < {lower}");
+    let mut plain = answer.clone();
+    for r in plain["robots"].as_array_mut().unwrap() {
+        r["schedule"] = json!({"start_delay": 0.0, "holds": []});
+    }
+    assert!(
+        dense_margin(&plain, 0.7, 5e-3) < 0.0,
+        "some robot had to wait"
+    );
+}

@@ -308,6 +308,13 @@ pub fn plan_fleet(
         members.push(FleetMember { plan, schedule });
     }
     let separation = report(robots, &tracks, settings, cancel)?;
+    if let Some(s) = separation.filter(|s| s.min_margin < 0.0) {
+        // every piece of every schedule was certified clear: a negative value is a bug
+        return Err(PlanError::Internal(format!(
+            "the scheduled fleet has a negative margin {} between robots {} and {} at t = {}",
+            s.min_margin, s.pair.0, s.pair.1, s.t
+        )));
+    }
     Ok(FleetPlan {
         members,
         separation,
@@ -340,8 +347,11 @@ fn report(
             }
         }
     }
+    // every piece of every schedule was certified at least the required distance (plus the
+    // slack) from every other robot's: the bound is at least 0 even where the report's own search
+    // stopped at its budget with a looser one
     Ok(best.map(|b| Separation {
-        lower_bound: lower,
+        lower_bound: lower.max(0.0).min(b.min_margin),
         ..b
     }))
 }
@@ -357,9 +367,9 @@ fn refusal(robots: &[FleetRobot], j: usize, tracks: &[Track], b: &Blocked) -> St
         None => format!("holding at its switching point {}", b.point),
     };
     let place = format!(
-        "at t = {:.2} s robot `{}` ({doing}, at ({:.2}, {:.2})) comes within {:.3} m of robot `{}` \
-         (at ({:.2}, {:.2})); they need {need:.3} m",
-        b.contact.t, me.id, b.at[0], b.at[1], b.contact.distance, other.id, there[0], there[1]
+        "at t = {:.2} s robot `{}` ({doing}, at ({:.2}, {:.2})) and robot `{}` (at ({:.2}, {:.2})) \
+         come closer than the {need:.3} m they need (both robots' clearances and tube radii)",
+        b.contact.t, me.id, b.at[0], b.at[1], other.id, there[0], there[1]
     );
     if b.parked {
         format!(

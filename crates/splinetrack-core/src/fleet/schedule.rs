@@ -109,8 +109,12 @@ pub(crate) fn search(
         )
     };
     let mut furthest: Option<Blocked> = None;
+    // the conflict furthest along the route; there, a parked robot (waiting cannot help) first
     let mut note = |b: Blocked| {
-        if furthest.as_ref().is_none_or(|f| b.point >= f.point) {
+        if furthest
+            .as_ref()
+            .is_none_or(|f| b.point > f.point || (b.point == f.point && (b.parked || !f.parked)))
+        {
             furthest = Some(b);
         }
     };
