@@ -401,6 +401,9 @@ async fn bad_fleets_are_refused_with_pointers() {
     extra["robots"][0]["priority"] = json!(1);
     let (status, code, _, _) = problem_of(app.post("/v1/fleet/plan", &extra).await).await;
     assert_eq!((status, code.as_str()), (400, "schema_mismatch"));
+    // every status answered is declared in the OpenAPI document for its route
+    assert_statuses_declared(&app).await;
+    assert_statuses_declared(&small).await;
 }
 
 #[tokio::test]

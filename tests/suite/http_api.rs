@@ -609,6 +609,7 @@ async fn the_openapi_document_is_served_checked_in_and_shown() {
         ("/v1/scenarios/{id}/plot.svg", "get"),
         ("/v1/decompose", "post"),
         ("/v1/plan", "post"),
+        ("/v1/fleet/plan", "post"),
         ("/healthz", "get"),
         ("/readyz", "get"),
         ("/version", "get"),
@@ -625,6 +626,7 @@ async fn the_openapi_document_is_served_checked_in_and_shown() {
         "/v1/rollouts",
         "/v1/decompose",
         "/v1/plan",
+        "/v1/fleet/plan",
     ] {
         let responses = &doc["paths"][path]["post"]["responses"];
         for status in ["400", "413", "415", "422", "500", "503"] {

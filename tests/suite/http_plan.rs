@@ -182,7 +182,7 @@ async fn malformed_wrong_shaped_and_oversized_bodies() {
     let mut config = config();
     config.body_limit = 4096;
     let app = spawn_config(config).await;
-    for path in ["/v1/decompose", "/v1/plan"] {
+    for path in ["/v1/decompose", "/v1/plan", "/v1/fleet/plan"] {
         let r = app
             .post_raw(path, "application/json", b"{\"map\": [".to_vec())
             .await;

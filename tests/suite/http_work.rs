@@ -260,6 +260,7 @@ async fn answers_over_the_response_limit_are_refused_with_the_limit_named() {
     for (path, doc, pointer) in [
         ("/v1/decompose", example("map-room-20-pillars.json"), "/map"),
         ("/v1/plan", example("plan-room-20-pillars.json"), ""),
+        ("/v1/fleet/plan", example("fleet-crossing.json"), "/robots"),
     ] {
         let (s, code, pointers, p) = problem_of(app.post(path, &doc).await).await;
         assert_eq!((s, code.as_str()), (413, "too_large"), "{path}: {p}");
