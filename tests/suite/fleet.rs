@@ -458,3 +458,52 @@ async fn eight_robots_in_the_warehouse_are_separated() {
         "some robot had to wait"
     );
 }
+
+/// The warehouse fleet simulated together (the core's fleet rollout): uniform noise at the
+/// disturbance bound, every robot starting anywhere in its tube — no wall collision, no contact
+/// between robots, every robot in its tube at every step and arrived.
+#[test]
+fn the_warehouse_fleet_simulated_under_noise_at_the_bound_never_touches() {
+    use splinetrack_core::cancel::Cancel;
+    use splinetrack_core::fleet::rollout::{simulate_fleet, FleetRolloutSpec, FleetStart};
+    use splinetrack_core::fleet::{plan_fleet, FleetSettings};
+    use splinetrack_core::rollout::{Model, Noise};
+    use splinetrack_core::synthesis::SolveEach;
+    use splinetrack_core::Limits;
+    use splinetrack_documents::{validate_fleet_request, FleetPlanRequestDoc};
+
+    let doc: FleetPlanRequestDoc = example_doc("fleet-warehouse.json");
+    let problem = validate_fleet_request(&doc, &Limits::default()).unwrap();
+    let plan = plan_fleet(
+        &problem,
+        &FleetSettings::default(),
+        &SolveEach,
+        &Cancel::never(),
+    )
+    .unwrap();
+    let spec = FleetRolloutSpec {
+        dt: 0.01,
+        extra: 10.0,
+        noise: Some(Noise::Uniform {
+            bound: 0.05,
+            seed: 7,
+        }),
+        model: Model::Integrator,
+        start: FleetStart::Tube { seed: 11 },
+    };
+    let r = simulate_fleet(&problem, &plan, &spec, &Cancel::never()).unwrap();
+    assert_eq!(r.agents.len(), 8);
+    assert_eq!(
+        (r.wall_collisions, r.robot_contacts, r.arrived),
+        (0, 0, 8),
+        "{:?}",
+        r.pairs
+    );
+    assert!(r.agents.iter().all(|a| a.tube_held == Some(true)));
+    let closest = r
+        .pairs
+        .iter()
+        .map(|p| p.min_distance)
+        .fold(f64::INFINITY, f64::min);
+    assert!((0.0..1.0).contains(&closest), "{closest}");
+}

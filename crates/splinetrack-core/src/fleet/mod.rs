@@ -18,6 +18,7 @@
 //! place. Routes are not changed to get around a robot parked on them: waiting cannot help there,
 //! and the refusal says so.
 
+pub mod rollout;
 pub(crate) mod schedule;
 pub mod separation;
 pub mod track;

@@ -230,3 +230,63 @@ fn a_cancelled_fleet_stops() {
     let r = plan_fleet(&problem, &FleetSettings::default(), &SolveEach, &gone);
     assert!(matches!(r, Err(PlanError::Cancelled(_))), "{r:?}");
 }
+
+/// Simulated together with uniform noise at the disturbance bound and starts anywhere in their
+/// tubes, the robots of a crossing and of a head-on encounter never touch each other or a wall,
+/// every one holds its tube and arrives.
+#[test]
+fn simulated_fleets_under_noise_at_the_bound_keep_apart() {
+    use crate::fleet::rollout::{simulate_fleet, FleetRolloutSpec, FleetStart};
+    use crate::rollout::{Model, Noise};
+    for (space, robots) in [
+        (
+            plus(),
+            vec![
+                robot("east", (5.0, 5.0), (19.0, 5.0)),
+                robot("north", (10.0, 0.8), (10.0, 9.2)),
+            ],
+        ),
+        (
+            tee(),
+            vec![
+                robot("through", (1.0, 2.0), (19.0, 2.0)),
+                robot("joining", (9.5, 10.0), (2.0, 2.0)),
+            ],
+        ),
+    ] {
+        let problem = FleetProblem::new(
+            space,
+            Dynamics::single_integrator(2),
+            robots,
+            &Limits::default(),
+        )
+        .unwrap();
+        let plan = plan_fleet(
+            &problem,
+            &FleetSettings::default(),
+            &SolveEach,
+            &Cancel::never(),
+        )
+        .unwrap();
+        for seed in 0..3 {
+            let spec = FleetRolloutSpec {
+                dt: 0.01,
+                extra: 10.0,
+                noise: Some(Noise::Uniform { bound: 0.05, seed }),
+                model: Model::Integrator,
+                start: FleetStart::Tube { seed: 100 + seed },
+            };
+            let r = simulate_fleet(&problem, &plan, &spec, &Cancel::never()).unwrap();
+            assert_eq!(r.agents.len(), 2);
+            assert_eq!(
+                (r.wall_collisions, r.robot_contacts, r.arrived),
+                (0, 0, 2),
+                "{:?}",
+                r.pairs
+            );
+            assert!(r.agents.iter().all(|a| a.tube_held == Some(true)));
+            // the robots come close (their footprints within 0.6 m): the test is not vacuous
+            assert!(r.pairs[0].min_distance < 0.6, "{:?}", r.pairs);
+        }
+    }
+}
