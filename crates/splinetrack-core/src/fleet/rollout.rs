@@ -148,6 +148,7 @@ pub fn simulate_fleet(
             noise,
             model: spec.model,
             sample_every: 1,
+            monitor: false,
             control: Default::default(),
             clock: clock(&m.schedule),
         };
