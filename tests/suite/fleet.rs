@@ -409,7 +409,9 @@ async fn bad_fleets_are_refused_with_pointers() {
 #[tokio::test]
 async fn a_fleet_past_its_deadline_stops() {
     let mut cfg = config();
-    cfg.deadline = Duration::from_millis(300);
+    // the fleet below takes about 200 ms on a quiet 2-core machine (debug build): a tenth of
+    // that is past the deadline on any machine
+    cfg.deadline = Duration::from_millis(20);
     let app = spawn_config(cfg).await;
     // twelve robots across the 20-pillar room, each planned through its cells in turn
     let robots: Vec<Value> = (0..12)
