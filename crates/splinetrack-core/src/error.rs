@@ -69,11 +69,17 @@ pub enum ErrorCode {
     GoalOutside,
     /// No route connects a plan's start and goal.
     NoRoute,
+    /// A map's coordinates are (or are declared) longitude and latitude, not planar metres.
+    GeographicCoordinates,
+    /// An occupancy grid's image is not a PGM or PNG image, or is truncated or corrupt.
+    InvalidImage,
+    /// An occupancy grid has no free cell (or none left once specks are removed).
+    NoFreeSpace,
 }
 
 impl ErrorCode {
     /// Every code, in the order of the table above.
-    pub const ALL: [ErrorCode; 29] = [
+    pub const ALL: [ErrorCode; 32] = [
         ErrorCode::NonFinite,
         ErrorCode::DimensionMismatch,
         ErrorCode::TooLarge,
@@ -103,6 +109,9 @@ impl ErrorCode {
         ErrorCode::StartOutside,
         ErrorCode::GoalOutside,
         ErrorCode::NoRoute,
+        ErrorCode::GeographicCoordinates,
+        ErrorCode::InvalidImage,
+        ErrorCode::NoFreeSpace,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -136,6 +145,9 @@ impl ErrorCode {
             ErrorCode::StartOutside => "start_outside",
             ErrorCode::GoalOutside => "goal_outside",
             ErrorCode::NoRoute => "no_route",
+            ErrorCode::GeographicCoordinates => "geographic_coordinates",
+            ErrorCode::InvalidImage => "invalid_image",
+            ErrorCode::NoFreeSpace => "no_free_space",
         }
     }
 }
