@@ -4,6 +4,7 @@
 
 pub mod convex;
 pub mod decompose;
+pub mod grid;
 mod lp;
 pub mod map;
 pub mod merge;
@@ -13,6 +14,10 @@ pub mod walls;
 
 pub use convex::{ConvexPolygon, Halfplane, P2};
 pub use decompose::{decompose, DecomposeError, DecomposeSettings, Decomposition, Overlap};
+pub use grid::{
+    GridError, GridMode, GridPose, GridReading, GridSettings, GridSpace, Occupancy, OccupancyGrid,
+    Pick, Region,
+};
 pub use lp::{maximize_linear, LpOutcome};
 pub use map::{FreeSpace, Location, MapDefect, RingId};
 pub use merge::{Merge, MergeInto};
