@@ -115,8 +115,9 @@ fn compare() -> Result<(), String> {
         for tube in [true, false] {
             let doc: PlanRequestDoc =
                 serde_json::from_value(plan_request(k, tube)).map_err(|e| e.to_string())?;
-            let problem =
-                validate_plan_request(&doc, &Limits::default()).map_err(|e| e.to_string())?;
+            let problem = validate_plan_request(&doc, &Limits::default())
+                .map_err(|e| e.to_string())?
+                .problem;
             let started = Instant::now();
             let p = plan(&problem, &PlanSettings::default()).map_err(|e| e.to_string())?;
             let elapsed = started.elapsed();

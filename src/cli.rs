@@ -122,3 +122,71 @@ pub fn print_text(text: &str) -> Result<(), CliError> {
         }),
     }
 }
+
+/// A ROS map_server `map.yaml` (what Nav2's map_saver writes); other keys are ignored.
+#[derive(serde::Deserialize)]
+struct RosMapYaml {
+    image: String,
+    resolution: f64,
+    origin: Vec<f64>,
+    #[serde(default)]
+    negate: RosFlag,
+    occupied_thresh: Option<f64>,
+    free_thresh: Option<f64>,
+    #[serde(default)]
+    mode: splinetrack_documents::GridModeDoc,
+}
+
+/// map.yaml writes `negate: 0` or `1`; `true`/`false` are taken too.
+#[derive(serde::Deserialize, Default)]
+#[serde(untagged)]
+enum RosFlag {
+    #[default]
+    Off,
+    Int(i64),
+    Bool(bool),
+}
+
+/// Whether a path names a ROS map.yaml rather than a JSON document.
+pub fn is_map_yaml(path: &str) -> bool {
+    path.ends_with(".yaml") || path.ends_with(".yml")
+}
+
+/// The map of a ROS `map.yaml` (its image read from beside it unless absolute), as the service
+/// takes it: `{"occupancy_grid": …}` with the image inline.
+pub fn read_map_yaml(path: &str) -> Result<splinetrack_documents::MapDoc, CliError> {
+    use base64::Engine;
+    let text = read_input(path)?;
+    let y: RosMapYaml = serde_norway::from_slice(&text)
+        .map_err(|e| CliError::Refused(format!("{path}: not a ROS map.yaml: {e}")))?;
+    let image_path = std::path::Path::new(path)
+        .parent()
+        .unwrap_or(std::path::Path::new("."))
+        .join(&y.image);
+    let image = std::fs::read(&image_path).map_err(|source| CliError::Io {
+        path: image_path.display().to_string(),
+        source,
+    })?;
+    let negate = match y.negate {
+        RosFlag::Off => false,
+        RosFlag::Int(v) => v != 0,
+        RosFlag::Bool(b) => b,
+    };
+    let defaults = splinetrack_core::geometry::GridReading::default();
+    Ok(splinetrack_documents::MapDoc::Grid(
+        splinetrack_documents::GridMapDoc {
+            occupancy_grid: splinetrack_documents::OccupancyGridDoc {
+                image: base64::engine::general_purpose::STANDARD.encode(image),
+                resolution: y.resolution,
+                origin: y.origin,
+                negate,
+                occupied_thresh: y.occupied_thresh.unwrap_or(defaults.occupied_thresh),
+                free_thresh: y.free_thresh.unwrap_or(defaults.free_thresh),
+                mode: y.mode,
+                tolerance: None,
+                min_area: None,
+            },
+            frame: None,
+        },
+    ))
+}

@@ -146,6 +146,8 @@ pub struct LimitOverrides {
     pub max_map_polygons: Option<usize>,
     pub max_agent_steps: Option<u64>,
     pub max_trajectory_samples: Option<u64>,
+    pub max_grid_cells: Option<usize>,
+    pub max_grid_image_bytes: Option<usize>,
     /// The decomposition's work budget ([`DecomposeSettings::max_wall_tests`]).
     pub max_wall_tests: Option<u64>,
     /// The decomposition's memory budget ([`DecomposeSettings::max_overlaps`]).
@@ -172,6 +174,10 @@ impl LimitOverrides {
             max_trajectory_samples: self
                 .max_trajectory_samples
                 .unwrap_or(base.max_trajectory_samples),
+            max_grid_cells: self.max_grid_cells.unwrap_or(base.max_grid_cells),
+            max_grid_image_bytes: self
+                .max_grid_image_bytes
+                .unwrap_or(base.max_grid_image_bytes),
         }
     }
 

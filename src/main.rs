@@ -3,7 +3,9 @@
 
 use clap::{Parser, Subcommand};
 
-use splinetrack::cli::{parse, print_json, print_text, read_document, read_input, CliError};
+use splinetrack::cli::{
+    is_map_yaml, parse, print_json, print_text, read_document, read_input, read_map_yaml, CliError,
+};
 use splinetrack::config::ServeArgs;
 use splinetrack_core::cancel::Cancel;
 use splinetrack_core::error::{ErrorCode, Invalid};
@@ -60,11 +62,17 @@ enum Command {
         #[arg(long, default_value_t = 2000)]
         timeout_ms: u64,
     },
-    /// Cut a map (`{"map": …}`) into overlapping convex cells; print the cells and their overlaps.
+    /// Cut a map (`{"map": …}`, or a ROS map_server `map.yaml`) into overlapping convex cells;
+    /// print the cells and their overlaps.
     Decompose { file: String },
     /// Plan a certified route (`{"map" | "cells", "start", "goal", "speed", …}`); print the route,
     /// its scenario, the solve result and the adjustments made.
-    Plan { file: String },
+    Plan {
+        file: String,
+        /// A ROS map_server `map.yaml` to plan on, instead of the request's `map`.
+        #[arg(long)]
+        map: Option<String>,
+    },
     /// Export a scenario's certified controllers for a robot (on stdout): the controller bundle
     /// as JSON (the document of GET /v1/scenarios/{id}/controller) or a self-contained C99
     /// header (that of GET /v1/scenarios/{id}/controller.h). Every cell must be certified.
@@ -111,7 +119,7 @@ fn main() {
             timeout_ms,
         } => healthcheck(addr, &path, timeout_ms),
         Command::Decompose { file } => decompose(&file),
-        Command::Plan { file } => plan(&file),
+        Command::Plan { file, map } => plan(&file, map.as_deref()),
         Command::Export { file, format } => export(&file, &format),
         Command::Trajectory {
             file,
@@ -229,7 +237,7 @@ fn plot(file: &str) -> Result<(), CliError> {
     let svg = match PlotKind::of(&value) {
         PlotKind::Plan => {
             let doc: PlanRequestDoc = parse(file, &bytes)?;
-            let problem = validate_plan_request(&doc, &Limits::default())?;
+            let problem = validate_plan_request(&doc, &Limits::default())?.problem;
             let plan = run_plan(&problem)?;
             let map = match &problem.space {
                 PlanSpace::Map(space) => Some(space),
@@ -239,7 +247,7 @@ fn plot(file: &str) -> Result<(), CliError> {
         }
         PlotKind::Decomposition => {
             let doc: DecomposeRequestDoc = parse(file, &bytes)?;
-            let space = validate_decompose_request(&doc, &Limits::default())?;
+            let space = validate_decompose_request(&doc, &Limits::default())?.space;
             render::plot_decomposition(&space, &run_decompose(&space)?)
         }
         PlotKind::Rollout => {
@@ -269,9 +277,15 @@ fn refused(e: RenderError) -> CliError {
 }
 
 fn decompose(file: &str) -> Result<(), CliError> {
-    let doc: DecomposeRequestDoc = read_document(file)?;
-    let space = validate_decompose_request(&doc, &Limits::default())?;
-    print_json(&DecomposeReport::from(&run_decompose(&space)?))
+    let doc: DecomposeRequestDoc = if is_map_yaml(file) {
+        DecomposeRequestDoc {
+            map: read_map_yaml(file)?,
+        }
+    } else {
+        read_document(file)?
+    };
+    let map = validate_decompose_request(&doc, &Limits::default())?;
+    print_json(&DecomposeReport::from(&run_decompose(&map.space)?).with_map(map.notes))
 }
 
 fn run_decompose(space: &FreeSpace) -> Result<Decomposition, CliError> {
@@ -287,10 +301,18 @@ fn run_decompose(space: &FreeSpace) -> Result<Decomposition, CliError> {
     )
 }
 
-fn plan(file: &str) -> Result<(), CliError> {
-    let doc: PlanRequestDoc = read_document(file)?;
-    let problem = validate_plan_request(&doc, &Limits::default())?;
-    print_json(&PlanReport::from(&run_plan(&problem)?))
+fn plan(file: &str, map: Option<&str>) -> Result<(), CliError> {
+    let mut doc: PlanRequestDoc = read_document(file)?;
+    if let Some(yaml) = map {
+        if doc.map.is_some() || doc.cells.is_some() {
+            return Err(CliError::Refused(format!(
+                "{file} has its own `map` or `cells`: give --map only with a request without them"
+            )));
+        }
+        doc.map = Some(read_map_yaml(yaml)?);
+    }
+    let input = validate_plan_request(&doc, &Limits::default())?;
+    print_json(&PlanReport::from(&run_plan(&input.problem)?).with_map(input.notes))
 }
 
 fn run_plan(problem: &PlanProblem) -> Result<Plan, CliError> {

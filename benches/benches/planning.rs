@@ -36,13 +36,17 @@ fn bench(c: &mut Criterion) {
     let limits = Limits::default();
     let room: DecomposeRequestDoc =
         serde_json::from_value(example("map-room-20-pillars.json")).expect("decompose request");
-    let space = validate_decompose_request(&room, &limits).expect("valid map");
+    let space = validate_decompose_request(&room, &limits)
+        .expect("valid map")
+        .space;
     c.bench_function("decompose/room_20_pillars", |b| {
         b.iter(|| decompose(&space, &Default::default(), &Cancel::never()))
     });
     let request: PlanRequestDoc =
         serde_json::from_value(example("plan-room-20-pillars.json")).expect("plan request");
-    let problem = validate_plan_request(&request, &limits).expect("valid request");
+    let problem = validate_plan_request(&request, &limits)
+        .expect("valid request")
+        .problem;
     let settings = PlanSettings::default();
     c.bench_function("plan/room_20_pillars", |b| {
         b.iter(|| plan(&problem, &settings))
@@ -70,13 +74,17 @@ fn bench(c: &mut Criterion) {
             "parameters": parameters
         }))
         .expect("warehouse plan request");
-        let problem = validate_plan_request(&request, &limits).expect("valid request");
+        let problem = validate_plan_request(&request, &limits)
+            .expect("valid request")
+            .problem;
         group.bench_function(name, |b| b.iter(|| plan(&problem, &settings)));
     }
     group.finish();
 
     let big: DecomposeRequestDoc = serde_json::from_value(big_room()).expect("big room");
-    let big = validate_decompose_request(&big, &limits).expect("valid big room");
+    let big = validate_decompose_request(&big, &limits)
+        .expect("valid big room")
+        .space;
     let mut group = c.benchmark_group("scale");
     group.sample_size(10);
     group.bench_function("validate_map/400_round_pillars", |b| {

@@ -250,12 +250,12 @@ fn decompose_example(limits: &Limits) -> Result<Exchange, ExampleError> {
     let file = "map-corridor.json";
     let request = json_of(file)?;
     let doc: DecomposeRequestDoc = typed(file, &request)?;
-    let space = validate_decompose_request(&doc, limits).map_err(fail(file))?;
-    let cells =
-        decompose(&space, &DecomposeSettings::default(), &Cancel::never()).map_err(fail(file))?;
+    let map = validate_decompose_request(&doc, limits).map_err(fail(file))?;
+    let cells = decompose(&map.space, &DecomposeSettings::default(), &Cancel::never())
+        .map_err(fail(file))?;
     Ok(Exchange {
         request,
-        answer: answer(file, &DecomposeReport::from(&cells))?,
+        answer: answer(file, &DecomposeReport::from(&cells).with_map(map.notes))?,
     })
 }
 
@@ -263,14 +263,14 @@ fn plan_example(limits: &Limits, synthesis: &SynthesisSettings) -> Result<Exchan
     let file = "plan-corridor.json";
     let request = json_of(file)?;
     let doc: PlanRequestDoc = typed(file, &request)?;
-    let problem = validate_plan_request(&doc, limits).map_err(fail(file))?;
+    let input = validate_plan_request(&doc, limits).map_err(fail(file))?;
     let settings = PlanSettings {
         synthesis: *synthesis,
         limits: *limits,
         ..PlanSettings::default()
     };
-    let planned = plan(&problem, &settings).map_err(fail(file))?;
-    let mut report = PlanReport::from(&planned);
+    let planned = plan(&input.problem, &settings).map_err(fail(file))?;
+    let mut report = PlanReport::from(&planned).with_map(input.notes);
     for cell in &mut report.result.cells {
         cell.solve_time_ms = SOLVE_TIME_MS;
     }

@@ -19,7 +19,9 @@ use splinetrack_documents::{
 
 fn space(map: Value) -> FreeSpace {
     let doc: DecomposeRequestDoc = serde_json::from_value(json!({ "map": map })).expect("parses");
-    validate_decompose_request(&doc, &Limits::default()).expect("valid map")
+    validate_decompose_request(&doc, &Limits::default())
+        .expect("valid map")
+        .space
 }
 
 fn errors(map: Value) -> Vec<(ErrorCode, String)> {
@@ -111,24 +113,33 @@ fn check(name: &str, f: &FreeSpace) {
             }
         }
     }
-    // connected through positive-area overlaps (every test map is one connected polygon)
+    // connected through positive-area overlaps, one component per polygon (a hole merged into
+    // the boundary may cut a polygon in two)
     let mut seen = vec![false; d.cells.len()];
-    let mut stack = vec![0];
-    while let Some(c) = stack.pop() {
-        if std::mem::replace(&mut seen[c], true) {
+    let mut components = 0;
+    for first in 0..d.cells.len() {
+        if seen[first] {
             continue;
         }
-        for o in &d.overlaps {
-            if o.a == c {
-                stack.push(o.b);
-            } else if o.b == c {
-                stack.push(o.a);
+        components += 1;
+        let mut stack = vec![first];
+        while let Some(c) = stack.pop() {
+            if std::mem::replace(&mut seen[c], true) {
+                continue;
+            }
+            for o in &d.overlaps {
+                if o.a == c {
+                    stack.push(o.b);
+                } else if o.b == c {
+                    stack.push(o.a);
+                }
             }
         }
     }
-    assert!(
-        seen.iter().all(|s| *s),
-        "{name}: the overlap graph is not connected"
+    assert_eq!(
+        components,
+        f.polygons().len(),
+        "{name}: the overlap graph has a component per polygon"
     );
     // every cell is a valid scenario cell
     let report = DecomposeReport::from(&d);
@@ -322,16 +333,19 @@ fn a_hole_outside_the_boundary() {
 }
 
 #[test]
-fn a_hole_crossing_or_touching_the_boundary() {
-    let errs = errors(
-        json!({"boundary": [[0,0],[10,0],[10,4],[0,4]], "holes": [[[8,1],[12,1],[12,2],[8,2]]]}),
+fn a_hole_crossing_the_boundary_is_merged_into_it_one_touching_at_a_point_refused() {
+    let doc: DecomposeRequestDoc = serde_json::from_value(json!({"map":
+        {"boundary": [[0,0],[10,0],[10,4],[0,4]], "holes": [[[8,1],[12,1],[12,2],[8,2]]]}}))
+    .unwrap();
+    let m = validate_decompose_request(&doc, &Limits::default()).unwrap();
+    assert!((m.space.area() - (40.0 - 2.0)).abs() < 1e-9);
+    assert_eq!(
+        serde_json::to_value(&m.notes.merged).unwrap(),
+        json!([{"into": "boundary", "rings": ["/map/boundary", "/map/holes/0"]}])
     );
-    assert!(
-        errs.iter()
-            .all(|(c, p)| *c == ErrorCode::RingsIntersect && p.starts_with("/map/holes/0/")),
-        "{errs:?}"
-    );
-    // touching at a vertex
+    check("merged into the boundary", &m.space);
+    // touching at a vertex only: the merged outline would touch itself at that point, which is
+    // not a valid free space, so the map is refused with the pointer as before
     let errs = errors(
         json!({"boundary": [[0,0],[10,0],[10,4],[0,4]], "holes": [[[10,2],[9,3],[8,2],[9,1]]]}),
     );
@@ -343,12 +357,17 @@ fn a_hole_crossing_or_touching_the_boundary() {
 }
 
 #[test]
-fn overlapping_holes_and_polygons() {
-    assert_error(
-        json!({"boundary": [[0,0],[10,0],[10,4],[0,4]], "holes": [
-            [[2,1],[8,1],[8,3],[2,3]], [[3,1.5],[4,1.5],[4,2.5],[3,2.5]]]}),
-        ErrorCode::OverlappingRings,
-        "/map/holes/1",
+fn overlapping_holes_are_merged_and_overlapping_polygons_refused() {
+    // a hole inside another is merged into it, and the answer says so
+    let doc: DecomposeRequestDoc = serde_json::from_value(json!({"map": {
+        "boundary": [[0,0],[10,0],[10,4],[0,4]], "holes": [
+            [[2,1],[8,1],[8,3],[2,3]], [[3,1.5],[4,1.5],[4,2.5],[3,2.5]]]}}))
+    .unwrap();
+    let m = validate_decompose_request(&doc, &Limits::default()).unwrap();
+    assert!((m.space.area() - (40.0 - 12.0)).abs() < 1e-9);
+    assert_eq!(
+        serde_json::to_value(&m.notes.merged).unwrap(),
+        json!([{"into": "hole", "rings": ["/map/holes/0", "/map/holes/1"]}])
     );
     assert_error(
         json!({"type": "MultiPolygon", "coordinates": [
@@ -520,7 +539,7 @@ fn random_star_rooms_with_random_obstacles() {
             .collect();
         let map = json!({"boundary": boundary, "holes": holes});
         let doc: DecomposeRequestDoc = serde_json::from_value(json!({ "map": map })).unwrap();
-        match validate_decompose_request(&doc, &Limits::default()) {
+        match validate_decompose_request(&doc, &Limits::default()).map(|m| m.space) {
             Ok(f) => {
                 valid += 1;
                 check(&format!("seed {seed}"), &f);
@@ -556,7 +575,7 @@ fn random_point_soups_are_refused_or_decomposed_never_a_panic() {
         let holes = if hole.is_empty() { vec![] } else { vec![hole] };
         let doc: DecomposeRequestDoc =
             serde_json::from_value(json!({"map": {"boundary": ring, "holes": holes}})).unwrap();
-        match validate_decompose_request(&doc, &Limits::default()) {
+        match validate_decompose_request(&doc, &Limits::default()).map(|m| m.space) {
             Ok(f) => {
                 check(&format!("soup {seed}"), &f);
                 decomposed += 1;

@@ -19,7 +19,7 @@ fn request(v: Value) -> PlanRequestDoc {
 }
 
 fn run(v: Value) -> Result<PlanReport, PlanError> {
-    let problem = validate_plan_request(&request(v), &Limits::default())?;
+    let problem = validate_plan_request(&request(v), &Limits::default())?.problem;
     plan(&problem, &PlanSettings::default()).map(|p| PlanReport::from(&p))
 }
 
@@ -37,7 +37,9 @@ fn errors(v: Value) -> Vec<(ErrorCode, String, String)> {
 
 fn decomposition(map: &Value) -> DecomposeReport {
     let doc: DecomposeRequestDoc = serde_json::from_value(json!({ "map": map })).unwrap();
-    let space = validate_decompose_request(&doc, &Limits::default()).unwrap();
+    let space = validate_decompose_request(&doc, &Limits::default())
+        .unwrap()
+        .space;
     DecomposeReport::from(&decompose(&space, &Default::default(), &Cancel::never()).unwrap())
 }
 

@@ -278,7 +278,10 @@ fn documents() -> Vec<(&'static str, Vec<Value>)> {
                "geometry": {"type": "Polygon", "coordinates": [ring], "bbox": bbox}}),
         json!({"type": "Feature", "id": "a", "properties": null,
                "geometry": {"type": "MultiPolygon", "coordinates": [[ring]], "bbox": bbox}}),
-        json!({"boundary": ring, "holes": [hole]}),
+        json!({"boundary": ring, "holes": [hole], "frame": "hall"}),
+        json!({"occupancy_grid": {"image": "UDUKMyAzCjI1NQr+/v7+/v7+/v4=", "resolution": 0.5, "origin": [0, 0, 0],
+               "negate": false, "occupied_thresh": 0.65, "free_thresh": 0.196, "mode": "trinary",
+               "tolerance": 0.5, "min_area": 0}, "frame": "hall"}),
     ];
     let plan = |space: (&str, Value)| {
         let mut p = json!({"start": [1, 1], "goal": [9, 3], "speed": 1,

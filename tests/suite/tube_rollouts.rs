@@ -445,8 +445,9 @@ fn unicycles_on_the_warehouse_tube_routes_keep_every_promise() {
                            "max_speed": 1.5, "disturbance_bound": 0.05}
         }))
         .unwrap();
-        let problem =
-            splinetrack_documents::validate_plan_request(&request, &Limits::default()).unwrap();
+        let problem = splinetrack_documents::validate_plan_request(&request, &Limits::default())
+            .unwrap()
+            .problem;
         let planned = plan(&problem, &PlanSettings::default()).unwrap();
         let scenario_doc =
             serde_json::to_value(splinetrack_documents::ScenarioDoc::from(&planned.scenario))

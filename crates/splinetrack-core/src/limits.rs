@@ -23,6 +23,10 @@ pub struct Limits {
     pub max_agent_steps: u64,
     /// Samples of a sampled trajectory (its end included).
     pub max_trajectory_samples: u64,
+    /// Cells (pixels) of an occupancy grid.
+    pub max_grid_cells: usize,
+    /// Bytes of an occupancy grid's image file (PGM or PNG, before base64).
+    pub max_grid_image_bytes: usize,
 }
 
 fn default_max_map_vertices() -> usize {
@@ -54,6 +58,9 @@ impl Default for Limits {
             max_map_polygons: default_max_map_polygons(),
             max_agent_steps: 20_000_000,
             max_trajectory_samples: crate::trajectory::DEFAULT_MAX_SAMPLES,
+            // 2048 × 2048: a 100 m × 100 m floor at 5 cm
+            max_grid_cells: 4_194_304,
+            max_grid_image_bytes: 6 * 1024 * 1024,
         }
     }
 }

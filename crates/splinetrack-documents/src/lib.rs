@@ -9,6 +9,7 @@ mod bounds;
 mod controller;
 mod controller_c;
 mod error;
+mod grid;
 mod map;
 mod parse;
 mod plan;
@@ -27,6 +28,7 @@ pub use bounds::{
 pub use controller::*;
 pub use controller_c::controller_header;
 pub use error::*;
+pub use grid::*;
 pub use map::*;
 pub use parse::{parse_document, ParseFailure, ParseFailureKind};
 pub use plan::*;

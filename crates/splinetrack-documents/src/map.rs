@@ -16,17 +16,32 @@ use utoipa::ToSchema;
 
 use crate::bounds::schema::{PolygonRings, Ring};
 use crate::bounds::COORDINATE;
+use crate::grid::OccupancyGridDoc;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
-use splinetrack_core::geometry::{FreeSpace, MapDefect, RingId};
+use splinetrack_core::geometry::{FreeSpace, MapDefect, MergeInto, Pick, RingId};
 use splinetrack_core::Limits;
 
-/// A 2-D free space: polygons with holes (obstacles). Rings are lists of `[x, y]` positions in
-/// either orientation; a closing position equal to the first may be given (GeoJSON) or not.
+/// A 2-D free space: polygons with holes (obstacles), or an occupancy grid. Coordinates are planar
+/// metres in the map's own frame (named by the optional `frame`, echoed in the answer); rings are
+/// lists of `[x, y]` positions in either orientation; a closing position equal to the first may be
+/// given (GeoJSON) or not. Holes that touch or overlap each other or the boundary are merged.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 #[serde(untagged)]
 pub enum MapDoc {
     GeoJson(GeoJsonDoc),
     Rings(RingsDoc),
+    Grid(GridMapDoc),
+}
+
+/// `{"occupancy_grid": {…}, "frame"?}`: a ROS map_server map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GridMapDoc {
+    pub occupancy_grid: OccupancyGridDoc,
+    /// The name of the map's frame (at most 128 characters), echoed in the answer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 128)]
+    pub frame: Option<String>,
 }
 
 /// `{"boundary": ring, "holes": [ring, …]}`.
@@ -38,6 +53,10 @@ pub struct RingsDoc {
     #[serde(default)]
     #[schema(value_type = Vec<Ring>, max_items = 10000)]
     pub holes: Vec<Vec<Vec<f64>>>,
+    /// The name of the map's frame (at most 128 characters), echoed in the answer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 128)]
+    pub frame: Option<String>,
 }
 
 /// A GeoJSON (RFC 7946) geometry or feature. Besides the members read here, `bbox`, and a
@@ -46,13 +65,33 @@ pub struct RingsDoc {
 #[serde(tag = "type")]
 pub enum GeoJsonDoc {
     /// `coordinates`: the boundary ring, then the holes.
-    Polygon { coordinates: Vec<Vec<Vec<f64>>> },
+    Polygon {
+        coordinates: Vec<Vec<Vec<f64>>>,
+        #[serde(flatten)]
+        meta: GeoJsonMeta,
+    },
     /// `coordinates`: polygons, each as for `Polygon`.
     MultiPolygon {
         coordinates: Vec<Vec<Vec<Vec<f64>>>>,
+        #[serde(flatten)]
+        meta: GeoJsonMeta,
     },
     /// A feature whose geometry is a Polygon or a MultiPolygon.
-    Feature { geometry: GeometryDoc },
+    Feature {
+        geometry: GeometryDoc,
+        #[serde(flatten)]
+        meta: GeoJsonMeta,
+    },
+}
+
+/// The members of a GeoJSON map about its frame: `frame` (echoed) and the 2008 GeoJSON `crs`
+/// (a geographic one is refused: coordinates are planar metres).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct GeoJsonMeta {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crs: Option<serde_json::Value>,
 }
 
 /// The geometry of a GeoJSON feature.
@@ -75,14 +114,39 @@ impl MapDoc {
         let polygons = |ps: &[Vec<Vec<Vec<f64>>>]| ps.iter().map(|p| rings(p)).sum::<usize>();
         match self {
             MapDoc::Rings(r) => r.boundary.len() + rings(&r.holes),
-            MapDoc::GeoJson(GeoJsonDoc::Polygon { coordinates })
+            MapDoc::GeoJson(GeoJsonDoc::Polygon { coordinates, .. })
             | MapDoc::GeoJson(GeoJsonDoc::Feature {
                 geometry: GeometryDoc::Polygon { coordinates },
+                ..
             }) => rings(coordinates),
-            MapDoc::GeoJson(GeoJsonDoc::MultiPolygon { coordinates })
+            MapDoc::GeoJson(GeoJsonDoc::MultiPolygon { coordinates, .. })
             | MapDoc::GeoJson(GeoJsonDoc::Feature {
                 geometry: GeometryDoc::MultiPolygon { coordinates },
+                ..
             }) => polygons(coordinates),
+            // a grid's work is in its cells, bounded by its own limits
+            MapDoc::Grid(_) => 0,
+        }
+    }
+
+    /// The name of the map's frame, as given.
+    pub fn frame(&self) -> Option<&str> {
+        match self {
+            MapDoc::Rings(r) => r.frame.as_deref(),
+            MapDoc::Grid(g) => g.frame.as_deref(),
+            MapDoc::GeoJson(
+                GeoJsonDoc::Polygon { meta, .. }
+                | GeoJsonDoc::MultiPolygon { meta, .. }
+                | GeoJsonDoc::Feature { meta, .. },
+            ) => meta.frame.as_deref(),
+        }
+    }
+
+    /// The cost of validating the map: its vertices, or a grid's pixels as its image's bytes.
+    pub fn validation_cost(&self) -> u64 {
+        match self {
+            MapDoc::Grid(g) => g.occupancy_grid.image.len() as u64,
+            other => other.vertex_count() as u64,
         }
     }
 }
@@ -101,6 +165,9 @@ enum Member {
     Id,
     Boundary,
     Holes,
+    Frame,
+    Crs,
+    OccupancyGrid,
 }
 
 const MAP_MEMBERS: &[&str] = &[
@@ -112,11 +179,14 @@ const MAP_MEMBERS: &[&str] = &[
     "id",
     "boundary",
     "holes",
+    "frame",
+    "crs",
+    "occupancy_grid",
 ];
 const GEOMETRY_MEMBERS: &[&str] = &["type", "coordinates", "bbox"];
 
 impl Member {
-    const ALL: [Member; 8] = [
+    const ALL: [Member; 11] = [
         Member::Type,
         Member::Coordinates,
         Member::Geometry,
@@ -125,6 +195,9 @@ impl Member {
         Member::Id,
         Member::Boundary,
         Member::Holes,
+        Member::Frame,
+        Member::Crs,
+        Member::OccupancyGrid,
     ];
 
     fn name(self) -> &'static str {
@@ -137,6 +210,9 @@ impl Member {
             Member::Id => "id",
             Member::Boundary => "boundary",
             Member::Holes => "holes",
+            Member::Frame => "frame",
+            Member::Crs => "crs",
+            Member::OccupancyGrid => "occupancy_grid",
         }
     }
 }
@@ -404,6 +480,9 @@ struct Members {
     geometry: Option<GeometryDoc>,
     boundary: Option<Vec<Vec<f64>>>,
     holes: Option<Vec<Vec<Vec<f64>>>>,
+    frame: Option<String>,
+    crs: Option<serde_json::Value>,
+    grid: Option<OccupancyGridDoc>,
     present: Vec<Member>,
 }
 
@@ -443,6 +522,9 @@ impl<'de> Visitor<'de> for MembersVisitor {
                 Member::Id => map.next_value_seed(IdSeed)?,
                 Member::Boundary => m.boundary = Some(map.next_value()?),
                 Member::Holes => m.holes = Some(map.next_value()?),
+                Member::Frame => m.frame = Some(map.next_value()?),
+                Member::Crs => m.crs = Some(map.next_value()?),
+                Member::OccupancyGrid => m.grid = Some(map.next_value()?),
             }
         }
         Ok(m)
@@ -498,7 +580,13 @@ impl Members {
         }
     }
 
-    fn geojson<E: de::Error>(self) -> Result<GeoJsonDoc, E> {
+    fn geojson<E: de::Error>(mut self) -> Result<GeoJsonDoc, E> {
+        let meta = GeoJsonMeta {
+            frame: self.frame.take(),
+            crs: self.crs.take(),
+        };
+        self.present
+            .retain(|m| !matches!(m, Member::Frame | Member::Crs));
         match self.kind {
             Some(Kind::Feature) => {
                 self.refuse_others(
@@ -514,33 +602,44 @@ impl Members {
                 let geometry = self
                     .geometry
                     .ok_or_else(|| E::custom("a GeoJSON Feature needs a `geometry`"))?;
-                Ok(GeoJsonDoc::Feature { geometry })
+                Ok(GeoJsonDoc::Feature { geometry, meta })
             }
             _ => Ok(match self.geometry()? {
-                GeometryDoc::Polygon { coordinates } => GeoJsonDoc::Polygon { coordinates },
+                GeometryDoc::Polygon { coordinates } => GeoJsonDoc::Polygon { coordinates, meta },
                 GeometryDoc::MultiPolygon { coordinates } => {
-                    GeoJsonDoc::MultiPolygon { coordinates }
+                    GeoJsonDoc::MultiPolygon { coordinates, meta }
                 }
             }),
         }
     }
 
-    fn map<E: de::Error>(self) -> Result<MapDoc, E> {
+    fn map<E: de::Error>(mut self) -> Result<MapDoc, E> {
         if self.kind.is_some() {
             return self.geojson().map(MapDoc::GeoJson);
         }
+        if let Some(occupancy_grid) = self.grid.take() {
+            self.refuse_others(
+                &[Member::OccupancyGrid, Member::Frame],
+                "a map of an occupancy grid (`occupancy_grid`, `frame`)",
+            )?;
+            return Ok(MapDoc::Grid(GridMapDoc {
+                occupancy_grid,
+                frame: self.frame,
+            }));
+        }
         if self.boundary.is_none() {
             return Err(E::custom(
-                "a map is a GeoJSON Polygon, MultiPolygon or Feature holding one (with `type`), or {\"boundary\": ring, \"holes\": [ring, …]}",
+                "a map is a GeoJSON Polygon, MultiPolygon or Feature holding one (with `type`), {\"boundary\": ring, \"holes\": [ring, …]}, or {\"occupancy_grid\": …}",
             ));
         }
         self.refuse_others(
-            &[Member::Boundary, Member::Holes],
-            "a map of rings (`boundary`, `holes`)",
+            &[Member::Boundary, Member::Holes, Member::Frame],
+            "a map of rings (`boundary`, `holes`, `frame`)",
         )?;
         Ok(MapDoc::Rings(RingsDoc {
             boundary: self.boundary.unwrap_or_default(),
             holes: self.holes.unwrap_or_default(),
+            frame: self.frame,
         }))
     }
 }
@@ -564,6 +663,8 @@ impl<'de> Deserialize<'de> for GeoJsonDoc {
                 Member::Properties,
                 Member::Id,
                 Member::Bbox,
+                Member::Frame,
+                Member::Crs,
             ],
             "a GeoJSON object",
         )?;
@@ -595,6 +696,28 @@ fn bbox_schema() -> ArrayBuilder {
                 .format(Some(SchemaFormat::KnownFormat(KnownFormat::Double))),
         )
         .description(Some("The bounding box (RFC 7946 §5); ignored."))
+}
+
+/// `frame` and `crs`, members of every GeoJSON map.
+fn with_frame(o: ObjectBuilder) -> ObjectBuilder {
+    o.property(
+        "frame",
+        ObjectBuilder::new()
+            .schema_type(Type::String)
+            .min_length(Some(1))
+            .max_length(Some(MAX_FRAME_CHARS))
+            .description(Some("The name of the map's frame, echoed in the answer.")),
+    )
+    .property(
+        "crs",
+        ObjectBuilder::new()
+            .schema_type(Type::Object)
+            .description(Some(
+            "A 2008 GeoJSON named CRS (`{\"type\": \"name\", \"properties\": {\"name\": …}}`); \
+             coordinates are planar metres, so a geographic one (CRS84, EPSG:4326, …) is refused \
+             (`geographic_coordinates`), others are ignored.",
+        )),
+    )
 }
 
 fn polygon_schema() -> ObjectBuilder {
@@ -657,7 +780,7 @@ impl ToSchema for GeometryDoc {
 
 impl utoipa::PartialSchema for GeoJsonDoc {
     fn schema() -> RefOr<Schema> {
-        let feature = ObjectBuilder::new()
+        let feature = with_frame(ObjectBuilder::new())
             .schema_type(Type::Object)
             .description(Some(
                 "A feature whose geometry is a Polygon or a MultiPolygon.",
@@ -687,8 +810,8 @@ impl utoipa::PartialSchema for GeoJsonDoc {
             .required("geometry")
             .additional_properties(Some(AdditionalProperties::FreeForm(false)));
         OneOfBuilder::new()
-            .item(polygon_schema())
-            .item(multi_polygon_schema())
+            .item(with_frame(polygon_schema()))
+            .item(with_frame(multi_polygon_schema()))
             .item(feature)
             .description(Some(
                 "A GeoJSON (RFC 7946) Polygon, MultiPolygon or Feature holding one; `bbox`, and a \
@@ -748,15 +871,17 @@ fn rings<'a>(doc: &'a MapDoc, base: &str) -> (Vec<Vec<RingSource<'a>>>, String) 
             }));
             (vec![out], base.to_string())
         }
-        MapDoc::GeoJson(GeoJsonDoc::Polygon { coordinates }) => {
+        MapDoc::GeoJson(GeoJsonDoc::Polygon { coordinates, .. }) => {
             let at = ptr(base, "coordinates");
             (vec![polygon(coordinates, at.clone())], at)
         }
-        MapDoc::GeoJson(GeoJsonDoc::MultiPolygon { coordinates }) => {
+        MapDoc::GeoJson(GeoJsonDoc::MultiPolygon { coordinates, .. }) => {
             let at = ptr(base, "coordinates");
             (multi(coordinates, at.clone()), at)
         }
-        MapDoc::GeoJson(GeoJsonDoc::Feature { geometry }) => {
+        // validated by the grid's own path
+        MapDoc::Grid(_) => (Vec::new(), base.to_string()),
+        MapDoc::GeoJson(GeoJsonDoc::Feature { geometry, .. }) => {
             let at = ptr(&ptr(base, "geometry"), "coordinates");
             match geometry {
                 GeometryDoc::Polygon { coordinates } => {
@@ -768,9 +893,163 @@ fn rings<'a>(doc: &'a MapDoc, base: &str) -> (Vec<Vec<RingSource<'a>>>, String) 
     }
 }
 
-/// Validates a map; `base` is its JSON pointer in the request (e.g. `/map`).
-pub fn validate_map(doc: &MapDoc, limits: &Limits, base: &str) -> Result<FreeSpace, Invalid> {
+/// A validated map: its free space, and what the answer says of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapInput {
+    pub space: FreeSpace,
+    pub notes: MapNotesDoc,
+}
+
+/// What became of a map on its way to a free space; in every answer that takes a map.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct MapNotesDoc {
+    /// The map's `frame`, as given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<String>,
+    /// Holes that touched or overlapped each other or their boundary, and what they were merged
+    /// into (the free space is the boundary's area less the union of the holes).
+    #[serde(default)]
+    pub merged: Vec<MergedDoc>,
+    /// How an occupancy grid was read.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid: Option<crate::grid::GridNotesDoc>,
+}
+
+/// Rings of the map as given that became one hole, or part of the boundary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct MergedDoc {
+    pub into: MergedInto,
+    /// Pointers to the rings merged (the boundary's first when `into` is `boundary`).
+    pub rings: Vec<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum MergedInto {
+    /// Holes touching or overlapping the boundary became part of the free space's outline.
+    Boundary,
+    /// Holes touching or overlapping each other became one hole.
+    Hole,
+}
+
+/// The longest `frame` (characters).
+pub const MAX_FRAME_CHARS: usize = 128;
+
+/// The frame's name, checked: non-empty, at most [`MAX_FRAME_CHARS`], no control characters.
+fn frame(doc: &MapDoc, at: &str, errs: &mut Errors) -> Option<String> {
+    let f = doc.frame()?;
+    let n = f.chars().count();
+    if n == 0 || n > MAX_FRAME_CHARS || f.chars().any(char::is_control) {
+        errs.push(
+            C::OutOfRange,
+            at,
+            format!(
+                "a frame is a name of 1 to {MAX_FRAME_CHARS} characters without control characters, got {n}"
+            ),
+        );
+        return None;
+    }
+    Some(f.to_string())
+}
+
+/// EPSG codes of geographic coordinate systems seen in GeoJSON files (WGS 84 and its 3-D form,
+/// ETRS89, NAD83, NAD27, ED50, GDA94, GDA2020, CGCS2000, JGD2000, NZGD2000, SIRGAS 2000).
+const GEOGRAPHIC_EPSG: &[&str] = &[
+    "4326", "4979", "4258", "4937", "4269", "4267", "4230", "4283", "7844", "4490", "4612", "4167",
+    "4674",
+];
+
+/// Whether a 2008 GeoJSON `crs` names a geographic system (longitude and latitude in degrees).
+fn geographic_crs(crs: &serde_json::Value) -> Option<String> {
+    let name = crs
+        .pointer("/properties/name")
+        .and_then(serde_json::Value::as_str)?;
+    let upper = name.to_ascii_uppercase();
+    let code = upper.rsplit([':', '/']).next().unwrap_or("");
+    let geographic = ["CRS84", "CRS83", "CRS27"].contains(&code)
+        || (upper.contains("EPSG") && GEOGRAPHIC_EPSG.contains(&code))
+        || upper.contains("WGS84")
+        || upper.contains("WGS 84");
+    geographic.then(|| name.to_string())
+}
+
+/// Refuses coordinates that look like longitude and latitude: all within [−180, 180] × [−90, 90]
+/// and the whole map under 1 m across (a warehouse in degrees).
+fn lon_lat(points: &[Vec<Vec<Vector2<f64>>>], at: &str, errs: &mut Errors) {
+    let all: Vec<Vector2<f64>> = points.iter().flatten().flatten().copied().collect();
+    if all.is_empty() {
+        return;
+    }
+    let (lo, hi) = all.iter().fold(
+        (
+            Vector2::repeat(f64::INFINITY),
+            Vector2::repeat(f64::NEG_INFINITY),
+        ),
+        |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+    );
+    let degrees = lo.x >= -180.0 && hi.x <= 180.0 && lo.y >= -90.0 && hi.y <= 90.0;
+    let extent = (hi - lo).norm();
+    if degrees && extent < 1.0 {
+        errs.push(
+            C::GeographicCoordinates,
+            at,
+            format!(
+                "the map is {extent:.3e} m across with every position within longitude/latitude \
+                 range: coordinates are planar metres in the map's own frame, so project \
+                 longitude/latitude first (e.g. to UTM or a local tangent plane)"
+            ),
+        );
+    }
+}
+
+/// Validates a map; `base` is its JSON pointer in the request (e.g. `/map`). A grid's free
+/// component is chosen by `pick`; a start that is not in a free cell is refused at `start_at`.
+pub fn validate_map(
+    doc: &MapDoc,
+    limits: &Limits,
+    base: &str,
+    pick: Pick,
+    start_at: &str,
+) -> Result<MapInput, Invalid> {
     let mut errs = Errors::default();
+    let frame = frame(doc, &ptr(base, "frame"), &mut errs);
+    if let MapDoc::Grid(g) = doc {
+        errs.check()?;
+        let (space, grid) = crate::grid::validate_grid(
+            &g.occupancy_grid,
+            limits,
+            &ptr(base, "occupancy_grid"),
+            pick,
+            start_at,
+        )?;
+        return Ok(MapInput {
+            space,
+            notes: MapNotesDoc {
+                frame,
+                merged: Vec::new(),
+                grid: Some(grid),
+            },
+        });
+    }
+    if let MapDoc::GeoJson(
+        GeoJsonDoc::Polygon { meta, .. }
+        | GeoJsonDoc::MultiPolygon { meta, .. }
+        | GeoJsonDoc::Feature { meta, .. },
+    ) = doc
+    {
+        if let Some(name) = meta.crs.as_ref().and_then(geographic_crs) {
+            errs.push(
+                C::GeographicCoordinates,
+                ptr(base, "crs"),
+                format!(
+                    "the crs `{name}` is geographic (longitude/latitude in degrees): coordinates \
+                     are planar metres in the map's own frame, so project them first (e.g. to UTM \
+                     or a local tangent plane)"
+                ),
+            );
+            errs.check()?;
+        }
+    }
     let (polygons, list_at) = rings(doc, base);
     if polygons.is_empty() {
         errs.push(C::TooSmall, &list_at, "a map needs at least one polygon");
@@ -830,7 +1109,9 @@ pub fn validate_map(doc: &MapDoc, limits: &Limits, base: &str) -> Result<FreeSpa
         kept.push(pk);
     }
     errs.check()?;
-    FreeSpace::new(points).map_err(|defects| {
+    lon_lat(&points, &list_at, &mut errs);
+    errs.check()?;
+    let (space, merges) = FreeSpace::merging(points).map_err(|defects| {
         let mut errs = Errors::default();
         for d in defects {
             report(&d, &polygons, &kept, base, &mut errs);
@@ -838,6 +1119,28 @@ pub fn validate_map(doc: &MapDoc, limits: &Limits, base: &str) -> Result<FreeSpa
         errs.check().err().unwrap_or_else(|| {
             Invalid::one(C::OutOfRange, base, "the map is not a valid free space")
         })
+    })?;
+    let merged = merges
+        .iter()
+        .map(|m| MergedDoc {
+            into: match m.into {
+                MergeInto::Boundary => MergedInto::Boundary,
+                MergeInto::Hole => MergedInto::Hole,
+            },
+            rings: m
+                .rings
+                .iter()
+                .filter_map(|&r| polygons.get(m.polygon)?.get(r).map(|s| s.pointer.clone()))
+                .collect(),
+        })
+        .collect();
+    Ok(MapInput {
+        space,
+        notes: MapNotesDoc {
+            frame,
+            merged,
+            grid: None,
+        },
     })
 }
 

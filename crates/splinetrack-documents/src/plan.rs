@@ -30,13 +30,13 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::map::{validate_map, MapDoc};
+use super::map::{validate_map, MapDoc, MapInput, MapNotesDoc};
 use super::validate::{cell, dynamics, parameters, point};
 use super::{CellDoc, DynamicsDoc, ParametersDoc, ScenarioDoc, SolveReport};
 use crate::bounds::schema::{PlanSpeed, Position};
 use crate::bounds::PLAN_SPEED;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
-use splinetrack_core::geometry::{ConvexPolygon, Decomposition, FreeSpace};
+use splinetrack_core::geometry::{ConvexPolygon, Decomposition, Pick};
 use splinetrack_core::planning::{self, Adjustment, Plan, PlanCell, PlanProblem, PlanSpace};
 use splinetrack_core::Limits;
 
@@ -58,6 +58,9 @@ pub struct DecomposeReport {
     pub overlaps: Vec<OverlapDoc>,
     /// The area of the free space (m²), which the cells' union equals.
     pub free_area: f64,
+    /// What became of the map: its frame, merged obstacles, how a grid was read.
+    #[serde(default)]
+    pub map: MapNotesDoc,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -111,6 +114,9 @@ pub struct PlanReport {
     pub result: SolveReport,
     /// What the planner changed to certify cells, in order.
     pub adjustments: Vec<AdjustmentDoc>,
+    /// What became of the map (absent when `cells` were given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<MapNotesDoc>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -141,6 +147,7 @@ impl From<&Plan> for PlanReport {
             scenario: ScenarioDoc::from(&p.scenario),
             result: SolveReport::from(&p.solution),
             adjustments: p.adjustments.iter().map(AdjustmentDoc::from).collect(),
+            map: None,
         }
     }
 }
@@ -173,8 +180,32 @@ impl From<&Decomposition> for DecomposeReport {
                 })
                 .collect(),
             free_area: d.free_area,
+            map: MapNotesDoc::default(),
         }
     }
+}
+
+impl DecomposeReport {
+    /// The answer with what became of the map.
+    pub fn with_map(mut self, notes: MapNotesDoc) -> Self {
+        self.map = notes;
+        self
+    }
+}
+
+impl PlanReport {
+    /// The answer with what became of the map, if one was given.
+    pub fn with_map(mut self, notes: Option<MapNotesDoc>) -> Self {
+        self.map = notes;
+        self
+    }
+}
+
+/// A validated plan request: the problem, and what became of its map (if it had one).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanInput {
+    pub problem: PlanProblem,
+    pub notes: Option<MapNotesDoc>,
 }
 
 /// A convex polygon as a scenario cell (`-0.0` written as `0.0`).
@@ -190,29 +221,34 @@ pub fn cell_doc(c: &ConvexPolygon) -> CellDoc {
     }
 }
 
-/// Validates a decomposition request.
+/// Validates a decomposition request (an occupancy grid's largest free component is used).
 pub fn validate_decompose_request(
     doc: &DecomposeRequestDoc,
     limits: &Limits,
-) -> Result<FreeSpace, Invalid> {
-    validate_map(&doc.map, limits, "/map")
+) -> Result<MapInput, Invalid> {
+    validate_map(&doc.map, limits, "/map", Pick::Largest, "/map")
 }
 
 /// Validates a planning request: the free space, start, goal, speed, dynamics (2-D) and parameters.
 /// Whether start and goal lie in the free space is the planner's to say (it needs the cells).
-pub fn validate_plan_request(
-    doc: &PlanRequestDoc,
-    limits: &Limits,
-) -> Result<PlanProblem, Invalid> {
+pub fn validate_plan_request(doc: &PlanRequestDoc, limits: &Limits) -> Result<PlanInput, Invalid> {
     let mut errs = Errors::default();
     let params = parameters(doc.parameters.as_ref(), "/parameters", &mut errs);
     let dynamics = dynamics(doc.dynamics.as_ref(), 2, limits, "/dynamics", &mut errs);
     let start = point(&doc.start, 2, "/start", &mut errs);
     let goal = point(&doc.goal, 2, "/goal", &mut errs);
     let speed = PLAN_SPEED.check(doc.speed, "speed (m/s)", "/speed", &mut errs);
+    // an occupancy grid's free component is the one holding the start
+    let pick = start
+        .as_ref()
+        .map_or(Pick::Largest, |s| Pick::Holding(Vector2::new(s[0], s[1])));
+    let mut notes = None;
     let space = match (&doc.map, &doc.cells) {
-        (Some(map), None) => match validate_map(map, limits, "/map") {
-            Ok(f) => Some(PlanSpace::Map(f)),
+        (Some(map), None) => match validate_map(map, limits, "/map", pick, "/start") {
+            Ok(m) => {
+                notes = Some(m.notes);
+                Some(PlanSpace::Map(m.space))
+            }
             Err(e) => {
                 errs.absorb(e, "");
                 None
@@ -230,13 +266,16 @@ pub fn validate_plan_request(
     };
     match (errs.is_empty(), space, start, goal, speed, params, dynamics) {
         (true, Some(space), Some(s), Some(g), Some(speed), Some(params), Some(dynamics)) => {
-            Ok(PlanProblem {
-                space,
-                start: Vector2::new(s[0], s[1]),
-                goal: Vector2::new(g[0], g[1]),
-                speed,
-                params,
-                dynamics,
+            Ok(PlanInput {
+                problem: PlanProblem {
+                    space,
+                    start: Vector2::new(s[0], s[1]),
+                    goal: Vector2::new(g[0], g[1]),
+                    speed,
+                    params,
+                    dynamics,
+                },
+                notes,
             })
         }
         _ => Err(errs.into_invalid().unwrap_or_else(|| {

@@ -23,11 +23,10 @@ use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
 use crate::service::{cells_cost, Cost, Deadline};
 use splinetrack_core::geometry::decompose as decompose_space;
-use splinetrack_core::geometry::FreeSpace;
-use splinetrack_core::planning::{plan_with, PlanProblem, PlanSettings};
+use splinetrack_core::planning::{plan_with, PlanSettings};
 use splinetrack_documents::{
     validate_decompose_request, validate_plan_request, DecomposeReport, DecomposeRequestDoc,
-    MapDoc, PlanReport, PlanRequestDoc,
+    MapDoc, MapInput, PlanInput, PlanReport, PlanRequestDoc,
 };
 
 pub fn router() -> Router<AppState> {
@@ -69,22 +68,23 @@ pub async fn decompose(
     let deadline = deadline(&st, arrival);
     let settings = st.settings.decompose;
     let span = tracing::Span::current();
-    let space = validated_map(&st, doc, deadline).await?;
+    let MapInput { space, notes } = validated_map(&st, doc, deadline).await?;
     let report = st
         .service
         .compute(Cost::Unestimated, deadline, move |cancel| {
             let _in_request = span.enter();
             let d = decompose_space(&space, &settings, cancel)?;
-            Ok::<_, ApiError>(DecomposeReport::from(&d))
+            Ok::<_, ApiError>(DecomposeReport::from(&d).with_map(notes))
         })
         .await??;
     let body = to_json_within(&st, &report, "/map", "simplify the map, or split it")?;
     Ok(json_bytes(body))
 }
 
-/// The validation cost of a map: its vertices (the validation is about `n log n` in them).
+/// The validation cost of a map: its vertices (the validation is about `n log n` in them), or a
+/// grid's image bytes (its tracing is linear in its cells).
 fn map_cost(map: &MapDoc) -> Cost {
-    Cost::Estimated(map.vertex_count() as u64)
+    Cost::Estimated(map.validation_cost())
 }
 
 /// A decomposition request validated before anything is queued (inline when its map is small):
@@ -93,7 +93,7 @@ pub(crate) async fn validated_map(
     st: &AppState,
     doc: DecomposeRequestDoc,
     deadline: Deadline,
-) -> Result<FreeSpace, ApiError> {
+) -> Result<MapInput, ApiError> {
     let limits = st.settings.limits;
     Ok(st
         .service
@@ -108,7 +108,7 @@ pub(crate) async fn validated_plan(
     st: &AppState,
     doc: PlanRequestDoc,
     deadline: Deadline,
-) -> Result<PlanProblem, ApiError> {
+) -> Result<PlanInput, ApiError> {
     let limits = st.settings.limits;
     let cost = match (&doc.map, &doc.cells) {
         (Some(map), _) => map_cost(map),
@@ -168,8 +168,12 @@ pub async fn plan(
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
     let settings = plan_settings(&st);
-    let problem = validated_plan(&st, doc, deadline).await?;
-    let key = problem.key(&settings);
+    let PlanInput { problem, notes } = validated_plan(&st, doc, deadline).await?;
+    // the answer echoes what became of the map (its frame among it): part of the key
+    let mut key = problem.key(&settings);
+    if let Some(n) = &notes {
+        key.push_str(&serde_json::to_string(n).unwrap_or_default());
+    }
     if let Some(body) = st.service.planned(&key) {
         return Ok(json_bytes(axum::body::Bytes::from_owner(body)));
     }
@@ -184,7 +188,7 @@ pub async fn plan(
         .await??;
     let body: Arc<[u8]> = to_json_within(
         &st,
-        &PlanReport::from(&plan),
+        &PlanReport::from(&plan).with_map(notes),
         "",
         "plan over a smaller map or fewer cells",
     )?

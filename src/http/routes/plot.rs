@@ -171,7 +171,7 @@ pub async fn plot_document(
     let svg = match PlotKind::of(&value) {
         PlotKind::Plan => {
             let settings = plan_settings(&st);
-            let problem = validated_plan(&st, parse(&bytes)?, deadline).await?;
+            let problem = validated_plan(&st, parse(&bytes)?, deadline).await?.problem;
             let cells = st.service.worker_cells();
             st.service
                 .compute(Cost::Unestimated, deadline, move |cancel| {
@@ -186,7 +186,7 @@ pub async fn plot_document(
         }
         PlotKind::Decomposition => {
             let settings = st.settings.decompose;
-            let space = validated_map(&st, parse(&bytes)?, deadline).await?;
+            let space = validated_map(&st, parse(&bytes)?, deadline).await?.space;
             st.service
                 .compute(Cost::Unestimated, deadline, move |cancel| {
                     let d = decompose(&space, &settings, cancel)?;

@@ -1,0 +1,483 @@
+//! Occupancy grids on the wire (`{"occupancy_grid": {…}}`, ROS map_server's map.yaml fields with
+//! the image inline as base64), their image decoding (PGM by hand, PNG by the `png` crate), and
+//! their validation into the core's [`OccupancyGrid`] and free space.
+
+use base64::engine::{DecodePaddingMode, GeneralPurpose, GeneralPurposeConfig};
+use base64::Engine;
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::bounds::COORDINATE;
+use splinetrack_core::cancel::Cancel;
+use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
+use splinetrack_core::geometry::{
+    FreeSpace, GridError, GridMode, GridPose, GridReading, GridSettings, OccupancyGrid, Pick,
+    Region, P2,
+};
+use splinetrack_core::Limits;
+
+/// A ROS map_server occupancy grid: the image and the fields of its map.yaml.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct OccupancyGridDoc {
+    /// The image file, base64 (standard alphabet, padding optional): a PGM (P5 or P2) or a PNG
+    /// (grey, grey and alpha, RGB or RGBA, any bit depth; colours are averaged, a transparent
+    /// pixel is unknown). The top row of the image is the grid's far edge (largest y).
+    pub image: String,
+    /// The side of a cell (m), in (0, 1000].
+    #[schema(minimum = 0, maximum = 1000)]
+    pub resolution: f64,
+    /// `[x, y, yaw]`: the pose of the grid's bottom-left corner in the map's frame (m, m, rad);
+    /// the grid is turned by `yaw` about it, in [−2π, 2π].
+    #[schema(value_type = Vec<f64>, min_items = 3, max_items = 3)]
+    pub origin: Vec<f64>,
+    /// Black is free and white occupied (map_server's `negate: 1`).
+    #[serde(default)]
+    pub negate: bool,
+    /// A pixel is occupied when its occupancy probability exceeds this (default 0.65).
+    #[serde(default = "default_occupied")]
+    #[schema(minimum = 0, maximum = 1)]
+    pub occupied_thresh: f64,
+    /// A pixel is free when its occupancy probability is below this (default 0.196); between the
+    /// two it is unknown, and unknown is not free. At most `occupied_thresh`.
+    #[serde(default = "default_free")]
+    #[schema(minimum = 0, maximum = 1)]
+    pub free_thresh: f64,
+    #[serde(default)]
+    pub mode: GridModeDoc,
+    /// How far (m) simplifying the traced outline may move a wall into free space (never out of
+    /// it); default one cell, at most 100 cells. 0 keeps the traced outline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
+    /// Obstacles smaller than this (m²) are removed (taken as free) and listed; default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_area: Option<f64>,
+}
+
+fn default_occupied() -> f64 {
+    GridReading::default().occupied_thresh
+}
+
+fn default_free() -> f64 {
+    GridReading::default().free_thresh
+}
+
+/// map_server's `mode`: `trinary` (default) and `scale` read `p = (255 − v)/255` (`v/255` with
+/// `negate`) against the thresholds; `raw` reads the value as occupancy in percent (above 100
+/// unknown).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum GridModeDoc {
+    #[default]
+    Trinary,
+    Scale,
+    Raw,
+}
+
+/// How an occupancy grid was read.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct GridNotesDoc {
+    /// Cells across and up.
+    pub width: usize,
+    pub height: usize,
+    /// Vertices of the exactly traced outline of the free component used, and of the outline used.
+    pub traced_vertices: usize,
+    pub vertices: usize,
+    /// Whether the simplified outline was used (else the traced one: its simplification was not
+    /// a valid map).
+    pub simplified: bool,
+    /// How far (m) simplification could move a wall into free space.
+    pub tolerance: f64,
+    /// Free cells taken as not free because they touched the free space only at a corner.
+    pub separated_cells: usize,
+    /// Free components not used (the one holding the start, or the largest, is), largest first;
+    /// at most 100 listed, `ignored_count` in all.
+    pub ignored: Vec<RegionDoc>,
+    pub ignored_count: usize,
+    /// Obstacles removed as smaller than `min_area`, largest first; at most 100 listed.
+    pub removed: Vec<RegionDoc>,
+    pub removed_count: usize,
+}
+
+/// A region of a grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct RegionDoc {
+    pub cells: usize,
+    /// m².
+    pub area: f64,
+    /// A point of it (a cell's centre for a free component, the mean of the corners for an
+    /// obstacle), in the map's frame.
+    #[schema(value_type = Vec<f64>)]
+    pub at: [f64; 2],
+}
+
+/// At most this many regions are listed.
+const MAX_LISTED: usize = 100;
+
+/// An image decoded: grey values and alphas, top row first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridImage {
+    pub width: usize,
+    pub height: usize,
+    pub grey: Vec<u8>,
+    pub alpha: Option<Vec<u8>>,
+}
+
+/// Decodes a PGM or PNG image of at most `max_cells` pixels; the error says why not.
+pub fn decode_image(bytes: &[u8], max_cells: usize) -> Result<GridImage, (C, String)> {
+    if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+        decode_png(bytes, max_cells)
+    } else if bytes.starts_with(b"P5") || bytes.starts_with(b"P2") {
+        decode_pgm(bytes, max_cells)
+    } else {
+        let head: String = bytes
+            .iter()
+            .take(8)
+            .map(|b| format!("{b:02x}"))
+            .collect::<Vec<_>>()
+            .join(" ");
+        Err((
+            C::InvalidImage,
+            format!("the image is neither a PGM (P5, P2) nor a PNG: it starts with {head}"),
+        ))
+    }
+}
+
+fn too_many(w: usize, h: usize, max: usize) -> Option<(C, String)> {
+    match w.checked_mul(h) {
+        Some(0) => Some((
+            C::InvalidImage,
+            format!("the image is {w} × {h} pixels: empty"),
+        )),
+        Some(n) if n <= max => None,
+        _ => Some((
+            C::TooLarge,
+            format!("the image is {w} × {h} pixels, more than the limit of {max} cells"),
+        )),
+    }
+}
+
+fn decode_pgm(bytes: &[u8], max_cells: usize) -> Result<GridImage, (C, String)> {
+    let bad = |m: String| (C::InvalidImage, m);
+    let ascii = bytes[1] == b'2';
+    let mut at = 2;
+    // header tokens: width, height, maxval, separated by whitespace and `#` comments
+    let token = |at: &mut usize| -> Option<u32> {
+        loop {
+            match bytes.get(*at)? {
+                b'#' => {
+                    while *bytes.get(*at)? != b'\n' {
+                        *at += 1;
+                    }
+                }
+                c if c.is_ascii_whitespace() => *at += 1,
+                _ => break,
+            }
+        }
+        let start = *at;
+        while bytes.get(*at).is_some_and(u8::is_ascii_digit) {
+            *at += 1;
+        }
+        std::str::from_utf8(&bytes[start..*at]).ok()?.parse().ok()
+    };
+    let header = "a PGM header is `P5` or `P2`, width, height and maximum value";
+    let (Some(w), Some(h), Some(max)) = (token(&mut at), token(&mut at), token(&mut at)) else {
+        return Err(bad(format!("truncated or malformed PGM header: {header}")));
+    };
+    if !(1..=65535).contains(&max) {
+        return Err(bad(format!(
+            "the PGM's maximum value is {max}, not in 1–65535"
+        )));
+    }
+    let (w, h) = (w as usize, h as usize);
+    if let Some(e) = too_many(w, h, max_cells) {
+        return Err(e);
+    }
+    let n = w * h;
+    let scale = |v: u32| ((v.min(max) * 255 + max / 2) / max) as u8;
+    let grey = if ascii {
+        let mut out = Vec::with_capacity(n);
+        for k in 0..n {
+            match token(&mut at) {
+                Some(v) => out.push(scale(v)),
+                None => {
+                    return Err(bad(format!(
+                        "truncated PGM: {k} of {n} pixel values, or a malformed one"
+                    )))
+                }
+            }
+        }
+        out
+    } else {
+        // exactly one whitespace byte after the maximum value
+        at += 1;
+        let wide = max > 255;
+        let need = n * if wide { 2 } else { 1 };
+        let raster = bytes.get(at..).unwrap_or(&[]);
+        if raster.len() < need {
+            return Err(bad(format!(
+                "truncated PGM: {} bytes of pixels, {need} needed for {w} × {h}",
+                raster.len()
+            )));
+        }
+        if wide {
+            raster[..need]
+                .chunks_exact(2)
+                .map(|c| scale(u32::from(u16::from_be_bytes([c[0], c[1]]))))
+                .collect()
+        } else {
+            raster[..need]
+                .iter()
+                .map(|&v| scale(u32::from(v)))
+                .collect()
+        }
+    };
+    Ok(GridImage {
+        width: w,
+        height: h,
+        grey,
+        alpha: None,
+    })
+}
+
+fn decode_png(bytes: &[u8], max_cells: usize) -> Result<GridImage, (C, String)> {
+    let bad = |e: png::DecodingError| (C::InvalidImage, format!("the PNG cannot be read: {e}"));
+    let limits = png::Limits {
+        bytes: max_cells.saturating_mul(8),
+    };
+    let mut decoder = png::Decoder::new_with_limits(std::io::Cursor::new(bytes), limits);
+    decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    let mut reader = decoder.read_info().map_err(bad)?;
+    let (w, h) = (reader.info().width as usize, reader.info().height as usize);
+    if let Some(e) = too_many(w, h, max_cells) {
+        return Err(e);
+    }
+    let size = reader.output_buffer_size().ok_or_else(|| {
+        (
+            C::TooLarge,
+            "the PNG's pixels do not fit in memory".to_string(),
+        )
+    })?;
+    let mut buf = vec![0u8; size];
+    let info = reader.next_frame(&mut buf).map_err(bad)?;
+    let channels = info.color_type.samples();
+    let n = w * h;
+    let line = info.line_size;
+    let px = |k: usize| {
+        let (i, j) = (k % w, k / w);
+        &buf[j * line + i * channels..j * line + (i + 1) * channels]
+    };
+    let grey: Vec<u8> = (0..n)
+        .map(|k| {
+            let p = px(k);
+            match info.color_type {
+                png::ColorType::Rgb | png::ColorType::Rgba => {
+                    ((u16::from(p[0]) + u16::from(p[1]) + u16::from(p[2]) + 1) / 3) as u8
+                }
+                _ => p[0],
+            }
+        })
+        .collect();
+    let alpha = match info.color_type {
+        png::ColorType::GrayscaleAlpha => Some((0..n).map(|k| px(k)[1]).collect()),
+        png::ColorType::Rgba => Some((0..n).map(|k| px(k)[3]).collect()),
+        _ => None,
+    };
+    Ok(GridImage {
+        width: w,
+        height: h,
+        grey,
+        alpha,
+    })
+}
+
+/// Validates a grid and reads its free space; `base` is the grid's pointer (`/map/occupancy_grid`).
+pub fn validate_grid(
+    doc: &OccupancyGridDoc,
+    limits: &Limits,
+    base: &str,
+    pick: Pick,
+    start_at: &str,
+) -> Result<(FreeSpace, GridNotesDoc), Invalid> {
+    let mut errs = Errors::default();
+    let at = |m: &str| ptr(base, m);
+    let res = doc.resolution;
+    if !res.is_finite() {
+        errs.push(
+            C::NonFinite,
+            at("resolution"),
+            "the resolution is not finite",
+        );
+    } else if res <= 0.0 {
+        errs.push(
+            C::NonPositive,
+            at("resolution"),
+            format!("the resolution is {res} m: a cell's side must be positive"),
+        );
+    } else if res > 1000.0 {
+        errs.push(
+            C::OutOfRange,
+            at("resolution"),
+            format!("the resolution is {res} m, more than 1000 m"),
+        );
+    }
+    if doc.origin.len() != 3 {
+        errs.push(
+            C::DimensionMismatch,
+            at("origin"),
+            format!(
+                "the origin is [x, y, yaw], got {} numbers",
+                doc.origin.len()
+            ),
+        );
+    } else {
+        let o = at("origin");
+        COORDINATE.check(doc.origin[0], "origin x (m)", &ptr(&o, 0), &mut errs);
+        COORDINATE.check(doc.origin[1], "origin y (m)", &ptr(&o, 1), &mut errs);
+        let yaw = doc.origin[2];
+        if !yaw.is_finite() {
+            errs.push(C::NonFinite, ptr(&o, 2), "the yaw is not finite");
+        } else if yaw.abs() > std::f64::consts::TAU {
+            errs.push(
+                C::OutOfRange,
+                ptr(&o, 2),
+                format!("the yaw is {yaw} rad, outside [−2π, 2π]"),
+            );
+        }
+    }
+    for (name, v) in [
+        ("occupied_thresh", doc.occupied_thresh),
+        ("free_thresh", doc.free_thresh),
+    ] {
+        if !v.is_finite() {
+            errs.push(C::NonFinite, at(name), format!("{name} is not finite"));
+        } else if !(0.0..=1.0).contains(&v) {
+            errs.push(
+                C::OutOfRange,
+                at(name),
+                format!("{name} is {v}, a probability in [0, 1]"),
+            );
+        }
+    }
+    if doc.free_thresh > doc.occupied_thresh {
+        errs.push(
+            C::OutOfRange,
+            at("free_thresh"),
+            format!(
+                "free_thresh ({}) is above occupied_thresh ({}): the thresholds are out of order",
+                doc.free_thresh, doc.occupied_thresh
+            ),
+        );
+    }
+    let tolerance = doc.tolerance.unwrap_or(res);
+    if !tolerance.is_finite() || tolerance < 0.0 || (res.is_finite() && tolerance > 100.0 * res) {
+        errs.push(
+            C::OutOfRange,
+            at("tolerance"),
+            format!("the tolerance is {tolerance} m, not in [0, 100 cells]"),
+        );
+    }
+    let min_area = doc.min_area.unwrap_or(0.0);
+    if !min_area.is_finite() || min_area < 0.0 {
+        errs.push(
+            C::OutOfRange,
+            at("min_area"),
+            format!("min_area is {min_area} m², not a finite non-negative area"),
+        );
+    }
+    // the image: its size before decoding (base64 is 4 characters per 3 bytes)
+    let max_text = limits.max_grid_image_bytes.div_ceil(3) * 4;
+    if doc.image.len() > max_text {
+        errs.push(
+            C::TooLarge,
+            at("image"),
+            format!(
+                "the image is {} base64 characters, more than the {max_text} of the limit of {} bytes",
+                doc.image.len(),
+                limits.max_grid_image_bytes
+            ),
+        );
+    }
+    errs.check()?;
+    let engine = GeneralPurpose::new(
+        &base64::alphabet::STANDARD,
+        GeneralPurposeConfig::new().with_decode_padding_mode(DecodePaddingMode::Indifferent),
+    );
+    let bytes = engine.decode(doc.image.as_bytes()).map_err(|e| {
+        Invalid::one(
+            C::InvalidImage,
+            at("image"),
+            format!("the image is not base64 (standard alphabet, no line breaks): {e}"),
+        )
+    })?;
+    let image = decode_image(&bytes, limits.max_grid_cells)
+        .map_err(|(code, m)| Invalid::one(code, at("image"), m))?;
+    let reading = GridReading {
+        negate: doc.negate,
+        occupied_thresh: doc.occupied_thresh,
+        free_thresh: doc.free_thresh,
+        mode: match doc.mode {
+            GridModeDoc::Trinary => GridMode::Trinary,
+            GridModeDoc::Scale => GridMode::Scale,
+            GridModeDoc::Raw => GridMode::Raw,
+        },
+    };
+    let pose = GridPose {
+        resolution: res,
+        origin: P2::new(doc.origin[0], doc.origin[1]),
+        yaw: doc.origin[2],
+    };
+    let grid = OccupancyGrid::new(
+        image.width,
+        image.height,
+        &image.grey,
+        image.alpha.as_deref(),
+        &reading,
+        pose,
+    )
+    .ok_or_else(|| Invalid::one(C::TooLarge, at("image"), "the grid is too large"))?;
+    let settings = GridSettings {
+        tolerance,
+        min_area,
+        pick,
+    };
+    let read = grid
+        .free_space(&settings, &Cancel::never())
+        .map_err(|e| match e {
+            GridError::NoFreeCell => Invalid::one(
+                C::NoFreeSpace,
+                at("image"),
+                "the grid has no free cell (check negate, the thresholds and mode)",
+            ),
+            GridError::NotFree(why) => Invalid::one(
+                C::StartOutside,
+                start_at,
+                format!("the start lies {why} of the occupancy grid: it must be in a free cell"),
+            ),
+            other => Invalid::one(C::OutOfRange, at("image"), other.to_string()),
+        })?;
+    let regions = |rs: &[Region]| -> Vec<RegionDoc> {
+        rs.iter()
+            .take(MAX_LISTED)
+            .map(|r| RegionDoc {
+                cells: r.cells,
+                area: r.area,
+                at: [r.at.x, r.at.y],
+            })
+            .collect()
+    };
+    let notes = GridNotesDoc {
+        width: grid.width(),
+        height: grid.height(),
+        traced_vertices: read.traced_vertices,
+        vertices: read.vertices,
+        simplified: read.simplified,
+        tolerance,
+        separated_cells: read.separated,
+        ignored: regions(&read.ignored),
+        ignored_count: read.ignored.len(),
+        removed: regions(&read.removed),
+        removed_count: read.removed.len(),
+    };
+    Ok((read.space, notes))
+}
