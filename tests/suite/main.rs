@@ -12,6 +12,7 @@ mod clock;
 mod controller;
 mod controller_c;
 mod decompose;
+mod maps;
 mod pictures;
 mod plan;
 mod rollouts;

@@ -1,0 +1,662 @@
+//! Maps that fleets already have: obstacles touching each other or the wall (merged and
+//! reported), frames (echoed; geographic coordinates refused), and ROS occupancy grids (read with
+//! map_server's thresholds, every decomposition cell inside the grid's free cells, tested cell by
+//! cell against the raster; bad grids refused with pointers).
+
+use base64::Engine;
+use serde_json::{json, Value};
+
+use crate::helpers::*;
+use splinetrack_core::cancel::Cancel;
+use splinetrack_core::error::ErrorCode;
+use splinetrack_core::geometry::{decompose, ConvexPolygon, P2};
+use splinetrack_core::Limits;
+use splinetrack_documents::{validate_decompose_request, DecomposeRequestDoc};
+
+// ---- grids made here
+
+/// A raster, top row first, of map_server grey values: 254 free, 0 occupied, 205 unknown.
+#[derive(Clone)]
+struct Raster {
+    w: usize,
+    h: usize,
+    px: Vec<u8>,
+}
+
+const FREE: u8 = 254;
+const WALL: u8 = 0;
+const UNKNOWN: u8 = 205;
+
+impl Raster {
+    fn new(w: usize, h: usize, v: u8) -> Raster {
+        Raster {
+            w,
+            h,
+            px: vec![v; w * h],
+        }
+    }
+
+    /// Fills cells `[i0, i1) × [j0, j1)`, rows `j` counted from the bottom (as the grid's y).
+    fn fill(&mut self, i0: usize, j0: usize, i1: usize, j1: usize, v: u8) {
+        for j in j0..j1 {
+            for i in i0..i1 {
+                let row = self.h - 1 - j;
+                self.px[row * self.w + i] = v;
+            }
+        }
+    }
+
+    /// The value of cell `(i, j)`, `j` from the bottom.
+    fn at(&self, i: usize, j: usize) -> u8 {
+        self.px[(self.h - 1 - j) * self.w + i]
+    }
+
+    fn pgm(&self) -> Vec<u8> {
+        let mut out = format!("P5\n# made in the test\n{} {}\n255\n", self.w, self.h).into_bytes();
+        out.extend(&self.px);
+        out
+    }
+
+    fn png(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        let mut e = png::Encoder::new(&mut out, self.w as u32, self.h as u32);
+        e.set_color(png::ColorType::Grayscale);
+        e.set_depth(png::BitDepth::Eight);
+        let mut writer = e.write_header().unwrap();
+        writer.write_image_data(&self.px).unwrap();
+        writer.finish().unwrap();
+        out
+    }
+
+    fn inverted(&self) -> Raster {
+        Raster {
+            px: self.px.iter().map(|v| 255 - v).collect(),
+            ..self.clone()
+        }
+    }
+}
+
+fn b64(bytes: &[u8]) -> String {
+    base64::engine::general_purpose::STANDARD.encode(bytes)
+}
+
+fn grid_map(image: &[u8], resolution: f64, origin: [f64; 3]) -> Value {
+    json!({"occupancy_grid": {"image": b64(image), "resolution": resolution, "origin": origin}})
+}
+
+/// A 20 m × 10 m warehouse at 0.1 m: an unknown border 5 cells wide, outer walls 2 cells thick,
+/// four shelving racks (1 m deep, 6 m long) in a row with 2 m aisles, one pair touching.
+fn warehouse() -> Raster {
+    let (w, h) = (200, 100);
+    let mut r = Raster::new(w, h, UNKNOWN);
+    r.fill(5, 5, w - 5, h - 5, WALL);
+    r.fill(7, 7, w - 7, h - 7, FREE);
+    for (k, x) in [30usize, 60, 70, 110].iter().enumerate() {
+        let _ = k;
+        r.fill(*x, 25, x + 10, 85, WALL);
+    }
+    r
+}
+
+/// Every decomposition cell lies in the grid's free cells: tested against each non-free pixel
+/// (a square of side `res`, turned by `yaw` about `origin`) the cell's bounding box reaches.
+fn assert_cells_in_raster(cells: &[ConvexPolygon], r: &Raster, res: f64, origin: [f64; 3]) {
+    let (s, c) = origin[2].sin_cos();
+    let world = |x: f64, y: f64| {
+        let (u, v) = (x * res, y * res);
+        P2::new(origin[0] + c * u - s * v, origin[1] + s * u + c * v)
+    };
+    let local = |p: &P2| {
+        let (dx, dy) = (p.x - origin[0], p.y - origin[1]);
+        ((c * dx + s * dy) / res, (-s * dx + c * dy) / res)
+    };
+    for (k, cell) in cells.iter().enumerate() {
+        let (mut lo, mut hi) = ((f64::MAX, f64::MAX), (f64::MIN, f64::MIN));
+        for v in cell.vertices() {
+            let (x, y) = local(v);
+            lo = (lo.0.min(x), lo.1.min(y));
+            hi = (hi.0.max(x), hi.1.max(y));
+        }
+        let i0 = lo.0.floor().max(0.0) as usize;
+        let j0 = lo.1.floor().max(0.0) as usize;
+        let i1 = (hi.0.ceil() as usize).min(r.w);
+        let j1 = (hi.1.ceil() as usize).min(r.h);
+        assert!(
+            lo.0 >= -1e-9
+                && lo.1 >= -1e-9
+                && hi.0 <= r.w as f64 + 1e-9
+                && hi.1 <= r.h as f64 + 1e-9,
+            "cell {k} leaves the grid"
+        );
+        for j in j0..j1 {
+            for i in i0..i1 {
+                if r.at(i, j) == FREE {
+                    continue;
+                }
+                let (i, j) = (i as f64, j as f64);
+                let square = ConvexPolygon::new(vec![
+                    world(i, j),
+                    world(i + 1.0, j),
+                    world(i + 1.0, j + 1.0),
+                    world(i, j + 1.0),
+                ])
+                .unwrap();
+                let overlap = cell.intersection(&square).map_or(0.0, |p| p.area());
+                assert!(
+                    overlap <= 1e-9 * res * res,
+                    "cell {k} covers {overlap} m² of the non-free cell ({i}, {j})"
+                );
+            }
+        }
+    }
+}
+
+fn cells_of(answer: &Value) -> Vec<ConvexPolygon> {
+    answer["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            ConvexPolygon::new(
+                c["vertices"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| P2::new(v[0].as_f64().unwrap(), v[1].as_f64().unwrap()))
+                    .collect(),
+            )
+            .unwrap()
+        })
+        .collect()
+}
+
+fn validate(
+    map: Value,
+) -> Result<splinetrack_documents::MapInput, splinetrack_core::error::Invalid> {
+    validate_with(map, &Limits::default())
+}
+
+fn validate_with(
+    map: Value,
+    limits: &Limits,
+) -> Result<splinetrack_documents::MapInput, splinetrack_core::error::Invalid> {
+    let doc: DecomposeRequestDoc = serde_json::from_value(json!({ "map": map })).expect("parses");
+    validate_decompose_request(&doc, limits)
+}
+
+fn refused(map: Value, code: ErrorCode, pointer: &str) {
+    let errs = codes_and_pointers(validate(map));
+    assert!(
+        errs.contains(&(code, pointer.to_string())),
+        "expected {code} at {pointer}, got {errs:?}"
+    );
+}
+
+// ---- touching obstacles
+
+#[tokio::test]
+async fn racks_touching_each_other_and_the_wall_are_planned_around_with_the_merge_reported() {
+    let app = spawn().await;
+    let map = json!({
+        "boundary": [[0, 0], [20, 0], [20, 10], [0, 10]],
+        "holes": [
+            [[4, 2], [6, 2], [6, 8], [4, 8]],
+            [[6, 2], [8, 2], [8, 8], [6, 8]],   // shares an edge with the first
+            [[12, -1], [14, -1], [14, 6], [12, 6]], // through the bottom wall
+        ],
+        "frame": "hall-3/map"
+    });
+    let (status, d) = json_of(app.post("/v1/decompose", &json!({ "map": map })).await).await;
+    assert_eq!(status, 200, "{d}");
+    assert_eq!(d["map"]["frame"], "hall-3/map");
+    assert_eq!(
+        d["map"]["merged"],
+        json!([
+            {"into": "boundary", "rings": ["/map/boundary", "/map/holes/2"]},
+            {"into": "hole", "rings": ["/map/holes/0", "/map/holes/1"]},
+        ]),
+        "{}",
+        d["map"]
+    );
+    let free = 200.0 - 24.0 - 12.0;
+    assert!(
+        (d["free_area"].as_f64().unwrap() - free).abs() < 1e-9,
+        "{d}"
+    );
+    // no cell covers a rack
+    let racks = [
+        ConvexPolygon::rectangle(P2::new(4.0, 2.0), P2::new(8.0, 8.0)),
+        ConvexPolygon::rectangle(P2::new(12.0, 0.0), P2::new(14.0, 6.0)),
+    ];
+    for c in cells_of(&d) {
+        for r in &racks {
+            assert!(c.intersection(r).map_or(0.0, |p| p.area()) < 1e-9);
+        }
+    }
+    let req = json!({"map": map, "start": [1, 1], "goal": [19, 1], "speed": 1.0,
+        "parameters": {"clearance": 0.1}});
+    let (status, plan) = json_of(app.post("/v1/plan", &req).await).await;
+    assert_eq!(status, 200, "{plan}");
+    assert_eq!(plan["result"]["status"], "certified", "{}", plan["result"]);
+    assert_eq!(plan["map"]["merged"], d["map"]["merged"]);
+    assert_eq!(plan["map"]["frame"], "hall-3/map");
+    // the same map in another frame is not answered from the plan cache of the first
+    let mut other = req.clone();
+    other["map"]["frame"] = json!("hall-4/map");
+    let (_, again) = json_of(app.post("/v1/plan", &other).await).await;
+    assert_eq!(again["map"]["frame"], "hall-4/map");
+    assert_statuses_declared(&app).await;
+}
+
+#[test]
+fn truly_invalid_rings_are_still_refused_with_pointers() {
+    refused(
+        json!({"boundary": [[0, 0], [4, 0], [4, 4], [2, -1], [0, 4]]}),
+        ErrorCode::SelfIntersecting,
+        "/map/boundary/3",
+    );
+    refused(
+        json!({"boundary": [[0, 0], [10, 0], [10, 4], [0, 4]],
+               "holes": [[[1, 1], [2, 2], [3, 3]]]}),
+        ErrorCode::Degenerate,
+        "/map/holes/0",
+    );
+}
+
+// ---- frames
+
+#[test]
+fn geographic_coordinates_are_refused_and_frames_are_bounded() {
+    let lon_lat = json!([[
+        [13.4050, 52.5200],
+        [13.40501, 52.5200],
+        [13.40501, 52.52001],
+        [13.4050, 52.52001],
+        [13.4050, 52.5200]
+    ]]);
+    refused(
+        json!({"type": "Polygon", "coordinates": lon_lat}),
+        ErrorCode::GeographicCoordinates,
+        "/map/coordinates",
+    );
+    let metres = json!([[[0, 0], [10, 0], [10, 4], [0, 4], [0, 0]]]);
+    for name in [
+        "urn:ogc:def:crs:OGC:1.3:CRS84",
+        "EPSG:4326",
+        "urn:ogc:def:crs:EPSG::4258",
+    ] {
+        refused(
+            json!({"type": "Polygon", "coordinates": metres,
+                   "crs": {"type": "name", "properties": {"name": name}}}),
+            ErrorCode::GeographicCoordinates,
+            "/map/crs",
+        );
+    }
+    // a projected system is metres: accepted, and the frame echoed
+    let utm = validate(
+        json!({"type": "Polygon", "coordinates": metres, "frame": "utm33n",
+        "crs": {"type": "name", "properties": {"name": "EPSG:32633"}}}),
+    )
+    .unwrap();
+    assert_eq!(utm.notes.frame.as_deref(), Some("utm33n"));
+    // a small map away from the lon/lat range is metres too
+    assert!(
+        validate(json!({"boundary": [[200, 0], [200.5, 0], [200.5, 0.5], [200, 0.5]]})).is_ok()
+    );
+    refused(
+        json!({"boundary": [[0, 0], [1, 0], [1, 1]], "frame": "x".repeat(129)}),
+        ErrorCode::OutOfRange,
+        "/map/frame",
+    );
+}
+
+// ---- occupancy grids
+
+#[tokio::test]
+async fn a_warehouse_grid_with_an_unknown_border_is_decomposed_inside_its_free_cells() {
+    let app = spawn().await;
+    let r = warehouse();
+    let mut map = grid_map(&r.pgm(), 0.1, [-1.0, -0.5, 0.0]);
+    map["frame"] = json!("warehouse");
+    let (status, d) = json_of(app.post("/v1/decompose", &json!({ "map": map })).await).await;
+    assert_eq!(status, 200, "{d}");
+    let g = &d["map"]["grid"];
+    assert_eq!(
+        (g["width"].as_u64(), g["height"].as_u64()),
+        (Some(200), Some(100))
+    );
+    assert_eq!(d["map"]["frame"], "warehouse");
+    // racks at x = 60 and 70 cells touch (60..70, 70..80): three obstacles, one outline
+    assert_eq!(g["traced_vertices"], 4 + 3 * 4, "{g}");
+    assert_eq!(g["ignored_count"], 0);
+    let free_cells = r.px.iter().filter(|v| **v == FREE).count() as f64;
+    assert!(
+        (d["free_area"].as_f64().unwrap() - free_cells * 0.01).abs() < 1e-6,
+        "{d}"
+    );
+    assert_cells_in_raster(&cells_of(&d), &r, 0.1, [-1.0, -0.5, 0.0]);
+    // the same grid as a PNG, and inverted with negate, reads the same
+    let png = grid_map(&r.png(), 0.1, [-1.0, -0.5, 0.0]);
+    let (_, p) = json_of(app.post("/v1/decompose", &json!({ "map": png })).await).await;
+    assert_eq!(p["free_area"], d["free_area"]);
+    let mut neg = grid_map(&r.inverted().pgm(), 0.1, [-1.0, -0.5, 0.0]);
+    neg["occupancy_grid"]["negate"] = json!(true);
+    let (_, n) = json_of(app.post("/v1/decompose", &json!({ "map": neg })).await).await;
+    assert_eq!(n["free_area"], d["free_area"], "{n}");
+    // the plan across the aisles is certified
+    let req = json!({"map": map, "start": [0.5, 0.5], "goal": [17.0, 8.0], "speed": 1.0,
+        "parameters": {"clearance": 0.1}});
+    let (status, plan) = json_of(app.post("/v1/plan", &req).await).await;
+    assert_eq!(status, 200, "{plan}");
+    assert_eq!(plan["result"]["status"], "certified", "{}", plan["result"]);
+    assert_eq!(plan["map"]["frame"], "warehouse");
+    assert_statuses_declared(&app).await;
+}
+
+#[test]
+fn a_rotated_origin_turns_the_grid_about_it() {
+    let r = warehouse();
+    let origin = [3.0, -2.0, 0.5];
+    let m = validate(grid_map(&r.pgm(), 0.1, origin)).unwrap();
+    let flat = validate(grid_map(&r.pgm(), 0.1, [0.0, 0.0, 0.0])).unwrap();
+    assert!((m.space.area() - flat.space.area()).abs() < 1e-9 * flat.space.area());
+    let d = decompose(&m.space, &Default::default(), &Cancel::never()).unwrap();
+    assert_cells_in_raster(&d.cells, &r, 0.1, origin);
+    // the grid's first free cell, (7, 7), lies where the rotation puts it
+    let (s, c) = 0.5f64.sin_cos();
+    let (u, v) = (0.75, 0.75);
+    let p = P2::new(3.0 + c * u - s * v, -2.0 + s * u + c * v);
+    assert!(matches!(
+        m.space.locate(&p),
+        splinetrack_core::geometry::Location::Free { .. }
+    ));
+}
+
+#[test]
+fn a_polygon_map_rasterized_and_read_back_decomposes_inside_the_original_free_space() {
+    // a 12 m × 6 m room with a pillar, an L-shaped obstacle and a rack turned by 45°, at 0.05 m;
+    // a cell is free when its square lies in the free space (meets no obstacle)
+    let res = 0.05;
+    let d45 = |x: f64, y: f64, r: f64| {
+        ConvexPolygon::new(vec![
+            P2::new(x + r, y),
+            P2::new(x, y + r),
+            P2::new(x - r, y),
+            P2::new(x, y - r),
+        ])
+        .unwrap()
+    };
+    let holes = [
+        ConvexPolygon::rectangle(P2::new(3.0, 2.0), P2::new(4.0, 3.5)),
+        ConvexPolygon::rectangle(P2::new(7.0, 1.0), P2::new(7.5, 5.0)),
+        ConvexPolygon::rectangle(P2::new(7.5, 4.5), P2::new(10.0, 5.0)),
+        d45(10.0, 2.0, 0.8),
+    ];
+    let (w, h) = (240, 120);
+    let mut r = Raster::new(w, h, FREE);
+    for j in 0..h {
+        for i in 0..w {
+            let (x, y) = (i as f64 * res, j as f64 * res);
+            let square = ConvexPolygon::rectangle(P2::new(x, y), P2::new(x + res, y + res));
+            if holes
+                .iter()
+                .any(|o| o.intersection(&square).is_some_and(|p| p.area() > 1e-12))
+            {
+                r.fill(i, j, i + 1, j + 1, WALL);
+            }
+        }
+    }
+    let m = validate(grid_map(&r.pgm(), res, [0.0, 0.0, 0.0])).unwrap();
+    // the rack's staircase outline is simplified, within one cell
+    let g = m.notes.grid.as_ref().unwrap();
+    assert!(g.simplified && g.vertices < g.traced_vertices / 2, "{g:?}");
+    let d = decompose(&m.space, &Default::default(), &Cancel::never()).unwrap();
+    assert_cells_in_raster(&d.cells, &r, res, [0.0, 0.0, 0.0]);
+    let room = ConvexPolygon::rectangle(P2::zeros(), P2::new(12.0, 6.0));
+    for (k, c) in d.cells.iter().enumerate() {
+        assert!(room.contains_polygon(c, 1e-9), "cell {k} leaves the room");
+        for o in &holes {
+            assert!(
+                c.intersection(o).map_or(0.0, |p| p.area()) < 1e-9,
+                "cell {k} covers an obstacle"
+            );
+        }
+    }
+    // the free space lost to rasterizing and simplifying is a strip about a cell wide around the
+    // turned rack
+    let free = 72.0 - 1.5 - 2.0 - 1.25 - 1.28;
+    assert!(
+        d.free_area < free && d.free_area > free - 4.0 * 1.6 * std::f64::consts::SQRT_2 * res,
+        "{}",
+        d.free_area
+    );
+}
+
+#[tokio::test]
+async fn routes_planned_on_a_rasterized_map_are_certified() {
+    let app = spawn().await;
+    let res = 0.1;
+    let mut r = Raster::new(100, 40, FREE);
+    r.fill(40, 15, 60, 25, WALL); // the corridor's pillar, 2 m × 1 m
+    let map = grid_map(&r.png(), res, [0.0, 0.0, 0.0]);
+    let req = json!({"map": map, "start": [1.0, 1.0], "goal": [9.0, 3.0], "speed": 1.0,
+        "parameters": {"clearance": 0.1}});
+    let (status, plan) = json_of(app.post("/v1/plan", &req).await).await;
+    assert_eq!(status, 200, "{plan}");
+    assert_eq!(plan["result"]["status"], "certified", "{}", plan["result"]);
+    let scenario = &plan["scenario"];
+    let (status, solved) = json_of(app.post("/v1/scenarios", scenario).await).await;
+    assert_eq!(status, 200, "{solved}");
+    assert_eq!(solved["status"], "certified");
+    // every cell of the route lies in the grid's free cells
+    assert_cells_in_raster(&cells_of(scenario), &r, res, [0.0, 0.0, 0.0]);
+}
+
+#[test]
+fn the_component_holding_the_start_or_the_largest_is_used_and_the_others_named() {
+    // two rooms split by a wall, the left one larger, and an unknown pocket
+    let mut r = Raster::new(60, 20, FREE);
+    r.fill(35, 0, 37, 20, WALL);
+    r.fill(5, 5, 8, 8, UNKNOWN);
+    let m = validate(grid_map(&r.pgm(), 0.1, [0.0, 0.0, 0.0])).unwrap();
+    let g = m.notes.grid.as_ref().unwrap();
+    assert_eq!(g.ignored_count, 1);
+    assert_eq!(g.ignored[0].cells, 23 * 20);
+    assert!((m.space.area() - (35.0 * 20.0 - 9.0) * 0.01).abs() < 1e-9);
+    // planning from the small room uses it
+    let doc: splinetrack_documents::PlanRequestDoc = serde_json::from_value(json!({
+        "map": grid_map(&r.pgm(), 0.1, [0.0, 0.0, 0.0]),
+        "start": [5.0, 1.0], "goal": [5.5, 1.5], "speed": 1.0}))
+    .unwrap();
+    let p = splinetrack_documents::validate_plan_request(&doc, &Limits::default()).unwrap();
+    let notes = p.notes.unwrap();
+    assert_eq!(notes.grid.unwrap().ignored[0].cells, 35 * 20 - 9);
+    // a start in the unknown pocket is refused at /start
+    let doc: splinetrack_documents::PlanRequestDoc = serde_json::from_value(json!({
+        "map": grid_map(&r.pgm(), 0.1, [0.0, 0.0, 0.0]),
+        "start": [0.65, 0.65], "goal": [1.5, 1.5], "speed": 1.0}))
+    .unwrap();
+    let errs = codes_and_pointers(splinetrack_documents::validate_plan_request(
+        &doc,
+        &Limits::default(),
+    ));
+    assert_eq!(errs, vec![(ErrorCode::StartOutside, "/start".to_string())]);
+}
+
+#[test]
+fn specks_are_removed_only_when_asked_and_listed() {
+    let mut r = Raster::new(50, 50, FREE);
+    r.fill(10, 10, 11, 11, WALL); // one-cell specks
+    r.fill(30, 20, 31, 21, WALL);
+    r.fill(20, 30, 30, 40, WALL); // a real obstacle, 1 m²
+    let map = grid_map(&r.pgm(), 0.1, [0.0, 0.0, 0.0]);
+    let kept = validate(map.clone()).unwrap();
+    assert_eq!(kept.space.polygons()[0].len(), 4);
+    assert_eq!(kept.notes.grid.as_ref().unwrap().removed_count, 0);
+    let mut asked = map;
+    asked["occupancy_grid"]["min_area"] = json!(0.05);
+    let m = validate(asked).unwrap();
+    let g = m.notes.grid.unwrap();
+    assert_eq!(g.removed_count, 2);
+    assert!(g
+        .removed
+        .iter()
+        .all(|s| s.cells == 1 && (s.area - 0.01).abs() < 1e-12));
+    assert_eq!(m.space.polygons()[0].len(), 2);
+}
+
+#[test]
+fn bad_grids_are_refused_with_pointers() {
+    let r = warehouse();
+    let at = |m: &str| format!("/map/occupancy_grid/{m}");
+    refused(
+        json!({"occupancy_grid": {"image": b64(b"GIF89a......"), "resolution": 0.1, "origin": [0, 0, 0]}}),
+        ErrorCode::InvalidImage,
+        &at("image"),
+    );
+    refused(
+        json!({"occupancy_grid": {"image": "not base64!", "resolution": 0.1, "origin": [0, 0, 0]}}),
+        ErrorCode::InvalidImage,
+        &at("image"),
+    );
+    let pgm = r.pgm();
+    refused(
+        grid_map(&pgm[..pgm.len() - 100], 0.1, [0.0, 0.0, 0.0]),
+        ErrorCode::InvalidImage,
+        &at("image"),
+    );
+    let png = r.png();
+    refused(
+        grid_map(&png[..png.len() / 2], 0.1, [0.0, 0.0, 0.0]),
+        ErrorCode::InvalidImage,
+        &at("image"),
+    );
+    refused(
+        grid_map(&pgm, 0.0, [0.0, 0.0, 0.0]),
+        ErrorCode::NonPositive,
+        &at("resolution"),
+    );
+    refused(
+        grid_map(&pgm, -0.1, [0.0, 0.0, 0.0]),
+        ErrorCode::NonPositive,
+        &at("resolution"),
+    );
+    let mut order = grid_map(&pgm, 0.1, [0.0, 0.0, 0.0]);
+    order["occupancy_grid"]["free_thresh"] = json!(0.7);
+    refused(order, ErrorCode::OutOfRange, &at("free_thresh"));
+    let mut yaw = grid_map(&pgm, 0.1, [0.0, 0.0, 0.0]);
+    yaw["occupancy_grid"]["origin"] = json!([0, 0]);
+    refused(yaw, ErrorCode::DimensionMismatch, &at("origin"));
+    refused(
+        grid_map(&Raster::new(10, 10, WALL).pgm(), 0.1, [0.0, 0.0, 0.0]),
+        ErrorCode::NoFreeSpace,
+        &at("image"),
+    );
+    // sizes are bounded: pixels and bytes
+    let small = Limits {
+        max_grid_cells: 10_000,
+        ..Limits::default()
+    };
+    let errs = codes_and_pointers(validate_with(grid_map(&pgm, 0.1, [0.0, 0.0, 0.0]), &small));
+    assert_eq!(errs, vec![(ErrorCode::TooLarge, at("image"))]);
+    let tiny = Limits {
+        max_grid_image_bytes: 1000,
+        ..Limits::default()
+    };
+    let errs = codes_and_pointers(validate_with(grid_map(&pgm, 0.1, [0.0, 0.0, 0.0]), &tiny));
+    assert_eq!(errs, vec![(ErrorCode::TooLarge, at("image"))]);
+}
+
+#[tokio::test]
+async fn bad_grids_get_problem_json_over_http() {
+    let app = spawn().await;
+    let body = json!({"map": {"occupancy_grid": {"image": b64(b"P5\n10 10\n255\n"),
+        "resolution": 0.1, "origin": [0, 0, 0]}}});
+    let (status, _, pointers, p) = problem_of(app.post("/v1/decompose", &body).await).await;
+    assert_eq!(status, 422, "{p}");
+    assert_eq!(p["errors"][0]["code"], "invalid_image", "{p}");
+    assert_eq!(pointers, vec!["/map/occupancy_grid/image".to_string()]);
+    // a start in an unknown cell
+    let mut r = Raster::new(40, 40, FREE);
+    r.fill(0, 0, 10, 10, UNKNOWN);
+    let req = json!({"map": grid_map(&r.pgm(), 0.1, [0.0, 0.0, 0.0]),
+        "start": [0.5, 0.5], "goal": [3.0, 3.0], "speed": 1.0});
+    let (status, _, pointers, p) = problem_of(app.post("/v1/plan", &req).await).await;
+    assert_eq!(status, 422, "{p}");
+    assert_eq!(p["errors"][0]["code"], "start_outside", "{p}");
+    assert!(
+        p["errors"][0]["detail"]
+            .as_str()
+            .unwrap_or_default()
+            .contains("unknown")
+            || p.to_string().contains("unknown cell"),
+        "{p}"
+    );
+    assert_eq!(pointers, vec!["/start".to_string()]);
+    assert_statuses_declared(&app).await;
+}
+
+#[test]
+fn a_2000_by_1000_grid_is_accepted() {
+    let mut r = Raster::new(2000, 1000, FREE);
+    r.fill(0, 0, 2000, 4, WALL);
+    for k in 0..8 {
+        let x = 150 + 220 * k;
+        r.fill(x, 100, x + 40, 900, WALL);
+    }
+    let m = validate(grid_map(&r.pgm(), 0.05, [0.0, 0.0, 0.0])).unwrap();
+    let g = m.notes.grid.unwrap();
+    assert_eq!((g.width, g.height), (2000, 1000));
+    assert_eq!(m.space.polygons()[0].len(), 9);
+}
+
+#[test]
+fn the_cli_reads_a_ros_map_yaml() {
+    let dir = std::env::temp_dir().join(format!("splinetrack-maps-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut r = Raster::new(40, 20, FREE);
+    r.fill(15, 5, 25, 15, WALL);
+    std::fs::write(dir.join("hall.pgm"), r.inverted().pgm()).unwrap();
+    std::fs::write(
+        dir.join("map.yaml"),
+        "image: hall.pgm\nresolution: 0.1\norigin: [-1.0, -1.0, 0.0]\nnegate: 1\n\
+         occupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n",
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
+        .arg("decompose")
+        .arg(dir.join("map.yaml"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let d: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        (d["free_area"].as_f64().unwrap() - (8.0 - 1.0)).abs() < 1e-9,
+        "{d}"
+    );
+    // plan --map map.yaml request.json
+    std::fs::write(
+        dir.join("request.json"),
+        r#"{"start": [-0.5, -0.5], "goal": [2.5, 0.5], "speed": 1.0}"#,
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
+        .args(["plan", "--map"])
+        .arg(dir.join("map.yaml"))
+        .arg(dir.join("request.json"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let p: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(p["result"]["status"], "certified", "{}", p["result"]);
+    assert_eq!(p["map"]["grid"]["width"], 40);
+    std::fs::remove_dir_all(&dir).ok();
+}
