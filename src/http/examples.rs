@@ -65,6 +65,10 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../examples/two-cells-rollout.json"),
     ),
     (
+        "map-grid-corridor.json",
+        include_str!("../../examples/map-grid-corridor.json"),
+    ),
+    (
         "map-corridor.json",
         include_str!("../../examples/map-corridor.json"),
     ),
@@ -93,6 +97,8 @@ pub struct Examples {
     pub rollouts: Exchange,
     /// POST /v1/decompose: `examples/map-corridor.json`.
     pub decompose: Exchange,
+    /// POST /v1/decompose: `examples/map-grid-corridor.json`, the corridor as an occupancy grid.
+    pub decompose_grid: Exchange,
     /// POST /v1/plan: `examples/plan-corridor.json`.
     pub plan: Exchange,
     /// GET /v1/scenarios/{id}/trajectory over the scenario of [`Examples::solve`]: the request is
@@ -128,6 +134,7 @@ pub fn examples() -> &'static Examples {
                 rollout_by_id: broken.clone(),
                 rollouts: broken.clone(),
                 decompose: broken.clone(),
+                decompose_grid: broken.clone(),
                 plan: broken.clone(),
                 trajectory: broken.clone(),
                 controller: broken.clone(),
@@ -151,7 +158,8 @@ impl Examples {
             solve,
             rollout_by_id: rollout_by_id_example(&stored, &limits)?,
             rollouts: rollouts_example(&limits, &synthesis)?,
-            decompose: decompose_example(&limits)?,
+            decompose: decompose_example(&limits, "map-corridor.json")?,
+            decompose_grid: decompose_example(&limits, "map-grid-corridor.json")?,
             plan: plan_example(&limits, &synthesis)?,
             trajectory: trajectory_example(&stored, &limits)?,
             controller: controller_example(&stored)?,
@@ -246,8 +254,7 @@ fn rollouts_example(
     })
 }
 
-fn decompose_example(limits: &Limits) -> Result<Exchange, ExampleError> {
-    let file = "map-corridor.json";
+fn decompose_example(limits: &Limits, file: &'static str) -> Result<Exchange, ExampleError> {
     let request = json_of(file)?;
     let doc: DecomposeRequestDoc = typed(file, &request)?;
     let map = validate_decompose_request(&doc, limits).map_err(fail(file))?;

@@ -41,12 +41,21 @@ pub fn router() -> Router<AppState> {
     path = "/v1/decompose",
     tag = "planning",
     request_body(content = DecomposeRequestDoc, content_type = "application/json",
-        description = "`{\"map\": …}`: a GeoJSON Polygon, MultiPolygon or Feature holding one, or \
-`{\"boundary\": ring, \"holes\": [ring, …]}`. Pointers in errors start with `/map`.",
+        description = "`{\"map\": …}`: a GeoJSON Polygon, MultiPolygon or Feature holding one, \
+`{\"boundary\": ring, \"holes\": [ring, …]}`, or a ROS map_server occupancy grid \
+`{\"occupancy_grid\": {\"image\": base64 PGM or PNG, \"resolution\", \"origin\": [x, y, yaw], …}}` \
+(its largest free region is used). Coordinates are planar metres in the map's own frame (an optional \
+`frame` is echoed in the answer; longitude/latitude are refused). Holes that touch or overlap each \
+other or the boundary are merged, and the answer's `map.merged` lists them. Pointers in errors start \
+with `/map`.",
         examples(("map-corridor" = (
             summary = "examples/map-corridor.json",
             description = "A 10 m × 4 m corridor with a 2 m × 1 m pillar.",
             value = json!(examples().decompose.request)
+        )), ("map-grid-corridor" = (
+            summary = "examples/map-grid-corridor.json",
+            description = "The same corridor as a 40 × 16 occupancy grid (PGM) at 0.25 m, in frame `corridor`.",
+            value = json!(examples().decompose_grid.request)
         )))),
     responses(
         (status = 200, description = "Convex cells (the scenario cell format) whose union is the free space, which of them overlap, and the free area.",
@@ -55,9 +64,13 @@ pub fn router() -> Router<AppState> {
                 summary = "The answer to examples/map-corridor.json",
                 description = "Computed by the core from the request example when this document was built; numbers are rounded to 6 decimals, so that the document is the same on every machine.",
                 value = json!(examples().decompose.answer)
+            )), ("map-grid-corridor" = (
+                summary = "The answer to examples/map-grid-corridor.json",
+                description = "Computed by the core from the request example when this document was built; numbers are rounded to 6 decimals.",
+                value = json!(examples().decompose_grid.answer)
             )))),
         DocumentProblems,
-        (status = 422, description = "An invalid map (`invalid_document`): self-intersecting rings, holes outside the boundary, zero area…, each with its pointer.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An invalid map (`invalid_document`): self-intersecting rings, holes outside the boundary, zero area…, longitude/latitude (`geographic_coordinates`), a bad occupancy grid (`invalid_image`, `non_positive` resolution, thresholds `out_of_range`, `no_free_space`), each with its pointer.", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn decompose(
@@ -143,7 +156,7 @@ pub(crate) fn plan_settings(st: &AppState) -> PlanSettings {
     path = "/v1/plan",
     tag = "planning",
     request_body(content = PlanRequestDoc, content_type = "application/json",
-        description = "The decomposition request (or `cells` instead of `map`) with `start`, `goal`, `speed`, and optional `dynamics` and `parameters` as in scenarios.",
+        description = "The decomposition request (or `cells` instead of `map`) with `start`, `goal`, `speed`, and optional `dynamics` and `parameters` as in scenarios. An occupancy grid's free region holding the start is used; the answer's `map` echoes the frame and lists merges and how a grid was read.",
         examples(("plan-corridor" = (
             summary = "examples/plan-corridor.json",
             description = "Across the corridor of examples/map-corridor.json, around its pillar, at 1 m/s with a clearance of 0.1 m.",
@@ -158,7 +171,7 @@ pub(crate) fn plan_settings(st: &AppState) -> PlanSettings {
                 value = json!(examples().plan.answer)
             )))),
         DocumentProblems,
-        (status = 422, description = "An invalid request (`invalid_document`): an invalid map, speed, dynamics or parameters, or no plan: `start_outside`, `goal_outside` (in an obstacle, outside the map, or nearer a wall than the clearance), `no_route` (disconnected); each with its pointer.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An invalid request (`invalid_document`): an invalid map, speed, dynamics or parameters, or no plan: `start_outside`, `goal_outside` (in an obstacle, outside the map, or nearer a wall than the clearance; for an occupancy grid, a start in an unknown or occupied cell), `no_route` (disconnected); each with its pointer.", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn plan(
