@@ -10,15 +10,15 @@
 //! let limits = Limits::default();
 //! // POST /v1/decompose
 //! let doc: DecomposeRequestDoc = serde_json::from_str(decompose_body)?;
-//! let space = validate_decompose_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
+//! let map = validate_decompose_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
 //! // over a work or memory budget: 413; failure: 500
-//! let cells = splinetrack_core::geometry::decompose(&space, &Default::default(), &Cancel::never())?;
-//! let answer = DecomposeReport::from(&cells);
+//! let cells = splinetrack_core::geometry::decompose(&map.space, &Default::default(), &Cancel::never())?;
+//! let answer = DecomposeReport::from(&cells).with_map(map.notes); // frame, merges, grid
 //! // POST /v1/plan
 //! let doc: PlanRequestDoc = serde_json::from_str(plan_body)?;
-//! let problem = validate_plan_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
-//! let answer: PlanReport = match plan(&problem, &PlanSettings::default()) {
-//!     Ok(p) => PlanReport::from(&p),
+//! let input = validate_plan_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
+//! let answer: PlanReport = match plan(&input.problem, &PlanSettings::default()) {
+//!     Ok(p) => PlanReport::from(&p).with_map(input.notes),
 //!     Err(PlanError::Invalid(e)) => return Err(e.into()), // start/goal outside, no route: 422
 //!     Err(PlanError::Internal(why)) => return Err(why.into()), // 500
 //!     Err(PlanError::Cancelled(c)) => return Err(c.into()), // its deadline passed: 503

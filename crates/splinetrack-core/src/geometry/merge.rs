@@ -157,6 +157,23 @@ fn merge_polygon(p: usize, rings: &[Vec<P2>]) -> (Vec<Vec<Vec<P2>>>, Vec<Merge>)
         .iter()
         .map(|h| geo::Polygon::new(to_ring(h, true), vec![]))
         .collect();
+    // the holes' boxes, to find the holes an output ring came from without testing every pair
+    let boxes = rstar::RTree::bulk_load(
+        holes
+            .iter()
+            .enumerate()
+            .filter_map(|(h, poly)| {
+                let r = poly.bounding_rect()?;
+                Some(rstar::primitives::GeomWithData::new(
+                    rstar::primitives::Rectangle::from_corners(
+                        [r.min().x, r.min().y],
+                        [r.max().x, r.max().y],
+                    ),
+                    h,
+                ))
+            })
+            .collect(),
+    );
     let blobs = geo::unary_union(&holes);
     let free = boundary.difference(&blobs);
     let mut out = Vec::with_capacity(free.0.len());
@@ -171,9 +188,22 @@ fn merge_polygon(p: usize, rings: &[Vec<P2>]) -> (Vec<Vec<Vec<P2>>>, Vec<Merge>)
         }];
         for interior in piece.interiors() {
             let hole = geo::Polygon::new(interior.clone(), vec![]);
-            let contributors: Vec<usize> = (0..holes.len())
-                .filter(|&h| holes[h].intersects(&hole))
-                .collect();
+            // (a ring always has a box; without one, no hole is named as its source)
+            let mut contributors: Vec<usize> = hole
+                .bounding_rect()
+                .map(|r| {
+                    let envelope = rstar::AABB::from_corners(
+                        [r.min().x - tol, r.min().y - tol],
+                        [r.max().x + tol, r.max().y + tol],
+                    );
+                    boxes
+                        .locate_in_envelope_intersecting(&envelope)
+                        .map(|b| b.data)
+                        .filter(|&h| holes[h].intersects(&hole))
+                        .collect()
+                })
+                .unwrap_or_default();
+            contributors.sort_unstable();
             for &h in &contributors {
                 absorbed[h] = true;
             }
@@ -285,6 +315,25 @@ mod tests {
             }]
         );
         assert!((f.area() - (40.0 - 2.0 - 1.0 - 1.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_thousand_racks_back_to_back_are_merged_in_pairs() {
+        let mut rings = vec![rect(0.0, 0.0, 200.0, 110.0)];
+        for i in 0..25 {
+            for j in 0..20 {
+                let (x, y) = (2.0 + 8.0 * i as f64, 2.0 + 5.0 * j as f64);
+                rings.push(rect(x, y, x + 1.0, y + 3.0));
+                rings.push(rect(x + 1.0, y, x + 2.0, y + 3.0));
+            }
+        }
+        let (f, merges) = FreeSpace::merging(vec![rings]).unwrap();
+        assert_eq!(merges.len(), 500);
+        assert!(merges.iter().all(|m| m.into == MergeInto::Hole
+            && m.rings.len() == 2
+            && m.rings[1] == m.rings[0] + 1));
+        assert_eq!(f.polygons()[0].len(), 501);
+        assert!((f.area() - (200.0 * 110.0 - 1000.0 * 3.0)).abs() < 1e-6);
     }
 
     #[test]
