@@ -481,6 +481,25 @@ fn the_component_holding_the_start_or_the_largest_is_used_and_the_others_named()
         &Limits::default(),
     ));
     assert_eq!(errs, vec![(ErrorCode::StartOutside, "/start".to_string())]);
+    // a goal in the other room has no route; one in the wall is outside
+    let plan_errs = |goal: [f64; 2]| {
+        let doc: splinetrack_documents::PlanRequestDoc = serde_json::from_value(json!({
+            "map": grid_map(&r.pgm(), 0.1, [0.0, 0.0, 0.0]),
+            "start": [1.0, 1.0], "goal": goal, "speed": 1.0}))
+        .unwrap();
+        codes_and_pointers(splinetrack_documents::validate_plan_request(
+            &doc,
+            &Limits::default(),
+        ))
+    };
+    assert_eq!(
+        plan_errs([5.0, 1.0]),
+        vec![(ErrorCode::NoRoute, "/goal".to_string())]
+    );
+    assert_eq!(
+        plan_errs([3.55, 1.0]),
+        vec![(ErrorCode::GoalOutside, "/goal".to_string())]
+    );
 }
 
 #[test]

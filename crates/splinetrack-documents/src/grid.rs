@@ -291,13 +291,14 @@ fn decode_png(bytes: &[u8], max_cells: usize) -> Result<GridImage, (C, String)> 
     })
 }
 
-/// Validates a grid and reads its free space; `base` is the grid's pointer (`/map/occupancy_grid`).
+/// Validates a grid and reads its free space; `base` is the grid's pointer (`/map/occupancy_grid`),
+/// `request` that of the request holding a plan's `start` and `goal` (`""`).
 pub fn validate_grid(
     doc: &OccupancyGridDoc,
     limits: &Limits,
     base: &str,
     pick: Pick,
-    start_at: &str,
+    request: &str,
 ) -> Result<(FreeSpace, GridNotesDoc), Invalid> {
     let mut errs = Errors::default();
     let at = |m: &str| ptr(base, m);
@@ -451,8 +452,19 @@ pub fn validate_grid(
             ),
             GridError::NotFree(why) => Invalid::one(
                 C::StartOutside,
-                start_at,
+                ptr(request, "start"),
                 format!("the start lies {why} of the occupancy grid: it must be in a free cell"),
+            ),
+            GridError::GoalNotFree(why) => Invalid::one(
+                C::GoalOutside,
+                ptr(request, "goal"),
+                format!("the goal lies {why} of the occupancy grid: it must be in a free cell"),
+            ),
+            GridError::Disconnected => Invalid::one(
+                C::NoRoute,
+                ptr(request, "goal"),
+                "the goal lies in a free region of the occupancy grid that the start's does not \
+                 reach (the answer's map.grid.ignored lists the regions not used)",
             ),
             other => Invalid::one(C::OutOfRange, at("image"), other.to_string()),
         })?;

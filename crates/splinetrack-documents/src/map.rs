@@ -1003,13 +1003,14 @@ fn lon_lat(points: &[Vec<Vec<Vector2<f64>>>], at: &str, errs: &mut Errors) {
 }
 
 /// Validates a map; `base` is its JSON pointer in the request (e.g. `/map`). A grid's free
-/// component is chosen by `pick`; a start that is not in a free cell is refused at `start_at`.
+/// component is chosen by `pick`; a plan's start or goal not in it is refused under `request`
+/// (the pointer of the request holding them, `""`).
 pub fn validate_map(
     doc: &MapDoc,
     limits: &Limits,
     base: &str,
     pick: Pick,
-    start_at: &str,
+    request: &str,
 ) -> Result<MapInput, Invalid> {
     let mut errs = Errors::default();
     let frame = frame(doc, &ptr(base, "frame"), &mut errs);
@@ -1020,7 +1021,7 @@ pub fn validate_map(
             limits,
             &ptr(base, "occupancy_grid"),
             pick,
-            start_at,
+            request,
         )?;
         return Ok(MapInput {
             space,

@@ -226,7 +226,7 @@ pub fn validate_decompose_request(
     doc: &DecomposeRequestDoc,
     limits: &Limits,
 ) -> Result<MapInput, Invalid> {
-    validate_map(&doc.map, limits, "/map", Pick::Largest, "/map")
+    validate_map(&doc.map, limits, "/map", Pick::Largest, "")
 }
 
 /// Validates a planning request: the free space, start, goal, speed, dynamics (2-D) and parameters.
@@ -239,12 +239,15 @@ pub fn validate_plan_request(doc: &PlanRequestDoc, limits: &Limits) -> Result<Pl
     let goal = point(&doc.goal, 2, "/goal", &mut errs);
     let speed = PLAN_SPEED.check(doc.speed, "speed (m/s)", "/speed", &mut errs);
     // an occupancy grid's free component is the one holding the start
-    let pick = start
-        .as_ref()
-        .map_or(Pick::Largest, |s| Pick::Holding(Vector2::new(s[0], s[1])));
+    let pick = start.as_ref().map_or(Pick::Largest, |s| {
+        Pick::Holding(
+            Vector2::new(s[0], s[1]),
+            goal.as_ref().map(|g| Vector2::new(g[0], g[1])),
+        )
+    });
     let mut notes = None;
     let space = match (&doc.map, &doc.cells) {
-        (Some(map), None) => match validate_map(map, limits, "/map", pick, "/start") {
+        (Some(map), None) => match validate_map(map, limits, "/map", pick, "") {
             Ok(m) => {
                 notes = Some(m.notes);
                 Some(PlanSpace::Map(m.space))

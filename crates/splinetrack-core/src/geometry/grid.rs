@@ -118,13 +118,19 @@ pub struct OccupancyGrid {
 pub enum GridError {
     #[error("the grid has no free cell")]
     NoFreeCell,
-    /// Every free cell lies in obstacles smaller than `min_area` … (not expected: holes are removed,
-    /// not free cells) or the traced rings are not a valid map (a bug).
+    /// The traced rings are not a valid map (not expected: the separated cells' outlines are simple
+    /// and apart; a bug).
     #[error("the traced grid is not a valid map: {0:?}")]
     Invalid(Vec<MapDefect>),
-    /// The point asked for lies outside the grid, or in a cell that is not free.
-    #[error("the point lies {0}")]
+    /// The start lies outside the grid, or in a cell that is not free.
+    #[error("the start lies {0}")]
     NotFree(&'static str),
+    /// The goal lies outside the grid, or in a cell that is not free.
+    #[error("the goal lies {0}")]
+    GoalNotFree(&'static str),
+    /// The goal lies in a free region not connected to the start's.
+    #[error("the goal lies in a free region of the grid that the start's does not reach")]
+    Disconnected,
     #[error(transparent)]
     Cancelled(#[from] Cancelled),
 }
@@ -134,8 +140,9 @@ pub enum GridError {
 pub enum Pick {
     /// The largest (decomposition).
     Largest,
-    /// The one holding this world point (planning).
-    Holding(P2),
+    /// The one holding this world point (planning's start); the second point (the goal), when
+    /// given, must lie in it too.
+    Holding(P2, Option<P2>),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -259,6 +266,21 @@ impl OccupancyGrid {
         (ok(x, self.width) && ok(y, self.height)).then_some((x as usize, y as usize))
     }
 
+    /// The free component holding a world point, or where the point is instead.
+    fn component_at(&self, p: &P2, label: &[u32]) -> Result<usize, &'static str> {
+        let Some((i, j)) = self.cell_at(p) else {
+            return Err("outside the grid");
+        };
+        match (self.cell(i, j), label[j * self.width + i]) {
+            (_, l) if l != NONE => Ok(l as usize),
+            (Occupancy::Free, _) => {
+                Err("in a free cell that touches the rest of the free space only at a corner")
+            }
+            (Occupancy::Occupied, _) => Err("in an occupied cell"),
+            (Occupancy::Unknown, _) => Err("in an unknown cell"),
+        }
+    }
+
     /// The free space of the grid, as the module's documentation says. Polls `cancel` per row.
     pub fn free_space(
         &self,
@@ -276,22 +298,18 @@ impl OccupancyGrid {
             Pick::Largest => (0..sizes.len())
                 .max_by_key(|&k| (sizes[k].0, std::cmp::Reverse(k)))
                 .unwrap_or(0),
-            Pick::Holding(p) => {
-                let Some((i, j)) = self.cell_at(&p) else {
-                    return Err(GridError::NotFree("outside the grid"));
-                };
-                match (self.cell(i, j), label[j * w + i]) {
-                    (_, l) if l != NONE => l as usize,
-                    (Occupancy::Free, _) => return Err(GridError::NotFree(
-                        "in a free cell that touches the rest of the free space only at a corner",
-                    )),
-                    (Occupancy::Occupied, _) => {
-                        return Err(GridError::NotFree("in an occupied cell"))
-                    }
-                    (Occupancy::Unknown, _) => {
-                        return Err(GridError::NotFree("in an unknown cell"))
+            Pick::Holding(p, goal) => {
+                let l = self.component_at(&p, &label).map_err(GridError::NotFree)?;
+                if let Some(g) = goal {
+                    if self
+                        .component_at(&g, &label)
+                        .map_err(GridError::GoalNotFree)?
+                        != l
+                    {
+                        return Err(GridError::Disconnected);
                     }
                 }
+                l
             }
         };
         let cell_area = self.resolution * self.resolution;
@@ -328,11 +346,9 @@ impl OccupancyGrid {
                 holes.push(r);
             }
         }
-        let [outline] = <[Vec<P2>; 1]>::try_from(outline).map_err(|o| {
-            GridError::Invalid(vec![MapDefect::Empty {
-                polygon: Some(o.len()),
-            }])
-        })?;
+        // one component has one outline (not expected otherwise: a bug, reported as such)
+        let [outline] = <[Vec<P2>; 1]>::try_from(outline)
+            .map_err(|_| GridError::Invalid(vec![MapDefect::Empty { polygon: Some(0) }]))?;
         removed.sort_by(|a, b| b.area.total_cmp(&a.area));
         let tol = settings.tolerance / self.resolution;
         let simple: Vec<Vec<P2>> = std::iter::once(&outline)
@@ -671,13 +687,13 @@ mod tests {
         assert!(s.separated >= 1);
         assert!(s.space.area() >= 3.0);
         let holding = GridSettings {
-            pick: Pick::Holding(P2::new(0.5, 3.5)),
+            pick: Pick::Holding(P2::new(0.5, 3.5), None),
             ..settings()
         };
         let t = g.free_space(&holding, &Cancel::never()).unwrap();
         assert!(t.space.locate(&P2::new(0.5, 3.5)) != super::super::Location::Outside);
         let unknown = GridSettings {
-            pick: Pick::Holding(P2::new(9.0, 9.0)),
+            pick: Pick::Holding(P2::new(9.0, 9.0), None),
             ..settings()
         };
         assert!(matches!(
