@@ -679,3 +679,77 @@ fn the_cli_reads_a_ros_map_yaml() {
     assert_eq!(p["map"]["grid"]["width"], 40);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn pgm_and_png_variants_read_as_map_server_reads_them() {
+    // the same 4 × 3 picture, free on the left half, as P2 (ASCII), 16-bit P5 and RGBA PNG
+    let free_left = |m: &splinetrack_documents::MapInput| {
+        assert!((m.space.area() - 6.0).abs() < 1e-9, "{}", m.space.area());
+    };
+    let p2 = b"P2\n# ascii\n4 3\n15\n15 15 0 0\n15 15 0 0\n15 15 0 0\n";
+    free_left(&validate(grid_map(p2, 1.0, [0.0, 0.0, 0.0])).unwrap());
+    let mut p5 = b"P5\n4 3\n65535\n".to_vec();
+    for _ in 0..3 {
+        for v in [65535u16, 65535, 0, 0] {
+            p5.extend(v.to_be_bytes());
+        }
+    }
+    free_left(&validate(grid_map(&p5, 1.0, [0.0, 0.0, 0.0])).unwrap());
+    // RGBA: the right half white but transparent, so unknown (not free)
+    let mut rgba = Vec::new();
+    for _ in 0..3 {
+        for (v, a) in [(255u8, 255u8), (255, 255), (255, 0), (255, 0)] {
+            rgba.extend([v, v, v, a]);
+        }
+    }
+    let mut out = Vec::new();
+    let mut e = png::Encoder::new(&mut out, 4, 3);
+    e.set_color(png::ColorType::Rgba);
+    e.set_depth(png::BitDepth::Eight);
+    let mut writer = e.write_header().unwrap();
+    writer.write_image_data(&rgba).unwrap();
+    writer.finish().unwrap();
+    free_left(&validate(grid_map(&out, 1.0, [0.0, 0.0, 0.0])).unwrap());
+    // raw mode: values are occupancy percentages, above 100 unknown
+    let raw = b"P5\n4 3\n255\n\x00\x00\x64\xff\x00\x00\x64\xff\x00\x00\x64\xff";
+    let mut map = grid_map(raw, 1.0, [0.0, 0.0, 0.0]);
+    map["occupancy_grid"]["mode"] = json!("raw");
+    free_left(&validate(map).unwrap());
+}
+
+#[test]
+fn an_image_header_claiming_a_huge_grid_is_refused_before_anything_is_allocated() {
+    let pgm = b"P5\n100000 100000\n255\n\x00";
+    refused(
+        grid_map(pgm, 0.1, [0.0, 0.0, 0.0]),
+        ErrorCode::TooLarge,
+        "/map/occupancy_grid/image",
+    );
+    // a valid PNG whose header is rewritten to claim 60000 × 60000 (its CRC fixed)
+    let mut out = Raster::new(4, 3, FREE).png();
+    out[16..20].copy_from_slice(&60000u32.to_be_bytes());
+    out[20..24].copy_from_slice(&60000u32.to_be_bytes());
+    let crc = crc32(&out[12..29]);
+    out[29..33].copy_from_slice(&crc.to_be_bytes());
+    refused(
+        grid_map(&out, 0.1, [0.0, 0.0, 0.0]),
+        ErrorCode::TooLarge,
+        "/map/occupancy_grid/image",
+    );
+}
+
+/// CRC-32 (ISO-HDLC, PNG's), bit by bit.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xffff_ffffu32;
+    for &b in bytes {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xedb8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}

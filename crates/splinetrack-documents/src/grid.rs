@@ -241,7 +241,13 @@ fn decode_pgm(bytes: &[u8], max_cells: usize) -> Result<GridImage, (C, String)> 
 }
 
 fn decode_png(bytes: &[u8], max_cells: usize) -> Result<GridImage, (C, String)> {
-    let bad = |e: png::DecodingError| (C::InvalidImage, format!("the PNG cannot be read: {e}"));
+    let bad = |e: png::DecodingError| match e {
+        png::DecodingError::LimitsExceeded => (
+            C::TooLarge,
+            format!("the PNG needs more memory than the limit of {max_cells} cells allows"),
+        ),
+        e => (C::InvalidImage, format!("the PNG cannot be read: {e}")),
+    };
     let limits = png::Limits {
         bytes: max_cells.saturating_mul(8),
     };
