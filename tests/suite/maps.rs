@@ -753,3 +753,25 @@ fn crc32(bytes: &[u8]) -> u32 {
     }
     !c
 }
+
+#[test]
+fn reading_a_grid_stops_when_its_request_is_cancelled() {
+    let doc: DecomposeRequestDoc = serde_json::from_value(
+        json!({ "map": grid_map(&warehouse().pgm(), 0.1, [0.0, 0.0, 0.0]) }),
+    )
+    .unwrap();
+    let cancel = Cancel::new(None);
+    cancel.cancel();
+    assert!(splinetrack_documents::validate_decompose_request_within(
+        &doc,
+        &Limits::default(),
+        &cancel
+    )
+    .is_err());
+    assert!(splinetrack_documents::validate_decompose_request_within(
+        &doc,
+        &Limits::default(),
+        &Cancel::never()
+    )
+    .is_ok_and(|r| r.is_ok()));
+}

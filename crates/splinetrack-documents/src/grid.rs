@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::bounds::COORDINATE;
-use splinetrack_core::cancel::Cancel;
+use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::geometry::{
     FreeSpace, GridError, GridMode, GridPose, GridReading, GridSettings, OccupancyGrid, Pick,
@@ -297,7 +297,8 @@ fn decode_png(bytes: &[u8], max_cells: usize) -> Result<GridImage, (C, String)> 
     })
 }
 
-/// Validates a grid and reads its free space; `base` is the grid's pointer (`/map/occupancy_grid`),
+/// Validates a grid and reads its free space, polling `cancel` (the reading is linear in the
+/// cells: about 0.1 s for 2000 × 1000); `base` is the grid's pointer (`/map/occupancy_grid`),
 /// `request` that of the request holding a plan's `start` and `goal` (`""`).
 pub fn validate_grid(
     doc: &OccupancyGridDoc,
@@ -305,7 +306,8 @@ pub fn validate_grid(
     base: &str,
     pick: Pick,
     request: &str,
-) -> Result<(FreeSpace, GridNotesDoc), Invalid> {
+    cancel: &Cancel,
+) -> Result<Result<(FreeSpace, GridNotesDoc), Invalid>, Cancelled> {
     let mut errs = Errors::default();
     let at = |m: &str| ptr(base, m);
     let res = doc.resolution;
@@ -405,20 +407,45 @@ pub fn validate_grid(
             ),
         );
     }
-    errs.check()?;
+    if let Err(e) = errs.check() {
+        return Ok(Err(e));
+    }
+    read_grid(doc, limits, base, pick, request, cancel)
+}
+
+/// The grid's image decoded and its free space read, once its numbers are checked.
+fn read_grid(
+    doc: &OccupancyGridDoc,
+    limits: &Limits,
+    base: &str,
+    pick: Pick,
+    request: &str,
+    cancel: &Cancel,
+) -> Result<Result<(FreeSpace, GridNotesDoc), Invalid>, Cancelled> {
+    let at = |m: &str| ptr(base, m);
+    let res = doc.resolution;
+    let tolerance = doc.tolerance.unwrap_or(res);
+    let min_area = doc.min_area.unwrap_or(0.0);
+    let invalid = |code, m: String| Ok(Err(Invalid::one(code, at("image"), m)));
     let engine = GeneralPurpose::new(
         &base64::alphabet::STANDARD,
         GeneralPurposeConfig::new().with_decode_padding_mode(DecodePaddingMode::Indifferent),
     );
-    let bytes = engine.decode(doc.image.as_bytes()).map_err(|e| {
-        Invalid::one(
-            C::InvalidImage,
-            at("image"),
-            format!("the image is not base64 (standard alphabet, no line breaks): {e}"),
-        )
-    })?;
-    let image = decode_image(&bytes, limits.max_grid_cells)
-        .map_err(|(code, m)| Invalid::one(code, at("image"), m))?;
+    let bytes = match engine.decode(doc.image.as_bytes()) {
+        Ok(b) => b,
+        Err(e) => {
+            return invalid(
+                C::InvalidImage,
+                format!("the image is not base64 (standard alphabet, no line breaks): {e}"),
+            )
+        }
+    };
+    cancel.check()?;
+    let image = match decode_image(&bytes, limits.max_grid_cells) {
+        Ok(i) => i,
+        Err((code, m)) => return invalid(code, m),
+    };
+    cancel.check()?;
     let reading = GridReading {
         negate: doc.negate,
         occupied_thresh: doc.occupied_thresh,
@@ -434,23 +461,25 @@ pub fn validate_grid(
         origin: P2::new(doc.origin[0], doc.origin[1]),
         yaw: doc.origin[2],
     };
-    let grid = OccupancyGrid::new(
+    let Some(grid) = OccupancyGrid::new(
         image.width,
         image.height,
         &image.grey,
         image.alpha.as_deref(),
         &reading,
         pose,
-    )
-    .ok_or_else(|| Invalid::one(C::TooLarge, at("image"), "the grid is too large"))?;
+    ) else {
+        return invalid(C::TooLarge, "the grid is too large".into());
+    };
     let settings = GridSettings {
         tolerance,
         min_area,
         pick,
     };
-    let read = grid
-        .free_space(&settings, &Cancel::never())
-        .map_err(|e| match e {
+    let read = match grid.free_space(&settings, cancel) {
+        Ok(read) => read,
+        Err(GridError::Cancelled(c)) => return Err(c),
+        Err(e) => return Ok(Err(match e {
             GridError::NoFreeCell => Invalid::one(
                 C::NoFreeSpace,
                 at("image"),
@@ -473,7 +502,8 @@ pub fn validate_grid(
                  reach (the answer's map.grid.ignored lists the regions not used)",
             ),
             other => Invalid::one(C::OutOfRange, at("image"), other.to_string()),
-        })?;
+        })),
+    };
     let regions = |rs: &[Region]| -> Vec<RegionDoc> {
         rs.iter()
             .take(MAX_LISTED)
@@ -497,5 +527,5 @@ pub fn validate_grid(
         removed: regions(&read.removed),
         removed_count: read.removed.len(),
     };
-    Ok((read.space, notes))
+    Ok(Ok((read.space, notes)))
 }

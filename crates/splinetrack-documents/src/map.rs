@@ -17,6 +17,7 @@ use utoipa::ToSchema;
 use crate::bounds::schema::{PolygonRings, Ring};
 use crate::bounds::COORDINATE;
 use crate::grid::OccupancyGridDoc;
+use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::geometry::{FreeSpace, MapDefect, MergeInto, Pick, RingId};
 use splinetrack_core::Limits;
@@ -1005,33 +1006,51 @@ fn lon_lat(points: &[Vec<Vec<Vector2<f64>>>], at: &str, errs: &mut Errors) {
 /// Validates a map; `base` is its JSON pointer in the request (e.g. `/map`). A grid's free
 /// component is chosen by `pick`; a plan's start or goal not in it is refused under `request`
 /// (the pointer of the request holding them, `""`).
+/// Polls `cancel` while reading a grid (a polygonal map's validation is bounded by its limits).
 pub fn validate_map(
     doc: &MapDoc,
     limits: &Limits,
     base: &str,
     pick: Pick,
     request: &str,
-) -> Result<MapInput, Invalid> {
+    cancel: &Cancel,
+) -> Result<Result<MapInput, Invalid>, Cancelled> {
     let mut errs = Errors::default();
     let frame = frame(doc, &ptr(base, "frame"), &mut errs);
-    if let MapDoc::Grid(g) = doc {
-        errs.check()?;
-        let (space, grid) = crate::grid::validate_grid(
-            &g.occupancy_grid,
-            limits,
-            &ptr(base, "occupancy_grid"),
-            pick,
-            request,
-        )?;
-        return Ok(MapInput {
-            space,
-            notes: MapNotesDoc {
-                frame,
-                merged: Vec::new(),
-                grid: Some(grid),
-            },
-        });
+    let MapDoc::Grid(g) = doc else {
+        return Ok(errs
+            .check()
+            .and_then(|()| validate_polygons(doc, limits, base, frame)));
+    };
+    if let Err(e) = errs.check() {
+        return Ok(Err(e));
     }
+    let read = crate::grid::validate_grid(
+        &g.occupancy_grid,
+        limits,
+        &ptr(base, "occupancy_grid"),
+        pick,
+        request,
+        cancel,
+    )?;
+    Ok(read.map(|(space, grid)| MapInput {
+        space,
+        notes: MapNotesDoc {
+            frame,
+            merged: Vec::new(),
+            grid: Some(grid),
+        },
+    }))
+}
+
+/// A polygonal map validated, holes that touch merged.
+fn validate_polygons(
+    doc: &MapDoc,
+    limits: &Limits,
+    base: &str,
+    frame: Option<String>,
+) -> Result<MapInput, Invalid> {
+    let mut errs = Errors::default();
     if let MapDoc::GeoJson(
         GeoJsonDoc::Polygon { meta, .. }
         | GeoJsonDoc::MultiPolygon { meta, .. }

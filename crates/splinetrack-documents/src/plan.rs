@@ -35,6 +35,7 @@ use super::validate::{cell, dynamics, parameters, point};
 use super::{CellDoc, DynamicsDoc, ParametersDoc, ScenarioDoc, SolveReport};
 use crate::bounds::schema::{PlanSpeed, Position};
 use crate::bounds::PLAN_SPEED;
+use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::geometry::{ConvexPolygon, Decomposition, Pick};
 use splinetrack_core::planning::{self, Adjustment, Plan, PlanCell, PlanProblem, PlanSpace};
@@ -226,12 +227,40 @@ pub fn validate_decompose_request(
     doc: &DecomposeRequestDoc,
     limits: &Limits,
 ) -> Result<MapInput, Invalid> {
-    validate_map(&doc.map, limits, "/map", Pick::Largest, "")
+    uncancelled(validate_decompose_request_within(
+        doc,
+        limits,
+        &Cancel::never(),
+    ))
+}
+
+/// As [`validate_decompose_request`], polling `cancel` while reading an occupancy grid.
+pub fn validate_decompose_request_within(
+    doc: &DecomposeRequestDoc,
+    limits: &Limits,
+    cancel: &Cancel,
+) -> Result<Result<MapInput, Invalid>, Cancelled> {
+    validate_map(&doc.map, limits, "/map", Pick::Largest, "", cancel)
+}
+
+/// The validation under a token that never fires.
+fn uncancelled<T>(r: Result<Result<T, Invalid>, Cancelled>) -> Result<T, Invalid> {
+    r.unwrap_or_else(|c| Err(Invalid::one(C::OutOfRange, "", c.to_string())))
 }
 
 /// Validates a planning request: the free space, start, goal, speed, dynamics (2-D) and parameters.
-/// Whether start and goal lie in the free space is the planner's to say (it needs the cells).
+/// Whether start and goal lie in the free space is the planner's to say (it needs the cells),
+/// except on an occupancy grid, whose free region is the one holding the start.
 pub fn validate_plan_request(doc: &PlanRequestDoc, limits: &Limits) -> Result<PlanInput, Invalid> {
+    uncancelled(validate_plan_request_within(doc, limits, &Cancel::never()))
+}
+
+/// As [`validate_plan_request`], polling `cancel` while reading an occupancy grid.
+pub fn validate_plan_request_within(
+    doc: &PlanRequestDoc,
+    limits: &Limits,
+    cancel: &Cancel,
+) -> Result<Result<PlanInput, Invalid>, Cancelled> {
     let mut errs = Errors::default();
     let params = parameters(doc.parameters.as_ref(), "/parameters", &mut errs);
     let dynamics = dynamics(doc.dynamics.as_ref(), 2, limits, "/dynamics", &mut errs);
@@ -247,7 +276,7 @@ pub fn validate_plan_request(doc: &PlanRequestDoc, limits: &Limits) -> Result<Pl
     });
     let mut notes = None;
     let space = match (&doc.map, &doc.cells) {
-        (Some(map), None) => match validate_map(map, limits, "/map", pick, "") {
+        (Some(map), None) => match validate_map(map, limits, "/map", pick, "", cancel)? {
             Ok(m) => {
                 notes = Some(m.notes);
                 Some(PlanSpace::Map(m.space))
@@ -267,24 +296,26 @@ pub fn validate_plan_request(doc: &PlanRequestDoc, limits: &Limits) -> Result<Pl
             None
         }
     };
-    match (errs.is_empty(), space, start, goal, speed, params, dynamics) {
-        (true, Some(space), Some(s), Some(g), Some(speed), Some(params), Some(dynamics)) => {
-            Ok(PlanInput {
-                problem: PlanProblem {
-                    space,
-                    start: Vector2::new(s[0], s[1]),
-                    goal: Vector2::new(g[0], g[1]),
-                    speed,
-                    params,
-                    dynamics,
-                },
-                notes,
-            })
-        }
-        _ => Err(errs.into_invalid().unwrap_or_else(|| {
-            Invalid::one(C::OutOfRange, "", "the plan request is inconsistent")
-        })),
-    }
+    Ok(
+        match (errs.is_empty(), space, start, goal, speed, params, dynamics) {
+            (true, Some(space), Some(s), Some(g), Some(speed), Some(params), Some(dynamics)) => {
+                Ok(PlanInput {
+                    problem: PlanProblem {
+                        space,
+                        start: Vector2::new(s[0], s[1]),
+                        goal: Vector2::new(g[0], g[1]),
+                        speed,
+                        params,
+                        dynamics,
+                    },
+                    notes,
+                })
+            }
+            _ => Err(errs.into_invalid().unwrap_or_else(|| {
+                Invalid::one(C::OutOfRange, "", "the plan request is inconsistent")
+            })),
+        },
+    )
 }
 
 fn plan_cells(docs: &[CellDoc], limits: &Limits, errs: &mut Errors) -> Option<Vec<PlanCell>> {

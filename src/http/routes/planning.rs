@@ -25,8 +25,8 @@ use crate::service::{cells_cost, Cost, Deadline};
 use splinetrack_core::geometry::decompose as decompose_space;
 use splinetrack_core::planning::{plan_with, PlanSettings};
 use splinetrack_documents::{
-    validate_decompose_request, validate_plan_request, DecomposeReport, DecomposeRequestDoc,
-    MapDoc, MapInput, PlanInput, PlanReport, PlanRequestDoc,
+    validate_decompose_request_within, validate_plan_request_within, DecomposeReport,
+    DecomposeRequestDoc, MapDoc, MapInput, PlanInput, PlanReport, PlanRequestDoc,
 };
 
 pub fn router() -> Router<AppState> {
@@ -110,10 +110,10 @@ pub(crate) async fn validated_map(
     let limits = st.settings.limits;
     Ok(st
         .service
-        .compute(map_cost(&doc.map), deadline, move |_| {
-            validate_decompose_request(&doc, &limits)
+        .compute(map_cost(&doc.map), deadline, move |cancel| {
+            validate_decompose_request_within(&doc, &limits, cancel)
         })
-        .await??)
+        .await???)
 }
 
 /// A plan request validated before anything is queued, as [`validated_map`].
@@ -130,10 +130,10 @@ pub(crate) async fn validated_plan(
     };
     Ok(st
         .service
-        .compute(cost, deadline, move |_| {
-            validate_plan_request(&doc, &limits)
+        .compute(cost, deadline, move |cancel| {
+            validate_plan_request_within(&doc, &limits, cancel)
         })
-        .await??)
+        .await???)
 }
 
 /// What plans are made under: the server's limits, decomposition budgets and solver settings.
