@@ -147,6 +147,8 @@ pub struct LimitOverrides {
     pub max_agent_steps: Option<u64>,
     pub max_trajectory_samples: Option<u64>,
     pub max_fleet_robots: Option<usize>,
+    pub max_grid_cells: Option<usize>,
+    pub max_grid_image_bytes: Option<usize>,
     /// The decomposition's work budget ([`DecomposeSettings::max_wall_tests`]).
     pub max_wall_tests: Option<u64>,
     /// The decomposition's memory budget ([`DecomposeSettings::max_overlaps`]).
@@ -174,6 +176,10 @@ impl LimitOverrides {
                 .max_trajectory_samples
                 .unwrap_or(base.max_trajectory_samples),
             max_fleet_robots: self.max_fleet_robots.unwrap_or(base.max_fleet_robots),
+            max_grid_cells: self.max_grid_cells.unwrap_or(base.max_grid_cells),
+            max_grid_image_bytes: self
+                .max_grid_image_bytes
+                .unwrap_or(base.max_grid_image_bytes),
         }
     }
 

@@ -66,6 +66,10 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../examples/two-cells-rollout.json"),
     ),
     (
+        "map-grid-corridor.json",
+        include_str!("../../examples/map-grid-corridor.json"),
+    ),
+    (
         "map-corridor.json",
         include_str!("../../examples/map-corridor.json"),
     ),
@@ -98,6 +102,8 @@ pub struct Examples {
     pub rollouts: Exchange,
     /// POST /v1/decompose: `examples/map-corridor.json`.
     pub decompose: Exchange,
+    /// POST /v1/decompose: `examples/map-grid-corridor.json`, the corridor as an occupancy grid.
+    pub decompose_grid: Exchange,
     /// POST /v1/plan: `examples/plan-corridor.json`.
     pub plan: Exchange,
     /// POST /v1/fleet/plan: `examples/fleet-crossing.json`.
@@ -135,6 +141,7 @@ pub fn examples() -> &'static Examples {
                 rollout_by_id: broken.clone(),
                 rollouts: broken.clone(),
                 decompose: broken.clone(),
+                decompose_grid: broken.clone(),
                 plan: broken.clone(),
                 fleet: broken.clone(),
                 trajectory: broken.clone(),
@@ -159,7 +166,8 @@ impl Examples {
             solve,
             rollout_by_id: rollout_by_id_example(&stored, &limits)?,
             rollouts: rollouts_example(&limits, &synthesis)?,
-            decompose: decompose_example(&limits)?,
+            decompose: decompose_example(&limits, "map-corridor.json")?,
+            decompose_grid: decompose_example(&limits, "map-grid-corridor.json")?,
             plan: plan_example(&limits, &synthesis)?,
             fleet: fleet_example(&limits, &synthesis)?,
             trajectory: trajectory_example(&stored, &limits)?,
@@ -255,16 +263,15 @@ fn rollouts_example(
     })
 }
 
-fn decompose_example(limits: &Limits) -> Result<Exchange, ExampleError> {
-    let file = "map-corridor.json";
+fn decompose_example(limits: &Limits, file: &'static str) -> Result<Exchange, ExampleError> {
     let request = json_of(file)?;
     let doc: DecomposeRequestDoc = typed(file, &request)?;
-    let space = validate_decompose_request(&doc, limits).map_err(fail(file))?;
-    let cells =
-        decompose(&space, &DecomposeSettings::default(), &Cancel::never()).map_err(fail(file))?;
+    let map = validate_decompose_request(&doc, limits).map_err(fail(file))?;
+    let cells = decompose(&map.space, &DecomposeSettings::default(), &Cancel::never())
+        .map_err(fail(file))?;
     Ok(Exchange {
         request,
-        answer: answer(file, &DecomposeReport::from(&cells))?,
+        answer: answer(file, &DecomposeReport::from(&cells).with_map(map.notes))?,
     })
 }
 
@@ -272,14 +279,14 @@ fn plan_example(limits: &Limits, synthesis: &SynthesisSettings) -> Result<Exchan
     let file = "plan-corridor.json";
     let request = json_of(file)?;
     let doc: PlanRequestDoc = typed(file, &request)?;
-    let problem = validate_plan_request(&doc, limits).map_err(fail(file))?;
+    let input = validate_plan_request(&doc, limits).map_err(fail(file))?;
     let settings = PlanSettings {
         synthesis: *synthesis,
         limits: *limits,
         ..PlanSettings::default()
     };
-    let planned = plan(&problem, &settings).map_err(fail(file))?;
-    let mut report = PlanReport::from(&planned);
+    let planned = plan(&input.problem, &settings).map_err(fail(file))?;
+    let mut report = PlanReport::from(&planned).with_map(input.notes);
     for cell in &mut report.result.cells {
         cell.solve_time_ms = SOLVE_TIME_MS;
     }
@@ -293,7 +300,8 @@ fn fleet_example(limits: &Limits, synthesis: &SynthesisSettings) -> Result<Excha
     let file = "fleet-crossing.json";
     let request = json_of(file)?;
     let doc: FleetPlanRequestDoc = typed(file, &request)?;
-    let problem = validate_fleet_request(&doc, limits).map_err(fail(file))?;
+    let input = validate_fleet_request(&doc, limits).map_err(fail(file))?;
+    let problem = input.problem;
     let settings = FleetSettings {
         plan: PlanSettings {
             synthesis: *synthesis,
@@ -304,7 +312,7 @@ fn fleet_example(limits: &Limits, synthesis: &SynthesisSettings) -> Result<Excha
     };
     let fleet =
         plan_fleet(&problem, &settings, &SolveEach, &Cancel::never()).map_err(fail(file))?;
-    let mut report = FleetPlanReport::new(&problem, &fleet);
+    let mut report = FleetPlanReport::new(&problem, &fleet).with_map(input.notes);
     for robot in &mut report.robots {
         for cell in &mut robot.plan.result.cells {
             cell.solve_time_ms = SOLVE_TIME_MS;

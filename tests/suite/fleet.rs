@@ -475,7 +475,9 @@ fn the_warehouse_fleet_simulated_under_noise_at_the_bound_never_touches() {
     use splinetrack_documents::{validate_fleet_request, FleetPlanRequestDoc};
 
     let doc: FleetPlanRequestDoc = example_doc("fleet-warehouse.json");
-    let problem = validate_fleet_request(&doc, &Limits::default()).unwrap();
+    let problem = validate_fleet_request(&doc, &Limits::default())
+        .unwrap()
+        .problem;
     let plan = plan_fleet(
         &problem,
         &FleetSettings::default(),

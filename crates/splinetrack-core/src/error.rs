@@ -80,11 +80,17 @@ pub enum ErrorCode {
     UncertifiedRoute,
     /// A fleet's robot cannot keep its distance from a robot planned before it.
     NotSeparable,
+    /// A map's coordinates are (or are declared) longitude and latitude, not planar metres.
+    GeographicCoordinates,
+    /// An occupancy grid's image is not a PGM or PNG image, or is truncated or corrupt.
+    InvalidImage,
+    /// An occupancy grid has no free cell (or none left once specks are removed).
+    NoFreeSpace,
 }
 
 impl ErrorCode {
     /// Every code, in the order of the table above.
-    pub const ALL: [ErrorCode; 34] = [
+    pub const ALL: [ErrorCode; 37] = [
         ErrorCode::NonFinite,
         ErrorCode::DimensionMismatch,
         ErrorCode::TooLarge,
@@ -119,6 +125,9 @@ impl ErrorCode {
         ErrorCode::TubeRequired,
         ErrorCode::UncertifiedRoute,
         ErrorCode::NotSeparable,
+        ErrorCode::GeographicCoordinates,
+        ErrorCode::InvalidImage,
+        ErrorCode::NoFreeSpace,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -157,6 +166,9 @@ impl ErrorCode {
             ErrorCode::TubeRequired => "tube_required",
             ErrorCode::UncertifiedRoute => "uncertified_route",
             ErrorCode::NotSeparable => "not_separable",
+            ErrorCode::GeographicCoordinates => "geographic_coordinates",
+            ErrorCode::InvalidImage => "invalid_image",
+            ErrorCode::NoFreeSpace => "no_free_space",
         }
     }
 }

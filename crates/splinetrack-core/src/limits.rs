@@ -26,6 +26,10 @@ pub struct Limits {
     /// Robots of a fleet plan (default 100): each is planned, and scheduled against every robot
     /// before it.
     pub max_fleet_robots: usize,
+    /// Cells (pixels) of an occupancy grid.
+    pub max_grid_cells: usize,
+    /// Bytes of an occupancy grid's image file (PGM or PNG, before base64).
+    pub max_grid_image_bytes: usize,
 }
 
 fn default_max_map_vertices() -> usize {
@@ -58,6 +62,9 @@ impl Default for Limits {
             max_agent_steps: 20_000_000,
             max_trajectory_samples: crate::trajectory::DEFAULT_MAX_SAMPLES,
             max_fleet_robots: 100,
+            // 2048 × 2048: a 100 m × 100 m floor at 5 cm
+            max_grid_cells: 4_194_304,
+            max_grid_image_bytes: 6 * 1024 * 1024,
         }
     }
 }

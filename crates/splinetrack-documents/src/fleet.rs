@@ -5,7 +5,7 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::map::MapDoc;
+use super::map::{MapDoc, MapNotesDoc};
 use super::plan::plan_space;
 use super::validate::{dynamics, parameters, point};
 use super::{CellDoc, DynamicsDoc, ParametersDoc, PlanReport};
@@ -13,6 +13,8 @@ use crate::bounds::schema::{PlanSpeed, Position};
 use crate::bounds::PLAN_SPEED;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::fleet::{FleetPlan, FleetProblem, FleetRobot, Hold, Schedule};
+use splinetrack_core::cancel::Cancel;
+use splinetrack_core::geometry::Pick;
 use splinetrack_core::Limits;
 
 /// The longest robot id (characters).
@@ -82,6 +84,16 @@ pub struct FleetPlanReport {
     pub robots: Vec<FleetMemberDoc>,
     /// The smallest margin over every pair and time; `null` for a single robot.
     pub separation: Option<SeparationDoc>,
+    /// What became of the map (absent when `cells` were given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<MapNotesDoc>,
+}
+
+/// A validated fleet request: the problem, and what became of its map (if it had one).
+#[derive(Debug, Clone)]
+pub struct FleetInput {
+    pub problem: FleetProblem,
+    pub notes: Option<MapNotesDoc>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -169,7 +181,14 @@ impl FleetPlanReport {
                 pair: [id(s.pair.0), id(s.pair.1)],
                 t: s.t,
             }),
+            map: None,
         }
+    }
+
+    /// The answer with what became of the map, if one was given.
+    pub fn with_map(mut self, notes: Option<MapNotesDoc>) -> Self {
+        self.map = notes;
+        self
     }
 }
 
@@ -209,7 +228,7 @@ fn gives(own: &ParametersDoc, name: &str) -> bool {
 pub fn validate_fleet_request(
     doc: &FleetPlanRequestDoc,
     limits: &Limits,
-) -> Result<FleetProblem, Invalid> {
+) -> Result<FleetInput, Invalid> {
     let mut errs = Errors::default();
     if doc.robots.len() > limits.max_fleet_robots {
         errs.push(
@@ -226,7 +245,16 @@ pub fn validate_fleet_request(
     let shared = parameters(doc.parameters.as_ref(), "/parameters", &mut errs);
     let dynamics = dynamics(doc.dynamics.as_ref(), 2, limits, "/dynamics", &mut errs);
     let speed = PLAN_SPEED.check(doc.speed, "speed (m/s)", "/speed", &mut errs);
-    let space = plan_space(doc.map.as_ref(), doc.cells.as_deref(), limits, &mut errs);
+    // of an occupancy grid, the largest free region (each robot's start and goal must lie in it)
+    let (space, notes) = plan_space(
+        doc.map.as_ref(),
+        doc.cells.as_deref(),
+        limits,
+        Pick::Largest,
+        &Cancel::never(),
+        &mut errs,
+    )
+    .map_err(|c| Invalid::one(C::OutOfRange, "", c.to_string()))?;
     let mut robots = Vec::with_capacity(doc.robots.len());
     for (i, r) in doc.robots.iter().enumerate() {
         let at = ptr("/robots", i);
@@ -305,6 +333,7 @@ pub fn validate_fleet_request(
                 }
                 once.into_invalid().unwrap_or(inv)
             })
+            .map(|problem| FleetInput { problem, notes })
         }
         _ => Err(errs.into_invalid().unwrap_or_else(|| {
             Invalid::one(C::OutOfRange, "", "the fleet request is inconsistent")

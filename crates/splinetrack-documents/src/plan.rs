@@ -10,15 +10,15 @@
 //! let limits = Limits::default();
 //! // POST /v1/decompose
 //! let doc: DecomposeRequestDoc = serde_json::from_str(decompose_body)?;
-//! let space = validate_decompose_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
+//! let map = validate_decompose_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
 //! // over a work or memory budget: 413; failure: 500
-//! let cells = splinetrack_core::geometry::decompose(&space, &Default::default(), &Cancel::never())?;
-//! let answer = DecomposeReport::from(&cells);
+//! let cells = splinetrack_core::geometry::decompose(&map.space, &Default::default(), &Cancel::never())?;
+//! let answer = DecomposeReport::from(&cells).with_map(map.notes); // frame, merges, grid
 //! // POST /v1/plan
 //! let doc: PlanRequestDoc = serde_json::from_str(plan_body)?;
-//! let problem = validate_plan_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
-//! let answer: PlanReport = match plan(&problem, &PlanSettings::default()) {
-//!     Ok(p) => PlanReport::from(&p),
+//! let input = validate_plan_request(&doc, &limits)?; // Invalid: 422 (413 when too large)
+//! let answer: PlanReport = match plan(&input.problem, &PlanSettings::default()) {
+//!     Ok(p) => PlanReport::from(&p).with_map(input.notes),
 //!     Err(PlanError::Invalid(e)) => return Err(e.into()), // start/goal outside, no route: 422
 //!     Err(PlanError::Internal(why)) => return Err(why.into()), // 500
 //!     Err(PlanError::Cancelled(c)) => return Err(c.into()), // its deadline passed: 503
@@ -30,13 +30,14 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::map::{validate_map, MapDoc};
+use super::map::{validate_map, MapDoc, MapInput, MapNotesDoc};
 use super::validate::{cell, dynamics, parameters, point};
 use super::{CellDoc, DynamicsDoc, ParametersDoc, ScenarioDoc, SolveReport};
 use crate::bounds::schema::{PlanSpeed, Position};
 use crate::bounds::PLAN_SPEED;
+use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
-use splinetrack_core::geometry::{ConvexPolygon, Decomposition, FreeSpace};
+use splinetrack_core::geometry::{ConvexPolygon, Decomposition, Pick};
 use splinetrack_core::planning::{self, Adjustment, Plan, PlanCell, PlanProblem, PlanSpace};
 use splinetrack_core::Limits;
 
@@ -58,6 +59,9 @@ pub struct DecomposeReport {
     pub overlaps: Vec<OverlapDoc>,
     /// The area of the free space (m²), which the cells' union equals.
     pub free_area: f64,
+    /// What became of the map: its frame, merged obstacles, how a grid was read.
+    #[serde(default)]
+    pub map: MapNotesDoc,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -111,6 +115,9 @@ pub struct PlanReport {
     pub result: SolveReport,
     /// What the planner changed to certify cells, in order.
     pub adjustments: Vec<AdjustmentDoc>,
+    /// What became of the map (absent when `cells` were given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<MapNotesDoc>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -141,6 +148,7 @@ impl From<&Plan> for PlanReport {
             scenario: ScenarioDoc::from(&p.scenario),
             result: SolveReport::from(&p.solution),
             adjustments: p.adjustments.iter().map(AdjustmentDoc::from).collect(),
+            map: None,
         }
     }
 }
@@ -173,8 +181,32 @@ impl From<&Decomposition> for DecomposeReport {
                 })
                 .collect(),
             free_area: d.free_area,
+            map: MapNotesDoc::default(),
         }
     }
+}
+
+impl DecomposeReport {
+    /// The answer with what became of the map.
+    pub fn with_map(mut self, notes: MapNotesDoc) -> Self {
+        self.map = notes;
+        self
+    }
+}
+
+impl PlanReport {
+    /// The answer with what became of the map, if one was given.
+    pub fn with_map(mut self, notes: Option<MapNotesDoc>) -> Self {
+        self.map = notes;
+        self
+    }
+}
+
+/// A validated plan request: the problem, and what became of its map (if it had one).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanInput {
+    pub problem: PlanProblem,
+    pub notes: Option<MapNotesDoc>,
 }
 
 /// A convex polygon as a scenario cell (`-0.0` written as `0.0`).
@@ -190,70 +222,120 @@ pub fn cell_doc(c: &ConvexPolygon) -> CellDoc {
     }
 }
 
-/// Validates a decomposition request.
+/// Validates a decomposition request (an occupancy grid's largest free component is used).
 pub fn validate_decompose_request(
     doc: &DecomposeRequestDoc,
     limits: &Limits,
-) -> Result<FreeSpace, Invalid> {
-    validate_map(&doc.map, limits, "/map")
+) -> Result<MapInput, Invalid> {
+    uncancelled(validate_decompose_request_within(
+        doc,
+        limits,
+        &Cancel::never(),
+    ))
+}
+
+/// As [`validate_decompose_request`], polling `cancel` while reading an occupancy grid.
+pub fn validate_decompose_request_within(
+    doc: &DecomposeRequestDoc,
+    limits: &Limits,
+    cancel: &Cancel,
+) -> Result<Result<MapInput, Invalid>, Cancelled> {
+    validate_map(&doc.map, limits, "/map", Pick::Largest, "", cancel)
+}
+
+/// The validation under a token that never fires.
+fn uncancelled<T>(r: Result<Result<T, Invalid>, Cancelled>) -> Result<T, Invalid> {
+    r.unwrap_or_else(|c| Err(Invalid::one(C::OutOfRange, "", c.to_string())))
 }
 
 /// Validates a planning request: the free space, start, goal, speed, dynamics (2-D) and parameters.
-/// Whether start and goal lie in the free space is the planner's to say (it needs the cells).
-pub fn validate_plan_request(
+/// Whether start and goal lie in the free space is the planner's to say (it needs the cells),
+/// except on an occupancy grid, whose free region is the one holding the start.
+pub fn validate_plan_request(doc: &PlanRequestDoc, limits: &Limits) -> Result<PlanInput, Invalid> {
+    uncancelled(validate_plan_request_within(doc, limits, &Cancel::never()))
+}
+
+/// As [`validate_plan_request`], polling `cancel` while reading an occupancy grid.
+pub fn validate_plan_request_within(
     doc: &PlanRequestDoc,
     limits: &Limits,
-) -> Result<PlanProblem, Invalid> {
+    cancel: &Cancel,
+) -> Result<Result<PlanInput, Invalid>, Cancelled> {
     let mut errs = Errors::default();
     let params = parameters(doc.parameters.as_ref(), "/parameters", &mut errs);
     let dynamics = dynamics(doc.dynamics.as_ref(), 2, limits, "/dynamics", &mut errs);
     let start = point(&doc.start, 2, "/start", &mut errs);
     let goal = point(&doc.goal, 2, "/goal", &mut errs);
     let speed = PLAN_SPEED.check(doc.speed, "speed (m/s)", "/speed", &mut errs);
-    let space = plan_space(doc.map.as_ref(), doc.cells.as_deref(), limits, &mut errs);
-    match (errs.is_empty(), space, start, goal, speed, params, dynamics) {
-        (true, Some(space), Some(s), Some(g), Some(speed), Some(params), Some(dynamics)) => {
-            Ok(PlanProblem {
-                space,
-                start: Vector2::new(s[0], s[1]),
-                goal: Vector2::new(g[0], g[1]),
-                speed,
-                params,
-                dynamics,
-            })
-        }
-        _ => Err(errs.into_invalid().unwrap_or_else(|| {
-            Invalid::one(C::OutOfRange, "", "the plan request is inconsistent")
-        })),
-    }
+    // an occupancy grid's free component is the one holding the start
+    let pick = start.as_ref().map_or(Pick::Largest, |s| {
+        Pick::Holding(
+            Vector2::new(s[0], s[1]),
+            goal.as_ref().map(|g| Vector2::new(g[0], g[1])),
+        )
+    });
+    let (space, notes) = plan_space(
+        doc.map.as_ref(),
+        doc.cells.as_deref(),
+        limits,
+        pick,
+        cancel,
+        &mut errs,
+    )?;
+    Ok(
+        match (errs.is_empty(), space, start, goal, speed, params, dynamics) {
+            (true, Some(space), Some(s), Some(g), Some(speed), Some(params), Some(dynamics)) => {
+                Ok(PlanInput {
+                    problem: PlanProblem {
+                        space,
+                        start: Vector2::new(s[0], s[1]),
+                        goal: Vector2::new(g[0], g[1]),
+                        speed,
+                        params,
+                        dynamics,
+                    },
+                    notes,
+                })
+            }
+            _ => Err(errs.into_invalid().unwrap_or_else(|| {
+                Invalid::one(C::OutOfRange, "", "the plan request is inconsistent")
+            })),
+        },
+    )
 }
 
 /// The free space of a request with exactly one of `map` and `cells` (errors pushed; pointers
-/// start with `/map` or `/cells`).
+/// start with `/map` or `/cells`), and what became of its map: of an occupancy grid, the free
+/// region `pick` names is used, and reading it polls `cancel`.
 pub(crate) fn plan_space(
     map: Option<&MapDoc>,
     cells: Option<&[CellDoc]>,
     limits: &Limits,
+    pick: Pick,
+    cancel: &Cancel,
     errs: &mut Errors,
-) -> Option<PlanSpace> {
-    match (map, cells) {
-        (Some(map), None) => match validate_map(map, limits, "/map") {
-            Ok(f) => Some(PlanSpace::Map(f)),
+) -> Result<(Option<PlanSpace>, Option<MapNotesDoc>), Cancelled> {
+    Ok(match (map, cells) {
+        (Some(map), None) => match validate_map(map, limits, "/map", pick, "", cancel)? {
+            Ok(m) => (Some(PlanSpace::Map(m.space)), Some(m.notes)),
             Err(e) => {
                 errs.absorb(e, "");
-                None
+                (None, None)
             }
         },
-        (None, Some(cells)) => plan_cells(cells, limits, errs).map(PlanSpace::Cells),
+        (None, Some(cells)) => (
+            plan_cells(cells, limits, errs).map(PlanSpace::Cells),
+            None,
+        ),
         _ => {
             errs.push(
                 C::AmbiguousFreeSpace,
                 "",
                 "a plan request has exactly one of `map` and `cells`",
             );
-            None
+            (None, None)
         }
-    }
+    })
 }
 
 fn plan_cells(docs: &[CellDoc], limits: &Limits, errs: &mut Errors) -> Option<Vec<PlanCell>> {

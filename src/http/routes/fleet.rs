@@ -66,16 +66,17 @@ pub async fn fleet_plan(
     let deadline = deadline(&st, arrival);
     let limits = st.settings.limits;
     let cost = match (&doc.map, &doc.cells) {
-        (Some(map), _) => Cost::Estimated(map.vertex_count() as u64),
+        (Some(map), _) => Cost::Estimated(map.validation_cost()),
         (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
         (None, None) => Cost::Estimated(0),
     };
-    let problem = st
+    let input = st
         .service
         .compute(cost, deadline, move |_| {
             validate_fleet_request(&doc, &limits)
         })
         .await??;
+    let (problem, notes) = (input.problem, input.notes);
     let settings = FleetSettings {
         plan: plan_settings(&st),
         ..FleetSettings::default()
@@ -92,7 +93,7 @@ pub async fn fleet_plan(
         .await??;
     let body = to_json_within(
         &st,
-        &FleetPlanReport::new(&problem, &fleet),
+        &FleetPlanReport::new(&problem, &fleet).with_map(notes),
         "/robots",
         "plan fewer robots, or over a smaller map",
     )?;

@@ -23,11 +23,10 @@ use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
 use crate::service::{cells_cost, Cost, Deadline};
 use splinetrack_core::geometry::decompose as decompose_space;
-use splinetrack_core::geometry::FreeSpace;
-use splinetrack_core::planning::{plan_with, PlanProblem, PlanSettings};
+use splinetrack_core::planning::{plan_with, PlanSettings};
 use splinetrack_documents::{
-    validate_decompose_request, validate_plan_request, DecomposeReport, DecomposeRequestDoc,
-    MapDoc, PlanReport, PlanRequestDoc,
+    validate_decompose_request_within, validate_plan_request_within, DecomposeReport,
+    DecomposeRequestDoc, MapDoc, MapInput, PlanInput, PlanReport, PlanRequestDoc,
 };
 
 pub fn router() -> Router<AppState> {
@@ -42,12 +41,21 @@ pub fn router() -> Router<AppState> {
     path = "/v1/decompose",
     tag = "planning",
     request_body(content = DecomposeRequestDoc, content_type = "application/json",
-        description = "`{\"map\": …}`: a GeoJSON Polygon, MultiPolygon or Feature holding one, or \
-`{\"boundary\": ring, \"holes\": [ring, …]}`. Pointers in errors start with `/map`.",
+        description = "`{\"map\": …}`: a GeoJSON Polygon, MultiPolygon or Feature holding one, \
+`{\"boundary\": ring, \"holes\": [ring, …]}`, or a ROS map_server occupancy grid \
+`{\"occupancy_grid\": {\"image\": base64 PGM or PNG, \"resolution\", \"origin\": [x, y, yaw], …}}` \
+(its largest free region is used). Coordinates are planar metres in the map's own frame (an optional \
+`frame` is echoed in the answer; longitude/latitude are refused). Holes that touch or overlap each \
+other or the boundary are merged, and the answer's `map.merged` lists them. Pointers in errors start \
+with `/map`.",
         examples(("map-corridor" = (
             summary = "examples/map-corridor.json",
             description = "A 10 m × 4 m corridor with a 2 m × 1 m pillar.",
             value = json!(examples().decompose.request)
+        )), ("map-grid-corridor" = (
+            summary = "examples/map-grid-corridor.json",
+            description = "The same corridor as a 40 × 16 occupancy grid (PGM) at 0.25 m, in frame `corridor`.",
+            value = json!(examples().decompose_grid.request)
         )))),
     responses(
         (status = 200, description = "Convex cells (the scenario cell format) whose union is the free space, which of them overlap, and the free area.",
@@ -56,9 +64,13 @@ pub fn router() -> Router<AppState> {
                 summary = "The answer to examples/map-corridor.json",
                 description = "Computed by the core from the request example when this document was built; numbers are rounded to 6 decimals, so that the document is the same on every machine.",
                 value = json!(examples().decompose.answer)
+            )), ("map-grid-corridor" = (
+                summary = "The answer to examples/map-grid-corridor.json",
+                description = "Computed by the core from the request example when this document was built; numbers are rounded to 6 decimals.",
+                value = json!(examples().decompose_grid.answer)
             )))),
         DocumentProblems,
-        (status = 422, description = "An invalid map (`invalid_document`): self-intersecting rings, holes outside the boundary, zero area…, each with its pointer.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An invalid map (`invalid_document`): self-intersecting rings, holes outside the boundary, zero area…, longitude/latitude (`geographic_coordinates`), a bad occupancy grid (`invalid_image`, `non_positive` resolution, thresholds `out_of_range`, `no_free_space`), each with its pointer.", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn decompose(
@@ -69,22 +81,23 @@ pub async fn decompose(
     let deadline = deadline(&st, arrival);
     let settings = st.settings.decompose;
     let span = tracing::Span::current();
-    let space = validated_map(&st, doc, deadline).await?;
+    let MapInput { space, notes } = validated_map(&st, doc, deadline).await?;
     let report = st
         .service
         .compute(Cost::Unestimated, deadline, move |cancel| {
             let _in_request = span.enter();
             let d = decompose_space(&space, &settings, cancel)?;
-            Ok::<_, ApiError>(DecomposeReport::from(&d))
+            Ok::<_, ApiError>(DecomposeReport::from(&d).with_map(notes))
         })
         .await??;
     let body = to_json_within(&st, &report, "/map", "simplify the map, or split it")?;
     Ok(json_bytes(body))
 }
 
-/// The validation cost of a map: its vertices (the validation is about `n log n` in them).
+/// The validation cost of a map: its vertices (the validation is about `n log n` in them), or a
+/// grid's image bytes (its tracing is linear in its cells).
 fn map_cost(map: &MapDoc) -> Cost {
-    Cost::Estimated(map.vertex_count() as u64)
+    Cost::Estimated(map.validation_cost())
 }
 
 /// A decomposition request validated before anything is queued (inline when its map is small):
@@ -93,14 +106,14 @@ pub(crate) async fn validated_map(
     st: &AppState,
     doc: DecomposeRequestDoc,
     deadline: Deadline,
-) -> Result<FreeSpace, ApiError> {
+) -> Result<MapInput, ApiError> {
     let limits = st.settings.limits;
     Ok(st
         .service
-        .compute(map_cost(&doc.map), deadline, move |_| {
-            validate_decompose_request(&doc, &limits)
+        .compute(map_cost(&doc.map), deadline, move |cancel| {
+            validate_decompose_request_within(&doc, &limits, cancel)
         })
-        .await??)
+        .await???)
 }
 
 /// A plan request validated before anything is queued, as [`validated_map`].
@@ -108,7 +121,7 @@ pub(crate) async fn validated_plan(
     st: &AppState,
     doc: PlanRequestDoc,
     deadline: Deadline,
-) -> Result<PlanProblem, ApiError> {
+) -> Result<PlanInput, ApiError> {
     let limits = st.settings.limits;
     let cost = match (&doc.map, &doc.cells) {
         (Some(map), _) => map_cost(map),
@@ -117,10 +130,10 @@ pub(crate) async fn validated_plan(
     };
     Ok(st
         .service
-        .compute(cost, deadline, move |_| {
-            validate_plan_request(&doc, &limits)
+        .compute(cost, deadline, move |cancel| {
+            validate_plan_request_within(&doc, &limits, cancel)
         })
-        .await??)
+        .await???)
 }
 
 /// What plans are made under: the server's limits, decomposition budgets and solver settings.
@@ -143,7 +156,7 @@ pub(crate) fn plan_settings(st: &AppState) -> PlanSettings {
     path = "/v1/plan",
     tag = "planning",
     request_body(content = PlanRequestDoc, content_type = "application/json",
-        description = "The decomposition request (or `cells` instead of `map`) with `start`, `goal`, `speed`, and optional `dynamics` and `parameters` as in scenarios.",
+        description = "The decomposition request (or `cells` instead of `map`) with `start`, `goal`, `speed`, and optional `dynamics` and `parameters` as in scenarios. An occupancy grid's free region holding the start is used; the answer's `map` echoes the frame and lists merges and how a grid was read.",
         examples(("plan-corridor" = (
             summary = "examples/plan-corridor.json",
             description = "Across the corridor of examples/map-corridor.json, around its pillar, at 1 m/s with a clearance of 0.1 m.",
@@ -158,7 +171,7 @@ pub(crate) fn plan_settings(st: &AppState) -> PlanSettings {
                 value = json!(examples().plan.answer)
             )))),
         DocumentProblems,
-        (status = 422, description = "An invalid request (`invalid_document`): an invalid map, speed, dynamics or parameters, or no plan: `start_outside`, `goal_outside` (in an obstacle, outside the map, or nearer a wall than the clearance), `no_route` (disconnected); each with its pointer.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An invalid request (`invalid_document`): an invalid map, speed, dynamics or parameters, or no plan: `start_outside`, `goal_outside` (in an obstacle, outside the map, or nearer a wall than the clearance; for an occupancy grid, a start in an unknown or occupied cell), `no_route` (disconnected); each with its pointer.", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn plan(
@@ -168,8 +181,12 @@ pub async fn plan(
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
     let settings = plan_settings(&st);
-    let problem = validated_plan(&st, doc, deadline).await?;
-    let key = problem.key(&settings);
+    let PlanInput { problem, notes } = validated_plan(&st, doc, deadline).await?;
+    // the answer echoes what became of the map (its frame among it): part of the key
+    let mut key = problem.key(&settings);
+    if let Some(n) = &notes {
+        key.push_str(&serde_json::to_string(n).unwrap_or_default());
+    }
     if let Some(body) = st.service.planned(&key) {
         return Ok(json_bytes(axum::body::Bytes::from_owner(body)));
     }
@@ -184,7 +201,7 @@ pub async fn plan(
         .await??;
     let body: Arc<[u8]> = to_json_within(
         &st,
-        &PlanReport::from(&plan),
+        &PlanReport::from(&plan).with_map(notes),
         "",
         "plan over a smaller map or fewer cells",
     )?
