@@ -42,6 +42,7 @@ async fn the_viewer_offers_the_examples_and_refuses_other_names() {
         "map-room-20-pillars",
         "map-corridor",
         "map-warehouse",
+        "map-grid-corridor",
         "figure-eight",
         "two-cells",
         "worked-example-1",

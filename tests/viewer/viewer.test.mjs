@@ -208,8 +208,8 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
 test('an invalid map shows the API error beside the part of the document it points at', async () => {
   const { page, problems } = await newPage();
   await page.goto(`${base}/viewer`);
-  // a hole that crosses the boundary
-  const doc = { map: { boundary: [[0, 0], [10, 0], [10, 5], [0, 5]], holes: [[[2, 2], [12, 2], [2, 4]]] } };
+  // a boundary that crosses itself (a bow tie)
+  const doc = { map: { boundary: [[0, 0], [10, 5], [10, 0], [0, 5]], holes: [] } };
   await page.fill('#document', JSON.stringify(doc));
   const refused = page.waitForResponse((r) => r.url().endsWith('/v1/decompose'));
   await page.click('#load');
@@ -284,6 +284,44 @@ test('a scenario is solved and drawn the same way', async () => {
   await page.locator('#route .route-cell[data-cell="3"]').focus();
   await page.waitForFunction(() => document.getElementById('cell-info').dataset.cell === '3');
   assert.ok((await page.locator('#cell-info').textContent()).includes(fmt(report.cells[3].gamma)));
+  assert.deepEqual(problems, []);
+  await page.close();
+});
+
+test('an occupancy grid is drawn under its cells, and a route is planned on it', async () => {
+  const { page, problems } = await newPage();
+  await page.goto(`${base}/viewer`);
+  const decomposed = page.waitForResponse((r) => r.url().endsWith('/v1/decompose'));
+  await page.selectOption('#example', 'map-grid-corridor');
+  const res = await decomposed;
+  assert.equal(res.status(), 200);
+  const decomposition = await res.json();
+  await page.waitForFunction((n) => document.querySelectorAll('#cells .cell').length === n, decomposition.cells.length);
+  await page.waitForSelector('#grid');
+  // the picture spans the grid: its size in pixels times the resolution
+  const doc = JSON.parse(readFileSync(join(repo, 'examples', 'map-grid-corridor.json'), 'utf8'));
+  const grid = doc.map.occupancy_grid;
+  const header = Buffer.from(grid.image, 'base64').toString('latin1').split(/\s+/);
+  const [w, h] = [Number(header[1]), Number(header[2])];
+  assert.equal(Number(await page.locator('#grid').getAttribute('width')), w * grid.resolution);
+  assert.equal(Number(await page.locator('#grid').getAttribute('height')), h * grid.resolution);
+  // every decomposed cell lies on the picture (to 2 px: the outlines' strokes are 1.5 px wide)
+  const box = await page.locator('#grid').boundingBox();
+  const cellsBox = await page.locator('#cells').boundingBox();
+  const within = cellsBox.x >= box.x - 2 && cellsBox.y >= box.y - 2
+    && cellsBox.x + cellsBox.width <= box.x + box.width + 2 && cellsBox.y + cellsBox.height <= box.y + box.height + 2;
+  assert.ok(within, JSON.stringify([box, cellsBox]));
+  // a plan on it
+  const planned = page.waitForResponse((r) => r.url().endsWith('/v1/plan'));
+  for (const [id, v] of [['#start-x', 1], ['#start-y', 1], ['#goal-x', 9], ['#goal-y', 3]]) {
+    await page.fill(id, String(v));
+    await page.press(id, 'Tab');
+  }
+  await page.click('#plan');
+  const plan = await (await planned).json();
+  assert.equal(plan.result.status, 'certified', JSON.stringify(plan).slice(0, 300));
+  await page.waitForFunction((n) => document.querySelectorAll('#route .route-cell').length === n, plan.scenario.cells.length);
+  await page.screenshot({ path: join(output, 'grid.png') });
   assert.deepEqual(problems, []);
   await page.close();
 });

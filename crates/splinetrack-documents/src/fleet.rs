@@ -11,9 +11,9 @@ use super::validate::{dynamics, parameters, point};
 use super::{CellDoc, DynamicsDoc, ParametersDoc, PlanReport};
 use crate::bounds::schema::{PlanSpeed, Position};
 use crate::bounds::PLAN_SPEED;
+use splinetrack_core::cancel::Cancel;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::fleet::{FleetPlan, FleetProblem, FleetRobot, Hold, Schedule};
-use splinetrack_core::cancel::Cancel;
 use splinetrack_core::geometry::Pick;
 use splinetrack_core::Limits;
 
@@ -304,36 +304,38 @@ pub fn validate_fleet_request(
     }
     match (errs.is_empty(), space, dynamics, speed) {
         (true, Some(space), Some(dynamics), Some(_)) if robots.len() == doc.robots.len() => {
-            FleetProblem::new(space, dynamics, robots, limits).map_err(|inv| {
-                // a robot without a tube certificate because the fleet has none: say so there,
-                // once
-                let inv = inv.map_pointers(|p| match p.strip_suffix("/parameters/certificate") {
-                    Some(robot) => match robot
-                        .strip_prefix("/robots/")
-                        .and_then(|i| i.parse::<usize>().ok())
-                        .and_then(|i| doc.robots.get(i))
-                    {
-                        Some(r)
-                            if r.parameters
-                                .as_ref()
-                                .is_some_and(|o| gives(o, "certificate")) =>
-                        {
-                            p.to_string()
+            FleetProblem::new(space, dynamics, robots, limits)
+                .map_err(|inv| {
+                    // a robot without a tube certificate because the fleet has none: say so there,
+                    // once
+                    let inv =
+                        inv.map_pointers(|p| match p.strip_suffix("/parameters/certificate") {
+                            Some(robot) => match robot
+                                .strip_prefix("/robots/")
+                                .and_then(|i| i.parse::<usize>().ok())
+                                .and_then(|i| doc.robots.get(i))
+                            {
+                                Some(r)
+                                    if r.parameters
+                                        .as_ref()
+                                        .is_some_and(|o| gives(o, "certificate")) =>
+                                {
+                                    p.to_string()
+                                }
+                                _ => "/parameters/certificate".to_string(),
+                            },
+                            None => p.to_string(),
+                        });
+                    let mut once = Errors::default();
+                    let mut seen = std::collections::HashSet::new();
+                    for e in inv.errors() {
+                        if seen.insert((e.code, e.pointer.clone())) {
+                            once.push(e.code, e.pointer.clone(), e.message.clone());
                         }
-                        _ => "/parameters/certificate".to_string(),
-                    },
-                    None => p.to_string(),
-                });
-                let mut once = Errors::default();
-                let mut seen = std::collections::HashSet::new();
-                for e in inv.errors() {
-                    if seen.insert((e.code, e.pointer.clone())) {
-                        once.push(e.code, e.pointer.clone(), e.message.clone());
                     }
-                }
-                once.into_invalid().unwrap_or(inv)
-            })
-            .map(|problem| FleetInput { problem, notes })
+                    once.into_invalid().unwrap_or(inv)
+                })
+                .map(|problem| FleetInput { problem, notes })
         }
         _ => Err(errs.into_invalid().unwrap_or_else(|| {
             Invalid::one(C::OutOfRange, "", "the fleet request is inconsistent")

@@ -323,10 +323,7 @@ pub(crate) fn plan_space(
                 (None, None)
             }
         },
-        (None, Some(cells)) => (
-            plan_cells(cells, limits, errs).map(PlanSpace::Cells),
-            None,
-        ),
+        (None, Some(cells)) => (plan_cells(cells, limits, errs).map(PlanSpace::Cells), None),
         _ => {
             errs.push(
                 C::AmbiguousFreeSpace,

@@ -32,6 +32,10 @@ const EXAMPLES: &[(&str, &str)] = &[
         include_str!("../../../examples/map-warehouse.json"),
     ),
     (
+        "map-grid-corridor.json",
+        include_str!("../../../examples/map-grid-corridor.json"),
+    ),
+    (
         "figure-eight.json",
         include_str!("../../../examples/figure-eight.json"),
     ),
