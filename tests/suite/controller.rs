@@ -68,17 +68,7 @@ async fn the_controller_of_a_stored_scenario_is_served_and_reads_back_into_the_r
     let own = Bundle::new(&s, &certified(&s)).unwrap();
     same_commands(&from_doc, &own, &[0.6, 0.9]);
     // the CLI exports the same document
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
-        .args(["export", "examples/two-cells.json"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let exported: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let exported = cli_json(&["export", "examples/two-cells.json"]);
     assert_eq!(exported, served);
     // and the C header, served and exported alike
     let resp = app.get(&format!("/v1/scenarios/{id}/controller.h")).await;

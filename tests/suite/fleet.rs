@@ -183,17 +183,7 @@ async fn the_cli_prints_what_the_service_answers() {
             .await,
     )
     .await;
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
-        .args(["fleet", "examples/fleet-crossing.json"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let printed: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let printed = cli_json(&["fleet", "examples/fleet-crossing.json"]);
     assert_eq!(printed["separation"], served["separation"]);
     for (a, b) in printed["robots"]
         .as_array()

@@ -642,17 +642,10 @@ fn the_cli_reads_a_ros_map_yaml() {
          occupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n",
     )
     .unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
-        .arg("decompose")
-        .arg(dir.join("map.yaml"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let d: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let d = cli_json(&[
+        std::ffi::OsStr::new("decompose"),
+        dir.join("map.yaml").as_os_str(),
+    ]);
     assert!(
         (d["free_area"].as_f64().unwrap() - (8.0 - 1.0)).abs() < 1e-9,
         "{d}"
@@ -663,18 +656,12 @@ fn the_cli_reads_a_ros_map_yaml() {
         r#"{"start": [-0.5, -0.5], "goal": [2.5, 0.5], "speed": 1.0}"#,
     )
     .unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
-        .args(["plan", "--map"])
-        .arg(dir.join("map.yaml"))
-        .arg(dir.join("request.json"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let p: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let p = cli_json(&[
+        std::ffi::OsStr::new("plan"),
+        std::ffi::OsStr::new("--map"),
+        dir.join("map.yaml").as_os_str(),
+        dir.join("request.json").as_os_str(),
+    ]);
     assert_eq!(p["result"]["status"], "certified", "{}", p["result"]);
     assert_eq!(p["map"]["grid"]["width"], 40);
     std::fs::remove_dir_all(&dir).ok();

@@ -96,6 +96,25 @@ pub async fn spawn_with(
     }
 }
 
+/// Runs the `splinetrack` binary with `args` from the repository's root, requires that it
+/// succeeded (showing its stderr if not), and reads what it printed as JSON.
+pub fn cli_json<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Value {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the splinetrack binary runs");
+    assert!(
+        out.status.success(),
+        "splinetrack {:?}: {}",
+        args.iter()
+            .map(|a| a.as_ref().to_owned())
+            .collect::<Vec<_>>(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("the command prints JSON")
+}
+
 pub fn client() -> reqwest::Client {
     reqwest::Client::builder()
         .no_proxy()
