@@ -292,6 +292,13 @@ fn geographic_coordinates_are_refused_and_frames_are_bounded() {
             "/map/crs",
         );
     }
+    // a null frame is no frame, in every form of map (the schema allows it)
+    for map in [
+        json!({"type": "Polygon", "coordinates": metres, "frame": null}),
+        json!({"boundary": [[0, 0], [10, 0], [10, 4], [0, 4]], "frame": null}),
+    ] {
+        assert_eq!(validate(map).unwrap().notes.frame, None);
+    }
     // a projected system is metres: accepted, and the frame echoed
     let utm = validate(
         json!({"type": "Polygon", "coordinates": metres, "frame": "utm33n",

@@ -523,7 +523,8 @@ impl<'de> Visitor<'de> for MembersVisitor {
                 Member::Id => map.next_value_seed(IdSeed)?,
                 Member::Boundary => m.boundary = Some(map.next_value()?),
                 Member::Holes => m.holes = Some(map.next_value()?),
-                Member::Frame => m.frame = Some(map.next_value()?),
+                // null is no frame, as for every optional member
+                Member::Frame => m.frame = map.next_value::<Option<String>>()?,
                 Member::Crs => m.crs = Some(map.next_value()?),
                 Member::OccupancyGrid => m.grid = Some(map.next_value()?),
             }
