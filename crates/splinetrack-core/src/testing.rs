@@ -74,3 +74,12 @@ pub fn leg(g: DMatrix<f64>, points: &[&[f64]], gamma: f64) -> crate::runtime::Le
         .legs()[0]
         .clone()
 }
+
+/// The straight segment from `a` to `b` in `t` seconds (a degree-1 Bézier).
+pub fn line(a: [f64; 2], b: [f64; 2], t: f64) -> Bezier {
+    Bezier::new(
+        DMatrix::from_column_slice(2, 2, &[a[0], a[1], b[0], b[1]]),
+        t,
+    )
+    .expect("a valid test segment")
+}

@@ -216,15 +216,7 @@ mod tests {
     use super::*;
     use crate::cancel::Cancel;
     use crate::fleet::separation::{closest, distance_at};
-    use nalgebra::DMatrix;
-
-    fn line(a: [f64; 2], b: [f64; 2], t: f64) -> Bezier {
-        Bezier::new(
-            DMatrix::from_column_slice(2, 2, &[a[0], a[1], b[0], b[1]]),
-            t,
-        )
-        .unwrap()
-    }
+    use crate::testing::line;
 
     const SEARCH: Search = Search {
         wait_step: 0.25,

@@ -199,14 +199,7 @@ impl Track {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn line(a: [f64; 2], b: [f64; 2], t: f64) -> Bezier {
-        Bezier::new(
-            DMatrix::from_column_slice(2, 2, &[a[0], a[1], b[0], b[1]]),
-            t,
-        )
-        .unwrap()
-    }
+    use crate::testing::line;
 
     #[test]
     fn a_schedule_delays_holds_and_parks_the_reference() {
