@@ -39,9 +39,8 @@ pub enum MapDoc {
 #[serde(deny_unknown_fields)]
 pub struct GridMapDoc {
     pub occupancy_grid: OccupancyGridDoc,
-    /// The name of the map's frame (at most 128 characters), echoed in the answer.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(max_length = 128)]
+    #[schema(schema_with = frame_schema)]
     pub frame: Option<String>,
 }
 
@@ -54,9 +53,8 @@ pub struct RingsDoc {
     #[serde(default)]
     #[schema(value_type = Vec<Ring>, max_items = 10000)]
     pub holes: Vec<Vec<Vec<f64>>>,
-    /// The name of the map's frame (at most 128 characters), echoed in the answer.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(max_length = 128)]
+    #[schema(schema_with = frame_schema)]
     pub frame: Option<String>,
 }
 
@@ -700,16 +698,24 @@ fn bbox_schema() -> ArrayBuilder {
         .description(Some("The bounding box (RFC 7946 §5); ignored."))
 }
 
+/// The schema of `frame`, one for every form of map: a name, or null for none.
+fn frame_schema() -> ObjectBuilder {
+    ObjectBuilder::new()
+        .schema_type(utoipa::openapi::schema::SchemaType::from_iter([
+            Type::String,
+            Type::Null,
+        ]))
+        .min_length(Some(1))
+        .max_length(Some(MAX_FRAME_CHARS))
+        .description(Some(
+            "The name of the map's frame (1 to 128 characters, no control characters), echoed in \
+             the answer; null or absent for none.",
+        ))
+}
+
 /// `frame` and `crs`, members of every GeoJSON map.
 fn with_frame(o: ObjectBuilder) -> ObjectBuilder {
-    o.property(
-        "frame",
-        ObjectBuilder::new()
-            .schema_type(Type::String)
-            .min_length(Some(1))
-            .max_length(Some(MAX_FRAME_CHARS))
-            .description(Some("The name of the map's frame, echoed in the answer.")),
-    )
+    o.property("frame", frame_schema())
     .property(
         "crs",
         ObjectBuilder::new()
