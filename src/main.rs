@@ -20,10 +20,11 @@ use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SolveEach, S
 use splinetrack_core::Limits;
 use splinetrack_documents::{
     controller_header, trajectory_csv, validate_decompose_request, validate_fleet_request,
-    validate_plan_request, validate_rollout, validate_scenario, validate_trajectory, ControllerDoc,
-    DecomposeReport, DecomposeRequestDoc, FleetPlanReport, FleetPlanRequestDoc, PlanReport,
-    PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport,
-    TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
+    validate_fleet_rollout, validate_plan_request, validate_rollout, validate_scenario,
+    validate_trajectory, ControllerDoc, DecomposeReport, DecomposeRequestDoc, FleetPlanReport,
+    FleetPlanRequestDoc, FleetRolloutRequestDoc, PlanReport, PlanRequestDoc, PlotKind,
+    RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport, TrajectoryDoc, TrajectoryFormat,
+    TrajectoryQuery,
 };
 
 #[derive(Parser)]
@@ -78,6 +79,10 @@ enum Command {
     /// Plan a fleet (`{"map" | "cells", "speed", "parameters", "robots": [{"id", "start", "goal"}, …]}`):
     /// every robot's plan and schedule on the shared clock, and the separation they keep.
     Fleet { file: String },
+    /// Simulate a planned fleet (`{"fleet": <the answer of fleet>, "rollout": {…}}`): every robot
+    /// together on the shared clock with its schedule; print each robot's rollout, every pair's
+    /// smallest distance and a summary (the answer of POST /v1/fleet/rollouts).
+    FleetRollout { file: String },
     /// Export a scenario's certified controllers for a robot (on stdout): the controller bundle
     /// as JSON (the document of GET /v1/scenarios/{id}/controller) or a self-contained C99
     /// header (that of GET /v1/scenarios/{id}/controller.h). Every cell must be certified.
@@ -126,6 +131,7 @@ fn main() {
         Command::Decompose { file } => decompose(&file),
         Command::Plan { file, map } => plan(&file, map.as_deref()),
         Command::Fleet { file } => fleet(&file),
+        Command::FleetRollout { file } => fleet_rollout(&file),
         Command::Export { file, format } => export(&file, &format),
         Command::Trajectory {
             file,
@@ -346,6 +352,21 @@ fn fleet(file: &str) -> Result<(), CliError> {
     )
     .map_err(plan_failure)?;
     print_json(&FleetPlanReport::new(&problem, &planned).with_map(input.notes))
+}
+
+/// The answer of `POST /v1/fleet/rollouts` to the same document (the scenarios solved here).
+fn fleet_rollout(file: &str) -> Result<(), CliError> {
+    let doc: FleetRolloutRequestDoc = read_document(file)?;
+    let input = validate_fleet_rollout(&doc, &Limits::default())?;
+    let settings = SynthesisSettings::default();
+    let solutions: Vec<ScenarioSolution> = (input.robots.iter())
+        .map(|r| solve_scenario(&r.scenario, &settings))
+        .collect();
+    let controllers = input.controllers(&solutions.iter().collect::<Vec<_>>())?;
+    let report = input
+        .simulate(&controllers, &Cancel::never())
+        .map_err(|c| CliError::Refused(c.to_string()))?;
+    print_json(&report)
 }
 
 /// The same samples as `GET /v1/scenarios/{id}/trajectory` with the same query: the same JSON

@@ -36,10 +36,11 @@ use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SolveEach, S
 use splinetrack_core::trajectory;
 use splinetrack_core::Limits;
 use splinetrack_documents::{
-    validate_decompose_request, validate_fleet_request, validate_plan_request, validate_rollout,
-    validate_scenario, validate_trajectory, DecomposeReport, DecomposeRequestDoc, FleetPlanReport,
-    FleetPlanRequestDoc, PlanReport, PlanRequestDoc, RolloutDoc, RolloutReport, RolloutRequestDoc,
-    ScenarioDoc, SolveReport, TrajectoryDoc, TrajectoryQuery,
+    validate_decompose_request, validate_fleet_request, validate_fleet_rollout,
+    validate_plan_request, validate_rollout, validate_scenario, validate_trajectory,
+    DecomposeReport, DecomposeRequestDoc, FleetPlanReport, FleetPlanRequestDoc,
+    FleetRolloutRequestDoc, PlanReport, PlanRequestDoc, RolloutDoc, RolloutReport,
+    RolloutRequestDoc, ScenarioDoc, SolveReport, TrajectoryDoc, TrajectoryQuery,
 };
 
 /// The `solve_time_ms` of every cell in the answer examples (not a measurement).
@@ -108,6 +109,9 @@ pub struct Examples {
     pub plan: Exchange,
     /// POST /v1/fleet/plan: `examples/fleet-crossing.json`.
     pub fleet: Exchange,
+    /// POST /v1/fleet/rollouts: the answer of [`Examples::fleet`], simulated with uniform noise
+    /// at its disturbance bound from starts in the tubes ([`FLEET_ROLLOUT`]).
+    pub fleet_rollout: Exchange,
     /// GET /v1/scenarios/{id}/trajectory over the scenario of [`Examples::solve`]: the request is
     /// the query [`TRAJECTORY_QUERY`] as an object.
     pub trajectory: Exchange,
@@ -144,6 +148,7 @@ pub fn examples() -> &'static Examples {
                 decompose_grid: broken.clone(),
                 plan: broken.clone(),
                 fleet: broken.clone(),
+                fleet_rollout: broken.clone(),
                 trajectory: broken.clone(),
                 controller: broken.clone(),
                 controller_header: broken,
@@ -162,6 +167,8 @@ impl Examples {
             ..SynthesisSettings::default()
         };
         let (solve, stored) = solve_example(&limits, &synthesis)?;
+        let fleet = fleet_example(&limits, &synthesis)?;
+        let fleet_rollout = fleet_rollout_example(&limits, &synthesis, &fleet)?;
         Ok(Examples {
             solve,
             rollout_by_id: rollout_by_id_example(&stored, &limits)?,
@@ -169,7 +176,8 @@ impl Examples {
             decompose: decompose_example(&limits, "map-corridor.json")?,
             decompose_grid: decompose_example(&limits, "map-grid-corridor.json")?,
             plan: plan_example(&limits, &synthesis)?,
-            fleet: fleet_example(&limits, &synthesis)?,
+            fleet,
+            fleet_rollout,
             trajectory: trajectory_example(&stored, &limits)?,
             controller: controller_example(&stored)?,
             controller_header: controller_header_example(&stored)?,
@@ -318,6 +326,36 @@ fn fleet_example(limits: &Limits, synthesis: &SynthesisSettings) -> Result<Excha
             cell.solve_time_ms = SOLVE_TIME_MS;
         }
     }
+    Ok(Exchange {
+        request,
+        answer: answer(file, &report)?,
+    })
+}
+
+/// The fleet rollout example's `rollout`: uniform noise at the example's disturbance bound
+/// (0.05), starts in the tubes, paths sampled every 200 steps (2 s).
+pub const FLEET_ROLLOUT: &str = r#"{"noise": {"kind": "uniform", "bound": 0.05, "seed": 7}, "start": "tube", "seed": 1, "sample_every": 200}"#;
+
+/// The answer of [`fleet_example`] (as the document shows it) simulated under [`FLEET_ROLLOUT`].
+fn fleet_rollout_example(
+    limits: &Limits,
+    synthesis: &SynthesisSettings,
+    fleet: &Exchange,
+) -> Result<Exchange, ExampleError> {
+    let file = "fleet-crossing.json";
+    let rollout: Value = serde_json::from_str(FLEET_ROLLOUT).map_err(fail(file))?;
+    let request = serde_json::json!({"fleet": fleet.answer, "rollout": rollout});
+    let doc: FleetRolloutRequestDoc = typed(file, &request)?;
+    let input = validate_fleet_rollout(&doc, limits).map_err(fail(file))?;
+    let solutions: Vec<ScenarioSolution> = (input.robots.iter())
+        .map(|r| solve_scenario(&r.scenario, synthesis))
+        .collect();
+    let controllers = input
+        .controllers(&solutions.iter().collect::<Vec<_>>())
+        .map_err(fail(file))?;
+    let report = input
+        .simulate(&controllers, &Cancel::never())
+        .map_err(fail(file))?;
     Ok(Exchange {
         request,
         answer: answer(file, &report)?,

@@ -39,6 +39,7 @@ with a stable `code`; validation errors list every problem with its JSON pointer
         planning::decompose,
         planning::plan,
         fleet::fleet_plan,
+        fleet::fleet_rollouts,
         ops::healthz,
         ops::readyz,
         ops::version,

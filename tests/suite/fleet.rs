@@ -451,53 +451,187 @@ async fn eight_robots_in_the_warehouse_are_separated() {
     );
 }
 
-/// The warehouse fleet simulated together (the core's fleet rollout): uniform noise at the
+/// The warehouse fleet simulated together through `POST /v1/fleet/rollouts`: uniform noise at the
 /// disturbance bound, every robot starting anywhere in its tube — no wall collision, no contact
-/// between robots, every robot in its tube at every step and arrived.
-#[test]
-fn the_warehouse_fleet_simulated_under_noise_at_the_bound_never_touches() {
-    use splinetrack_core::cancel::Cancel;
-    use splinetrack_core::fleet::rollout::{simulate_fleet, FleetRolloutSpec, FleetStart};
-    use splinetrack_core::fleet::{plan_fleet, FleetSettings};
-    use splinetrack_core::rollout::{Model, Noise};
-    use splinetrack_core::synthesis::SolveEach;
-    use splinetrack_core::Limits;
-    use splinetrack_documents::{validate_fleet_request, FleetPlanRequestDoc};
-
-    let doc: FleetPlanRequestDoc = example_doc("fleet-warehouse.json");
-    let problem = validate_fleet_request(&doc, &Limits::default())
-        .unwrap()
-        .problem;
-    let plan = plan_fleet(
-        &problem,
-        &FleetSettings::default(),
-        &SolveEach,
-        &Cancel::never(),
+/// between robots, every robot in its tube at every step and arrived within it of its goal.
+#[tokio::test]
+async fn the_warehouse_fleet_simulated_under_noise_at_the_bound_never_touches() {
+    let app = spawn().await;
+    let (status, fleet) = json_of(
+        app.post("/v1/fleet/plan", &example("fleet-warehouse.json"))
+            .await,
     )
-    .unwrap();
-    let spec = FleetRolloutSpec {
-        dt: 0.01,
-        extra: 10.0,
-        noise: Some(Noise::Uniform {
-            bound: 0.05,
-            seed: 7,
-        }),
-        model: Model::Integrator,
-        start: FleetStart::Tube { seed: 11 },
-    };
-    let r = simulate_fleet(&problem, &plan, &spec, &Cancel::never()).unwrap();
-    assert_eq!(r.agents.len(), 8);
+    .await;
+    assert_eq!(status, 200, "{fleet}");
+    let body = json!({"fleet": fleet, "rollout": {
+        "noise": {"kind": "uniform", "bound": 0.05, "seed": 7}, "start": "tube", "seed": 11,
+        "sample_every": 100}});
+    let (status, r) = json_of(app.post("/v1/fleet/rollouts", &body).await).await;
+    assert_eq!(status, 200, "{r}");
     assert_eq!(
-        (r.wall_collisions, r.robot_contacts, r.arrived),
-        (0, 0, 8),
-        "{:?}",
-        r.pairs
+        r["summary"].as_object().map(|s| (
+            &s["wall_collisions"],
+            &s["robot_contacts"],
+            &s["arrived"]
+        )),
+        Some((&json!(0), &json!(0), &json!(8))),
+        "{}",
+        r["summary"]
     );
-    assert!(r.agents.iter().all(|a| a.tube_held == Some(true)));
-    let closest = r
-        .pairs
+    let robots = r["robots"].as_array().unwrap();
+    let ids: Vec<&Value> = robots.iter().map(|a| &a["id"]).collect();
+    let planned: Vec<&Value> = fleet["robots"]
+        .as_array()
+        .unwrap()
         .iter()
-        .map(|p| p.min_distance)
-        .fold(f64::INFINITY, f64::min);
+        .map(|a| &a["id"])
+        .collect();
+    assert_eq!(ids, planned);
+    for a in robots {
+        assert_eq!(a["started_in_tube"], true, "{}", a["id"]);
+        assert_eq!(a["tube_held"], true, "{}", a["id"]);
+        assert!(a["final_error"].as_f64().unwrap() <= 0.15, "{}", a["id"]);
+        // the paths are thinned to every 100th step, the first and the last kept
+        let path = a["path"].as_array().unwrap();
+        let dt = path[1][0].as_f64().unwrap() - path[0][0].as_f64().unwrap();
+        assert!((dt - 1.0).abs() < 1e-9, "{dt}");
+    }
+    // every pair once; none closer than both footprints
+    let pairs = r["pairs"].as_array().unwrap();
+    assert_eq!(pairs.len(), 28);
+    let closest = r["summary"]["min_distance"].as_f64().unwrap();
     assert!((0.0..1.0).contains(&closest), "{closest}");
+    assert!(pairs
+        .iter()
+        .all(|p| p["min_distance"].as_f64().unwrap() >= closest));
+}
+
+/// The rollout measures what happens: the crossing without its schedule puts the robots on each
+/// other, and the CLI prints what the service answers.
+#[tokio::test]
+async fn a_fleet_rollout_reports_the_contacts_of_a_fleet_without_its_schedule() {
+    let app = spawn().await;
+    let (_, fleet) = json_of(
+        app.post("/v1/fleet/plan", &example("fleet-crossing.json"))
+            .await,
+    )
+    .await;
+    let mut plain = fleet.clone();
+    for r in plain["robots"].as_array_mut().unwrap() {
+        r["schedule"] = json!({"start_delay": 0.0, "holds": []});
+    }
+    let mut outcome = Vec::new();
+    for f in [&fleet, &plain] {
+        let body = json!({"fleet": f, "rollout": {"sample_every": 1000}});
+        let (status, r) = json_of(app.post("/v1/fleet/rollouts", &body).await).await;
+        assert_eq!(status, 200, "{r}");
+        outcome.push(r);
+    }
+    assert_eq!(outcome[0]["summary"]["robot_contacts"], 0);
+    assert_eq!(outcome[1]["summary"]["robot_contacts"], 1);
+    assert!(outcome[1]["pairs"][0]["min_distance"].as_f64().unwrap() < 0.0);
+    assert_eq!(outcome[1]["pairs"][0]["a"], "east");
+    assert_eq!(outcome[1]["pairs"][0]["b"], "north");
+    // the same document through the CLI: the same answer (nothing here is random)
+    let dir =
+        std::env::temp_dir().join(format!("splinetrack-fleet-rollout-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("rollout.json");
+    let body = json!({"fleet": fleet, "rollout": {"sample_every": 1000}});
+    std::fs::write(&path, body.to_string()).unwrap();
+    let printed = cli_json(&["fleet-rollout", path.to_str().unwrap()]);
+    assert_eq!(printed, outcome[0]);
+}
+
+#[tokio::test]
+async fn bad_fleet_rollouts_are_refused_with_pointers() {
+    let app = spawn().await;
+    let (_, fleet) = json_of(
+        app.post("/v1/fleet/plan", &example("fleet-crossing.json"))
+            .await,
+    )
+    .await;
+    let mut cases: Vec<(Value, u16, &str, String)> = Vec::new();
+    let mut twins = fleet.clone();
+    twins["robots"][1]["id"] = twins["robots"][0]["id"].clone();
+    cases.push((twins, 422, "duplicate_id", "/fleet/robots/1/id".into()));
+    let mut early = fleet.clone();
+    early["robots"][0]["schedule"]["start_delay"] = json!(-1.0);
+    cases.push((
+        early,
+        422,
+        "negative",
+        "/fleet/robots/0/schedule/start_delay".into(),
+    ));
+    // a hold that does not begin when the reference reaches the end of its segment
+    let mut held = fleet.clone();
+    held["robots"][0]["schedule"]["holds"] = json!([{"t": 0.5, "duration": 1.0, "segment": 0}]);
+    cases.push((
+        held,
+        422,
+        "out_of_range",
+        "/fleet/robots/0/schedule/holds/0/t".into(),
+    ));
+    let mut last = fleet.clone();
+    let n = last["robots"][0]["plan"]["scenario"]["segments"]
+        .as_array()
+        .unwrap()
+        .len();
+    last["robots"][0]["schedule"]["holds"] = json!([{"t": 1.0, "duration": 1.0, "segment": n - 1}]);
+    cases.push((
+        last,
+        422,
+        "out_of_range",
+        "/fleet/robots/0/schedule/holds/0/segment".into(),
+    ));
+    // a scenario that no longer certifies: its robot named
+    let mut fast = fleet.clone();
+    fast["robots"][0]["plan"]["scenario"]["segments"][0]["duration"] = json!(0.01);
+    cases.push((fast, 422, "uncertified_route", "/fleet/robots/0".into()));
+    let mut unknown = fleet.clone();
+    unknown["robots"][0]["schedule"]["pause"] = json!(1.0);
+    cases.push((
+        unknown,
+        400,
+        "schema_mismatch",
+        "/fleet/robots/0/schedule/pause".into(),
+    ));
+    for (f, status, code, pointer) in cases {
+        let body = json!({"fleet": f, "rollout": {}});
+        let (got, problem) = json_of(app.post("/v1/fleet/rollouts", &body).await).await;
+        assert_eq!(got, status, "{code}: {problem}");
+        let errors = problem["errors"].as_array().unwrap();
+        assert!(
+            errors
+                .iter()
+                .any(|e| e["code"] == code && e["pointer"] == pointer.as_str()),
+            "{code} at {pointer}: {problem}"
+        );
+    }
+    // a horizon that stops before the latest schedule ends, and tube starts without tubes
+    let body = json!({"fleet": fleet, "rollout": {"horizon": 1.0}});
+    let (got, problem) = json_of(app.post("/v1/fleet/rollouts", &body).await).await;
+    assert_eq!(got, 422, "{problem}");
+    assert_eq!(
+        problem["errors"][0]["pointer"], "/rollout/horizon",
+        "{problem}"
+    );
+    let mut cells = fleet.clone();
+    let p = cells["robots"][0]["plan"]["scenario"]["parameters"]
+        .as_object_mut()
+        .unwrap();
+    p.insert("certificate".into(), json!("cell"));
+    p.remove("tube_radius");
+    let body = json!({"fleet": cells, "rollout": {"start": "tube"}});
+    let (got, problem) = json_of(app.post("/v1/fleet/rollouts", &body).await).await;
+    assert_eq!(got, 422, "{problem}");
+    assert!(
+        problem["errors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e["code"] == "tube_required"
+                && e["pointer"] == "/fleet/robots/0/plan/scenario/parameters/certificate"),
+        "{problem}"
+    );
 }

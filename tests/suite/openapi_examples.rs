@@ -50,6 +50,9 @@ fn of_schema(schema: &str, value: &Value) -> Result<(), String> {
         "PlanReport" => is_a::<PlanReport>(value),
         "FleetPlanRequestDoc" => is_a::<FleetPlanRequestDoc>(value),
         "FleetPlanReport" => is_a::<FleetPlanReport>(value),
+        "FleetRolloutRequestDoc" => is_a::<splinetrack_documents::FleetRolloutRequestDoc>(value),
+        "FleetRolloutDoc" => is_a::<splinetrack_documents::FleetRolloutDoc>(value),
+        "FleetRolloutReport" => is_a::<splinetrack_documents::FleetRolloutReport>(value),
         "TrajectoryDoc" => is_a::<splinetrack_documents::TrajectoryDoc>(value),
         "ControllerDoc" => is_a::<splinetrack_documents::ControllerDoc>(value),
         "ParametersDoc" => is_a::<splinetrack_documents::ParametersDoc>(value),
@@ -264,6 +267,15 @@ fn the_request_examples_are_the_files_of_examples() {
         named(op("/v1/fleet/plan"), "fleet-crossing"),
         &example("fleet-crossing.json")
     );
+    // the fleet rollout simulates the fleet example's answer, as the document shows it
+    let fleet_answer = named(
+        &doc["paths"]["/v1/fleet/plan"]["post"]["responses"]["200"]["content"],
+        "fleet-crossing",
+    );
+    assert_eq!(
+        &named(op("/v1/fleet/rollouts"), "fleet-crossing-rollout")["fleet"],
+        fleet_answer
+    );
     // the rollouts: the files' listed agents only, sampled coarsely
     let short = |mut rollout: Value| {
         let m = rollout.as_object_mut().unwrap();
@@ -354,6 +366,7 @@ async fn the_answer_examples_are_what_the_service_answers_their_requests() {
         ("/v1/decompose", "map-corridor"),
         ("/v1/plan", "plan-corridor"),
         ("/v1/fleet/plan", "fleet-crossing"),
+        ("/v1/fleet/rollouts", "fleet-crossing-rollout"),
     ] {
         let (request, shown) = exchange(path, name);
         let got = answer(app.post(path, &request).await).await;

@@ -79,6 +79,7 @@ pub struct FleetRobotDoc {
 
 /// A planned fleet: every robot's plan and schedule, and the separation they keep.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct FleetPlanReport {
     /// In the order of the request.
     pub robots: Vec<FleetMemberDoc>,
@@ -97,6 +98,7 @@ pub struct FleetInput {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct FleetMemberDoc {
     pub id: String,
     /// The robot's route, as `/v1/plan` answers it.
@@ -109,18 +111,24 @@ pub struct FleetMemberDoc {
 /// `t − start_delay − (hold time before t)`: at its start before `start_delay`, and at its goal
 /// for ever after its plan's end.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct ScheduleDoc {
     /// Seconds it rests at its start first.
+    #[schema(minimum = 0, maximum = 1e12)]
     pub start_delay: f64,
     /// Pauses of its reference at switching points, in time order.
     pub holds: Vec<HoldDoc>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct HoldDoc {
-    /// The shared-clock time the hold begins (s).
+    /// The shared-clock time the hold begins (s): when the reference reaches the end of
+    /// `segment`.
+    #[schema(minimum = 0, maximum = 1e12)]
     pub t: f64,
-    /// Seconds it holds.
+    /// Seconds it holds, positive.
+    #[schema(exclusive_minimum = 0, maximum = 1e12)]
     pub duration: f64,
     /// The segment (scenario cell) at whose end it holds.
     pub segment: usize,
@@ -129,6 +137,7 @@ pub struct HoldDoc {
 /// `min_margin = ‖p_i(t) − p_j(t)‖ − (ρ_i + ρ_j + c_i + c_j)` at the closest pair and time found;
 /// `lower_bound` is certified over every pair and every time, and is never negative.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct SeparationDoc {
     /// m.
     pub min_margin: f64,

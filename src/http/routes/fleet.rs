@@ -20,11 +20,17 @@ use crate::http::extract::{Arrival, Document};
 use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
 use crate::service::{cells_cost, Cost};
+use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::fleet::{plan_fleet, FleetSettings};
-use splinetrack_documents::{validate_fleet_request, FleetPlanReport, FleetPlanRequestDoc};
+use splinetrack_documents::{
+    validate_fleet_request, validate_fleet_rollout, FleetPlanReport, FleetPlanRequestDoc,
+    FleetRolloutReport, FleetRolloutRequestDoc,
+};
 
 pub fn router() -> Router<AppState> {
-    Router::new().route("/v1/fleet/plan", post(fleet_plan))
+    Router::new()
+        .route("/v1/fleet/plan", post(fleet_plan))
+        .route("/v1/fleet/rollouts", post(fleet_rollouts))
 }
 
 /// Plan a fleet: a certified route per robot, and when each runs it.
@@ -100,5 +106,92 @@ pub async fn fleet_plan(
     for m in fleet.members {
         st.service.store(m.plan.scenario, m.plan.solution);
     }
+    Ok(json_bytes(body))
+}
+
+/// Simulate a planned fleet: every robot together on the shared clock, with its schedule.
+///
+/// Each robot's `plan.scenario` is solved again (from the cell cache when possible) and must be
+/// certified on every cell; the robots run their controllers with their reference clocks paused
+/// before their start delays and during their holds, under the same noise model, and the distance
+/// of every pair is measured at every integration step.
+#[utoipa::path(
+    post,
+    path = "/v1/fleet/rollouts",
+    tag = "rollouts",
+    request_body(content = FleetRolloutRequestDoc, content_type = "application/json",
+        description = "`{\"fleet\": <the answer of /v1/fleet/plan>, \"rollout\": {model, noise, dt, horizon, start, seed, sample_every}}`; pointers in errors start with `/fleet` or `/rollout`.",
+        examples(("fleet-crossing-rollout" = (
+            summary = "The answer to examples/fleet-crossing.json, simulated",
+            description = "Uniform noise at the fleet's disturbance bound, starts anywhere in each robot's tube; paths sampled every 200 steps (2 s) to keep the answer short.",
+            value = json!(examples().fleet_rollout.request)
+        )))),
+    responses(
+        (status = 200, description = "Every robot's rollout (as a `/v1/rollouts` agent, with its id), every pair's smallest distance less both footprints, and a summary.",
+            body = FleetRolloutReport,
+            examples(("fleet-crossing-rollout" = (
+                summary = "The answer to the request example",
+                description = "Computed by the core from the request example when this document was built; numbers are rounded to 6 decimals, so that the document is the same on every machine.",
+                value = json!(examples().fleet_rollout.answer)
+            )))),
+        DocumentProblems,
+        (status = 413, description = "More robots × steps than the rollout limits (`too_large` at `/rollout/horizon`), or an answer that could exceed the response limit (`too_large` at `/rollout/sample_every`).", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An invalid request (`invalid_document`), each error with its pointer: a robot's scenario (`/fleet/robots/i/plan/scenario/…`) or schedule (`/fleet/robots/i/schedule/…`: negative delays, holds out of order or not at the end of their segment), `duplicate_id`, `tube_required` for tube starts, a horizon before the last schedule ends; or `uncertified_route` (`/fleet/robots/i`) when a robot's scenario is not certified on every cell.", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn fleet_rollouts(
+    State(st): State<AppState>,
+    Arrival(arrival): Arrival,
+    Document(doc): Document<FleetRolloutRequestDoc>,
+) -> Result<Response, ApiError> {
+    let deadline = deadline(&st, arrival);
+    let limits = st.settings.limits;
+    let cost: u64 = (doc.fleet.robots.iter())
+        .map(|r| r.plan.scenario.cells.len() as u64 + r.plan.scenario.segments.len() as u64)
+        .sum();
+    let input = st
+        .service
+        .compute(Cost::Estimated(cost), deadline, move |_| {
+            validate_fleet_rollout(&doc, &limits)
+        })
+        .await??;
+    let bound = FleetRolloutReport::size_bound(&input);
+    let limit = st.settings.max_response;
+    if bound > limit as u64 {
+        return Err(Invalid::one(
+            ErrorCode::TooLarge,
+            "/rollout/sample_every",
+            format!(
+                "the answer could take up to {bound} bytes, over the server's response limit of \
+                 {limit} bytes: sample the paths less often (sample_every), or simulate fewer \
+                 robots or a shorter horizon"
+            ),
+        )
+        .into());
+    }
+    let mut solved = Vec::with_capacity(input.robots.len());
+    for robot in &input.robots {
+        solved.push(
+            st.service
+                .solve(robot.scenario.clone(), deadline)
+                .await?
+                .stored,
+        );
+    }
+    let controllers = input.controllers(&solved.iter().map(|s| &s.solution).collect::<Vec<_>>())?;
+    let span = tracing::Span::current();
+    let report = st
+        .service
+        .compute(Cost::Unestimated, deadline, move |cancel| {
+            let _in_request = span.enter();
+            input.simulate(&controllers, cancel)
+        })
+        .await??;
+    let body = to_json_within(
+        &st,
+        &report,
+        "/rollout/sample_every",
+        "sample the paths less often",
+    )?;
     Ok(json_bytes(body))
 }

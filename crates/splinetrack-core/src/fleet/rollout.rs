@@ -6,12 +6,14 @@
 //! The clock's rate changes take effect at the first integration step at or after their time (as
 //! in every rollout), so a simulated reference may lag its schedule by up to one step `dt`.
 
-use super::{FleetPlan, FleetProblem};
+use super::{FleetPlan, FleetProblem, Schedule};
 use crate::cancel::{Cancel, Cancelled};
 use crate::rollout::{
     simulate_on, AgentOutcome, AgentStart, Clock, Model, Noise, RandomAgents, RateChange,
     RolloutSpec, StartRegion,
 };
+use crate::scenario::Scenario;
+use crate::synthesis::Controller;
 
 /// Where each robot starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,6 +39,7 @@ pub struct FleetRolloutSpec {
 /// The smallest distance of a pair of robots over the rollout.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairDistance {
+    /// Indices of the robots, `a < b`.
     pub a: usize,
     pub b: usize,
     /// `min_t ‖x_a − x_b‖ − c_a − c_b` over every step (m): below 0 the footprints touch.
@@ -46,8 +49,7 @@ pub struct PairDistance {
 /// A simulated fleet.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FleetRollout {
-    /// In the order of the fleet's robots (every robot of a planned fleet), each sampled at
-    /// every step.
+    /// In the order of the fleet's robots, each sampled at every integration step.
     pub agents: Vec<AgentOutcome>,
     pub pairs: Vec<PairDistance>,
     /// Robots whose controlled point left its shrunk cell.
@@ -58,7 +60,7 @@ pub struct FleetRollout {
 }
 
 /// A robot's clock: rate 0 until its start delay and during each hold.
-fn clock(schedule: &super::Schedule) -> Clock {
+fn clock(schedule: &Schedule) -> Clock {
     let mut changes = Vec::with_capacity(2 * schedule.holds.len() + 2);
     if schedule.start_delay > 0.0 {
         changes.push(RateChange { t: 0.0, rate: 0.0 });
@@ -80,37 +82,72 @@ fn clock(schedule: &super::Schedule) -> Clock {
     }
 }
 
-/// Simulates every robot of `plan` (planned for `problem`) under `spec`, one thread, polling
-/// `cancel` per robot and every [`crate::cancel::POLL_STEPS`] steps.
+/// One robot of a fleet rollout: its scenario, the certified controllers of every cell of it, and
+/// when it runs it on the shared clock.
+#[derive(Debug, Clone, Copy)]
+pub struct FleetRun<'a> {
+    pub scenario: &'a Scenario,
+    pub controllers: &'a [Controller],
+    pub schedule: &'a Schedule,
+}
+
+impl FleetRun<'_> {
+    /// When its schedule ends on the shared clock: its start delay, its holds and its segments.
+    pub fn schedule_end(&self) -> f64 {
+        self.schedule.start_delay
+            + self.schedule.holds.iter().map(|h| h.duration).sum::<f64>()
+            + self
+                .scenario
+                .segments()
+                .iter()
+                .map(|s| s.duration())
+                .sum::<f64>()
+    }
+}
+
+/// Simulates every robot of `plan` (planned for `problem`) under `spec`: [`simulate_runs`] on the
+/// plan's certified controllers.
 pub fn simulate_fleet(
     problem: &FleetProblem,
     plan: &FleetPlan,
     spec: &FleetRolloutSpec,
     cancel: &Cancel,
 ) -> Result<FleetRollout, Cancelled> {
-    let horizon = plan
+    debug_assert_eq!(problem.robots().len(), plan.members.len());
+    let controllers: Vec<Vec<Controller>> = plan
         .members
         .iter()
-        .map(|m| {
-            m.schedule.start_delay
-                + m.schedule.holds.iter().map(|h| h.duration).sum::<f64>()
-                + m.plan
-                    .scenario
-                    .segments()
-                    .iter()
-                    .map(|s| s.duration())
-                    .sum::<f64>()
+        // a fleet's routes are certified on every cell (plan_fleet refuses others)
+        .map(|m| m.plan.solution.controllers().unwrap_or_default())
+        .collect();
+    let runs: Vec<FleetRun<'_>> = plan
+        .members
+        .iter()
+        .zip(&controllers)
+        .filter(|(_, c)| !c.is_empty())
+        .map(|(m, c)| FleetRun {
+            scenario: &m.plan.scenario,
+            controllers: c,
+            schedule: &m.schedule,
         })
-        .fold(0.0, f64::max)
-        + spec.extra;
-    let mut agents = Vec::with_capacity(plan.members.len());
-    let mut index = Vec::with_capacity(plan.members.len());
-    for (i, m) in plan.members.iter().enumerate() {
-        let Ok(controllers) = m.plan.solution.controllers() else {
-            // a fleet's routes are certified on every cell (plan_fleet refuses others)
-            continue;
-        };
-        let first = m.plan.scenario.segments()[0].first();
+        .collect();
+    simulate_runs(&runs, spec, cancel)
+}
+
+/// Simulates every robot of `runs` together on the shared clock under `spec`, one thread,
+/// polling `cancel` per robot and every [`crate::cancel::POLL_STEPS`] steps. The simulated time is
+/// the latest [`FleetRun::schedule_end`] plus `spec.extra`. Every robot's path is kept at every
+/// integration step (the pairs' distances are measured there): the caller bounds robots × steps.
+pub fn simulate_runs(
+    runs: &[FleetRun<'_>],
+    spec: &FleetRolloutSpec,
+    cancel: &Cancel,
+) -> Result<FleetRollout, Cancelled> {
+    let horizon = runs.iter().map(FleetRun::schedule_end).fold(0.0, f64::max) + spec.extra;
+    let mut agents = Vec::with_capacity(runs.len());
+    let mut index = Vec::with_capacity(runs.len());
+    for (i, run) in runs.iter().enumerate() {
+        let first = run.scenario.segments()[0].first();
         let (listed, random) = match spec.start {
             FleetStart::Exact => (
                 vec![AgentStart {
@@ -150,20 +187,20 @@ pub fn simulate_fleet(
             sample_every: 1,
             monitor: false,
             control: Default::default(),
-            clock: clock(&m.schedule),
+            clock: clock(run.schedule),
         };
-        let mut out = simulate_on(&m.plan.scenario, &controllers, &rollout, 1, cancel)?;
+        let mut out = simulate_on(run.scenario, run.controllers, &rollout, 1, cancel)?;
+        // one agent asked, one simulated
         if let Some(agent) = out.agents.pop() {
             agents.push(agent);
             index.push(i);
         }
     }
-    let robots = problem.robots();
-    let mut pairs = Vec::new();
+    let mut pairs = Vec::with_capacity(runs.len() * runs.len().saturating_sub(1) / 2);
     for b in 0..agents.len() {
         for a in 0..b {
             let (ia, ib) = (index[a], index[b]);
-            let need = robots[ia].params.clearance + robots[ib].params.clearance;
+            let need = runs[ia].scenario.params().clearance + runs[ib].scenario.params().clearance;
             let min = agents[a]
                 .path
                 .iter()

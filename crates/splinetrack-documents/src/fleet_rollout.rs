@@ -1,0 +1,528 @@
+//! Fleet rollouts on the wire: `POST /v1/fleet/rollouts` and `splinetrack fleet-rollout` — every
+//! robot of a planned fleet simulated together on the shared clock with its schedule, and the
+//! distances the pairs kept.
+
+use std::collections::HashMap;
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::fleet::{FleetPlanReport, ScheduleDoc, MAX_ROBOT_ID};
+use super::validate::{validate_rollout, validate_scenario};
+use super::{AgentReport, ModelDoc, NoiseDoc, RandomAgentsDoc, RolloutDoc, StartRegionDoc};
+use crate::bounds::schema::Duration;
+use crate::bounds::{DURATION, TIME};
+use splinetrack_core::cancel::{Cancel, Cancelled};
+use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
+use splinetrack_core::fleet::rollout::{
+    simulate_runs, FleetRollout, FleetRolloutSpec, FleetRun, FleetStart,
+};
+use splinetrack_core::fleet::{Hold, Schedule};
+use splinetrack_core::rollout::{DEFAULT_DT, DEFAULT_EXTRA_HORIZON, DEFAULT_SAMPLE_EVERY};
+use splinetrack_core::scenario::Scenario;
+use splinetrack_core::synthesis::{Controller, ScenarioSolution};
+use splinetrack_core::Limits;
+
+/// `POST /v1/fleet/rollouts`, `splinetrack fleet-rollout`: a fleet as `/v1/fleet/plan` answered
+/// it, and how to simulate it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FleetRolloutRequestDoc {
+    /// The answer of `/v1/fleet/plan`. Of each robot the rollout reads its `id`, its
+    /// `plan.scenario` (solved again, from the cache when possible: the gains run are those the
+    /// service certifies now, not the copy in `plan.result`) and its `schedule`; the rest is
+    /// checked for its shape only.
+    pub fleet: FleetPlanReport,
+    /// Default: exact starts, no noise, the integrator model.
+    #[serde(default)]
+    pub rollout: FleetRolloutDoc,
+}
+
+/// How the fleet is simulated.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "model": {"kind": "integrator"},
+    "noise": {"kind": "uniform", "bound": 0.05, "seed": 7},
+    "start": "tube",
+    "seed": 1
+}))]
+pub struct FleetRolloutDoc {
+    /// Default `{"kind": "integrator"}`; a unicycle steered by its look-ahead point as in
+    /// `/v1/rollouts`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelDoc>,
+    /// Every robot's input noise, held over each step; robot `i` draws from `seed + i`. Uniform
+    /// noise at the fleet's `disturbance_bound` is what the tube certificates cover.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<NoiseDoc>,
+    /// Integration step (s); default 0.01; at most the horizon.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Duration>)]
+    pub dt: Option<f64>,
+    /// Simulated time on the shared clock (s); at least the end of the latest schedule; default
+    /// that end plus 20 s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Duration>)]
+    pub horizon: Option<f64>,
+    /// `exact` (the default): every robot starts on its reference's first point; `tube`: each
+    /// uniformly within its tube radius of it (robot `i` from `seed + i`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<FleetStartDoc>,
+    /// The seed of the `tube` starts; default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Keep every k-th integration step in each robot's `path` (the first and last are always
+    /// kept); default 10. The pairs' distances are measured at every step whatever it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(format = "uint64", minimum = 1, maximum = 18446744073709551615_u64)]
+    pub sample_every: Option<u64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FleetStartDoc {
+    /// On the reference's first point.
+    Exact,
+    /// Uniformly in the ball of the tube radius around it.
+    Tube,
+}
+
+/// A simulated fleet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FleetRolloutReport {
+    /// In the order of the fleet's robots.
+    pub robots: Vec<FleetAgentReport>,
+    /// Every pair, once.
+    pub pairs: Vec<PairReport>,
+    pub summary: FleetRolloutSummary,
+}
+
+/// One robot's rollout: its id and what a rollout agent reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FleetAgentReport {
+    pub id: String,
+    #[serde(flatten)]
+    pub agent: AgentReport,
+}
+
+/// The closest two robots came.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PairReport {
+    pub a: String,
+    pub b: String,
+    /// `min_t ‖x_a(t) − x_b(t)‖ − c_a − c_b` over every integration step (m): the distance of the
+    /// controlled points less both footprints (clearances); below 0 the robots touched.
+    pub min_distance: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FleetRolloutSummary {
+    /// Robots whose controlled point left its cell shrunk by its clearance.
+    pub wall_collisions: usize,
+    /// Pairs with `min_distance < 0`.
+    pub robot_contacts: usize,
+    /// Robots that arrived at their goal.
+    pub arrived: usize,
+    /// The smallest `min_distance` of every pair (m); null for a single robot.
+    pub min_distance: Option<f64>,
+}
+
+/// A validated fleet rollout: every robot's id, scenario and schedule, and the simulation.
+#[derive(Debug, Clone)]
+pub struct FleetRolloutInput {
+    pub robots: Vec<FleetRolloutRobot>,
+    pub spec: FleetRolloutSpec,
+    /// Keep every k-th step of each path in the report.
+    pub sample_every: u64,
+    /// Integration steps per robot.
+    pub steps: u64,
+}
+
+#[derive(Debug, Clone)]
+pub struct FleetRolloutRobot {
+    pub id: String,
+    pub scenario: Scenario,
+    pub schedule: Schedule,
+}
+
+/// A schedule read back, checked against the robot's segment durations: a start delay and hold
+/// times of the shared clock (finite, not negative), positive hold durations, holds in the order
+/// of their segments, none at the last segment's end, and each beginning when the reference
+/// reaches the end of its segment (within 10⁻⁶ of the time that follows from the durations).
+pub(crate) fn schedule(
+    doc: &ScheduleDoc,
+    durations: &[f64],
+    at: &str,
+    errs: &mut Errors,
+) -> Option<Schedule> {
+    let start_delay = TIME.check(
+        doc.start_delay,
+        "start_delay (s)",
+        &ptr(at, "start_delay"),
+        errs,
+    );
+    let hat = ptr(at, "holds");
+    let mut holds = Vec::with_capacity(doc.holds.len());
+    let mut clock = start_delay.unwrap_or(0.0);
+    let mut next = 0;
+    for (k, h) in doc.holds.iter().enumerate() {
+        let at = ptr(&hat, k);
+        let t = TIME.check(h.t, "a hold's t (s)", &ptr(&at, "t"), errs);
+        let duration = DURATION.check(
+            h.duration,
+            "a hold's duration (s)",
+            &ptr(&at, "duration"),
+            errs,
+        );
+        if h.segment + 1 >= durations.len() || h.segment < next {
+            errs.push(
+                C::OutOfRange,
+                ptr(&at, "segment"),
+                format!(
+                    "a hold is at the end of a segment after the previous hold's and before the \
+                     last of the robot's {} segments, got segment {}",
+                    durations.len(),
+                    h.segment
+                ),
+            );
+            return None;
+        }
+        clock += durations[next..=h.segment].iter().sum::<f64>();
+        next = h.segment + 1;
+        if let (Some(t), Some(duration)) = (t, duration) {
+            if (t - clock).abs() > 1e-6 * clock.max(1.0) {
+                errs.push(
+                    C::OutOfRange,
+                    ptr(&at, "t"),
+                    format!(
+                        "the hold at the end of segment {} begins when the reference reaches it, \
+                         at t = {clock} s (the start delay, the segments' durations and the holds \
+                         before it), not at {t} s",
+                        h.segment
+                    ),
+                );
+            }
+            holds.push(Hold {
+                t,
+                duration,
+                segment: h.segment,
+            });
+            clock += duration;
+        }
+    }
+    match (start_delay, holds.len() == doc.holds.len()) {
+        (Some(start_delay), true) if errs.is_empty() => Some(Schedule { start_delay, holds }),
+        _ => None,
+    }
+}
+
+/// Validates a fleet rollout: every robot's id (unique), scenario (2-D, the same dynamics for
+/// every robot; a tube certificate for `tube` starts) and schedule, and the simulation's numbers
+/// and work (robots × steps within the limits of `/v1/rollouts`).
+pub fn validate_fleet_rollout(
+    doc: &FleetRolloutRequestDoc,
+    limits: &Limits,
+) -> Result<FleetRolloutInput, Invalid> {
+    let mut errs = Errors::default();
+    let members = &doc.fleet.robots;
+    let rat = "/fleet/robots";
+    if members.is_empty() || members.len() > limits.max_fleet_robots {
+        return Err(Invalid::one(
+            if members.is_empty() {
+                C::TooSmall
+            } else {
+                C::TooLarge
+            },
+            rat,
+            format!(
+                "a fleet has 1 to {} robots, this one {}",
+                limits.max_fleet_robots,
+                members.len()
+            ),
+        ));
+    }
+    let mut seen: HashMap<&str, usize> = HashMap::with_capacity(members.len());
+    let mut robots = Vec::with_capacity(members.len());
+    for (i, m) in members.iter().enumerate() {
+        let at = ptr(rat, i);
+        let chars = m.id.chars().count();
+        if chars == 0 || chars > MAX_ROBOT_ID {
+            errs.push(
+                if chars == 0 { C::TooSmall } else { C::TooLarge },
+                ptr(&at, "id"),
+                format!("an id has 1 to {MAX_ROBOT_ID} characters, this one {chars}"),
+            );
+        }
+        if let Some(j) = seen.insert(&m.id, i) {
+            errs.push(
+                C::DuplicateId,
+                ptr(&at, "id"),
+                format!(
+                    "robot {i} has the id `{}` of robot {j}: ids are unique",
+                    m.id
+                ),
+            );
+        }
+        let sat = ptr(&ptr(&at, "plan"), "scenario");
+        let scenario = match validate_scenario(&m.plan.scenario, limits, &sat) {
+            Ok(s) => s,
+            Err(inv) => {
+                errs.absorb(inv, "");
+                continue;
+            }
+        };
+        if scenario.dim() != 2 {
+            errs.push(
+                C::OutOfRange,
+                ptr(&sat, "segments"),
+                format!(
+                    "a fleet's robots move in the plane, this one in d = {}",
+                    scenario.dim()
+                ),
+            );
+            continue;
+        }
+        let durations: Vec<f64> = scenario.segments().iter().map(|s| s.duration()).collect();
+        if let Some(schedule) = schedule(&m.schedule, &durations, &ptr(&at, "schedule"), &mut errs)
+        {
+            robots.push(FleetRolloutRobot {
+                id: m.id.clone(),
+                scenario,
+                schedule,
+            });
+        }
+    }
+    errs.check()?;
+    if robots.len() != members.len() {
+        return Err(Invalid::one(
+            C::OutOfRange,
+            rat,
+            "the fleet is inconsistent",
+        ));
+    }
+    let first = &robots[0].scenario;
+    for (i, r) in robots.iter().enumerate().skip(1) {
+        if r.scenario.dynamics() != first.dynamics() {
+            errs.push(
+                C::OutOfRange,
+                format!("{rat}/{i}/plan/scenario/dynamics"),
+                format!(
+                    "robot `{}` has other dynamics than robot `{}`: a fleet shares one model",
+                    r.id, robots[0].id
+                ),
+            );
+        }
+    }
+    let r = &doc.rollout;
+    let start = match r.start {
+        None | Some(FleetStartDoc::Exact) => FleetStart::Exact,
+        Some(FleetStartDoc::Tube) => FleetStart::Tube {
+            seed: r.seed.unwrap_or(0),
+        },
+    };
+    if matches!(start, FleetStart::Tube { .. }) {
+        for (i, robot) in robots.iter().enumerate() {
+            if robot.scenario.params().certificate.tube_radius().is_none() {
+                errs.push(
+                    C::TubeRequired,
+                    format!("{rat}/{i}/plan/scenario/parameters/certificate"),
+                    format!(
+                        "robot `{}` has no tube certificate: \"start\": \"tube\" starts each \
+                         robot within its tube radius of its reference",
+                        robot.id
+                    ),
+                );
+            }
+        }
+    }
+    let end = robots
+        .iter()
+        .map(|r| {
+            r.schedule.start_delay
+                + r.schedule.holds.iter().map(|h| h.duration).sum::<f64>()
+                + r.scenario
+                    .segments()
+                    .iter()
+                    .map(|s| s.duration())
+                    .sum::<f64>()
+        })
+        .fold(0.0, f64::max);
+    let horizon = r.horizon.unwrap_or(end + DEFAULT_EXTRA_HORIZON);
+    // the checks of `/v1/rollouts` on the numbers and the work: as many agents as robots, over
+    // the first robot's scenario (every robot has its dynamics)
+    let single = RolloutDoc {
+        random_agents: Some(RandomAgentsDoc {
+            count: robots.len(),
+            seed: 0,
+            region: Some(StartRegionDoc::Cells),
+        }),
+        dt: r.dt,
+        horizon: Some(horizon),
+        noise: r.noise.clone(),
+        model: r.model.clone(),
+        sample_every: r.sample_every,
+        ..RolloutDoc::default()
+    };
+    let spec = match validate_rollout(&single, first, limits, "/rollout") {
+        Ok(spec) => Some(spec),
+        Err(inv) => {
+            errs.absorb(inv, "");
+            None
+        }
+    };
+    if r.horizon.is_some_and(|h| h < end) {
+        errs.push(
+            C::OutOfRange,
+            "/rollout/horizon",
+            format!(
+                "the horizon {horizon} s ends before the latest schedule, at {end} s: a fleet \
+                 rollout covers every robot's schedule"
+            ),
+        );
+    }
+    errs.check()?;
+    let Some(spec) = spec else {
+        return Err(Invalid::one(
+            C::OutOfRange,
+            "/rollout",
+            "the rollout is inconsistent",
+        ));
+    };
+    let dt = r.dt.unwrap_or(DEFAULT_DT);
+    Ok(FleetRolloutInput {
+        robots,
+        spec: FleetRolloutSpec {
+            dt,
+            extra: horizon - end,
+            noise: spec.noise,
+            model: spec.model,
+            start,
+        },
+        sample_every: r.sample_every.unwrap_or(DEFAULT_SAMPLE_EVERY),
+        steps: (horizon / dt).ceil() as u64,
+    })
+}
+
+impl FleetRolloutInput {
+    /// Every robot's controllers from its solution (`solutions[i]` of robot `i`'s scenario), or
+    /// `uncertified_route` at `/fleet/robots/i` for the first robot not certified on every cell.
+    pub fn controllers(
+        &self,
+        solutions: &[&ScenarioSolution],
+    ) -> Result<Vec<Vec<Controller>>, Invalid> {
+        (self.robots.iter().zip(solutions).enumerate())
+            .map(|(i, (robot, solution))| {
+                solution.controllers().map_err(|cells| {
+                    Invalid::one(
+                        C::UncertifiedRoute,
+                        ptr("/fleet/robots", i),
+                        format!(
+                            "the scenario of robot `{}` is not certified on cells {cells:?}: only \
+                             certified routes can be simulated",
+                            robot.id
+                        ),
+                    )
+                })
+            })
+            .collect()
+    }
+
+    /// Simulates the fleet with every robot's `controllers` (of [`FleetRolloutInput::controllers`])
+    /// and reports it.
+    pub fn simulate(
+        &self,
+        controllers: &[Vec<Controller>],
+        cancel: &Cancel,
+    ) -> Result<FleetRolloutReport, Cancelled> {
+        let runs: Vec<FleetRun<'_>> = (self.robots.iter())
+            .zip(controllers)
+            .map(|(r, c)| FleetRun {
+                scenario: &r.scenario,
+                controllers: c,
+                schedule: &r.schedule,
+            })
+            .collect();
+        simulate_runs(&runs, &self.spec, cancel).map(|out| FleetRolloutReport::new(self, out))
+    }
+}
+
+impl FleetRolloutReport {
+    /// The report of `rollout` of `input`'s robots, each path thinned to every
+    /// `input.sample_every`-th step (the first and last kept).
+    pub fn new(input: &FleetRolloutInput, rollout: FleetRollout) -> FleetRolloutReport {
+        let id = |i: usize| {
+            input
+                .robots
+                .get(i)
+                .map(|r| r.id.clone())
+                .unwrap_or_default()
+        };
+        let k = input.sample_every.max(1) as usize;
+        let pairs: Vec<PairReport> = rollout
+            .pairs
+            .iter()
+            .map(|p| PairReport {
+                a: id(p.a),
+                b: id(p.b),
+                min_distance: p.min_distance,
+            })
+            .collect();
+        FleetRolloutReport {
+            summary: FleetRolloutSummary {
+                wall_collisions: rollout.wall_collisions,
+                robot_contacts: rollout.robot_contacts,
+                arrived: rollout.arrived,
+                min_distance: pairs.iter().map(|p| p.min_distance).reduce(f64::min),
+            },
+            pairs,
+            robots: rollout
+                .agents
+                .into_iter()
+                .enumerate()
+                .map(|(i, mut a)| {
+                    let n = a.path.len();
+                    let mut kept = 0;
+                    for j in 0..n {
+                        if j % k == 0 || j + 1 == n {
+                            a.path.swap(kept, j);
+                            kept += 1;
+                        }
+                    }
+                    a.path.truncate(kept);
+                    FleetAgentReport {
+                        id: id(i),
+                        agent: AgentReport::from(a),
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    /// An upper bound on the bytes of the report of `input`, known before it runs: every number
+    /// at the longest JSON form of a double, each robot with its fixed fields, its switches (at
+    /// most one per segment) and its path rows, each pair with its ids.
+    pub fn size_bound(input: &FleetRolloutInput) -> u64 {
+        const NUMBER: u64 = 25;
+        const AGENT_FIELDS: u64 = 600;
+        const SWITCH: u64 = 40 + 3 * NUMBER;
+        let n = input.robots.len() as u64;
+        let samples = input.steps / input.sample_every.max(1) + 2;
+        // [t, x, y] (a unicycle's adds its heading)
+        let row = 4 * NUMBER + 2;
+        let id = (MAX_ROBOT_ID as u64) * 6 + 8;
+        let robots: u64 = input
+            .robots
+            .iter()
+            .map(|r| {
+                AGENT_FIELDS
+                    + id
+                    + 2 * NUMBER
+                    + (r.scenario.segments().len() as u64) * SWITCH
+                    + samples * row
+            })
+            .sum();
+        let pairs = n * n.saturating_sub(1) / 2 * (2 * id + NUMBER + 40);
+        robots.saturating_add(pairs).saturating_add(1024)
+    }
+}
