@@ -175,6 +175,43 @@ async fn a_crossing_is_scheduled_and_keeps_its_certified_margin_at_every_moment(
     }
 }
 
+/// `priority` decides who waits: in request order the second robot of the crossing waits; with
+/// the higher priority it goes first and the other waits. The answer keeps the request's order.
+#[tokio::test]
+async fn priority_decides_who_waits() {
+    let app = spawn().await;
+    let waits = |r: &Value| {
+        r["schedule"]["start_delay"].as_f64().unwrap() > 0.0
+            || !r["schedule"]["holds"].as_array().unwrap().is_empty()
+    };
+    let mut body = example("fleet-crossing.json");
+    let (status, plain) = json_of(app.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!(status, 200, "{plain}");
+    assert!(
+        !waits(&plain["robots"][0]) && waits(&plain["robots"][1]),
+        "{plain}"
+    );
+    body["robots"][1]["priority"] = json!(1);
+    let (status, ranked) = json_of(app.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!(status, 200, "{ranked}");
+    assert_eq!(ranked["robots"][0]["id"], plain["robots"][0]["id"]);
+    assert!(
+        waits(&ranked["robots"][0]) && !waits(&ranked["robots"][1]),
+        "{ranked}"
+    );
+    let (margin, lower) = separation(&ranked);
+    assert!(lower >= 0.0 && margin >= lower);
+    assert!(dense_margin(&ranked, 0.5, 1e-3) >= lower - 1e-9);
+    // a priority is a whole number from 0
+    body["robots"][1]["priority"] = json!(-1);
+    let (status, problem) = json_of(app.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!(status, 400, "{problem}");
+    assert_eq!(
+        problem["errors"][0]["pointer"], "/robots/1/priority",
+        "{problem}"
+    );
+}
+
 #[tokio::test]
 async fn the_cli_prints_what_the_service_answers() {
     let app = spawn().await;

@@ -51,7 +51,8 @@ pub struct FleetPlanRequestDoc {
     /// certificate is required (`"certificate": "tube"` and `tube_radius`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parameters: Option<ParametersDoc>,
-    /// In priority order: each robot is scheduled against those before it.
+    /// Planned by `priority` (highest first), then in this order: each robot is scheduled
+    /// against those planned before it.
     #[schema(min_items = 1, max_items = 100)]
     pub robots: Vec<FleetRobotDoc>,
 }
@@ -75,6 +76,11 @@ pub struct FleetRobotDoc {
     /// others are the fleet's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parameters: Option<ParametersDoc>,
+    /// Robots of higher priority are planned first, and never wait for those of lower; among
+    /// equal priorities, the earlier in `robots` first. Default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0, maximum = 4294967295_u64)]
+    pub priority: Option<u32>,
 }
 
 /// A planned fleet: every robot's plan and schedule, and the separation they keep.
@@ -308,6 +314,7 @@ pub fn validate_fleet_request(
                 goal: Vector2::new(g[0], g[1]),
                 speed: own_speed.or(speed).unwrap_or(1.0),
                 params,
+                priority: r.priority.unwrap_or(0),
             });
         }
     }

@@ -35,7 +35,7 @@ pub fn router() -> Router<AppState> {
 
 /// Plan a fleet: a certified route per robot, and when each runs it.
 ///
-/// Robots are planned in request order, each alone with the planner of `/v1/plan` and a tube
+/// Robots are planned by `priority` (highest first), then in request order, each alone with the planner of `/v1/plan` and a tube
 /// certificate, then scheduled against those before it by the smallest start delay and holds at
 /// its switching points such that the distance of their references never falls below the sum of
 /// both robots' clearances and tube radii, tested exactly on the polynomials (never by sampling

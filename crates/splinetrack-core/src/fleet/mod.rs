@@ -7,7 +7,7 @@
 //! `‖p_i(t) − p_j(t)‖ ≥ ρ_i + ρ_j + c_i + c_j` for every `t` (`c` = each robot's clearance, its
 //! footprint about the controlled point), robots `i` and `j` never touch.
 //!
-//! 1. Prioritized planning, in request order: each robot's route is planned alone with the
+//! 1. Prioritized planning, by priority and then in request order: each robot's route is planned alone with the
 //!    single-robot planner ([`crate::planning`]), and must be certified on every cell;
 //! 2. it is scheduled against the robots before it (module `schedule`): the smallest start delay
 //!    and holds at its switching points such that its [`Track`] keeps its distance from theirs,
@@ -22,6 +22,8 @@ pub mod rollout;
 pub(crate) mod schedule;
 pub mod separation;
 pub mod track;
+
+use nalgebra::DVector;
 
 use crate::cancel::{Cancel, Cancelled};
 use crate::dynamics::Dynamics;
@@ -47,6 +49,9 @@ pub struct FleetRobot {
     pub goal: P2,
     pub speed: f64,
     pub params: Parameters,
+    /// Robots of higher priority are planned first (and so never wait for those of lower);
+    /// among equal priorities, the earlier in the problem first.
+    pub priority: u32,
 }
 
 impl FleetRobot {
@@ -65,6 +70,8 @@ pub struct FleetProblem {
     space: PlanSpace,
     dynamics: Dynamics,
     robots: Vec<FleetRobot>,
+    /// The indices of `robots` in planning order: by priority, highest first, then in order.
+    order: Vec<usize>,
 }
 
 impl FleetProblem {
@@ -137,15 +144,25 @@ impl FleetProblem {
                 }
             }
         }
+        let mut order: Vec<usize> = (0..robots.len()).collect();
+        // stable: equal priorities keep the problem's order
+        order.sort_by_key(|&i| std::cmp::Reverse(robots[i].priority));
         errs.finish(|| FleetProblem {
             space,
             dynamics,
             robots,
+            order,
         })
     }
 
     pub fn robots(&self) -> &[FleetRobot] {
         &self.robots
+    }
+
+    /// The indices of [`FleetProblem::robots`] in the order they are planned: by priority,
+    /// highest first, and among equal priorities in the problem's order.
+    pub fn order(&self) -> &[usize] {
+        &self.order
     }
 
     pub fn space(&self) -> &PlanSpace {
@@ -230,14 +247,18 @@ pub fn plan_fleet(
     cancel: &Cancel,
 ) -> Result<FleetPlan, PlanError> {
     let robots = problem.robots();
-    let mut members: Vec<FleetMember> = Vec::with_capacity(robots.len());
-    let mut tracks: Vec<Track> = Vec::with_capacity(robots.len());
+    // by robot index; filled in planning order
+    let mut members: Vec<Option<FleetMember>> = vec![None; robots.len()];
+    let mut tracks: Vec<Option<Track>> = vec![None; robots.len()];
+    // the indices planned so far, in planning order
+    let mut planned: Vec<usize> = Vec::with_capacity(robots.len());
     let mut work = Work::new(settings.max_subdivisions, cancel);
     let search = Search {
         wait_step: settings.wait_step,
         max_steps: settings.max_search_steps,
     };
-    for (j, robot) in robots.iter().enumerate() {
+    for &j in problem.order() {
+        let robot = &robots[j];
         let at = ptr("/robots", j);
         let Some(single) = problem.plan_problem(j) else {
             return Err(PlanError::Internal(format!("robot {j} has no problem")));
@@ -270,12 +291,13 @@ pub fn plan_fleet(
             )
             .into());
         }
-        let earlier: Vec<Earlier<'_>> = tracks
+        let earlier: Vec<Earlier<'_>> = planned
             .iter()
-            .zip(robots)
-            .map(|(track, r)| Earlier {
-                track,
-                reach: r.reach(),
+            .filter_map(|&i| {
+                tracks[i].as_ref().map(|track| Earlier {
+                    track,
+                    reach: robots[i].reach(),
+                })
             })
             .collect();
         let segments = plan.scenario.segments();
@@ -283,12 +305,18 @@ pub fn plan_fleet(
         {
             Ok(Ok(s)) => s,
             Ok(Err(blocked)) => {
+                // `blocked.other` counts the robots planned before this one
+                let other = planned.get(blocked.other).copied().unwrap_or(0);
+                let there = tracks[other]
+                    .as_ref()
+                    .map(|t| t.at(blocked.contact.t))
+                    .unwrap_or_else(|| blocked.at.clone());
                 return Err(Invalid::one(
                     ErrorCode::NotSeparable,
                     at,
-                    refusal(robots, j, &tracks, &blocked),
+                    refusal(robot, &robots[other], &there, &blocked),
                 )
-                .into())
+                .into());
             }
             Err(Stop::Cancelled(c)) => return Err(c.into()),
             Err(Stop::OverBudget) => {
@@ -296,18 +324,30 @@ pub fn plan_fleet(
                     ErrorCode::TooLarge,
                     at,
                     format!(
-                    "scheduling robot `{}` against the {j} robot(s) before it needs more search \
+                    "scheduling robot `{}` against the {} robot(s) before it needs more search \
                          than the limit ({} departures, {} subdivisions for the fleet): plan fewer \
                          robots, or shorter routes",
-                    robot.id, settings.max_search_steps, settings.max_subdivisions
+                    robot.id,
+                    planned.len(),
+                    settings.max_search_steps,
+                    settings.max_subdivisions
                 ),
                 )
                 .into())
             }
         };
-        tracks.push(Track::new(segments, &schedule));
-        members.push(FleetMember { plan, schedule });
+        tracks[j] = Some(Track::new(segments, &schedule));
+        members[j] = Some(FleetMember { plan, schedule });
+        planned.push(j);
     }
+    let (Some(tracks), Some(members)) = (
+        tracks.into_iter().collect::<Option<Vec<Track>>>(),
+        members.into_iter().collect::<Option<Vec<FleetMember>>>(),
+    ) else {
+        return Err(PlanError::Internal(
+            "the planning order missed a robot".to_string(),
+        ));
+    };
     let separation = report(robots, &tracks, settings, cancel)?;
     if let Some(s) = separation.filter(|s| s.min_margin < 0.0) {
         // every piece of every schedule was certified clear: a negative value is a bug
@@ -357,10 +397,9 @@ fn report(
     }))
 }
 
-/// The sentence of a `not_separable` refusal: who, where, when, and why waiting does not help.
-fn refusal(robots: &[FleetRobot], j: usize, tracks: &[Track], b: &Blocked) -> String {
-    let (me, other) = (&robots[j], &robots[b.other]);
-    let there = tracks[b.other].at(b.contact.t);
+/// The sentence of a `not_separable` refusal of robot `me` after robot `other` (at `there` at the
+/// contact's time): who, where, when, and why waiting does not help.
+fn refusal(me: &FleetRobot, other: &FleetRobot, there: &DVector<f64>, b: &Blocked) -> String {
     let need = me.reach() + other.reach();
     let doing = match b.segment {
         Some(e) => format!("on its segment {e}"),
@@ -376,7 +415,7 @@ fn refusal(robots: &[FleetRobot], j: usize, tracks: &[Track], b: &Blocked) -> St
         format!(
             "robot `{}` cannot be scheduled after robot `{}`: {place}. Robot `{}` is parked at its \
              goal there, on the route of robot `{}`, so waiting cannot help; rerouting around parked \
-             robots is not built: give `{}` a goal off that route, or list `{}` first",
+             robots is not built: give `{}` a goal off that route, or plan `{}` first (a higher priority)",
             me.id, other.id, other.id, me.id, other.id, me.id
         )
     } else {

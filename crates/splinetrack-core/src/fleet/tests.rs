@@ -63,6 +63,7 @@ fn robot(id: &str, start: (f64, f64), goal: (f64, f64)) -> FleetRobot {
         goal: P2::new(goal.0, goal.1),
         speed: 1.0,
         params: tube(),
+        priority: 0,
     }
 }
 
