@@ -4,6 +4,8 @@
 
 #![forbid(unsafe_code)]
 
+pub mod hall;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,

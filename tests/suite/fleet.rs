@@ -273,13 +273,39 @@ async fn a_head_on_encounter_is_solved_by_waiting_in_the_side_aisle() {
     );
 }
 
+/// A robot parked at its goal on another's route: waiting cannot help, so the other is routed
+/// around it where the map leaves room, and refused, naming both, where it does not.
 #[tokio::test]
-async fn a_robot_parked_on_another_route_is_refused_naming_the_pair_and_the_place() {
+async fn a_robot_parked_on_another_route_is_passed_around_or_refused_naming_the_pair() {
     let app = spawn().await;
+    // in the tee, `first` parks in the middle of the 4 m main aisle: `second` passes beside it
     let body = request(
         tee(),
         json!([{"id": "first", "start": [9.5, 10], "goal": [10, 2]},
                {"id": "second", "start": [1, 2], "goal": [19, 2]}]),
+    );
+    let (status, answer) = json_of(app.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!(status, 200, "{answer}");
+    assert_eq!(answer["robots"][1]["avoids"], json!(["first"]), "{answer}");
+    assert!(answer["robots"][0].get("avoids").is_none());
+    let (_, lower) = separation(&answer);
+    assert!(lower >= 0.0);
+    assert!(dense_margin(&answer, 0.5, 1e-3) >= lower - 1e-9);
+    // the detour dips under `first`'s footprint: below y = 1 where the direct route ran at y = 2
+    let low = answer["robots"][1]["plan"]["scenario"]["segments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|s| s["control_points"].as_array().unwrap().clone())
+        .map(|p| p[1].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(low < 1.0, "{low}");
+    // in a one-lane corridor there is no way around: refused, naming both
+    let corridor = json!({"boundary": [[0, 0], [20, 0], [20, 1.6], [0, 1.6]]});
+    let body = request(
+        corridor,
+        json!([{"id": "first", "start": [12, 0.8], "goal": [10, 0.8]},
+               {"id": "second", "start": [1, 0.8], "goal": [19, 0.8]}]),
     );
     let (status, code, pointers, p) = problem_of(app.post("/v1/fleet/plan", &body).await).await;
     assert_eq!((status, code.as_str()), (422, "invalid_document"), "{p}");
@@ -291,12 +317,11 @@ async fn a_robot_parked_on_another_route_is_refused_naming_the_pair_and_the_plac
         "`first`",
         "parked",
         "waiting cannot help",
-        "t = ",
-        "(10.00, 2.00)",
+        "no route around",
     ] {
         assert!(message.contains(part), "{part}: {message}");
     }
-    // the other order works: the robot that crosses goes first, the other parks after it
+    // the other order works: the robot that passes goes first, the other parks after it
     let body = request(
         tee(),
         json!([{"id": "second", "start": [1, 2], "goal": [19, 2]},
@@ -304,6 +329,8 @@ async fn a_robot_parked_on_another_route_is_refused_naming_the_pair_and_the_plac
     );
     let (status, answer) = json_of(app.post("/v1/fleet/plan", &body).await).await;
     assert_eq!(status, 200, "{answer}");
+    assert!(answer["robots"][0].get("avoids").is_none());
+    assert!(answer["robots"][1].get("avoids").is_none());
     assert!(dense_margin(&answer, 0.5, 1e-3) >= 0.0);
 }
 
@@ -425,7 +452,7 @@ async fn bad_fleets_are_refused_with_pointers() {
         plus(),
         json!([{"id": "a", "start": [2, 5], "goal": [18, 5]}]),
     );
-    extra["robots"][0]["priority"] = json!(1);
+    extra["robots"][0]["rank"] = json!(1);
     let (status, code, _, _) = problem_of(app.post("/v1/fleet/plan", &extra).await).await;
     assert_eq!((status, code.as_str()), (400, "schema_mismatch"));
     // every status answered is declared in the OpenAPI document for its route

@@ -321,7 +321,39 @@ fn documents() -> Vec<(&'static str, Vec<Value>)> {
                        "robots": [{"id": "a", "start": [1, 1], "goal": [9, 3]}]}),
             ],
         ),
+        (
+            "FleetRolloutRequestDoc",
+            vec![json!({
+                "fleet": fleet_answer_with_every_member(),
+                "rollout": {"model": {"kind": "unicycle", "lookahead": 0.2, "max_speed": 2,
+                                      "max_turn_rate": 3},
+                            "noise": {"kind": "uniform", "bound": 0.05, "seed": 1},
+                            "dt": 0.01, "horizon": 40, "start": "tube", "seed": 2,
+                            "sample_every": 10}
+            })],
+        ),
     ]
+}
+
+/// The fleet example's answer, with the members its plans could have and do not: a map's notes
+/// (a merge, an occupancy grid's, with an ignored and a removed region) and a cell's diagnosis.
+fn fleet_answer_with_every_member() -> Value {
+    let mut fleet = crate::helpers::cli_json(&["fleet", "examples/fleet-crossing.json"]);
+    let region = json!({"cells": 3, "area": 0.75, "at": [1, 1]});
+    let plan = &mut fleet["robots"][0]["plan"];
+    plan["map"] = json!({
+        "frame": "hall",
+        "merged": [{"into": "hole", "rings": ["/map/holes/0", "/map/holes/1"]}],
+        "grid": {"width": 40, "height": 16, "traced_vertices": 8, "vertices": 8,
+                 "simplified": true, "tolerance": 0.25, "separated_cells": 0,
+                 "ignored": [region], "ignored_count": 1, "removed": [region],
+                 "removed_count": 1}
+    });
+    plan["result"]["cells"][0]["diagnosis"] = json!({
+        "message": "slow down", "blocking": ["max_speed"], "required_max_gain": null,
+        "shortest_duration": 5.0
+    });
+    fleet
 }
 
 #[test]
@@ -375,6 +407,9 @@ fn every_object_of_every_request_is_an_object_with_known_members_and_integers_ar
             "DecomposeRequestDoc" => break_each::<DecomposeRequestDoc>(&doc, schema, vs),
             "PlanRequestDoc" => break_each::<PlanRequestDoc>(&doc, schema, vs),
             "FleetPlanRequestDoc" => break_each::<FleetPlanRequestDoc>(&doc, schema, vs),
+            "FleetRolloutRequestDoc" => {
+                break_each::<splinetrack_documents::FleetRolloutRequestDoc>(&doc, schema, vs)
+            }
             other => panic!("no Rust type for {other}"),
         });
     }

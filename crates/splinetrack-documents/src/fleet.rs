@@ -111,6 +111,12 @@ pub struct FleetMemberDoc {
     pub plan: PlanReport,
     /// When it runs its plan on the shared clock.
     pub schedule: ScheduleDoc,
+    /// The robots parked at their goals on this robot's shortest route, which waiting could not
+    /// get past: its route goes around them (planned on the map less a disc about each one's goal
+    /// of that robot's `clearance + tube_radius`, so its `route` indexes the cells of that map).
+    /// Absent when the route is the one planned alone.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub avoids: Vec<String>,
 }
 
 /// The robot's reference at shared time `t` is its plan's reference at
@@ -188,6 +194,7 @@ impl FleetPlanReport {
                     id: id(i),
                     plan: PlanReport::from(&m.plan),
                     schedule: ScheduleDoc::from(&m.schedule),
+                    avoids: m.avoids.clone(),
                 })
                 .collect(),
             separation: plan.separation.map(|s| SeparationDoc {

@@ -76,6 +76,7 @@ pub enum GridModeDoc {
 
 /// How an occupancy grid was read.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct GridNotesDoc {
     /// Cells across and up.
     pub width: usize,
@@ -101,6 +102,7 @@ pub struct GridNotesDoc {
 
 /// A region of a grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct RegionDoc {
     pub cells: usize,
     /// m².

@@ -909,6 +909,7 @@ pub struct MapInput {
 
 /// What became of a map on its way to a free space; in every answer that takes a map.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct MapNotesDoc {
     /// The map's `frame`, as given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -924,6 +925,7 @@ pub struct MapNotesDoc {
 
 /// Rings of the map as given that became one hole, or part of the boundary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct MergedDoc {
     pub into: MergedInto,
     /// Pointers to the rings merged (the boundary's first when `into` is `boundary`).

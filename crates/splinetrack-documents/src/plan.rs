@@ -106,6 +106,7 @@ pub struct PlanRequestDoc {
 
 /// A planned, synthesized route.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct PlanReport {
     /// For each cell of `scenario`, the index of the free-space cell it is (or, when split, lies in).
     pub route: Vec<usize>,
@@ -121,6 +122,7 @@ pub struct PlanReport {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct AdjustmentDoc {
     /// Index of the scenario cell (segment) changed, at the time of the change.
     pub cell: usize,

@@ -12,6 +12,7 @@ use splinetrack_core::synthesis::{self, CellSolution, ScenarioSolution};
 
 /// The outcome of synthesizing every cell of a scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct SolveReport {
     /// Hex SHA-256 of the canonical validated scenario.
     pub id: String,
@@ -42,6 +43,7 @@ pub enum CellStatus {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct CellReport {
     pub index: usize,
     pub status: CellStatus,
@@ -60,6 +62,7 @@ pub struct CellReport {
 
 /// `u = K_y x + Σ_q K_p[q] p^{(q)}(τ)`; the error dynamics are `ė = G e + B w`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct GainDoc {
     /// `d × d`.
     pub g: Vec<Vec<f64>>,
@@ -71,6 +74,7 @@ pub struct GainDoc {
 
 /// The independent re-check of docs/method.md §3, recomputed from `G` alone.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct CheckDoc {
     /// Largest violation of (1)–(5), relative to the data's scale (≤ 1e-7 to pass; negative is slack).
     pub max_violation: f64,
@@ -78,6 +82,7 @@ pub struct CheckDoc {
 
 /// Why a cell is not certified, and what would fix it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct DiagnosisDoc {
     /// A sentence a person can act on.
     pub message: String,

@@ -14,9 +14,11 @@
 //!    tested exactly ([`separation`]);
 //! 3. the smallest margin over all pairs is reported with a certified lower bound.
 //!
-//! A robot that cannot be scheduled is refused with `not_separable`, naming the pair and the
-//! place. Routes are not changed to get around a robot parked on them: waiting cannot help there,
-//! and the refusal says so.
+//! Where waiting cannot help — an earlier robot parked at its goal on the route — the robot is
+//! planned again on the map less a disc about that goal (of the parked robot's `c + ρ`; the
+//! planner keeps the reference the robot's own `c + ρ` from it), and scheduled again; the robots
+//! it goes around are listed in its answer. A robot that still cannot be scheduled is refused
+//! with `not_separable`, naming the pair and the place.
 
 pub mod rollout;
 pub(crate) mod schedule;
@@ -169,6 +171,35 @@ impl FleetProblem {
         &self.space
     }
 
+    /// Whether routes can be planned around parked robots: on a map (cells given as such are
+    /// kept as given).
+    pub fn can_avoid(&self) -> bool {
+        matches!(self.space, PlanSpace::Map(_))
+    }
+
+    /// Whether robot `i` cannot be routed around robot `k` parked at its goal: `i`'s start or goal
+    /// lies in the disc it would be kept out of.
+    fn in_the_way(&self, i: usize, k: usize) -> bool {
+        let (me, other) = (&self.robots[i], &self.robots[k]);
+        let r = me.reach() + other.reach();
+        (me.start - other.goal).norm() < r || (me.goal - other.goal).norm() < r
+    }
+
+    /// Robot `i`'s single-robot planning problem, on the free space less a disc of radius `c + ρ`
+    /// about the goal of every robot of `avoids` (on a map only: the planner keeps the reference
+    /// `c + ρ` of robot `i` from it, so both reaches from the parked robot's point).
+    pub fn plan_problem_avoiding(&self, i: usize, avoids: &[usize]) -> Option<PlanProblem> {
+        let mut problem = self.plan_problem(i)?;
+        if let (PlanSpace::Map(space), false) = (&self.space, avoids.is_empty()) {
+            let discs: Vec<(P2, f64)> = avoids
+                .iter()
+                .filter_map(|&k| self.robots.get(k).map(|r| (r.goal, r.reach())))
+                .collect();
+            problem.space = PlanSpace::Map(space.without_discs(&discs).ok()?);
+        }
+        Some(problem)
+    }
+
     /// Robot `i`'s single-robot planning problem.
     pub fn plan_problem(&self, i: usize) -> Option<PlanProblem> {
         self.robots.get(i).map(|r| PlanProblem {
@@ -211,8 +242,12 @@ impl Default for FleetSettings {
 /// One robot's answer: its plan and when it runs it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FleetMember {
+    /// Planned on the fleet's free space less a disc about the goal of each robot of `avoids`.
     pub plan: Plan,
     pub schedule: Schedule,
+    /// The ids of the robots parked at their goals on this robot's shortest route, which waiting
+    /// could not get past: its route goes around them (empty: the route is the one planned alone).
+    pub avoids: Vec<String>,
 }
 
 /// The smallest margin `‖p_i − p_j‖ − (ρ_i + ρ_j + c_i + c_j)` over every pair and time.
@@ -260,84 +295,140 @@ pub fn plan_fleet(
     for &j in problem.order() {
         let robot = &robots[j];
         let at = ptr("/robots", j);
-        let Some(single) = problem.plan_problem(j) else {
-            return Err(PlanError::Internal(format!("robot {j} has no problem")));
-        };
-        let plan = plan_with(&single, &settings.plan, source, cancel).map_err(|e| match e {
-            PlanError::Invalid(inv) => PlanError::Invalid(inv.map_pointers(|p| {
-                if p.starts_with("/start") || p.starts_with("/goal") {
-                    format!("{at}{p}")
-                } else {
-                    p.to_string()
+        // robots parked at their goals on this robot's route, which it is routed around
+        let mut avoids: Vec<usize> = Vec::new();
+        let (plan, schedule) = loop {
+            let Some(single) = problem.plan_problem_avoiding(j, &avoids) else {
+                return Err(PlanError::Internal(format!("robot {j} has no problem")));
+            };
+            let plan = match plan_with(&single, &settings.plan, source, cancel) {
+                Ok(plan) => plan,
+                // no way around the parked robots: say who blocks the way
+                Err(PlanError::Invalid(_)) if !avoids.is_empty() => {
+                    let names: Vec<String> = avoids
+                        .iter()
+                        .map(|&i| format!("`{}`", robots[i].id))
+                        .collect();
+                    return Err(Invalid::one(
+                        ErrorCode::NotSeparable,
+                        at,
+                        format!(
+                            "robot `{}` cannot get past robot(s) {} parked at their goals on its \
+                             route: waiting cannot help, and there is no route around them that \
+                             keeps both robots' clearances and tube radii; give them goals off \
+                             that route, or plan `{}` first (a higher priority)",
+                            robot.id,
+                            names.join(", "),
+                            robot.id
+                        ),
+                    )
+                    .into());
                 }
-            })),
-            e => e,
-        })?;
-        let failed: Vec<usize> = (plan.solution.cells.iter().enumerate())
-            .filter(|(_, c)| c.status != CellStatus::Certified)
-            .map(|(e, _)| e)
-            .collect();
-        if !failed.is_empty() {
-            return Err(Invalid::one(
-                ErrorCode::UncertifiedRoute,
-                at,
-                format!(
-                    "the route of robot `{}` is not certified on cells {failed:?} of its {}: the \
-                     fleet's separation holds only where every robot's tube certificate does \
-                     (a lower speed or a smaller tube_radius may help)",
-                    robot.id,
-                    plan.solution.cells.len()
-                ),
-            )
-            .into());
-        }
-        let earlier: Vec<Earlier<'_>> = planned
-            .iter()
-            .filter_map(|&i| {
-                tracks[i].as_ref().map(|track| Earlier {
-                    track,
-                    reach: robots[i].reach(),
-                })
-            })
-            .collect();
-        let segments = plan.scenario.segments();
-        let schedule = match schedule::search(segments, robot.reach(), &earlier, search, &mut work)
-        {
-            Ok(Ok(s)) => s,
-            Ok(Err(blocked)) => {
-                // `blocked.other` counts the robots planned before this one
-                let other = planned.get(blocked.other).copied().unwrap_or(0);
-                let there = tracks[other]
-                    .as_ref()
-                    .map(|t| t.at(blocked.contact.t))
-                    .unwrap_or_else(|| blocked.at.clone());
+                Err(PlanError::Invalid(inv)) => {
+                    return Err(PlanError::Invalid(inv.map_pointers(|p| {
+                        if p.starts_with("/start") || p.starts_with("/goal") {
+                            format!("{at}{p}")
+                        } else {
+                            p.to_string()
+                        }
+                    })))
+                }
+                Err(e) => return Err(e),
+            };
+            let failed: Vec<usize> = (plan.solution.cells.iter().enumerate())
+                .filter(|(_, c)| c.status != CellStatus::Certified)
+                .map(|(e, _)| e)
+                .collect();
+            if !failed.is_empty() {
                 return Err(Invalid::one(
-                    ErrorCode::NotSeparable,
+                    ErrorCode::UncertifiedRoute,
                     at,
-                    refusal(robot, &robots[other], &there, &blocked),
+                    format!(
+                        "the route of robot `{}` is not certified on cells {failed:?} of its {}: \
+                         the fleet's separation holds only where every robot's tube certificate \
+                         does (a lower speed or a smaller tube_radius may help)",
+                        robot.id,
+                        plan.solution.cells.len()
+                    ),
                 )
                 .into());
             }
-            Err(Stop::Cancelled(c)) => return Err(c.into()),
-            Err(Stop::OverBudget) => {
-                return Err(Invalid::one(
-                    ErrorCode::TooLarge,
-                    at,
-                    format!(
-                    "scheduling robot `{}` against the {} robot(s) before it needs more search \
-                         than the limit ({} departures, {} subdivisions for the fleet): plan fewer \
-                         robots, or shorter routes",
-                    robot.id,
-                    planned.len(),
-                    settings.max_search_steps,
-                    settings.max_subdivisions
-                ),
-                )
-                .into())
+            let earlier: Vec<Earlier<'_>> = planned
+                .iter()
+                .filter_map(|&i| {
+                    tracks[i].as_ref().map(|track| Earlier {
+                        track,
+                        reach: robots[i].reach(),
+                    })
+                })
+                .collect();
+            let segments = plan.scenario.segments();
+            match schedule::search(segments, robot.reach(), &earlier, search, &mut work) {
+                Ok(Ok(s)) => break (plan, s),
+                Ok(Err(blocked)) => {
+                    // `blocked.other` counts the robots planned before this one
+                    let other = planned.get(blocked.other).copied().unwrap_or(0);
+                    if blocked.parked
+                        && problem.can_avoid()
+                        && !avoids.contains(&other)
+                        && !problem.in_the_way(j, other)
+                    {
+                        // waiting cannot help: around it
+                        avoids.push(other);
+                        continue;
+                    }
+                    let there = tracks[other]
+                        .as_ref()
+                        .map(|t| t.at(blocked.contact.t))
+                        .unwrap_or_else(|| blocked.at.clone());
+                    let need = robot.reach() + robots[other].reach();
+                    let why = if !problem.can_avoid() {
+                        "routes are planned around parked robots only on a map, not over cells \
+                         given as such"
+                            .to_string()
+                    } else if avoids.contains(&other) {
+                        "the route around it still comes that close".to_string()
+                    } else {
+                        format!(
+                            "the start or goal of `{}` is within {need:.3} m of that goal, so no \
+                             route around it helps either",
+                            robot.id
+                        )
+                    };
+                    return Err(Invalid::one(
+                        ErrorCode::NotSeparable,
+                        at,
+                        refusal(robot, &robots[other], &there, &blocked, &why),
+                    )
+                    .into());
+                }
+                Err(Stop::Cancelled(c)) => return Err(c.into()),
+                Err(Stop::OverBudget) => {
+                    return Err(Invalid::one(
+                        ErrorCode::TooLarge,
+                        at,
+                        format!(
+                            "scheduling robot `{}` against the {} robot(s) before it needs more \
+                             search than the limit ({} departures, {} subdivisions for the \
+                             fleet): plan fewer robots, or shorter routes",
+                            robot.id,
+                            planned.len(),
+                            settings.max_search_steps,
+                            settings.max_subdivisions
+                        ),
+                    )
+                    .into())
+                }
             }
         };
+        let segments = plan.scenario.segments();
+        let avoids = avoids.iter().map(|&i| robots[i].id.clone()).collect();
         tracks[j] = Some(Track::new(segments, &schedule));
-        members[j] = Some(FleetMember { plan, schedule });
+        members[j] = Some(FleetMember {
+            plan,
+            schedule,
+            avoids,
+        });
         planned.push(j);
     }
     let (Some(tracks), Some(members)) = (
@@ -398,8 +489,15 @@ fn report(
 }
 
 /// The sentence of a `not_separable` refusal of robot `me` after robot `other` (at `there` at the
-/// contact's time): who, where, when, and why waiting does not help.
-fn refusal(me: &FleetRobot, other: &FleetRobot, there: &DVector<f64>, b: &Blocked) -> String {
+/// contact's time): who, where, when, and why neither waiting nor a route around helps
+/// (`why`, for a robot parked in the way).
+fn refusal(
+    me: &FleetRobot,
+    other: &FleetRobot,
+    there: &DVector<f64>,
+    b: &Blocked,
+    why: &str,
+) -> String {
     let need = me.reach() + other.reach();
     let doing = match b.segment {
         Some(e) => format!("on its segment {e}"),
@@ -411,20 +509,19 @@ fn refusal(me: &FleetRobot, other: &FleetRobot, there: &DVector<f64>, b: &Blocke
          come closer than the {need:.3} m they need (both robots' clearances and tube radii)",
         b.contact.t, me.id, b.at[0], b.at[1], other.id, there[0], there[1]
     );
-    if b.parked {
-        format!(
-            "robot `{}` cannot be scheduled after robot `{}`: {place}. Robot `{}` is parked at its \
-             goal there, on the route of robot `{}`, so waiting cannot help; rerouting around parked \
-             robots is not built: give `{}` a goal off that route, or plan `{}` first (a higher priority)",
-            me.id, other.id, other.id, me.id, other.id, me.id
-        )
-    } else {
-        format!(
+    if !b.parked {
+        return format!(
             "robot `{}` cannot be scheduled after robot `{}` by start delays and holds at its \
              switching points: {place}",
             me.id, other.id
-        )
+        );
     }
+    format!(
+        "robot `{}` cannot be scheduled after robot `{}`: {place}. Robot `{}` is parked at its \
+         goal there, on the route of robot `{}`, so waiting cannot help, and {why}: give `{}` a \
+         goal off that route, or plan `{}` first (a higher priority)",
+        me.id, other.id, other.id, me.id, other.id, me.id
+    )
 }
 
 #[cfg(test)]

@@ -138,13 +138,34 @@ fn a_head_on_encounter_waits_in_the_side_aisle() {
 }
 
 #[test]
-fn a_goal_on_another_route_is_refused_naming_the_pair_and_the_place() {
-    // "first" parks at (10, 2), in the middle of the aisle that "second" must run through
-    let err = fleet(
+fn a_goal_on_another_route_is_passed_around_where_the_aisle_leaves_room() {
+    // "first" parks at (10, 2), in the middle of the 4 m aisle that "second" must run through:
+    // waiting cannot help, so "second" is routed around it
+    let plan = fleet(
         tee(),
         vec![
             robot("first", (9.5, 10.0), (10.0, 2.0)),
             robot("second", (1.0, 2.0), (19.0, 2.0)),
+        ],
+    )
+    .unwrap();
+    assert!(plan.members[0].avoids.is_empty());
+    assert_eq!(plan.members[1].avoids, ["first"]);
+    let s = plan.separation.unwrap();
+    assert!(
+        s.lower_bound >= 0.0 && s.min_margin >= s.lower_bound,
+        "{s:?}"
+    );
+}
+
+#[test]
+fn a_robot_that_cannot_leave_before_another_arrives_beside_it_is_refused_naming_both() {
+    // "first" comes down to (10, 2), 0.8 m from where "second" waits to cross its path
+    let err = fleet(
+        tee(),
+        vec![
+            robot("first", (10.0, 3.2), (10.0, 2.0)),
+            robot("second", (10.8, 2.0), (1.0, 2.0)),
         ],
     )
     .unwrap_err();
@@ -157,9 +178,9 @@ fn a_goal_on_another_route_is_refused_naming_the_pair_and_the_place() {
     for part in [
         "`second`",
         "`first`",
-        "parked",
-        "waiting cannot help",
+        "waiting at its start",
         "t = ",
+        "(10.80, 2.00)",
     ] {
         assert!(e.message.contains(part), "{part}: {}", e.message);
     }

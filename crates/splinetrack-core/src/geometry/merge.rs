@@ -10,7 +10,7 @@
 use geo::{Area, BooleanOps, BoundingRect, Intersects};
 
 use super::convex::{signed_area, P2};
-use super::map::{FreeSpace, MapDefect};
+use super::map::{FreeSpace, Location, MapDefect};
 use crate::tolerance::MAP_REL;
 
 /// What a merge made of a polygon's rings (indices into the polygon's ring list as given: 0 is
@@ -102,6 +102,43 @@ impl FreeSpace {
                 }
             }
         }
+    }
+}
+
+/// Sides of the polygon that stands for a disc in [`FreeSpace::without_discs`].
+pub const DISC_SIDES: usize = 16;
+
+impl FreeSpace {
+    /// The free space less the discs `(centre, radius)` (world coordinates): each disc becomes a
+    /// hole of the polygon that holds its centre, the regular [`DISC_SIDES`]-gon circumscribed
+    /// about it (so it covers the disc), merged as [`FreeSpace::merging`] merges touching holes: a
+    /// disc across an aisle cuts the polygon in two. Discs whose centres lie outside the free
+    /// space are skipped. Errors as [`FreeSpace::merging`].
+    pub fn without_discs(&self, discs: &[(P2, f64)]) -> Result<FreeSpace, Vec<MapDefect>> {
+        let origin = self.origin();
+        let mut polygons: Vec<Vec<Vec<P2>>> = self
+            .polygons()
+            .iter()
+            .map(|rs| {
+                rs.iter()
+                    .map(|r| r.iter().map(|p| p + origin).collect())
+                    .collect()
+            })
+            .collect();
+        let outer = 1.0 / (std::f64::consts::PI / DISC_SIDES as f64).cos();
+        for &(c, r) in discs {
+            let Location::Free { polygon } = self.locate(&c) else {
+                continue;
+            };
+            let gon: Vec<P2> = (0..DISC_SIDES)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / DISC_SIDES as f64;
+                    c + P2::new(a.cos(), a.sin()) * (r * outer)
+                })
+                .collect();
+            polygons[polygon].push(gon);
+        }
+        FreeSpace::merging(polygons).map(|(f, _)| f)
     }
 }
 
