@@ -9,14 +9,18 @@
 //! reference ([`TubeLayer`]; figures of cell certificates are drawn exactly as without it). The
 //! pictures of maps and plans add a map's boundary and holes ([`MapLayer`]) and a route's start
 //! and goal ([`EndsLayer`]): [`plot_decomposition`] draws a map with its convex cells,
-//! [`plot_plan`] a planned route.
+//! [`plot_plan`] a planned route. [`plot_fleet`] draws a planned fleet (every robot's route and
+//! tube in its own colour, its start delay and holds) and [`animate_fleet`] a fleet's rollout as
+//! an animated SVG (SMIL only, no scripts).
 //!
 //! Output is deterministic: the same input gives byte-identical SVG, every number written with at
 //! most three decimals.
 
 mod agents;
+mod animation;
 mod cells;
 mod figure;
+mod fleet;
 mod frame;
 mod layer;
 mod map;
@@ -31,12 +35,16 @@ mod tube;
 mod tests;
 
 pub use agents::{AgentShape, AgentsLayer};
+pub use animation::{animate_fleet, MAX_KEYFRAMES, MAX_REFERENCE_KEYFRAMES};
 pub use cells::{outline, CellShape, CellsLayer, MAX_LEGEND_CELLS};
 pub use figure::Figure;
+pub use fleet::{
+    hold_label, plot_fleet, FleetRobotShape, RoutesLayer, ScheduleLayer, MAX_LEGEND_ROBOTS,
+};
 pub use frame::{Bounds, Frame};
 pub use layer::{depth, Layer, LegendItem, LegendSection, Swatch};
 pub use map::{MapLayer, MapPolygon};
-pub use palette::{cell_colour, DISTINCT_COLOURS};
+pub use palette::{cell_colour, robot_colour, DISTINCT_COLOURS};
 pub use plan::{plot_decomposition, plot_plan};
 pub use reference::{ReferenceLayer, SegmentShape};
 pub use route::EndsLayer;
@@ -60,6 +68,8 @@ pub enum RenderError {
     Outline { cell: usize, reason: String },
     #[error("the plan's scenario is not valid: {0}")]
     InvalidScenario(String),
+    #[error("the fleet has {robots} robots but its plan or rollout has {members}")]
+    FleetMismatch { robots: usize, members: usize },
 }
 
 /// Whether [`plot`] can draw `scenario` (only 2-D scenarios can); callers may ask before doing

@@ -140,6 +140,11 @@ impl Svg {
         self.out.push_str(">\n");
     }
 
+    /// Character data (escaped) in the innermost open element, before or between its children.
+    pub fn chars(&mut self, text: &str) {
+        self.out.push_str(&escape(text));
+    }
+
     /// The document, every open element closed.
     pub fn finish(mut self) -> String {
         while !self.open.is_empty() {

@@ -92,7 +92,7 @@ impl TubeLayer {
     }
 
     /// The `d` attribute: one closed outline per segment, in picture coordinates.
-    fn path_data(&self, frame: &Frame) -> String {
+    pub(super) fn path_data(&self, frame: &Frame) -> String {
         let r = self.radius * frame.scale();
         self.segments
             .iter()

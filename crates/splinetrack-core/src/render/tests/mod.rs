@@ -2,9 +2,10 @@
 //! world-to-picture transform (recovered from the axis ticks, not from the renderer's internals),
 //! legend, agents, refusals and determinism.
 
+mod fleet;
 mod maps;
 mod tube;
-mod xml;
+pub(super) mod xml;
 
 use super::*;
 use crate::rollout::{AgentOutcome, RolloutOutcome, RolloutSummary};
