@@ -1,17 +1,8 @@
 //! A fleet's rollout as an animated SVG: the map, every robot's route and tube faintly, and every
 //! robot as a disc of its clearance radius in its colour moving along its simulated path, its
 //! reference point (on its schedule) as a small dot moving with it, and a clock. Plain SVG 1.1
-//! with SMIL `<animate>` elements only — no script — that loops for ever.
-//!
-//! # Size
-//!
-//! The simulated paths have a row per integration step (thousands per robot); the animation keeps
-//! only the keyframes needed for linear interpolation in time to stay within
-//! [`TOLERANCE_PX`] of every sample (Douglas–Peucker on the path as a function of time, exact
-//! where the robot waits), and doubles the tolerance until at most [`MAX_KEYFRAMES`] remain per
-//! robot and [`MAX_REFERENCE_KEYFRAMES`] per reference point. Each keyframe costs at most about
-//! 35 bytes (two coordinates and two key times), so a robot adds at most about 25 kB and a fleet
-//! of 50 robots stays near 1.3 MB; the clock has at most [`MAX_CLOCK_LABELS`] labels.
+//! with SMIL `<animate>` elements only — no script — that loops for ever. [`animate_fleet`] says
+//! how its size is bounded.
 
 use super::figure::Figure;
 use super::fleet::{FleetRobotShape, RoutesLayer};
@@ -430,7 +421,7 @@ fn contact(
 
 /// The rollout `rollout` of the fleet `plan` (planned for `problem`, simulated with
 /// [`crate::fleet::rollout::simulate_fleet`]) as an animated SVG document, in real time
-/// (one simulated second per second), pausing [`END_PAUSE`] seconds on the last frame and looping
+/// (one simulated second per second), pausing 2 s on the last frame and looping
 /// for ever (`repeatCount="indefinite"`).
 ///
 /// Drawn: the map, every robot's route and tube faintly in its colour (as [`super::plot_fleet`]
@@ -441,9 +432,15 @@ fn contact(
 /// every pair whose footprints touched is marked by two red circles where they came closest.
 ///
 /// SMIL only (`<animate>` of `cx`, `cy` and `visibility`), no script: the file shows in any
-/// browser, also as an `<img>`. Size: at most [`MAX_KEYFRAMES`] keyframes per robot and
-/// [`MAX_REFERENCE_KEYFRAMES`] per reference point (see the module's documentation), so a fleet of
-/// 50 robots stays well under 2 MB. The same inputs give the same bytes.
+/// browser, also as an `<img>`. The same inputs give the same bytes.
+///
+/// Size: the simulated paths have a row per integration step (thousands per robot); the animation
+/// keeps only the keyframes that linear interpolation in time needs to stay within
+/// [`TOLERANCE_PX`] of every sample (Douglas–Peucker on the path as a function of time, exact
+/// where the robot waits), doubling the tolerance until at most [`MAX_KEYFRAMES`] remain per robot
+/// and [`MAX_REFERENCE_KEYFRAMES`] per reference point. A keyframe costs at most about 35 bytes
+/// (two coordinates and two key times), so the moving parts of a fleet of 50 robots take at most
+/// about 1 MB, whatever the horizon; the faint routes and tubes are as in [`super::plot_fleet`].
 pub fn animate_fleet(
     problem: &FleetProblem,
     plan: &FleetPlan,

@@ -112,7 +112,7 @@ impl FleetRobotShape {
         })
     }
 
-    /// The id as labels show it: at most [`MAX_LABEL_CHARS`] characters.
+    /// The id as labels show it: at most 24 characters (longer ids are cut, with `…`).
     pub fn label(&self) -> String {
         short(&self.id)
     }
@@ -390,7 +390,7 @@ impl Layer for ScheduleLayer {
             // other robot, so that the labels of robots starting side by side do not run together
             let x = sx + END_RADIUS + 2.0;
             let (above, below) = (sy - END_RADIUS, sy + END_RADIUS + 0.7 * LABEL_SIZE);
-            let (id_y, delay_y) = if i % 2 == 0 {
+            let (id_y, delay_y) = if i.is_multiple_of(2) {
                 (above, below)
             } else {
                 (below, above)

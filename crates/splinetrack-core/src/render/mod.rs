@@ -35,7 +35,9 @@ mod tube;
 mod tests;
 
 pub use agents::{AgentShape, AgentsLayer};
-pub use animation::{animate_fleet, MAX_KEYFRAMES, MAX_REFERENCE_KEYFRAMES};
+pub use animation::{
+    animate_fleet, MAX_CLOCK_LABELS, MAX_KEYFRAMES, MAX_REFERENCE_KEYFRAMES, TOLERANCE_PX,
+};
 pub use cells::{outline, CellShape, CellsLayer, MAX_LEGEND_CELLS};
 pub use figure::Figure;
 pub use fleet::{

@@ -25,8 +25,12 @@ pub fn robot_colour(index: usize) -> String {
     let k = index - QUALITATIVE.len();
     // the golden angle (degrees): hues never repeat, and consecutive ones are far apart
     let hue = (k as f64 * 137.507_764_050_037_85 + 17.0).rem_euclid(360.0);
-    let lightness = if k % 2 == 0 { 0.42 } else { 0.56 };
-    let saturation = if (k / 2) % 2 == 0 { 0.62 } else { 0.48 };
+    let lightness = if k.is_multiple_of(2) { 0.42 } else { 0.56 };
+    let saturation = if (k / 2).is_multiple_of(2) {
+        0.62
+    } else {
+        0.48
+    };
     let [r, g, b] = hsl(hue, saturation, lightness);
     format!("#{r:02x}{g:02x}{b:02x}")
 }

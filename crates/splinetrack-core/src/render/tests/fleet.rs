@@ -14,8 +14,8 @@ use crate::fleet::{
 use crate::geometry::{FreeSpace, P2};
 use crate::planning::PlanSpace;
 use crate::render::{
-    animate_fleet, plot_fleet, robot_colour, RenderError, MAX_KEYFRAMES, MAX_LEGEND_ROBOTS,
-    MAX_REFERENCE_KEYFRAMES,
+    animate_fleet, plot_fleet, robot_colour, RenderError, MAX_CLOCK_LABELS, MAX_KEYFRAMES,
+    MAX_LEGEND_ROBOTS, MAX_REFERENCE_KEYFRAMES,
 };
 use crate::rollout::{Model, Noise};
 use crate::scenario::{Certificate, Parameters};
@@ -384,7 +384,14 @@ fn fifty_robots_for_ten_minutes_stay_small() {
         }
     }
     assert!(svg.len() < 2_500_000, "{} bytes", svg.len());
-    assert!(texts(&doc, "clock").len() <= super::super::animation::MAX_CLOCK_LABELS);
+    // the moving parts: about 1 MB at most for 50 robots, whatever the horizon
+    let moving = svg
+        .split("<g id=\"robots\">")
+        .nth(1)
+        .and_then(|rest| rest.split("<g id=\"clock\">").next())
+        .map_or(0, str::len);
+    assert!((100_000..1_100_000).contains(&moving), "{moving} bytes");
+    assert!(texts(&doc, "clock").len() <= MAX_CLOCK_LABELS);
 }
 
 #[test]
