@@ -47,8 +47,9 @@ enum Command {
     /// Simulate agents: the file is `{"scenario": …, "rollout": …}`.
     Rollout { file: String },
     /// Draw as SVG on stdout: a scenario, a `{"scenario", "rollout"}` document with its agents, a
-    /// decomposition request (`{"map"}`: the map and its cells) or a plan request (`"start"` and
-    /// `"goal"`: the planned route over its map).
+    /// decomposition request (`{"map"}`: the map and its cells), a plan request (`"start"` and
+    /// `"goal"`: the planned route over its map) or a fleet request (`"robots"`: every robot's
+    /// route, tube and schedule over the map).
     Plot { file: String },
     /// Serve the HTTP/JSON API (flags or SPLINETRACK_* environment variables; see --help).
     Serve(Box<ServeArgs>),
@@ -241,6 +242,18 @@ fn plot(file: &str) -> Result<(), CliError> {
     let bytes = read_input(file)?;
     let value: serde_json::Value = parse(file, &bytes)?;
     let svg = match PlotKind::of(&value) {
+        PlotKind::Fleet => {
+            let doc: FleetPlanRequestDoc = parse(file, &bytes)?;
+            let problem = validate_fleet_request(&doc, &Limits::default())?.problem;
+            let planned = plan_fleet(
+                &problem,
+                &FleetSettings::default(),
+                &SolveEach,
+                &Cancel::never(),
+            )
+            .map_err(plan_failure)?;
+            render::plot_fleet(&problem, &planned)
+        }
         PlotKind::Plan => {
             let doc: PlanRequestDoc = parse(file, &bytes)?;
             let problem = validate_plan_request(&doc, &Limits::default())?.problem;

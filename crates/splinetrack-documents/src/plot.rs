@@ -1,9 +1,10 @@
-//! What a picture is drawn of: `splinetrack plot FILE` and `POST /v1/plot` take any of four
+//! What a picture is drawn of: `splinetrack plot FILE` and `POST /v1/plot` take any of five
 //! documents and tell them apart by their keys, in this order.
 
 use serde::Serialize;
 use utoipa::ToSchema;
 
+use super::fleet::FleetPlanRequestDoc;
 use super::plan::{DecomposeRequestDoc, PlanRequestDoc};
 use super::rollout::RolloutRequestDoc;
 use super::scenario::ScenarioDoc;
@@ -11,6 +12,8 @@ use super::scenario::ScenarioDoc;
 /// The kind of a document to draw.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PlotKind {
+    /// `robots`: a fleet request; every robot's route, tube and schedule over the map.
+    Fleet,
     /// `start` and `goal`: a plan request; the planned route over its map (or cells).
     Plan,
     /// `map` without `start`/`goal`: a decomposition request; the map and its cells.
@@ -25,7 +28,9 @@ impl PlotKind {
     /// The kind of `doc`, by its top-level keys.
     pub fn of(doc: &serde_json::Value) -> PlotKind {
         let has = |k: &str| doc.get(k).is_some();
-        if has("start") && has("goal") {
+        if has("robots") {
+            PlotKind::Fleet
+        } else if has("start") && has("goal") {
             PlotKind::Plan
         } else if has("map") {
             PlotKind::Decomposition
@@ -37,11 +42,12 @@ impl PlotKind {
     }
 }
 
-/// Any document `POST /v1/plot` draws (its schema: one of the four; the kind is told by the
+/// Any document `POST /v1/plot` draws (its schema: one of the five; the kind is told by the
 /// keys, see [`PlotKind::of`]).
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 #[serde(untagged)]
 pub enum PlotRequestDoc {
+    Fleet(FleetPlanRequestDoc),
     Plan(PlanRequestDoc),
     Decomposition(DecomposeRequestDoc),
     Rollout(RolloutRequestDoc),

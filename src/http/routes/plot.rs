@@ -1,6 +1,6 @@
 //! Pictures: `GET /v1/scenarios/{id}/plot.svg` (a stored scenario, with random agents if asked)
-//! and `POST /v1/plot` (any document `splinetrack plot` draws: a plan, a decomposition, a
-//! rollout — unicycles included — or a scenario).
+//! and `POST /v1/plot` (any document `splinetrack plot` draws: a fleet, a plan, a decomposition,
+//! a rollout — unicycles included — or a scenario).
 
 use axum::extract::rejection::{PathRejection, QueryRejection};
 use axum::extract::{Path, Query, State};
@@ -19,15 +19,16 @@ use crate::http::error::{ApiError, Problem};
 use crate::http::extract::{parse, Arrival, JsonBody};
 use crate::http::responses::{DocumentProblems, Internal, Unavailable, UnknownScenario};
 use crate::http::state::AppState;
-use crate::service::Cost;
+use crate::service::{cells_cost, Cost};
 use splinetrack_core::error::{ErrorCode, Invalid};
+use splinetrack_core::fleet::{plan_fleet, FleetSettings};
 use splinetrack_core::geometry::decompose;
 use splinetrack_core::planning::{plan_with, PlanSpace};
 use splinetrack_core::render::{self, check_drawable, plot as render};
 use splinetrack_core::rollout::simulate_on;
 use splinetrack_documents::{
-    validate_rollout, NoiseDoc, PlotKind, PlotRequestDoc, RandomAgentsDoc, RolloutDoc,
-    RolloutRequestDoc, ScenarioDoc,
+    validate_fleet_request, validate_rollout, FleetPlanRequestDoc, NoiseDoc, PlotKind,
+    PlotRequestDoc, RandomAgentsDoc, RolloutDoc, RolloutRequestDoc, ScenarioDoc,
 };
 
 pub fn router() -> Router<AppState> {
@@ -145,19 +146,22 @@ fn svg_response(st: &AppState, svg: String) -> Result<Response, ApiError> {
     Ok(resp)
 }
 
-/// Draw a document as `splinetrack plot` does: a plan request (the planned route over its map),
-/// a decomposition request (the map and its cells), a rollout request (the scenario and its
-/// simulated agents, unicycles included) or a scenario (its cells, reference and tube).
+/// Draw a document as `splinetrack plot` does: a fleet request (every robot's route and tube in
+/// its own colour over the map, its start delay and holds marked, the fleet's separation in the
+/// subtitle), a plan request (the planned route over its map), a decomposition request (the map
+/// and its cells), a rollout request (the scenario and its simulated agents, unicycles included)
+/// or a scenario (its cells, reference and tube).
 #[utoipa::path(
     post,
     path = "/v1/plot",
     tag = "planning",
     request_body(content = PlotRequestDoc, content_type = "application/json",
-        description = "One of four documents, told apart by their keys in this order: `start` and `goal` (a plan request), `map` (a decomposition request), `scenario` (a rollout request), else a scenario. Pointers in errors are those of the document's own endpoint."),
+        description = "One of five documents, told apart by their keys in this order: `robots` (a fleet request, as `POST /v1/fleet/plan` takes it), `start` and `goal` (a plan request), `map` (a decomposition request), `scenario` (a rollout request), else a scenario. Pointers in errors are those of the document's own endpoint."),
     responses(
         (status = 200, description = "The picture.", content_type = "image/svg+xml", body = String),
         DocumentProblems,
-        (status = 422, description = "An invalid document (`invalid_document`, with pointers), no plan (`start_outside`, `goal_outside`, `no_route`), cells not certified while agents are asked (`not_certified`), or a scenario that cannot be drawn (`unsupported`).", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body over the configured limit (`payload_too_large`), or a size in the document over the service's limits (`too_large`: cells, walls, degree, dimension, agents, steps, path samples, map vertices, a fleet's robots over `limits.max_fleet_robots` at `/robots`, a fleet schedule that needs more search than its budget at `/robots/i`…), each in `errors` with its pointer; or a picture over the response limit (`too_large`).", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An invalid document (`invalid_document`, with pointers), no plan (`start_outside`, `goal_outside`, `no_route`), a fleet refused as `POST /v1/fleet/plan` refuses it (`duplicate_id`, `too_close`, `tube_required`, `uncertified_route`, `not_separable`, each with its pointer), cells not certified while agents are asked (`not_certified`), or a scenario that cannot be drawn (`unsupported`).", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn plot_document(
@@ -169,6 +173,34 @@ pub async fn plot_document(
     let value: serde_json::Value = parse(&bytes)?;
     let limits = st.settings.limits;
     let svg = match PlotKind::of(&value) {
+        PlotKind::Fleet => {
+            // validated and planned as `POST /v1/fleet/plan` does, so that a bad fleet is refused
+            // with the same codes and pointers
+            let doc: FleetPlanRequestDoc = parse(&bytes)?;
+            let cost = match (&doc.map, &doc.cells) {
+                (Some(map), _) => Cost::Estimated(map.validation_cost()),
+                (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
+                (None, None) => Cost::Estimated(0),
+            };
+            let problem = st
+                .service
+                .compute(cost, deadline, move |_| {
+                    validate_fleet_request(&doc, &limits)
+                })
+                .await??
+                .problem;
+            let settings = FleetSettings {
+                plan: plan_settings(&st),
+                ..FleetSettings::default()
+            };
+            let cells = st.service.worker_cells();
+            st.service
+                .compute(Cost::Unestimated, deadline, move |cancel| {
+                    let fleet = plan_fleet(&problem, &settings, &cells, cancel)?;
+                    render::plot_fleet(&problem, &fleet).map_err(ApiError::from)
+                })
+                .await??
+        }
         PlotKind::Plan => {
             let settings = plan_settings(&st);
             let problem = validated_plan(&st, parse(&bytes)?, deadline).await?.problem;
