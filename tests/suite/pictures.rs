@@ -1,9 +1,14 @@
 //! Pictures of the examples through the documents, as the CLI and the service draw them.
 
-use splinetrack_core::render::plot;
-use splinetrack_core::synthesis::{solve_scenario, CellStatus, SynthesisSettings};
+use serde_json::json;
+use splinetrack_core::cancel::Cancel;
+use splinetrack_core::fleet::{plan_fleet, FleetSettings};
+use splinetrack_core::render::{plot, plot_fleet, robot_colour};
+use splinetrack_core::synthesis::{solve_scenario, CellStatus, SolveEach, SynthesisSettings};
+use splinetrack_core::Limits;
+use splinetrack_documents::{validate_fleet_request, FleetPlanRequestDoc};
 
-use crate::helpers::{example, scenario_of};
+use crate::helpers::*;
 
 /// Elements of the SVG whose `class` attribute is exactly `class`.
 fn count_class(svg: &str, class: &str) -> usize {
@@ -95,4 +100,158 @@ fn worked_example_3_is_drawn_with_its_tube_as_committed() {
              examples/worked-example-3.json > examples/worked-example-3.svg"
         );
     }
+}
+
+/// The values of attribute `attr` of the elements of class `class`, in document order.
+fn attrs_of_class(svg: &str, class: &str, attr: &str) -> Vec<String> {
+    svg.split(&format!("class=\"{class}\""))
+        .skip(1)
+        .filter_map(|rest| {
+            let tag = rest.split('>').next()?;
+            let at = tag.find(&format!(" {attr}=\""))? + attr.len() + 3;
+            Some(tag[at..].split('"').next()?.to_string())
+        })
+        .collect()
+}
+
+/// The texts of the elements of class `class`.
+fn texts_of_class(svg: &str, class: &str) -> Vec<String> {
+    svg.split(&format!("class=\"{class}\""))
+        .skip(1)
+        .filter_map(|rest| {
+            let body = rest.split_once('>')?.1;
+            Some(body.split('<').next()?.trim().to_string())
+        })
+        .collect()
+}
+
+/// `examples/fleet-warehouse.json` planned as `POST /v1/fleet/plan` plans it and drawn: eight
+/// routes and tubes in eight colours, north's hold marked where it happens, and the picture is
+/// the one committed.
+#[test]
+fn the_warehouse_fleet_is_drawn_as_committed() {
+    let doc: FleetPlanRequestDoc = example_doc("fleet-warehouse.json");
+    let problem = validate_fleet_request(&doc, &Limits::default())
+        .expect("a valid fleet")
+        .problem;
+    let plan = plan_fleet(
+        &problem,
+        &FleetSettings::default(),
+        &SolveEach,
+        &Cancel::never(),
+    )
+    .expect("the warehouse fleet is planned");
+    let svg = plot_fleet(&problem, &plan).expect("drawn");
+    let colours: Vec<String> = (0..8).map(robot_colour).collect();
+    assert_eq!(attrs_of_class(&svg, "route", "stroke"), colours);
+    assert_eq!(attrs_of_class(&svg, "tube robot-tube", "fill"), colours);
+    let holds: Vec<String> = plan
+        .members
+        .iter()
+        .flat_map(|m| &m.schedule.holds)
+        .map(|h| format!("holds {:.2} s at t = {:.2} s", h.duration, h.t))
+        .collect();
+    assert!(!holds.is_empty(), "the robot up the cross aisle holds");
+    assert_eq!(texts_of_class(&svg, "hold-label"), holds);
+    let delays = plan
+        .members
+        .iter()
+        .filter(|m| m.schedule.start_delay > 0.0)
+        .count();
+    assert_eq!(texts_of_class(&svg, "delay-label").len(), delays);
+    let ids: Vec<String> = doc.robots.iter().map(|r| r.id.clone()).collect();
+    assert_eq!(texts_of_class(&svg, "robot-label"), ids);
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/fleet-warehouse.svg");
+    let committed = std::fs::read_to_string(path).expect("examples/fleet-warehouse.svg");
+    if let Err(why) = same_picture(&svg, &committed) {
+        panic!(
+            "examples/fleet-warehouse.svg is stale ({why}): cargo run -- plot \
+             examples/fleet-warehouse.json > examples/fleet-warehouse.svg"
+        );
+    }
+}
+
+/// The committed animation of the warehouse fleet's rollout: one moving disc per robot, SMIL
+/// only, and small.
+#[test]
+fn the_committed_rollout_animation_moves_every_robot_without_a_script() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/fleet-warehouse-rollout.svg"
+    );
+    let svg = std::fs::read_to_string(path).expect("examples/fleet-warehouse-rollout.svg");
+    assert!(svg.starts_with("<?xml") && svg.trim_end().ends_with("</svg>"));
+    assert!(!svg.contains("<script") && !svg.contains("javascript:"));
+    assert_eq!(count_class(&svg, "robot"), 8, "one disc per robot");
+    assert_eq!(count_class(&svg, "reference-point"), 8);
+    assert_eq!(count_class(&svg, "contact"), 0, "no robot touched another");
+    assert_eq!(count_class(&svg, "collision-path"), 0, "nor a wall");
+    assert!(svg.contains("repeatCount=\"indefinite\""));
+    assert!(svg.len() < 1_000_000, "{} bytes", svg.len());
+}
+
+/// `POST /v1/plot` and `splinetrack plot` draw a fleet request as the fleet's figure, and refuse a
+/// bad one as `POST /v1/fleet/plan` does.
+#[tokio::test]
+async fn the_plot_endpoint_and_command_draw_a_fleet_and_refuse_a_bad_one() {
+    let app = spawn().await;
+    let body = example("fleet-crossing.json");
+    let r = app.post("/v1/plot", &body).await;
+    assert_eq!(r.status(), 200);
+    assert_eq!(r.headers()["content-type"], "image/svg+xml");
+    let served = r.text().await.unwrap();
+    assert!(served.contains(">splinetrack fleet</text>"));
+    assert_eq!(count_class(&served, "route"), 2);
+    assert_eq!(count_class(&served, "tube robot-tube"), 2);
+    // north holds where the aisles cross
+    assert_eq!(texts_of_class(&served, "hold-label").len(), 1, "{served}");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
+        .args(["plot", "examples/fleet-crossing.json"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the splinetrack binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        served,
+        "the same picture"
+    );
+
+    // refused with the fleet endpoint's codes and pointers
+    let mut twins = body.clone();
+    twins["robots"][1]["id"] = json!("east");
+    for path in ["/v1/plot", "/v1/fleet/plan"] {
+        let (status, code, pointers, p) = problem_of(app.post(path, &twins).await).await;
+        assert_eq!(
+            (status, code.as_str()),
+            (422, "invalid_document"),
+            "{path} {p}"
+        );
+        assert_eq!(pointers, ["/robots/1/id"], "{path}");
+        assert_eq!(p["errors"][0]["code"], "duplicate_id", "{path}");
+    }
+    let mut outside = body.clone();
+    outside["robots"][0]["goal"] = json!([30, 5]);
+    let (status, _, pointers, p) = problem_of(app.post("/v1/plot", &outside).await).await;
+    assert_eq!(status, 422, "{p}");
+    assert_eq!(pointers, ["/robots/0/goal"]);
+    assert_eq!(p["errors"][0]["code"], "goal_outside");
+    let mut unknown = body.clone();
+    unknown["robots"][0]["colour"] = json!("red");
+    let (status, code, _, _) = problem_of(app.post("/v1/plot", &unknown).await).await;
+    assert_eq!((status, code.as_str()), (400, "schema_mismatch"));
+    let mut cfg = config();
+    cfg.limits.max_fleet_robots = 1;
+    let small = spawn_config(cfg).await;
+    let (status, code, pointers, _) = problem_of(small.post("/v1/plot", &body).await).await;
+    assert_eq!(
+        (status, code.as_str(), pointers.as_slice()),
+        (413, "too_large", &["/robots".to_string()][..])
+    );
+    assert_statuses_declared(&app).await;
+    assert_statuses_declared(&small).await;
 }
