@@ -15,7 +15,7 @@ use super::map::MapLayer;
 use super::palette::{robot_colour, AXIS, INK};
 use super::reference::SegmentShape;
 use super::svg::{format_number, points, Element, Svg};
-use super::tube::TubeLayer;
+use super::tube::{simplify, TubeLayer, FLATNESS_PX};
 use super::{check_drawable, RenderError};
 use crate::fleet::{FleetPlan, FleetProblem, Schedule};
 use crate::planning::PlanSpace;
@@ -256,7 +256,8 @@ impl Layer for RoutesLayer {
             if self.faint {
                 el = el.attr("stroke-opacity", "0.6");
             }
-            polyline(svg, el, &frame.polyline(&robot.route, MIN_STEP_PX));
+            let pts = simplify(&frame.polyline(&robot.route, MIN_STEP_PX), FLATNESS_PX);
+            polyline(svg, el, &pts);
         }
         svg.close();
     }

@@ -5,7 +5,8 @@
 //! # How the band is drawn
 //!
 //! Each segment is sampled in picture coordinates: the reference's uniform samples, with intervals
-//! halved while the curve midway is farther than [`FLATNESS_PX`] from the chord. The band of the
+//! halved while the curve midway is farther than [`FLATNESS_PX`] from the chord, then the samples
+//! that lie within [`FLATNESS_PX`] of a chord between others dropped (Douglas–Peucker). The band of the
 //! resulting polyline is the union of the discs of radius ρ around its points, and its outline is
 //! written as one closed polygon per segment: the polyline offset by ρ on one side, going forward;
 //! a half-disc cap around the end; the offset on the other side, going back; a half-disc cap around
@@ -40,7 +41,7 @@ use crate::scenario::Scenario;
 use crate::spline::Bezier;
 
 /// The centreline is refined until no chord is farther than this (px) from the curve midway.
-const FLATNESS_PX: f64 = 0.1;
+pub(super) const FLATNESS_PX: f64 = 0.1;
 /// Halvings of one uniform sample interval, at most.
 const MAX_REFINEMENT: u32 = 12;
 /// Consecutive centreline points closer than this (px) are merged.
@@ -146,7 +147,35 @@ fn centreline(seg: &Bezier, frame: &Frame) -> Vec<(f64, f64)> {
     if distance(out[out.len() - 1], end) >= MIN_STEP_PX {
         out.push(end);
     }
-    out
+    simplify(&out, FLATNESS_PX)
+}
+
+/// The points of `q` that Douglas–Peucker keeps at tolerance `tol` (px): every dropped point is
+/// within `tol` of the chord between the kept ones around it, so that the simplified polyline and
+/// `q` are within `tol` of each other both ways (straight runs of a route become one chord, and
+/// their band a few points instead of two per sample). The ends are kept.
+pub(super) fn simplify(q: &[(f64, f64)], tol: f64) -> Vec<(f64, f64)> {
+    if q.len() <= 2 {
+        return q.to_vec();
+    }
+    let mut keep = vec![false; q.len()];
+    keep[0] = true;
+    keep[q.len() - 1] = true;
+    let mut stack = vec![(0, q.len() - 1)];
+    while let Some((a, b)) = stack.pop() {
+        let worst = (a + 1..b)
+            .map(|k| (off_chord(q[k], q[a], q[b]), k))
+            .fold((0.0, a), |w, e| if e.0 > w.0 { e } else { w });
+        if worst.0 > tol {
+            keep[worst.1] = true;
+            stack.push((a, worst.1));
+            stack.push((worst.1, b));
+        }
+    }
+    q.iter()
+        .zip(keep)
+        .filter_map(|(&p, k)| k.then_some(p))
+        .collect()
 }
 
 /// Appends the points after `a` up to `b`, halving `[a, b]` while the curve midway is farther than
