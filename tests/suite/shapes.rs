@@ -338,7 +338,7 @@ fn every_object_of_every_request_is_an_object_with_known_members_and_integers_ar
             }
         }
     }
-    // `POST /v1/plot` takes any of four request documents (its schema is their `oneOf`): they
+    // `POST /v1/plot` takes any of five request documents (its schema is their `oneOf`): they
     // are walked as themselves
     let plot: BTreeSet<String> = doc["components"]["schemas"]["PlotRequestDoc"]["oneOf"]
         .as_array()
@@ -352,7 +352,7 @@ fn every_object_of_every_request_is_an_object_with_known_members_and_integers_ar
                 .to_string()
         })
         .collect();
-    assert!(plot.is_subset(&bodies) && plot.len() == 4, "{plot:?}");
+    assert!(plot.is_subset(&bodies) && plot.len() == 5, "{plot:?}");
     assert!(bodies.remove("PlotRequestDoc"));
     let docs = documents();
     let covered: BTreeSet<String> = docs.iter().map(|(n, _)| n.to_string()).collect();
