@@ -57,6 +57,7 @@ fn robot(id: &str, start: (f64, f64), goal: (f64, f64)) -> FleetRobot {
             certificate: Certificate::Tube { radius: 0.15 },
             ..Parameters::default()
         },
+        priority: 0,
     }
 }
 
