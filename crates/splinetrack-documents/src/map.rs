@@ -715,8 +715,7 @@ fn frame_schema() -> ObjectBuilder {
 
 /// `frame` and `crs`, members of every GeoJSON map.
 fn with_frame(o: ObjectBuilder) -> ObjectBuilder {
-    o.property("frame", frame_schema())
-    .property(
+    o.property("frame", frame_schema()).property(
         "crs",
         ObjectBuilder::new()
             .schema_type(Type::Object)
