@@ -7,9 +7,11 @@ pub fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
-/// `f(i)` for every `i < n` on up to `threads` scoped threads that take the next index from a
-/// shared counter. Result `i` is at place `i`, so the output does not depend on the schedule;
-/// place `i` is `None` when `f(i)` panicked (the panic is caught there and the thread goes on).
+/// `f(i)` for every `i < n` on up to `threads` threads that take the next index from a shared
+/// counter: the calling thread and `threads − 1` scoped ones. Result `i` is at place `i`, so the
+/// output does not depend on the schedule; place `i` is `None` when `f(i)` panicked (the panic is
+/// caught there and the thread goes on). The calling thread works too, so that what it keeps
+/// between calls (the synthesis keeps its Clarabel solvers per thread) serves the next call.
 pub fn map_indexed<T: Send>(
     n: usize,
     threads: usize,
@@ -17,28 +19,29 @@ pub fn map_indexed<T: Send>(
 ) -> Vec<Option<T>> {
     let next = AtomicUsize::new(0);
     let mut out: Vec<Option<T>> = (0..n).map(|_| None).collect();
-    std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..threads.clamp(1, n.max(1)))
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut done = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= n {
-                            break done;
-                        }
-                        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(i)));
-                        done.push((i, r.ok()));
-                    }
-                })
-            })
-            .collect();
-        for worker in workers {
-            if let Ok(done) = worker.join() {
-                for (i, r) in done {
-                    out[i] = r;
-                }
+    let work = || {
+        let mut done = Vec::new();
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= n {
+                break done;
             }
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(i)));
+            done.push((i, r.ok()));
+        }
+    };
+    std::thread::scope(|scope| {
+        let helpers: Vec<_> = (1..threads.clamp(1, n.max(1)))
+            .map(|_| scope.spawn(work))
+            .collect();
+        let mut results = vec![work()];
+        for helper in helpers {
+            if let Ok(done) = helper.join() {
+                results.push(done);
+            }
+        }
+        for (i, r) in results.into_iter().flatten() {
+            out[i] = r;
         }
     });
     out
