@@ -352,6 +352,7 @@ impl ServeArgs {
                     .solver_time_limit_ms
                     .or(file.solver_time_limit_ms)
                     .map_or(d.solver.time_limit_s, |ms| ms as f64 / 1e3),
+                path: d.solver.path,
             },
             limits: self
                 .limits

@@ -231,7 +231,8 @@ fn the_noise_form_without_kind_is_gaussian_and_gives_the_same_report_as_before()
     // the random start depends on the draws alone: pinned to the bit, so that a change of the
     // Gaussian draws (their seeding, order or distribution) shows here; the paths also depend on
     // the solver's gain (these are the second-order-cone formulation's, solved in the cell's
-    // frame) and on the reference's arithmetic, so they are pinned to 1e-12 (a different draw
+    // frame by a kept solver without equilibration: the gain's y entry is not unique, so
+    // the solver's path picks it) and on the reference's arithmetic, so they are pinned to 1e-12 (a different draw
     // moves them by centimetres)
     assert_eq!(a.agents[1].start, [0.2792714188326735, 1.7569844031160864]);
     let close = |got: &[f64], want: &[f64]| {
@@ -239,17 +240,17 @@ fn the_noise_form_without_kind_is_gaussian_and_gives_the_same_report_as_before()
     };
     let want = [
         [0.0, 2.0, 1.0],
-        [1.0, 2.760108285766908, 1.0310687515840833],
-        [2.0, 3.4767566895303896, 1.4034511263037635],
+        [1.0, 2.7601082857670627, 1.0310528918712367],
+        [2.0, 3.476756689527143, 1.403377649934954],
     ];
     assert_eq!(a.agents[0].path.len(), want.len());
     for (got, want) in a.agents[0].path.iter().zip(want) {
         assert!(close(got, &want), "{got:?} against {want:?}");
     }
-    assert!((a.agents[0].final_error - 0.023498122357993364).abs() < 1e-12);
+    assert!((a.agents[0].final_error - 0.02348744347136835).abs() < 1e-12);
     assert!(close(
         &a.agents[1].path[2],
-        &[2.0, 2.296770854819694, 1.003294427672105]
+        &[2.0, 2.296770854826445, 1.0034860742258194]
     ));
     // written back, the noise says its kind, and reads back the same
     let text = serde_json::to_value(&old).unwrap();

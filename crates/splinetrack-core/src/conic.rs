@@ -102,11 +102,12 @@ pub struct ConicSolution {
     pub iterations: u32,
 }
 
-/// Bounds that make every solve finish.
+/// Bounds that make every solve finish, and how the solver is set up.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverLimits {
     pub max_iter: u32,
     pub time_limit_s: f64,
+    pub path: SolverPath,
 }
 
 impl Default for SolverLimits {
@@ -114,8 +115,182 @@ impl Default for SolverLimits {
         SolverLimits {
             max_iter: 200,
             time_limit_s: 10.0,
+            path: SolverPath::default(),
         }
     }
+}
+
+/// How a program reaches Clarabel.
+///
+/// Both paths solve the same program and every answer is checked the same way afterwards; they
+/// differ in what is built per solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SolverPath {
+    /// One Clarabel solver kept per thread and program shape (the same cones and the same
+    /// sparsity of `A`): a program of a known shape overwrites the kept solver's data and solves,
+    /// with no set-up (no allocation, no symbolic factorization). Equilibration is off, so that
+    /// the answer is a function of the program alone, not of the programs solved before it on the
+    /// same thread (a kept solver would otherwise keep the scaling of the first program); so is
+    /// iterative refinement of the linear solves: on these programs, a few dozen rows of unit
+    /// scale, it costs a third of the solve and changes no answer's check (measured on the
+    /// examples and the test suite). Whoever solves on this path checks the answer and, when it
+    /// fails, solves again on [`SolverPath::Rebuild`] (the synthesis does).
+    #[default]
+    Reuse,
+    /// A new solver for every program, with Clarabel's default equilibration: the path before
+    /// solvers were kept, selectable for comparisons (the benchmarks' baseline).
+    Rebuild,
+}
+
+/// Shapes of program a thread keeps a solver for; past this the least recently used is dropped.
+const KEPT_SOLVERS: usize = 16;
+
+/// A solver kept for programs of one shape.
+struct Kept {
+    n: usize,
+    cones: Vec<SupportedConeT<f64>>,
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    max_iter: u32,
+    time_limit_s: f64,
+    solver: DefaultSolver<f64>,
+}
+
+impl Kept {
+    fn fits(
+        &self,
+        a: &CscMatrix<f64>,
+        cones: &[SupportedConeT<f64>],
+        limits: SolverLimits,
+    ) -> bool {
+        self.n == a.n
+            && self.max_iter == limits.max_iter
+            && self.time_limit_s == limits.time_limit_s
+            && self.cones == cones
+            && self.colptr == a.colptr
+            && self.rowval == a.rowval
+    }
+}
+
+thread_local! {
+    /// This thread's kept solvers, most recently used first.
+    static KEPT: std::cell::RefCell<Vec<Kept>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Clarabel's settings for a path: the defaults but for output, the limits and presolve (off, so
+/// that rows keep their places); on the kept path also equilibration and iterative refinement
+/// (see [`SolverPath::Reuse`]).
+fn settings(limits: SolverLimits) -> Result<clarabel::solver::DefaultSettings<f64>, String> {
+    let rebuild = limits.path == SolverPath::Rebuild;
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(limits.max_iter)
+        .time_limit(limits.time_limit_s)
+        .presolve_enable(false)
+        .equilibrate_enable(rebuild)
+        .iterative_refinement_enable(rebuild)
+        .build()
+        .map_err(|e| format!("solver settings: {e}"))
+}
+
+/// What a finished solver says, in this module's terms.
+fn conclusion(sol: &clarabel::solver::DefaultSolution<f64>) -> ConicSolution {
+    let status = match sol.status {
+        SolverStatus::Solved => ConicStatus::Solved { accurate: true },
+        SolverStatus::AlmostSolved => ConicStatus::Solved { accurate: false },
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            ConicStatus::Infeasible
+        }
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => ConicStatus::Unbounded,
+        other => ConicStatus::Failed(format!("{other:?}")),
+    };
+    ConicSolution {
+        status,
+        x: sol.x.clone(),
+        iterations: sol.iterations,
+    }
+}
+
+/// Solves `min qᵀx, A x + s = b, s ∈ cones` on the given path. (`q` and `b` are vectors, not
+/// slices: Clarabel's data updates take a `Vec` or a sized array.)
+#[allow(clippy::ptr_arg)]
+fn solve_clarabel(
+    q: &Vec<f64>,
+    a: &CscMatrix<f64>,
+    b: &Vec<f64>,
+    cones: &[SupportedConeT<f64>],
+    limits: SolverLimits,
+) -> ConicSolution {
+    let n = a.n;
+    let failed = |why: String| ConicSolution {
+        status: ConicStatus::Failed(why),
+        x: vec![0.0; n],
+        iterations: 0,
+    };
+    let settings = match settings(limits) {
+        Ok(s) => s,
+        Err(e) => return failed(e),
+    };
+    let p = CscMatrix::<f64>::zeros((n, n));
+    if limits.path == SolverPath::Rebuild {
+        let mut solver = match DefaultSolver::new(&p, q, a, b, cones, settings) {
+            Ok(s) => s,
+            Err(e) => return failed(format!("solver setup: {e}")),
+        };
+        solver.solve();
+        return conclusion(&solver.solution);
+    }
+    KEPT.with(|kept| {
+        let Ok(mut kept) = kept.try_borrow_mut() else {
+            // a solve inside a solve on this thread (not done today): no sharing
+            return solve_clarabel(
+                q,
+                a,
+                b,
+                cones,
+                SolverLimits {
+                    path: SolverPath::Rebuild,
+                    ..limits
+                },
+            );
+        };
+        if let Some(i) = kept.iter().position(|k| k.fits(a, cones, limits)) {
+            let entry = kept.remove(i);
+            kept.insert(0, entry);
+            let solver = &mut kept[0].solver;
+            let updated = solver
+                .update_A(&a.nzval)
+                .and_then(|()| solver.update_b(b))
+                .and_then(|()| solver.update_q(q));
+            if updated.is_ok() {
+                solver.solve();
+                return conclusion(&solver.solution);
+            }
+            kept.remove(0);
+        }
+        let mut solver = match DefaultSolver::new(&p, q, a, b, cones, settings) {
+            Ok(s) => s,
+            Err(e) => return failed(format!("solver setup: {e}")),
+        };
+        solver.solve();
+        let out = conclusion(&solver.solution);
+        if solver.is_data_update_allowed() {
+            kept.truncate(KEPT_SOLVERS - 1);
+            kept.insert(
+                0,
+                Kept {
+                    n,
+                    cones: cones.to_vec(),
+                    colptr: a.colptr.clone(),
+                    rowval: a.rowval.clone(),
+                    max_iter: limits.max_iter,
+                    time_limit_s: limits.time_limit_s,
+                    solver,
+                },
+            );
+        }
+        out
+    })
 }
 
 impl ConicProgram {
@@ -189,8 +364,26 @@ impl ConicProgram {
     pub fn solve(&self, limits: SolverLimits) -> ConicSolution {
         let n = self.vars;
         // Rows in cone order: zero, nonnegative, then each PSD block. Row r stands for s_r = b_r - A_r x.
-        let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
-        let mut b: Vec<f64> = Vec::new();
+        let rows = self.equalities.len()
+            + self.inequalities.len()
+            + self.psd.iter().map(|p| p.entries.len()).sum::<usize>()
+            + self.soc.iter().map(|(_, e)| e.len() + 1).sum::<usize>();
+        let terms = |e: &Affine| e.terms.len();
+        let entries = self.equalities.iter().map(terms).sum::<usize>()
+            + self.inequalities.iter().map(terms).sum::<usize>()
+            + self
+                .psd
+                .iter()
+                .flat_map(|p| &p.entries)
+                .map(terms)
+                .sum::<usize>()
+            + self
+                .soc
+                .iter()
+                .map(|(t, e)| terms(t) + e.iter().map(terms).sum::<usize>())
+                .sum::<usize>();
+        let mut triplets: Vec<(usize, usize, f64)> = Vec::with_capacity(entries);
+        let mut b: Vec<f64> = Vec::with_capacity(rows);
         let mut row = 0;
         let mut push_le = |expr: &Affine,
                            scale: f64,
@@ -220,12 +413,8 @@ impl ConicProgram {
                     } else {
                         std::f64::consts::SQRT_2
                     };
-                    let e = &block.entries[k];
-                    let neg = Affine {
-                        constant: -e.constant,
-                        terms: e.terms.iter().map(|&(v, c)| (v, -c)).collect(),
-                    };
-                    push_le(&neg, scale, &mut triplets, &mut b);
+                    // (a negative scale negates exactly: no copy of the expression)
+                    push_le(&block.entries[k], -scale, &mut triplets, &mut b);
                     k += 1;
                 }
             }
@@ -233,16 +422,14 @@ impl ConicProgram {
         for (t, e) in &self.soc {
             // s = (t, e₁, …): each entry is s = c + a·x, the `≤` row of its negation (as for PSD)
             for entry in std::iter::once(t).chain(e) {
-                let neg = Affine {
-                    constant: -entry.constant,
-                    terms: entry.terms.iter().map(|&(v, c)| (v, -c)).collect(),
-                };
-                push_le(&neg, 1.0, &mut triplets, &mut b);
+                push_le(entry, -1.0, &mut triplets, &mut b);
             }
         }
         let m = b.len();
-        let a = csc_from_triplets(m, n, triplets);
-        let p = CscMatrix::<f64>::zeros((n, n));
+        let a = match limits.path {
+            SolverPath::Rebuild => csc_from_triplets(m, n, triplets),
+            SolverPath::Reuse => csc_from_rows(m, n, &triplets),
+        };
         let mut q = vec![0.0; n];
         for &(v, c) in &self.objective {
             q[v] += c;
@@ -260,44 +447,50 @@ impl ConicProgram {
         for (_, e) in &self.soc {
             cones.push(SupportedConeT::SecondOrderConeT(e.len() + 1));
         }
-        let failed = |why: String| ConicSolution {
-            status: ConicStatus::Failed(why),
-            x: vec![0.0; n],
-            iterations: 0,
-        };
-        let settings = match DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(limits.max_iter)
-            .time_limit(limits.time_limit_s)
-            .presolve_enable(false)
-            .build()
-        {
-            Ok(s) => s,
-            Err(e) => return failed(format!("solver settings: {e}")),
-        };
-        let mut solver = match DefaultSolver::new(&p, &q, &a, &b, &cones, settings) {
-            Ok(s) => s,
-            Err(e) => return failed(format!("solver setup: {e}")),
-        };
-        solver.solve();
-        let sol = &solver.solution;
-        let status = match sol.status {
-            SolverStatus::Solved => ConicStatus::Solved { accurate: true },
-            SolverStatus::AlmostSolved => ConicStatus::Solved { accurate: false },
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                ConicStatus::Infeasible
-            }
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-                ConicStatus::Unbounded
-            }
-            other => ConicStatus::Failed(format!("{other:?}")),
-        };
-        ConicSolution {
-            status,
-            x: sol.x.clone(),
-            iterations: sol.iterations,
-        }
+        solve_clarabel(&q, &a, &b, &cones, limits)
     }
+}
+
+/// The same matrix as [`csc_from_triplets`] from triplets in row order (as the rows above are
+/// written), by one counting pass over the columns instead of a sort.
+fn csc_from_rows(m: usize, n: usize, t: &[(usize, usize, f64)]) -> CscMatrix<f64> {
+    let mut colptr = vec![0usize; n + 1];
+    for &(_, c, _) in t {
+        colptr[c + 1] += 1;
+    }
+    for c in 0..n {
+        colptr[c + 1] += colptr[c];
+    }
+    let mut next = colptr.clone();
+    let mut rowval = vec![0usize; t.len()];
+    let mut nzval = vec![0.0f64; t.len()];
+    for &(r, c, v) in t {
+        let k = next[c];
+        rowval[k] = r;
+        nzval[k] = v;
+        next[c] += 1;
+    }
+    // within a column rows are in order, so duplicate entries are neighbours: they add up
+    let mut w = 0;
+    let mut start = 0;
+    for c in 0..n {
+        let end = colptr[c + 1];
+        let first = w;
+        for k in start..end {
+            if w > first && rowval[w - 1] == rowval[k] {
+                nzval[w - 1] += nzval[k];
+            } else {
+                rowval[w] = rowval[k];
+                nzval[w] = nzval[k];
+                w += 1;
+            }
+        }
+        start = end;
+        colptr[c + 1] = w;
+    }
+    rowval.truncate(w);
+    nzval.truncate(w);
+    CscMatrix::new(m, n, colptr, rowval, nzval)
 }
 
 fn csc_from_triplets(m: usize, n: usize, mut t: Vec<(usize, usize, f64)>) -> CscMatrix<f64> {
@@ -415,6 +608,81 @@ mod tests {
             .singular_values()
             .max();
         assert!((sigma - 3.0).abs() < 1e-6, "a = {v}, σ = {sigma}");
+    }
+
+    /// maximize x + y subject to ‖(x − c, y)‖₂ ≤ r: one shape of program for every (c, r).
+    fn disc(c: f64, r: f64) -> ConicProgram {
+        let mut p = ConicProgram::default();
+        let x = p.add_vars(2);
+        p.minimize(x, -1.0);
+        p.minimize(x + 1, -1.0);
+        p.nonpositive(Affine {
+            constant: -10.0,
+            terms: vec![(x, 1.0)],
+        }); // x ≤ 10
+        p.norm_at_most(
+            Affine::constant(r),
+            vec![
+                Affine {
+                    constant: -c,
+                    terms: vec![(x, 1.0)],
+                },
+                Affine::var(x + 1, 1.0),
+            ],
+        );
+        p
+    }
+
+    /// A kept solver answers a program exactly as a new solver with the same settings does,
+    /// whatever it solved before: the answer depends on the program alone.
+    #[test]
+    fn a_kept_solver_answers_as_a_new_one() {
+        let limits = SolverLimits::default();
+        assert_eq!(limits.path, SolverPath::Reuse);
+        let first = disc(1.0, 2.0).solve(limits);
+        let other = disc(-3.0, 0.5).solve(limits);
+        let again = disc(1.0, 2.0).solve(limits);
+        // a thread of its own has no kept solver: a new one
+        let fresh = std::thread::spawn(move || disc(1.0, 2.0).solve(limits))
+            .join()
+            .expect("the solve");
+        assert_eq!(first.status, ConicStatus::Solved { accurate: true });
+        assert_eq!(first.x, again.x);
+        assert_eq!(first.x, fresh.x);
+        assert_eq!(first.iterations, again.iterations);
+        let r = std::f64::consts::SQRT_2;
+        // (the optimum is accurate to the solver's tolerance; on a circle its point to its root)
+        assert!((first.x[0] - (1.0 + r)).abs() < 1e-5 && (first.x[1] - r).abs() < 1e-5);
+        assert!((other.x[0] - (-3.0 + 0.5 / r)).abs() < 1e-5);
+        KEPT.with(|k| assert_eq!(k.borrow().len(), 1, "one shape, one kept solver"));
+        // and the path before solvers were kept gives the same optimum
+        let rebuilt = disc(1.0, 2.0).solve(SolverLimits {
+            path: SolverPath::Rebuild,
+            ..limits
+        });
+        assert!((rebuilt.x[0] - first.x[0]).abs() < 1e-5);
+    }
+
+    /// Both ways to a sparse matrix agree, duplicates added up.
+    #[test]
+    fn columns_by_counting_as_by_sorting() {
+        let t = vec![
+            (0, 2, 1.0),
+            (0, 0, 2.0),
+            (0, 2, 0.5),
+            (1, 1, -1.0),
+            (2, 0, 3.0),
+            (2, 2, 4.0),
+            (2, 0, 1.0),
+        ];
+        let a = csc_from_rows(3, 4, &t);
+        let b = csc_from_triplets(3, 4, t);
+        assert_eq!(
+            (&a.colptr, &a.rowval, &a.nzval),
+            (&b.colptr, &b.rowval, &b.nzval)
+        );
+        assert_eq!(a.colptr, vec![0, 2, 3, 5, 5]);
+        assert_eq!(a.nzval, vec![2.0, 4.0, -1.0, 1.5, 4.0]);
     }
 
     #[test]

@@ -118,6 +118,8 @@ pub fn unreduced_rate(problem: &CellProblem) -> Option<(f64, f64)> {
     let sol = p.solve(SolverLimits {
         max_iter: 500,
         time_limit_s: 30.0,
+        // a cross-check of the method, not the service's path: a solver of its own each time
+        path: crate::conic::SolverPath::Rebuild,
     });
     match sol.status {
         ConicStatus::Solved { .. } => {

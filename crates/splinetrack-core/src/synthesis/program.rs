@@ -8,7 +8,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::constraints::Constraint;
-use crate::conic::{Affine, ConicProgram, ConicSolution, SolverLimits};
+use crate::conic::{Affine, ConicProgram, ConicSolution, SolverLimits, SolverPath};
 use crate::dynamics::Dynamics;
 use crate::scenario::{Cell, Parameters};
 use crate::spline::Bezier;
@@ -37,6 +37,8 @@ pub(super) struct HullConstraint {
     blocks: Vec<usize>,
     constant: f64,
     pub rhs: f64,
+    /// An at-rest row (4) implied by its wall's running row (3) (see [`assemble`]).
+    implied_by_running: bool,
 }
 
 /// The constraints (3)–(5) of a cell in block form, and the cone rows of (6).
@@ -103,12 +105,14 @@ impl HullSystem {
                 blocks: vec![bx, bp],
                 constant: vmax + robust,
                 rhs,
+                implied_by_running: false,
             });
             sys.constraints.push(HullConstraint {
                 label: Constraint::WallAtRest(i),
                 blocks: vec![bx, b_rest],
                 constant: robust,
                 rhs,
+                implied_by_running: vmax >= 0.0,
             });
         }
         if let Some(umax) = p.params.max_input {
@@ -132,6 +136,7 @@ impl HullSystem {
                         blocks: vec![bx, bp],
                         constant: vmax,
                         rhs: umax,
+                        implied_by_running: false,
                     });
                 }
             }
@@ -210,10 +215,16 @@ pub(super) struct Vars {
     pub extra: Option<usize>,
 }
 
+/// The program of `objective`. With `prune`, the maximize-γ program leaves out each at-rest row
+/// (4) that its wall's running row (3) implies: both share the vertex term, the control-point
+/// term of (3) is at least the switching point's term of (4) (the switching point is a control
+/// point), and (3) adds `max_v fᵀv`, so when that is not negative every `G` that satisfies (3)
+/// satisfies (4). The feasible set, and so the optimum, is the same; the check still tests (4).
 pub(super) fn assemble(
     sys: &HullSystem,
     objective: Objective,
     max_gain: f64,
+    prune: bool,
 ) -> (ConicProgram, Vars) {
     let d = sys.d;
     let mut p = ConicProgram::default();
@@ -261,6 +272,9 @@ pub(super) fn assemble(
     // bound allows γ ≤ 1.5), which any tightening would make infeasible. The check's tolerance
     // absorbs the solver's residuals instead.
     for c in &sys.constraints {
+        if prune && objective == Objective::MaxRate && c.implied_by_running {
+            continue;
+        }
         let mut e = Affine::constant(c.constant - c.rhs);
         for &b in &c.blocks {
             match (epigraph[b], sys.blocks[b].rows.first()) {
@@ -352,7 +366,7 @@ pub(super) fn run(
     max_gain: f64,
     limits: SolverLimits,
 ) -> (ConicSolution, DMatrix<f64>, Vars) {
-    let (prog, vars) = assemble(sys, objective, max_gain);
+    let (prog, vars) = assemble(sys, objective, max_gain, limits.path == SolverPath::Reuse);
     let sol = prog.solve(limits);
     let d = sys.d;
     let g = DMatrix::from_column_slice(d, d, &sol.x[vars.g..vars.g + d * d]);

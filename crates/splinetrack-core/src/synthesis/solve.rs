@@ -10,7 +10,7 @@ use super::diagnosis::{diagnose, Diagnosis};
 use super::gain::Gain;
 use super::program::{run, CellProblem, HullSystem, Objective};
 use super::tube;
-use crate::conic::{ConicStatus, SolverLimits};
+use crate::conic::{ConicStatus, SolverLimits, SolverPath};
 use crate::scenario::{Certificate, Scenario};
 
 /// Constraints with at most this relative slack are reported as binding.
@@ -131,6 +131,21 @@ pub(super) enum Attempt {
 }
 
 pub(super) fn attempt(p: &CellProblem, limits: SolverLimits) -> Attempt {
+    match attempt_on(p, limits) {
+        // the kept solvers' settings (no equilibration, no iterative refinement) are for the
+        // common case; an answer they could not make pass the check gets today's full solve
+        Attempt::Failed { .. } if limits.path == SolverPath::Reuse => attempt_on(
+            p,
+            SolverLimits {
+                path: SolverPath::Rebuild,
+                ..limits
+            },
+        ),
+        other => other,
+    }
+}
+
+fn attempt_on(p: &CellProblem, limits: SolverLimits) -> Attempt {
     let (sol, g) = match p.params.certificate {
         Certificate::Cell => {
             let sys = HullSystem::new(p);
