@@ -5,11 +5,12 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use serde_json::json;
+use splinetrack_core::conic::{SolverLimits, SolverPath};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::crosscheck::unreduced_rate;
 use splinetrack_core::synthesis::{solve_cell, solve_scenario, CellProblem, SynthesisSettings};
 use splinetrack_core::Limits;
-use splinetrack_documents::{validate_scenario, ScenarioDoc};
+use splinetrack_documents::{validate_scenario, ScenarioDoc, SolveReport};
 
 fn scenario(v: serde_json::Value) -> Scenario {
     let doc: ScenarioDoc = serde_json::from_value(v).expect("bench document");
@@ -57,6 +58,14 @@ fn bench(c: &mut Criterion) {
         threads: 1,
         ..SynthesisSettings::default()
     };
+    // the path before solvers were kept: a new Clarabel solver per program, equilibrated
+    let rebuild = SynthesisSettings {
+        solver: SolverLimits {
+            path: SolverPath::Rebuild,
+            ..settings.solver
+        },
+        ..settings
+    };
     let mut group = c.benchmark_group("cell");
     for walls in [4, 8] {
         for max_input in [false, true] {
@@ -64,6 +73,9 @@ fn bench(c: &mut Criterion) {
             let p = CellProblem::from_scenario(&s, 0);
             let name = format!("{walls}_walls{}", if max_input { "_max_input" } else { "" });
             group.bench_function(&name, |b| b.iter(|| solve_cell(&p, &settings)));
+            group.bench_function(format!("{name}_rebuild_baseline"), |b| {
+                b.iter(|| solve_cell(&p, &rebuild))
+            });
         }
     }
     let s = one_cell(4, false);
@@ -116,14 +128,80 @@ fn bench(c: &mut Criterion) {
             ..SynthesisSettings::default()
         };
         let one = SynthesisSettings { threads: 1, ..all };
+        let all_rebuild = SynthesisSettings {
+            solver: SolverLimits {
+                path: SolverPath::Rebuild,
+                ..all.solver
+            },
+            ..all
+        };
         c.bench_function("figure_eight/all_cores", |b| {
             b.iter(|| solve_scenario(&s, &all))
+        });
+        c.bench_function("figure_eight/all_cores_rebuild_baseline", |b| {
+            b.iter(|| solve_scenario(&s, &all_rebuild))
         });
         c.bench_function("figure_eight/one_thread", |b| {
             b.iter(|| solve_scenario(&s, &one))
         });
+        // a cold POST's work on one thread, without HTTP: parse, validate, synthesize every
+        // cell, write the report (what the service does for a scenario none of whose cells it
+        // has seen)
+        c.bench_function("figure_eight/cold_post_work", |b| {
+            b.iter(|| {
+                let doc: ScenarioDoc = serde_json::from_str(&text).expect("figure-eight parses");
+                let s = validate_scenario(&doc, &Limits::default(), "").expect("valid");
+                let report = SolveReport::from(&solve_scenario(&s, &one));
+                serde_json::to_vec(&report).map(|v| v.len())
+            })
+        });
     }
 }
 
-criterion_group!(benches, bench);
+/// A straight corridor of `n` overlapping 5 m × 2 m cells, 4 m apart, one cubic segment of 4 s
+/// per cell (the shape of `benches/corridor-100.json`, generated at any length).
+fn corridor(n: usize) -> Scenario {
+    let cells: Vec<_> = (0..n)
+        .map(|e| {
+            let x = 4.0 * e as f64;
+            json!({"vertices": [[x, 0.0], [x + 5.0, 0.0], [x + 5.0, 2.0], [x, 2.0]]})
+        })
+        .collect();
+    let segments: Vec<_> = (0..n)
+        .map(|e| {
+            let x = 4.0 * e as f64;
+            json!({"control_points": [[x + 0.5, 1.0], [x + 1.8333, 1.4], [x + 3.1667, 0.6], [x + 4.5, 1.0]],
+                   "duration": 4.0})
+        })
+        .collect();
+    let doc: ScenarioDoc =
+        serde_json::from_value(json!({"cells": cells, "segments": segments})).expect("corridor");
+    validate_scenario(&doc, &Limits::default(), "").expect("a valid corridor")
+}
+
+/// Synthesis is linear in the number of cells: 100, 1 000 and 10 000 cells of a corridor on
+/// both cores (the medians per cell should agree).
+fn scale(c: &mut Criterion) {
+    let settings = SynthesisSettings {
+        diagnose: false,
+        ..SynthesisSettings::default()
+    };
+    let mut group = c.benchmark_group("corridor");
+    group.sample_size(10);
+    for n in [100, 1_000, 10_000] {
+        let s = corridor(n);
+        let solved = solve_scenario(&s, &settings);
+        assert_eq!(
+            solved.status(),
+            splinetrack_core::synthesis::ScenarioStatus::Certified,
+            "{n} cells"
+        );
+        group.bench_function(format!("{n}_cells_all_cores"), |b| {
+            b.iter(|| solve_scenario(&s, &settings))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, scale);
 criterion_main!(benches);
