@@ -22,9 +22,9 @@ use splinetrack_documents::{
     controller_header, trajectory_csv, validate_decompose_request, validate_fleet_request,
     validate_fleet_rollout, validate_plan_request, validate_rollout, validate_scenario,
     validate_trajectory, ControllerDoc, DecomposeReport, DecomposeRequestDoc, FleetPlanReport,
-    FleetPlanRequestDoc, FleetRolloutRequestDoc, PlanReport, PlanRequestDoc, PlotKind,
-    RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport, TrajectoryDoc, TrajectoryFormat,
-    TrajectoryQuery,
+    FleetPlanRequestDoc, FleetRolloutReport, FleetRolloutRequestDoc, PlanReport, PlanRequestDoc,
+    PlotKind, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport, TrajectoryDoc,
+    TrajectoryFormat, TrajectoryQuery,
 };
 
 #[derive(Parser)]
@@ -83,7 +83,12 @@ enum Command {
     /// Simulate a planned fleet (`{"fleet": <the answer of fleet>, "rollout": {…}}`): every robot
     /// together on the shared clock with its schedule; print each robot's rollout, every pair's
     /// smallest distance and a summary (the answer of POST /v1/fleet/rollouts).
-    FleetRollout { file: String },
+    FleetRollout {
+        file: String,
+        /// Print the rollout as an animated SVG (SMIL, no scripts) instead of JSON.
+        #[arg(long)]
+        svg: bool,
+    },
     /// Export a scenario's certified controllers for a robot (on stdout): the controller bundle
     /// as JSON (the document of GET /v1/scenarios/{id}/controller) or a self-contained C99
     /// header (that of GET /v1/scenarios/{id}/controller.h). Every cell must be certified.
@@ -132,7 +137,7 @@ fn main() {
         Command::Decompose { file } => decompose(&file),
         Command::Plan { file, map } => plan(&file, map.as_deref()),
         Command::Fleet { file } => fleet(&file),
-        Command::FleetRollout { file } => fleet_rollout(&file),
+        Command::FleetRollout { file, svg } => fleet_rollout(&file, svg),
         Command::Export { file, format } => export(&file, &format),
         Command::Trajectory {
             file,
@@ -367,8 +372,9 @@ fn fleet(file: &str) -> Result<(), CliError> {
     print_json(&FleetPlanReport::new(&problem, &planned).with_map(input.notes))
 }
 
-/// The answer of `POST /v1/fleet/rollouts` to the same document (the scenarios solved here).
-fn fleet_rollout(file: &str) -> Result<(), CliError> {
+/// The answer of `POST /v1/fleet/rollouts` to the same document (the scenarios solved here), or
+/// with `svg` its animation.
+fn fleet_rollout(file: &str, svg: bool) -> Result<(), CliError> {
     let doc: FleetRolloutRequestDoc = read_document(file)?;
     let input = validate_fleet_rollout(&doc, &Limits::default())?;
     let settings = SynthesisSettings::default();
@@ -376,10 +382,16 @@ fn fleet_rollout(file: &str) -> Result<(), CliError> {
         .map(|r| solve_scenario(&r.scenario, &settings))
         .collect();
     let controllers = input.controllers(&solutions.iter().collect::<Vec<_>>())?;
-    let report = input
-        .simulate(&controllers, &Cancel::never())
+    let rollout = input
+        .run(&controllers, &Cancel::never())
         .map_err(|c| CliError::Refused(c.to_string()))?;
-    print_json(&report)
+    if svg {
+        let picture = input
+            .animate(&rollout)
+            .map_err(|e| CliError::Refused(e.to_string()))?;
+        return print_text(&picture);
+    }
+    print_json(&FleetRolloutReport::new(&input, rollout))
 }
 
 /// The same samples as `GET /v1/scenarios/{id}/trajectory` with the same query: the same JSON

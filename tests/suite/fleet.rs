@@ -605,6 +605,22 @@ async fn a_fleet_rollout_reports_the_contacts_of_a_fleet_without_its_schedule() 
     std::fs::write(&path, body.to_string()).unwrap();
     let printed = cli_json(&["fleet-rollout", path.to_str().unwrap()]);
     assert_eq!(printed, outcome[0]);
+    // and its animation: SMIL, no script, the contact of the unscheduled fleet in its subtitle
+    for (f, contacts) in [(&fleet, "0 robot contacts"), (&plain, "1 robot contact")] {
+        std::fs::write(&path, json!({"fleet": f}).to_string()).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_splinetrack"))
+            .args(["fleet-rollout", path.to_str().unwrap(), "--svg"])
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        let svg = String::from_utf8(out.stdout).unwrap();
+        assert!(
+            svg.starts_with("<?xml") && svg.contains("<animate"),
+            "{svg:.300}"
+        );
+        assert!(!svg.contains("<script"));
+        assert!(svg.contains(contacts), "{contacts}: {svg:.600}");
+    }
 }
 
 #[tokio::test]

@@ -18,6 +18,7 @@ use splinetrack_core::fleet::rollout::{
     simulate_runs, FleetRollout, FleetRolloutSpec, FleetRun, FleetStart,
 };
 use splinetrack_core::fleet::{Hold, Schedule};
+use splinetrack_core::render::{animate_robots, FleetRobotShape, RenderError};
 use splinetrack_core::rollout::{DEFAULT_DT, DEFAULT_EXTRA_HORIZON, DEFAULT_SAMPLE_EVERY};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::{Controller, ScenarioSolution};
@@ -435,6 +436,16 @@ impl FleetRolloutInput {
         controllers: &[Vec<Controller>],
         cancel: &Cancel,
     ) -> Result<FleetRolloutReport, Cancelled> {
+        self.run(controllers, cancel)
+            .map(|out| FleetRolloutReport::new(self, out))
+    }
+
+    /// Simulates the fleet with every robot's `controllers`: the core's rollout, every step kept.
+    pub fn run(
+        &self,
+        controllers: &[Vec<Controller>],
+        cancel: &Cancel,
+    ) -> Result<FleetRollout, Cancelled> {
         let runs: Vec<FleetRun<'_>> = (self.robots.iter())
             .zip(controllers)
             .map(|(r, c)| FleetRun {
@@ -443,7 +454,16 @@ impl FleetRolloutInput {
                 schedule: &r.schedule,
             })
             .collect();
-        simulate_runs(&runs, &self.spec, cancel).map(|out| FleetRolloutReport::new(self, out))
+        simulate_runs(&runs, &self.spec, cancel)
+    }
+
+    /// The animated SVG of `rollout` (of [`FleetRolloutInput::run`]): every robot's route and
+    /// tube, and the robots moving on them (no map: a fleet's answer does not hold it).
+    pub fn animate(&self, rollout: &FleetRollout) -> Result<String, RenderError> {
+        let shapes = (self.robots.iter().enumerate())
+            .map(|(i, r)| FleetRobotShape::of_run(i, &r.id, &r.scenario, &r.schedule))
+            .collect::<Result<Vec<_>, _>>()?;
+        animate_robots(shapes, None, rollout)
     }
 }
 

@@ -14,6 +14,7 @@ use super::svg::{format_number, Element, Num, Svg};
 use super::RenderError;
 use crate::fleet::rollout::FleetRollout;
 use crate::fleet::{FleetPlan, FleetProblem, Track};
+use crate::geometry::map::FreeSpace;
 use crate::planning::PlanSpace;
 use crate::rollout::AgentOutcome;
 
@@ -446,7 +447,20 @@ pub fn animate_fleet(
     plan: &FleetPlan,
     rollout: &FleetRollout,
 ) -> Result<String, RenderError> {
-    let robots = FleetRobotShape::all(problem, plan)?;
+    let space = match problem.space() {
+        PlanSpace::Map(space) => Some(space),
+        PlanSpace::Cells(_) => None,
+    };
+    animate_robots(FleetRobotShape::all(problem, plan)?, space, rollout)
+}
+
+/// As [`animate_fleet`], for robots given as their shapes (of [`FleetRobotShape::of_run`], say:
+/// a fleet read back from its answer) over the map `space`, if there is one.
+pub fn animate_robots(
+    robots: Vec<FleetRobotShape>,
+    space: Option<&FreeSpace>,
+    rollout: &FleetRollout,
+) -> Result<String, RenderError> {
     if rollout.agents.len() != robots.len() {
         return Err(RenderError::FleetMismatch {
             robots: robots.len(),
@@ -471,7 +485,7 @@ pub fn animate_fleet(
         .collect();
     let subtitle = rollout_subtitle(&robots, rollout, horizon);
     let mut figure = Figure::new("splinetrack fleet rollout", subtitle);
-    if let PlanSpace::Map(space) = problem.space() {
+    if let Some(space) = space {
         figure.push(MapLayer::new(space));
     }
     figure.push(RoutesLayer::new(robots.clone(), true));

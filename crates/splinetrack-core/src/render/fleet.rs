@@ -19,6 +19,7 @@ use super::tube::{simplify, TubeLayer, FLATNESS_PX};
 use super::{check_drawable, RenderError};
 use crate::fleet::{FleetPlan, FleetProblem, Schedule};
 use crate::planning::PlanSpace;
+use crate::scenario::Scenario;
 use crate::spline::Bezier;
 
 /// The legend lists this many robots, then says how many more there are.
@@ -90,6 +91,31 @@ impl FleetRobotShape {
                 })
             })
             .collect()
+    }
+
+    /// Robot `i` of a fleet (for its colour), `id`, running `scenario` (2-D) on `schedule`.
+    pub fn of_run(
+        i: usize,
+        id: &str,
+        scenario: &Scenario,
+        schedule: &Schedule,
+    ) -> Result<Self, RenderError> {
+        check_drawable(scenario)?;
+        let segments = scenario.segments().to_vec();
+        let route = segments
+            .iter()
+            .flat_map(|s| SegmentShape::of(s).curve)
+            .collect();
+        let params = scenario.params();
+        Ok(FleetRobotShape {
+            id: id.to_string(),
+            colour: robot_colour(i),
+            segments,
+            route,
+            tube_radius: params.certificate.tube_radius().unwrap_or(0.0),
+            clearance: params.clearance,
+            schedule: schedule.clone(),
+        })
     }
 
     pub fn start(&self) -> [f64; 2] {

@@ -36,7 +36,8 @@ mod tests;
 
 pub use agents::{AgentShape, AgentsLayer};
 pub use animation::{
-    animate_fleet, MAX_CLOCK_LABELS, MAX_KEYFRAMES, MAX_REFERENCE_KEYFRAMES, TOLERANCE_PX,
+    animate_fleet, animate_robots, MAX_CLOCK_LABELS, MAX_KEYFRAMES, MAX_REFERENCE_KEYFRAMES,
+    TOLERANCE_PX,
 };
 pub use cells::{outline, CellShape, CellsLayer, MAX_LEGEND_CELLS};
 pub use figure::Figure;
