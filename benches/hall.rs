@@ -1,9 +1,9 @@
 //! The fleet benchmark's hall: 100 m × 60 m, four blocks of thirteen rack rows (1.2 m deep) with
 //! 2.8 m aisles between them, 4 m cross aisles between the blocks and along both end walls, a 4 m
-//! aisle along the bottom wall and a 6.8 m one along the top; and up to 51 robots: three following
+//! aisle along the bottom wall and a 6.8 m one along the top; and up to 58 robots: four following
 //! each other along each of the twelve aisles between rack rows (eastwards and westwards by turns),
-//! and three running north up each of the five cross aisles across all of them, from the bottom
-//! aisle to the top one.
+//! and two running north side by side up each of the five cross aisles across all of them, from the
+//! bottom aisle to the top one.
 //!
 //! ```text
 //!  60 ┌────────────────────────────────────────────────────────┐ top aisle
@@ -43,35 +43,35 @@ pub fn hall_map() -> Value {
     json!({"boundary": [[0, 0], [100, 0], [100, 60], [0, 60]], "holes": holes})
 }
 
-/// A fleet request of the first `n` (at most 51) robots of the hall, aisle robots first.
+/// A fleet request of the first `n` (at most 58) robots of the hall: three following each other
+/// along each aisle between rack rows, then two up each cross aisle, then a fourth in each aisle.
 pub fn hall_fleet(n: usize) -> Value {
-    let mut robots = Vec::new();
-    // the aisles between rack rows, centred 1.4 m above each row but the last
-    for a in 0..ROWS - 1 {
+    // the aisles between rack rows, centred 1.4 m above each row but the last; the k-th robot of
+    // an aisle starts 1.6·k m behind its leader and stops 1.6·k m before the leader's goal
+    let aisle = |a: usize, k: usize| {
         let y = ROW0 + PERIOD * a as f64 + DEPTH + 1.4;
-        for k in 0..3 {
-            let (start, goal) = if a % 2 == 0 {
-                (8.2 - 1.6 * k as f64, 95.0 - 1.6 * k as f64)
-            } else {
-                (91.8 + 1.6 * k as f64, 5.0 + 1.6 * k as f64)
-            };
-            robots.push(json!({"id": format!("aisle-{a}-{k}"), "start": [start, y],
-                               "goal": [goal, y]}));
-        }
+        let back = 1.6 * k as f64;
+        let (start, goal) = if a % 2 == 0 {
+            (9.8 - back, 95.0 - back)
+        } else {
+            (90.2 + back, 5.0 + back)
+        };
+        json!({"id": format!("aisle-{a}-{k}"), "start": [start, y], "goal": [goal, y]})
+    };
+    let mut robots = Vec::new();
+    for a in 0..ROWS - 1 {
+        robots.extend((0..3).map(|k| aisle(a, k)));
     }
-    // north up every cross aisle, from the bottom aisle to the top one
+    // north up every cross aisle, side by side, from the bottom aisle to the top one
     for (c, x) in CROSS.iter().enumerate() {
-        let x = x.clamp(3.0, 97.0);
-        for (k, (dx, y0, y1)) in [(-1.0, 1.5, 58.5), (1.0, 1.5, 58.5), (0.0, 3.0, 56.5)]
-            .into_iter()
-            .enumerate()
-        {
+        for (k, dx) in [-1.0, 1.0].into_iter().enumerate() {
             robots.push(
-                json!({"id": format!("cross-{c}-{k}"), "start": [x + dx, y0],
-                               "goal": [x + dx, y1]}),
+                json!({"id": format!("cross-{c}-{k}"), "start": [x + dx, 1.5],
+                               "goal": [x + dx, 58.5]}),
             );
         }
     }
+    robots.extend((0..ROWS - 1).map(|a| aisle(a, 3)));
     robots.truncate(n);
     json!({
         "map": hall_map(),

@@ -9,7 +9,7 @@ use splinetrack::cli::{
 use splinetrack::config::ServeArgs;
 use splinetrack_core::cancel::Cancel;
 use splinetrack_core::error::{ErrorCode, Invalid};
-use splinetrack_core::fleet::{plan_fleet, FleetSettings};
+use splinetrack_core::fleet::{plan_fleet, FleetPlan, FleetSettings};
 use splinetrack_core::geometry::{DecomposeError, Decomposition, FreeSpace};
 use splinetrack_core::planning::{Plan, PlanError, PlanProblem, PlanSettings, PlanSpace};
 use splinetrack_core::render::{self, RenderError};
@@ -21,10 +21,10 @@ use splinetrack_core::Limits;
 use splinetrack_documents::{
     controller_header, trajectory_csv, validate_decompose_request, validate_fleet_request,
     validate_fleet_rollout, validate_plan_request, validate_rollout, validate_scenario,
-    validate_trajectory, ControllerDoc, DecomposeReport, DecomposeRequestDoc, FleetPlanReport,
-    FleetPlanRequestDoc, FleetRolloutReport, FleetRolloutRequestDoc, PlanReport, PlanRequestDoc,
-    PlotKind, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport, TrajectoryDoc,
-    TrajectoryFormat, TrajectoryQuery,
+    validate_trajectory, ControllerDoc, DecomposeReport, DecomposeRequestDoc, FleetInput,
+    FleetPlanReport, FleetPlanRequestDoc, FleetRolloutReport, FleetRolloutRequestDoc, PlanReport,
+    PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport,
+    TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
 };
 
 #[derive(Parser)]
@@ -254,16 +254,8 @@ fn plot(file: &str) -> Result<(), CliError> {
     let value: serde_json::Value = parse(file, &bytes)?;
     let svg = match PlotKind::of(&value) {
         PlotKind::Fleet => {
-            let doc: FleetPlanRequestDoc = parse(file, &bytes)?;
-            let problem = validate_fleet_request(&doc, &Limits::default())?.problem;
-            let planned = plan_fleet(
-                &problem,
-                &FleetSettings::default(),
-                &SolveEach,
-                &Cancel::never(),
-            )
-            .map_err(plan_failure)?;
-            render::plot_fleet(&problem, &planned)
+            let (input, planned) = plan_fleet_document(&parse(file, &bytes)?)?;
+            render::plot_fleet(&input.problem, &planned)
         }
         PlotKind::Plan => {
             let doc: PlanRequestDoc = parse(file, &bytes)?;
@@ -357,19 +349,23 @@ fn plan_failure(e: PlanError) -> CliError {
     }
 }
 
-/// The answer of `POST /v1/fleet/plan` to the same document.
-fn fleet(file: &str) -> Result<(), CliError> {
-    let doc: FleetPlanRequestDoc = read_document(file)?;
-    let input = validate_fleet_request(&doc, &Limits::default())?;
-    let problem = input.problem;
+/// A fleet request validated and planned, as `POST /v1/fleet/plan` plans it.
+fn plan_fleet_document(doc: &FleetPlanRequestDoc) -> Result<(FleetInput, FleetPlan), CliError> {
+    let input = validate_fleet_request(doc, &Limits::default())?;
     let planned = plan_fleet(
-        &problem,
+        &input.problem,
         &FleetSettings::default(),
         &SolveEach,
         &Cancel::never(),
     )
     .map_err(plan_failure)?;
-    print_json(&FleetPlanReport::new(&problem, &planned).with_map(input.notes))
+    Ok((input, planned))
+}
+
+/// The answer of `POST /v1/fleet/plan` to the same document.
+fn fleet(file: &str) -> Result<(), CliError> {
+    let (input, planned) = plan_fleet_document(&read_document(file)?)?;
+    print_json(&FleetPlanReport::new(&input.problem, &planned).with_map(input.notes))
 }
 
 /// The answer of `POST /v1/fleet/rollouts` to the same document (the scenarios solved here), or

@@ -173,6 +173,12 @@ async fn a_crossing_is_scheduled_and_keeps_its_certified_margin_at_every_moment(
         let got = app.get(&format!("/v1/scenarios/{id}")).await;
         assert_eq!(got.status(), 200);
     }
+    // fleet requests are counted and timed by route, as every request is
+    let metrics = app.get("/metrics").await.text().await.unwrap();
+    assert!(
+        metrics.contains(r#"method="POST",route="/v1/fleet/plan",status="200""#),
+        "{metrics}"
+    );
 }
 
 /// `priority` decides who waits: in request order the second robot of the crossing waits; with

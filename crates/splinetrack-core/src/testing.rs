@@ -83,3 +83,55 @@ pub fn line(a: [f64; 2], b: [f64; 2], t: f64) -> Bezier {
     )
     .expect("a valid test segment")
 }
+
+/// A map of one polygon given as rings of `(x, y)`: the boundary, then holes.
+pub fn map_space(rings: Vec<Vec<(f64, f64)>>) -> crate::planning::PlanSpace {
+    let rings = rings
+        .into_iter()
+        .map(|r| r.into_iter().map(|(x, y)| Vector2::new(x, y)).collect())
+        .collect();
+    crate::planning::PlanSpace::Map(
+        crate::geometry::FreeSpace::new(vec![rings]).expect("a valid map"),
+    )
+}
+
+/// Two aisles 3 m wide crossing at (10, 5).
+pub fn plus_aisles() -> crate::planning::PlanSpace {
+    map_space(vec![vec![
+        (0.0, 3.5),
+        (8.5, 3.5),
+        (8.5, 0.0),
+        (11.5, 0.0),
+        (11.5, 3.5),
+        (20.0, 3.5),
+        (20.0, 6.5),
+        (11.5, 6.5),
+        (11.5, 10.0),
+        (8.5, 10.0),
+        (8.5, 6.5),
+        (0.0, 6.5),
+    ]])
+}
+
+/// The tube parameters of the fleet tests: a robot of radius 0.35 m, a tube of 0.15 m, 2 m/s.
+pub fn tube_params() -> Parameters {
+    Parameters {
+        clearance: 0.35,
+        max_speed: Some(2.0),
+        disturbance_bound: 0.05,
+        certificate: crate::scenario::Certificate::Tube { radius: 0.15 },
+        ..Parameters::default()
+    }
+}
+
+/// A robot of a fleet at 1 m/s with [`tube_params`] and priority 0.
+pub fn fleet_robot(id: &str, start: (f64, f64), goal: (f64, f64)) -> crate::fleet::FleetRobot {
+    crate::fleet::FleetRobot {
+        id: id.into(),
+        start: Vector2::new(start.0, start.1),
+        goal: Vector2::new(goal.0, goal.1),
+        speed: 1.0,
+        params: tube_params(),
+        priority: 0,
+    }
+}

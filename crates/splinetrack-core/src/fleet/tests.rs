@@ -2,35 +2,9 @@
 //! the separation report together.
 
 use super::*;
-use crate::geometry::FreeSpace;
 use crate::scenario::Certificate;
 use crate::synthesis::SolveEach;
-
-fn map(rings: Vec<Vec<(f64, f64)>>) -> PlanSpace {
-    let rings = rings
-        .into_iter()
-        .map(|r| r.into_iter().map(|(x, y)| P2::new(x, y)).collect())
-        .collect();
-    PlanSpace::Map(FreeSpace::new(vec![rings]).expect("a valid map"))
-}
-
-/// Two aisles 3 m wide crossing at (10, 5).
-fn plus() -> PlanSpace {
-    map(vec![vec![
-        (0.0, 3.5),
-        (8.5, 3.5),
-        (8.5, 0.0),
-        (11.5, 0.0),
-        (11.5, 3.5),
-        (20.0, 3.5),
-        (20.0, 6.5),
-        (11.5, 6.5),
-        (11.5, 10.0),
-        (8.5, 10.0),
-        (8.5, 6.5),
-        (0.0, 6.5),
-    ]])
-}
+use crate::testing::{fleet_robot as robot, map_space as map, plus_aisles as plus};
 
 /// A main aisle 4 m wide along y ∈ [0, 4] and a side aisle 3 m wide up from x ∈ [8, 11].
 fn tee() -> PlanSpace {
@@ -44,27 +18,6 @@ fn tee() -> PlanSpace {
         (8.0, 4.0),
         (0.0, 4.0),
     ]])
-}
-
-fn tube() -> Parameters {
-    Parameters {
-        clearance: 0.35,
-        max_speed: Some(2.0),
-        disturbance_bound: 0.05,
-        certificate: Certificate::Tube { radius: 0.15 },
-        ..Parameters::default()
-    }
-}
-
-fn robot(id: &str, start: (f64, f64), goal: (f64, f64)) -> FleetRobot {
-    FleetRobot {
-        id: id.into(),
-        start: P2::new(start.0, start.1),
-        goal: P2::new(goal.0, goal.1),
-        speed: 1.0,
-        params: tube(),
-        priority: 0,
-    }
 }
 
 fn fleet(space: PlanSpace, robots: Vec<FleetRobot>) -> Result<FleetPlan, PlanError> {

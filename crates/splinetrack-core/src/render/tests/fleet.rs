@@ -11,55 +11,14 @@ use crate::fleet::rollout::{simulate_fleet, FleetRollout, FleetRolloutSpec, Flee
 use crate::fleet::{
     plan_fleet, FleetPlan, FleetProblem, FleetRobot, FleetSettings, Hold, Schedule,
 };
-use crate::geometry::{FreeSpace, P2};
-use crate::planning::PlanSpace;
 use crate::render::{
     animate_fleet, plot_fleet, robot_colour, RenderError, MAX_CLOCK_LABELS, MAX_KEYFRAMES,
     MAX_LEGEND_ROBOTS, MAX_REFERENCE_KEYFRAMES,
 };
 use crate::rollout::{Model, Noise};
-use crate::scenario::{Certificate, Parameters};
 use crate::synthesis::SolveEach;
+use crate::testing::{fleet_robot as robot, plus_aisles as plus};
 use crate::Limits;
-
-/// Two aisles 3 m wide crossing at (10, 5).
-fn plus() -> PlanSpace {
-    let ring = [
-        (0.0, 3.5),
-        (8.5, 3.5),
-        (8.5, 0.0),
-        (11.5, 0.0),
-        (11.5, 3.5),
-        (20.0, 3.5),
-        (20.0, 6.5),
-        (11.5, 6.5),
-        (11.5, 10.0),
-        (8.5, 10.0),
-        (8.5, 6.5),
-        (0.0, 6.5),
-    ]
-    .iter()
-    .map(|&(x, y)| P2::new(x, y))
-    .collect();
-    PlanSpace::Map(FreeSpace::new(vec![vec![ring]]).expect("a valid map"))
-}
-
-fn robot(id: &str, start: (f64, f64), goal: (f64, f64)) -> FleetRobot {
-    FleetRobot {
-        id: id.into(),
-        start: P2::new(start.0, start.1),
-        goal: P2::new(goal.0, goal.1),
-        speed: 1.0,
-        params: Parameters {
-            clearance: 0.35,
-            max_speed: Some(2.0),
-            disturbance_bound: 0.05,
-            certificate: Certificate::Tube { radius: 0.15 },
-            ..Parameters::default()
-        },
-        priority: 0,
-    }
-}
 
 fn problem(robots: Vec<FleetRobot>) -> FleetProblem {
     FleetProblem::new(
