@@ -51,7 +51,7 @@ pub fn hall_fleet(n: usize) -> Value {
     let aisle = |a: usize, k: usize| {
         let y = ROW0 + PERIOD * a as f64 + DEPTH + 1.4;
         let back = 1.6 * k as f64;
-        let (start, goal) = if a % 2 == 0 {
+        let (start, goal) = if a.is_multiple_of(2) {
             (9.8 - back, 95.0 - back)
         } else {
             (90.2 + back, 5.0 + back)
