@@ -48,6 +48,7 @@ fn run(file: &str) -> Result<String, String> {
         noise: Some(Noise::Uniform { bound, seed: 7 }),
         model: Model::Integrator,
         start: FleetStart::Tube { seed: 11 },
+        sample_every: 1,
     };
     let rollout =
         simulate_fleet(&problem, &plan, &spec, &Cancel::never()).map_err(|e| e.to_string())?;

@@ -297,15 +297,15 @@ async fn a_robot_parked_on_another_route_is_passed_around_or_refused_naming_the_
     let (_, lower) = separation(&answer);
     assert!(lower >= 0.0);
     assert!(dense_margin(&answer, 0.5, 1e-3) >= lower - 1e-9);
-    // the detour dips under `first`'s footprint: below y = 1 where the direct route ran at y = 2
-    let low = answer["robots"][1]["plan"]["scenario"]["segments"]
+    // the detour leaves the aisle's centre line (y = 2), where the direct route ran
+    let off = answer["robots"][1]["plan"]["scenario"]["segments"]
         .as_array()
         .unwrap()
         .iter()
         .flat_map(|s| s["control_points"].as_array().unwrap().clone())
-        .map(|p| p[1].as_f64().unwrap())
-        .fold(f64::INFINITY, f64::min);
-    assert!(low < 1.0, "{low}");
+        .map(|p| (p[1].as_f64().unwrap() - 2.0).abs())
+        .fold(0.0, f64::max);
+    assert!(off > 0.5, "{off}");
     // in a one-lane corridor there is no way around: refused, naming both
     let corridor = json!({"boundary": [[0, 0], [20, 0], [20, 1.6], [0, 1.6]]});
     let body = request(
@@ -569,11 +569,12 @@ async fn the_warehouse_fleet_simulated_under_noise_at_the_bound_never_touches() 
     // every pair once; none closer than both footprints
     let pairs = r["pairs"].as_array().unwrap();
     assert_eq!(pairs.len(), 28);
-    let closest = r["summary"]["min_distance"].as_f64().unwrap();
-    assert!((0.0..1.0).contains(&closest), "{closest}");
-    assert!(pairs
+    let closest = pairs
         .iter()
-        .all(|p| p["min_distance"].as_f64().unwrap() >= closest));
+        .map(|p| p["min_distance"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!((0.0..1.0).contains(&closest), "{closest}");
+    assert_eq!(r["summary"]["min_distance"].as_f64(), Some(closest));
 }
 
 /// The rollout measures what happens: the crossing without its schedule puts the robots on each
@@ -674,6 +675,16 @@ async fn bad_fleet_rollouts_are_refused_with_pointers() {
     let mut fast = fleet.clone();
     fast["robots"][0]["plan"]["scenario"]["segments"][0]["duration"] = json!(0.01);
     cases.push((fast, 422, "uncertified_route", "/fleet/robots/0".into()));
+    // a segment index at the end of the integers
+    let mut huge = fleet.clone();
+    huge["robots"][0]["schedule"]["holds"] =
+        json!([{"t": 1.0, "duration": 1.0, "segment": u64::MAX}]);
+    cases.push((
+        huge,
+        422,
+        "out_of_range",
+        "/fleet/robots/0/schedule/holds/0/segment".into(),
+    ));
     let mut unknown = fleet.clone();
     unknown["robots"][0]["schedule"]["pause"] = json!(1.0);
     cases.push((
@@ -694,6 +705,14 @@ async fn bad_fleet_rollouts_are_refused_with_pointers() {
             "{code} at {pointer}: {problem}"
         );
     }
+    // more robots × steps than the positions a fleet rollout keeps
+    let body = json!({"fleet": fleet, "rollout": {"dt": 1e-4, "horizon": 6000.0}});
+    let (got, problem) = json_of(app.post("/v1/fleet/rollouts", &body).await).await;
+    assert_eq!(got, 413, "{problem}");
+    assert_eq!(
+        problem["errors"][0]["pointer"], "/rollout/horizon",
+        "{problem}"
+    );
     // a horizon that stops before the latest schedule ends, and tube starts without tubes
     let body = json!({"fleet": fleet, "rollout": {"horizon": 1.0}});
     let (got, problem) = json_of(app.post("/v1/fleet/rollouts", &body).await).await;

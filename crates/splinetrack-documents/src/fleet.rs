@@ -155,7 +155,7 @@ pub struct SeparationDoc {
     pub min_margin: f64,
     /// m, ≤ `min_margin`.
     pub lower_bound: f64,
-    /// The ids of the pair, the earlier first.
+    /// The ids of the pair, in the request's order.
     pub pair: [String; 2],
     /// Shared-clock time (s).
     pub t: f64,

@@ -165,6 +165,8 @@ pub(crate) fn schedule(
     );
     let hat = ptr(at, "holds");
     let mut holds = Vec::with_capacity(doc.holds.len());
+    // the shared clock when the reference reaches each switching point; without a valid start
+    // delay the holds' times cannot be checked (the delay's error says why)
     let mut clock = start_delay.unwrap_or(0.0);
     let mut next = 0;
     for (k, h) in doc.holds.iter().enumerate() {
@@ -176,7 +178,7 @@ pub(crate) fn schedule(
             &ptr(&at, "duration"),
             errs,
         );
-        if h.segment + 1 >= durations.len() || h.segment < next {
+        if h.segment >= durations.len().saturating_sub(1) || h.segment < next {
             errs.push(
                 C::OutOfRange,
                 ptr(&at, "segment"),
@@ -192,7 +194,7 @@ pub(crate) fn schedule(
         clock += durations[next..=h.segment].iter().sum::<f64>();
         next = h.segment + 1;
         if let (Some(t), Some(duration)) = (t, duration) {
-            if (t - clock).abs() > 1e-6 * clock.max(1.0) {
+            if start_delay.is_some() && (t - clock).abs() > 1e-6 * clock.max(1.0) {
                 errs.push(
                     C::OutOfRange,
                     ptr(&at, "t"),
@@ -204,8 +206,10 @@ pub(crate) fn schedule(
                     ),
                 );
             }
+            // the time that follows from the durations (the given one is within 10⁻⁶ of it), so
+            // that the holds are in time order on the clock
             holds.push(Hold {
-                t,
+                t: clock,
                 duration,
                 segment: h.segment,
             });
@@ -228,7 +232,8 @@ pub fn validate_fleet_rollout(
     let mut errs = Errors::default();
     let members = &doc.fleet.robots;
     let rat = "/fleet/robots";
-    if members.is_empty() || members.len() > limits.max_fleet_robots {
+    let most = limits.max_fleet_robots.min(limits.max_agents);
+    if members.is_empty() || members.len() > most {
         return Err(Invalid::one(
             if members.is_empty() {
                 C::TooSmall
@@ -237,8 +242,8 @@ pub fn validate_fleet_rollout(
             },
             rat,
             format!(
-                "a fleet has 1 to {} robots, this one {}",
-                limits.max_fleet_robots,
+                "a fleet rollout simulates 1 to {most} robots (the limits of fleets and of \
+                 rollouts' agents), this one {}",
                 members.len()
             ),
         ));
@@ -303,6 +308,13 @@ pub fn validate_fleet_rollout(
         ));
     }
     let first = &robots[0].scenario;
+    // the robot whose unicycle needs the most substeps per step (the largest gain bound): the
+    // work checks of `/v1/rollouts` below are made over its scenario
+    let heaviest = robots
+        .iter()
+        .map(|r| &r.scenario)
+        .max_by(|a, b| a.params().max_gain.total_cmp(&b.params().max_gain))
+        .unwrap_or(first);
     for (i, r) in robots.iter().enumerate().skip(1) {
         if r.scenario.dynamics() != first.dynamics() {
             errs.push(
@@ -351,7 +363,7 @@ pub fn validate_fleet_rollout(
         .fold(0.0, f64::max);
     let horizon = r.horizon.unwrap_or(end + DEFAULT_EXTRA_HORIZON);
     // the checks of `/v1/rollouts` on the numbers and the work: as many agents as robots, over
-    // the first robot's scenario (every robot has its dynamics)
+    // the heaviest robot's scenario (every robot has its dynamics)
     let single = RolloutDoc {
         random_agents: Some(RandomAgentsDoc {
             count: robots.len(),
@@ -365,7 +377,7 @@ pub fn validate_fleet_rollout(
         sample_every: r.sample_every,
         ..RolloutDoc::default()
     };
-    let spec = match validate_rollout(&single, first, limits, "/rollout") {
+    let spec = match validate_rollout(&single, heaviest, limits, "/rollout") {
         Ok(spec) => Some(spec),
         Err(inv) => {
             errs.absorb(inv, "");
@@ -382,6 +394,21 @@ pub fn validate_fleet_rollout(
             ),
         );
     }
+    let dt = r.dt.unwrap_or(DEFAULT_DT);
+    let steps = (horizon / dt).ceil();
+    if spec.is_some() && steps * robots.len() as f64 > limits.max_path_samples as f64 {
+        errs.push(
+            C::TooLarge,
+            "/rollout/horizon",
+            format!(
+                "{} robots × {steps} steps exceed the limit of {} positions: a fleet rollout \
+                 measures every pair at every step, so it keeps every robot's position at every \
+                 step; simulate a shorter horizon or a longer dt",
+                robots.len(),
+                limits.max_path_samples
+            ),
+        );
+    }
     errs.check()?;
     let Some(spec) = spec else {
         return Err(Invalid::one(
@@ -390,7 +417,6 @@ pub fn validate_fleet_rollout(
             "the rollout is inconsistent",
         ));
     };
-    let dt = r.dt.unwrap_or(DEFAULT_DT);
     Ok(FleetRolloutInput {
         robots,
         spec: FleetRolloutSpec {
@@ -399,9 +425,10 @@ pub fn validate_fleet_rollout(
             noise: spec.noise,
             model: spec.model,
             start,
+            sample_every: r.sample_every.unwrap_or(DEFAULT_SAMPLE_EVERY),
         },
         sample_every: r.sample_every.unwrap_or(DEFAULT_SAMPLE_EVERY),
-        steps: (horizon / dt).ceil() as u64,
+        steps: steps as u64,
     })
 }
 
@@ -468,8 +495,7 @@ impl FleetRolloutInput {
 }
 
 impl FleetRolloutReport {
-    /// The report of `rollout` of `input`'s robots, each path thinned to every
-    /// `input.sample_every`-th step (the first and last kept).
+    /// The report of `rollout` of `input`'s robots (their paths thinned by the rollout).
     pub fn new(input: &FleetRolloutInput, rollout: FleetRollout) -> FleetRolloutReport {
         let id = |i: usize| {
             input
@@ -478,7 +504,6 @@ impl FleetRolloutReport {
                 .map(|r| r.id.clone())
                 .unwrap_or_default()
         };
-        let k = input.sample_every.max(1) as usize;
         let pairs: Vec<PairReport> = rollout
             .pairs
             .iter()
@@ -500,20 +525,9 @@ impl FleetRolloutReport {
                 .agents
                 .into_iter()
                 .enumerate()
-                .map(|(i, mut a)| {
-                    let n = a.path.len();
-                    let mut kept = 0;
-                    for j in 0..n {
-                        if j % k == 0 || j + 1 == n {
-                            a.path.swap(kept, j);
-                            kept += 1;
-                        }
-                    }
-                    a.path.truncate(kept);
-                    FleetAgentReport {
-                        id: id(i),
-                        agent: AgentReport::from(a),
-                    }
+                .map(|(i, a)| FleetAgentReport {
+                    id: id(i),
+                    agent: AgentReport::from(a),
                 })
                 .collect(),
         }
@@ -544,5 +558,73 @@ impl FleetRolloutReport {
             .sum();
         let pairs = n * n.saturating_sub(1) / 2 * (2 * id + NUMBER + 40);
         robots.saturating_add(pairs).saturating_add(1024)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fleet::HoldDoc;
+
+    fn check(start_delay: f64, holds: &[(usize, f64, f64)]) -> Result<Schedule, Vec<String>> {
+        let doc = ScheduleDoc {
+            start_delay,
+            holds: holds
+                .iter()
+                .map(|&(segment, t, duration)| HoldDoc {
+                    t,
+                    duration,
+                    segment,
+                })
+                .collect(),
+        };
+        let mut errs = Errors::default();
+        schedule(&doc, &[1.0, 2.0, 3.0], "/s", &mut errs).ok_or_else(|| {
+            errs.into_invalid()
+                .map(|inv| inv.errors().iter().map(|e| e.pointer.clone()).collect())
+                .unwrap_or_default()
+        })
+    }
+
+    #[test]
+    fn a_hold_begins_when_the_reference_reaches_the_end_of_its_segment() {
+        // 0.5 s at the start, segment 0 (1 s), a hold of 1 s, segment 1 (2 s), a hold
+        let s = check(0.5, &[(0, 1.5, 1.0), (1, 4.5, 0.25)]).unwrap();
+        assert_eq!(s.start_delay, 0.5);
+        assert_eq!(
+            s.holds.iter().map(|h| (h.segment, h.t)).collect::<Vec<_>>(),
+            [(0, 1.5), (1, 4.5)]
+        );
+        // the second hold forgetting the first one's duration, or the start delay
+        assert_eq!(
+            check(0.5, &[(0, 1.5, 1.0), (1, 3.5, 0.25)]).unwrap_err(),
+            ["/s/holds/1/t"]
+        );
+        assert_eq!(check(0.5, &[(0, 1.0, 1.0)]).unwrap_err(), ["/s/holds/0/t"]);
+    }
+
+    #[test]
+    fn holds_out_of_order_at_the_last_segment_or_of_no_segment_are_refused() {
+        for holds in [
+            vec![(1, 3.0, 1.0), (0, 1.0, 1.0)],
+            vec![(0, 1.0, 1.0), (0, 2.0, 1.0)],
+            vec![(2, 6.0, 1.0)],
+            vec![(usize::MAX, 1.0, 1.0)],
+        ] {
+            let err = check(0.0, &holds).unwrap_err();
+            assert!(
+                err.iter().any(|p| p.ends_with("/segment")),
+                "{holds:?}: {err:?}"
+            );
+        }
+        assert_eq!(
+            check(-1.0, &[(0, 1.0, 1.0)]).unwrap_err(),
+            ["/s/start_delay"],
+            "no hold's time is checked against a start delay that is refused"
+        );
+        assert_eq!(
+            check(0.0, &[(0, 1.0, 0.0)]).unwrap_err(),
+            ["/s/holds/0/duration"]
+        );
     }
 }

@@ -19,7 +19,7 @@ use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document};
 use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
-use crate::service::{cells_cost, Cost};
+use crate::service::{cells_cost, validation_cost, Cost};
 use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::fleet::{plan_fleet, FleetSettings};
 use splinetrack_documents::{
@@ -35,11 +35,13 @@ pub fn router() -> Router<AppState> {
 
 /// Plan a fleet: a certified route per robot, and when each runs it.
 ///
-/// Robots are planned by `priority` (highest first), then in request order, each alone with the planner of `/v1/plan` and a tube
-/// certificate, then scheduled against those before it by the smallest start delay and holds at
-/// its switching points such that the distance of their references never falls below the sum of
-/// both robots' clearances and tube radii, tested exactly on the polynomials (never by sampling
-/// alone). A fleet that cannot be separated is refused, never answered with a negative margin.
+/// Robots are planned by `priority` (highest first), then in request order, each alone with the
+/// planner of `/v1/plan` and a tube certificate, then scheduled against those before it by the
+/// smallest start delay and holds at its switching points such that the distance of their
+/// references never falls below the sum of both robots' clearances and tube radii, tested exactly
+/// on the polynomials (never by sampling alone). Where waiting cannot help — a robot before it
+/// parked at its goal on its route — it is planned again around that robot (listed in its
+/// `avoids`). A fleet that cannot be separated is refused, never answered with a negative margin.
 #[utoipa::path(
     post,
     path = "/v1/fleet/plan",
@@ -135,8 +137,8 @@ pub async fn fleet_plan(
                 value = json!(examples().fleet_rollout.answer)
             )))),
         DocumentProblems,
-        (status = 413, description = "More robots × steps than the rollout limits (`too_large` at `/rollout/horizon`), or an answer that could exceed the response limit (`too_large` at `/rollout/sample_every`).", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "An invalid request (`invalid_document`), each error with its pointer: a robot's scenario (`/fleet/robots/i/plan/scenario/…`) or schedule (`/fleet/robots/i/schedule/…`: negative delays, holds out of order or not at the end of their segment), `duplicate_id`, `tube_required` for tube starts, a horizon before the last schedule ends; or `uncertified_route` (`/fleet/robots/i`) when a robot's scenario is not certified on every cell.", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "More robots than the limits of fleets and of rollouts' agents (`too_large` at `/fleet/robots`), a robot's scenario over the scenario limits (`too_large` under `/fleet/robots/i/plan/scenario`), more robots × steps (× unicycle substeps) than the rollout limits or than the positions a fleet rollout keeps (`too_large` at `/rollout/horizon`), or an answer that could exceed the response limit (`too_large` at `/rollout/sample_every`).", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An invalid request (`invalid_document`), each error with its pointer: a robot's scenario (`/fleet/robots/i/plan/scenario/…`: invalid, not 2-D, or other dynamics than the first robot's) or schedule (`/fleet/robots/i/schedule/…`: negative delays, holds out of order, at the last segment or not when the reference reaches the end of their segment), `duplicate_id`, `tube_required` for tube starts, a horizon before the last schedule ends; or `uncertified_route` (`/fleet/robots/i`) when a robot's scenario is not certified on every cell.", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn fleet_rollouts(
@@ -145,10 +147,11 @@ pub async fn fleet_rollouts(
     Document(doc): Document<FleetRolloutRequestDoc>,
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
-    let limits = st.settings.limits;
+    // every robot's scenario is validated, and solved, as POST /v1/scenarios takes one
+    let limits = st.settings.scenario_limits;
     let cost: u64 = (doc.fleet.robots.iter())
-        .map(|r| r.plan.scenario.cells.len() as u64 + r.plan.scenario.segments.len() as u64)
-        .sum();
+        .map(|r| validation_cost(&r.plan.scenario))
+        .fold(0, u64::saturating_add);
     let input = st
         .service
         .compute(Cost::Estimated(cost), deadline, move |_| {

@@ -181,23 +181,36 @@ impl FleetProblem {
     /// lies in the disc it would be kept out of.
     fn in_the_way(&self, i: usize, k: usize) -> bool {
         let (me, other) = (&self.robots[i], &self.robots[k]);
-        let r = me.reach() + other.reach();
+        // the disc is kept out as the polygon circumscribed about it
+        let r = me.reach() + other.reach() * crate::geometry::merge::disc_cover();
         (me.start - other.goal).norm() < r || (me.goal - other.goal).norm() < r
     }
 
     /// Robot `i`'s single-robot planning problem, on the free space less a disc of radius `c + ρ`
     /// about the goal of every robot of `avoids` (on a map only: the planner keeps the reference
     /// `c + ρ` of robot `i` from it, so both reaches from the parked robot's point).
-    pub fn plan_problem_avoiding(&self, i: usize, avoids: &[usize]) -> Option<PlanProblem> {
-        let mut problem = self.plan_problem(i)?;
+    ///
+    /// `Err` names why the map less the discs is no free space (a disc that leaves a polygon
+    /// empty, rings that come closer than the tolerance without touching).
+    pub fn plan_problem_avoiding(&self, i: usize, avoids: &[usize]) -> Result<PlanProblem, String> {
+        let mut problem = self
+            .plan_problem(i)
+            .ok_or_else(|| format!("robot {i} is not in the fleet"))?;
         if let (PlanSpace::Map(space), false) = (&self.space, avoids.is_empty()) {
             let discs: Vec<(P2, f64)> = avoids
                 .iter()
                 .filter_map(|&k| self.robots.get(k).map(|r| (r.goal, r.reach())))
                 .collect();
-            problem.space = PlanSpace::Map(space.without_discs(&discs).ok()?);
+            let less = space.without_discs(&discs).map_err(|defects| {
+                defects
+                    .iter()
+                    .map(|d| format!("{d:?}"))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            })?;
+            problem.space = PlanSpace::Map(less);
         }
-        Some(problem)
+        Ok(problem)
     }
 
     /// Robot `i`'s single-robot planning problem.
@@ -298,17 +311,40 @@ pub fn plan_fleet(
         // robots parked at their goals on this robot's route, which it is routed around
         let mut avoids: Vec<usize> = Vec::new();
         let (plan, schedule) = loop {
-            let Some(single) = problem.plan_problem_avoiding(j, &avoids) else {
-                return Err(PlanError::Internal(format!("robot {j} has no problem")));
+            let names = || {
+                avoids
+                    .iter()
+                    .map(|&i| format!("`{}`", robots[i].id))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let single = match problem.plan_problem_avoiding(j, &avoids) {
+                Ok(single) => single,
+                Err(why) => {
+                    return Err(Invalid::one(
+                        ErrorCode::NotSeparable,
+                        at,
+                        format!(
+                            "robot `{}` cannot get past robot(s) {} parked at their goals on its \
+                             route: waiting cannot help, and the map less a disc about their \
+                             goals is not a free space ({why}); give them goals off that route, \
+                             or plan `{}` first (a higher priority)",
+                            robot.id,
+                            names(),
+                            robot.id
+                        ),
+                    )
+                    .into())
+                }
             };
             let plan = match plan_with(&single, &settings.plan, source, cancel) {
                 Ok(plan) => plan,
-                // no way around the parked robots: say who blocks the way
-                Err(PlanError::Invalid(_)) if !avoids.is_empty() => {
-                    let names: Vec<String> = avoids
-                        .iter()
-                        .map(|&i| format!("`{}`", robots[i].id))
-                        .collect();
+                // no way around the parked robots: say who blocks the way (a refusal for size
+                // stays what it is)
+                Err(PlanError::Invalid(inv))
+                    if !avoids.is_empty()
+                        && inv.errors().iter().all(|e| e.code != ErrorCode::TooLarge) =>
+                {
                     return Err(Invalid::one(
                         ErrorCode::NotSeparable,
                         at,
@@ -318,7 +354,7 @@ pub fn plan_fleet(
                              keeps both robots' clearances and tube radii; give them goals off \
                              that route, or plan `{}` first (a higher priority)",
                             robot.id,
-                            names.join(", "),
+                            names(),
                             robot.id
                         ),
                     )
@@ -367,7 +403,13 @@ pub fn plan_fleet(
                 Ok(Ok(s)) => break (plan, s),
                 Ok(Err(blocked)) => {
                     // `blocked.other` counts the robots planned before this one
-                    let other = planned.get(blocked.other).copied().unwrap_or(0);
+                    let Some(&other) = planned.get(blocked.other) else {
+                        return Err(PlanError::Internal(format!(
+                            "robot {j} was blocked by robot {} of the {} planned before it",
+                            blocked.other,
+                            planned.len()
+                        )));
+                    };
                     if blocked.parked
                         && problem.can_avoid()
                         && !avoids.contains(&other)

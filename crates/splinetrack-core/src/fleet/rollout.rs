@@ -34,6 +34,9 @@ pub struct FleetRolloutSpec {
     pub noise: Option<Noise>,
     pub model: Model,
     pub start: FleetStart,
+    /// Keep every k-th integration step in each robot's path (the first and the last kept);
+    /// the pairs' distances are measured at every step whatever it is.
+    pub sample_every: u64,
 }
 
 /// The smallest distance of a pair of robots over the rollout.
@@ -42,14 +45,15 @@ pub struct PairDistance {
     /// Indices of the robots, `a < b`.
     pub a: usize,
     pub b: usize,
-    /// `min_t ‖x_a − x_b‖ − c_a − c_b` over every step (m): below 0 the footprints touch.
+    /// `min_t ‖x_a − x_b‖ − c_a − c_b` over every step (m): below 0 the footprints touch. Only
+    /// pairs of two simulated robots (a robot whose simulation failed has no path).
     pub min_distance: f64,
 }
 
 /// A simulated fleet.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FleetRollout {
-    /// In the order of the fleet's robots, each sampled at every integration step.
+    /// In the order of the fleet's robots, each path sampled every `sample_every` steps.
     pub agents: Vec<AgentOutcome>,
     pub pairs: Vec<PairDistance>,
     /// Robots whose controlled point left its shrunk cell.
@@ -135,9 +139,10 @@ pub fn simulate_fleet(
 }
 
 /// Simulates every robot of `runs` together on the shared clock under `spec`, one thread,
-/// polling `cancel` per robot and every [`crate::cancel::POLL_STEPS`] steps. The simulated time is
-/// the latest [`FleetRun::schedule_end`] plus `spec.extra`. Every robot's path is kept at every
-/// integration step (the pairs' distances are measured there): the caller bounds robots × steps.
+/// polling `cancel` per robot, every [`crate::cancel::POLL_STEPS`] steps and per pair. The
+/// simulated time is the latest [`FleetRun::schedule_end`] plus `spec.extra`. Every robot's
+/// position is kept at every integration step (16 bytes each: the pairs' distances are measured
+/// there), its path only every `spec.sample_every` steps: the caller bounds robots × steps.
 pub fn simulate_runs(
     runs: &[FleetRun<'_>],
     spec: &FleetRolloutSpec,
@@ -146,6 +151,7 @@ pub fn simulate_runs(
     let horizon = runs.iter().map(FleetRun::schedule_end).fold(0.0, f64::max) + spec.extra;
     let mut agents = Vec::with_capacity(runs.len());
     let mut index = Vec::with_capacity(runs.len());
+    let mut positions: Vec<Vec<[f64; 2]>> = Vec::with_capacity(runs.len());
     for (i, run) in runs.iter().enumerate() {
         let first = run.scenario.segments()[0].first();
         let (listed, random) = match spec.start {
@@ -191,7 +197,9 @@ pub fn simulate_runs(
         };
         let mut out = simulate_on(run.scenario, run.controllers, &rollout, 1, cancel)?;
         // one agent asked, one simulated
-        if let Some(agent) = out.agents.pop() {
+        if let Some(mut agent) = out.agents.pop() {
+            positions.push(agent.path.iter().map(|p| [p[1], p[2]]).collect());
+            thin(&mut agent.path, spec.sample_every);
             agents.push(agent);
             index.push(i);
         }
@@ -199,13 +207,16 @@ pub fn simulate_runs(
     let mut pairs = Vec::with_capacity(runs.len() * runs.len().saturating_sub(1) / 2);
     for b in 0..agents.len() {
         for a in 0..b {
+            cancel.check()?;
+            if positions[a].is_empty() || positions[b].is_empty() {
+                continue;
+            }
             let (ia, ib) = (index[a], index[b]);
             let need = runs[ia].scenario.params().clearance + runs[ib].scenario.params().clearance;
-            let min = agents[a]
-                .path
+            let min = positions[a]
                 .iter()
-                .zip(&agents[b].path)
-                .map(|(p, q)| ((p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt() - need)
+                .zip(&positions[b])
+                .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt() - need)
                 .fold(f64::INFINITY, f64::min);
             pairs.push(PairDistance {
                 a: ia,
@@ -221,4 +232,18 @@ pub fn simulate_runs(
         agents,
         pairs,
     })
+}
+
+/// Keeps every `k`-th row of `path` and its last.
+fn thin(path: &mut Vec<Vec<f64>>, k: u64) {
+    let (k, n) = (k.max(1) as usize, path.len());
+    let mut kept = 0;
+    for j in 0..n {
+        if j % k == 0 || j + 1 == n {
+            path.swap(kept, j);
+            kept += 1;
+        }
+    }
+    path.truncate(kept);
+    path.shrink_to_fit();
 }

@@ -250,6 +250,7 @@ fn simulated_fleets_under_noise_at_the_bound_keep_apart() {
                 noise: Some(Noise::Uniform { bound: 0.05, seed }),
                 model: Model::Integrator,
                 start: FleetStart::Tube { seed: 100 + seed },
+                sample_every: 1,
             };
             let r = simulate_fleet(&problem, &plan, &spec, &Cancel::never()).unwrap();
             assert_eq!(r.agents.len(), 2);
@@ -264,4 +265,24 @@ fn simulated_fleets_under_noise_at_the_bound_keep_apart() {
             assert!(r.pairs[0].min_distance < 0.6, "{:?}", r.pairs);
         }
     }
+}
+
+#[test]
+fn robots_are_planned_by_priority_then_in_order() {
+    let mut robots: Vec<FleetRobot> = [(0, 1.0), (2, 3.0), (1, 5.0), (2, 7.0)]
+        .iter()
+        .enumerate()
+        .map(|(i, &(_, x))| robot(&format!("r{i}"), (x, 2.0), (x, 10.0)))
+        .collect();
+    for (r, p) in robots.iter_mut().zip([0, 2, 1, 2]) {
+        r.priority = p;
+    }
+    let problem = FleetProblem::new(
+        tee(),
+        Dynamics::single_integrator(2),
+        robots,
+        &Limits::default(),
+    )
+    .unwrap();
+    assert_eq!(problem.order(), [1, 3, 2, 0]);
 }

@@ -108,6 +108,11 @@ impl FreeSpace {
 /// Sides of the polygon that stands for a disc in [`FreeSpace::without_discs`].
 pub const DISC_SIDES: usize = 16;
 
+/// The circumradius of that polygon over the disc's radius: `1 / cos(π / DISC_SIDES)`.
+pub fn disc_cover() -> f64 {
+    1.0 / (std::f64::consts::PI / DISC_SIDES as f64).cos()
+}
+
 impl FreeSpace {
     /// The free space less the discs `(centre, radius)` (world coordinates): each disc becomes a
     /// hole of the polygon that holds its centre, the regular [`DISC_SIDES`]-gon circumscribed
@@ -125,7 +130,7 @@ impl FreeSpace {
                     .collect()
             })
             .collect();
-        let outer = 1.0 / (std::f64::consts::PI / DISC_SIDES as f64).cos();
+        let outer = disc_cover();
         for &(c, r) in discs {
             let Location::Free { polygon } = self.locate(&c) else {
                 continue;

@@ -58,6 +58,7 @@ fn crossing_rollout() -> &'static FleetRollout {
             }),
             model: Model::Integrator,
             start: FleetStart::Tube { seed: 5 },
+            sample_every: 1,
         };
         simulate_fleet(p, plan, &spec, &Cancel::never()).expect("simulated")
     })
