@@ -292,6 +292,15 @@ fn geographic_coordinates_are_refused_and_frames_are_bounded() {
             "/map/crs",
         );
     }
+    // a crs is an object, or null for none; of any other type it is not of the document's shape
+    for crs in [json!([null, null]), json!("EPSG:4326"), json!(4326)] {
+        let doc = json!({"map": {"type": "Polygon", "coordinates": metres, "crs": crs}});
+        assert!(
+            serde_json::from_value::<DecomposeRequestDoc>(doc).is_err(),
+            "{crs}"
+        );
+    }
+    assert!(validate(json!({"type": "Polygon", "coordinates": metres, "crs": null})).is_ok());
     // a null frame is no frame, in every form of map (the schema allows it)
     for map in [
         json!({"type": "Polygon", "coordinates": metres, "frame": null}),

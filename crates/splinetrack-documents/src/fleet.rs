@@ -156,6 +156,7 @@ pub struct SeparationDoc {
     /// m, ≤ `min_margin`.
     pub lower_bound: f64,
     /// The ids of the pair, in the request's order.
+    #[schema(min_items = 2, max_items = 2)]
     pub pair: [String; 2],
     /// Shared-clock time (s).
     pub t: f64,

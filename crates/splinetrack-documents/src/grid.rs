@@ -109,7 +109,7 @@ pub struct RegionDoc {
     pub area: f64,
     /// A point of it (a cell's centre for a free component, the mean of the corners for an
     /// obstacle), in the map's frame.
-    #[schema(value_type = Vec<f64>)]
+    #[schema(value_type = Vec<f64>, min_items = 2, max_items = 2)]
     pub at: [f64; 2],
 }
 

@@ -523,7 +523,12 @@ impl<'de> Visitor<'de> for MembersVisitor {
                 Member::Holes => m.holes = Some(map.next_value()?),
                 // null is no frame, as for every optional member
                 Member::Frame => m.frame = map.next_value::<Option<String>>()?,
-                Member::Crs => m.crs = Some(map.next_value()?),
+                // an object, or null for none: anything else is not of the document's shape
+                Member::Crs => {
+                    m.crs = map
+                        .next_value::<Option<serde_json::Map<String, serde_json::Value>>>()?
+                        .map(serde_json::Value::Object)
+                }
                 Member::OccupancyGrid => m.grid = Some(map.next_value()?),
             }
         }
@@ -718,11 +723,14 @@ fn with_frame(o: ObjectBuilder) -> ObjectBuilder {
     o.property("frame", frame_schema()).property(
         "crs",
         ObjectBuilder::new()
-            .schema_type(Type::Object)
+            .schema_type(utoipa::openapi::schema::SchemaType::from_iter([
+                Type::Object,
+                Type::Null,
+            ]))
             .description(Some(
             "A 2008 GeoJSON named CRS (`{\"type\": \"name\", \"properties\": {\"name\": …}}`); \
              coordinates are planar metres, so a geographic one (CRS84, EPSG:4326, …) is refused \
-             (`geographic_coordinates`), others are ignored.",
+             (`geographic_coordinates`), others are ignored; null is none.",
         )),
     )
 }
