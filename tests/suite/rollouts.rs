@@ -443,7 +443,8 @@ fn first_difference(got: &Value, want: &Value, tol: f64, at: &str) -> Option<Str
 /// The simulator runs on the controller runtime; the reports it made before, with its own
 /// closed loop (`tests/fixtures/rollouts`: the rollout examples, sampled every 50 steps, and two
 /// unicycles, with noise and with speed limits), are reproduced to 10⁻¹²: same seeds, same paths,
-/// same measurements.
+/// same measurements. `SPLINETRACK_RECORD_FIXTURES=1` writes the reports anew instead (for a change
+/// that moves them on purpose; the commit says why).
 #[test]
 fn rollouts_reproduce_the_recorded_reports() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/rollouts");
@@ -459,8 +460,13 @@ fn rollouts_reproduce_the_recorded_reports() {
         let report = input
             .to_string_lossy()
             .replace(".input.json", ".report.json");
-        let want: Value = serde_json::from_str(&std::fs::read_to_string(report).unwrap()).unwrap();
+        let want: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
         let got = serde_json::to_value(run(&doc)).unwrap();
+        if std::env::var_os("SPLINETRACK_RECORD_FIXTURES").is_some() {
+            let text = serde_json::to_string_pretty(&got).unwrap() + "\n";
+            std::fs::write(&report, text).unwrap();
+            continue;
+        }
         assert_eq!(first_difference(&got, &want, 1e-12, ""), None, "{input:?}");
     }
 }

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 use super::check::check_gain;
 use super::constraints::Constraint;
@@ -131,6 +131,11 @@ pub(super) enum Attempt {
 }
 
 pub(super) fn attempt(p: &CellProblem, limits: SolverLimits) -> Attempt {
+    if limits.path == SolverPath::Reuse {
+        if let Some(optimum) = gain_bound_optimum(p) {
+            return optimum;
+        }
+    }
     match attempt_on(p, limits) {
         // the kept solvers' settings (no equilibration, no iterative refinement) are for the
         // common case; an answer they could not make pass the check gets today's full solve
@@ -143,6 +148,34 @@ pub(super) fn attempt(p: &CellProblem, limits: SolverLimits) -> Attempt {
         ),
         other => other,
     }
+}
+
+/// The optimum without a solver when the gain bound is all that caps the rate.
+///
+/// Every feasible `G` has `γ ≤ −λ_max(sym G) ≤ ‖G‖₂ ≤ k̄` by (1) and (2), and `G = −k̄ I` reaches
+/// `γ = k̄`. So when `−k̄ I` satisfies every other condition of the program, it is an optimum of
+/// the program (for both certificates: the tube's (T2) and (T3) are its other conditions), and
+/// no solve can find a larger rate. The independent check decides that: it evaluates every
+/// condition at `−k̄ I`, and the shortcut is taken only when each of them holds outright (a slack of
+/// at least zero, not just within the check's tolerance), so that the answer is the program's
+/// optimum exactly and not an approximation of it. It is then certified as any solver's answer
+/// is, by the same check. Otherwise (a wall, an input or a speed bound binds, or the tube's (T1)
+/// fails) the program is solved.
+fn gain_bound_optimum(p: &CellProblem) -> Option<Attempt> {
+    let k = p.params.max_gain;
+    let g = DMatrix::from_diagonal_element(p.dynamics.dim(), p.dynamics.dim(), -k);
+    let gain = Gain::from_g(g, &p.dynamics, p.segment.degree());
+    let check = check_gain(p, &gain);
+    // (2) holds exactly at −k̄ I (its check compares a computed singular value with k̄)
+    let holds = check
+        .slacks
+        .iter()
+        .all(|(c, s)| *c == Constraint::MaxGain || *s >= 0.0);
+    (holds && check.passed).then(|| Attempt::Certified {
+        gamma: check.gamma,
+        gain,
+        check,
+    })
 }
 
 fn attempt_on(p: &CellProblem, limits: SolverLimits) -> Attempt {
@@ -305,5 +338,121 @@ impl CellSolution {
             diagnosis,
             solve_time_ms: 0.0,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::scenario::Parameters;
+    use crate::testing::{polygon, scenario};
+
+    fn rebuild() -> SolverLimits {
+        SolverLimits {
+            path: SolverPath::Rebuild,
+            ..SolverLimits::default()
+        }
+    }
+
+    /// A random convex cell (4 to 8 vertices on an ellipse) and a cubic reference inside it.
+    fn random_cell(rng: &mut ChaCha8Rng, params: Parameters) -> CellProblem {
+        let n = rng.random_range(4..=8);
+        let (rx, ry) = (rng.random_range(1.0..4.0), rng.random_range(1.0..4.0));
+        let mut angles: Vec<f64> = (0..n)
+            .map(|k| (k as f64 + rng.random_range(0.1..0.9)) * std::f64::consts::TAU / n as f64)
+            .collect();
+        angles.sort_by(f64::total_cmp);
+        let vertices: Vec<[f64; 2]> = angles
+            .iter()
+            .map(|a| [5.0 + rx * a.cos(), -2.0 + ry * a.sin()])
+            .collect();
+        // control points well inside: within a fifth of the smaller radius of the centre
+        let r = 0.2 * rx.min(ry);
+        let points: Vec<Vec<f64>> = (0..4)
+            .map(|_| {
+                vec![
+                    5.0 + rng.random_range(-r..r),
+                    -2.0 + rng.random_range(-r..r),
+                ]
+            })
+            .collect();
+        let refs: Vec<&[f64]> = points.iter().map(Vec::as_slice).collect();
+        let duration = rng.random_range(0.5..6.0);
+        let s = scenario(&[polygon(&vertices)], &[(&refs, duration)], params);
+        CellProblem::from_scenario(&s, 0)
+    }
+
+    /// Where `−k̄ I` meets every condition the shortcut answers, and its rate is the solver's
+    /// optimum (to the solver's tolerance); where it does not, the program is solved and its rate
+    /// is not above k̄. Both happen among the cells drawn (with and without input bounds and
+    /// disturbances), so the test would catch a shortcut taken when a bound binds.
+    #[test]
+    fn the_gain_bound_optimum_is_the_programs_optimum() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let (mut taken, mut solved) = (0, 0);
+        for case in 0..80 {
+            let params = Parameters {
+                max_input: rng.random_bool(0.4).then(|| rng.random_range(1.0..30.0)),
+                disturbance_bound: if rng.random_bool(0.3) { 0.05 } else { 0.0 },
+                ..Parameters::default()
+            };
+            let p = random_cell(&mut rng, params);
+            let k = p.params.max_gain;
+            let full = attempt_on(&p, rebuild());
+            match gain_bound_optimum(&p) {
+                Some(Attempt::Certified { gamma, gain, check }) => {
+                    taken += 1;
+                    assert_eq!(gamma, k, "case {case}");
+                    assert_eq!(gain.g, DMatrix::from_diagonal_element(2, 2, -k));
+                    assert!(
+                        check.passed
+                            && check
+                                .binding(BINDING_TOLERANCE)
+                                .contains(&Constraint::MaxGain)
+                    );
+                    let Attempt::Certified { gamma: solver, .. } = full else {
+                        panic!("case {case}: the solver found no optimum where −k̄ I is one");
+                    };
+                    assert!(
+                        (solver - k).abs() <= 1e-6 * k,
+                        "case {case}: solver {solver}"
+                    );
+                }
+                Some(_) => panic!("the shortcut answers only with a certificate"),
+                None => {
+                    solved += 1;
+                    if let Attempt::Certified { gamma, .. } = full {
+                        assert!(gamma <= k * (1.0 + 1e-7), "case {case}: {gamma} above k̄");
+                    }
+                }
+            }
+        }
+        assert!(
+            taken >= 10 && solved >= 10,
+            "taken {taken}, solved {solved}"
+        );
+    }
+
+    /// Worked example 1: the input bound binds (γ* = 1.5), so the program is solved, on the path
+    /// of kept solvers as on the path before.
+    #[test]
+    fn a_binding_input_bound_is_solved_not_short_cut() {
+        let s = scenario(
+            &[polygon(&[[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]])],
+            &[(&[&[0.5, 0.6], &[1.5, 1.5], &[2.5, 0.5], &[3.5, 1.4]], 4.0)],
+            Parameters {
+                max_input: Some(6.0),
+                ..Parameters::default()
+            },
+        );
+        let p = CellProblem::from_scenario(&s, 0);
+        assert!(gain_bound_optimum(&p).is_none());
+        let out = solve_cell(&p, &SynthesisSettings::default());
+        assert_eq!(out.status, CellStatus::Certified);
+        let gamma = out.gamma.expect("a rate");
+        assert!((gamma - 1.5).abs() < 1e-6, "{gamma}");
     }
 }
