@@ -1,7 +1,12 @@
 //! Synthesis speed: one cell (d = 2, cubic, 4 and 8 walls, with and without
-//! `max_input`; the tube certificate and `max_speed`), the figure-eight scenario, and as a baseline
-//! in the same run the unreduced LMI of method §4 for the 4-wall cell (what the theorem of §3
-//! saves).
+//! `max_input`, and with a wall that caps the rate; the tube certificate and `max_speed`), the
+//! figure-eight scenario, and as a baseline in the same run the unreduced LMI of method §4 for the
+//! 4-wall cell (what the theorem of §3 saves).
+//!
+//! The default cells' rate is capped by the gain bound alone, so synthesis answers them in closed
+//! form (`G = −k̄ I`, certified by the independent check) without a solve; the `max_input` and
+//! `wall_binds` cells are solved by Clarabel. Every `_rebuild_baseline` is the path before kept
+//! solvers and the closed form: a new solver for every program.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use serde_json::json;
@@ -17,8 +22,9 @@ fn scenario(v: serde_json::Value) -> Scenario {
     validate_scenario(&doc, &Limits::default(), "").expect("valid bench scenario")
 }
 
-fn one_cell(walls: usize, max_input: bool) -> Scenario {
-    let verts: Vec<[f64; 2]> = if walls == 4 {
+/// The 4-wall rectangle or an 8-wall octagon about it.
+fn cell_vertices(walls: usize) -> Vec<[f64; 2]> {
+    if walls == 4 {
         vec![[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]]
     } else {
         (0..walls)
@@ -27,7 +33,21 @@ fn one_cell(walls: usize, max_input: bool) -> Scenario {
                 [2.0 + 2.4 * a.cos(), 1.0 + 1.3 * a.sin()]
             })
             .collect()
-    };
+    }
+}
+
+/// A cell whose rate a wall caps (method §5's second example: a fast reference near the top wall,
+/// `max_gain` 100), so that the program must be solved: `−k̄ I` does not meet the wall's barrier.
+fn wall_binds(walls: usize) -> Scenario {
+    scenario(json!({
+        "cells": [{"vertices": cell_vertices(walls)}],
+        "segments": [{"control_points": [[0.5, 1.0], [1.5, 1.8], [2.5, 1.8], [3.5, 1.0]], "duration": 1.0}],
+        "parameters": {"max_gain": 100.0},
+    }))
+}
+
+fn one_cell(walls: usize, max_input: bool) -> Scenario {
+    let verts = cell_vertices(walls);
     // every variant certifies (a benchmark of infeasible solves would measure something else)
     let mut params = json!({});
     if max_input {
@@ -77,6 +97,23 @@ fn bench(c: &mut Criterion) {
                 b.iter(|| solve_cell(&p, &rebuild))
             });
         }
+    }
+    for walls in [4, 8] {
+        let s = wall_binds(walls);
+        let p = CellProblem::from_scenario(&s, 0);
+        let out = solve_cell(&p, &SynthesisSettings::default());
+        assert_eq!(
+            out.status,
+            splinetrack_core::synthesis::CellStatus::Certified,
+            "{walls} walls, a wall binding"
+        );
+        // a rate below k̄: the gain bound's closed form does not apply, the program is solved
+        assert!(out.gamma.is_some_and(|g| g < 0.5 * s.params().max_gain));
+        let name = format!("{walls}_walls_wall_binds");
+        group.bench_function(&name, |b| b.iter(|| solve_cell(&p, &settings)));
+        group.bench_function(format!("{name}_rebuild_baseline"), |b| {
+            b.iter(|| solve_cell(&p, &rebuild))
+        });
     }
     let s = one_cell(4, false);
     let p = CellProblem::from_scenario(&s, 0);
