@@ -171,7 +171,7 @@ fn gain_bound_optimum(p: &CellProblem) -> Option<Attempt> {
         .slacks
         .iter()
         .all(|(c, s)| *c == Constraint::MaxGain || *s >= 0.0);
-    (holds && check.passed).then(|| Attempt::Certified {
+    (holds && check.passed).then_some(Attempt::Certified {
         gamma: check.gamma,
         gain,
         check,
