@@ -91,9 +91,8 @@ fn warehouse() -> Raster {
     let mut r = Raster::new(w, h, UNKNOWN);
     r.fill(5, 5, w - 5, h - 5, WALL);
     r.fill(7, 7, w - 7, h - 7, FREE);
-    for (k, x) in [30usize, 60, 70, 110].iter().enumerate() {
-        let _ = k;
-        r.fill(*x, 25, x + 10, 85, WALL);
+    for x in [30usize, 60, 70, 110] {
+        r.fill(x, 25, x + 10, 85, WALL);
     }
     r
 }
@@ -620,11 +619,10 @@ async fn bad_grids_get_problem_json_over_http() {
     assert_eq!(status, 422, "{p}");
     assert_eq!(p["errors"][0]["code"], "start_outside", "{p}");
     assert!(
-        p["errors"][0]["detail"]
+        p["errors"][0]["message"]
             .as_str()
             .unwrap_or_default()
-            .contains("unknown")
-            || p.to_string().contains("unknown cell"),
+            .contains("in an unknown cell"),
         "{p}"
     );
     assert_eq!(pointers, vec!["/start".to_string()]);
@@ -777,4 +775,131 @@ fn reading_a_grid_stops_when_its_request_is_cancelled() {
         &Cancel::never()
     )
     .is_ok_and(|r| r.is_ok()));
+}
+
+/// A 6 m × 4 m room at 0.1 m with a U-shaped rack (its cavity 1 m wide, 0.3 m deep, open at
+/// the top) and a box 0.1 m square in the cavity's mouth, apart from the rack.
+fn u_rack_with_a_box() -> Raster {
+    let mut r = Raster::new(60, 40, FREE);
+    r.fill(10, 10, 24, 12, WALL); // the bottom
+    r.fill(10, 12, 12, 15, WALL); // the arms
+    r.fill(22, 12, 24, 15, WALL);
+    r.fill(16, 13, 17, 14, WALL); // the box
+    r
+}
+
+#[tokio::test]
+async fn obstacles_that_simplification_makes_touch_are_reported_and_starts_it_covers_refused() {
+    let app = spawn().await;
+    let mut map = grid_map(&u_rack_with_a_box().pgm(), 0.1, [0.0, 0.0, 0.0]);
+    // traced exactly: two obstacles apart, nothing merged
+    map["occupancy_grid"]["tolerance"] = json!(0.0);
+    let (status, d) = json_of(app.post("/v1/decompose", &json!({ "map": map })).await).await;
+    assert_eq!(status, 200, "{d}");
+    assert_eq!(d["map"]["grid"]["merged_count"], 0, "{}", d["map"]);
+    // a tolerance of 3 cells closes the cavity over the box: one obstacle, the merge reported
+    map["occupancy_grid"]["tolerance"] = json!(0.3);
+    let (status, d) = json_of(app.post("/v1/decompose", &json!({ "map": map })).await).await;
+    assert_eq!(status, 200, "{d}");
+    let g = &d["map"]["grid"];
+    assert_eq!(g["simplified"], true, "{g}");
+    assert_eq!(g["merged_count"], 1, "{g}");
+    assert_eq!(g["merged"][0]["into"], "hole", "{g}");
+    assert_eq!(g["merged"][0]["obstacles"], 2, "{g}");
+    let at: Vec<[f64; 2]> = serde_json::from_value(g["merged"][0]["at"].clone()).unwrap();
+    assert!(
+        at.iter()
+            .any(|p| (p[0] - 1.65).abs() < 1e-9 && (p[1] - 1.35).abs() < 1e-9),
+        "the box's centre is listed: {at:?}"
+    );
+    // a start in the cavity (a free cell, within the tolerance of the rack) is refused at /start
+    let req = json!({"map": map, "start": [1.45, 1.25], "goal": [5.0, 3.0], "speed": 1.0});
+    let (status, _, pointers, p) = problem_of(app.post("/v1/plan", &req).await).await;
+    assert_eq!(status, 422, "{p}");
+    assert_eq!(p["errors"][0]["code"], "start_outside", "{p}");
+    assert_eq!(pointers, vec!["/start".to_string()]);
+    assert!(
+        p["errors"][0]["message"]
+            .as_str()
+            .unwrap_or_default()
+            .contains("tolerance"),
+        "{p}"
+    );
+}
+
+#[tokio::test]
+async fn a_grid_whose_free_space_exceeds_the_map_limits_is_refused_at_the_grid() {
+    // 24 specks of one cell, apart from each other and the walls
+    let mut r = Raster::new(30, 20, FREE);
+    for j in 0..4 {
+        for i in 0..6 {
+            r.fill(3 + 4 * i, 3 + 4 * j, 4 + 4 * i, 4 + 4 * j, WALL);
+        }
+    }
+    let limits = Limits {
+        max_map_holes: 20,
+        max_map_vertices: 1000,
+        ..Limits::default()
+    };
+    let app = spawn_config(splinetrack::config::ServeConfig { limits, ..config() }).await;
+    let map = grid_map(&r.pgm(), 0.1, [0.0, 0.0, 0.0]);
+    let (status, code, pointers, p) =
+        problem_of(app.post("/v1/decompose", &json!({ "map": map })).await).await;
+    assert_eq!((status, code.as_str()), (413, "too_large"), "{p}");
+    assert_eq!(pointers, vec!["/map/occupancy_grid".to_string()]);
+    let message = p["errors"][0]["message"].as_str().unwrap_or_default();
+    assert!(
+        message.contains("24 holes")
+            && message.contains("limit of 20")
+            && message.contains("min_area"),
+        "{p}"
+    );
+    // over the vertex limit too (4 + 24 · 4 vertices), on the plan endpoint
+    let few = Limits {
+        max_map_vertices: 99,
+        ..Limits::default()
+    };
+    let errs = codes_and_pointers(validate_with(map.clone(), &few));
+    assert_eq!(
+        errs,
+        vec![(ErrorCode::TooLarge, "/map/occupancy_grid".to_string())]
+    );
+    let req = json!({"map": map, "start": [0.1, 0.1], "goal": [2.5, 1.5], "speed": 1.0});
+    let (status, _, pointers, p) = problem_of(app.post("/v1/plan", &req).await).await;
+    assert_eq!(status, 413, "{p}");
+    assert_eq!(pointers, vec!["/map/occupancy_grid".to_string()]);
+    // removed as specks, the map is within the limits
+    let mut asked = map;
+    asked["occupancy_grid"]["min_area"] = json!(0.02);
+    let (status, d) = json_of(app.post("/v1/decompose", &json!({ "map": asked })).await).await;
+    assert_eq!(status, 200, "{d}");
+    assert_eq!(d["map"]["grid"]["removed_count"], 24);
+}
+
+#[tokio::test]
+async fn a_fleet_is_planned_on_an_occupancy_grid() {
+    let app = spawn().await;
+    // two rooms split by a wall; robots in the larger one
+    let mut r = Raster::new(120, 50, FREE);
+    r.fill(80, 0, 82, 50, WALL);
+    r.fill(30, 15, 50, 35, WALL);
+    let mut map = grid_map(&r.pgm(), 0.1, [0.0, 0.0, 0.0]);
+    map["frame"] = json!("hall");
+    let mut req = json!({"map": map, "speed": 1.0,
+    "parameters": {"clearance": 0.2, "certificate": "tube", "tube_radius": 0.1,
+        "max_speed": 2.0, "disturbance_bound": 0.05},
+    "robots": [
+        {"id": "a", "start": [1.0, 1.0], "goal": [7.0, 4.0]},
+        {"id": "b", "start": [7.0, 1.0], "goal": [1.0, 4.0]}
+    ]});
+    let (status, f) = json_of(app.post("/v1/fleet/plan", &req).await).await;
+    assert_eq!(status, 200, "{f}");
+    assert_eq!(f["map"]["frame"], "hall", "{}", f["map"]);
+    assert_eq!(f["map"]["grid"]["ignored_count"], 1, "{}", f["map"]);
+    assert_eq!(f["robots"].as_array().map(Vec::len), Some(2), "{f}");
+    // a robot starting in the other room is refused at its start
+    req["robots"][1]["start"] = json!([10.0, 2.5]);
+    let (status, _, pointers, p) = problem_of(app.post("/v1/fleet/plan", &req).await).await;
+    assert_eq!(status, 422, "{p}");
+    assert_eq!(pointers, vec!["/robots/1/start".to_string()], "{p}");
 }

@@ -11,8 +11,8 @@ use crate::bounds::COORDINATE;
 use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::geometry::{
-    FreeSpace, GridError, GridMode, GridPose, GridReading, GridSettings, OccupancyGrid, Pick,
-    Region, P2,
+    FreeSpace, GridError, GridMode, GridPose, GridReading, GridSettings, MergeInto, OccupancyGrid,
+    Pick, Region, P2,
 };
 use splinetrack_core::Limits;
 
@@ -24,8 +24,8 @@ pub struct OccupancyGridDoc {
     /// (grey, grey and alpha, RGB or RGBA, any bit depth; colours are averaged, a transparent
     /// pixel is unknown). The top row of the image is the grid's far edge (largest y).
     pub image: String,
-    /// The side of a cell (m), in (0, 1000].
-    #[schema(minimum = 0, maximum = 1000)]
+    /// The side of a cell (m), in (0, 1000] (0 is refused).
+    #[schema(exclusive_minimum = 0, maximum = 1000)]
     pub resolution: f64,
     /// `[x, y, yaw]`: the pose of the grid's bottom-left corner in the map's frame (m, m, rad);
     /// the grid is turned by `yaw` about it, in [−2π, 2π].
@@ -48,9 +48,13 @@ pub struct OccupancyGridDoc {
     /// How far (m) simplifying the traced outline may move a wall into free space (never out of
     /// it); default one cell, at most 100 cells. 0 keeps the traced outline.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0)]
     pub tolerance: Option<f64>,
-    /// Obstacles smaller than this (m²) are removed (taken as free) and listed; default none.
+    /// Obstacles smaller than this (m²) are removed (taken as free) and listed; default none. A
+    /// noisy grid's specks of a few cells each can exceed the map's hole and vertex limits: give
+    /// the area of the largest speck to remove them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0)]
     pub min_area: Option<f64>,
 }
 
@@ -98,6 +102,25 @@ pub struct GridNotesDoc {
     /// Obstacles removed as smaller than `min_area`, largest first; at most 100 listed.
     pub removed: Vec<RegionDoc>,
     pub removed_count: usize,
+    /// Obstacles that the simplification made touch each other or the outline, merged by an exact
+    /// union (the free space is the outline's area less the obstacles'); at most 100 listed,
+    /// `merged_count` in all.
+    #[serde(default)]
+    pub merged: Vec<GridMergedDoc>,
+    #[serde(default)]
+    pub merged_count: usize,
+}
+
+/// Obstacles of a grid, as traced, that became one obstacle or part of the outline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GridMergedDoc {
+    pub into: crate::map::MergedInto,
+    /// How many obstacles were merged.
+    pub obstacles: usize,
+    /// Per obstacle (at most 100), the mean of its traced corners in the map's frame.
+    #[schema(value_type = Vec<Vec<f64>>)]
+    pub at: Vec<[f64; 2]>,
 }
 
 /// A region of a grid.
@@ -477,6 +500,8 @@ fn read_grid(
         tolerance,
         min_area,
         pick,
+        max_vertices: limits.max_map_vertices,
+        max_holes: limits.max_map_holes,
     };
     let read = match grid.free_space(&settings, cancel) {
         Ok(read) => read,
@@ -503,6 +528,33 @@ fn read_grid(
                 "the goal lies in a free region of the occupancy grid that the start's does not \
                  reach (the answer's map.grid.ignored lists the regions not used)",
             ),
+            GridError::StartSimplifiedAway => Invalid::one(
+                C::StartOutside,
+                ptr(request, "start"),
+                format!(
+                    "the start lies in a free cell within the simplification's tolerance \
+                     ({tolerance} m) of a wall, outside the free space used: move it away from the \
+                     wall or give a smaller `tolerance` (0 keeps the traced outline)"
+                ),
+            ),
+            GridError::GoalSimplifiedAway => Invalid::one(
+                C::GoalOutside,
+                ptr(request, "goal"),
+                format!(
+                    "the goal lies in a free cell within the simplification's tolerance \
+                     ({tolerance} m) of a wall, outside the free space used: move it away from the \
+                     wall or give a smaller `tolerance` (0 keeps the traced outline)"
+                ),
+            ),
+            GridError::TooLarge { what, count, limit } => Invalid::one(
+                C::TooLarge,
+                base,
+                format!(
+                    "the grid's free space has {count} {what} after simplification, more than \
+                     the limit of {limit} {what} of a map: give `min_area` to remove small \
+                     obstacles (specks of noise), or a larger `tolerance`"
+                ),
+            ),
             other => Invalid::one(C::OutOfRange, at("image"), other.to_string()),
         })),
     };
@@ -528,6 +580,25 @@ fn read_grid(
         ignored_count: read.ignored.len(),
         removed: regions(&read.removed),
         removed_count: read.removed.len(),
+        merged: read
+            .merged
+            .iter()
+            .take(MAX_LISTED)
+            .map(|m| GridMergedDoc {
+                into: match m.into {
+                    MergeInto::Boundary => crate::map::MergedInto::Boundary,
+                    MergeInto::Hole => crate::map::MergedInto::Hole,
+                },
+                obstacles: m.obstacles.len(),
+                at: m
+                    .obstacles
+                    .iter()
+                    .take(MAX_LISTED)
+                    .map(|p| [p.x, p.y])
+                    .collect(),
+            })
+            .collect(),
+        merged_count: read.merged.len(),
     };
     Ok(Ok((read.space, notes)))
 }

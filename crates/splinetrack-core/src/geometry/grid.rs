@@ -17,11 +17,19 @@
 //!    run lies on the obstacle side of the chord and within `tolerance` of it, so a wall moves into
 //!    free space by at most the tolerance and never out of it — the simplified free space lies in
 //!    the traced one. If the simplified rings do not form a valid map (a chord across a narrow
-//!    gap), the traced rings are used.
+//!    gap), the traced rings are used. Obstacles that simplification makes touch are merged
+//!    ([`FreeSpace::merging`]) and listed.
+//! 7. **Limits**: the rings used may have at most [`GridSettings::max_vertices`] vertices and
+//!    [`GridSettings::max_holes`] holes (checked before they are validated, and of the free space
+//!    made), or the grid is refused ([`GridError::TooLarge`]). A start (and goal) that the
+//!    simplification left outside the free space (within the tolerance of a wall) is refused.
+//!
+//! Every step polls the [`Cancel`] it is given: per 256 rows, per 1024 vertices simplified, and
+//! before each validation and union of the rings.
 
 use super::convex::{signed_area, P2};
-use super::map::{FreeSpace, MapDefect};
-use super::merge::Merge;
+use super::map::{FreeSpace, Location, MapDefect};
+use super::merge::MergeInto;
 use crate::cancel::{Cancel, Cancelled};
 
 /// How pixel values are read (ROS map_server's `mode`).
@@ -131,6 +139,21 @@ pub enum GridError {
     /// The goal lies in a free region not connected to the start's.
     #[error("the goal lies in a free region of the grid that the start's does not reach")]
     Disconnected,
+    /// The start lies in a free cell but outside the simplified free space (within the
+    /// tolerance of a wall).
+    #[error("the start lies within the simplification's tolerance of a wall")]
+    StartSimplifiedAway,
+    /// The goal lies in a free cell but outside the simplified free space.
+    #[error("the goal lies within the simplification's tolerance of a wall")]
+    GoalSimplifiedAway,
+    /// The free space has more vertices or holes than allowed.
+    #[error("the grid's free space has {count} {what}, more than the limit of {limit}")]
+    TooLarge {
+        /// `"vertices"` or `"holes"`.
+        what: &'static str,
+        count: usize,
+        limit: usize,
+    },
     #[error(transparent)]
     Cancelled(#[from] Cancelled),
 }
@@ -152,6 +175,17 @@ pub struct GridSettings {
     /// Obstacles (holes) of less area (m²) are removed; 0 removes none.
     pub min_area: f64,
     pub pick: Pick,
+    /// The most vertices (all rings) and holes the free space used may have.
+    pub max_vertices: usize,
+    pub max_holes: usize,
+}
+
+/// Obstacles (as traced) that simplification made touch each other or the outline, merged.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObstacleMerge {
+    pub into: MergeInto,
+    /// Per obstacle merged, the mean of its corners (world).
+    pub obstacles: Vec<P2>,
 }
 
 /// A free region of a grid that was not used, or an obstacle that was removed.
@@ -181,7 +215,7 @@ pub struct GridSpace {
     /// Free cells taken as not free to separate regions touching only at a corner.
     pub separated: usize,
     /// Obstacles that simplification made touch, merged.
-    pub merged: Vec<Merge>,
+    pub merged: Vec<ObstacleMerge>,
 }
 
 const NONE: u32 = u32::MAX;
@@ -351,11 +385,10 @@ impl OccupancyGrid {
             .map_err(|_| GridError::Invalid(vec![MapDefect::Empty { polygon: Some(0) }]))?;
         removed.sort_by(|a, b| b.area.total_cmp(&a.area));
         let tol = settings.tolerance / self.resolution;
-        let simple: Vec<Vec<P2>> = std::iter::once(&outline)
-            .chain(&holes)
-            .map(|r| simplify(r, tol))
-            .collect();
-        cancel.check()?;
+        let mut simple: Vec<Vec<P2>> = Vec::with_capacity(holes.len() + 1);
+        for r in std::iter::once(&outline).chain(&holes) {
+            simple.push(simplify(r, tol, cancel)?);
+        }
         let to_world = |rs: &[Vec<P2>]| -> Vec<Vec<Vec<P2>>> {
             vec![rs
                 .iter()
@@ -364,19 +397,56 @@ impl OccupancyGrid {
         };
         let simple_ok = simple.iter().all(|r| r.len() >= 3);
         let attempt = if simple_ok {
-            FreeSpace::merging(to_world(&simple)).ok()
+            settings.within_limits(&simple)?;
+            FreeSpace::merging_polled(to_world(&simple), cancel)?.ok()
         } else {
             None
         };
-        let (space, merged, simplified) = match attempt {
-            Some((space, merged)) => (space, merged, true),
+        let (space, merges, used, simplified) = match attempt {
+            Some((space, merges)) => (space, merges, simple, true),
             None => {
                 let exact: Vec<Vec<P2>> = std::iter::once(outline).chain(holes).collect();
-                let (space, merged) =
-                    FreeSpace::merging(to_world(&exact)).map_err(GridError::Invalid)?;
-                (space, merged, false)
+                settings.within_limits(&exact)?;
+                let (space, merges) = FreeSpace::merging_polled(to_world(&exact), cancel)?
+                    .map_err(GridError::Invalid)?;
+                (space, merges, exact, false)
             }
         };
+        // merging may add vertices where obstacles overlap: the free space made is checked too
+        let made_holes: usize = space
+            .polygons()
+            .iter()
+            .map(|p| p.len().saturating_sub(1))
+            .sum();
+        settings.check("vertices", space.vertex_count(), settings.max_vertices)?;
+        settings.check("holes", made_holes, settings.max_holes)?;
+        if let Pick::Holding(start, goal) = settings.pick {
+            if !matches!(space.locate(&start), Location::Free { .. }) {
+                return Err(GridError::StartSimplifiedAway);
+            }
+            if let Some(g) = goal {
+                if !matches!(space.locate(&g), Location::Free { .. }) {
+                    return Err(GridError::GoalSimplifiedAway);
+                }
+            }
+        }
+        // ring k ≥ 1 of the rings used is obstacle k − 1 (the outline is ring 0)
+        let merged = merges
+            .into_iter()
+            .map(|m| ObstacleMerge {
+                into: m.into,
+                obstacles: m
+                    .rings
+                    .iter()
+                    .filter(|&&k| k >= 1)
+                    .filter_map(|&k| used.get(k))
+                    .map(|r| {
+                        let c = r.iter().sum::<P2>() / r.len().max(1) as f64;
+                        self.world(c.x, c.y)
+                    })
+                    .collect(),
+            })
+            .collect();
         Ok(GridSpace {
             vertices: space.vertex_count(),
             space,
@@ -387,6 +457,24 @@ impl OccupancyGrid {
             separated,
             merged,
         })
+    }
+}
+
+impl GridSettings {
+    /// `Err(TooLarge)` when `count` exceeds `limit`.
+    fn check(&self, what: &'static str, count: usize, limit: usize) -> Result<(), GridError> {
+        if count > limit {
+            Err(GridError::TooLarge { what, count, limit })
+        } else {
+            Ok(())
+        }
+    }
+
+    /// The rings (outline first, then the holes) within the vertex and hole limits.
+    fn within_limits(&self, rings: &[Vec<P2>]) -> Result<(), GridError> {
+        let vertices: usize = rings.iter().map(Vec::len).sum();
+        self.check("vertices", vertices, self.max_vertices)?;
+        self.check("holes", rings.len().saturating_sub(1), self.max_holes)
     }
 }
 
@@ -573,11 +661,13 @@ fn corners(path: Vec<P2>) -> Vec<P2> {
 /// The longest run a chord may replace (vertices): bounds the work per chord.
 const MAX_RUN: usize = 256;
 
-/// A ring simplified as the module's documentation says (grid coordinates, `tol` in cells).
-fn simplify(ring: &[P2], tol: f64) -> Vec<P2> {
+/// A ring simplified as the module's documentation says (grid coordinates, `tol` in cells),
+/// polling `cancel` every 1024 vertices (each tries up to [`MAX_RUN`] chords).
+fn simplify(ring: &[P2], tol: f64, cancel: &Cancel) -> Result<Vec<P2>, Cancelled> {
+    cancel.check()?;
     let n = ring.len();
     if n <= 4 || tol <= 0.0 {
-        return ring.to_vec();
+        return Ok(ring.to_vec());
     }
     // start at a vertex kept by any chord: the lowest-leftmost, a corner of the outline's hull
     let s = (0..n)
@@ -590,7 +680,12 @@ fn simplify(ring: &[P2], tol: f64) -> Vec<P2> {
     let pt = |k: usize| ring[(s + k) % n];
     let mut out = vec![pt(0)];
     let mut i = 0;
+    let mut polled = 0;
     while i < n {
+        if i >= polled + 1024 {
+            cancel.check()?;
+            polled = i;
+        }
         let a = pt(i);
         let mut best = i + 1;
         let mut j = i + 2;
@@ -615,7 +710,7 @@ fn simplify(ring: &[P2], tol: f64) -> Vec<P2> {
         }
         i = best;
     }
-    out
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -655,6 +750,8 @@ mod tests {
             tolerance: 0.0,
             min_area: 0.0,
             pick: Pick::Largest,
+            max_vertices: 1_000_000,
+            max_holes: 100_000,
         }
     }
 
@@ -742,5 +839,134 @@ mod tests {
                 assert!(inside, "{w}");
             }
         }
+    }
+
+    #[test]
+    fn obstacles_that_simplification_makes_touch_are_merged_and_listed() {
+        // a U-shaped obstacle (its cavity 6 × 3 cells, open at the top) and a one-cell obstacle
+        // apart from it in the cavity
+        let g = grid(&[
+            "..............",
+            "..............",
+            "..#......#....",
+            "..#...#..#....",
+            "..#......#....",
+            "..########....",
+            "..............",
+            "..............",
+        ]);
+        let exact = g.free_space(&settings(), &Cancel::never()).unwrap();
+        assert!(exact.merged.is_empty());
+        assert_eq!(exact.space.polygons()[0].len(), 3);
+        let three = GridSettings {
+            tolerance: 3.0,
+            ..settings()
+        };
+        let s = g.free_space(&three, &Cancel::never()).unwrap();
+        assert!(s.simplified);
+        // the U's mouth is closed by a chord over the speck: one obstacle, the merge listed
+        assert_eq!(s.space.polygons()[0].len(), 2, "{:?}", s.space.polygons());
+        assert_eq!(s.merged.len(), 1, "{:?}", s.merged);
+        assert_eq!(s.merged[0].into, MergeInto::Hole);
+        assert_eq!(s.merged[0].obstacles.len(), 2);
+        // the speck's centre (6.5, 4.5) is one of the obstacles named
+        assert!(s.merged[0]
+            .obstacles
+            .iter()
+            .any(|p| (p - P2::new(6.5, 4.5)).norm() < 1e-9));
+        // a start in the cavity is in a free cell, but not in the simplified free space
+        let start = GridSettings {
+            pick: Pick::Holding(P2::new(4.5, 3.5), None),
+            ..three
+        };
+        assert_eq!(
+            g.free_space(&start, &Cancel::never()),
+            Err(GridError::StartSimplifiedAway)
+        );
+        let goal = GridSettings {
+            pick: Pick::Holding(P2::new(0.5, 0.5), Some(P2::new(4.5, 3.5))),
+            ..three
+        };
+        assert_eq!(
+            g.free_space(&goal, &Cancel::never()),
+            Err(GridError::GoalSimplifiedAway)
+        );
+    }
+
+    #[test]
+    fn the_rings_used_are_held_to_the_vertex_and_hole_limits() {
+        // 30 one-cell specks two cells apart
+        let mut rows = vec![".".repeat(25); 17];
+        for j in 0..5 {
+            for i in 0..6 {
+                rows[2 + 3 * j].replace_range(2 + 4 * i..3 + 4 * i, "#");
+            }
+        }
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        let g = grid(&refs);
+        let few = GridSettings {
+            max_holes: 29,
+            ..settings()
+        };
+        assert_eq!(
+            g.free_space(&few, &Cancel::never()),
+            Err(GridError::TooLarge {
+                what: "holes",
+                count: 30,
+                limit: 29
+            })
+        );
+        let short = GridSettings {
+            max_vertices: 4 + 30 * 4 - 1,
+            ..settings()
+        };
+        assert!(matches!(
+            g.free_space(&short, &Cancel::never()),
+            Err(GridError::TooLarge {
+                what: "vertices",
+                ..
+            })
+        ));
+        // removed as specks, they no longer count
+        let removed = GridSettings {
+            min_area: 1.5,
+            ..few
+        };
+        let s = g.free_space(&removed, &Cancel::never()).unwrap();
+        assert_eq!((s.removed.len(), s.space.polygons()[0].len()), (30, 1));
+    }
+
+    #[test]
+    fn simplification_and_merging_stop_when_cancelled() {
+        // a long staircase: simplified in full without a cancel, stopped with one
+        let ring: Vec<P2> = (0..5000)
+            .flat_map(|k| {
+                let k = k as f64;
+                [P2::new(k, -k), P2::new(k + 1.0, -k)]
+            })
+            .chain([
+                P2::new(5000.0, -5000.0),
+                P2::new(5000.0, 1.0),
+                P2::new(0.0, 1.0),
+            ])
+            .collect();
+        let cancel = Cancel::new(None);
+        assert!(simplify(&ring, 1.0, &cancel).unwrap().len() < ring.len());
+        cancel.cancel();
+        assert_eq!(simplify(&ring, 1.0, &cancel), Err(Cancelled));
+        let square = vec![vec![vec![
+            P2::new(0.0, 0.0),
+            P2::new(1.0, 0.0),
+            P2::new(1.0, 1.0),
+            P2::new(0.0, 1.0),
+        ]]];
+        assert_eq!(
+            FreeSpace::merging_polled(square.clone(), &cancel).map(|r| r.is_ok()),
+            Err(Cancelled)
+        );
+        assert_eq!(
+            FreeSpace::merging_polled(square, &Cancel::never()).map(|r| r.is_ok()),
+            Ok(true)
+        );
     }
 }

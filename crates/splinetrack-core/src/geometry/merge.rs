@@ -11,7 +11,11 @@ use geo::{Area, BooleanOps, BoundingRect, Intersects};
 
 use super::convex::{signed_area, P2};
 use super::map::{FreeSpace, Location, MapDefect};
+use crate::cancel::{Cancel, Cancelled};
 use crate::tolerance::MAP_REL;
+
+/// A map merged into a free space and the merges made, or the defects that refuse it.
+pub type MergeResult = Result<(FreeSpace, Vec<Merge>), Vec<MapDefect>>;
 
 /// What a merge made of a polygon's rings (indices into the polygon's ring list as given: 0 is
 /// the boundary, `k ≥ 1` hole `k − 1`).
@@ -50,15 +54,26 @@ impl FreeSpace {
     /// indices into `polygons` as given. A merge that does not make the map valid (rings that come
     /// closer than the tolerance without touching) is refused with the defects of the map as given.
     pub fn merging(polygons: Vec<Vec<Vec<P2>>>) -> Result<(FreeSpace, Vec<Merge>), Vec<MapDefect>> {
+        // `Cancel::never` does not fire: the outer error is not reached
+        FreeSpace::merging_polled(polygons, &Cancel::never()).unwrap_or_else(|_| Err(Vec::new()))
+    }
+
+    /// As [`FreeSpace::merging`], polling `cancel` before each validation of the map and before
+    /// each polygon's union (a grid's traced free space can have many thousand rings).
+    pub fn merging_polled(
+        polygons: Vec<Vec<Vec<P2>>>,
+        cancel: &Cancel,
+    ) -> Result<MergeResult, Cancelled> {
+        cancel.check()?;
         let first = match FreeSpace::new(polygons.clone()) {
-            Ok(f) => return Ok((f, Vec::new())),
+            Ok(f) => return Ok(Ok((f, Vec::new()))),
             Err(defects) => defects,
         };
         let mut todo: Vec<usize> = Vec::with_capacity(first.len());
         for d in &first {
             match mergeable(d) {
                 Some(p) => todo.push(p),
-                None => return Err(first),
+                None => return Ok(Err(first)),
             }
         }
         // the defects of one validation are capped: polygons are merged until none is left
@@ -70,8 +85,9 @@ impl FreeSpace {
             for &p in &todo {
                 if merged_polygons[p].is_some() {
                     // merged already, and still touching: refuse the map as given
-                    return Err(first);
+                    return Ok(Err(first));
                 }
+                cancel.check()?;
                 let (pieces, m) = merge_polygon(p, &polygons[p]);
                 merged_polygons[p] = Some(pieces);
                 merges.extend(m);
@@ -84,10 +100,11 @@ impl FreeSpace {
                     None => vec![given.clone()],
                 })
                 .collect();
+            cancel.check()?;
             match FreeSpace::new(rebuilt) {
                 Ok(f) => {
                     merges.sort_by(|a, b| (a.polygon, &a.rings).cmp(&(b.polygon, &b.rings)));
-                    return Ok((f, merges));
+                    return Ok(Ok((f, merges)));
                 }
                 Err(defects) => {
                     // the indices of a rebuilt map are not those given: map polygons back
@@ -96,7 +113,7 @@ impl FreeSpace {
                     for d in &defects {
                         match mergeable(d) {
                             Some(p) if merged_polygons[back[p]].is_none() => todo.push(back[p]),
-                            _ => return Err(first),
+                            _ => return Ok(Err(first)),
                         }
                     }
                 }
