@@ -11,7 +11,7 @@ use super::validate::{dynamics, parameters, point};
 use super::{CellDoc, DynamicsDoc, ParametersDoc, PlanReport};
 use crate::bounds::schema::{PlanSpeed, Position};
 use crate::bounds::PLAN_SPEED;
-use splinetrack_core::cancel::Cancel;
+use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::fleet::{FleetPlan, FleetProblem, FleetRobot, Hold, Schedule};
 use splinetrack_core::geometry::Pick;
@@ -252,6 +252,41 @@ pub fn validate_fleet_request(
     doc: &FleetPlanRequestDoc,
     limits: &Limits,
 ) -> Result<FleetInput, Invalid> {
+    validate_fleet_request_within(doc, limits, &Cancel::never())
+        .unwrap_or_else(|c| Err(Invalid::one(C::OutOfRange, "", c.to_string())))
+}
+
+/// As [`validate_fleet_request`], polling `cancel` while reading an occupancy grid.
+pub fn validate_fleet_request_within(
+    doc: &FleetPlanRequestDoc,
+    limits: &Limits,
+    cancel: &Cancel,
+) -> Result<Result<FleetInput, Invalid>, Cancelled> {
+    match validate_fleet(doc, limits, cancel) {
+        Ok(input) => Ok(Ok(input)),
+        Err(Failed::Invalid(e)) => Ok(Err(e)),
+        Err(Failed::Cancelled(c)) => Err(c),
+    }
+}
+
+/// Why a fleet request was not validated.
+enum Failed {
+    Invalid(Invalid),
+    Cancelled(Cancelled),
+}
+
+impl From<Invalid> for Failed {
+    fn from(e: Invalid) -> Self {
+        Failed::Invalid(e)
+    }
+}
+
+/// The validation of [`validate_fleet_request_within`].
+fn validate_fleet(
+    doc: &FleetPlanRequestDoc,
+    limits: &Limits,
+    cancel: &Cancel,
+) -> Result<FleetInput, Failed> {
     let mut errs = Errors::default();
     if doc.robots.len() > limits.max_fleet_robots {
         errs.push(
@@ -274,10 +309,10 @@ pub fn validate_fleet_request(
         doc.cells.as_deref(),
         limits,
         Pick::Largest,
-        &Cancel::never(),
+        cancel,
         &mut errs,
     )
-    .map_err(|c| Invalid::one(C::OutOfRange, "", c.to_string()))?;
+    .map_err(Failed::Cancelled)?;
     let mut robots = Vec::with_capacity(doc.robots.len());
     for (i, r) in doc.robots.iter().enumerate() {
         let at = ptr("/robots", i);
@@ -360,9 +395,10 @@ pub fn validate_fleet_request(
                     once.into_invalid().unwrap_or(inv)
                 })
                 .map(|problem| FleetInput { problem, notes })
+                .map_err(Failed::Invalid)
         }
-        _ => Err(errs.into_invalid().unwrap_or_else(|| {
+        _ => Err(Failed::Invalid(errs.into_invalid().unwrap_or_else(|| {
             Invalid::one(C::OutOfRange, "", "the fleet request is inconsistent")
-        })),
+        }))),
     }
 }

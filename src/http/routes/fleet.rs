@@ -23,7 +23,7 @@ use crate::service::{cells_cost, validation_cost, Cost};
 use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::fleet::{plan_fleet, FleetSettings};
 use splinetrack_documents::{
-    validate_fleet_request, validate_fleet_rollout, FleetPlanReport, FleetPlanRequestDoc,
+    validate_fleet_request_within, validate_fleet_rollout, FleetPlanReport, FleetPlanRequestDoc,
     FleetRolloutReport, FleetRolloutRequestDoc,
 };
 
@@ -80,10 +80,10 @@ pub async fn fleet_plan(
     };
     let input = st
         .service
-        .compute(cost, deadline, move |_| {
-            validate_fleet_request(&doc, &limits)
+        .compute(cost, deadline, move |cancel| {
+            validate_fleet_request_within(&doc, &limits, cancel)
         })
-        .await??;
+        .await???;
     let (problem, notes) = (input.problem, input.notes);
     let settings = FleetSettings {
         plan: plan_settings(&st),

@@ -27,7 +27,7 @@ use splinetrack_core::planning::{plan_with, PlanSpace};
 use splinetrack_core::render::{self, check_drawable, plot as render};
 use splinetrack_core::rollout::simulate_on;
 use splinetrack_documents::{
-    validate_fleet_request, validate_rollout, FleetPlanRequestDoc, NoiseDoc, PlotKind,
+    validate_fleet_request_within, validate_rollout, FleetPlanRequestDoc, NoiseDoc, PlotKind,
     PlotRequestDoc, RandomAgentsDoc, RolloutDoc, RolloutRequestDoc, ScenarioDoc,
 };
 
@@ -184,10 +184,10 @@ pub async fn plot_document(
             };
             let problem = st
                 .service
-                .compute(cost, deadline, move |_| {
-                    validate_fleet_request(&doc, &limits)
+                .compute(cost, deadline, move |cancel| {
+                    validate_fleet_request_within(&doc, &limits, cancel)
                 })
-                .await??
+                .await???
                 .problem;
             let settings = FleetSettings {
                 plan: plan_settings(&st),
