@@ -98,7 +98,8 @@ fn warehouse() -> Raster {
 }
 
 /// Every decomposition cell lies in the grid's free cells: tested against each non-free pixel
-/// (a square of side `res`, turned by `yaw` about `origin`) the cell's bounding box reaches.
+/// (a square of side `res`, turned by `yaw` about `origin`) the cell's bounding box reaches,
+/// skipping those that lie beyond one of the cell's edges and computing the overlap of the others.
 fn assert_cells_in_raster(cells: &[ConvexPolygon], r: &Raster, res: f64, origin: [f64; 3]) {
     let (s, c) = origin[2].sin_cos();
     let world = |x: f64, y: f64| {
@@ -127,12 +128,47 @@ fn assert_cells_in_raster(cells: &[ConvexPolygon], r: &Raster, res: f64, origin:
                 && hi.1 <= r.h as f64 + 1e-9,
             "cell {k} leaves the grid"
         );
+        // the cell's edges as half-planes `n · p ≤ c` (grid coordinates), to skip at once the
+        // pixels that lie beyond one of them (the exact overlap is computed for the others)
+        let local_vertices: Vec<(f64, f64)> = cell.vertices().iter().map(local).collect();
+        let centre = local_vertices
+            .iter()
+            .fold((0.0, 0.0), |a, v| (a.0 + v.0, a.1 + v.1));
+        let centre = (
+            centre.0 / local_vertices.len() as f64,
+            centre.1 / local_vertices.len() as f64,
+        );
+        let edges: Vec<((f64, f64), f64)> = (0..local_vertices.len())
+            .map(|e| {
+                let (a, b) = (
+                    local_vertices[e],
+                    local_vertices[(e + 1) % local_vertices.len()],
+                );
+                let mut n = (b.1 - a.1, a.0 - b.0);
+                let len = n.0.hypot(n.1);
+                n = (n.0 / len, n.1 / len);
+                let mut c = n.0 * a.0 + n.1 * a.1;
+                if n.0 * centre.0 + n.1 * centre.1 > c {
+                    n = (-n.0, -n.1);
+                    c = -c;
+                }
+                (n, c)
+            })
+            .collect();
         for j in j0..j1 {
             for i in i0..i1 {
                 if r.at(i, j) == FREE {
                     continue;
                 }
                 let (i, j) = (i as f64, j as f64);
+                let beyond = edges.iter().any(|&(n, c)| {
+                    [(i, j), (i + 1.0, j), (i, j + 1.0), (i + 1.0, j + 1.0)]
+                        .iter()
+                        .all(|p| n.0 * p.0 + n.1 * p.1 >= c - 1e-9)
+                });
+                if beyond {
+                    continue;
+                }
                 let square = ConvexPolygon::new(vec![
                     world(i, j),
                     world(i + 1.0, j),
@@ -627,6 +663,22 @@ async fn bad_grids_get_problem_json_over_http() {
     );
     assert_eq!(pointers, vec!["/start".to_string()]);
     assert_statuses_declared(&app).await;
+}
+
+#[test]
+fn every_cell_of_the_2000_by_1000_hall_lies_in_its_free_cells() {
+    use crate::helpers::grid_hall::{hall_pgm, hall_pixels, H, RES, W};
+    let r = Raster {
+        w: W,
+        h: H,
+        px: hall_pixels(),
+    };
+    let m = validate(grid_map(&hall_pgm(), RES, [0.0, 0.0, 0.0])).unwrap();
+    let g = m.notes.grid.as_ref().unwrap();
+    assert!(g.simplified && g.vertices < g.traced_vertices, "{g:?}");
+    let d = decompose(&m.space, &Default::default(), &Cancel::never()).unwrap();
+    assert!(d.cells.len() > 100, "{} cells", d.cells.len());
+    assert_cells_in_raster(&d.cells, &r, RES, [0.0, 0.0, 0.0]);
 }
 
 #[test]

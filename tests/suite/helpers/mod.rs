@@ -1,7 +1,9 @@
 //! What the tests share: the real server started on port 0 and a reqwest client for it,
-//! deterministic slow solvers, the example loaders, and the random and map fixtures.
+//! deterministic slow solvers, the example loaders, and the random and map fixtures (the grid hall
+//! is shared with the grid benchmark).
 
 pub mod area;
+pub mod grid_hall;
 pub mod maps;
 pub mod random;
 
