@@ -54,7 +54,8 @@ fn geo_polygon(c: &ConvexPolygon) -> geo::Polygon<f64> {
     )
 }
 
-/// Every property the issue asks of a decomposition.
+/// A decomposition of `f` checked: cells convex and simple, inside the free space (no wall enters
+/// one), their union the free space, and the overlap graph exactly the pairs that share area.
 fn check(name: &str, f: &FreeSpace) {
     let d = decompose(f, &Default::default(), &Cancel::never()).expect("decomposes");
     let free = world_geo(f);

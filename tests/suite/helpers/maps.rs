@@ -17,7 +17,8 @@ fn pillar(cx: f64, cy: f64, h: f64, angle: f64) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// 10 × 4 m with a 2 × 1 m pillar in the middle (the example), as `{boundary, holes}`.
+/// 10 × 4 m with a 2 × 1 m pillar in the middle (as examples/map-corridor.json), as
+/// `{boundary, holes}`.
 pub fn corridor() -> Value {
     json!({"boundary": rect(0.0, 0.0, 10.0, 4.0), "holes": [rect(4.0, 1.5, 6.0, 2.5)]})
 }
