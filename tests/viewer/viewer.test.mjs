@@ -88,6 +88,26 @@ async function screenPoint(page, p) {
 
 const text = (page, key) => page.locator(`#summary dd[data-key="${key}"]`).textContent();
 
+/**
+ * Every route cell's fill is the page's own γ colour (`gammaColour` of viewer.js) of the API's γ
+ * for that cell, between the least and largest γ of the certified cells; the fills, in order.
+ */
+async function assertGammaFills(page, report) {
+  const certified = report.cells.filter((c) => c.status === 'certified').map((c) => c.gamma);
+  const [lo, hi] = [Math.min(...certified), Math.max(...certified)];
+  const expected = await page.evaluate(async ([cells, lo, hi]) => {
+    const { gammaColour } = await import('/viewer/viewer.js');
+    return cells.map((c) => (c.status === 'certified' ? gammaColour(c.gamma, lo, hi) : ''));
+  }, [report.cells, lo, hi]);
+  const fills = await page.$$eval('#route .route-cell', (ps) => ps.map((p) => [Number(p.dataset.cell), p.style.fill]));
+  assert.equal(fills.length, report.cells.length);
+  const norm = (c) => c.replace(/\s/g, '');
+  for (const [i, fill] of fills) {
+    assert.equal(norm(fill), norm(expected[i]), `cell ${i} (γ = ${report.cells[i].gamma}) is filled ${fill}, its colour is ${expected[i]}`);
+  }
+  return fills.map(([, f]) => norm(f));
+}
+
 test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the time', async () => {
   const { page, problems } = await newPage();
   await page.goto(`${base}/viewer`);
@@ -137,8 +157,7 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
   const info = await page.locator('#cell-info').textContent();
   assert.ok(info.includes(fmt(plan.result.cells[1].gamma)), `${info} shows γ = ${fmt(plan.result.cells[1].gamma)}`);
   assert.ok(info.includes(plan.result.cells[1].binding.join(', ') || 'none'), info);
-  const fills = await page.$$eval('#route .route-cell', (ps) => ps.map((p) => p.style.fill));
-  assert.ok(fills.every((f) => f.startsWith('rgb(')), 'every certified cell is coloured by its γ');
+  await assertGammaFills(page, plan.result);
   await page.screenshot({ path: join(output, 'plan.png') });
 
   // a rollout of 100 agents
@@ -191,6 +210,38 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
   const plan2 = await (await replanned).json();
   assert.equal(plan2.result.id, plan.result.id, 'the link plans the same scenario');
   await again.page.close();
+
+  // unicycles without wheel limits: none sent, no saturation counted
+  await page.fill('#agents', '10');
+  await page.selectOption('#model', 'unicycle');
+  let rolledOut = page.waitForResponse((r) => r.url().includes('/rollouts'));
+  await page.click('#rollout');
+  let res = await rolledOut;
+  assert.deepEqual(Object.keys(JSON.parse(res.request().postData()).model).sort(), ['kind', 'lookahead']);
+  const free = await res.json();
+  assert.ok(free.agents.every((a) => a.saturated_steps === undefined), 'no limits, no count');
+  await page.waitForFunction(() => window.splinetrackViewer.positions.length === 10);
+  assert.equal(await page.locator('#summary dd[data-key="saturated"]').count(), 0);
+  // a tight speed limit (0.3 m/s for a route planned at 1 m/s): the saturated agents are marked
+  await page.fill('#wheel-speed', '0.3');
+  await page.fill('#turn-rate', '');
+  rolledOut = page.waitForResponse((r) => r.url().includes('/rollouts'));
+  await page.click('#rollout');
+  res = await rolledOut;
+  const model = JSON.parse(res.request().postData()).model;
+  assert.deepEqual(model, { kind: 'unicycle', lookahead: 0.2, max_speed: 0.3 });
+  const limited = await res.json();
+  assert.equal(res.status(), 200, JSON.stringify(limited).slice(0, 300));
+  const saturated = limited.agents.filter((a) => a.saturated_steps > 0);
+  assert.ok(saturated.length > 0, 'a 0.3 m/s limit saturates the wheels');
+  await page.waitForSelector('#summary dd[data-key="saturated"]');
+  assert.equal(await text(page, 'saturated'), String(saturated.length));
+  const options = await page.$$eval('#agent-select option', (os) => os.map((o) => o.textContent));
+  limited.agents.forEach((a, i) => {
+    const marked = options[i].includes(`(saturated ${a.saturated_steps} steps)`);
+    assert.equal(marked, a.saturated_steps > 0, `agent ${i}: ${options[i]}, ${a.saturated_steps} saturated steps`);
+  });
+  await page.screenshot({ path: join(output, 'saturated.png') });
 
   // a click inside a route cell places a new start (the cell's details come from hover and focus)
   const corner = plan.scenario.cells[1].vertices;
@@ -248,6 +299,8 @@ test('by keyboard: typed start and goal, a tube certificate, and its tube drawn'
   }
   await page.selectOption('#certificate', 'tube');
   await page.fill('#tube-radius', '0.15');
+  // a speed limit makes the rates differ from cell to cell
+  await page.fill('#max-speed', '1.5');
   const planned = page.waitForResponse((r) => r.url().endsWith('/v1/plan'));
   await page.focus('#plan');
   await page.keyboard.press('Enter');
@@ -259,6 +312,13 @@ test('by keyboard: typed start and goal, a tube certificate, and its tube drawn'
   const plan = await res.json();
   assert.equal(res.status(), 200, JSON.stringify(plan));
   assert.equal(plan.scenario.parameters.tube_radius, 0.15);
+  assert.equal(plan.result.status, 'certified');
+  // the cells' rates differ, and so do their colours: each the page's colour of the API's γ
+  await page.waitForFunction((n) => document.querySelectorAll('#route .route-cell').length === n, plan.scenario.cells.length);
+  const fills = await assertGammaFills(page, plan.result);
+  const rates = plan.result.cells.map((c) => c.gamma);
+  assert.ok(Math.max(...rates) - Math.min(...rates) > 0.5, `the rates differ: ${rates}`);
+  assert.ok(new Set(fills).size > 1, `the cells of different γ have different colours: ${fills}`);
   await page.waitForSelector('#tube');
   assert.equal(Number(await page.locator('#tube').getAttribute('stroke-width')), 0.3);
   // the route's cells are in the tab order and say their rate
@@ -281,6 +341,8 @@ test('a scenario is solved and drawn the same way', async () => {
   await page.waitForFunction((n) => document.querySelectorAll('#route .route-cell').length === n, scenario.cells.length);
   assert.equal(await text(page, 'status'), report.status);
   assert.equal(await text(page, 'min-gamma'), fmt(Math.min(...report.cells.map((c) => c.gamma))));
+  // each cell's colour is the page's colour of the API's γ (here all at the gain cap: one colour)
+  await assertGammaFills(page, report);
   await page.locator('#route .route-cell[data-cell="3"]').focus();
   await page.waitForFunction(() => document.getElementById('cell-info').dataset.cell === '3');
   assert.ok((await page.locator('#cell-info').textContent()).includes(fmt(report.cells[3].gamma)));

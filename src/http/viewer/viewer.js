@@ -197,7 +197,7 @@ function bounds(points) {
 }
 
 /** γ as a colour, from light (the smallest γ of the route) to dark blue (the largest). */
-function gammaColour(gamma, lo, hi) {
+export function gammaColour(gamma, lo, hi) {
   // rates within 10⁻⁶ of each other are one rate (a solver's last digits are not a difference)
   const t = hi - lo > 1e-6 * Math.abs(hi) ? (gamma - lo) / (hi - lo) : 1;
   const stops = [[253, 231, 37], [94, 201, 98], [33, 145, 140], [59, 82, 139]];
@@ -444,6 +444,11 @@ function showSummary() {
     summaryRow(dl, 'collisions', String(r.collisions), 'collisions');
     summaryRow(dl, 'least clearance (m)', fmt(r.min_clearance), 'min-clearance');
     summaryRow(dl, 'largest error (m)', fmt(r.max_error), 'max-error');
+    // with wheel limits the answer counts each agent's saturated steps (absent without limits)
+    if (state.rollout.agents.some((a) => a.saturated_steps !== undefined && a.saturated_steps !== null)) {
+      const saturated = state.rollout.agents.filter((a) => (a.saturated_steps || 0) > 0).length;
+      summaryRow(dl, 'saturated agents (orange)', String(saturated), 'saturated');
+    }
   }
 }
 
@@ -596,7 +601,8 @@ function setUpPlots() {
   state.rollout.agents.forEach((a, i) => {
     const o = document.createElement('option');
     o.value = String(i);
-    o.textContent = `agent ${i}${a.collided ? ' (collided)' : ''}${a.arrived ? '' : ' (not arrived)'}`;
+    const saturated = (a.saturated_steps || 0) > 0 ? ` (saturated ${a.saturated_steps} steps)` : '';
+    o.textContent = `agent ${i}${a.collided ? ' (collided)' : ''}${a.arrived ? '' : ' (not arrived)'}${saturated}`;
     select.appendChild(o);
   });
   select.value = String(state.selectedAgent);
@@ -849,7 +855,14 @@ async function rollout() {
   const count = Math.round(Number($('agents').value));
   const seed = Math.round(Number($('seed').value));
   const body = { random_agents: { count, seed }, monitor: true, sample_every: 5 };
-  if ($('model').value === 'unicycle') body.model = { kind: 'unicycle', lookahead: Number($('lookahead').value) };
+  if ($('model').value === 'unicycle') {
+    body.model = { kind: 'unicycle', lookahead: Number($('lookahead').value) };
+    // the wheels' limits, when given: the answer then counts each agent's saturated steps
+    for (const [id, key] of [['wheel-speed', 'max_speed'], ['turn-rate', 'max_turn_rate']]) {
+      const v = $(id).value.trim();
+      if (v !== '') body.model[key] = Number(v);
+    }
+  }
   const noise = Number($('noise').value);
   if (noise > 0) body.noise = { kind: 'uniform', bound: noise, seed };
   state.sent = body;
@@ -921,7 +934,7 @@ function readPoint(xId, yId) {
   return x === '' || y === '' ? null : [Number(x), Number(y)];
 }
 
-const FORM = ['radius', 'speed', 'max-speed', 'certificate', 'tube-radius', 'disturbance', 'agents', 'model', 'lookahead', 'noise', 'seed'];
+const FORM = ['radius', 'speed', 'max-speed', 'certificate', 'tube-radius', 'disturbance', 'agents', 'model', 'lookahead', 'wheel-speed', 'turn-rate', 'noise', 'seed'];
 
 function viewState() {
   const v = { start: state.start, goal: state.goal, form: {} };
