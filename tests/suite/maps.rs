@@ -954,4 +954,10 @@ async fn a_fleet_is_planned_on_an_occupancy_grid() {
     let (status, _, pointers, p) = problem_of(app.post("/v1/fleet/plan", &req).await).await;
     assert_eq!(status, 422, "{p}");
     assert_eq!(pointers, vec!["/robots/1/start".to_string()], "{p}");
+    // and one whose goal is there, at its goal
+    req["robots"][1]["start"] = json!([7.0, 1.0]);
+    req["robots"][1]["goal"] = json!([10.0, 2.5]);
+    let (status, _, pointers, p) = problem_of(app.post("/v1/fleet/plan", &req).await).await;
+    assert_eq!(status, 422, "{p}");
+    assert_eq!(pointers, vec!["/robots/1/goal".to_string()], "{p}");
 }

@@ -347,7 +347,9 @@ fn fleet_answer_with_every_member() -> Value {
         "grid": {"width": 40, "height": 16, "traced_vertices": 8, "vertices": 8,
                  "simplified": true, "tolerance": 0.25, "separated_cells": 0,
                  "ignored": [region], "ignored_count": 1, "removed": [region],
-                 "removed_count": 1}
+                 "removed_count": 1,
+                 "merged": [{"into": "hole", "obstacles": 2, "at": [[1, 1], [2, 1]]}],
+                 "merged_count": 1}
     });
     plan["result"]["cells"][0]["diagnosis"] = json!({
         "message": "slow down", "blocking": ["max_speed"], "required_max_gain": null,
