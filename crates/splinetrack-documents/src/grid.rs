@@ -503,6 +503,18 @@ fn read_grid(
         max_vertices: limits.max_map_vertices,
         max_holes: limits.max_map_holes,
     };
+    // a start or goal in a free cell that the simplification covered
+    let simplified_away = |code: C, what: &str| {
+        Invalid::one(
+            code,
+            ptr(request, what),
+            format!(
+                "the {what} lies in a free cell within the simplification's tolerance \
+                 ({tolerance} m) of a wall, outside the free space used: move it away from the \
+                 wall or give a smaller `tolerance` (0 keeps the traced outline)"
+            ),
+        )
+    };
     let read = match grid.free_space(&settings, cancel) {
         Ok(read) => read,
         Err(GridError::Cancelled(c)) => return Err(c),
@@ -528,24 +540,8 @@ fn read_grid(
                 "the goal lies in a free region of the occupancy grid that the start's does not \
                  reach (the answer's map.grid.ignored lists the regions not used)",
             ),
-            GridError::StartSimplifiedAway => Invalid::one(
-                C::StartOutside,
-                ptr(request, "start"),
-                format!(
-                    "the start lies in a free cell within the simplification's tolerance \
-                     ({tolerance} m) of a wall, outside the free space used: move it away from the \
-                     wall or give a smaller `tolerance` (0 keeps the traced outline)"
-                ),
-            ),
-            GridError::GoalSimplifiedAway => Invalid::one(
-                C::GoalOutside,
-                ptr(request, "goal"),
-                format!(
-                    "the goal lies in a free cell within the simplification's tolerance \
-                     ({tolerance} m) of a wall, outside the free space used: move it away from the \
-                     wall or give a smaller `tolerance` (0 keeps the traced outline)"
-                ),
-            ),
+            GridError::StartSimplifiedAway => simplified_away(C::StartOutside, "start"),
+            GridError::GoalSimplifiedAway => simplified_away(C::GoalOutside, "goal"),
             GridError::TooLarge { what, count, limit } => Invalid::one(
                 C::TooLarge,
                 base,
