@@ -30,7 +30,7 @@ pub enum ProblemCode {
     MalformedJson,
     /// 400: the JSON does not have the document's shape (wrong type, missing or unknown field).
     SchemaMismatch,
-    /// 400: a query parameter is malformed.
+    /// 400: a query parameter is malformed, unknown or repeated; `errors` points at it.
     InvalidQuery,
     /// 400: a path parameter is malformed.
     InvalidPath,
@@ -136,7 +136,12 @@ pub enum ApiError {
         pointer: String,
         message: String,
     },
-    InvalidQuery(String),
+    /// The query is not the route's parameters; `pointer` names the parameter, as if the query
+    /// were the object of its parameters (`/dt`).
+    InvalidQuery {
+        pointer: String,
+        message: String,
+    },
     InvalidPath(String),
     BadRequest(String),
     NotFound,
@@ -179,7 +184,7 @@ impl ApiError {
         match self {
             ApiError::MalformedJson { .. }
             | ApiError::SchemaMismatch { .. }
-            | ApiError::InvalidQuery(_)
+            | ApiError::InvalidQuery { .. }
             | ApiError::InvalidPath(_)
             | ApiError::BadRequest(_) => StatusCode::BAD_REQUEST,
             ApiError::NotFound | ApiError::UnknownScenario(_) => StatusCode::NOT_FOUND,
@@ -206,7 +211,7 @@ impl ApiError {
         match self {
             ApiError::MalformedJson { .. } => ProblemCode::MalformedJson,
             ApiError::SchemaMismatch { .. } => ProblemCode::SchemaMismatch,
-            ApiError::InvalidQuery(_) => ProblemCode::InvalidQuery,
+            ApiError::InvalidQuery { .. } => ProblemCode::InvalidQuery,
             ApiError::InvalidPath(_) => ProblemCode::InvalidPath,
             ApiError::BadRequest(_) => ProblemCode::BadRequest,
             ApiError::NotFound => ProblemCode::NotFound,
@@ -264,7 +269,17 @@ impl ApiError {
                 });
                 format!("the body does not have the document's shape at `{pointer}`: {message}")
             }
-            ApiError::InvalidQuery(m) => format!("invalid query: {m}"),
+            ApiError::InvalidQuery { pointer, message } => {
+                p.errors.push(ProblemItem {
+                    code: code(ProblemCode::InvalidQuery),
+                    pointer: pointer.clone(),
+                    message: message.clone(),
+                });
+                match pointer.strip_prefix('/') {
+                    Some(name) => format!("invalid query parameter `{name}`: {message}"),
+                    None => format!("invalid query: {message}"),
+                }
+            }
             ApiError::InvalidPath(m) => format!("invalid path: {m}"),
             ApiError::BadRequest(m) => m.clone(),
             ApiError::NotFound => "no such route; see /openapi.json or /docs".into(),

@@ -12,7 +12,7 @@ use serde::de::DeserializeOwned;
 use super::budget::{BodyBudget, Reserved, BUDGET_WAIT};
 use super::error::ApiError;
 use super::state::AppState;
-use splinetrack_documents::{parse_document, ParseFailureKind};
+use splinetrack_documents::{parse_document, parse_query, ParseFailureKind};
 
 /// A JSON request body parsed as `T`.
 ///
@@ -195,6 +195,26 @@ fn is_json(content_type: Option<&header::HeaderValue>) -> bool {
         .to_ascii_lowercase();
     essence == "application/json"
         || (essence.starts_with("application/") && essence.ends_with("+json"))
+}
+
+/// A request's query parsed as `T`, every query-taking route's one conversion.
+///
+/// Rejection: 400 `invalid_query` with the pointer of the parameter at fault, as if the query
+/// were the object of its parameters (`/dt` for `dt=abc`, `/speed` for a parameter `T` does not
+/// take).
+pub struct Params<T>(pub T);
+
+impl<T: DeserializeOwned, S: Send + Sync> FromRequestParts<S> for Params<T> {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, _: &S) -> Result<Self, Self::Rejection> {
+        parse_query(parts.uri.query().unwrap_or(""))
+            .map(Params)
+            .map_err(|f| ApiError::InvalidQuery {
+                pointer: f.pointer,
+                message: f.message,
+            })
+    }
 }
 
 /// When the request reached the service (set by the metrics middleware; now, if absent).

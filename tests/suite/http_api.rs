@@ -209,12 +209,13 @@ async fn invalid_rollouts_get_422_with_pointers_into_their_request() {
     assert_eq!((status, code.as_str()), (413, "too_large"));
     assert_eq!(pointers, vec!["/random_agents/count".to_string()]);
     // the plot's query: malformed, then invalid values pointed at the parameter
-    let (status, code, _, _) = problem_of(
+    let (status, code, pointers, _) = problem_of(
         app.get(&format!("/v1/scenarios/{id}/plot.svg?agents=many"))
             .await,
     )
     .await;
     assert_eq!((status, code.as_str()), (400, "invalid_query"));
+    assert_eq!(pointers, vec!["/agents".to_string()]);
     let (status, code, pointers, _) = problem_of(
         app.get(&format!("/v1/scenarios/{id}/plot.svg?agents=2&noise=-1"))
             .await,

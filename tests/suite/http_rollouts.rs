@@ -84,12 +84,13 @@ async fn the_picture_is_svg_and_draws_the_agents_asked_for() {
         svg_of("?agents=5&seed=3").await,
         "seeded: reproducible"
     );
-    let (s, c, _, _) = problem_of(
+    let (s, c, pointers, _) = problem_of(
         app.get(&format!("/v1/scenarios/{id}/plot.svg?colour=red"))
             .await,
     )
     .await;
     assert_eq!((s, c.as_str()), (400, "invalid_query"));
+    assert_eq!(pointers, vec!["/colour".to_string()]);
     assert_statuses_declared(&app).await;
 }
 

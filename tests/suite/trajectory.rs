@@ -191,10 +191,22 @@ async fn bad_queries_get_400_or_422_with_the_parameter_as_pointer() {
     let app = spawn().await;
     let id = stored_id(&app, &example("worked-example-1.json")).await;
     let path = |q: &str| format!("/v1/scenarios/{id}/trajectory?{q}");
-    for q in ["dt=abc", "format=xml", "dt=", "speed=2", "lookahead=far"] {
-        let (status, code, _, p) = problem_of(app.get(&path(q)).await).await;
+    for (q, pointer) in [
+        ("dt=abc", "/dt"),
+        ("format=xml", "/format"),
+        ("dt=", "/dt"),
+        ("dt=0.5&speed=2", "/speed"),
+        ("dt=0.5&dt=0.25", "/dt"),
+        ("lookahead=far", "/lookahead"),
+    ] {
+        let (status, code, pointers, p) = problem_of(app.get(&path(q)).await).await;
         assert_eq!((status, code.as_str()), (400, "invalid_query"), "{q}: {p}");
+        assert_eq!(pointers, vec![pointer.to_string()], "{q}: {p}");
+        assert_eq!(p["errors"][0]["code"], "invalid_query", "{q}: {p}");
     }
+    // the parameter's name is in the sentence too
+    let (_, _, _, p) = problem_of(app.get(&path("dt=0.5&speed=2")).await).await;
+    assert!(p["detail"].as_str().unwrap().contains("`speed`"), "{p}");
     for (q, code, pointer) in [
         ("dt=0", "non_positive", "/dt"),
         ("dt=-0.5", "non_positive", "/dt"),

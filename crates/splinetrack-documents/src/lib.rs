@@ -34,7 +34,7 @@ pub use fleet::*;
 pub use fleet_rollout::*;
 pub use grid::*;
 pub use map::*;
-pub use parse::{parse_document, ParseFailure, ParseFailureKind};
+pub use parse::{parse_document, parse_query, ParseFailure, ParseFailureKind, QueryFailure};
 pub use plan::*;
 pub use plot::{PlotKind, PlotRequestDoc};
 pub use report::*;

@@ -94,6 +94,74 @@ fn read<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, serde_json::Error> {
     Ok(v)
 }
 
+/// A query string (`a=1&b=x`, percent-encoded) that is not a `T`, with the pointer of the parameter
+/// it concerns, as if the query were the object of its parameters: `/dt` for `dt=abc`, `/format`
+/// for `format=xml`, the parameter's own name for one `T` does not take or one given twice, and
+/// the empty pointer only when no single parameter is at fault.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QueryFailure {
+    pub pointer: String,
+    pub message: String,
+}
+
+/// Parses a query string as `T` (a struct of the parameters, which should deny unknown fields),
+/// the one conversion of every query-taking route.
+pub fn parse_query<T: DeserializeOwned>(query: &str) -> Result<T, QueryFailure> {
+    let pairs = || serde_urlencoded::Deserializer::new(form_urlencoded::parse(query.as_bytes()));
+    let e = match serde_path_to_error::deserialize::<_, T>(pairs()) {
+        Ok(v) => return Ok(v),
+        Err(e) => e,
+    };
+    let mut pointer = path_to_pointer(e.path());
+    if pointer.is_empty() {
+        // an unknown or repeated parameter fails at the query itself: name it
+        let known = fields_of::<T>();
+        let mut seen: Vec<std::borrow::Cow<'_, str>> = Vec::new();
+        for (name, _) in form_urlencoded::parse(query.as_bytes()) {
+            if !known.iter().any(|k| *k == name) || seen.contains(&name) {
+                pointer = ptr("", &name);
+                break;
+            }
+            seen.push(name);
+        }
+    }
+    Err(QueryFailure {
+        pointer,
+        message: e.into_inner().to_string(),
+    })
+}
+
+/// The field names of a struct `T` as its `Deserialize` gives them to `deserialize_struct` (empty
+/// for anything else).
+fn fields_of<T: DeserializeOwned>() -> &'static [&'static str] {
+    use serde::de::{Deserializer, Error as _, Visitor};
+    struct Fields(&'static [&'static str]);
+    struct Probe<'a>(&'a mut Fields);
+    impl<'de> Deserializer<'de> for Probe<'_> {
+        type Error = serde::de::value::Error;
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
+            Err(Self::Error::custom("a probe"))
+        }
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _: &'static str,
+            fields: &'static [&'static str],
+            _: V,
+        ) -> Result<V::Value, Self::Error> {
+            self.0 .0 = fields;
+            Err(Self::Error::custom("a probe"))
+        }
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+            option unit unit_struct newtype_struct seq tuple tuple_struct map enum identifier
+            ignored_any
+        }
+    }
+    let mut fields = Fields(&[]);
+    let _ = T::deserialize(Probe(&mut fields));
+    fields.0
+}
+
 fn path_to_pointer(path: &serde_path_to_error::Path) -> String {
     use serde_path_to_error::Segment;
     let mut out = String::new();
@@ -139,5 +207,19 @@ mod tests {
             (f.kind, f.pointer.as_str()),
             (ParseFailureKind::MalformedJson, "")
         );
+    }
+
+    #[test]
+    fn query_failures_point_at_their_parameter() {
+        use crate::TrajectoryQuery;
+        let at = |q: &str| parse_query::<TrajectoryQuery>(q).unwrap_err().pointer;
+        assert_eq!(at("dt=abc"), "/dt");
+        assert_eq!(at("format=xml"), "/format");
+        assert_eq!(at("dt=0.5&speed=2"), "/speed");
+        assert_eq!(at("dt=0.5&dt=0.25"), "/dt");
+        assert_eq!(at("dt=0.5&a%2Fb=1"), "/a~1b");
+        let q = parse_query::<TrajectoryQuery>("dt=0.5&format=csv").unwrap();
+        assert_eq!(q.dt, Some(0.5));
+        assert_eq!(parse_query::<TrajectoryQuery>("").unwrap().dt, None);
     }
 }

@@ -2,8 +2,8 @@
 //! and `POST /v1/plot` (any document `splinetrack plot` draws: a fleet, a plan, a decomposition,
 //! a rollout — unicycles included — or a scenario).
 
-use axum::extract::rejection::{PathRejection, QueryRejection};
-use axum::extract::{Path, Query, State};
+use axum::extract::rejection::PathRejection;
+use axum::extract::{Path, State};
 use axum::http::{header, HeaderValue};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
@@ -16,7 +16,7 @@ use super::rollouts::check_report_size;
 use super::scenarios::path_id;
 use super::{deadline, stored, validate};
 use crate::http::error::{ApiError, Problem};
-use crate::http::extract::{parse, Arrival, JsonBody};
+use crate::http::extract::{parse, Arrival, JsonBody, Params};
 use crate::http::responses::{DocumentProblems, Internal, Unavailable, UnknownScenario};
 use crate::http::state::AppState;
 use crate::service::{cells_cost, Cost};
@@ -78,11 +78,11 @@ pub async fn plot(
     State(st): State<AppState>,
     Arrival(arrival): Arrival,
     id: Result<Path<String>, PathRejection>,
-    query: Result<Query<PlotQuery>, QueryRejection>,
+    query: Result<Params<PlotQuery>, ApiError>,
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
     let id = path_id(id)?;
-    let Query(q) = query.map_err(|e| ApiError::InvalidQuery(e.body_text()))?;
+    let Params(q) = query?;
     let s = stored(&st, &id)?;
     // refuse what cannot be drawn before simulating agents for it
     check_drawable(&s.scenario).map_err(|e| ApiError::Unsupported(e.to_string()))?;

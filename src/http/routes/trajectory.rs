@@ -1,8 +1,8 @@
 //! `GET /v1/scenarios/{id}/trajectory`: a stored scenario's reference sampled in time, as JSON or
 //! CSV, with the command of a differential-drive robot that follows it if asked.
 
-use axum::extract::rejection::{PathRejection, QueryRejection};
-use axum::extract::{Path, Query, State};
+use axum::extract::rejection::PathRejection;
+use axum::extract::{Path, State};
 use axum::http::{header, HeaderValue};
 use axum::response::Response;
 use axum::routing::get;
@@ -12,7 +12,7 @@ use super::scenarios::path_id;
 use super::{deadline, json_bytes, stored, to_json};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
-use crate::http::extract::Arrival;
+use crate::http::extract::{Arrival, Params};
 use crate::http::responses::{Internal, Unavailable, UnknownScenario};
 use crate::http::state::AppState;
 use crate::service::Cost;
@@ -60,11 +60,11 @@ pub async fn trajectory(
     State(st): State<AppState>,
     Arrival(arrival): Arrival,
     id: Result<Path<String>, PathRejection>,
-    query: Result<Query<TrajectoryQuery>, QueryRejection>,
+    query: Result<Params<TrajectoryQuery>, ApiError>,
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
     let id = path_id(id)?;
-    let Query(q) = query.map_err(|e| ApiError::InvalidQuery(e.body_text()))?;
+    let Params(q) = query?;
     let s = stored(&st, &id)?;
     // refused before anything is queued: cheap, and the same checks the sampling makes
     let request = validate_trajectory(&q, &s.scenario, &st.settings.limits)?;
