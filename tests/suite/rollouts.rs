@@ -440,10 +440,11 @@ fn first_difference(got: &Value, want: &Value, tol: f64, at: &str) -> Option<Str
     }
 }
 
-/// The simulator runs on the controller runtime; the reports it made before, with its own
-/// closed loop (`tests/fixtures/rollouts`: the rollout examples, sampled every 50 steps, and two
-/// unicycles, with noise and with speed limits), are reproduced to 10⁻¹²: same seeds, same paths,
-/// same measurements.
+/// The recorded reports (`tests/fixtures/rollouts`: the rollout examples, sampled every 50 steps,
+/// and two unicycles, with noise and with speed limits) pin today's results to 10⁻¹²: same seeds,
+/// same paths, same measurements. They were recorded by the simulator that runs on the controller
+/// runtime; when the runtime replaced the simulator's own closed loop it was shown to reproduce
+/// that loop's reports.
 #[test]
 fn rollouts_reproduce_the_recorded_reports() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/rollouts");
