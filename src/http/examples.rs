@@ -1,9 +1,11 @@
 //! The request and answer examples of the OpenAPI document, made from the checked-in files of
 //! `examples/` and from the core's answers to them.
 //!
-//! Requests are the files as they are, except the two rollouts, which keep only the agents they
+//! Requests are the files as they are, except two rollouts, which keep only the agents they
 //! list (no `random_agents`) and sample their paths every [`SAMPLE_EVERY`] steps, so that their
-//! answers stay a few lines per agent. Answers are computed when the document is first built, the
+//! answers stay a few lines per agent, and the uncertified scenario, which is a file without its
+//! parameters. The refusals shown (a scenario not certified, a trajectory query refused) are the
+//! problem documents the service makes of the core's and the query parser's answers. Answers are computed when the document is first built, the
 //! way the service computes them (its default limits and solver settings, one thread), then made
 //! the same on every run and machine, so that `openapi/openapi.json` stays byte-stable:
 //!
@@ -13,8 +15,8 @@
 //!   within such a difference of a rounding boundary would still differ; the checked-in document's
 //!   test would show it.
 //!
-//! The work is small (two scenarios of one and two cells, a corridor decomposed and planned
-//! across, seven agents): measured once on 2 cores with a release build, `splinetrack openapi`
+//! The work is small (four scenarios of one and two cells, a corridor decomposed and planned
+//! across, nine agents; the two scenarios added since, with their two agents, were not timed): measured once on 2 cores with a release build, `splinetrack openapi`
 //! took 10–14 ms against 4–8 ms for `splinetrack --version`, so the document, examples included,
 //! builds in about 6 ms. [`examples`] builds them once per process all the same (the tests start
 //! many servers). Tests hold every example to its schema's Rust type and every answer to what the
@@ -27,6 +29,7 @@ use serde::de::DeserializeOwned;
 use serde::Serialize;
 use serde_json::Value;
 
+use crate::http::error::ApiError;
 use splinetrack_core::fleet::{plan_fleet, FleetSettings};
 use splinetrack_core::geometry::{decompose, DecomposeSettings};
 use splinetrack_core::planning::{plan, PlanSettings};
@@ -36,11 +39,11 @@ use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SolveEach, S
 use splinetrack_core::trajectory;
 use splinetrack_core::Limits;
 use splinetrack_documents::{
-    validate_decompose_request, validate_fleet_request, validate_fleet_rollout,
-    validate_plan_request, validate_rollout, validate_scenario, validate_trajectory,
-    DecomposeReport, DecomposeRequestDoc, FleetPlanReport, FleetPlanRequestDoc,
-    FleetRolloutRequestDoc, PlanReport, PlanRequestDoc, RolloutDoc, RolloutReport,
-    RolloutRequestDoc, ScenarioDoc, SolveReport, TrajectoryDoc, TrajectoryQuery,
+    parse_query, trajectory_csv, validate_decompose_request, validate_fleet_request,
+    validate_fleet_rollout, validate_plan_request, validate_rollout, validate_scenario,
+    validate_trajectory, DecomposeReport, DecomposeRequestDoc, FleetPlanReport,
+    FleetPlanRequestDoc, FleetRolloutRequestDoc, PlanReport, PlanRequestDoc, RolloutDoc,
+    RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport, TrajectoryDoc, TrajectoryQuery,
 };
 
 /// The `solve_time_ms` of every cell in the answer examples (not a measurement).
@@ -82,6 +85,14 @@ const FILES: &[(&str, &str)] = &[
         "fleet-crossing.json",
         include_str!("../../examples/fleet-crossing.json"),
     ),
+    (
+        "worked-example-2.json",
+        include_str!("../../examples/worked-example-2.json"),
+    ),
+    (
+        "tube-two-cells-robot-rollout.json",
+        include_str!("../../examples/tube-two-cells-robot-rollout.json"),
+    ),
 ];
 
 /// A request example and the answer to it.
@@ -101,6 +112,10 @@ pub struct Examples {
     pub rollout_by_id: Exchange,
     /// POST /v1/rollouts: `examples/two-cells-rollout.json`, shortened.
     pub rollouts: Exchange,
+    /// POST /v1/rollouts: `examples/tube-two-cells-robot-rollout.json` as it is: a tube
+    /// certificate run as a robot runs it (a control period, a latency, a paused clock, the
+    /// governor, a push).
+    pub rollouts_on_a_robot: Exchange,
     /// POST /v1/decompose: `examples/map-corridor.json`.
     pub decompose: Exchange,
     /// POST /v1/decompose: `examples/map-grid-corridor.json`, the corridor as an occupancy grid.
@@ -115,8 +130,18 @@ pub struct Examples {
     /// GET /v1/scenarios/{id}/trajectory over the scenario of [`Examples::solve`]: the request is
     /// the query [`TRAJECTORY_QUERY`] as an object.
     pub trajectory: Exchange,
+    /// The same with the query [`TRAJECTORY_CSV_QUERY`] (the request, as a string): the CSV, its
+    /// numbers rounded as the JSON answers' are.
+    pub trajectory_csv: Exchange,
+    /// The same with the query [`TRAJECTORY_TOO_LARGE_QUERY`]: the 413 `too_large` at `/dt`.
+    pub trajectory_too_large: Exchange,
+    /// The same with the query [`TRAJECTORY_INVALID_QUERY`]: the 400 `invalid_query` at `/dt`.
+    pub trajectory_invalid_query: Exchange,
     /// GET /v1/scenarios/{id}/controller over the scenario of [`Examples::solve`] (no request).
     pub controller: Exchange,
+    /// GET /v1/scenarios/{id}/controller (and `.h`) over [`NOT_CERTIFIED_FILE`] posted with no
+    /// parameters (the request): the 422 `not_certified` naming its cell.
+    pub not_certified: Exchange,
     /// GET /v1/scenarios/{id}/controller.h over the same scenario: the header, as a string.
     pub controller_header: Exchange,
 }
@@ -144,13 +169,18 @@ pub fn examples() -> &'static Examples {
                 solve: broken.clone(),
                 rollout_by_id: broken.clone(),
                 rollouts: broken.clone(),
+                rollouts_on_a_robot: broken.clone(),
                 decompose: broken.clone(),
                 decompose_grid: broken.clone(),
                 plan: broken.clone(),
                 fleet: broken.clone(),
                 fleet_rollout: broken.clone(),
                 trajectory: broken.clone(),
+                trajectory_csv: broken.clone(),
+                trajectory_too_large: broken.clone(),
+                trajectory_invalid_query: broken.clone(),
                 controller: broken.clone(),
+                not_certified: broken.clone(),
                 controller_header: broken,
             }
         })
@@ -173,13 +203,26 @@ impl Examples {
             solve,
             rollout_by_id: rollout_by_id_example(&stored, &limits)?,
             rollouts: rollouts_example(&limits, &synthesis)?,
+            rollouts_on_a_robot: rollouts_on_a_robot_example(&limits, &synthesis)?,
             decompose: decompose_example(&limits, "map-corridor.json")?,
             decompose_grid: decompose_example(&limits, "map-grid-corridor.json")?,
             plan: plan_example(&limits, &synthesis)?,
             fleet,
             fleet_rollout,
             trajectory: trajectory_example(&stored, &limits)?,
+            trajectory_csv: trajectory_csv_example(&stored, &limits)?,
+            trajectory_too_large: trajectory_refused_example(
+                &stored,
+                &limits,
+                TRAJECTORY_TOO_LARGE_QUERY,
+            )?,
+            trajectory_invalid_query: trajectory_refused_example(
+                &stored,
+                &limits,
+                TRAJECTORY_INVALID_QUERY,
+            )?,
             controller: controller_example(&stored)?,
+            not_certified: not_certified_example(&limits, &synthesis)?,
             controller_header: controller_header_example(&stored)?,
         })
     }
@@ -255,6 +298,30 @@ fn rollouts_example(
         .get_mut("rollout")
         .ok_or_else(|| fail(file)("no `rollout`"))?;
     *part = shortened(file, part.take())?;
+    let both: RolloutRequestDoc = typed(file, &request)?;
+    let scenario = validate_scenario(&both.scenario, limits, "/scenario").map_err(fail(file))?;
+    let solution = solve_scenario(&scenario, synthesis);
+    let report = run_rollout(
+        file,
+        (&scenario, &solution),
+        &both.rollout,
+        "/rollout",
+        limits,
+    )?;
+    Ok(Exchange {
+        request,
+        answer: answer(file, &report)?,
+    })
+}
+
+/// `tube-two-cells-robot-rollout.json`, whole: its agents are few and listed, its paths sampled
+/// coarsely already.
+fn rollouts_on_a_robot_example(
+    limits: &Limits,
+    synthesis: &SynthesisSettings,
+) -> Result<Exchange, ExampleError> {
+    let file = "tube-two-cells-robot-rollout.json";
+    let request = json_of(file)?;
     let both: RolloutRequestDoc = typed(file, &request)?;
     let scenario = validate_scenario(&both.scenario, limits, "/scenario").map_err(fail(file))?;
     let solution = solve_scenario(&scenario, synthesis);
@@ -375,6 +442,85 @@ fn trajectory_example(stored: &Solved, limits: &Limits) -> Result<Exchange, Exam
     Ok(Exchange {
         request,
         answer: answer(file, &TrajectoryDoc::from(tr))?,
+    })
+}
+
+/// The CSV example's query: the samples of [`TRAJECTORY_QUERY`]'s step, without the robot.
+pub const TRAJECTORY_CSV_QUERY: &str = "dt=0.5&format=csv";
+
+/// A query with more samples than the default limit (4 s every 10 µs: 400 001 > 50 000).
+pub const TRAJECTORY_TOO_LARGE_QUERY: &str = "dt=0.00001";
+
+/// A query whose `dt` is not a number.
+pub const TRAJECTORY_INVALID_QUERY: &str = "dt=abc";
+
+/// The trajectory of the scenario of [`solve_example`] as CSV under [`TRAJECTORY_CSV_QUERY`], its
+/// numbers rounded to [`DECIMALS`] as the JSON examples' are (the CSV writes them as JSON does).
+fn trajectory_csv_example(stored: &Solved, limits: &Limits) -> Result<Exchange, ExampleError> {
+    let file = "worked-example-1.json";
+    let query: TrajectoryQuery =
+        parse_query(TRAJECTORY_CSV_QUERY).map_err(|f| fail(file)(f.message))?;
+    let asked = validate_trajectory(&query, &stored.scenario, limits).map_err(fail(file))?;
+    let tr = trajectory::sample(&stored.scenario, asked.dt, &asked.options).map_err(fail(file))?;
+    let rounded: TrajectoryDoc = typed(file, &answer(file, &TrajectoryDoc::from(tr))?)?;
+    Ok(Exchange {
+        request: Value::String(TRAJECTORY_CSV_QUERY.into()),
+        answer: Value::String(trajectory_csv(&rounded)),
+    })
+}
+
+/// The problem the trajectory route answers `query` with over the scenario of [`solve_example`],
+/// made the way the route makes it: the query parsed, then validated against the scenario.
+fn trajectory_refused_example(
+    stored: &Solved,
+    limits: &Limits,
+    query: &'static str,
+) -> Result<Exchange, ExampleError> {
+    let file = "worked-example-1.json";
+    let refusal = match parse_query::<TrajectoryQuery>(query) {
+        Err(f) => ApiError::InvalidQuery {
+            pointer: f.pointer,
+            message: f.message,
+        },
+        Ok(q) => match validate_trajectory(&q, &stored.scenario, limits) {
+            Err(inv) => ApiError::from(inv),
+            Ok(_) => return Err(fail(file)(format!("the query {query} is not refused"))),
+        },
+    };
+    Ok(Exchange {
+        request: Value::String(query.into()),
+        answer: answer(file, &refusal.problem())?,
+    })
+}
+
+/// The scenario of the `not_certified` example: its file with no `parameters`, whose default gain
+/// bound leaves its one cell infeasible.
+pub const NOT_CERTIFIED_FILE: &str = "worked-example-2.json";
+
+/// The problem the controller routes answer for [`NOT_CERTIFIED_FILE`] without its parameters.
+fn not_certified_example(
+    limits: &Limits,
+    synthesis: &SynthesisSettings,
+) -> Result<Exchange, ExampleError> {
+    let file = NOT_CERTIFIED_FILE;
+    let mut request = json_of(file)?;
+    let fields = request
+        .as_object_mut()
+        .ok_or_else(|| fail(file)("not an object"))?;
+    fields.insert("parameters".into(), Value::Object(Default::default()));
+    let doc: ScenarioDoc = typed(file, &request)?;
+    let scenario = validate_scenario(&doc, limits, "").map_err(fail(file))?;
+    let solution = solve_scenario(&scenario, synthesis);
+    let refusal = match splinetrack_core::runtime::Bundle::from_solution(&scenario, &solution) {
+        Err(splinetrack_core::runtime::BundleError::NotCertified { cells }) => {
+            ApiError::NotCertified(cells)
+        }
+        Err(e) => return Err(fail(file)(e)),
+        Ok(_) => return Err(fail(file)("certified without its parameters")),
+    };
+    Ok(Exchange {
+        request,
+        answer: answer(file, &refusal.problem())?,
     })
 }
 

@@ -10,7 +10,10 @@ use serde_json::Value;
 
 use crate::helpers::{example, spawn};
 use splinetrack::http::error::Problem;
-use splinetrack::http::examples::{Examples, SAMPLE_EVERY, SOLVE_TIME_MS};
+use splinetrack::http::examples::{
+    Examples, SAMPLE_EVERY, SOLVE_TIME_MS, TRAJECTORY_CSV_QUERY, TRAJECTORY_INVALID_QUERY,
+    TRAJECTORY_TOO_LARGE_QUERY,
+};
 use splinetrack::http::openapi::document_json;
 use splinetrack::http::routes::ops::{Health, Version};
 use splinetrack_core::synthesis::{solve_scenario, SynthesisSettings};
@@ -286,6 +289,10 @@ fn the_request_examples_are_the_files_of_examples() {
     let mut two = example("two-cells-rollout.json");
     two["rollout"] = short(two["rollout"].take());
     assert_eq!(named(op("/v1/rollouts"), "two-cells-rollout"), &two);
+    assert_eq!(
+        named(op("/v1/rollouts"), "tube-two-cells-robot-rollout"),
+        &example("tube-two-cells-robot-rollout.json")
+    );
     let one = example("worked-example-1-rollout.json");
     assert_eq!(one["scenario"], example("worked-example-1.json"));
     assert_eq!(
@@ -363,6 +370,7 @@ async fn the_answer_examples_are_what_the_service_answers_their_requests() {
 
     for (path, name) in [
         ("/v1/rollouts", "two-cells-rollout"),
+        ("/v1/rollouts", "tube-two-cells-robot-rollout"),
         ("/v1/decompose", "map-corridor"),
         ("/v1/plan", "plan-corridor"),
         ("/v1/fleet/plan", "fleet-crossing"),
@@ -372,4 +380,130 @@ async fn the_answer_examples_are_what_the_service_answers_their_requests() {
         let got = answer(app.post(path, &request).await).await;
         same(&got, &shown, ROUNDING).unwrap_or_else(|e| panic!("{path}: {e}"));
     }
+
+    // the GET examples over the stored scenario: the bundle, the header, the CSV and the refusals
+    let shown = |path: &str, status: &str, ct: &str, name: &str| {
+        let v = &doc["paths"][path]["get"]["responses"][status]["content"][ct]["examples"][name]
+            ["value"];
+        assert!(!v.is_null(), "no example {name} of {path} {status} {ct}");
+        v.clone()
+    };
+    let get = |path: String| {
+        let app = &app;
+        async move {
+            let r = app.get(&path).await;
+            let status = r.status().as_u16();
+            let ct = r.headers()["content-type"].to_str().unwrap().to_string();
+            (status, ct, r.text().await.unwrap())
+        }
+    };
+    let (status, _, body) = get(format!("/v1/scenarios/{id}/controller")).await;
+    assert_eq!(status, 200, "{body}");
+    let bundle: Value = serde_json::from_str(&body).unwrap();
+    let example = shown(
+        "/v1/scenarios/{id}/controller",
+        "200",
+        "application/json",
+        "worked-example-1",
+    );
+    same(&bundle, &example, ROUNDING).unwrap();
+    let (status, ct, header) = get(format!("/v1/scenarios/{id}/controller.h")).await;
+    assert_eq!(
+        (status, ct.starts_with("text/x-c")),
+        (200, true),
+        "{header}"
+    );
+    let example = shown(
+        "/v1/scenarios/{id}/controller.h",
+        "200",
+        "text/x-c",
+        "worked-example-1",
+    );
+    assert_eq!(Value::String(header), example, "the header");
+
+    let trajectory = "/v1/scenarios/{id}/trajectory";
+    let (status, ct, csv) = get(format!(
+        "/v1/scenarios/{id}/trajectory?{TRAJECTORY_CSV_QUERY}"
+    ))
+    .await;
+    assert_eq!((status, ct.starts_with("text/csv")), (200, true), "{csv}");
+    let example = shown(trajectory, "200", "text/csv", "worked-example-1-csv");
+    same_csv(&csv, example.as_str().unwrap()).unwrap();
+    for (query, status, name) in [
+        (TRAJECTORY_TOO_LARGE_QUERY, 413, "too-many-samples"),
+        (TRAJECTORY_INVALID_QUERY, 400, "dt-not-a-number"),
+    ] {
+        let (got, ct, body) = get(format!("/v1/scenarios/{id}/trajectory?{query}")).await;
+        assert_eq!(
+            (got, ct.as_str()),
+            (status, "application/problem+json"),
+            "{body}"
+        );
+        let example = shown(
+            trajectory,
+            &status.to_string(),
+            "application/problem+json",
+            name,
+        );
+        same(&serde_json::from_str(&body).unwrap(), &example, 0.0)
+            .unwrap_or_else(|e| panic!("{query}: {e}"));
+    }
+
+    // an uncertified scenario: the controller in JSON and C are refused alike, as shown
+    let examples = splinetrack::http::examples::examples();
+    let refused = answer(
+        app.post("/v1/scenarios", &examples.not_certified.request)
+            .await,
+    )
+    .await;
+    let uncertified = refused["id"].as_str().unwrap();
+    for path in ["controller", "controller.h"] {
+        let (status, ct, body) = get(format!("/v1/scenarios/{uncertified}/{path}")).await;
+        assert_eq!(
+            (status, ct.as_str()),
+            (422, "application/problem+json"),
+            "{body}"
+        );
+        let example = shown(
+            &format!("/v1/scenarios/{{id}}/{path}"),
+            "422",
+            "application/problem+json",
+            "not-certified",
+        );
+        same(&serde_json::from_str(&body).unwrap(), &example, 0.0)
+            .unwrap_or_else(|e| panic!("{path}: {e}"));
+        assert_eq!(example["cells"], serde_json::json!([0]), "{path}");
+    }
+}
+
+/// Two CSV texts with the same header and rows, numbers within [`ROUNDING`].
+fn same_csv(actual: &str, expected: &str) -> Result<(), String> {
+    let (a, e): (Vec<&str>, Vec<&str>) = (actual.lines().collect(), expected.lines().collect());
+    if a.len() != e.len() || a.first() != e.first() {
+        return Err(format!(
+            "{} lines, header {:?}; the example has {} lines, header {:?}",
+            a.len(),
+            a.first(),
+            e.len(),
+            e.first()
+        ));
+    }
+    for (i, (ra, re)) in a.iter().zip(&e).enumerate().skip(1) {
+        let (ca, ce): (Vec<&str>, Vec<&str>) = (ra.split(',').collect(), re.split(',').collect());
+        if ca.len() != ce.len() {
+            return Err(format!("line {i}: {ra} where the example has {re}"));
+        }
+        for (x, y) in ca.iter().zip(&ce) {
+            let (x, y): (f64, f64) = (
+                x.parse()
+                    .map_err(|_| format!("line {i}: {x} is not a number"))?,
+                y.parse()
+                    .map_err(|_| format!("line {i}: {y} is not a number"))?,
+            );
+            if (x - y).abs() > ROUNDING {
+                return Err(format!("line {i}: {ra} where the example has {re}"));
+            }
+        }
+    }
+    Ok(())
 }

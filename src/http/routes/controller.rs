@@ -61,7 +61,12 @@ pub(crate) fn bundle_of(s: &Stored) -> Result<Bundle, ApiError> {
         (status = 400, description = "Malformed path (`invalid_path`).", body = Problem, content_type = "application/problem+json"),
         UnknownScenario,
         (status = 413, description = "A bundle over the server's response limit (`too_large`).", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Cells not certified (`not_certified`, naming them in `cells`): a robot can run only a route whose every cell is.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Cells not certified (`not_certified`, naming them in `cells`): a robot can run only a route whose every cell is.", body = Problem, content_type = "application/problem+json",
+            examples(("not-certified" = (
+                summary = "examples/worked-example-2.json posted with no parameters",
+                description = "What the service answered when this document was built for the scenario of examples/worked-example-2.json posted with `\"parameters\": {}`: its one cell is infeasible under the default gain bound.",
+                value = json!(examples().not_certified.answer)
+            )))),
         Internal,
         Unavailable,
     )
@@ -112,7 +117,12 @@ pub async fn controller(
         (status = 400, description = "Malformed path (`invalid_path`).", body = Problem, content_type = "application/problem+json"),
         UnknownScenario,
         (status = 413, description = "A header over the server's response limit (`too_large`).", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Cells not certified (`not_certified`, naming them in `cells`).", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Cells not certified (`not_certified`, naming them in `cells`).", body = Problem, content_type = "application/problem+json",
+            examples(("not-certified" = (
+                summary = "examples/worked-example-2.json posted with no parameters",
+                description = "The same answer as the JSON bundle's: the scenario of examples/worked-example-2.json posted with `\"parameters\": {}`, whose one cell is infeasible under the default gain bound.",
+                value = json!(examples().not_certified.answer)
+            )))),
         Internal,
         Unavailable,
     )

@@ -123,6 +123,10 @@ pub async fn by_id(
             summary = "examples/two-cells-rollout.json",
             description = "Two overlapping cells, a vertex cell and a half-space cell; its four listed agents (without the file's 10 random ones), their paths sampled every 500 steps (5 s) to keep the answer short.",
             value = json!(examples().rollouts.request)
+        )), ("tube-two-cells-robot-rollout" = (
+            summary = "examples/tube-two-cells-robot-rollout.json",
+            description = "A tube certificate run as a robot runs it: commands every 50 ms (`control_period`) from states measured 20 ms before (`latency`), the reference clock paused from 2 s to 3 s (`rate_schedule`), the governor slowing it near the tube's edge (`governor`), uniform noise, and the second agent pushed 0.35 m sideways at 6 s, out of its 0.3 m tube.",
+            value = json!(examples().rollouts_on_a_robot.request)
         )))),
     responses(
         (status = 200, description = "Every agent's path and what the certificate promised.", body = RolloutReport,
@@ -130,6 +134,10 @@ pub async fn by_id(
                 summary = "The answer to the request example",
                 description = "Computed by the core from the request example when this document was built; numbers are rounded to 6 decimals, so that the document is the same on every machine.",
                 value = json!(examples().rollouts.answer)
+            )), ("tube-two-cells-robot-rollout" = (
+                summary = "The answer to examples/tube-two-cells-robot-rollout.json",
+                description = "Computed by the core from the request example when this document was built; numbers are rounded to 6 decimals.",
+                value = json!(examples().rollouts_on_a_robot.answer)
             )))),
         DocumentProblems,
         (status = 422, description = "Invalid scenario or rollout (`invalid_document`, pointers under `/scenario` or `/rollout`), or cells not certified (`not_certified`, naming them in `cells`).", body = Problem, content_type = "application/problem+json"),

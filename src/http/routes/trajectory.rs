@@ -46,11 +46,25 @@ pub fn router() -> Router<AppState> {
                     description = "Computed by the core from examples/worked-example-1.json when this document was built, with the query `dt=0.5&lookahead=0.2`; numbers are rounded to 6 decimals.",
                     value = json!(examples().trajectory.answer)
                 )))),
-                (String = "text/csv")
+                (String = "text/csv", examples(("worked-example-1-csv" = (
+                    summary = "examples/worked-example-1.json at dt=0.5&format=csv",
+                    description = "Computed by the core from examples/worked-example-1.json when this document was built, with the query `dt=0.5&format=csv`; numbers are rounded to 6 decimals.",
+                    value = json!(examples().trajectory_csv.answer)
+                ))))
             )),
-        (status = 400, description = "Malformed path or query (`invalid_path`, `invalid_query`: a value that is not a number, an unknown format or parameter).", body = Problem, content_type = "application/problem+json"),
+        (status = 400, description = "Malformed path or query (`invalid_path`; `invalid_query`: a value that is not a number, an unknown format, an unknown or repeated parameter, with the parameter as pointer).", body = Problem, content_type = "application/problem+json",
+            examples(("dt-not-a-number" = (
+                summary = "examples/worked-example-1.json at dt=abc",
+                description = "What the service answers the query `dt=abc`, made by its query parser when this document was built.",
+                value = json!(examples().trajectory_invalid_query.answer)
+            )))),
         UnknownScenario,
-        (status = 413, description = "More samples than the limit (`too_large` at `/dt`, `limits.max_trajectory_samples`), an answer over the response limit (`too_large` at `/dt`), or a look-ahead distance so short that the robot's heading would take too many integration substeps (`too_large` at `/lookahead`).", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "More samples than the limit (`too_large` at `/dt`, `limits.max_trajectory_samples`), an answer over the response limit (`too_large` at `/dt`), or a look-ahead distance so short that the robot's heading would take too many integration substeps (`too_large` at `/lookahead`).", body = Problem, content_type = "application/problem+json",
+            examples(("too-many-samples" = (
+                summary = "examples/worked-example-1.json at dt=0.00001",
+                description = "What the service answers the query `dt=0.00001` under the default limits (its 4 s reference would take 400 001 samples), made by the core's check when this document was built.",
+                value = json!(examples().trajectory_too_large.answer)
+            )))),
         (status = 422, description = "Invalid query values (`invalid_document`, the parameter as pointer: `dt` not finite and positive at `/dt`, `lookahead` not finite and positive or on a scenario that is not 2-D at `/lookahead`, `heading` not finite or without `lookahead` at `/heading`).", body = Problem, content_type = "application/problem+json"),
         Internal,
         Unavailable,
