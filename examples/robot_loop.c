@@ -6,7 +6,7 @@
  * (tests/suite/controller_c.rs generates it into a temporary directory, builds this program
  * against it and runs it). Build and run with any C99 compiler:
  *
- *     cc -std=c99 -ffp-contract=off -Wall -Wextra -pedantic -I DIR_OF_CONTROLLER_H \
+ *     cc -std=c99 -ffp-contract=off -Wall -Wextra -Werror -pedantic -I DIR_OF_CONTROLLER_H \
  *         examples/robot_loop.c -lm \
  *         -o robot_loop && ./robot_loop
  *

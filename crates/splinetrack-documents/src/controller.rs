@@ -56,11 +56,16 @@ pub struct ControllerDoc {
     pub segments: Vec<ControllerSegmentDoc>,
 }
 
-/// The robot's dynamics.
+/// The robot's dynamics `ẋ = A x + B u`, matrices as lists of rows, as the scenario gave them
+/// (its defaults filled in).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerDynamicsDoc {
+    /// `A`, `d × d` (`d` the state's dimension, that of the cells): zero for a single integrator.
     pub a: Vec<Vec<f64>>,
+    /// `B`, `d × m` (`m` the command's dimension), full row rank `d`: the identity for a single
+    /// integrator. The controller does not need `A` and `B`; they are here for a plant model and
+    /// to check the robot is the one the gains were certified for.
     pub b: Vec<Vec<f64>>,
 }
 

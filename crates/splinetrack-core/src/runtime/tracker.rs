@@ -417,7 +417,7 @@ impl<'b> Tracker<'b> {
     }
 
     /// The reference position at `tau` on the active segment (clamped to it), into `out`.
-    pub fn position_at(&mut self, tau: f64, out: &mut [f64]) {
+    pub fn position_at(&self, tau: f64, out: &mut [f64]) {
         self.bundle.legs()[self.leg].derivative_into(0, tau, 1.0, out);
     }
 
