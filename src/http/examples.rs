@@ -16,11 +16,14 @@
 //!   test would show it.
 //!
 //! The work is small (four scenarios of one and two cells, a corridor decomposed and planned
-//! across, nine agents; the two scenarios added since, with their two agents, were not timed): measured once on 2 cores with a release build, `splinetrack openapi`
-//! took 10–14 ms against 4–8 ms for `splinetrack --version`, so the document, examples included,
-//! builds in about 6 ms. [`examples`] builds them once per process all the same (the tests start
-//! many servers). Tests hold every example to its schema's Rust type and every answer to what the
-//! running service answers its request.
+//! across, nine agents). Measured once on 2 cores with a release build, before the uncertified
+//! scenario and the robot rollout were added, `splinetrack openapi` took 10–14 ms against 4–8 ms
+//! for `splinetrack --version`; with them, on the same machine busy with other builds (load 2.4),
+//! 90–100 ms against 10 ms, of which the uncertified scenario's solve and diagnosis (a search for
+//! its shortest feasible duration) take about 20 ms as `splinetrack solve` of that document.
+//! [`examples`] builds them once per process all the same (the tests start many servers). Tests
+//! hold every example to its schema's Rust type and every answer to what the running service
+//! answers its request.
 
 use splinetrack_core::cancel::Cancel;
 use std::sync::LazyLock;
