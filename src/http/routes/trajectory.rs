@@ -1,8 +1,8 @@
 //! `GET /v1/scenarios/{id}/trajectory`: a stored scenario's reference sampled in time, as JSON or
 //! CSV, with the command of a differential-drive robot that follows it if asked.
 
-use axum::extract::rejection::{PathRejection, QueryRejection};
-use axum::extract::{Path, Query, State};
+use axum::extract::rejection::PathRejection;
+use axum::extract::{Path, State};
 use axum::http::{header, HeaderValue};
 use axum::response::Response;
 use axum::routing::get;
@@ -12,7 +12,7 @@ use super::scenarios::path_id;
 use super::{deadline, json_bytes, stored, to_json};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
-use crate::http::extract::Arrival;
+use crate::http::extract::{Arrival, Params};
 use crate::http::responses::{Internal, Unavailable, UnknownScenario};
 use crate::http::state::AppState;
 use crate::service::Cost;
@@ -46,11 +46,25 @@ pub fn router() -> Router<AppState> {
                     description = "Computed by the core from examples/worked-example-1.json when this document was built, with the query `dt=0.5&lookahead=0.2`; numbers are rounded to 6 decimals.",
                     value = json!(examples().trajectory.answer)
                 )))),
-                (String = "text/csv")
+                (String = "text/csv", examples(("worked-example-1-csv" = (
+                    summary = "examples/worked-example-1.json at dt=0.5&format=csv",
+                    description = "Computed by the core from examples/worked-example-1.json when this document was built, with the query `dt=0.5&format=csv`; numbers are rounded to 6 decimals.",
+                    value = json!(examples().trajectory_csv.answer)
+                ))))
             )),
-        (status = 400, description = "Malformed path or query (`invalid_path`, `invalid_query`: a value that is not a number, an unknown format or parameter).", body = Problem, content_type = "application/problem+json"),
+        (status = 400, description = "Malformed path or query (`invalid_path`; `invalid_query`: a value that is not a number, an unknown format, an unknown or repeated parameter, with the parameter as pointer).", body = Problem, content_type = "application/problem+json",
+            examples(("dt-not-a-number" = (
+                summary = "examples/worked-example-1.json at dt=abc",
+                description = "What the service answers the query `dt=abc`, made by its query parser when this document was built.",
+                value = json!(examples().trajectory_invalid_query.answer)
+            )))),
         UnknownScenario,
-        (status = 413, description = "More samples than the limit (`too_large` at `/dt`, `limits.max_trajectory_samples`), an answer over the response limit (`too_large` at `/dt`), or a look-ahead distance so short that the robot's heading would take too many integration substeps (`too_large` at `/lookahead`).", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "More samples than the limit (`too_large` at `/dt`, `limits.max_trajectory_samples`), an answer over the response limit (`too_large` at `/dt`), or a look-ahead distance so short that the robot's heading would take too many integration substeps (`too_large` at `/lookahead`).", body = Problem, content_type = "application/problem+json",
+            examples(("too-many-samples" = (
+                summary = "examples/worked-example-1.json at dt=0.00001",
+                description = "What the service answers the query `dt=0.00001` under the default limits (its 4 s reference would take 400 001 samples), made by the core's check when this document was built.",
+                value = json!(examples().trajectory_too_large.answer)
+            )))),
         (status = 422, description = "Invalid query values (`invalid_document`, the parameter as pointer: `dt` not finite and positive at `/dt`, `lookahead` not finite and positive or on a scenario that is not 2-D at `/lookahead`, `heading` not finite or without `lookahead` at `/heading`).", body = Problem, content_type = "application/problem+json"),
         Internal,
         Unavailable,
@@ -60,11 +74,11 @@ pub async fn trajectory(
     State(st): State<AppState>,
     Arrival(arrival): Arrival,
     id: Result<Path<String>, PathRejection>,
-    query: Result<Query<TrajectoryQuery>, QueryRejection>,
+    query: Result<Params<TrajectoryQuery>, ApiError>,
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
     let id = path_id(id)?;
-    let Query(q) = query.map_err(|e| ApiError::InvalidQuery(e.body_text()))?;
+    let Params(q) = query?;
     let s = stored(&st, &id)?;
     // refused before anything is queued: cheap, and the same checks the sampling makes
     let request = validate_trajectory(&q, &s.scenario, &st.settings.limits)?;
