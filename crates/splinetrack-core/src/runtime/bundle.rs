@@ -299,20 +299,24 @@ impl Bundle {
     }
 
     /// Position dimension `d`.
+    #[inline]
     pub fn dim(&self) -> usize {
         self.dynamics.dim()
     }
 
     /// Inputs `m`.
+    #[inline]
     pub fn inputs(&self) -> usize {
         self.dynamics.inputs()
     }
 
+    #[inline]
     pub fn certificate(&self) -> Certificate {
         self.certificate
     }
 
     /// ρ of a tube certificate.
+    #[inline]
     pub fn tube_radius(&self) -> Option<f64> {
         self.certificate.tube_radius()
     }
@@ -330,6 +334,7 @@ impl Bundle {
     /// `β = w̄ · max_{s ∈ {−1,1}^m} ‖B s‖₂`: the largest `‖B w‖₂` over the disturbances the
     /// certificate covers. With a segment's rate γ, `β/γ` is the error the disturbance alone can
     /// hold.
+    #[inline]
     pub fn disturbance_speed(&self) -> f64 {
         self.disturbance_speed
     }
@@ -347,10 +352,12 @@ impl Bundle {
     /// The switching rule's tolerance (m): at the end of segment `e` the robot switches when its
     /// clearance in cell `e + 1` is at least `−switch_tolerance` (0 for cell certificates; `10⁻⁹ L`
     /// for tubes, `L` the route's scale, since `‖e‖ = ρ` puts the robot on that cell's wall).
+    #[inline]
     pub fn switch_tolerance(&self) -> f64 {
         self.switch_tolerance
     }
 
+    #[inline]
     pub fn legs(&self) -> &[Leg] {
         &self.legs
     }
@@ -485,6 +492,7 @@ impl Leg {
         &self.segment
     }
 
+    #[inline]
     pub fn duration(&self) -> f64 {
         self.segment.duration()
     }
@@ -502,15 +510,18 @@ impl Leg {
     }
 
     /// `1 / T`.
+    #[inline]
     pub fn inverse_duration(&self) -> f64 {
         self.inverse_duration
     }
 
+    #[inline]
     pub fn law(&self) -> &Law {
         &self.law
     }
 
     /// γ (s⁻¹): the certified decay rate of `‖e‖`.
+    #[inline]
     pub fn gamma(&self) -> f64 {
         self.gamma
     }
@@ -519,6 +530,7 @@ impl Leg {
     /// keeps it. 0 for tube certificates (method §7: any rate in `[0, 1]`). A cell certificate
     /// covers a slower reference only for walls that the reference velocity approaches (or
     /// with slack to spare); see `docs/method.md` §8.
+    #[inline]
     pub fn min_rate(&self) -> f64 {
         self.min_rate
     }
@@ -529,6 +541,7 @@ impl Leg {
     }
 
     /// `P_{e,n}`, the switching point (or the goal on the last leg), component `k`.
+    #[inline]
     pub(super) fn end(&self, k: usize) -> f64 {
         let p = self.segment.points();
         p[(k, p.ncols() - 1)]

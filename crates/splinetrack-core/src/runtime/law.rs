@@ -61,11 +61,13 @@ impl Law {
     }
 
     /// Inputs `m`.
+    #[inline]
     pub fn inputs(&self) -> usize {
         self.k.nrows()
     }
 
     /// Position dimension `d`.
+    #[inline]
     pub fn dim(&self) -> usize {
         self.k.ncols() / 3
     }

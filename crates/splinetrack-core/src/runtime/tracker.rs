@@ -265,6 +265,7 @@ impl<'b> Tracker<'b> {
 
     /// One control step: the command `u` (length `m`) for the measured position `x` (length `d`)
     /// at the current reference time, after which the clock advances by `rate · dt`.
+    #[inline]
     pub fn step(&mut self, dt: f64, x: &[f64], u: &mut [f64]) -> Result<Status, StepError> {
         if !(dt.is_finite() && dt >= 0.0) {
             return Err(StepError::BadStep);
@@ -313,6 +314,7 @@ impl<'b> Tracker<'b> {
     /// use and the rate in effect for it. [`Tracker::step`] is `measure`, [`Tracker::command`] and
     /// [`Tracker::advance`]; a simulator that integrates exactly between events calls them one by
     /// one (and [`Tracker::end_segment`] when its step ends exactly at the segment's end).
+    #[inline]
     pub fn measure(&mut self, x: &[f64]) -> Result<Status, StepError> {
         check_state(x, self.bundle.dim())?;
         let switched = self.resolve(x);
