@@ -146,10 +146,12 @@ fn check_cell(p: &CellProblem, gain: &Gain) -> CheckOutcome {
         }
         slacks.push((Constraint::MaxSpeed, slack(&[worst], vmax)));
     }
+    // (+ 0.0: a slack of exactly zero is a violation of 0, not −0)
     let max_violation = slacks
         .iter()
         .map(|(_, s)| -s)
-        .fold(f64::NEG_INFINITY, f64::max);
+        .fold(f64::NEG_INFINITY, f64::max)
+        + 0.0;
     let passed = gamma > 0.0 && max_violation <= CHECK_TOLERANCE;
     CheckOutcome {
         gamma,

@@ -154,7 +154,7 @@ pub(super) fn attempt(p: &CellProblem, limits: SolverLimits) -> Attempt {
 ///
 /// Every feasible `G` has `γ ≤ −λ_max(sym G) ≤ ‖G‖₂ ≤ k̄` by (1) and (2), and `G = −k̄ I` reaches
 /// `γ = k̄`. So when `−k̄ I` satisfies every other condition of the program, it is an optimum of
-/// the program (for both certificates: the tube's (T2) and (T3) are its other conditions), and
+/// the program (for both certificates: the tube's (T1)–(T3) are its other conditions), and
 /// no solve can find a larger rate. The independent check decides that: it evaluates every
 /// condition at `−k̄ I`, and the shortcut is taken only when each of them holds outright (a slack of
 /// at least zero, not just within the check's tolerance), so that the answer is the program's
@@ -433,6 +433,94 @@ mod tests {
         assert!(
             taken >= 10 && solved >= 10,
             "taken {taken}, solved {solved}"
+        );
+    }
+
+    /// The same agreement for what the first test does not draw: tube certificates, the cell
+    /// certificate's speed bound (6), drift and a non-square input matrix, and 3-D boxes.
+    #[test]
+    fn the_gain_bound_optimum_holds_for_tubes_speed_bounds_drift_and_3d() {
+        use crate::dynamics::Dynamics;
+        use crate::scenario::{Cell, Certificate, Scenario};
+        use crate::spline::Bezier;
+        use crate::Limits;
+        let limits = Limits::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut taken, mut solved, mut tubes, mut three_d) = (0, 0, 0, 0);
+        for case in 0..120 {
+            let d = if case % 4 == 3 { 3 } else { 2 };
+            let certificate = if rng.random_bool(0.5) {
+                Certificate::Tube {
+                    radius: rng.random_range(0.05..0.3),
+                }
+            } else {
+                Certificate::Cell
+            };
+            let params = Parameters {
+                certificate,
+                max_speed: rng.random_bool(0.5).then(|| rng.random_range(0.5..20.0)),
+                max_input: rng.random_bool(0.3).then(|| rng.random_range(1.0..30.0)),
+                disturbance_bound: if rng.random_bool(0.3) { 0.02 } else { 0.0 },
+                ..Parameters::default()
+            };
+            // drift half of the time, and then an input matrix with one input more than d
+            let dynamics = if rng.random_bool(0.5) {
+                let a = DMatrix::from_fn(d, d, |_, _| rng.random_range(-0.5..0.5));
+                let b = DMatrix::from_fn(d, d + 1, |i, j| {
+                    if i == j {
+                        1.0
+                    } else {
+                        rng.random_range(-0.3..0.3)
+                    }
+                });
+                Dynamics::new(a, b).expect("full row rank")
+            } else {
+                Dynamics::single_integrator(d)
+            };
+            // a box of half-widths 1.5..3 about the origin, the control points within 0.5 of it
+            let half: Vec<f64> = (0..d).map(|_| rng.random_range(1.5..3.0)).collect();
+            let normals = DMatrix::from_fn(2 * d, d, |i, j| match (i / d, i % d == j) {
+                (0, true) => 1.0,
+                (1, true) => -1.0,
+                _ => 0.0,
+            });
+            let offsets = DVector::from_fn(2 * d, |i, _| half[i % d]);
+            let cell =
+                Cell::from_halfspaces(normals, offsets, params.clearance, &limits).expect("a box");
+            let points = DMatrix::from_fn(d, 4, |_, _| rng.random_range(-0.5..0.5));
+            let segment = Bezier::new(points, rng.random_range(0.5..6.0)).expect("a segment");
+            let s = Scenario::new(dynamics, vec![cell], vec![segment], params, &limits)
+                .expect("a valid scenario");
+            let p = CellProblem::from_scenario(&s, 0);
+            let k = p.params.max_gain;
+            let full = attempt_on(&p, rebuild());
+            match gain_bound_optimum(&p) {
+                Some(Attempt::Certified { gamma, check, .. }) => {
+                    taken += 1;
+                    tubes += usize::from(matches!(certificate, Certificate::Tube { .. }));
+                    three_d += usize::from(d == 3);
+                    assert_eq!(gamma, k, "case {case}");
+                    assert!(check.passed);
+                    let Attempt::Certified { gamma: solver, .. } = full else {
+                        panic!("case {case}: the solver found no optimum where −k̄ I is one");
+                    };
+                    assert!(
+                        (solver - k).abs() <= 1e-6 * k,
+                        "case {case}: solver {solver}"
+                    );
+                }
+                Some(_) => panic!("the shortcut answers only with a certificate"),
+                None => {
+                    solved += 1;
+                    if let Attempt::Certified { gamma, .. } = full {
+                        assert!(gamma <= k * (1.0 + 1e-7), "case {case}: {gamma} above k̄");
+                    }
+                }
+            }
+        }
+        assert!(
+            taken >= 10 && solved >= 10 && tubes >= 3 && three_d >= 3,
+            "taken {taken} ({tubes} tubes, {three_d} in 3-D), solved {solved}"
         );
     }
 

@@ -206,10 +206,12 @@ pub(super) fn check(p: &CellProblem, gain: &Gain) -> CheckOutcome {
             slack(&[rho * spectral_norm(&feedback), ff], vmax),
         ));
     }
+    // (+ 0.0: a slack of exactly zero is a violation of 0, not −0)
     let max_violation = slacks
         .iter()
         .map(|(_, s)| -s)
-        .fold(f64::NEG_INFINITY, f64::max);
+        .fold(f64::NEG_INFINITY, f64::max)
+        + 0.0;
     // method §7: certified only for γ > 1e-7 relative to the data's scale (the gain bound)
     let positive_rate = gamma > tolerance::CHECK * p.params.max_gain.max(1.0);
     CheckOutcome {
