@@ -456,6 +456,7 @@ fn rollouts_reproduce_the_recorded_reports() {
         .collect();
     inputs.sort();
     assert_eq!(inputs.len(), 7, "{inputs:?}");
+    let record = std::env::var("SPLINETRACK_RECORD_FIXTURES").is_ok_and(|v| v == "1");
     for input in inputs {
         let doc: Value = serde_json::from_str(&std::fs::read_to_string(&input).unwrap()).unwrap();
         let report = input
@@ -463,11 +464,16 @@ fn rollouts_reproduce_the_recorded_reports() {
             .replace(".input.json", ".report.json");
         let want: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
         let got = serde_json::to_value(run(&doc)).unwrap();
-        if std::env::var_os("SPLINETRACK_RECORD_FIXTURES").is_some() {
+        if record {
             let text = serde_json::to_string_pretty(&got).unwrap() + "\n";
             std::fs::write(&report, text).unwrap();
             continue;
         }
         assert_eq!(first_difference(&got, &want, 1e-12, ""), None, "{input:?}");
     }
+    // a recording run compares nothing: it must not pass as a test
+    assert!(
+        !record,
+        "fixtures recorded; run again without SPLINETRACK_RECORD_FIXTURES"
+    );
 }

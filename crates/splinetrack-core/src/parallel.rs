@@ -86,9 +86,14 @@ mod tests {
             .filter(|id| *id != caller)
             .collect()
         };
-        let first = helper_ids();
-        assert!(!first.is_empty(), "no helper thread took an index");
-        let again = (0..20).any(|_| !helper_ids().is_disjoint(&first));
+        // the pool is shared with the other tests running at the same time: while they keep its
+        // threads busy the caller may do every index itself, so a call is tried until a helper
+        // takes part (a bounded number of times)
+        let first = (0..1000)
+            .map(|_| helper_ids())
+            .find(|ids| !ids.is_empty())
+            .expect("no helper thread took an index in 1000 calls");
+        let again = (0..1000).any(|_| !helper_ids().is_disjoint(&first));
         assert!(
             again,
             "no helper thread of the first call served a later one"
