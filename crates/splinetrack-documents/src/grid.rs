@@ -546,9 +546,14 @@ fn read_grid(
                 C::TooLarge,
                 base,
                 format!(
-                    "the grid's free space has {count} {what} after simplification, more than \
-                     the limit of {limit} {what} of a map: give `min_area` to remove small \
-                     obstacles (specks of noise), or a larger `tolerance`"
+                    "the grid's free space, as read, has {count} {what}, more than the limit of \
+                     {limit} {what} of a map: give `min_area` to remove small obstacles (specks \
+                     of noise){}",
+                    if what == "vertices" {
+                        ", or a larger `tolerance` to simplify the outlines further"
+                    } else {
+                        ""
+                    }
                 ),
             ),
             other => Invalid::one(C::OutOfRange, at("image"), other.to_string()),
