@@ -44,8 +44,9 @@ services:
           #   the three caches full at --cache-entries 4096       ~110 MB (measured, README "Load test")
           #   responses being built: 2 workers x --max-response   2 x 16 MiB, twice over while serialized
           #   binary, OpenBLAS, thread stacks                     ~30 MB
-          # about 720 MiB; the rest is for responses still waiting on slow readers (each one
-          # freed after --write-timeout-ms without progress) and allocator slack. Raise it with
+          # about 710 MiB (docker/smoke.sh adds it up from this file); the rest is for responses
+          # still waiting on slow readers (each one freed after --write-timeout-ms without
+          # progress) and allocator slack. Raise it with
           # SPLINETRACK_BODY_BUDGET or SPLINETRACK_CACHE_ENTRIES; the container's idle resident
           # set is about 7 MB after a scenario and a plan (docker/smoke.sh prints it).
           memory: 1g
