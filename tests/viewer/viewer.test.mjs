@@ -387,3 +387,112 @@ test('an occupancy grid is drawn under its cells, and a route is planned on it',
   assert.deepEqual(problems, []);
   await page.close();
 });
+
+/** A 60×40 PGM (P5) map at 0.1 m: free inside, a two-pixel unknown border (205) and a wall block
+ * (0) in the middle; map_server's trinary reading. */
+function wallPgm() {
+  const [w, h] = [60, 40];
+  const pixels = Buffer.alloc(w * h, 254);
+  for (let y = 0; y < h; y++) {
+    for (let x = 0; x < w; x++) {
+      if (x < 2 || y < 2 || x >= w - 2 || y >= h - 2) pixels[y * w + x] = 205;
+      else if (x >= 26 && x < 34 && y >= 12 && y < 28) pixels[y * w + x] = 0;
+    }
+  }
+  return Buffer.concat([Buffer.from(`P5\n# a wall in a room\n${w} ${h}\n255\n`, 'latin1'), pixels]);
+}
+
+/** Its map.yaml, as map_server's map_saver writes one (a comment, the flat keys, the origin list). */
+const wallYaml = (image = 'map.pgm', freeThresh = '0.196') => Buffer.from(
+  `# map_server's fields\nimage: ${image}\nresolution: 0.1\norigin: [-3.0, -2.0, 0.0]\nnegate: 0\n`
+  + `occupied_thresh: 0.65\nfree_thresh: ${freeThresh}\nmode: trinary\n`,
+);
+
+/** Chooses `files` ({name, buffer}) on the file input, as a person picking them together would. */
+async function chooseFiles(page, files) {
+  await page.setInputFiles('#file', files.map(({ name, buffer }) => ({
+    name,
+    buffer,
+    mimeType: name.endsWith('.pgm') ? 'image/x-portable-graymap' : name.endsWith('.yaml') ? 'application/x-yaml' : 'application/octet-stream',
+  })));
+}
+
+const statusSays = (page, words) => page.waitForFunction(
+  (ws) => ws.every((w) => document.getElementById('status').textContent.includes(w)),
+  words,
+);
+
+test('a ROS map.yaml with its PGM image loads as the occupancy grid it describes', async () => {
+  const { page, problems } = await newPage();
+  await page.goto(`${base}/viewer`);
+  const pgm = wallPgm();
+  // the document the service takes for this map.yaml, and its answer for it
+  const expected = {
+    map: {
+      occupancy_grid: {
+        image: pgm.toString('base64'),
+        resolution: 0.1,
+        origin: [-3, -2, 0],
+        negate: false,
+        occupied_thresh: 0.65,
+        free_thresh: 0.196,
+        mode: 'trinary',
+      },
+    },
+  };
+  const direct = await fetch(`${base}/v1/decompose`, {
+    method: 'POST',
+    headers: { 'content-type': 'application/json' },
+    body: JSON.stringify(expected),
+  });
+  const answer = await direct.json();
+  assert.equal(direct.status, 200, JSON.stringify(answer).slice(0, 300));
+  assert.ok(answer.cells.length > 1, `the wall splits the room: ${answer.cells.length} cells`);
+
+  const decomposed = page.waitForResponse((r) => r.url().endsWith('/v1/decompose'));
+  await chooseFiles(page, [{ name: 'map.yaml', buffer: wallYaml() }, { name: 'map.pgm', buffer: pgm }]);
+  const res = await decomposed;
+  assert.deepEqual(JSON.parse(res.request().postData()), expected, 'the page sends what the yaml and image say');
+  assert.equal(res.status(), 200);
+  await page.waitForFunction((n) => document.querySelectorAll('#cells .cell').length === n, answer.cells.length);
+  await statusSays(page, [`${answer.cells.length} cells cover the free space`]);
+  // the grid is drawn under its cells: 60 × 40 pixels of 0.1 m (the page's product, as above)
+  await page.waitForSelector('#grid');
+  assert.equal(Number(await page.locator('#grid').getAttribute('width')), 60 * 0.1);
+  assert.equal(Number(await page.locator('#grid').getAttribute('height')), 40 * 0.1);
+  assert.deepEqual(JSON.parse(await page.inputValue('#document')), expected);
+  await page.screenshot({ path: join(output, 'map-yaml.png') });
+  assert.deepEqual(problems, []);
+  await page.close();
+});
+
+test('a map.yaml that cannot be read, or without its image, is refused by name', async () => {
+  const { page, problems } = await newPage();
+  await page.goto(`${base}/viewer`);
+  const pgm = wallPgm();
+  // a line without its colon: the message names the file and the line
+  const bad = Buffer.from('image: map.pgm\nresolution: 0.1\norigin [-3.0, -2.0, 0.0]\n');
+  await chooseFiles(page, [{ name: 'map.yaml', buffer: bad }, { name: 'map.pgm', buffer: pgm }]);
+  await statusSays(page, ['map.yaml', 'line 3', 'origin [-3.0, -2.0, 0.0]']);
+  // the image the yaml names is not among the selected files
+  await chooseFiles(page, [{ name: 'map.yaml', buffer: wallYaml('maps/floor2.pgm') }, { name: 'map.pgm', buffer: pgm }]);
+  await statusSays(page, ['floor2.pgm', 'not among the selected files']);
+  // an image alone: its yaml is asked for
+  await chooseFiles(page, [{ name: 'map.pgm', buffer: pgm }]);
+  await statusSays(page, ['map.pgm', 'map.yaml']);
+  assert.equal(await page.locator('#cells .cell').count(), 0, 'nothing was loaded');
+  // a yaml the page reads but the service refuses: the API's problem beside the document
+  const refused = page.waitForResponse((r) => r.url().endsWith('/v1/decompose'));
+  await chooseFiles(page, [{ name: 'map.yaml', buffer: wallYaml('map.pgm', '0.9') }, { name: 'map.pgm', buffer: pgm }]);
+  const res = await refused;
+  assert.equal(res.status(), 422);
+  const problem = await res.json();
+  await page.waitForSelector('#error:not([hidden])');
+  const shown = await page.locator('#error').textContent();
+  assert.ok(problem.errors.some((e) => e.pointer === '/map/occupancy_grid/free_thresh'), JSON.stringify(problem));
+  assert.ok(shown.includes('/map/occupancy_grid/free_thresh'), shown);
+  assert.ok((await page.$$eval('#echo mark', (ms) => ms.map((m) => m.textContent))).includes('0.9'));
+  await statusSays(page, ['refused', '422']);
+  assert.deepEqual(problems.filter((p) => !p.includes('422')), []);
+  await page.close();
+});

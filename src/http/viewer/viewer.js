@@ -684,6 +684,105 @@ function drawCursor() {
 }
 
 // ------------------------------------------------------------------------------------------------
+// ROS map_server's map.yaml
+// ------------------------------------------------------------------------------------------------
+
+/** A map.yaml's number (YAML's plain decimal forms), or NaN. */
+function yamlNumber(text) {
+  return /^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$/.test(text) ? Number(text) : NaN;
+}
+
+/**
+ * The fields of a ROS map_server map.yaml, read as the CLI reads one (`read_map_yaml` in
+ * src/cli.rs): flat `key: value` lines, `#` comments, `origin` a flow list `[x, y, yaw]`, `negate`
+ * 0/1 (any integer, non-zero set) or true/false, `mode` trinary/scale/raw; keys other than
+ * map_server's are ignored, as the CLI ignores them. Strict otherwise: a line it cannot read, a key
+ * given twice, a value of the wrong kind, or a missing `image`, `resolution` or `origin` throws an
+ * Error whose message names `name` and the line. Absent thresholds stay absent (the service's
+ * defaults are the CLI's).
+ */
+export function parseMapYaml(text, name = 'map.yaml') {
+  const values = new Map();
+  const lines = text.split(/\r?\n/);
+  lines.forEach((raw, i) => {
+    const n = i + 1;
+    const bad = (why) => new Error(`${name}, line ${n} (${JSON.stringify(raw.trim())}): ${why}`);
+    if (/^\s*(#.*)?$/.test(raw) || /^(---|\.\.\.)\s*$/.test(raw)) return;
+    const m = raw.match(/^([A-Za-z_][A-Za-z0-9_]*)\s*:(?:\s+(.*?))?\s*$/);
+    if (!m) throw bad('not a flat `key: value` line');
+    const [, key] = m;
+    let value = m[2] === undefined ? '' : m[2];
+    // the value: a quoted string, or plain text up to a comment (` #`)
+    const quoted = value.match(/^(?:'((?:[^']|'')*)'|"([^"\\]*)")\s*(#.*)?$/);
+    if (quoted) value = { text: quoted[1] !== undefined ? quoted[1].replace(/''/g, "'") : quoted[2] };
+    else if (/^['"]/.test(value)) throw bad('a quoted value that does not close');
+    else value = value.replace(/\s+#.*$/, '');
+    if (values.has(key)) throw bad(`\`${key}\` is given twice (first on line ${values.get(key).line})`);
+    values.set(key, { value, line: n, bad });
+  });
+  const get = (key) => values.get(key);
+  const need = (key) => {
+    const v = get(key);
+    if (!v) throw new Error(`${name}: no \`${key}\` (a map.yaml gives image, resolution and origin)`);
+    return v;
+  };
+  const plain = (v) => (typeof v.value === 'string' ? v.value : v.value.text);
+  const number = (v) => {
+    const x = typeof v.value === 'string' ? yamlNumber(v.value) : NaN;
+    if (!Number.isFinite(x)) throw v.bad('not a number');
+    return x;
+  };
+  const image = need('image');
+  if (!plain(image)) throw image.bad('no image file named');
+  const grid = { image: plain(image) };
+  grid.resolution = number(need('resolution'));
+  const origin = need('origin');
+  const list = typeof origin.value === 'string' && origin.value.match(/^\[(.*)\]$/);
+  if (!list) throw origin.bad('`origin` is not a list `[x, y, yaw]`');
+  grid.origin = list[1].split(',').map((t) => yamlNumber(t.trim()));
+  if (grid.origin.length !== 3 || !grid.origin.every(Number.isFinite)) throw origin.bad('`origin` is not three numbers `[x, y, yaw]`');
+  const negate = get('negate');
+  if (negate) {
+    const t = plain(negate);
+    if (typeof negate.value === 'string' && /^[-+]?\d+$/.test(t)) grid.negate = Number(t) !== 0;
+    else if (typeof negate.value === 'string' && (t === 'true' || t === 'false')) grid.negate = t === 'true';
+    else throw negate.bad('`negate` is not 0, 1, true or false');
+  } else {
+    grid.negate = false;
+  }
+  for (const key of ['occupied_thresh', 'free_thresh']) if (get(key)) grid[key] = number(get(key));
+  const mode = get('mode');
+  if (mode) {
+    const t = plain(mode);
+    if (!['trinary', 'scale', 'raw'].includes(t)) throw mode.bad('`mode` is not trinary, scale or raw');
+    grid.mode = t;
+  }
+  return grid;
+}
+
+/** A file's bytes as base64 (the standard alphabet, padded: what the service reads). */
+async function fileBase64(file) {
+  const bytes = new Uint8Array(await file.arrayBuffer());
+  let binary = '';
+  for (let i = 0; i < bytes.length; i += 0x8000) binary += String.fromCharCode(...bytes.subarray(i, i + 0x8000));
+  return btoa(binary);
+}
+
+/** The map document of a map.yaml and its image, found by name among `files`: the document the
+ * service takes, `{"map": {"occupancy_grid": …}}` with the image inline (what the CLI sends for a
+ * map.yaml). Throws an Error with a message to show. */
+async function mapYamlDocument(yaml, files) {
+  const grid = parseMapYaml(await yaml.text(), yaml.name);
+  const wanted = grid.image.split(/[\\/]/).pop();
+  const image = files.find((f) => f !== yaml && f.name === wanted);
+  if (!image) {
+    throw new Error(`${yaml.name} names the image ${wanted}, which is not among the selected files: select ${yaml.name} and ${wanted} together.`);
+  }
+  grid.image = await fileBase64(image);
+  return { map: { occupancy_grid: grid } };
+}
+
+// ------------------------------------------------------------------------------------------------
 // Loading, planning, solving, rolling out
 // ------------------------------------------------------------------------------------------------
 
@@ -739,9 +838,11 @@ async function loadDocument(doc, example = '') {
     syncInputs();
     draw();
     echo(request);
-    await decompose();
+    // a refused map keeps the service's problem in the status line (planning on it would be
+    // refused the same way)
+    if (!(await decompose())) return;
     if (state.start && state.goal) await plan();
-    else status('Click the map for the start, then for the goal.');
+    else status(`${state.decomposition.cells.length} cells cover the free space: click the map for the start, then for the goal.`);
     return;
   }
   const scenario = doc && doc.scenario && doc.scenario.segments ? doc.scenario : doc;
@@ -1004,8 +1105,34 @@ function wire() {
     if (doc) await loadDocument(doc, name);
   });
   $('file').addEventListener('change', async () => {
-    const f = $('file').files[0];
-    if (!f) return;
+    const files = Array.from($('file').files);
+    if (!files.length) return;
+    const yamls = files.filter((f) => /\.ya?ml$/i.test(f.name));
+    if (yamls.length > 1) {
+      status(`Select one map.yaml at a time (with its image): ${yamls.map((f) => f.name).join(', ')} were selected.`);
+      return;
+    }
+    if (yamls.length === 1) {
+      let doc;
+      try {
+        doc = await mapYamlDocument(yamls[0], files);
+      } catch (e) {
+        status(e.message);
+        return;
+      }
+      await loadDocument(doc);
+      return;
+    }
+    const image = files.find((f) => /\.(pgm|png)$/i.test(f.name));
+    if (image) {
+      status(`${image.name} is a map image: select its map.yaml together with it (the yaml gives the resolution and origin).`);
+      return;
+    }
+    if (files.length > 1) {
+      status('Select one JSON document, or a map.yaml together with its image.');
+      return;
+    }
+    const f = files[0];
     try {
       await loadDocument(JSON.parse(await f.text()));
     } catch (e) {
