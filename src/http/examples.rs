@@ -301,20 +301,7 @@ fn rollouts_example(
         .get_mut("rollout")
         .ok_or_else(|| fail(file)("no `rollout`"))?;
     *part = shortened(file, part.take())?;
-    let both: RolloutRequestDoc = typed(file, &request)?;
-    let scenario = validate_scenario(&both.scenario, limits, "/scenario").map_err(fail(file))?;
-    let solution = solve_scenario(&scenario, synthesis);
-    let report = run_rollout(
-        file,
-        (&scenario, &solution),
-        &both.rollout,
-        "/rollout",
-        limits,
-    )?;
-    Ok(Exchange {
-        request,
-        answer: answer(file, &report)?,
-    })
+    rollout_exchange(file, request, limits, synthesis)
 }
 
 /// `tube-two-cells-robot-rollout.json`, whole: its agents are few and listed, its paths sampled
@@ -324,7 +311,16 @@ fn rollouts_on_a_robot_example(
     synthesis: &SynthesisSettings,
 ) -> Result<Exchange, ExampleError> {
     let file = "tube-two-cells-robot-rollout.json";
-    let request = json_of(file)?;
+    rollout_exchange(file, json_of(file)?, limits, synthesis)
+}
+
+/// A `POST /v1/rollouts` request (scenario and rollout) and the service's answer to it.
+fn rollout_exchange(
+    file: &'static str,
+    request: Value,
+    limits: &Limits,
+    synthesis: &SynthesisSettings,
+) -> Result<Exchange, ExampleError> {
     let both: RolloutRequestDoc = typed(file, &request)?;
     let scenario = validate_scenario(&both.scenario, limits, "/scenario").map_err(fail(file))?;
     let solution = solve_scenario(&scenario, synthesis);

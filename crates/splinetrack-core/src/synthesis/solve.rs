@@ -385,6 +385,42 @@ mod tests {
         CellProblem::from_scenario(&s, 0)
     }
 
+    /// Whether the closed form answers `p`, after checking it against the solver (the path
+    /// before, a new solver): where it answers, with `G = −k̄ I` and `γ = k̄`, certified with the gain
+    /// bound binding, and the solver's optimum is `k̄` too (to its tolerance); where it does not,
+    /// the solver's rate is not above `k̄`.
+    fn agrees_with_the_solver(p: &CellProblem, case: usize) -> bool {
+        let (k, d) = (p.params.max_gain, p.dynamics.dim());
+        let full = attempt_on(p, rebuild());
+        match gain_bound_optimum(p) {
+            Some(Attempt::Certified { gamma, gain, check }) => {
+                assert_eq!(gamma, k, "case {case}");
+                assert_eq!(gain.g, DMatrix::from_diagonal_element(d, d, -k));
+                assert!(
+                    check.passed
+                        && check
+                            .binding(BINDING_TOLERANCE)
+                            .contains(&Constraint::MaxGain)
+                );
+                let Attempt::Certified { gamma: solver, .. } = full else {
+                    panic!("case {case}: the solver found no optimum where −k̄ I is one");
+                };
+                assert!(
+                    (solver - k).abs() <= 1e-6 * k,
+                    "case {case}: solver {solver}"
+                );
+                true
+            }
+            Some(_) => panic!("the shortcut answers only with a certificate"),
+            None => {
+                if let Attempt::Certified { gamma, .. } = full {
+                    assert!(gamma <= k * (1.0 + 1e-7), "case {case}: {gamma} above k̄");
+                }
+                false
+            }
+        }
+    }
+
     /// Where `−k̄ I` meets every condition the shortcut answers, and its rate is the solver's
     /// optimum (to the solver's tolerance); where it does not, the program is solved and its rate
     /// is not above k̄. Both happen among the cells drawn (with and without input bounds and
@@ -400,34 +436,10 @@ mod tests {
                 ..Parameters::default()
             };
             let p = random_cell(&mut rng, params);
-            let k = p.params.max_gain;
-            let full = attempt_on(&p, rebuild());
-            match gain_bound_optimum(&p) {
-                Some(Attempt::Certified { gamma, gain, check }) => {
-                    taken += 1;
-                    assert_eq!(gamma, k, "case {case}");
-                    assert_eq!(gain.g, DMatrix::from_diagonal_element(2, 2, -k));
-                    assert!(
-                        check.passed
-                            && check
-                                .binding(BINDING_TOLERANCE)
-                                .contains(&Constraint::MaxGain)
-                    );
-                    let Attempt::Certified { gamma: solver, .. } = full else {
-                        panic!("case {case}: the solver found no optimum where −k̄ I is one");
-                    };
-                    assert!(
-                        (solver - k).abs() <= 1e-6 * k,
-                        "case {case}: solver {solver}"
-                    );
-                }
-                Some(_) => panic!("the shortcut answers only with a certificate"),
-                None => {
-                    solved += 1;
-                    if let Attempt::Certified { gamma, .. } = full {
-                        assert!(gamma <= k * (1.0 + 1e-7), "case {case}: {gamma} above k̄");
-                    }
-                }
+            if agrees_with_the_solver(&p, case) {
+                taken += 1;
+            } else {
+                solved += 1;
             }
         }
         assert!(
@@ -492,30 +504,12 @@ mod tests {
             let s = Scenario::new(dynamics, vec![cell], vec![segment], params, &limits)
                 .expect("a valid scenario");
             let p = CellProblem::from_scenario(&s, 0);
-            let k = p.params.max_gain;
-            let full = attempt_on(&p, rebuild());
-            match gain_bound_optimum(&p) {
-                Some(Attempt::Certified { gamma, check, .. }) => {
-                    taken += 1;
-                    tubes += usize::from(matches!(certificate, Certificate::Tube { .. }));
-                    three_d += usize::from(d == 3);
-                    assert_eq!(gamma, k, "case {case}");
-                    assert!(check.passed);
-                    let Attempt::Certified { gamma: solver, .. } = full else {
-                        panic!("case {case}: the solver found no optimum where −k̄ I is one");
-                    };
-                    assert!(
-                        (solver - k).abs() <= 1e-6 * k,
-                        "case {case}: solver {solver}"
-                    );
-                }
-                Some(_) => panic!("the shortcut answers only with a certificate"),
-                None => {
-                    solved += 1;
-                    if let Attempt::Certified { gamma, .. } = full {
-                        assert!(gamma <= k * (1.0 + 1e-7), "case {case}: {gamma} above k̄");
-                    }
-                }
+            if agrees_with_the_solver(&p, case) {
+                taken += 1;
+                tubes += usize::from(matches!(certificate, Certificate::Tube { .. }));
+                three_d += usize::from(d == 3);
+            } else {
+                solved += 1;
             }
         }
         assert!(
