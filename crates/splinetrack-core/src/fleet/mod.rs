@@ -318,22 +318,27 @@ pub fn plan_fleet(
                     .collect::<Vec<_>>()
                     .join(", ")
             };
+            // waiting cannot help; `why` says why no detour does either
+            let blocked = |why: &str| {
+                Invalid::one(
+                    ErrorCode::NotSeparable,
+                    at.clone(),
+                    format!(
+                        "robot `{}` cannot get past robot(s) {} parked at their goals on its \
+                         route: waiting cannot help, and {why}; give them goals off that \
+                         route, or plan `{}` first (a higher priority)",
+                        robot.id,
+                        names(),
+                        robot.id
+                    ),
+                )
+            };
             let single = match problem.plan_problem_avoiding(j, &avoids) {
                 Ok(single) => single,
                 Err(why) => {
-                    return Err(Invalid::one(
-                        ErrorCode::NotSeparable,
-                        at,
-                        format!(
-                            "robot `{}` cannot get past robot(s) {} parked at their goals on its \
-                             route: waiting cannot help, and the map less a disc about their \
-                             goals is not a free space ({why}); give them goals off that route, \
-                             or plan `{}` first (a higher priority)",
-                            robot.id,
-                            names(),
-                            robot.id
-                        ),
-                    )
+                    return Err(blocked(&format!(
+                        "the map less a disc about their goals is not a free space ({why})"
+                    ))
                     .into())
                 }
             };
@@ -345,18 +350,9 @@ pub fn plan_fleet(
                     if !avoids.is_empty()
                         && inv.errors().iter().all(|e| e.code != ErrorCode::TooLarge) =>
                 {
-                    return Err(Invalid::one(
-                        ErrorCode::NotSeparable,
-                        at,
-                        format!(
-                            "robot `{}` cannot get past robot(s) {} parked at their goals on its \
-                             route: waiting cannot help, and there is no route around them that \
-                             keeps both robots' clearances and tube radii; give them goals off \
-                             that route, or plan `{}` first (a higher priority)",
-                            robot.id,
-                            names(),
-                            robot.id
-                        ),
+                    return Err(blocked(
+                        "there is no route around them that keeps both robots' clearances and \
+                         tube radii",
                     )
                     .into());
                 }
