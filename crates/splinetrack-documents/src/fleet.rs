@@ -91,9 +91,34 @@ pub struct FleetPlanReport {
     pub robots: Vec<FleetMemberDoc>,
     /// The smallest margin over every pair and time; `null` for a single robot.
     pub separation: Option<SeparationDoc>,
+    /// The ids in the order the robots were planned (by priority, then as revised when a robot
+    /// found no path after the robots before it).
+    pub order: Vec<String>,
+    /// How often the fleet was planned again in a revised order.
+    pub replans: usize,
+    pub quality: QualityDoc,
     /// What became of the map (absent when `cells` were given).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub map: Option<MapNotesDoc>,
+}
+
+/// The fleet's cost against its robots' plans alone (each on the same roadmap with no other
+/// robot): a robot's cost is the time it reaches its goal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct QualityDoc {
+    /// Σ of the robots' arrivals (s).
+    pub sum_of_costs: f64,
+    /// The last arrival (s).
+    pub makespan: f64,
+    /// Σ of the robots' travel times alone (s).
+    pub sum_of_costs_alone: f64,
+    /// The largest travel time alone (s).
+    pub makespan_alone: f64,
+    /// `sum_of_costs / sum_of_costs_alone` (1 when every robot runs as if alone).
+    pub sum_of_costs_ratio: f64,
+    /// `makespan / makespan_alone`.
+    pub makespan_ratio: f64,
 }
 
 /// A validated fleet request: the problem, and what became of its map (if it had one).
@@ -111,12 +136,12 @@ pub struct FleetMemberDoc {
     pub plan: PlanReport,
     /// When it runs its plan on the shared clock.
     pub schedule: ScheduleDoc,
-    /// The robots parked at their goals on this robot's shortest route, which waiting could not
-    /// get past: its route goes around them (planned on the map less a disc about each one's goal
-    /// of that robot's `clearance + tube_radius`, so its `route` indexes the cells of that map).
-    /// Absent when the route is the one planned alone.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub avoids: Vec<String>,
+    /// When it reaches its goal on the shared clock (s).
+    pub arrival: f64,
+    /// Its travel time planned alone on the same roadmap (s).
+    pub alone: f64,
+    /// `arrival − alone` (s): what the other robots cost it (waits and detours).
+    pub delay: f64,
 }
 
 /// The robot's reference at shared time `t` is its plan's reference at
@@ -195,9 +220,14 @@ impl FleetPlanReport {
                     id: id(i),
                     plan: PlanReport::from(&m.plan),
                     schedule: ScheduleDoc::from(&m.schedule),
-                    avoids: m.avoids.clone(),
+                    arrival: m.arrival,
+                    alone: m.alone,
+                    delay: (m.arrival - m.alone).max(0.0),
                 })
                 .collect(),
+            order: plan.order.iter().map(|&i| id(i)).collect(),
+            replans: plan.replans,
+            quality: QualityDoc::of(plan),
             separation: plan.separation.map(|s| SeparationDoc {
                 min_margin: s.min_margin,
                 lower_bound: s.lower_bound,
@@ -212,6 +242,24 @@ impl FleetPlanReport {
     pub fn with_map(mut self, notes: Option<MapNotesDoc>) -> Self {
         self.map = notes;
         self
+    }
+}
+
+impl QualityDoc {
+    fn of(plan: &FleetPlan) -> QualityDoc {
+        let sum = |f: fn(&splinetrack_core::fleet::FleetMember) -> f64| plan.members.iter().map(f).sum::<f64>();
+        let max = |f: fn(&splinetrack_core::fleet::FleetMember) -> f64| plan.members.iter().map(f).fold(0.0, f64::max);
+        let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { 1.0 };
+        let (soc, soc_alone) = (sum(|m| m.arrival), sum(|m| m.alone));
+        let (span, span_alone) = (max(|m| m.arrival), max(|m| m.alone));
+        QualityDoc {
+            sum_of_costs: soc,
+            makespan: span,
+            sum_of_costs_alone: soc_alone,
+            makespan_alone: span_alone,
+            sum_of_costs_ratio: ratio(soc, soc_alone),
+            makespan_ratio: ratio(span, span_alone),
+        }
     }
 }
 

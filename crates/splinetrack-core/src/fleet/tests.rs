@@ -3,7 +3,7 @@
 
 use super::*;
 use crate::scenario::Certificate;
-use crate::synthesis::SolveEach;
+use crate::synthesis::{CellStatus, SolveEach};
 use crate::testing::{fleet_robot as robot, map_space as map, plus_aisles as plus};
 
 /// A main aisle 4 m wide along y ∈ [0, 4] and a side aisle 3 m wide up from x ∈ [8, 11].
@@ -35,18 +35,6 @@ fn fleet(space: PlanSpace, robots: Vec<FleetRobot>) -> Result<FleetPlan, PlanErr
     )
 }
 
-/// Both robots' tracks, and the smallest distance of their references without any schedule.
-fn unscheduled_distance(plan: &FleetPlan, i: usize, j: usize) -> f64 {
-    let track = |k: usize| {
-        let segs = plan.members[k].plan.scenario.segments();
-        Track::new(segs, &Schedule::from_waits(&[], &[]))
-    };
-    let cancel = Cancel::never();
-    separation::closest(&track(i), &track(j), &mut Work::new(1_000_000, &cancel))
-        .unwrap()
-        .distance
-}
-
 fn margin_holds(plan: &FleetPlan) {
     let s = plan.separation.expect("two robots have a separation");
     assert!(
@@ -56,7 +44,7 @@ fn margin_holds(plan: &FleetPlan) {
 }
 
 #[test]
-fn a_crossing_at_a_cross_aisle_is_solved_by_a_start_delay() {
+fn a_crossing_at_a_cross_aisle_is_solved_by_waiting_or_stepping_aside() {
     let plan = fleet(
         plus(),
         vec![
@@ -69,13 +57,14 @@ fn a_crossing_at_a_cross_aisle_is_solved_by_a_start_delay() {
     // the first robot is never delayed; the second needs it: on their plans alone they meet
     assert_eq!(plan.members[0].schedule.start_delay, 0.0);
     assert!(plan.members[0].schedule.holds.is_empty());
-    assert!(unscheduled_distance(&plan, 0, 1) < 1.0);
-    let s = &plan.members[1].schedule;
-    assert!(s.start_delay > 0.0 || !s.holds.is_empty(), "{s:?}");
+    // their routes cross: the second waits or steps aside, and they come close
+    let second = &plan.members[1];
+    assert!(second.arrival >= second.alone - 1e-9);
+    assert!(plan.separation.unwrap().min_margin < 2.0, "{:?}", plan.separation);
 }
 
 #[test]
-fn a_head_on_encounter_waits_in_the_side_aisle() {
+fn a_head_on_encounter_in_a_wide_aisle_is_passed_side_by_side() {
     let plan = fleet(
         tee(),
         vec![
@@ -85,15 +74,14 @@ fn a_head_on_encounter_waits_in_the_side_aisle() {
     )
     .unwrap();
     margin_holds(&plan);
-    assert!(unscheduled_distance(&plan, 0, 1) < 1.0);
-    let s = &plan.members[1].schedule;
-    assert!(s.start_delay > 0.0 || !s.holds.is_empty(), "{s:?}");
+    // the aisle is 4 m wide: they pass side by side, on lanes of the roadmap, and come close
+    assert!(plan.separation.unwrap().min_margin < 1.5, "{:?}", plan.separation);
 }
 
 #[test]
 fn a_goal_on_another_route_is_passed_around_where_the_aisle_leaves_room() {
     // "first" parks at (10, 2), in the middle of the 4 m aisle that "second" must run through:
-    // waiting cannot help, so "second" is routed around it
+    // "second" passes beside it, on another lane of the roadmap
     let plan = fleet(
         tee(),
         vec![
@@ -102,41 +90,99 @@ fn a_goal_on_another_route_is_passed_around_where_the_aisle_leaves_room() {
         ],
     )
     .unwrap();
-    assert!(plan.members[0].avoids.is_empty());
-    assert_eq!(plan.members[1].avoids, ["first"]);
-    let s = plan.separation.unwrap();
-    assert!(
-        s.lower_bound >= 0.0 && s.min_margin >= s.lower_bound,
-        "{s:?}"
-    );
+    margin_holds(&plan);
+    let goal = nalgebra::DVector::from_vec(vec![10.0, 2.0]);
+    let track = Track::new(plan.members[1].plan.scenario.segments(), &plan.members[1].schedule);
+    let near = (0..=2000)
+        .map(|k| (track.at(k as f64 * 0.05) - &goal).norm())
+        .fold(f64::INFINITY, f64::min);
+    assert!(near >= 1.0 - 1e-9, "{near}");
 }
 
 #[test]
-fn a_robot_that_cannot_leave_before_another_arrives_beside_it_is_refused_naming_both() {
-    // "first" comes down to (10, 2), 0.8 m from where "second" waits to cross its path
-    let err = fleet(
+fn a_robot_that_cannot_leave_before_another_arrives_beside_it_is_planned_first() {
+    // "first" comes down to (10, 2), 0.8 m from where "second" waits to cross its path: in the
+    // request's order "second" is blocked, so the order is revised and "second" goes first
+    let plan = fleet(
         tee(),
         vec![
             robot("first", (10.0, 3.2), (10.0, 2.0)),
             robot("second", (10.8, 2.0), (1.0, 2.0)),
         ],
     )
-    .unwrap_err();
+    .unwrap();
+    margin_holds(&plan);
+    assert_eq!(plan.order, [1, 0]);
+    assert!(plan.replans >= 1);
+}
+
+/// A hall 20 m long whose aisle is wide enough for two robots side by side (2.2 m for robots of
+/// reach 0.5 m): two robots swapping its ends pass each other.
+#[test]
+fn two_robots_swapping_the_ends_of_a_two_lane_aisle_pass_each_other() {
+    let hall = map(vec![vec![(0.0, 0.0), (20.0, 0.0), (20.0, 2.2), (0.0, 2.2)]]);
+    let plan = fleet(
+        hall,
+        vec![
+            robot("east", (1.0, 1.1), (19.0, 1.1)),
+            robot("west", (19.0, 1.1), (1.0, 1.1)),
+        ],
+    )
+    .unwrap();
+    margin_holds(&plan);
+    for m in &plan.members {
+        assert!(m.plan.solution.cells.iter().all(|c| c.status == CellStatus::Certified));
+        // neither waits for the other to leave the hall: they pass, delayed by little
+        assert!(m.arrival < 2.0 * m.alone, "{} vs {}", m.arrival, m.alone);
+    }
+}
+
+/// A one-lane corridor 20 m long (1.2 m for robots of reach 0.5 m) with a bay 6 m from its west
+/// end.
+fn corridor_with_bay() -> PlanSpace {
+    map(vec![vec![
+        (0.0, 0.0),
+        (20.0, 0.0),
+        (20.0, 1.2),
+        (6.6, 1.2),
+        (6.6, 2.6),
+        (5.4, 2.6),
+        (5.4, 1.2),
+        (0.0, 1.2),
+    ]])
+}
+
+/// The robots swapping the ends of a one-lane corridor pass by one of them waiting in its bay;
+/// without the bay they cannot, and the refusal names both and the corridor.
+#[test]
+fn a_one_lane_corridor_is_passed_by_waiting_in_its_bay_and_refused_without() {
+    let with_bay = corridor_with_bay();
+    let swap = || {
+        vec![
+            robot("east", (1.0, 0.6), (19.0, 0.6)),
+            robot("west", (19.0, 0.6), (1.0, 0.6)),
+        ]
+    };
+    let plan = fleet(with_bay, swap()).unwrap();
+    margin_holds(&plan);
+    // one of them goes into the bay (above the corridor's lane) and waits there
+    let up = plan.members.iter().any(|m| {
+        m.plan
+            .scenario
+            .segments()
+            .iter()
+            .any(|s| s.last()[1] > 1.5)
+    });
+    assert!(up, "nobody used the bay");
+    let without = map(vec![vec![(0.0, 0.0), (20.0, 0.0), (20.0, 1.2), (0.0, 1.2)]]);
+    let err = fleet(without, swap()).unwrap_err();
     let PlanError::Invalid(inv) = err else {
         panic!("{err:?}")
     };
     let e = &inv.errors()[0];
     assert_eq!(e.code, ErrorCode::NotSeparable, "{e:?}");
-    assert_eq!(e.pointer, "/robots/1");
-    for part in [
-        "`second`",
-        "`first`",
-        "waiting at its start",
-        "t = ",
-        "(10.80, 2.00)",
-    ] {
-        assert!(e.message.contains(part), "{part}: {}", e.message);
-    }
+    assert!(e.message.contains("`east`") && e.message.contains("`west`"), "{}", e.message);
+    assert!(e.message.contains("y ∈ [0.00, 1.20]"), "{}", e.message);
 }
 
 #[test]
@@ -222,10 +268,10 @@ fn simulated_fleets_under_noise_at_the_bound_keep_apart() {
             ],
         ),
         (
-            tee(),
+            corridor_with_bay(),
             vec![
-                robot("through", (1.0, 2.0), (19.0, 2.0)),
-                robot("joining", (9.5, 10.0), (2.0, 2.0)),
+                robot("east", (1.0, 0.6), (19.0, 0.6)),
+                robot("west", (19.0, 0.6), (1.0, 0.6)),
             ],
         ),
     ] {
@@ -261,8 +307,8 @@ fn simulated_fleets_under_noise_at_the_bound_keep_apart() {
                 r.pairs
             );
             assert!(r.agents.iter().all(|a| a.tube_held == Some(true)));
-            // the robots come close (their footprints within 0.6 m): the test is not vacuous
-            assert!(r.pairs[0].min_distance < 0.6, "{:?}", r.pairs);
+            // the robots come close (their footprints within 1 m): the test is not vacuous
+            assert!(r.pairs[0].min_distance < 1.0, "{:?}", r.pairs);
         }
     }
 }
@@ -286,3 +332,4 @@ fn robots_are_planned_by_priority_then_in_order() {
     .unwrap();
     assert_eq!(problem.order(), [1, 3, 2, 0]);
 }
+

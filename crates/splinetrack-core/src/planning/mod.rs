@@ -170,7 +170,7 @@ impl PlanProblem {
 impl PlanError {
     /// A decomposition's failure in a plan whose free space is at `pointer`: a budget exceeded is
     /// the request's size (`too_large`), not a bug.
-    fn from_decompose(e: DecomposeError, pointer: &str) -> PlanError {
+    pub(crate) fn from_decompose(e: DecomposeError, pointer: &str) -> PlanError {
         match e {
             DecomposeError::Cancelled(c) => PlanError::Cancelled(c),
             DecomposeError::Failed(why) => PlanError::Internal(why),

@@ -220,6 +220,8 @@ fn many(n: usize) -> (FleetProblem, FleetPlan) {
         FleetPlan {
             members,
             separation: plan.separation,
+            order: (0..n).collect(),
+            replans: 0,
         },
     )
 }
