@@ -274,11 +274,13 @@ fn report(
     for j in 0..tracks.len() {
         for i in 0..j {
             let mut work = Work::new(settings.max_report_subdivisions, cancel);
-            let c = separation::closest(&tracks[i], &tracks[j], &mut work)?;
             let need = robots[i].reach() + robots[j].reach();
+            // no nearer than the best margin so far: not searched (its bound stays certified)
+            let within = need + best.map_or(f64::INFINITY, |b| b.min_margin.max(0.0));
+            let c = separation::closest_within(&tracks[i], &tracks[j], within, &mut work)?;
             lower = lower.min(c.lower_bound - need);
             let margin = c.distance - need;
-            if best.is_none_or(|b| margin < b.min_margin) {
+            if margin.is_finite() && best.is_none_or(|b| margin < b.min_margin) {
                 best = Some(Separation {
                     min_margin: margin,
                     lower_bound: 0.0,

@@ -13,7 +13,7 @@ use std::collections::BinaryHeap;
 
 use nalgebra::DVector;
 
-use super::track::Track;
+use super::track::{Piece, Track};
 use crate::cancel::{Cancel, Cancelled};
 use crate::spline::{elevate, squared_norm, subdivide};
 use crate::tolerance::{SEPARATION_REL, SEPARATION_TIME};
@@ -143,10 +143,31 @@ pub fn slack(x: &Track, y: &Track) -> f64 {
     SEPARATION_REL * scale
 }
 
-/// The intervals between the merged breakpoints of the tracks' common span, in time order.
-fn intervals(x: &Track, y: &Track) -> Vec<Interval> {
+/// The squared distance between the bounding boxes of two pieces' control points: a lower
+/// bound of `‖Δp‖²` while both are in force (each curve lies in the hull of its points).
+fn box_gap2(a: &Piece, b: &Piece) -> f64 {
+    let bounds = |p: &Piece, k: usize| {
+        p.points
+            .row(k)
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
+    };
+    (0..a.points.nrows().min(b.points.nrows()))
+        .map(|k| {
+            let ((a0, a1), (b0, b1)) = (bounds(a, k), bounds(b, k));
+            let gap = (b0 - a1).max(a0 - b1).max(0.0);
+            gap * gap
+        })
+        .sum()
+}
+
+/// The intervals between the merged breakpoints of the tracks' common span, in time order —
+/// those whose pieces' bounding boxes come nearer than `√far`; and the smallest squared gap of
+/// the boxes of those left out (infinite when none is).
+fn intervals(x: &Track, y: &Track, far: f64) -> (Vec<Interval>, f64) {
     let (xs, ys) = (x.pieces(), y.pieces());
     let mut out = Vec::with_capacity(xs.len() + ys.len());
+    let mut skipped = f64::INFINITY;
     let (mut i, mut j) = (0, 0);
     let mut t = x.start().max(y.start());
     let end = x.end().min(y.end());
@@ -161,7 +182,10 @@ fn intervals(x: &Track, y: &Track) -> Vec<Interval> {
             continue;
         }
         let next = px.t1.min(py.t1);
-        if next > t {
+        let gap = if next > t { box_gap2(px, py) } else { 0.0 };
+        if next > t && gap >= far {
+            skipped = skipped.min(gap);
+        } else if next > t {
             let (a, b) = if next.is_finite() {
                 (px.on(t, next), py.on(t, next))
             } else {
@@ -178,7 +202,7 @@ fn intervals(x: &Track, y: &Track) -> Vec<Interval> {
         }
         t = next;
     }
-    out
+    (out, skipped)
 }
 
 /// The first contact of `x` and `y` closer than `d` over their common span (see the module's
@@ -194,7 +218,8 @@ pub fn first_contact(
 ) -> Result<Option<Contact>, Stop> {
     let clear = (d + slack(x, y)).powi(2);
     let below = d * d;
-    let mut stack: Vec<Interval> = intervals(x, y);
+    // intervals whose boxes are that far apart are clear as they stand
+    let (mut stack, _) = intervals(x, y, clear);
     stack.reverse();
     while let Some(iv) = stack.pop() {
         if iv.lower() >= clear {
@@ -255,11 +280,24 @@ impl Ord for ByLower {
 /// interval of the smallest lower bound is split until that bound is within the [`slack`] of the
 /// best value found (or the budget is spent: the bound stays certified, only less tight).
 pub fn closest(x: &Track, y: &Track, work: &mut Work<'_>) -> Result<Closest, Cancelled> {
+    closest_within(x, y, f64::INFINITY, work)
+}
+
+/// As [`closest`], looking only where the tracks come nearer than `within` (m): farther, the
+/// distance is not searched and `distance` may be infinite, while `lower_bound` stays certified
+/// (at least `within` where nothing is nearer).
+pub fn closest_within(
+    x: &Track,
+    y: &Track,
+    within: f64,
+    work: &mut Work<'_>,
+) -> Result<Closest, Cancelled> {
     let tol = slack(x, y);
     let mut best = (f64::INFINITY, 0.0);
-    let mut floor = f64::INFINITY;
+    let (ivs, skipped) = intervals(x, y, within * within);
+    let mut floor = skipped;
     let mut heap = BinaryHeap::new();
-    for iv in intervals(x, y) {
+    for iv in ivs {
         for (q, t) in [(iv.first(), iv.a), (iv.last(), iv.b)] {
             if q < best.0 && t.is_finite() {
                 best = (q, t);
@@ -350,7 +388,7 @@ mod tests {
             )],
             0.0,
         );
-        for iv in intervals(&x, &y) {
+        for iv in intervals(&x, &y, f64::INFINITY).0 {
             if !iv.b.is_finite() {
                 continue;
             }
