@@ -201,13 +201,21 @@ fn attempt_on(p: &CellProblem, limits: SolverLimits) -> Attempt {
                     gain,
                     check,
                 }
-            } else {
+            } else if check.max_violation.is_finite() && check.gamma.is_finite() {
                 Attempt::Failed {
                     why: format!(
                         "the solver's answer failed the independent check (violation {:.2e})",
                         check.max_violation
                     ),
                     max_violation: Some(check.max_violation),
+                }
+            } else {
+                // (no violation to report: a document's number is finite)
+                Attempt::Failed {
+                    why: "the solver's answer failed the independent check: its gain, a slack or \
+                          its rate is not finite (NaN or infinite)"
+                        .into(),
+                    max_violation: None,
                 }
             }
         }
@@ -536,5 +544,97 @@ mod tests {
         assert_eq!(out.status, CellStatus::Certified);
         let gamma = out.gamma.expect("a rate");
         assert!((gamma - 1.5).abs() < 1e-6, "{gamma}");
+    }
+
+    /// Cells on the closed form's boundary: the data chosen (dyadic, so that every sum is exact) so
+    /// that at `G = −k̄ I` an input or speed bound holds with a slack of exactly zero. The closed
+    /// form answers there with `γ = k̄`, the conic solve finds the same rate to 1e-6, and both pass
+    /// the check; a bound smaller by a relative 1e-9 makes the closed form decline and the solve
+    /// still find `γ` within 1e-6 of `k̄`.
+    #[test]
+    fn cells_on_the_closed_forms_boundary_agree_with_the_solver() {
+        use crate::scenario::Certificate;
+        // velocity control points (0.75, 0) three times; in the cell's frame (centroid (2, 1)) the
+        // vertices are x = ±2, y = ±1 and the control points x = ±0.5, ±1.5, y = 0
+        let points: [&[f64]; 4] = [&[0.5, 1.0], &[1.5, 1.0], &[2.5, 1.0], &[3.5, 1.0]];
+        let k = 10.0;
+        // cell certificate, (5) for input x, σ = +1: max(−k̄x) + max(k̄ P_x) + max(v_x) = 20 + 15 + 0.75
+        let cell = Parameters {
+            max_input: Some(35.75),
+            ..Parameters::default()
+        };
+        // tube of ρ = 0.25: (T2) ρk̄ + 0.75 = 3.25, (T3) ρk̄ + ‖(0.75, 0)‖ = 3.25
+        let tube = |max_input, max_speed| Parameters {
+            max_input,
+            max_speed,
+            certificate: Certificate::Tube { radius: 0.25 },
+            ..Parameters::default()
+        };
+        let cases = [
+            (
+                cell,
+                Constraint::MaxInput {
+                    input: 0,
+                    positive: true,
+                },
+            ),
+            (
+                tube(Some(3.25), None),
+                Constraint::MaxInput {
+                    input: 0,
+                    positive: true,
+                },
+            ),
+            (tube(None, Some(3.25)), Constraint::MaxSpeed),
+        ];
+        for (params, binds) in cases {
+            for shrink in [0.0, 1e-9] {
+                let mut params = params;
+                params.max_input = params.max_input.map(|u| u * (1.0 - shrink));
+                params.max_speed = params.max_speed.map(|v| v * (1.0 - shrink));
+                let s = scenario(
+                    &[polygon(&[[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]])],
+                    &[(&points, 4.0)],
+                    params,
+                );
+                let p = CellProblem::from_scenario(&s, 0);
+                let case = format!(
+                    "{:?} bound by {binds:?}, shrunk {shrink}",
+                    params.certificate
+                );
+                let Attempt::Certified {
+                    gamma: solved,
+                    gain,
+                    check,
+                } = attempt_on(&p, rebuild())
+                else {
+                    panic!("{case}: the solver did not certify");
+                };
+                assert!(check.passed && check_gain(&p, &gain).passed, "{case}");
+                assert!((solved - k).abs() <= 1e-6 * k, "{case}: solver {solved}");
+                match gain_bound_optimum(&p) {
+                    Some(Attempt::Certified { gamma, gain, check }) => {
+                        assert_eq!(
+                            shrink, 0.0,
+                            "{case}: the closed form answered past its boundary"
+                        );
+                        assert_eq!(gamma, k, "{case}");
+                        assert!(
+                            (gamma - solved).abs() <= 1e-6,
+                            "{case}: {gamma} vs {solved}"
+                        );
+                        assert!(check.passed && check_gain(&p, &gain).passed, "{case}");
+                        // on the boundary: the bound holds with no slack at all
+                        let slack = check.slacks.iter().find(|(c, _)| *c == binds).map(|c| c.1);
+                        assert_eq!(slack, Some(0.0), "{case}");
+                    }
+                    Some(_) => panic!("the shortcut answers only with a certificate"),
+                    None => assert!(
+                        shrink > 0.0,
+                        "{case}: the closed form declined on its boundary"
+                    ),
+                }
+            }
+        }
     }
 }

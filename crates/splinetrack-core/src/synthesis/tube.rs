@@ -7,6 +7,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::check::{max_or_nan, max_violation, min_or_nan, non_finite_gain, slack, verdict};
 use super::constraints::Constraint;
 use super::gain::Gain;
 use super::program::{rate_and_gain, CellProblem};
@@ -32,7 +33,7 @@ pub fn disturbance_speed(dynamics: &Dynamics, wbar: f64) -> f64 {
                 1.0
             }
         });
-        best = best.max((b * s).norm());
+        best = max_or_nan(best, (b * s).norm());
     }
     wbar * best
 }
@@ -67,12 +68,12 @@ impl Reference {
             .points
             .iter()
             .map(|c| -sigma * bj.dot(&(a * c)))
-            .fold(f64::NEG_INFINITY, f64::max);
+            .fold(f64::NEG_INFINITY, max_or_nan);
         let velocity = self
             .velocities
             .iter()
             .map(|v| sigma * bj.dot(v))
-            .fold(f64::NEG_INFINITY, f64::max);
+            .fold(f64::NEG_INFINITY, max_or_nan);
         drift + velocity
     }
 
@@ -83,7 +84,7 @@ impl Reference {
         for c in &self.points {
             let drift = a * c;
             for v in &self.velocities {
-                best = best.max((bp * (v - &drift)).norm());
+                best = max_or_nan(best, (bp * (v - &drift)).norm());
             }
         }
         best
@@ -154,19 +155,15 @@ pub(super) fn run(p: &CellProblem, limits: SolverLimits) -> (ConicSolution, DMat
     (sol, gm)
 }
 
-/// Relative slack of `Σ terms ≤ rhs`.
-fn slack(terms: &[f64], rhs: f64) -> f64 {
-    let lhs: f64 = terms.iter().sum();
-    let scale = terms.iter().fold(rhs.abs().max(1.0), |s, t| s.max(t.abs()));
-    (rhs - lhs) / scale
-}
-
 fn spectral_norm(m: &DMatrix<f64>) -> f64 {
     m.clone().svd(false, false).singular_values.max()
 }
 
 /// The independent check of (1), (2), (T1)–(T3), recomputed from `G` and the problem's data.
 pub(super) fn check(p: &CellProblem, gain: &Gain) -> CheckOutcome {
+    if let Some(failed) = non_finite_gain(gain) {
+        return failed;
+    }
     let g = &gain.g;
     let sym = (g + g.transpose()) * 0.5;
     let gamma = -sym.symmetric_eigenvalues().max();
@@ -206,19 +203,15 @@ pub(super) fn check(p: &CellProblem, gain: &Gain) -> CheckOutcome {
             slack(&[rho * spectral_norm(&feedback), ff], vmax),
         ));
     }
-    // (+ 0.0: a slack of exactly zero is a violation of 0, not −0)
-    let max_violation = slacks
-        .iter()
-        .map(|(_, s)| -s)
-        .fold(f64::NEG_INFINITY, f64::max)
-        + 0.0;
-    // method §7: certified only for γ > 1e-7 relative to the data's scale (the gain bound)
-    let positive_rate = gamma > tolerance::CHECK * p.params.max_gain.max(1.0);
+    let max_violation = max_violation(&slacks);
+    // method §7: certified only for γ > 1e-7 relative to the data's scale (the gain bound), and
+    // every slack finite (a NaN or infinite one fails)
+    let min_rate = tolerance::CHECK * p.params.max_gain.max(1.0);
     CheckOutcome {
         gamma,
         max_violation,
         slacks,
-        passed: positive_rate && max_violation <= tolerance::CHECK,
+        passed: verdict(gamma, min_rate, max_violation),
     }
 }
 
@@ -229,6 +222,7 @@ pub(super) fn only_disturbance_fails(check: &CheckOutcome) -> bool {
         .slacks
         .iter()
         .all(|(c, s)| *c == Constraint::TubeDisturbance || -*s <= tolerance::CHECK)
+        && check.slacks.iter().all(|(_, s)| s.is_finite())
         && check
             .slacks
             .iter()
@@ -242,7 +236,7 @@ pub(super) fn largest_radius(p: &CellProblem) -> f64 {
         .points()
         .column_iter()
         .map(|c| p.cell.shrunk().min_slack(&c.into_owned()))
-        .fold(f64::INFINITY, f64::min)
+        .fold(f64::INFINITY, min_or_nan)
 }
 
 #[cfg(test)]
