@@ -94,7 +94,7 @@ pub enum PlanError {
 }
 
 /// Changes whenever the planner's output for a problem may change (a plan key includes it).
-const PLANNER_VERSION: &str = "planner-1";
+const PLANNER_VERSION: &str = "planner-2";
 
 impl PlanProblem {
     /// Hex SHA-256 of everything the plan depends on — the free space, start, goal, speed,

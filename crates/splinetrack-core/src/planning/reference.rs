@@ -54,6 +54,10 @@ pub struct Design {
     /// How often each segment was pulled inward and split (the adjustment policy reads them).
     pulled: Vec<u32>,
     splits: Vec<u32>,
+    /// How often each segment was slowed, and the longest duration it was last seen uncertified
+    /// at (0 when unknown): the timing search's bracket (module `certify`).
+    slowed: Vec<u32>,
+    failed_at: Vec<f64>,
     /// Width (area over perimeter) of the free-space cell shrunk by the clearance, per segment.
     widths: Vec<f64>,
 }
@@ -135,6 +139,21 @@ impl Design {
         self.splits[e]
     }
 
+    /// How often segment `e` was slowed.
+    pub fn slowed(&self, e: usize) -> u32 {
+        self.slowed[e]
+    }
+
+    /// The longest duration segment `e` is known not to certify at (0 when none is known).
+    pub fn failed_at(&self, e: usize) -> f64 {
+        self.failed_at[e]
+    }
+
+    /// Records that segment `e` does not certify at `duration`.
+    pub(super) fn note_failure(&mut self, e: usize, duration: f64) {
+        self.failed_at[e] = duration;
+    }
+
     /// For each segment, the free-space cell it lies in.
     pub fn into_route(self) -> Vec<usize> {
         self.route
@@ -144,6 +163,14 @@ impl Design {
     /// the same factor `λ` (returned): its control points stay, the neighbours' arms shorten, and
     /// the reference stays C¹.
     pub(super) fn slow(&mut self, e: usize, to: f64) -> f64 {
+        self.slowed[e] += 1;
+        self.retime(e, to)
+    }
+
+    /// Sets segment `e`'s duration to `to` (longer or shorter) as [`Design::slow`] does, without
+    /// counting it as a slow-down: its control points stay, the speeds at its interior switching
+    /// points are divided by `λ = to / T_e` (returned).
+    pub(super) fn retime(&mut self, e: usize, to: f64) -> f64 {
         let lambda = to / self.durations[e];
         self.durations[e] = to;
         let last = self.segments();
@@ -250,6 +277,11 @@ impl Design {
         self.durations[e] = 0.5 * t;
         self.durations.insert(e + 1, 0.5 * t);
         self.pulled.insert(e + 1, pulled);
+        // each half is a new segment for the timing search: slowed as often, no failure known
+        let slowed = self.slowed[e];
+        self.slowed.insert(e + 1, slowed);
+        self.failed_at[e] = 0.0;
+        self.failed_at.insert(e + 1, 0.0);
         self.splits[e] = splits;
         self.splits.insert(e + 1, splits);
         self.widths.insert(e + 1, width);
@@ -363,6 +395,8 @@ pub fn design(
         durations: vec![0.0; k],
         pulled: vec![0; k],
         splits: vec![0; k],
+        slowed: vec![0; k],
+        failed_at: vec![0.0; k],
         widths: route_cells
             .iter()
             .map(|&c| graph.shrunk(c).map_or(0.0, ConvexPolygon::width))
