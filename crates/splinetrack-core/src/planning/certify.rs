@@ -365,7 +365,7 @@ fn tighten(
     let mut floors = vec![0.0; n];
     for _ in 0..TIGHTEN_PASSES {
         let mut any = false;
-        for e in 0..n {
+        for (e, floor) in floors.iter_mut().enumerate() {
             if design.slowed(e) == 0 {
                 continue;
             }
@@ -412,7 +412,7 @@ fn tighten(
                     }
                 }
             }
-            floors[e] = lo;
+            *floor = lo;
         }
         if !any {
             break;
