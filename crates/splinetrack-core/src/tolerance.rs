@@ -106,12 +106,15 @@ pub const CONTAINS_REL: f64 = 1e-12;
 /// A joint narrower than this fraction of its cells' size cannot hold a switching point.
 pub const JOINT_WIDTH_REL: f64 = 1e-6;
 
-/// A slowed cell-certificate segment gets this fraction more than its shortest certified duration.
+/// A slowed cell-certificate segment gets this fraction more than its shortest certified duration
+/// (the first time; a repeat takes at least four times its last margin, and once the plan
+/// certifies the planner bisects slowed segments back down to within twice this).
 pub const SLOWDOWN_MARGIN: f64 = 1e-3;
 
 /// A slowed tube segment gets this fraction more than its shortest certified duration (bisected
 /// to [`TUBE_DURATION_PRECISION`]): enough for the neighbours' re-solves to see it certified,
-/// little enough to keep speed.
+/// little enough to keep speed. As for [`SLOWDOWN_MARGIN`], repeats take larger margins and the
+/// final bisection brings each slowed segment to within twice this of its shortest duration.
 pub const TUBE_SLOWDOWN_MARGIN: f64 = 1e-6;
 
 // ---------------------------------------------------------------------------------------------
