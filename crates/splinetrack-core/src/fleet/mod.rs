@@ -24,6 +24,7 @@ pub mod rollout;
 pub(crate) mod schedule;
 pub mod separation;
 pub mod track;
+pub mod validate;
 
 use nalgebra::DVector;
 
@@ -105,6 +106,7 @@ impl FleetProblem {
             );
         }
         errs.check()?;
+        validate::robots(&space, &robots, &mut errs);
         for (j, r) in robots.iter().enumerate() {
             let at = ptr("/robots", j);
             if r.params.certificate.tube_radius().is_none() {

@@ -31,6 +31,7 @@ use super::convex::{signed_area, P2};
 use super::map::{FreeSpace, Location, MapDefect};
 use super::merge::MergeInto;
 use crate::cancel::{Cancel, Cancelled};
+use std::sync::Arc;
 
 /// How pixel values are read (ROS map_server's `mode`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -219,6 +220,86 @@ pub struct GridSpace {
 }
 
 const NONE: u32 = u32::MAX;
+
+/// What a cell of a grid was read as, for saying where a point outside the free space lies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CellKind {
+    /// A free cell of the free region used.
+    Used,
+    /// A free cell of another free region (not connected to the one used).
+    OtherRegion,
+    /// A free cell taken as not free: it touched the free space only at a corner.
+    Corner,
+    Occupied,
+    Unknown,
+}
+
+/// The cells of a grid as its free space was read: what each cell is, and where the grid lies.
+/// Kept with the free space ([`FreeSpace::grid`]) so that a start or goal outside it can be told
+/// where it is instead (an obstacle, an unknown cell, another free region, off the grid).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridCells {
+    width: usize,
+    height: usize,
+    pose: GridPose,
+    /// Row-major, row 0 the bottom row.
+    kinds: Vec<CellKind>,
+    /// How the region used was picked: the largest (`true`) or the one holding the start.
+    largest: bool,
+    /// The area (m²) of the region used.
+    used_area: f64,
+}
+
+impl GridCells {
+    /// The cell `(column, row from the bottom)` holding a world point and what it is; `None`
+    /// off the grid.
+    pub fn at(&self, p: &P2) -> Option<((usize, usize), CellKind)> {
+        let GridPose {
+            resolution,
+            origin,
+            yaw,
+        } = self.pose;
+        let (s, c) = yaw.sin_cos();
+        let d = p - origin;
+        let (x, y) = (
+            (c * d.x + s * d.y) / resolution,
+            (-s * d.x + c * d.y) / resolution,
+        );
+        let ok = |v: f64, n: usize| v >= 0.0 && v < n as f64;
+        if !(ok(x, self.width) && ok(y, self.height)) {
+            return None;
+        }
+        let (i, j) = (x as usize, y as usize);
+        self.kinds.get(j * self.width + i).map(|k| ((i, j), *k))
+    }
+
+    /// The world bounding box of the whole grid (every cell, free or not).
+    pub fn bounds(&self) -> (P2, P2) {
+        let GridPose {
+            resolution,
+            origin,
+            yaw,
+        } = self.pose;
+        let (s, c) = yaw.sin_cos();
+        let (w, h) = (
+            self.width as f64 * resolution,
+            self.height as f64 * resolution,
+        );
+        let corners = [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)]
+            .map(|(u, v)| origin + P2::new(c * u - s * v, s * u + c * v));
+        super::convex::bbox(&corners)
+    }
+
+    /// Whether the region used is the grid's largest (else the one holding a plan's start).
+    pub fn largest(&self) -> bool {
+        self.largest
+    }
+
+    /// The area (m²) of the free region used.
+    pub fn used_area(&self) -> f64 {
+        self.used_area
+    }
+}
 
 impl OccupancyGrid {
     /// A grid of `width × height` pixels given top row first (image order), each a grey value and
@@ -420,6 +501,30 @@ impl OccupancyGrid {
             .sum();
         settings.check("vertices", space.vertex_count(), settings.max_vertices)?;
         settings.check("holes", made_holes, settings.max_holes)?;
+        let kinds = self
+            .cells
+            .iter()
+            .zip(&label)
+            .map(|(cell, &l)| match (cell, l) {
+                (_, l) if l == chosen as u32 => CellKind::Used,
+                (_, l) if l != NONE => CellKind::OtherRegion,
+                (Occupancy::Free, _) => CellKind::Corner,
+                (Occupancy::Occupied, _) => CellKind::Occupied,
+                (Occupancy::Unknown, _) => CellKind::Unknown,
+            })
+            .collect();
+        let space = space.with_grid(Arc::new(GridCells {
+            width: w,
+            height: h,
+            pose: GridPose {
+                resolution: self.resolution,
+                origin: self.origin,
+                yaw: self.yaw,
+            },
+            kinds,
+            largest: settings.pick == Pick::Largest,
+            used_area: sizes[chosen].0 as f64 * cell_area,
+        }));
         if let Pick::Holding(start, goal) = settings.pick {
             if !matches!(space.locate(&start), Location::Free { .. }) {
                 return Err(GridError::StartSimplifiedAway);

@@ -15,6 +15,9 @@ use super::convex::{bbox, closest_on_segment, segment_distance, signed_area, P2}
 use super::walls::{Wall, WallIndex};
 use crate::tolerance::{MAP_REL, POLYGON_REL, UNDERFLOW_REL};
 use std::collections::HashSet;
+use std::sync::Arc;
+
+use super::grid::GridCells;
 
 /// The smallest extent (m) of a map.
 pub const MIN_EXTENT: f64 = 1e-6;
@@ -106,6 +109,8 @@ pub struct FreeSpace {
     /// (clockwise).
     polygons: Vec<Vec<Vec<P2>>>,
     area: f64,
+    /// For a free space read from an occupancy grid, the grid's cells as read.
+    grid: Option<Arc<GridCells>>,
 }
 
 impl FreeSpace {
@@ -222,6 +227,7 @@ impl FreeSpace {
             extent,
             polygons: local,
             area,
+            grid: None,
         })
     }
 
@@ -262,6 +268,62 @@ impl FreeSpace {
     /// Every edge of every ring, in local coordinates.
     pub fn walls(&self) -> WallIndex {
         WallIndex::new(walls(&self.polygons))
+    }
+
+    /// The same free space, knowing the grid it was read from.
+    pub(crate) fn with_grid(mut self, grid: Arc<GridCells>) -> FreeSpace {
+        self.grid = Some(grid);
+        self
+    }
+
+    /// The cells of the occupancy grid this free space was read from, if it was.
+    pub fn grid(&self) -> Option<&GridCells> {
+        self.grid.as_deref()
+    }
+
+    /// The map's extent as a world bounding box: of the whole grid for a free space read from an
+    /// occupancy grid, else of every ring.
+    pub fn bounds(&self) -> (P2, P2) {
+        if let Some(g) = &self.grid {
+            return g.bounds();
+        }
+        let all: Vec<P2> = self
+            .polygons
+            .iter()
+            .flat_map(|rs| &rs[0])
+            .copied()
+            .collect();
+        let (lo, hi) = bbox(&all);
+        (lo + self.origin, hi + self.origin)
+    }
+
+    /// Which polygon and ring the ring index of a [`Wall`] of [`FreeSpace::walls`] is.
+    pub fn ring_of(&self, wall_ring: usize) -> Option<RingId> {
+        let mut k = wall_ring;
+        for (p, rs) in self.polygons.iter().enumerate() {
+            if k < rs.len() {
+                return Some(RingId {
+                    polygon: p,
+                    ring: k,
+                });
+            }
+            k -= rs.len();
+        }
+        None
+    }
+
+    /// The nearest wall to a world point in `walls` (this free space's [`FreeSpace::walls`]): its
+    /// ring and its distance; `None` without walls.
+    pub fn nearest_wall(&self, walls: &WallIndex, world: &P2) -> Option<(RingId, f64)> {
+        let (w, d) = walls.nearest(&(world - self.origin)).next()?;
+        self.ring_of(w.ring).map(|r| (r, d))
+    }
+
+    /// The world bounding box of a ring.
+    pub fn ring_bounds(&self, ring: RingId) -> Option<(P2, P2)> {
+        let pts = self.polygons.get(ring.polygon)?.get(ring.ring)?;
+        let (lo, hi) = bbox(pts);
+        Some((lo + self.origin, hi + self.origin))
     }
 
     /// Where a world point lies.

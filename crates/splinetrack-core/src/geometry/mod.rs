@@ -15,8 +15,8 @@ pub mod walls;
 pub use convex::{ConvexPolygon, Halfplane, P2};
 pub use decompose::{decompose, DecomposeError, DecomposeSettings, Decomposition, Overlap};
 pub use grid::{
-    GridError, GridMode, GridPose, GridReading, GridSettings, GridSpace, ObstacleMerge, Occupancy,
-    OccupancyGrid, Pick, Region,
+    CellKind, GridCells, GridError, GridMode, GridPose, GridReading, GridSettings, GridSpace,
+    ObstacleMerge, Occupancy, OccupancyGrid, Pick, Region,
 };
 pub use lp::{maximize_linear, LpOutcome};
 pub use map::{FreeSpace, Location, MapDefect, RingId};

@@ -299,24 +299,21 @@ pub fn route_margin(params: &Parameters) -> f64 {
 
 fn outside_message(what: &str, p: &P2, space: &PlanSpace, clearance: f64) -> String {
     let at = format!("the {what} ({}, {})", p.x, p.y);
-    match space {
-        PlanSpace::Map(f) => match f.locate(p) {
-            Location::Outside => format!("{at} lies outside the map"),
-            Location::Hole { polygon, hole } if f.polygons().len() > 1 => {
-                format!("{at} lies inside hole {hole} of polygon {polygon} (an obstacle)")
-            }
-            Location::Hole { hole, .. } => format!("{at} lies inside hole {hole} (an obstacle)"),
-            Location::Free { .. } => format!(
-                "{at} lies in the free space but closer to a wall than {clearance} m (the clearance, \
-                 plus the tube radius for a tube certificate)"
-            ),
-        },
-        PlanSpace::Cells(_) => {
-            format!(
-                "{at} lies in no cell shrunk by {clearance} m (the clearance, plus the tube radius for \
-                 a tube certificate)"
-            )
-        }
+    let probe = crate::fleet::validate::Probe::new(space);
+    if let Some(why) = probe.fault(p, clearance) {
+        return format!("{at} {why}");
+    }
+    // at least the margin from every wall, yet in no cell shrunk by it
+    match (space, probe.wall_distance(p)) {
+        (PlanSpace::Map(_), Some(d)) => format!(
+            "{at} lies in the free space {d:.3} m from the nearest wall, but in no convex cell of \
+             the map's decomposition shrunk by {clearance} m (the clearance, plus the tube radius \
+             for a tube certificate): move it a little further from the narrow place it is in"
+        ),
+        _ => format!(
+            "{at} lies in no cell shrunk by {clearance} m (the clearance, plus the tube radius for \
+             a tube certificate)"
+        ),
     }
 }
 
