@@ -272,7 +272,7 @@ fn robots_are_planned_by_priority_then_in_order() {
     let mut robots: Vec<FleetRobot> = [(0, 1.0), (2, 3.0), (1, 5.0), (2, 7.0)]
         .iter()
         .enumerate()
-        .map(|(i, &(_, x))| robot(&format!("r{i}"), (x, 2.0), (x, 10.0)))
+        .map(|(i, &(_, x))| robot(&format!("r{i}"), (x, 2.0), (x + 12.0, 2.0)))
         .collect();
     for (r, p) in robots.iter_mut().zip([0, 2, 1, 2]) {
         r.priority = p;

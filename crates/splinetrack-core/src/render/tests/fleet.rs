@@ -215,8 +215,23 @@ fn many(n: usize) -> (FleetProblem, FleetPlan) {
         })
         .collect();
     let members = (0..n).map(|i| plan.members[i % 2].clone()).collect();
+    // a hall that holds every start and goal (the problem checks them)
+    let rows = (n / 10) as f64 * 2.0;
+    let hall = crate::testing::map_space(vec![vec![
+        (-1.0, -1.0),
+        (20.0, -1.0),
+        (20.0, rows + 31.0),
+        (-1.0, rows + 31.0),
+    ]]);
+    let problem = FleetProblem::new(
+        hall,
+        Dynamics::single_integrator(2),
+        robots,
+        &Limits::default(),
+    )
+    .expect("a valid fleet");
     (
-        problem(robots),
+        problem,
         FleetPlan {
             members,
             separation: plan.separation,
