@@ -17,8 +17,8 @@ use splinetrack_core::fleet::{FleetPlan, FleetProblem, FleetRobot, Hold, Schedul
 use splinetrack_core::geometry::Pick;
 use splinetrack_core::Limits;
 
-/// The longest robot id (characters).
-pub const MAX_ROBOT_ID: usize = 128;
+use splinetrack_core::fleet::validate::id_fault;
+pub use splinetrack_core::fleet::validate::{MAX_ROBOT_ID, ROBOT_ID_PATTERN};
 
 /// `POST /v1/fleet/plan`, `splinetrack fleet`: the free space (exactly one of `map` and `cells`),
 /// the shared `speed` and `parameters` (a tube certificate), and the robots.
@@ -61,8 +61,13 @@ pub struct FleetPlanRequestDoc {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FleetRobotDoc {
-    /// Unique in the fleet, 1 to 128 characters.
-    #[schema(min_length = 1, max_length = 128)]
+    /// Unique in the fleet: 1 to 128 characters, each an ASCII letter or digit, a space or one
+    /// of `._:/#@-`, not beginning or ending with a space (no control characters).
+    #[schema(
+        min_length = 1,
+        max_length = 128,
+        pattern = "^[A-Za-z0-9._:/#@-]([A-Za-z0-9._:/#@ -]*[A-Za-z0-9._:/#@-])?$"
+    )]
     pub id: String,
     #[schema(value_type = Position)]
     pub start: Vec<f64>,
@@ -106,6 +111,12 @@ pub struct FleetInput {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FleetMemberDoc {
+    /// The robot's id, as in the request (its rules).
+    #[schema(
+        min_length = 1,
+        max_length = 128,
+        pattern = "^[A-Za-z0-9._:/#@-]([A-Za-z0-9._:/#@ -]*[A-Za-z0-9._:/#@-])?$"
+    )]
     pub id: String,
     /// The robot's route, as `/v1/plan` answers it.
     pub plan: PlanReport,
@@ -316,13 +327,8 @@ fn validate_fleet(
     let mut robots = Vec::with_capacity(doc.robots.len());
     for (i, r) in doc.robots.iter().enumerate() {
         let at = ptr("/robots", i);
-        let chars = r.id.chars().count();
-        if chars == 0 || chars > MAX_ROBOT_ID {
-            errs.push(
-                if chars == 0 { C::TooSmall } else { C::TooLarge },
-                ptr(&at, "id"),
-                format!("an id has 1 to {MAX_ROBOT_ID} characters, this one {chars}"),
-            );
+        if let Some((code, why)) = id_fault(&r.id) {
+            errs.push(code, ptr(&at, "id"), why);
         }
         let start = point(&r.start, 2, &ptr(&at, "start"), &mut errs);
         let goal = point(&r.goal, 2, &ptr(&at, "goal"), &mut errs);
@@ -400,5 +406,21 @@ fn validate_fleet(
         _ => Err(Failed::Invalid(errs.into_invalid().unwrap_or_else(|| {
             Invalid::one(C::OutOfRange, "", "the fleet request is inconsistent")
         }))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use utoipa::PartialSchema;
+
+    #[test]
+    fn the_id_schema_states_the_cores_rule() {
+        for schema in [FleetRobotDoc::schema(), FleetMemberDoc::schema()] {
+            let v = serde_json::to_value(schema).unwrap();
+            let id = &v["properties"]["id"];
+            assert_eq!(id["pattern"], ROBOT_ID_PATTERN, "{id}");
+            assert_eq!(id["maxLength"], MAX_ROBOT_ID, "{id}");
+        }
     }
 }

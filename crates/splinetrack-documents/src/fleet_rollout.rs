@@ -252,13 +252,8 @@ pub fn validate_fleet_rollout(
     let mut robots = Vec::with_capacity(members.len());
     for (i, m) in members.iter().enumerate() {
         let at = ptr(rat, i);
-        let chars = m.id.chars().count();
-        if chars == 0 || chars > MAX_ROBOT_ID {
-            errs.push(
-                if chars == 0 { C::TooSmall } else { C::TooLarge },
-                ptr(&at, "id"),
-                format!("an id has 1 to {MAX_ROBOT_ID} characters, this one {chars}"),
-            );
+        if let Some((code, why)) = splinetrack_core::fleet::validate::id_fault(&m.id) {
+            errs.push(code, ptr(&at, "id"), why);
         }
         if let Some(j) = seen.insert(&m.id, i) {
             errs.push(
