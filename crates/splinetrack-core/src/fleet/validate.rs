@@ -158,8 +158,8 @@ fn ring_name(f: &FreeSpace, ring: RingId) -> String {
     match (ring.is_hole(), f.ring_bounds(ring)) {
         (false, _) if f.grid().is_some() => "the outline of the free region".to_string(),
         (false, _) => format!("the boundary{of}"),
-        (true, Some(b)) => format!("obstacle (hole) {}{of}, {}", ring.ring - 1, span(b)),
-        (true, None) => format!("obstacle (hole) {}{of}", ring.ring - 1),
+        (true, Some(b)) => format!("obstacle hole {}{of}, {}", ring.ring - 1, span(b)),
+        (true, None) => format!("obstacle hole {}{of}", ring.ring - 1),
     }
 }
 
@@ -207,7 +207,10 @@ fn map_fault(f: &FreeSpace, walls: &WallIndex, p: &P2, margin: f64) -> Option<St
                             span((lo, hi))
                         )
                     } else {
-                        format!("lies off the map: the map's extent is {}", span((lo, hi)))
+                        format!(
+                            "lies off the map, outside the map's extent {}",
+                            span((lo, hi))
+                        )
                     }
                 }
             },
@@ -219,7 +222,7 @@ fn map_fault(f: &FreeSpace, walls: &WallIndex, p: &P2, margin: f64) -> Option<St
 fn grid_fault(f: &FreeSpace, g: &GridCells, p: &P2, loc: &Location) -> Option<String> {
     let Some(((i, j), kind)) = g.at(p) else {
         return Some(format!(
-            "lies off the map: the occupancy grid covers {}",
+            "lies off the map, outside the occupancy grid's extent {}",
             span(g.bounds())
         ));
     };
@@ -436,14 +439,14 @@ mod tests {
         );
         assert!(errors[0]
             .2
-            .contains("inside an obstacle: obstacle (hole) 0, x ∈ [8, 12]"));
+            .contains("inside an obstacle: obstacle hole 0, x ∈ [8, 12]"));
         assert!(errors[2]
             .2
             .contains("0.3 m from the nearest wall (the boundary)"));
         assert!(errors[2].2.contains("needs 0.5 m"));
         assert!(errors[3]
             .2
-            .contains("0.2 m from the nearest wall (obstacle (hole) 0"));
+            .contains("0.2 m from the nearest wall (obstacle hole 0"));
     }
 
     #[test]
