@@ -6,7 +6,7 @@
 //!   extent), not inside an obstacle (saying which), on an occupancy grid in the free region used
 //!   (not another one, nor an unknown cell), and at least its route margin (clearance plus tube
 //!   radius, [`crate::planning::route_margin`]) from every wall (saying how far the nearest is);
-//!   for a free space given as convex cells, in some cell shrunk by that margin ([`Probe`]);
+//!   for a free space given as convex cells, in some cell shrunk by that margin;
 //! - on a map of several polygons, its start and goal in the same one (`no_route`).
 //!
 //! Each query is one nearest-wall search in the map's wall index (or one pass over the cells'
