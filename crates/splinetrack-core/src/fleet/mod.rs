@@ -26,6 +26,7 @@ pub mod rollout;
 pub mod separation;
 pub mod sipp;
 pub mod track;
+pub mod validate;
 
 use crate::cancel::{Cancel, Cancelled};
 use crate::dynamics::Dynamics;
@@ -101,6 +102,7 @@ impl FleetProblem {
             );
         }
         errs.check()?;
+        validate::robots(&space, &robots, &mut errs);
         for (j, r) in robots.iter().enumerate() {
             let at = ptr("/robots", j);
             if r.params.certificate.tube_radius().is_none() {
