@@ -7,8 +7,12 @@ use std::io::Read;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
-use splinetrack_core::error::Invalid;
-use splinetrack_documents::{parse_document, ParseFailure};
+use splinetrack_core::error::{ErrorCode, Invalid};
+use splinetrack_core::Limits;
+use splinetrack_documents::{
+    mapf_fleet_request, parse_document, parse_mapf_map, parse_mapf_scenario, pick_agents,
+    FleetPlanRequestDoc, MapfFleetOptions, ParseFailure, TextError,
+};
 
 /// Why a CLI command could not run; printed as JSON on stderr.
 #[derive(Debug, thiserror::Error)]
@@ -24,12 +28,19 @@ pub enum CliError {
     Invalid(Invalid),
     #[error("{0}")]
     Refused(String),
+    /// A MAPF map or scenario file that cannot be read, every error with its line.
+    #[error("{path}:{}", .errors.first().map_or_else(String::new, |e| format!("{}: {}", e.line, e.message)))]
+    Text {
+        path: String,
+        errors: Vec<TextError>,
+    },
 }
 
 impl CliError {
     /// A JSON description of the error with the fields and codes of the HTTP problem documents:
     /// `code` (`malformed_json`, `schema_mismatch`, `invalid_document`, `too_large`, `io`,
-    /// `refused`), `detail`, and for documents `errors` with each error's code and pointer.
+    /// `refused`, `invalid_file`), `detail`, and for documents `errors` with each error's code
+    /// and pointer (for MAPF files, its file and line instead).
     pub fn to_json(&self) -> serde_json::Value {
         let detail = self.to_string();
         match self {
@@ -53,6 +64,15 @@ impl CliError {
                 serde_json::json!({"code": code, "detail": detail, "errors": [
                     {"code": code, "pointer": failure.pointer, "message": failure.message}
                 ]})
+            }
+            CliError::Text { path, errors } => {
+                let errors: Vec<serde_json::Value> = errors
+                    .iter()
+                    .map(|e| {
+                        serde_json::json!({"code": e.code.as_str(), "file": path, "line": e.line, "message": e.message})
+                    })
+                    .collect();
+                serde_json::json!({"code": "invalid_file", "detail": detail, "errors": errors})
             }
             CliError::Io { .. } => serde_json::json!({"code": "io", "detail": detail}),
             CliError::Refused(_) => serde_json::json!({"code": "refused", "detail": detail}),
@@ -188,5 +208,44 @@ pub fn read_map_yaml(path: &str) -> Result<splinetrack_documents::MapDoc, CliErr
             },
             frame: None,
         },
+    ))
+}
+
+/// A text file (`-` for standard input): not UTF-8 is an error naming the line.
+pub fn read_text(path: &str) -> Result<String, CliError> {
+    String::from_utf8(read_input(path)?).map_err(|e| {
+        let bytes = e.as_bytes();
+        let at = e.utf8_error().valid_up_to();
+        CliError::Text {
+            path: path.to_string(),
+            errors: vec![TextError {
+                line: 1 + bytes[..at].iter().filter(|&&b| b == b'\n').count(),
+                code: ErrorCode::InvalidGridText,
+                message: "the file is not UTF-8 text".into(),
+            }],
+        }
+    })
+}
+
+/// The fleet request of `splinetrack mapf`: the map file (either form), the first `agents`
+/// agents of the scenario file with distinct starts and distinct goals, and the options.
+pub fn read_mapf_request(
+    map: &str,
+    scen: &str,
+    agents: usize,
+    options: &MapfFleetOptions,
+) -> Result<FleetPlanRequestDoc, CliError> {
+    fn text(path: &str) -> impl Fn(Vec<TextError>) -> CliError + '_ {
+        move |errors| CliError::Text {
+            path: path.to_string(),
+            errors,
+        }
+    }
+    let map_text = read_text(map)?;
+    let grid = parse_mapf_map(&map_text, Limits::default().max_grid_cells).map_err(text(map))?;
+    let scenario = parse_mapf_scenario(&read_text(scen)?).map_err(text(scen))?;
+    let picked = pick_agents(&scenario, &grid, agents).map_err(text(scen))?;
+    Ok(mapf_fleet_request(
+        &map_text, &grid, &scenario, &picked, options,
     ))
 }

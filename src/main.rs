@@ -1,10 +1,11 @@
 //! The `splinetrack` command: `solve`, `rollout`, `plot`, `trajectory`, `export`, `decompose`,
-//! `plan`, `fleet`, and the service's `serve`, `openapi`, `healthcheck`.
+//! `plan`, `fleet`, `mapf`, and the service's `serve`, `openapi`, `healthcheck`.
 
 use clap::{Parser, Subcommand};
 
 use splinetrack::cli::{
-    is_map_yaml, parse, print_json, print_text, read_document, read_input, read_map_yaml, CliError,
+    is_map_yaml, parse, print_json, print_text, read_document, read_input, read_map_yaml,
+    read_mapf_request, CliError,
 };
 use splinetrack::config::ServeArgs;
 use splinetrack_core::cancel::Cancel;
@@ -21,10 +22,10 @@ use splinetrack_core::Limits;
 use splinetrack_documents::{
     controller_header, trajectory_csv, validate_decompose_request, validate_fleet_request,
     validate_fleet_rollout, validate_plan_request, validate_rollout, validate_scenario,
-    validate_trajectory, ControllerDoc, DecomposeReport, DecomposeRequestDoc, FleetInput,
-    FleetPlanReport, FleetPlanRequestDoc, FleetRolloutReport, FleetRolloutRequestDoc, PlanReport,
-    PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc, ScenarioDoc, SolveReport,
-    TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
+    validate_trajectory, ControllerDoc, DecomposeReport, DecomposeRequestDoc, FleetCosts,
+    FleetInput, FleetPlanReport, FleetPlanRequestDoc, FleetRolloutReport, FleetRolloutRequestDoc,
+    MapfFleetOptions, PlanReport, PlanRequestDoc, PlotKind, RolloutReport, RolloutRequestDoc,
+    ScenarioDoc, SolveReport, TrajectoryDoc, TrajectoryFormat, TrajectoryQuery,
 };
 
 #[derive(Parser)]
@@ -80,6 +81,44 @@ enum Command {
     /// Plan a fleet (`{"map" | "cells", "speed", "parameters", "robots": [{"id", "start", "goal"}, …]}`):
     /// every robot's plan and schedule on the shared clock, and the separation they keep.
     Fleet { file: String },
+    /// Plan a MAPF benchmark as a fleet: a MovingAI `.map` (or the 0/1 matrix form), its `.scen`
+    /// (or the `x y gx gy` form), and the first N agents with distinct starts and distinct goals,
+    /// each a robot from its start cell's centre to its goal cell's; planned as `fleet` plans.
+    /// Prints the answer of `fleet`.
+    Mapf {
+        /// The map file.
+        map: String,
+        /// The scenario file.
+        scen: String,
+        /// How many agents (robots).
+        #[arg(long)]
+        agents: usize,
+        /// The side of a cell (m).
+        #[arg(long, default_value_t = 1.0)]
+        cell_size: f64,
+        /// Every robot's nominal speed (m/s).
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Every robot's clearance (m).
+        #[arg(long, default_value_t = 0.25)]
+        clearance: f64,
+        /// Every robot's tube radius (m).
+        #[arg(long, default_value_t = 0.1)]
+        tube_radius: f64,
+        /// Every robot's speed limit (m/s).
+        #[arg(long, default_value_t = 1.5)]
+        max_speed: f64,
+        /// The disturbance bound.
+        #[arg(long, default_value_t = 0.02)]
+        disturbance: f64,
+        /// Print a short table (robots, success, planning seconds, sum of costs, makespan, min
+        /// margin) instead of the answer.
+        #[arg(long)]
+        summary: bool,
+        /// Also write the fleet request document to this file (to POST to /v1/fleet/plan).
+        #[arg(long)]
+        request_out: Option<String>,
+    },
     /// Simulate a planned fleet (`{"fleet": <the answer of fleet>, "rollout": {…}}`): every robot
     /// together on the shared clock with its schedule; print each robot's rollout, every pair's
     /// smallest distance and a summary (the answer of POST /v1/fleet/rollouts).
@@ -137,6 +176,33 @@ fn main() {
         Command::Decompose { file } => decompose(&file),
         Command::Plan { file, map } => plan(&file, map.as_deref()),
         Command::Fleet { file } => fleet(&file),
+        Command::Mapf {
+            map,
+            scen,
+            agents,
+            cell_size,
+            speed,
+            clearance,
+            tube_radius,
+            max_speed,
+            disturbance,
+            summary,
+            request_out,
+        } => mapf(
+            &map,
+            &scen,
+            agents,
+            &MapfFleetOptions {
+                cell_size,
+                speed,
+                clearance,
+                tube_radius,
+                max_speed,
+                disturbance_bound: disturbance,
+            },
+            summary,
+            request_out.as_deref(),
+        ),
         Command::FleetRollout { file, svg } => fleet_rollout(&file, svg),
         Command::Export { file, format } => export(&file, &format),
         Command::Trajectory {
@@ -352,14 +418,92 @@ fn plan_failure(e: PlanError) -> CliError {
 /// A fleet request validated and planned, as `POST /v1/fleet/plan` plans it.
 fn plan_fleet_document(doc: &FleetPlanRequestDoc) -> Result<(FleetInput, FleetPlan), CliError> {
     let input = validate_fleet_request(doc, &Limits::default())?;
-    let planned = plan_fleet(
+    let planned = plan_validated_fleet(&input)?;
+    Ok((input, planned))
+}
+
+/// The planning of [`plan_fleet_document`], once validated.
+fn plan_validated_fleet(input: &FleetInput) -> Result<FleetPlan, CliError> {
+    plan_fleet(
         &input.problem,
         &FleetSettings::default(),
         &SolveEach,
         &Cancel::never(),
     )
-    .map_err(plan_failure)?;
-    Ok((input, planned))
+    .map_err(plan_failure)
+}
+
+/// `splinetrack mapf`: the MAPF files as a fleet request, planned as `fleet` plans it; the
+/// answer, or with `summary` a short table (printed also when planning is refused, before the
+/// refusal).
+fn mapf(
+    map: &str,
+    scen: &str,
+    agents: usize,
+    options: &MapfFleetOptions,
+    summary: bool,
+    request_out: Option<&str>,
+) -> Result<(), CliError> {
+    let doc = read_mapf_request(map, scen, agents, options)?;
+    if let Some(path) = request_out {
+        let mut text = serde_json::to_string(&doc).map_err(|e| CliError::Refused(e.to_string()))?;
+        text.push('\n');
+        std::fs::write(path, text).map_err(|source| CliError::Io {
+            path: path.to_string(),
+            source,
+        })?;
+    }
+    if !summary {
+        let (input, planned) = plan_fleet_document(&doc)?;
+        return print_json(&FleetPlanReport::new(&input.problem, &planned).with_map(input.notes));
+    }
+    let clock = std::time::Instant::now();
+    let input = validate_fleet_request(&doc, &Limits::default())?;
+    let validated = clock.elapsed().as_secs_f64();
+    let clock = std::time::Instant::now();
+    let planned = plan_validated_fleet(&input);
+    let planning = clock.elapsed().as_secs_f64();
+    let row = |k: &str, v: String| format!("{k:<20} {v}\n");
+    let mut table = row("robots", doc.robots.len().to_string());
+    match &planned {
+        Ok(plan) => {
+            let c = FleetCosts::of(plan);
+            table += &row("success", "yes".into());
+            table += &row("validation (s)", format!("{validated:.3}"));
+            table += &row("planning (s)", format!("{planning:.3}"));
+            table += &row(
+                "sum of costs (s)",
+                format!("{:.2} ({:.3} × alone)", c.sum_of_costs, c.sum_ratio()),
+            );
+            table += &row(
+                "makespan (s)",
+                format!("{:.2} ({:.3} × alone)", c.makespan, c.makespan_ratio()),
+            );
+            table += &row(
+                "min margin (m)",
+                c.min_margin.map_or("-".into(), |m| format!("{m:.3}")),
+            );
+        }
+        Err(e) => {
+            table += &row("success", format!("no: {}", refusal_code(e)));
+            table += &row("validation (s)", format!("{validated:.3}"));
+            table += &row("planning (s)", format!("{planning:.3}"));
+        }
+    }
+    print_text(&table)?;
+    planned.map(|_| ())
+}
+
+/// The code of a refusal: its first error's, or `refused`.
+fn refusal_code(e: &CliError) -> String {
+    match e {
+        CliError::Invalid(inv) => inv
+            .errors()
+            .first()
+            .map_or("invalid_document", |e| e.code.as_str())
+            .to_string(),
+        _ => "refused".into(),
+    }
 }
 
 /// The answer of `POST /v1/fleet/plan` to the same document.

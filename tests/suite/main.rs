@@ -13,6 +13,7 @@ mod controller;
 mod controller_c;
 mod decompose;
 mod fleet;
+mod mapf;
 mod maps;
 mod pictures;
 mod plan;

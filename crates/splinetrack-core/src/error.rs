@@ -86,11 +86,14 @@ pub enum ErrorCode {
     InvalidImage,
     /// An occupancy grid has no free cell (or none left once specks are removed).
     NoFreeSpace,
+    /// A MAPF grid's or scenario's text is malformed: a bad header, a character that is not a
+    /// cell, a field that is not a number.
+    InvalidGridText,
 }
 
 impl ErrorCode {
     /// Every code, in the order of the table above.
-    pub const ALL: [ErrorCode; 37] = [
+    pub const ALL: [ErrorCode; 38] = [
         ErrorCode::NonFinite,
         ErrorCode::DimensionMismatch,
         ErrorCode::TooLarge,
@@ -128,6 +131,7 @@ impl ErrorCode {
         ErrorCode::GeographicCoordinates,
         ErrorCode::InvalidImage,
         ErrorCode::NoFreeSpace,
+        ErrorCode::InvalidGridText,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -169,6 +173,7 @@ impl ErrorCode {
             ErrorCode::GeographicCoordinates => "geographic_coordinates",
             ErrorCode::InvalidImage => "invalid_image",
             ErrorCode::NoFreeSpace => "no_free_space",
+            ErrorCode::InvalidGridText => "invalid_grid_text",
         }
     }
 }

@@ -78,7 +78,7 @@ pub enum GridModeDoc {
     Raw,
 }
 
-/// How an occupancy grid was read.
+/// How an occupancy grid (or a MAPF grid) was read.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GridNotesDoc {
@@ -496,6 +496,50 @@ fn read_grid(
     ) else {
         return invalid(C::TooLarge, "the grid is too large".into());
     };
+    let read = GridRead {
+        tolerance,
+        min_area,
+        pick,
+        base,
+        data: &at("image"),
+        no_free_cell: "the grid has no free cell (check negate, the thresholds and mode)",
+        request,
+    };
+    free_space_of(&grid, &read, limits, cancel)
+}
+
+/// How a classified grid is read into a free space, and where its errors point.
+pub(crate) struct GridRead<'a> {
+    pub tolerance: f64,
+    pub min_area: f64,
+    pub pick: Pick,
+    /// The grid's pointer (`/map/occupancy_grid`).
+    pub base: &'a str,
+    /// The pointer of its cells (`/map/occupancy_grid/image`).
+    pub data: &'a str,
+    /// The message of a grid without a free cell.
+    pub no_free_cell: &'a str,
+    /// The pointer of the request holding a plan's `start` and `goal` (`""`).
+    pub request: &'a str,
+}
+
+/// The free space of a classified grid and the notes of its reading (shared by occupancy grids
+/// and MAPF grids), polling `cancel`.
+pub(crate) fn free_space_of(
+    grid: &OccupancyGrid,
+    how: &GridRead<'_>,
+    limits: &Limits,
+    cancel: &Cancel,
+) -> Result<Result<(FreeSpace, GridNotesDoc), Invalid>, Cancelled> {
+    let GridRead {
+        tolerance,
+        min_area,
+        pick,
+        base,
+        data,
+        no_free_cell,
+        request,
+    } = *how;
     let settings = GridSettings {
         tolerance,
         min_area,
@@ -519,11 +563,7 @@ fn read_grid(
         Ok(read) => read,
         Err(GridError::Cancelled(c)) => return Err(c),
         Err(e) => return Ok(Err(match e {
-            GridError::NoFreeCell => Invalid::one(
-                C::NoFreeSpace,
-                at("image"),
-                "the grid has no free cell (check negate, the thresholds and mode)",
-            ),
+            GridError::NoFreeCell => Invalid::one(C::NoFreeSpace, data, no_free_cell),
             GridError::NotFree(why) => Invalid::one(
                 C::StartOutside,
                 ptr(request, "start"),
@@ -556,7 +596,7 @@ fn read_grid(
                     }
                 ),
             ),
-            other => Invalid::one(C::OutOfRange, at("image"), other.to_string()),
+            other => Invalid::one(C::OutOfRange, data, other.to_string()),
         })),
     };
     let regions = |rs: &[Region]| -> Vec<RegionDoc> {

@@ -17,12 +17,13 @@ use utoipa::ToSchema;
 use crate::bounds::schema::{PolygonRings, Ring};
 use crate::bounds::COORDINATE;
 use crate::grid::OccupancyGridDoc;
+use crate::mapf::MapfGridDoc;
 use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::geometry::{FreeSpace, MapDefect, MergeInto, Pick, RingId};
 use splinetrack_core::Limits;
 
-/// A 2-D free space: polygons with holes (obstacles), or an occupancy grid. Coordinates are planar
+/// A 2-D free space: polygons with holes (obstacles), an occupancy grid, or a MAPF benchmark grid. Coordinates are planar
 /// metres in the map's own frame (named by the optional `frame`, echoed in the answer); rings are
 /// lists of `[x, y]` positions in either orientation; a closing position equal to the first may be
 /// given (GeoJSON) or not. Holes that touch or overlap each other or the boundary are merged.
@@ -32,6 +33,18 @@ pub enum MapDoc {
     GeoJson(GeoJsonDoc),
     Rings(RingsDoc),
     Grid(GridMapDoc),
+    Mapf(MapfMapDoc),
+}
+
+/// `{"mapf": {"text", "cell_size"}, "frame"?}`: a MAPF benchmark grid (MovingAI's `.map`, or the
+/// 0/1 matrix form), its bottom-left corner at the origin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MapfMapDoc {
+    pub mapf: MapfGridDoc,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = frame_schema)]
+    pub frame: Option<String>,
 }
 
 /// `{"occupancy_grid": {…}, "frame"?}`: a ROS map_server map.
@@ -124,7 +137,7 @@ impl MapDoc {
                 ..
             }) => polygons(coordinates),
             // a grid's work is in its cells, bounded by its own limits
-            MapDoc::Grid(_) => 0,
+            MapDoc::Grid(_) | MapDoc::Mapf(_) => 0,
         }
     }
 
@@ -133,6 +146,7 @@ impl MapDoc {
         match self {
             MapDoc::Rings(r) => r.frame.as_deref(),
             MapDoc::Grid(g) => g.frame.as_deref(),
+            MapDoc::Mapf(g) => g.frame.as_deref(),
             MapDoc::GeoJson(
                 GeoJsonDoc::Polygon { meta, .. }
                 | GeoJsonDoc::MultiPolygon { meta, .. }
@@ -145,6 +159,7 @@ impl MapDoc {
     pub fn validation_cost(&self) -> u64 {
         match self {
             MapDoc::Grid(g) => g.occupancy_grid.image.len() as u64,
+            MapDoc::Mapf(g) => g.mapf.text.len() as u64,
             other => other.vertex_count() as u64,
         }
     }
@@ -167,6 +182,7 @@ enum Member {
     Frame,
     Crs,
     OccupancyGrid,
+    Mapf,
 }
 
 const MAP_MEMBERS: &[&str] = &[
@@ -181,11 +197,12 @@ const MAP_MEMBERS: &[&str] = &[
     "frame",
     "crs",
     "occupancy_grid",
+    "mapf",
 ];
 const GEOMETRY_MEMBERS: &[&str] = &["type", "coordinates", "bbox"];
 
 impl Member {
-    const ALL: [Member; 11] = [
+    const ALL: [Member; 12] = [
         Member::Type,
         Member::Coordinates,
         Member::Geometry,
@@ -197,6 +214,7 @@ impl Member {
         Member::Frame,
         Member::Crs,
         Member::OccupancyGrid,
+        Member::Mapf,
     ];
 
     fn name(self) -> &'static str {
@@ -212,6 +230,7 @@ impl Member {
             Member::Frame => "frame",
             Member::Crs => "crs",
             Member::OccupancyGrid => "occupancy_grid",
+            Member::Mapf => "mapf",
         }
     }
 }
@@ -482,6 +501,7 @@ struct Members {
     frame: Option<String>,
     crs: Option<serde_json::Value>,
     grid: Option<OccupancyGridDoc>,
+    mapf: Option<MapfGridDoc>,
     present: Vec<Member>,
 }
 
@@ -530,6 +550,7 @@ impl<'de> Visitor<'de> for MembersVisitor {
                         .map(serde_json::Value::Object)
                 }
                 Member::OccupancyGrid => m.grid = Some(map.next_value()?),
+                Member::Mapf => m.mapf = Some(map.next_value()?),
             }
         }
         Ok(m)
@@ -632,9 +653,19 @@ impl Members {
                 frame: self.frame,
             }));
         }
+        if let Some(mapf) = self.mapf.take() {
+            self.refuse_others(
+                &[Member::Mapf, Member::Frame],
+                "a map of a MAPF grid (`mapf`, `frame`)",
+            )?;
+            return Ok(MapDoc::Mapf(MapfMapDoc {
+                mapf,
+                frame: self.frame,
+            }));
+        }
         if self.boundary.is_none() {
             return Err(E::custom(
-                "a map is a GeoJSON Polygon, MultiPolygon or Feature holding one (with `type`), {\"boundary\": ring, \"holes\": [ring, …]}, or {\"occupancy_grid\": …}",
+                "a map is a GeoJSON Polygon, MultiPolygon or Feature holding one (with `type`), {\"boundary\": ring, \"holes\": [ring, …]}, {\"occupancy_grid\": …}, or {\"mapf\": …}",
             ));
         }
         self.refuse_others(
@@ -894,8 +925,8 @@ fn rings<'a>(doc: &'a MapDoc, base: &str) -> (Vec<Vec<RingSource<'a>>>, String) 
             let at = ptr(base, "coordinates");
             (multi(coordinates, at.clone()), at)
         }
-        // validated by the grid's own path
-        MapDoc::Grid(_) => (Vec::new(), base.to_string()),
+        // validated by the grids' own paths
+        MapDoc::Grid(_) | MapDoc::Mapf(_) => (Vec::new(), base.to_string()),
         MapDoc::GeoJson(GeoJsonDoc::Feature { geometry, .. }) => {
             let at = ptr(&ptr(base, "geometry"), "coordinates");
             match geometry {
@@ -926,7 +957,7 @@ pub struct MapNotesDoc {
     /// into (the free space is the boundary's area less the union of the holes).
     #[serde(default)]
     pub merged: Vec<MergedDoc>,
-    /// How an occupancy grid was read.
+    /// How an occupancy grid or a MAPF grid was read.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grid: Option<crate::grid::GridNotesDoc>,
 }
@@ -1033,22 +1064,32 @@ pub fn validate_map(
 ) -> Result<Result<MapInput, Invalid>, Cancelled> {
     let mut errs = Errors::default();
     let frame = frame(doc, &ptr(base, "frame"), &mut errs);
-    let MapDoc::Grid(g) = doc else {
-        return Ok(errs
-            .check()
-            .and_then(|()| validate_polygons(doc, limits, base, frame)));
+    let read = match doc {
+        MapDoc::Grid(g) => {
+            if let Err(e) = errs.check() {
+                return Ok(Err(e));
+            }
+            crate::grid::validate_grid(
+                &g.occupancy_grid,
+                limits,
+                &ptr(base, "occupancy_grid"),
+                pick,
+                request,
+                cancel,
+            )?
+        }
+        MapDoc::Mapf(g) => {
+            if let Err(e) = errs.check() {
+                return Ok(Err(e));
+            }
+            crate::mapf::validate_mapf(&g.mapf, limits, &ptr(base, "mapf"), pick, request, cancel)?
+        }
+        _ => {
+            return Ok(errs
+                .check()
+                .and_then(|()| validate_polygons(doc, limits, base, frame)))
+        }
     };
-    if let Err(e) = errs.check() {
-        return Ok(Err(e));
-    }
-    let read = crate::grid::validate_grid(
-        &g.occupancy_grid,
-        limits,
-        &ptr(base, "occupancy_grid"),
-        pick,
-        request,
-        cancel,
-    )?;
     Ok(read.map(|(space, grid)| MapInput {
         space,
         notes: MapNotesDoc {

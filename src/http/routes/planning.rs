@@ -70,7 +70,7 @@ with `/map`.",
                 value = json!(examples().decompose_grid.answer)
             )))),
         DocumentProblems,
-        (status = 422, description = "An invalid map (`invalid_document`): self-intersecting rings, holes outside the boundary, zero area…, longitude/latitude (`geographic_coordinates`), a bad occupancy grid (`invalid_image`, `non_positive` resolution, thresholds `out_of_range`, `no_free_space`), each with its pointer.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An invalid map (`invalid_document`): self-intersecting rings, holes outside the boundary, zero area…, longitude/latitude (`geographic_coordinates`), a bad occupancy grid (`invalid_image`, `non_positive` resolution, thresholds `out_of_range`, `no_free_space`), a bad MAPF grid (`invalid_grid_text`, `dimension_mismatch`, `count_mismatch` at `/map/mapf/text`, each message naming its line), each with its pointer.", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn decompose(
