@@ -1,9 +1,11 @@
 //! A MAPF benchmark (a MovingAI `.map` or 0/1 matrix and its scenario) planned as a fleet, one row
 //! per number of agents:
 //!
-//!     cargo run --release -p splinetrack-benches --bin mapf -- MAP SCEN --agents 10,25,50 \
-//!         [--runs K] [--cell-size 1] [--speed 1] [--clearance 0.25] [--tube-radius 0.1] \
-//!         [--max-speed 1.5] [--disturbance 0.02]
+//! ```text
+//! cargo run --release -p splinetrack-benches --bin mapf -- MAP SCEN --agents 10,25,50 \
+//!     [--runs K] [--cell-size 1] [--speed 1] [--clearance 0.25] [--tube-radius 0.1] \
+//!     [--max-speed 1.5] [--disturbance 0.02]
+//! ```
 //!
 //! Each run takes the whole path of `splinetrack mapf`: the files read into a fleet request
 //! (`read`), the request validated (`validate`: its grid traced into a free space, the robots
@@ -208,9 +210,11 @@ fn main() {
     for &n in &a.agents {
         let runs: Vec<Run> = match (0..a.runs).map(|_| run(&a, n)).collect() {
             Ok(r) => r,
+            // the files cannot give N agents (or cannot be read): said, and the next N tried
             Err(e) => {
+                println!("{n:>5} {:>16}", "not_run");
                 eprintln!("N = {n}: {e}");
-                std::process::exit(2);
+                continue;
             }
         };
         let med = |f: fn(&Run) -> f64| median(runs.iter().map(f).collect());
