@@ -14,6 +14,7 @@ mod controller_c;
 mod decompose;
 mod fleet;
 mod fleet_validation;
+mod mapf;
 mod maps;
 mod pictures;
 mod plan;
