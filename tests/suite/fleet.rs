@@ -153,18 +153,10 @@ async fn a_crossing_is_scheduled_and_keeps_its_certified_margin_at_every_moment(
         dense <= margin + 1e-3,
         "the reported minimum is near the dense one: {dense}, {margin}"
     );
-    // the second robot had to wait: without its schedule they would collide
-    let mut plain = answer.clone();
-    for r in plain["robots"].as_array_mut().unwrap() {
-        r["schedule"] = json!({"start_delay": 0.0, "holds": []});
-    }
-    assert!(dense_margin(&plain, 0.5, 1e-3) < 0.0);
-    let north = &answer["robots"][1]["schedule"];
-    assert!(
-        north["start_delay"].as_f64().unwrap() > 0.0
-            || !north["holds"].as_array().unwrap().is_empty(),
-        "{north}"
-    );
+    // the first robot planned runs as if alone; the second pays for the crossing, if anything
+    assert_eq!(answer["order"], json!(["east", "north"]));
+    assert_eq!(answer["robots"][0]["delay"], 0.0);
+    assert!(answer["robots"][1]["delay"].as_f64().unwrap() >= 0.0);
     assert_eq!(answer["separation"]["pair"], json!(["east", "north"]));
     // every route is certified, and stored like a plan's
     for r in answer["robots"].as_array().unwrap() {
@@ -181,30 +173,23 @@ async fn a_crossing_is_scheduled_and_keeps_its_certified_margin_at_every_moment(
     );
 }
 
-/// `priority` decides who waits: in request order the second robot of the crossing waits; with
-/// the higher priority it goes first and the other waits. The answer keeps the request's order.
+/// `priority` decides who is planned first (and so never waits for the other): in request order
+/// the crossing's first robot; with the higher priority the second. The answer keeps the
+/// request's order.
 #[tokio::test]
 async fn priority_decides_who_waits() {
     let app = spawn().await;
-    let waits = |r: &Value| {
-        r["schedule"]["start_delay"].as_f64().unwrap() > 0.0
-            || !r["schedule"]["holds"].as_array().unwrap().is_empty()
-    };
     let mut body = example("fleet-crossing.json");
     let (status, plain) = json_of(app.post("/v1/fleet/plan", &body).await).await;
     assert_eq!(status, 200, "{plain}");
-    assert!(
-        !waits(&plain["robots"][0]) && waits(&plain["robots"][1]),
-        "{plain}"
-    );
+    assert_eq!(plain["order"], json!(["east", "north"]), "{plain}");
+    assert_eq!(plain["robots"][0]["delay"], 0.0);
     body["robots"][1]["priority"] = json!(1);
     let (status, ranked) = json_of(app.post("/v1/fleet/plan", &body).await).await;
     assert_eq!(status, 200, "{ranked}");
     assert_eq!(ranked["robots"][0]["id"], plain["robots"][0]["id"]);
-    assert!(
-        waits(&ranked["robots"][0]) && !waits(&ranked["robots"][1]),
-        "{ranked}"
-    );
+    assert_eq!(ranked["order"], json!(["north", "east"]), "{ranked}");
+    assert_eq!(ranked["robots"][1]["delay"], 0.0);
     let (margin, lower) = separation(&ranked);
     assert!(lower >= 0.0 && margin >= lower);
     assert!(dense_margin(&ranked, 0.5, 1e-3) >= lower - 1e-9);
@@ -259,7 +244,7 @@ async fn the_cli_prints_what_the_service_answers() {
 }
 
 #[tokio::test]
-async fn a_head_on_encounter_is_solved_by_waiting_in_the_side_aisle() {
+async fn a_head_on_encounter_in_a_wide_aisle_is_passed_and_the_answer_reports_its_cost() {
     let app = spawn().await;
     let body = request(
         tee(),
@@ -271,18 +256,38 @@ async fn a_head_on_encounter_is_solved_by_waiting_in_the_side_aisle() {
     let (_, lower) = separation(&answer);
     assert!(lower >= 0.0);
     assert!(dense_margin(&answer, 0.5, 1e-3) >= lower - 1e-9);
-    let mut plain = answer.clone();
-    plain["robots"][1]["schedule"] = json!({"start_delay": 0.0, "holds": []});
+    assert_eq!(answer["order"], json!(["through", "joining"]));
+    assert_eq!(answer["replans"], 0);
+    // every robot's arrival is its time alone plus its delay, and the fleet's sums add up
+    let q = &answer["quality"];
+    let mut sum = 0.0;
+    for r in answer["robots"].as_array().unwrap() {
+        let (arrival, alone, delay) = (
+            r["arrival"].as_f64().unwrap(),
+            r["alone"].as_f64().unwrap(),
+            r["delay"].as_f64().unwrap(),
+        );
+        assert!(
+            alone > 0.0 && delay >= 0.0 && (arrival - alone - delay).abs() < 1e-9,
+            "{r}"
+        );
+        sum += arrival;
+    }
     assert!(
-        dense_margin(&plain, 0.5, 1e-3) < 0.0,
-        "they meet head-on unless one waits"
+        (q["sum_of_costs"].as_f64().unwrap() - sum).abs() < 1e-9,
+        "{q}"
+    );
+    assert!(
+        q["sum_of_costs_ratio"].as_f64().unwrap() >= 1.0 - 1e-12,
+        "{q}"
     );
 }
 
-/// A robot parked at its goal on another's route: waiting cannot help, so the other is routed
-/// around it where the map leaves room, and refused, naming both, where it does not.
+/// A robot parked at its goal on another's route: the other passes beside it where the aisle
+/// leaves room; in a one-lane corridor the order is revised so that the robot that passes goes
+/// first.
 #[tokio::test]
-async fn a_robot_parked_on_another_route_is_passed_around_or_refused_naming_the_pair() {
+async fn a_robot_parked_on_another_route_is_passed_beside_or_planned_after_it() {
     let app = spawn().await;
     // in the tee, `first` parks in the middle of the 4 m main aisle: `second` passes beside it
     let body = request(
@@ -292,25 +297,25 @@ async fn a_robot_parked_on_another_route_is_passed_around_or_refused_naming_the_
     );
     let (status, answer) = json_of(app.post("/v1/fleet/plan", &body).await).await;
     assert_eq!(status, 200, "{answer}");
-    assert_eq!(answer["robots"][1]["avoids"], json!(["first"]), "{answer}");
-    assert!(answer["robots"][0].get("avoids").is_none());
     let (_, lower) = separation(&answer);
     assert!(lower >= 0.0);
     assert!(dense_margin(&answer, 0.5, 1e-3) >= lower - 1e-9);
-    // the detour leaves the aisle's centre line (y = 2), where the direct route ran
-    let off = answer["robots"][1]["plan"]["scenario"]["segments"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .flat_map(|s| s["control_points"].as_array().unwrap().clone())
-        .map(|p| (p[1].as_f64().unwrap() - 2.0).abs())
-        .fold(0.0, f64::max);
-    assert!(off > 0.5, "{off}");
-    // in a one-lane corridor there is no way around: refused, naming both
+    // in a one-lane corridor there is no way around: `second` is planned first
     let corridor = json!({"boundary": [[0, 0], [20, 0], [20, 1.6], [0, 1.6]]});
     let body = request(
         corridor,
         json!([{"id": "first", "start": [12, 0.8], "goal": [10, 0.8]},
+               {"id": "second", "start": [1, 0.8], "goal": [19, 0.8]}]),
+    );
+    let (status, answer) = json_of(app.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!(status, 200, "{answer}");
+    assert_eq!(answer["order"], json!(["second", "first"]), "{answer}");
+    assert!(answer["replans"].as_u64().unwrap() >= 1);
+    assert!(dense_margin(&answer, 0.5, 1e-3) >= 0.0);
+    // with `first` of a higher priority the order may not change: refused, naming both
+    let body = request(
+        json!({"boundary": [[0, 0], [20, 0], [20, 1.6], [0, 1.6]]}),
+        json!([{"id": "first", "start": [12, 0.8], "goal": [10, 0.8], "priority": 1},
                {"id": "second", "start": [1, 0.8], "goal": [19, 0.8]}]),
     );
     let (status, code, pointers, p) = problem_of(app.post("/v1/fleet/plan", &body).await).await;
@@ -318,26 +323,9 @@ async fn a_robot_parked_on_another_route_is_passed_around_or_refused_naming_the_
     assert_eq!(pointers, ["/robots/1"]);
     assert_eq!(p["errors"][0]["code"], "not_separable");
     let message = p["errors"][0]["message"].as_str().unwrap();
-    for part in [
-        "`second`",
-        "`first`",
-        "parked",
-        "waiting cannot help",
-        "no route around",
-    ] {
+    for part in ["`second`", "`first`", "y ∈ [0.00, 1.60]"] {
         assert!(message.contains(part), "{part}: {message}");
     }
-    // the other order works: the robot that passes goes first, the other parks after it
-    let body = request(
-        tee(),
-        json!([{"id": "second", "start": [1, 2], "goal": [19, 2]},
-               {"id": "first", "start": [9.5, 10], "goal": [10, 2]}]),
-    );
-    let (status, answer) = json_of(app.post("/v1/fleet/plan", &body).await).await;
-    assert_eq!(status, 200, "{answer}");
-    assert!(answer["robots"][0].get("avoids").is_none());
-    assert!(answer["robots"][1].get("avoids").is_none());
-    assert!(dense_margin(&answer, 0.5, 1e-3) >= 0.0);
 }
 
 /// A request, its status, and `(code, pointer)` of errors it must have.
@@ -577,10 +565,10 @@ async fn the_warehouse_fleet_simulated_under_noise_at_the_bound_never_touches() 
     assert_eq!(r["summary"]["min_distance"].as_f64(), Some(closest));
 }
 
-/// The rollout measures what happens: the crossing without its schedule puts the robots on each
-/// other, and the CLI prints what the service answers.
+/// The rollout measures what happens: the crossing with its second robot given the first one's
+/// plan and schedule puts the robots on each other, and the CLI prints what the service answers.
 #[tokio::test]
-async fn a_fleet_rollout_reports_the_contacts_of_a_fleet_without_its_schedule() {
+async fn a_fleet_rollout_reports_the_contacts_of_a_fleet_that_is_not_separated() {
     let app = spawn().await;
     let (_, fleet) = json_of(
         app.post("/v1/fleet/plan", &example("fleet-crossing.json"))
@@ -588,9 +576,8 @@ async fn a_fleet_rollout_reports_the_contacts_of_a_fleet_without_its_schedule() 
     )
     .await;
     let mut plain = fleet.clone();
-    for r in plain["robots"].as_array_mut().unwrap() {
-        r["schedule"] = json!({"start_delay": 0.0, "holds": []});
-    }
+    plain["robots"][1]["plan"] = fleet["robots"][0]["plan"].clone();
+    plain["robots"][1]["schedule"] = fleet["robots"][0]["schedule"].clone();
     let mut outcome = Vec::new();
     for f in [&fleet, &plain] {
         let body = json!({"fleet": f, "rollout": {"sample_every": 1000}});

@@ -61,7 +61,7 @@ impl Default for Limits {
             max_map_polygons: default_max_map_polygons(),
             max_agent_steps: 20_000_000,
             max_trajectory_samples: crate::trajectory::DEFAULT_MAX_SAMPLES,
-            max_fleet_robots: 100,
+            max_fleet_robots: 500,
             // 2048 × 2048: a 100 m × 100 m floor at 5 cm
             max_grid_cells: 4_194_304,
             max_grid_image_bytes: 6 * 1024 * 1024,

@@ -53,7 +53,7 @@ pub struct FleetPlanRequestDoc {
     pub parameters: Option<ParametersDoc>,
     /// Planned by `priority` (highest first), then in this order: each robot is scheduled
     /// against those planned before it.
-    #[schema(min_items = 1, max_items = 100)]
+    #[schema(min_items = 1, max_items = 500)]
     pub robots: Vec<FleetRobotDoc>,
 }
 
@@ -256,20 +256,67 @@ impl FleetPlanReport {
     }
 }
 
+/// A planned fleet's costs as MAPF benchmarks count them: the sum of the robots' arrivals and the
+/// makespan, on the shared clock and planned alone (the lower bounds they are compared to), and
+/// the smallest margin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FleetCosts {
+    pub robots: usize,
+    /// Σ arrival (s).
+    pub sum_of_costs: f64,
+    /// max arrival (s).
+    pub makespan: f64,
+    /// Σ travel time alone (s).
+    pub sum_alone: f64,
+    /// max travel time alone (s).
+    pub makespan_alone: f64,
+    /// The fleet's smallest separation margin (m); `None` for one robot.
+    pub min_margin: Option<f64>,
+}
+
+impl FleetCosts {
+    pub fn of(plan: &FleetPlan) -> FleetCosts {
+        let arrivals = plan.members.iter().map(|m| m.arrival);
+        let alone = plan.members.iter().map(|m| m.alone);
+        FleetCosts {
+            robots: plan.members.len(),
+            sum_of_costs: arrivals.clone().sum(),
+            makespan: arrivals.fold(0.0, f64::max),
+            sum_alone: alone.clone().sum(),
+            makespan_alone: alone.fold(0.0, f64::max),
+            min_margin: plan.separation.map(|s| s.min_margin),
+        }
+    }
+
+    /// `sum_of_costs / sum_alone` (1: nobody waited; 1 for robots that do not move).
+    pub fn sum_ratio(&self) -> f64 {
+        ratio(self.sum_of_costs, self.sum_alone)
+    }
+
+    /// `makespan / makespan_alone`.
+    pub fn makespan_ratio(&self) -> f64 {
+        ratio(self.makespan, self.makespan_alone)
+    }
+}
+
+fn ratio(a: f64, b: f64) -> f64 {
+    if b > 0.0 {
+        a / b
+    } else {
+        1.0
+    }
+}
+
 impl QualityDoc {
     fn of(plan: &FleetPlan) -> QualityDoc {
-        let sum = |f: fn(&splinetrack_core::fleet::FleetMember) -> f64| plan.members.iter().map(f).sum::<f64>();
-        let max = |f: fn(&splinetrack_core::fleet::FleetMember) -> f64| plan.members.iter().map(f).fold(0.0, f64::max);
-        let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { 1.0 };
-        let (soc, soc_alone) = (sum(|m| m.arrival), sum(|m| m.alone));
-        let (span, span_alone) = (max(|m| m.arrival), max(|m| m.alone));
+        let c = FleetCosts::of(plan);
         QualityDoc {
-            sum_of_costs: soc,
-            makespan: span,
-            sum_of_costs_alone: soc_alone,
-            makespan_alone: span_alone,
-            sum_of_costs_ratio: ratio(soc, soc_alone),
-            makespan_ratio: ratio(span, span_alone),
+            sum_of_costs: c.sum_of_costs,
+            makespan: c.makespan,
+            sum_of_costs_alone: c.sum_alone,
+            makespan_alone: c.makespan_alone,
+            sum_of_costs_ratio: c.sum_ratio(),
+            makespan_ratio: c.makespan_ratio(),
         }
     }
 }

@@ -19,7 +19,7 @@ use crate::map::{MapDoc, MapfMapDoc};
 use crate::{CertificateDoc, ParametersDoc};
 use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
-use splinetrack_core::fleet::{FleetMember, FleetPlan};
+
 use splinetrack_core::geometry::{FreeSpace, GridPose, GridReading, OccupancyGrid, Pick, P2};
 use splinetrack_core::Limits;
 
@@ -863,78 +863,6 @@ pub fn mapf_fleet_request(
                 priority: None,
             })
             .collect(),
-    }
-}
-
-// ---- what a planned fleet costs, as MAPF benchmarks count it
-
-/// A robot's travel time planned alone (s), no waits.
-///
-/// For now the sum of its plan's segment durations (for a robot routed around parked robots,
-/// those of its detour). The fleet planner being rewritten gives `FleetMember::alone` (its travel
-/// time planned alone): at that merge this function returns `member.alone`.
-pub fn alone_travel_time(member: &FleetMember) -> f64 {
-    member
-        .plan
-        .scenario
-        .segments()
-        .iter()
-        .map(|s| s.duration())
-        .sum()
-}
-
-/// A robot's cost (s): its arrival at its goal on the shared clock, `start_delay` + its holds +
-/// the sum of its plan's segment durations (`FleetMember::arrival` once the planner gives it).
-pub fn arrival(member: &FleetMember) -> f64 {
-    member.schedule.start_delay
-        + member
-            .schedule
-            .holds
-            .iter()
-            .map(|h| h.duration)
-            .sum::<f64>()
-        + alone_travel_time(member)
-}
-
-/// A planned fleet's costs: the sum of the robots' costs and the makespan, on the shared clock
-/// and planned alone (the lower bounds they are compared to), and the smallest margin.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FleetCosts {
-    pub robots: usize,
-    /// Σ arrival (s).
-    pub sum_of_costs: f64,
-    /// max arrival (s).
-    pub makespan: f64,
-    /// Σ alone travel time (s).
-    pub sum_alone: f64,
-    /// max alone travel time (s).
-    pub makespan_alone: f64,
-    /// The fleet's smallest separation margin (m); `None` for one robot.
-    pub min_margin: Option<f64>,
-}
-
-impl FleetCosts {
-    pub fn of(plan: &FleetPlan) -> FleetCosts {
-        let arrivals = plan.members.iter().map(arrival);
-        let alone = plan.members.iter().map(alone_travel_time);
-        FleetCosts {
-            robots: plan.members.len(),
-            sum_of_costs: arrivals.clone().sum(),
-            makespan: arrivals.fold(0.0, f64::max),
-            sum_alone: alone.clone().sum(),
-            makespan_alone: alone.fold(0.0, f64::max),
-            min_margin: plan.separation.map(|s| s.min_margin),
-        }
-    }
-
-    /// `sum_of_costs / sum_alone` (1: nobody waited).
-    pub fn sum_ratio(&self) -> f64 {
-        self.sum_of_costs / self.sum_alone
-    }
-
-    /// `makespan / makespan_alone`.
-    pub fn makespan_ratio(&self) -> f64 {
-        self.makespan / self.makespan_alone
     }
 }
 

@@ -51,9 +51,8 @@ fn free_cells(
 ) -> Result<(Vec<ConvexPolygon>, Option<Vec<Cell>>, Vec<(usize, usize)>), PlanError> {
     let (cells, given, pointer) = match space {
         PlanSpace::Map(free) => {
-            let d = decompose(free, &settings.plan.decompose, cancel).map_err(|e| {
-                PlanError::from_decompose(e, "/map")
-            })?;
+            let d = decompose(free, &settings.plan.decompose, cancel)
+                .map_err(|e| PlanError::from_decompose(e, "/map"))?;
             (d.cells, None, "/map")
         }
         PlanSpace::Cells(cs) => (
@@ -112,7 +111,10 @@ impl Eq for Near {}
 
 impl Ord for Near {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        other.0.total_cmp(&self.0).then_with(|| other.1.cmp(&self.1))
+        other
+            .0
+            .total_cmp(&self.0)
+            .then_with(|| other.1.cmp(&self.1))
     }
 }
 
@@ -300,14 +302,7 @@ impl<'a> Fleet<'a> {
             let to_goal = lengths_to(&map, &goal_edges);
             let alone_length = start_edges
                 .iter()
-                .map(|e| {
-                    e.length
-                        + if e.to == n + 1 {
-                            0.0
-                        } else {
-                            to_goal[e.to]
-                        }
-                })
+                .map(|e| e.length + if e.to == n + 1 { 0.0 } else { to_goal[e.to] })
                 .fold(f64::INFINITY, f64::min);
             if !start_edges.is_empty() && !goal_edges.is_empty() && !alone_length.is_finite() {
                 errs.push(
@@ -448,16 +443,17 @@ impl<'a> Fleet<'a> {
             .start_edges
             .iter()
             .filter(|e| e.to < n)
-            .min_by(|a, b| {
-                (a.length + r.to_goal[a.to]).total_cmp(&(b.length + r.to_goal[b.to]))
-            })
+            .min_by(|a, b| (a.length + r.to_goal[a.to]).total_cmp(&(b.length + r.to_goal[b.to])))
             .map(|e| e.to);
         while let Some(u) = at {
             if way.len() > n || !r.to_goal[u].is_finite() {
                 break;
             }
             way.push(u);
-            if r.goal_edges.iter().any(|e| e.to == u && (e.length - r.to_goal[u]).abs() <= 1e-9 * (1.0 + e.length)) {
+            if r.goal_edges
+                .iter()
+                .any(|e| e.to == u && (e.length - r.to_goal[u]).abs() <= 1e-9 * (1.0 + e.length))
+            {
                 break;
             }
             at = self
@@ -484,7 +480,10 @@ impl<'a> Fleet<'a> {
             if owners.is_empty() {
                 continue;
             }
-            let names: Vec<String> = owners.iter().map(|&k| format!("`{}`", robots[k].id)).collect();
+            let names: Vec<String> = owners
+                .iter()
+                .map(|&k| format!("`{}`", robots[k].id))
+                .collect();
             let cell = self.map.cells_at(&p).first().copied();
             let place = match cell {
                 Some(c) => {
@@ -568,7 +567,9 @@ impl<'a> Fleet<'a> {
                 limits,
             ),
         }
-        .map_err(|e| PlanError::Internal(format!("free-space cell {c} is not a valid cell: {e}")))?;
+        .map_err(|e| {
+            PlanError::Internal(format!("free-space cell {c} is not a valid cell: {e}"))
+        })?;
         self.scenario_cells.insert(key, made.clone());
         Ok(made)
     }
@@ -593,14 +594,20 @@ impl<'a> Fleet<'a> {
             clock = depart + duration;
         }
         let limits = &self.settings.plan.limits;
-        let scenario = Scenario::new(self.problem.dynamics().clone(), cells, segments, params, limits)
-            .map_err(|e| {
-                if e.is_too_large() {
-                    PlanError::Invalid(e)
-                } else {
-                    PlanError::Internal(format!("the planned scenario is not valid: {e}"))
-                }
-            })?;
+        let scenario = Scenario::new(
+            self.problem.dynamics().clone(),
+            cells,
+            segments,
+            params,
+            limits,
+        )
+        .map_err(|e| {
+            if e.is_too_large() {
+                PlanError::Invalid(e)
+            } else {
+                PlanError::Internal(format!("the planned scenario is not valid: {e}"))
+            }
+        })?;
         let solution = solve_all(&scenario, self.source, &self.settings.plan, cancel)?;
         let durations: Vec<f64> = path.moves.iter().map(|m| m.2).collect();
         let schedule = Schedule::from_waits(&waits, &durations);
@@ -630,7 +637,13 @@ impl<'a> Fleet<'a> {
     /// The shortest certified duration of segment `e` of `plan` (bracket, then bisection with
     /// the certificate as the oracle); the pace of every robot with robot `j`'s parameters and
     /// speed raised to it.
-    fn raise_pace(&mut self, j: usize, plan: &Plan, e: usize, cancel: &Cancel) -> Result<(), Failure> {
+    fn raise_pace(
+        &mut self,
+        j: usize,
+        plan: &Plan,
+        e: usize,
+        cancel: &Cancel,
+    ) -> Result<(), Failure> {
         let seg = &plan.scenario.segments()[e];
         let (a, b) = (seg.first(), seg.last());
         let (a, b) = (P2::new(a[0], a[1]), P2::new(b[0], b[1]));
@@ -646,7 +659,11 @@ impl<'a> Fleet<'a> {
                 &self.settings.plan.limits,
             )
             .map_err(|e| PlanError::Internal(format!("a re-timed move is not valid: {e}")))?;
-            Ok(self.source.cell(&sc, 0, &self.settings.plan.synthesis).status == CellStatus::Certified)
+            Ok(self
+                .source
+                .cell(&sc, 0, &self.settings.plan.synthesis)
+                .status
+                == CellStatus::Certified)
         };
         let mut lo = seg.duration();
         let mut hi = lo;

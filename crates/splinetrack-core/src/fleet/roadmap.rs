@@ -50,7 +50,10 @@ impl Buckets {
     }
 
     fn key(&self, p: &P2) -> (i64, i64) {
-        ((p.x / self.size).floor() as i64, (p.y / self.size).floor() as i64)
+        (
+            (p.x / self.size).floor() as i64,
+            (p.y / self.size).floor() as i64,
+        )
     }
 
     fn insert(&mut self, p: &P2, i: usize) {
@@ -114,7 +117,7 @@ impl Roadmap {
         for &(a, b) in pairs {
             if let (Some(sa), Some(sb)) = (&map.shrunk[a], &map.shrunk[b]) {
                 if let Some(joint) = sa.intersection(sb) {
-                    map.place(joint.centroid(), gap);
+                    map.place(joint.centroid(), gap, &[a, b]);
                 }
             }
         }
@@ -127,13 +130,13 @@ impl Roadmap {
             };
             let mut placed = false;
             for p in lattice(&poly, spacing) {
-                placed |= map.place(p, gap);
+                placed |= map.place(p, gap, &[c]);
                 if map.nodes.len() > max_nodes {
                     return Ok(None);
                 }
             }
             if !placed {
-                map.place(poly.centroid(), 0.0);
+                map.place(poly.centroid(), 0.0, &[c]);
             }
         }
         map.adjacent = vec![Vec::new(); map.nodes.len()];
@@ -165,13 +168,22 @@ impl Roadmap {
         Ok(Some(map))
     }
 
-    /// Adds `p` unless a node lies within `gap` of it; whether it was added.
-    fn place(&mut self, p: P2, gap: f64) -> bool {
+    /// Adds `p` unless a node lies within `gap` of it inside every shrunk cell of `cells` (a
+    /// node that would not serve those cells does not replace it); whether it was added.
+    fn place(&mut self, p: P2, gap: f64, cells: &[usize]) -> bool {
+        let scale = 1e-9 * self.spacing.max(1.0);
+        let serves = |q: &P2| {
+            cells.iter().all(|&c| {
+                self.shrunk[c]
+                    .as_ref()
+                    .is_some_and(|s| s.contains(q, scale))
+            })
+        };
         if gap > 0.0
             && self
                 .buckets
                 .near(&p, gap)
-                .any(|i| (self.nodes[i] - p).norm() < gap)
+                .any(|i| (self.nodes[i] - p).norm() < gap && serves(&self.nodes[i]))
         {
             return false;
         }
@@ -334,7 +346,12 @@ fn lattice(poly: &ConvexPolygon, spacing: f64) -> Vec<P2> {
         return Vec::new();
     };
     let w = P2::new(-u.y, u.x);
-    let (mut u0, mut u1, mut w0, mut w1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut u0, mut u1, mut w0, mut w1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for p in v {
         let (a, b) = (p.dot(&u), p.dot(&w));
         u0 = u0.min(a);
@@ -385,7 +402,9 @@ mod tests {
             .unwrap();
         assert!(map.len() > 20, "{}", map.len());
         for p in map.nodes() {
-            let inside = cells.iter().any(|c| c.shrink(0.35).unwrap().contains(p, 1e-9));
+            let inside = cells
+                .iter()
+                .any(|c| c.shrink(0.35).unwrap().contains(p, 1e-9));
             assert!(inside, "{p:?}");
         }
         for u in 0..map.len() {
@@ -413,15 +432,33 @@ mod tests {
     /// A wide hall gets lanes: nodes side by side across it.
     #[test]
     fn a_wide_cell_gets_lanes() {
-        let map = Roadmap::build(&[rect(0.0, 0.0, 10.0, 4.0)], &[], 0.35, 0.75, 10_000, &Cancel::never())
-            .unwrap()
-            .unwrap();
-        let mut rows: Vec<i64> = map.nodes().iter().map(|p| (p.y * 1000.0).round() as i64).collect();
+        let map = Roadmap::build(
+            &[rect(0.0, 0.0, 10.0, 4.0)],
+            &[],
+            0.35,
+            0.75,
+            10_000,
+            &Cancel::never(),
+        )
+        .unwrap()
+        .unwrap();
+        let mut rows: Vec<i64> = map
+            .nodes()
+            .iter()
+            .map(|p| (p.y * 1000.0).round() as i64)
+            .collect();
         rows.sort_unstable();
         rows.dedup();
         assert!(rows.len() >= 4, "{rows:?}");
-        assert!(Roadmap::build(&[rect(0.0, 0.0, 10.0, 4.0)], &[], 0.35, 0.75, 10, &Cancel::never())
-            .unwrap()
-            .is_none());
+        assert!(Roadmap::build(
+            &[rect(0.0, 0.0, 10.0, 4.0)],
+            &[],
+            0.35,
+            0.75,
+            10,
+            &Cancel::never()
+        )
+        .unwrap()
+        .is_none());
     }
 }

@@ -150,7 +150,9 @@ fn box_gap2(a: &Piece, b: &Piece) -> f64 {
         p.points
             .row(k)
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            })
     };
     (0..a.points.nrows().min(b.points.nrows()))
         .map(|k| {

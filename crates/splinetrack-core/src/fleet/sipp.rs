@@ -51,7 +51,9 @@ impl Default for Profile {
 impl Profile {
     pub fn new() -> Profile {
         Profile {
-            table: (0..=TABLE).map(|k| profile_at(k as f64 / TABLE as f64)).collect(),
+            table: (0..=TABLE)
+                .map(|k| profile_at(k as f64 / TABLE as f64))
+                .collect(),
         }
     }
 
@@ -121,7 +123,10 @@ impl Occupancy {
     }
 
     fn key(&self, x: f64, y: f64) -> (i64, i64) {
-        ((x / self.size).floor() as i64, (y / self.size).floor() as i64)
+        (
+            (x / self.size).floor() as i64,
+            (y / self.size).floor() as i64,
+        )
     }
 
     /// Adds `piece`; its index.
@@ -151,7 +156,12 @@ impl Occupancy {
         let r = self.pad + reach;
         let mut seen = vec![0; self.pieces.len()];
         let mut owners: Vec<usize> = self
-            .near(P2::new(p.x - r, p.y - r), P2::new(p.x + r, p.y + r), &mut seen, 1)
+            .near(
+                P2::new(p.x - r, p.y - r),
+                P2::new(p.x + r, p.y + r),
+                &mut seen,
+                1,
+            )
             .into_iter()
             .map(|i| &self.pieces[i])
             .filter(|b| {
@@ -464,8 +474,7 @@ impl Search<'_, '_> {
                     let piece = &occ.pieces[i];
                     let r = piece.reach + pad;
                     if let Some((l0, l1)) = capsule_span(&pu, &pv, &piece.a, &piece.b, r) {
-                        let (s_in, s_out) =
-                            (self.q.profile.before(l0), self.q.profile.after(l1));
+                        let (s_in, s_out) = (self.q.profile.before(l0), self.q.profile.after(l1));
                         busy.push((piece.t0 - duration * s_out, piece.t1 - duration * s_in));
                     }
                 }
@@ -493,7 +502,11 @@ fn earliest_outside(busy: &[(f64, f64)], lo: f64) -> f64 {
 
 /// The fastest path of `q` (its arrival at the goal is the earliest found), or why none.
 /// `heuristic[u]` is a lower bound of the travel time from roadmap node `u` to the goal.
-pub fn plan(q: &Query<'_>, heuristic: &dyn Fn(usize) -> f64, cancel: &Cancel) -> Result<Result<Path, NoPath>, Cancelled> {
+pub fn plan(
+    q: &Query<'_>,
+    heuristic: &dyn Fn(usize) -> f64,
+    cancel: &Cancel,
+) -> Result<Result<Path, NoPath>, Cancelled> {
     let n = q.map.len();
     let mut s = Search {
         q,
@@ -628,7 +641,9 @@ mod tests {
             assert!(p.before(l) <= s + 1e-12 && p.after(l) >= s - 1e-12, "{s}");
         }
         // the hull speed: the derivative control points are 5 Δ of the profile
-        let hull = (0..5).map(|i| 5.0 * (PROFILE[i + 1] - PROFILE[i])).fold(0.0, f64::max);
+        let hull = (0..5)
+            .map(|i| 5.0 * (PROFILE[i + 1] - PROFILE[i]))
+            .fold(0.0, f64::max);
         assert!((hull - HULL_SPEED).abs() < 1e-15);
     }
 
@@ -637,7 +652,10 @@ mod tests {
         let (u, v) = (P2::new(0.0, 0.0), P2::new(10.0, 0.0));
         // a segment across the line at x = 5: within 1 of it for x ∈ [4, 6]
         let s = capsule_span(&u, &v, &P2::new(5.0, -3.0), &P2::new(5.0, 3.0), 1.0).unwrap();
-        assert!((s.0 - 0.4).abs() < 1e-12 && (s.1 - 0.6).abs() < 1e-12, "{s:?}");
+        assert!(
+            (s.0 - 0.4).abs() < 1e-12 && (s.1 - 0.6).abs() < 1e-12,
+            "{s:?}"
+        );
         // a point 0.5 above x = 2: within 1 for |x − 2| ≤ √0.75
         let s = capsule_span(&u, &v, &P2::new(2.0, 0.5), &P2::new(2.0, 0.5), 1.0).unwrap();
         assert!((s.0 - (2.0 - 0.75f64.sqrt()) / 10.0).abs() < 1e-12, "{s:?}");

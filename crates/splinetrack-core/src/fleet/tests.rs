@@ -60,7 +60,11 @@ fn a_crossing_at_a_cross_aisle_is_solved_by_waiting_or_stepping_aside() {
     // their routes cross: the second waits or steps aside, and they come close
     let second = &plan.members[1];
     assert!(second.arrival >= second.alone - 1e-9);
-    assert!(plan.separation.unwrap().min_margin < 2.0, "{:?}", plan.separation);
+    assert!(
+        plan.separation.unwrap().min_margin < 2.0,
+        "{:?}",
+        plan.separation
+    );
 }
 
 #[test]
@@ -75,7 +79,11 @@ fn a_head_on_encounter_in_a_wide_aisle_is_passed_side_by_side() {
     .unwrap();
     margin_holds(&plan);
     // the aisle is 4 m wide: they pass side by side, on lanes of the roadmap, and come close
-    assert!(plan.separation.unwrap().min_margin < 1.5, "{:?}", plan.separation);
+    assert!(
+        plan.separation.unwrap().min_margin < 1.5,
+        "{:?}",
+        plan.separation
+    );
 }
 
 #[test]
@@ -92,7 +100,10 @@ fn a_goal_on_another_route_is_passed_around_where_the_aisle_leaves_room() {
     .unwrap();
     margin_holds(&plan);
     let goal = nalgebra::DVector::from_vec(vec![10.0, 2.0]);
-    let track = Track::new(plan.members[1].plan.scenario.segments(), &plan.members[1].schedule);
+    let track = Track::new(
+        plan.members[1].plan.scenario.segments(),
+        &plan.members[1].schedule,
+    );
     let near = (0..=2000)
         .map(|k| (track.at(k as f64 * 0.05) - &goal).norm())
         .fold(f64::INFINITY, f64::min);
@@ -131,7 +142,12 @@ fn two_robots_swapping_the_ends_of_a_two_lane_aisle_pass_each_other() {
     .unwrap();
     margin_holds(&plan);
     for m in &plan.members {
-        assert!(m.plan.solution.cells.iter().all(|c| c.status == CellStatus::Certified));
+        assert!(m
+            .plan
+            .solution
+            .cells
+            .iter()
+            .all(|c| c.status == CellStatus::Certified));
         // neither waits for the other to leave the hall: they pass, delayed by little
         assert!(m.arrival < 2.0 * m.alone, "{} vs {}", m.arrival, m.alone);
     }
@@ -166,13 +182,10 @@ fn a_one_lane_corridor_is_passed_by_waiting_in_its_bay_and_refused_without() {
     let plan = fleet(with_bay, swap()).unwrap();
     margin_holds(&plan);
     // one of them goes into the bay (above the corridor's lane) and waits there
-    let up = plan.members.iter().any(|m| {
-        m.plan
-            .scenario
-            .segments()
-            .iter()
-            .any(|s| s.last()[1] > 1.5)
-    });
+    let up = plan
+        .members
+        .iter()
+        .any(|m| m.plan.scenario.segments().iter().any(|s| s.last()[1] > 1.5));
     assert!(up, "nobody used the bay");
     let without = map(vec![vec![(0.0, 0.0), (20.0, 0.0), (20.0, 1.2), (0.0, 1.2)]]);
     let err = fleet(without, swap()).unwrap_err();
@@ -181,7 +194,11 @@ fn a_one_lane_corridor_is_passed_by_waiting_in_its_bay_and_refused_without() {
     };
     let e = &inv.errors()[0];
     assert_eq!(e.code, ErrorCode::NotSeparable, "{e:?}");
-    assert!(e.message.contains("`east`") && e.message.contains("`west`"), "{}", e.message);
+    assert!(
+        e.message.contains("`east`") && e.message.contains("`west`"),
+        "{}",
+        e.message
+    );
     assert!(e.message.contains("y ∈ [0.00, 1.20]"), "{}", e.message);
 }
 
@@ -332,4 +349,3 @@ fn robots_are_planned_by_priority_then_in_order() {
     .unwrap();
     assert_eq!(problem.order(), [1, 3, 2, 0]);
 }
-
