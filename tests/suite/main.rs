@@ -13,6 +13,7 @@ mod controller;
 mod controller_c;
 mod decompose;
 mod fleet;
+mod fleet_maps;
 mod fleet_validation;
 mod mapf;
 mod maps;

@@ -282,6 +282,8 @@ fn documents() -> Vec<(&'static str, Vec<Value>)> {
         json!({"occupancy_grid": {"image": "UDUKMyAzCjI1NQr+/v7+/v7+/v4=", "resolution": 0.5, "origin": [0, 0, 0],
                "negate": false, "occupied_thresh": 0.65, "free_thresh": 0.196, "mode": "trinary",
                "tolerance": 0.5, "min_area": 0}, "frame": "hall"}),
+        json!({"mapf": {"text": "type octile\nheight 4\nwidth 10\nmap\n..........\n..........\n..........\n..........\n",
+                        "cell_size": 1.0, "tolerance": 0, "min_area": 0}, "frame": "hall"}),
     ];
     let plan = |space: (&str, Value)| {
         let mut p = json!({"start": [1, 1], "goal": [9, 3], "speed": 1,
@@ -341,6 +343,7 @@ fn fleet_answer_with_every_member() -> Value {
     let mut fleet = crate::helpers::cli_json(&["fleet", "examples/fleet-crossing.json"]);
     let region = json!({"cells": 3, "area": 0.75, "at": [1, 1]});
     let plan = &mut fleet["robots"][0]["plan"];
+    plan["adjustments"] = json!([{"cell": 0, "kind": "slowed", "detail": "duration 1 s → 2 s"}]);
     plan["map"] = json!({
         "frame": "hall",
         "merged": [{"into": "hole", "rings": ["/map/holes/0", "/map/holes/1"]}],

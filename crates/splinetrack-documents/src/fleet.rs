@@ -233,7 +233,7 @@ impl FleetPlanReport {
                     schedule: ScheduleDoc::from(&m.schedule),
                     arrival: m.arrival,
                     alone: m.alone,
-                    delay: (m.arrival - m.alone).max(0.0),
+                    delay: delay(m.arrival, m.alone),
                 })
                 .collect(),
             order: plan.order.iter().map(|&i| id(i)).collect(),
@@ -304,6 +304,16 @@ fn ratio(a: f64, b: f64) -> f64 {
         a / b
     } else {
         1.0
+    }
+}
+
+/// `arrival − alone`, 0 where the two differ only by the rounding of their sums (1e-9 relative).
+fn delay(arrival: f64, alone: f64) -> f64 {
+    let d = arrival - alone;
+    if d <= 1e-9 * alone.abs().max(1.0) {
+        0.0
+    } else {
+        d
     }
 }
 
