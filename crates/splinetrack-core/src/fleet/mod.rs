@@ -192,6 +192,8 @@ pub struct FleetSettings {
     pub plan: PlanSettings,
     /// Nodes of the fleet's roadmap.
     pub max_roadmap_nodes: usize,
+    /// Robots × roadmap nodes: the estimate of the searches' work, checked before any search.
+    pub max_fleet_work: usize,
     /// States one robot's search may expand.
     pub max_search_states: u64,
     /// Times the fleet may be planned again in a revised order.
@@ -207,6 +209,7 @@ impl Default for FleetSettings {
         FleetSettings {
             plan: PlanSettings::default(),
             max_roadmap_nodes: 200_000,
+            max_fleet_work: 20_000_000,
             max_search_states: 2_000_000,
             max_replans: 32,
             max_subdivisions: 200_000_000,

@@ -126,8 +126,13 @@ impl PartialOrd for Near {
 
 /// Why one attempt at an order failed.
 enum Failure {
-    /// Robot `robot` found no path, or its path is not separated (`why`).
-    Blocked { robot: usize, why: String },
+    /// Robot `robot` found no path, or its path is not separated (`why`), because of the robots
+    /// `by` (when known).
+    Blocked {
+        robot: usize,
+        why: String,
+        by: Vec<usize>,
+    },
     /// A refusal that no order changes.
     Final(PlanError),
 }
@@ -159,6 +164,9 @@ struct Fleet<'a> {
     pace: Vec<f64>,
     /// Scenario cells by free-space cell and clearance (bits), built once.
     scenario_cells: HashMap<(usize, u64), Cell>,
+    /// Per robot, the earliest it may leave its start (s): 0 unless a robot after it could not
+    /// get out of its way.
+    delays: Vec<f64>,
 }
 
 pub(super) fn plan(
@@ -171,6 +179,8 @@ pub(super) fn plan(
     let robots = problem.robots();
     let mut order: Vec<usize> = problem.order().to_vec();
     let mut replans = 0usize;
+    // the robots already moved ahead once
+    let mut moved: Vec<usize> = Vec::new();
     loop {
         match fleet.attempt(&order, cancel) {
             Ok(members) => {
@@ -189,32 +199,43 @@ pub(super) fn plan(
                 });
             }
             Err(Failure::Final(e)) => return Err(e),
-            Err(Failure::Blocked { robot, why }) => {
+            Err(Failure::Blocked { robot, why, by }) => {
                 let at = order.iter().position(|&r| r == robot).unwrap_or(0);
                 let front = order
                     .iter()
                     .position(|&r| robots[r].priority == robots[robot].priority)
                     .unwrap_or(0);
-                if at == front || replans >= settings.max_replans {
-                    let tried = if at == front {
-                        "it was already planned first among the robots of its priority".to_string()
-                    } else {
-                        format!("{replans} replans with revised orders did not help")
-                    };
+                let movable = at != front && !moved.contains(&robot);
+                if replans >= settings.max_replans || (!movable && by.is_empty()) {
                     return Err(Invalid::one(
                         ErrorCode::NotSeparable,
                         ptr("/robots", robot),
                         format!(
                             "robot `{}` finds no path among the robots planned before it ({}), \
-                             and {tried}: give it another start or goal, a higher priority, or \
-                             plan fewer robots",
+                             and {replans} replans with revised orders and start delays did not \
+                             help: give it another start or goal, a higher priority, or plan \
+                             fewer robots",
                             robots[robot].id, why
                         ),
                     )
                     .into());
                 }
-                order.remove(at);
-                order.insert(front, robot);
+                if movable {
+                    // ahead of the robots of its priority
+                    order.remove(at);
+                    order.insert(front, robot);
+                    moved.push(robot);
+                } else {
+                    // moved once already: the robots in its way leave later, so that it can get
+                    // out of their way first (a bay, a side aisle)
+                    for &b in &by {
+                        fleet.delays[b] = if fleet.delays[b] > 0.0 {
+                            2.0 * fleet.delays[b]
+                        } else {
+                            fleet.first_delay(b)
+                        };
+                    }
+                }
                 replans += 1;
             }
         }
@@ -260,6 +281,22 @@ impl<'a> Fleet<'a> {
             )
             .into());
         };
+        // the work of the searches grows with robots × nodes: refused before any search
+        let work = robots.len().saturating_mul(map.len());
+        if work > settings.max_fleet_work {
+            return Err(Invalid::one(
+                ErrorCode::TooLarge,
+                "/robots",
+                format!(
+                    "{} robots on a roadmap of {} nodes ({work} robot-nodes) exceed the limit of \
+                     {} robot-nodes: plan fewer robots, or on a smaller map",
+                    robots.len(),
+                    map.len(),
+                    settings.max_fleet_work
+                ),
+            )
+            .into());
+        }
         let mut errs = Errors::default();
         let mut attached = Vec::with_capacity(robots.len());
         for (j, r) in robots.iter().enumerate() {
@@ -337,6 +374,7 @@ impl<'a> Fleet<'a> {
             robots: attached,
             profile: Profile::new(),
             slack: 1e-6 * scale,
+            delays: vec![0.0; robots.len()],
             pace,
             scenario_cells: HashMap::new(),
         })
@@ -378,10 +416,8 @@ impl<'a> Fleet<'a> {
                         Ok(p) => p,
                         Err(NoPath::OverBudget) => return Err(self.over_budget(j).into()),
                         Err(NoPath::Exhausted) => {
-                            return Err(Failure::Blocked {
-                                robot: j,
-                                why: self.blocked_why(j, &planned),
-                            })
+                            let (why, by) = self.blocked_why(j, &planned);
+                            return Err(Failure::Blocked { robot: j, why, by });
                         }
                     },
                 };
@@ -405,6 +441,7 @@ impl<'a> Fleet<'a> {
                     Ok(Some(c)) => {
                         return Err(Failure::Blocked {
                             robot: j,
+                            by: vec![*i],
                             why: format!(
                                 "the exact separation test finds robot `{}` {:.4} m from it at \
                                  t = {:.3} s, closer than the {need:.3} m they need",
@@ -471,7 +508,7 @@ impl<'a> Fleet<'a> {
 
     /// Who is in robot `j`'s way, and where: the first cell of its shortest way alone that a
     /// robot planned before it uses, and those robots.
-    fn blocked_why(&self, j: usize, planned: &Occupancy) -> String {
+    fn blocked_why(&self, j: usize, planned: &Occupancy) -> (String, Vec<usize>) {
         let robots = self.problem.robots();
         let me = &robots[j];
         for u in self.way_alone(j) {
@@ -495,13 +532,25 @@ impl<'a> Fleet<'a> {
                 }
                 None => format!("({:.2}, {:.2})", p.x, p.y),
             };
-            return format!(
-                "its shortest way runs through {place}, which robot(s) {} use, and no wait or \
-                 other way on the roadmap gets it past them",
-                names.join(", ")
+            return (
+                format!(
+                    "its shortest way runs through {place}, which robot(s) {} use, and no wait or \
+                     other way on the roadmap gets it past them",
+                    names.join(", ")
+                ),
+                owners,
             );
         }
-        "every path on the roadmap meets one of them, waiting included".into()
+        (
+            "every path on the roadmap meets one of them, waiting included".into(),
+            Vec::new(),
+        )
+    }
+
+    /// The first start delay imposed on robot `j`: the time it takes for two moves between
+    /// neighbouring nodes.
+    fn first_delay(&self, j: usize) -> f64 {
+        2.0 * self.map.link_reach() * self.pace[j]
     }
 
     fn over_budget(&self, j: usize) -> PlanError {
@@ -544,6 +593,7 @@ impl<'a> Fleet<'a> {
             reach: robot.reach(),
             slack: self.slack,
             duration: &duration,
+            earliest_departure: self.delays[j],
             max_states: self.settings.max_search_states,
         };
         sipp::plan(&q, &heuristic, cancel)
@@ -601,13 +651,7 @@ impl<'a> Fleet<'a> {
             params,
             limits,
         )
-        .map_err(|e| {
-            if e.is_too_large() {
-                PlanError::Invalid(e)
-            } else {
-                PlanError::Internal(format!("the planned scenario is not valid: {e}"))
-            }
-        })?;
+        .map_err(PlanError::from_planned_scenario)?;
         let solution = solve_all(&scenario, self.source, &self.settings.plan, cancel)?;
         let durations: Vec<f64> = path.moves.iter().map(|m| m.2).collect();
         let schedule = Schedule::from_waits(&waits, &durations);

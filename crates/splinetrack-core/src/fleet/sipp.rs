@@ -308,6 +308,9 @@ pub struct Query<'a> {
     pub slack: f64,
     /// The duration of a move of `length`.
     pub duration: &'a dyn Fn(f64) -> f64,
+    /// The robot leaves its start no earlier than this (s; a delay the planner imposes so that
+    /// a robot after it can get out of its way first).
+    pub earliest_departure: f64,
     pub max_states: u64,
 }
 
@@ -577,7 +580,10 @@ pub fn plan(
                 if b_v <= arrive + duration {
                     continue;
                 }
-                let lo = arrive.max(a_v - duration);
+                let mut lo = arrive.max(a_v - duration);
+                if u == s.start {
+                    lo = lo.max(q.earliest_departure);
+                }
                 let hi = end_u.min(b_v - duration);
                 if lo > hi {
                     if a_v - duration > end_u {

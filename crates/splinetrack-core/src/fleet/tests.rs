@@ -153,19 +153,23 @@ fn two_robots_swapping_the_ends_of_a_two_lane_aisle_pass_each_other() {
     }
 }
 
-/// A one-lane corridor 20 m long (1.2 m for robots of reach 0.5 m) with a bay 6 m from its west
-/// end.
-fn corridor_with_bay() -> PlanSpace {
+/// A one-lane corridor 20 m long (1.2 m for robots of reach 0.5 m) with a bay 1.2 m wide whose
+/// middle is `at` m from its west end.
+fn corridor_with_bay_at(at: f64) -> PlanSpace {
     map(vec![vec![
         (0.0, 0.0),
         (20.0, 0.0),
         (20.0, 1.2),
-        (6.6, 1.2),
-        (6.6, 2.6),
-        (5.4, 2.6),
-        (5.4, 1.2),
+        (at + 0.6, 1.2),
+        (at + 0.6, 2.6),
+        (at - 0.6, 2.6),
+        (at - 0.6, 1.2),
         (0.0, 1.2),
     ]])
+}
+
+fn corridor_with_bay() -> PlanSpace {
+    corridor_with_bay_at(6.0)
 }
 
 /// The robots swapping the ends of a one-lane corridor pass by one of them waiting in its bay;
@@ -348,4 +352,32 @@ fn robots_are_planned_by_priority_then_in_order() {
     )
     .unwrap();
     assert_eq!(problem.order(), [1, 3, 2, 0]);
+}
+
+#[test]
+fn a_fleet_over_its_work_estimate_is_refused_before_any_search() {
+    let problem = FleetProblem::new(
+        tee(),
+        Dynamics::single_integrator(2),
+        vec![
+            robot("a", (1.0, 2.0), (19.0, 2.0)),
+            robot("b", (9.5, 10.0), (2.0, 2.0)),
+        ],
+        &Limits::default(),
+    )
+    .unwrap();
+    let settings = FleetSettings {
+        max_fleet_work: 10,
+        ..FleetSettings::default()
+    };
+    let err = plan_fleet(&problem, &settings, &SolveEach, &Cancel::never()).unwrap_err();
+    let PlanError::Invalid(inv) = err else {
+        panic!("{err:?}")
+    };
+    let e = &inv.errors()[0];
+    assert_eq!(
+        (e.code, e.pointer.as_str()),
+        (ErrorCode::TooLarge, "/robots")
+    );
+    assert!(e.message.contains("robot-nodes"), "{}", e.message);
 }

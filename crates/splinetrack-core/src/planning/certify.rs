@@ -111,14 +111,7 @@ pub fn certify(
     loop {
         let scenario = design
             .to_scenario(&problem.dynamics, &params, &settings.limits)
-            .map_err(|e| {
-                if e.is_too_large() {
-                    // the route (or its splits) needs more cells, walls... than the limits allow
-                    PlanError::Invalid(e)
-                } else {
-                    PlanError::Internal(format!("the planned scenario is not valid: {e}"))
-                }
-            })?;
+            .map_err(PlanError::from_planned_scenario)?;
         let solution = solve_cached(&scenario, &mut cache, &settings.synthesis, source, cancel)?;
         let failing: Vec<usize> = (0..solution.cells.len())
             .filter(|&e| solution.cells[e].status != CellStatus::Certified)

@@ -168,6 +168,16 @@ impl PlanProblem {
 }
 
 impl PlanError {
+    /// A planned scenario refused by its checked constructors: over the limits (the route needs
+    /// more cells, walls… than they allow) is the request's size, anything else a bug.
+    pub(crate) fn from_planned_scenario(e: Invalid) -> PlanError {
+        if e.is_too_large() {
+            PlanError::Invalid(e)
+        } else {
+            PlanError::Internal(format!("the planned scenario is not valid: {e}"))
+        }
+    }
+
     /// A decomposition's failure in a plan whose free space is at `pointer`: a budget exceeded is
     /// the request's size (`too_large`), not a bug.
     pub(crate) fn from_decompose(e: DecomposeError, pointer: &str) -> PlanError {
