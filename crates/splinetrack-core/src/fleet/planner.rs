@@ -43,12 +43,19 @@ const DURATION_REL: f64 = 1e-6;
 /// Rounds of raising the pace for one robot.
 const MAX_PACE_ROUNDS: usize = 3;
 
-/// The free space's cells, and each as given (for cells given as such).
+/// The free space's convex cells, each as given (for cells given as such), and their
+/// overlapping pairs.
+struct FreeCells {
+    cells: Vec<ConvexPolygon>,
+    given: Option<Vec<Cell>>,
+    pairs: Vec<(usize, usize)>,
+}
+
 fn free_cells(
     space: &PlanSpace,
     settings: &FleetSettings,
     cancel: &Cancel,
-) -> Result<(Vec<ConvexPolygon>, Option<Vec<Cell>>, Vec<(usize, usize)>), PlanError> {
+) -> Result<FreeCells, PlanError> {
     let (cells, given, pointer) = match space {
         PlanSpace::Map(free) => {
             let d = decompose(free, &settings.plan.decompose, cancel)
@@ -66,7 +73,11 @@ fn free_cells(
         .iter()
         .map(|o| (o.a, o.b))
         .collect();
-    Ok((cells, given, pairs))
+    Ok(FreeCells {
+        cells,
+        given,
+        pairs,
+    })
 }
 
 /// One robot's part of the search: its attachment to the roadmap and its distances to its goal.
@@ -256,7 +267,11 @@ impl<'a> Fleet<'a> {
         source: &'a dyn CellSource,
         cancel: &Cancel,
     ) -> Result<Fleet<'a>, PlanError> {
-        let (cells, given, pairs) = free_cells(problem.space(), settings, cancel)?;
+        let FreeCells {
+            cells,
+            given,
+            pairs,
+        } = free_cells(problem.space(), settings, cancel)?;
         let robots = problem.robots();
         let margin = robots.iter().map(|r| r.reach()).fold(0.0, f64::max);
         let spacing = 2.0 * margin * (1.0 + SPACING_MARGIN);

@@ -521,9 +521,8 @@ pub fn plan(
         stamp: 0,
     };
     let h = |u: usize| {
-        if u == n + 1 {
-            0.0
-        } else if u == n {
+        // the start and the goal: 0, a lower bound
+        if u >= n {
             0.0
         } else {
             heuristic(u)
