@@ -6,7 +6,7 @@
 //!   least the distance two robots at rest must keep, so that neighbouring nodes can hold two
 //!   robots): lanes along a wide cell, one row along the middle of a narrow one. A point closer
 //!   than half the spacing to a node already placed is dropped.
-//! * **Edges.** Two nodes inside one shrunk cell, at most [`REACH_SPACINGS`] spacings apart, are
+//! * **Edges.** Two nodes inside one shrunk cell, at most `REACH_SPACINGS` (1.5) spacings apart, are
 //!   linked through that cell; the straight segment between them lies in it (it is convex), so a
 //!   reference along it keeps the margin from every wall. A node with no neighbour so near is
 //!   linked to the nearest node of each of its cells.
