@@ -49,7 +49,8 @@ pub struct FleetRobot {
     pub speed: f64,
     pub params: Parameters,
     /// Robots of higher priority are planned first (and so never wait for those of lower);
-    /// among equal priorities, the earlier in the problem first.
+    /// among equal priorities, the earlier in the problem first, unless the planner revises that
+    /// order (or delays a robot's start) for a robot that finds no path.
     pub priority: u32,
 }
 
@@ -105,6 +106,16 @@ impl FleetProblem {
         validate::robots(&space, &robots, &mut errs);
         for (j, r) in robots.iter().enumerate() {
             let at = ptr("/robots", j);
+            if !(r.speed.is_finite() && r.speed > 0.0) {
+                errs.push(
+                    ErrorCode::NonPositive,
+                    ptr(&at, "speed"),
+                    format!(
+                        "robot `{}` has speed {} m/s: a speed is positive and finite",
+                        r.id, r.speed
+                    ),
+                );
+            }
             if r.params.certificate.tube_radius().is_none() {
                 errs.push(
                     ErrorCode::TubeRequired,

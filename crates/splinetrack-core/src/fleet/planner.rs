@@ -217,16 +217,29 @@ pub(super) fn plan(
                     .position(|&r| robots[r].priority == robots[robot].priority)
                     .unwrap_or(0);
                 let movable = at != front && !moved.contains(&robot);
-                if replans >= settings.max_replans || (!movable && by.is_empty()) {
+                let delayable = by
+                    .iter()
+                    .any(|&b| robots[b].priority == robots[robot].priority);
+                if replans >= settings.max_replans || (!movable && !delayable) {
                     return Err(Invalid::one(
                         ErrorCode::NotSeparable,
                         ptr("/robots", robot),
                         format!(
-                            "robot `{}` finds no path among the robots planned before it ({}), \
-                             and {replans} replans with revised orders and start delays did not \
-                             help: give it another start or goal, a higher priority, or plan \
-                             fewer robots",
-                            robots[robot].id, why
+                            "robot `{}` finds no separated path among the robots planned \
+                             before it ({}), {}: give it another start or goal, a higher \
+                             priority, or plan fewer robots",
+                            robots[robot].id,
+                            why,
+                            if replans == 0 {
+                                "and no other order or start delay is allowed (it is first of \
+                                 its priority and its way is blocked by robots of a higher one)"
+                                    .to_string()
+                            } else {
+                                format!(
+                                    "and {replans} replans with revised orders and start delays \
+                                     did not help"
+                                )
+                            }
                         ),
                     )
                     .into());
@@ -239,9 +252,14 @@ pub(super) fn plan(
                 } else {
                     // moved once already: the robots in its way leave later, so that it can get
                     // out of their way first (a bay, a side aisle)
-                    for &b in &by {
+                    // (only robots of its own priority: those of a higher one never wait for it)
+                    let cap = fleet.longest_delay();
+                    for &b in by
+                        .iter()
+                        .filter(|&&b| robots[b].priority == robots[robot].priority)
+                    {
                         fleet.delays[b] = if fleet.delays[b] > 0.0 {
-                            2.0 * fleet.delays[b]
+                            (2.0 * fleet.delays[b]).min(cap)
                         } else {
                             fleet.first_delay(b)
                         };
@@ -458,9 +476,9 @@ impl<'a> Fleet<'a> {
                             robot: j,
                             by: vec![*i],
                             why: format!(
-                                "the exact separation test finds robot `{}` {:.4} m from it at \
-                                 t = {:.3} s, closer than the {need:.3} m they need",
-                                robots[*i].id, c.distance, c.t
+                                "the exact separation test cannot certify it at least {need:.3} m \
+                                 from robot `{}` at t = {:.3} s ({:.4} m there)",
+                                robots[*i].id, c.t, c.distance
                             ),
                         })
                     }
@@ -560,6 +578,17 @@ impl<'a> Fleet<'a> {
             "every path on the roadmap meets one of them, waiting included".into(),
             Vec::new(),
         )
+    }
+
+    /// The longest start delay worth imposing: every robot's time alone, one after the other.
+    fn longest_delay(&self) -> f64 {
+        self.robots
+            .iter()
+            .zip(&self.pace)
+            .map(|(r, p)| r.alone_length * p)
+            .filter(|t| t.is_finite())
+            .sum::<f64>()
+            .max(1.0)
     }
 
     /// The first start delay imposed on robot `j`: the time it takes for two moves between

@@ -129,7 +129,11 @@ impl Roadmap {
                 continue;
             };
             let mut placed = false;
-            for p in lattice(&poly, spacing) {
+            let Some(points) = lattice(&poly, spacing, max_nodes.saturating_sub(map.nodes.len()))
+            else {
+                return Ok(None);
+            };
+            for p in points {
                 placed |= map.place(p, gap, &[c]);
                 if map.nodes.len() > max_nodes {
                     return Ok(None);
@@ -221,7 +225,8 @@ impl Roadmap {
     }
 
     fn link(&mut self, u: usize, v: usize, cell: usize, length: f64) {
-        if length <= 0.0 || self.adjacent[u].iter().any(|e| e.to == v) {
+        // two nodes all but at one place (a cell's centroid on a joint's) are not a move
+        if length <= 1e-9 * self.spacing.max(1.0) || self.adjacent[u].iter().any(|e| e.to == v) {
             return;
         }
         self.adjacent[u].push(Edge {
@@ -329,9 +334,10 @@ impl Roadmap {
     }
 }
 
-/// Points of a lattice of `spacing` inside `poly`, aligned with its longest edge and centred in
-/// it along both axes (one row or column where it is narrower than `spacing`).
-fn lattice(poly: &ConvexPolygon, spacing: f64) -> Vec<P2> {
+/// Points of a lattice of `spacing` inside `poly`, aligned with its longest edge and spread from
+/// edge to edge along both axes (one row or column where it is narrower than `spacing`); `None`
+/// when its box would hold more than `most` points (counted before any is made).
+fn lattice(poly: &ConvexPolygon, spacing: f64, most: usize) -> Option<Vec<P2>> {
     let v = poly.vertices();
     let n = v.len();
     let Some(k) = (0..n).max_by(|&a, &b| {
@@ -339,11 +345,11 @@ fn lattice(poly: &ConvexPolygon, spacing: f64) -> Vec<P2> {
         let lb = (v[(b + 1) % n] - v[b]).norm();
         la.total_cmp(&lb)
     }) else {
-        return Vec::new();
+        return Some(Vec::new());
     };
     let dir = v[(k + 1) % n] - v[k];
     let Some(u) = dir.try_normalize(0.0) else {
-        return Vec::new();
+        return Some(Vec::new());
     };
     let w = P2::new(-u.y, u.x);
     let (mut u0, mut u1, mut w0, mut w1) = (
@@ -372,6 +378,12 @@ fn lattice(poly: &ConvexPolygon, spacing: f64) -> Vec<P2> {
         let step = width / (count - 1) as f64;
         (0..count).map(|i| lo + inset + i as f64 * step).collect()
     };
+    let count = |lo: f64, hi: f64| ((hi - lo) / spacing).max(0.0).floor() + 1.0;
+    // (a NaN count, of a degenerate cell, is refused too)
+    let points = count(u0, u1) * count(w0, w1);
+    if points.is_nan() || points > most as f64 {
+        return None;
+    }
     let mut out = Vec::new();
     for b in axis(w0, w1) {
         for a in axis(u0, u1) {
@@ -381,7 +393,7 @@ fn lattice(poly: &ConvexPolygon, spacing: f64) -> Vec<P2> {
             }
         }
     }
-    out
+    Some(out)
 }
 
 #[cfg(test)]
@@ -450,6 +462,18 @@ mod tests {
         rows.sort_unstable();
         rows.dedup();
         assert!(rows.len() >= 4, "{rows:?}");
+        // a lattice far over the limit is refused before any of its points is made (a spacing of
+        // 20 µm over 10 m × 4 m would be 10¹¹ points)
+        assert!(Roadmap::build(
+            &[rect(0.0, 0.0, 10.0, 4.0)],
+            &[],
+            1e-5,
+            2e-5,
+            10_000,
+            &Cancel::never()
+        )
+        .unwrap()
+        .is_none());
         assert!(Roadmap::build(
             &[rect(0.0, 0.0, 10.0, 4.0)],
             &[],

@@ -422,7 +422,14 @@ impl Search<'_, '_> {
     }
 
     fn next_stamp(&mut self) -> u32 {
-        self.stamp = self.stamp.wrapping_add(1).max(1);
+        if self.stamp == u32::MAX {
+            // a stamp seen before would hide pieces: start the marks afresh
+            for seen in &mut self.seen {
+                seen.iter_mut().for_each(|s| *s = 0);
+            }
+            self.stamp = 0;
+        }
+        self.stamp += 1;
         self.stamp
     }
 

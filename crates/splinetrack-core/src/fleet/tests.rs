@@ -243,6 +243,19 @@ fn bad_fleets_are_refused_with_pointers() {
         got.contains(&(ErrorCode::TubeRequired, "/robots/3/parameters/certificate")),
         "{got:?}"
     );
+    let mut still = robot("s", (1.0, 2.0), (19.0, 2.0));
+    still.speed = 0.0;
+    let inv = FleetProblem::new(
+        tee(),
+        Dynamics::single_integrator(2),
+        vec![still],
+        &Limits::default(),
+    )
+    .unwrap_err();
+    assert_eq!(
+        (inv.errors()[0].code, inv.errors()[0].pointer.as_str()),
+        (ErrorCode::NonPositive, "/robots/0/speed")
+    );
     let many = vec![robot("x", (1.0, 2.0), (19.0, 2.0)); 3];
     let limits = Limits {
         max_fleet_robots: 2,
