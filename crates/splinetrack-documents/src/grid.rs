@@ -325,6 +325,33 @@ fn decode_png(bytes: &[u8], max_cells: usize) -> Result<GridImage, (C, String)> 
 /// Validates a grid and reads its free space, polling `cancel` (the reading is linear in the
 /// cells: about 0.1 s for 2000 × 1000); `base` is the grid's pointer (`/map/occupancy_grid`),
 /// `request` that of the request holding a plan's `start` and `goal` (`""`).
+/// The simplification's settings of a grid of cells of side `cell` (m): a `tolerance` in
+/// `[0, 100 cells]` and a finite non-negative `min_area` (default 0), errors at `base/tolerance`
+/// and `base/min_area`.
+pub(crate) fn check_simplification(
+    tolerance: f64,
+    cell: f64,
+    min_area: Option<f64>,
+    base: &str,
+    errs: &mut Errors,
+) {
+    if !tolerance.is_finite() || tolerance < 0.0 || (cell.is_finite() && tolerance > 100.0 * cell) {
+        errs.push(
+            C::OutOfRange,
+            ptr(base, "tolerance"),
+            format!("the tolerance is {tolerance} m, not in [0, 100 cells]"),
+        );
+    }
+    let min_area = min_area.unwrap_or(0.0);
+    if !min_area.is_finite() || min_area < 0.0 {
+        errs.push(
+            C::OutOfRange,
+            ptr(base, "min_area"),
+            format!("min_area is {min_area} m², not a finite non-negative area"),
+        );
+    }
+}
+
 pub fn validate_grid(
     doc: &OccupancyGridDoc,
     limits: &Limits,
@@ -403,22 +430,13 @@ pub fn validate_grid(
             ),
         );
     }
-    let tolerance = doc.tolerance.unwrap_or(res);
-    if !tolerance.is_finite() || tolerance < 0.0 || (res.is_finite() && tolerance > 100.0 * res) {
-        errs.push(
-            C::OutOfRange,
-            at("tolerance"),
-            format!("the tolerance is {tolerance} m, not in [0, 100 cells]"),
-        );
-    }
-    let min_area = doc.min_area.unwrap_or(0.0);
-    if !min_area.is_finite() || min_area < 0.0 {
-        errs.push(
-            C::OutOfRange,
-            at("min_area"),
-            format!("min_area is {min_area} m², not a finite non-negative area"),
-        );
-    }
+    check_simplification(
+        doc.tolerance.unwrap_or(res),
+        res,
+        doc.min_area,
+        base,
+        &mut errs,
+    );
     // the image: its size before decoding (base64 is 4 characters per 3 bytes)
     let max_text = limits.max_grid_image_bytes.div_ceil(3) * 4;
     if doc.image.len() > max_text {

@@ -501,21 +501,8 @@ pub fn validate_mapf(
         );
     }
     let tolerance = doc.tolerance.unwrap_or(0.0);
-    if !tolerance.is_finite() || tolerance < 0.0 || (s.is_finite() && tolerance > 100.0 * s) {
-        errs.push(
-            C::OutOfRange,
-            at("tolerance"),
-            format!("the tolerance is {tolerance} m, not in [0, 100 cells]"),
-        );
-    }
     let min_area = doc.min_area.unwrap_or(0.0);
-    if !min_area.is_finite() || min_area < 0.0 {
-        errs.push(
-            C::OutOfRange,
-            at("min_area"),
-            format!("min_area is {min_area} m², not a finite non-negative area"),
-        );
-    }
+    super::grid::check_simplification(tolerance, s, doc.min_area, base, &mut errs);
     // the text's size before reading it
     if doc.text.len() > limits.max_grid_image_bytes {
         errs.push(
