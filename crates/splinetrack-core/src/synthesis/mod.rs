@@ -19,7 +19,7 @@ pub use diagnosis::Diagnosis;
 pub use gain::Gain;
 pub use program::CellProblem;
 pub use solve::{
-    solve_cell, solve_scenario, CellSolution, CellSource, CellStatus, Controller, ScenarioSolution,
-    ScenarioStatus, SolveEach, SynthesisSettings,
+    certify_gain, solve_cell, solve_scenario, CellSolution, CellSource, CellStatus, Controller,
+    ScenarioSolution, ScenarioStatus, SolveEach, SynthesisSettings,
 };
 pub use tube::disturbance_speed;

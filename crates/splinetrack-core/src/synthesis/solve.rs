@@ -257,6 +257,32 @@ pub fn solve_cell(p: &CellProblem, settings: &SynthesisSettings) -> CellSolution
     out
 }
 
+/// The solution of cell `p` for an error matrix `G` found elsewhere (another process's solve, read
+/// back from a store that other processes write): certified only when the independent check passes
+/// on this cell's own problem, with the rate, binding constraints and violation that the check
+/// computes, exactly as [`solve_cell`] reports a gain it found. `None` when `G` is not `d × d`, or
+/// does not pass, or certifies no rate. Its `solve_time_ms` is 0 (set it to what the solve took).
+pub fn certify_gain(p: &CellProblem, g: DMatrix<f64>) -> Option<CellSolution> {
+    let d = p.dynamics.dim();
+    if g.nrows() != d || g.ncols() != d {
+        return None;
+    }
+    let gain = Gain::from_g(g, &p.dynamics, p.segment.degree());
+    let check = check_gain(p, &gain);
+    let no_rate = check.gamma <= crate::tolerance::ZERO_RATE_REL * p.params.max_gain;
+    if !check.passed || no_rate {
+        return None;
+    }
+    let mut out = CellSolution::failed(None);
+    out.status = CellStatus::Certified;
+    out.gamma = Some(check.gamma);
+    out.binding = check.binding(BINDING_TOLERANCE);
+    out.max_violation = Some(check.max_violation);
+    out.gain = Some(gain);
+    out.diagnosis = None;
+    Some(out)
+}
+
 /// Where cell solutions come from for work that synthesizes many scenarios (planning):
 /// [`SolveEach`] solves every cell it is asked for; a service puts its cell cache and its solve
 /// metrics here instead.
@@ -427,6 +453,54 @@ mod tests {
                 false
             }
         }
+    }
+
+    /// A gain read back from elsewhere is certified exactly as the solve that found it reported
+    /// it, and only on the cell it was found for: a gain of another shape, one with a NaN, a
+    /// scaled one over the gain bound, and a solved cell's gain on a cell where it fails are not.
+    #[test]
+    fn a_gain_found_elsewhere_is_certified_only_where_the_check_passes() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut compared = 0;
+        for _ in 0..30 {
+            let params = Parameters {
+                max_input: Some(rng.random_range(2.0..10.0)),
+                ..Parameters::default()
+            };
+            let p = random_cell(&mut rng, params);
+            let solved = solve_cell(&p, &SynthesisSettings::default());
+            let Some(gain) = solved.gain.clone() else {
+                continue;
+            };
+            compared += 1;
+            let again = certify_gain(&p, gain.g.clone()).expect("its own gain passes");
+            assert_eq!(
+                (
+                    again.status,
+                    again.gamma,
+                    &again.binding,
+                    again.max_violation
+                ),
+                (
+                    solved.status,
+                    solved.gamma,
+                    &solved.binding,
+                    solved.max_violation
+                )
+            );
+            assert_eq!(again.gain, solved.gain);
+            assert!(certify_gain(&p, DMatrix::zeros(3, 3)).is_none());
+            let mut nan = gain.g.clone();
+            nan[(0, 1)] = f64::NAN;
+            assert!(certify_gain(&p, nan).is_none());
+            assert!(
+                certify_gain(&p, &gain.g * 3.0).is_none(),
+                "over the gain bound"
+            );
+            // a gain with no rate certifies nothing
+            assert!(certify_gain(&p, DMatrix::zeros(2, 2)).is_none());
+        }
+        assert!(compared >= 10, "only {compared} cells certified");
     }
 
     /// Where `−k̄ I` meets every condition the shortcut answers, and its rate is the solver's
