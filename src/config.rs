@@ -8,6 +8,10 @@ use std::time::Duration;
 
 use serde::Deserialize;
 
+use crate::service::store::{
+    StoreSettings, DEFAULT_STORE_COOLDOWN_MS, DEFAULT_STORE_LOCK_WAIT_MS, DEFAULT_STORE_TIMEOUT_MS,
+    DEFAULT_STORE_TTL_S,
+};
 use crate::service::ServiceConfig;
 use splinetrack_core::conic::SolverLimits;
 use splinetrack_core::geometry::DecomposeSettings;
@@ -119,6 +123,33 @@ pub struct ServeArgs {
     #[arg(long, env = "SPLINETRACK_MAX_RESPONSE", value_parser = parse_size)]
     #[serde(default, deserialize_with = "size")]
     pub max_response: Option<usize>,
+    /// The store shared by the replicas of one deployment: `redis://host:port/db` or
+    /// `rediss://…` (TLS), a password in the URL (`redis://:password@host`) or in
+    /// `--store-password`. Without it, each replica keeps its results to itself (in memory).
+    #[arg(long, env = "SPLINETRACK_STORE_URL")]
+    pub store_url: Option<String>,
+    /// The shared store's password, when it is not in the URL.
+    #[arg(long, env = "SPLINETRACK_STORE_PASSWORD", hide_env_values = true)]
+    pub store_password: Option<Secret>,
+    /// The key that seals every value in the shared store (HMAC-SHA-256), the same on every
+    /// replica: values written without it are refused. Without it, values are sealed with a
+    /// plain hash and verified by their content only.
+    #[arg(long, env = "SPLINETRACK_STORE_SECRET", hide_env_values = true)]
+    pub store_secret: Option<Secret>,
+    /// How long a value lives in the shared store, in seconds [default: 86400].
+    #[arg(long, env = "SPLINETRACK_STORE_TTL_S")]
+    pub store_ttl_s: Option<u64>,
+    /// The longest a shared store call may take, in milliseconds [default: 50].
+    #[arg(long, env = "SPLINETRACK_STORE_TIMEOUT_MS")]
+    pub store_timeout_ms: Option<u64>,
+    /// After the store failed three calls in a row, how long it is left alone before one call
+    /// probes it, in milliseconds [default: 1000].
+    #[arg(long, env = "SPLINETRACK_STORE_COOLDOWN_MS")]
+    pub store_cooldown_ms: Option<u64>,
+    /// How long a replica waits for another one that is solving the same cell, in milliseconds,
+    /// before it solves the cell itself [default: 2000].
+    #[arg(long, env = "SPLINETRACK_STORE_LOCK_WAIT_MS")]
+    pub store_lock_wait_ms: Option<u64>,
     /// A JSON file with any of the keys above (snake_case) and `limits` (the core's size limits).
     #[arg(long, env = "SPLINETRACK_CONFIG")]
     #[serde(skip)]
@@ -126,6 +157,32 @@ pub struct ServeArgs {
     /// The core's size limits, any subset (file only).
     #[arg(skip)]
     pub limits: Option<Box<LimitOverrides>>,
+}
+
+/// A password or key: never shown by `Debug` (configurations are logged).
+#[derive(Clone, PartialEq, Eq, Deserialize)]
+#[serde(transparent)]
+pub struct Secret(pub String);
+
+impl std::fmt::Debug for Secret {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("\"***\"")
+    }
+}
+
+impl std::str::FromStr for Secret {
+    type Err = std::convert::Infallible;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(Secret(s.to_string()))
+    }
+}
+
+/// The shared store of `serve --store-url`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoreConfig {
+    pub url: String,
+    pub password: Option<Secret>,
+    pub settings: StoreSettings,
 }
 
 /// Any subset of the core's [`Limits`]; the rest keep their defaults. An unknown name is an error.
@@ -226,6 +283,8 @@ pub struct ServeConfig {
     /// The decomposition's settings, with the work and memory budgets of the `limits` key.
     pub decompose: DecomposeSettings,
     pub max_response: usize,
+    /// The store shared with other replicas (`None`: this process keeps its results alone).
+    pub store: Option<StoreConfig>,
 }
 
 pub const DEFAULT_MAX_RESPONSE: usize = 16 * 1024 * 1024;
@@ -293,6 +352,7 @@ impl Default for ServeConfig {
             limits: Limits::default(),
             decompose: DecomposeSettings::default(),
             max_response: DEFAULT_MAX_RESPONSE,
+            store: None,
         }
     }
 }
@@ -368,6 +428,7 @@ impl ServeArgs {
                 .max_response
                 .or(file.max_response)
                 .unwrap_or(d.max_response),
+            store: self.store(&file),
         };
         cfg.check()?;
         Ok(cfg)
@@ -375,6 +436,45 @@ impl ServeArgs {
 }
 
 impl ServeArgs {
+    fn store(&self, file: &ServeArgs) -> Option<StoreConfig> {
+        let url = self.store_url.clone().or(file.store_url.clone())?;
+        let ms = |flag: Option<u64>, file: Option<u64>, d: u64| {
+            Duration::from_millis(flag.or(file).unwrap_or(d))
+        };
+        Some(StoreConfig {
+            url,
+            password: self.store_password.clone().or(file.store_password.clone()),
+            settings: StoreSettings {
+                ttl: Duration::from_secs(
+                    self.store_ttl_s
+                        .or(file.store_ttl_s)
+                        .unwrap_or(DEFAULT_STORE_TTL_S),
+                ),
+                timeout: ms(
+                    self.store_timeout_ms,
+                    file.store_timeout_ms,
+                    DEFAULT_STORE_TIMEOUT_MS,
+                ),
+                cooldown: ms(
+                    self.store_cooldown_ms,
+                    file.store_cooldown_ms,
+                    DEFAULT_STORE_COOLDOWN_MS,
+                ),
+                lock_wait: ms(
+                    self.store_lock_wait_ms,
+                    file.store_lock_wait_ms,
+                    DEFAULT_STORE_LOCK_WAIT_MS,
+                ),
+                secret: self
+                    .store_secret
+                    .clone()
+                    .or(file.store_secret.clone())
+                    .filter(|s| !s.0.is_empty())
+                    .map(|s| s.0.into_bytes()),
+            },
+        })
+    }
+
     fn connection_limits(&self, file: &ServeArgs, d: ConnectionLimits) -> ConnectionLimits {
         let ms = |flag: Option<u64>, file: Option<u64>, d: Duration| {
             flag.or(file).map_or(d, Duration::from_millis)
@@ -459,6 +559,15 @@ impl ServeConfig {
         if self.solver.max_iter == 0 || self.solver.time_limit_s <= 0.0 {
             return bad("the solver's time and iteration limits must be positive");
         }
+        if let Some(store) = &self.store {
+            let st = &store.settings;
+            if st.ttl.is_zero() || st.timeout.is_zero() || st.cooldown.is_zero() {
+                return bad("the store's ttl, timeout and cooldown must be positive");
+            }
+            if !(store.url.starts_with("redis://") || store.url.starts_with("rediss://")) {
+                return bad("store_url must be a redis:// or rediss:// URL");
+            }
+        }
         Ok(())
     }
 
@@ -483,6 +592,7 @@ impl ServeConfig {
                 diagnose: true,
                 threads: 1,
             },
+            limits: self.limits,
         }
     }
 }

@@ -145,7 +145,12 @@ pub enum ApiError {
     InvalidPath(String),
     BadRequest(String),
     NotFound,
-    UnknownScenario(String),
+    /// No scenario under `id` here; `store_unavailable` when the shared store, which may hold it,
+    /// could not be asked.
+    UnknownScenario {
+        id: String,
+        store_unavailable: bool,
+    },
     MethodNotAllowed,
     /// The head (`"head"`) or the body (`"body"`) did not arrive within `after`.
     RequestTimeout {
@@ -187,7 +192,7 @@ impl ApiError {
             | ApiError::InvalidQuery { .. }
             | ApiError::InvalidPath(_)
             | ApiError::BadRequest(_) => StatusCode::BAD_REQUEST,
-            ApiError::NotFound | ApiError::UnknownScenario(_) => StatusCode::NOT_FOUND,
+            ApiError::NotFound | ApiError::UnknownScenario { .. } => StatusCode::NOT_FOUND,
             ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::RequestTimeout { .. } => StatusCode::REQUEST_TIMEOUT,
             ApiError::UriTooLong { .. } => StatusCode::URI_TOO_LONG,
@@ -215,7 +220,7 @@ impl ApiError {
             ApiError::InvalidPath(_) => ProblemCode::InvalidPath,
             ApiError::BadRequest(_) => ProblemCode::BadRequest,
             ApiError::NotFound => ProblemCode::NotFound,
-            ApiError::UnknownScenario(_) => ProblemCode::UnknownScenario,
+            ApiError::UnknownScenario { .. } => ProblemCode::UnknownScenario,
             ApiError::MethodNotAllowed => ProblemCode::MethodNotAllowed,
             ApiError::RequestTimeout { .. } => ProblemCode::RequestTimeout,
             ApiError::UriTooLong { .. } => ProblemCode::UriTooLong,
@@ -283,9 +288,20 @@ impl ApiError {
             ApiError::InvalidPath(m) => format!("invalid path: {m}"),
             ApiError::BadRequest(m) => m.clone(),
             ApiError::NotFound => "no such route; see /openapi.json or /docs".into(),
-            ApiError::UnknownScenario(id) => format!(
+            ApiError::UnknownScenario {
+                id,
+                store_unavailable: false,
+            } => format!(
                 "no scenario is stored under id `{id}`: it was never posted or has been evicted \
                  from the cache; POST the scenario document to /v1/scenarios again"
+            ),
+            ApiError::UnknownScenario {
+                id,
+                store_unavailable: true,
+            } => format!(
+                "no scenario under id `{id}` is held by this replica, and the store shared with \
+                 the other replicas is unavailable, so it may be stored there: retry later, or \
+                 POST the scenario document to /v1/scenarios again"
             ),
             ApiError::MethodNotAllowed => {
                 "this path does not take this method; the Allow header lists those it takes".into()

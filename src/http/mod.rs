@@ -37,7 +37,9 @@ use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::TraceLayer;
 
-use crate::config::{LogFormat, ServeConfig};
+use crate::config::{LogFormat, ServeConfig, StoreConfig};
+use crate::service::store::redis::RedisBackend;
+use crate::service::store::SharedStore;
 use crate::service::{panic_message, CellSolver, Clarabel, Service};
 use budget::BodyBudget;
 use error::{problem_response, ApiError, Problem, PROBLEM_JSON};
@@ -164,7 +166,15 @@ impl Application {
         extra: Option<Router<AppState>>,
     ) -> std::io::Result<Application> {
         let listener = TcpListener::bind(config.addr).await?;
-        let service = Service::new(config.service(), solver)?;
+        let shared = match &config.store {
+            Some(store) => {
+                let shared = Arc::new(connect_store(store)?);
+                SharedStore::monitor(&shared, store.settings.cooldown.min(STORE_PING));
+                Some(shared)
+            }
+            None => None,
+        };
+        let service = Service::new(config.service(), solver, shared)?;
         let budget = Arc::new(BodyBudget::new(config.connections.body_budget));
         let state = AppState {
             service,
@@ -261,6 +271,27 @@ impl Application {
     pub async fn run_until_signalled(self) -> Stopped {
         self.serve_until(shutdown_signal()).await
     }
+}
+
+/// How often the shared store is pinged at most (its breaker's cooldown, when shorter).
+const STORE_PING: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// The shared store of `config` (on the async runtime). It connects lazily: a store that is down
+/// at start is reported by `/readyz`, not an error; a URL that is not Redis's is.
+fn connect_store(config: &StoreConfig) -> std::io::Result<SharedStore> {
+    let backend = RedisBackend::connect(
+        &config.url,
+        config.password.as_ref().map(|p| p.0.as_str()),
+        config.settings.timeout,
+    )
+    .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
+    let store = SharedStore::new(Arc::new(backend), config.settings.clone());
+    tracing::info!(
+        store = %store.describe(),
+        sealed_with_secret = config.settings.secret.is_some(),
+        "sharing results through the store"
+    );
+    Ok(store)
 }
 
 /// Resolves on SIGINT (Ctrl-C) or, on Unix, SIGTERM.

@@ -86,7 +86,8 @@ pub struct Unavailable(pub Problem);
     status = 404,
     content_type = "application/problem+json",
     description = "Unknown or evicted scenario (`unknown_scenario`): POST the scenario document \
-to /v1/scenarios again."
+to /v1/scenarios again. With a shared store that is unavailable, the detail says so: the scenario \
+may be stored there, and a retry may find it."
 )]
 pub struct UnknownScenario(pub Problem);
 

@@ -18,6 +18,7 @@ use std::time::Instant;
 use tokio::sync::watch;
 
 use super::pool::{Job, Ticket};
+use super::store::{records, Kind};
 use super::{panic_message, submit, Inner, ServiceError};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::CellStatus;
@@ -217,18 +218,34 @@ fn solve_job(
     move |flight| {
         Box::new(move || {
             // the waiters are told through the flight
-            let _ = fly(&inner, &scenario, e, &key, &flight);
+            let _ = fly(&inner, &scenario, e, &key, &flight, Asked::Already);
         })
     }
 }
 
 /// Solves cell `e` of `scenario` for `flight`: caches a deterministic result, leaves the map and
 /// then tells the waiters.
-fn fly(inner: &Inner, scenario: &Scenario, e: usize, key: &str, flight: &Arc<Flight>) -> Outcome {
+fn fly(
+    inner: &Inner,
+    scenario: &Scenario,
+    e: usize,
+    key: &str,
+    flight: &Arc<Flight>,
+    asked: Asked,
+) -> Outcome {
     // a plan's job may have solved this key while this flight was queued
     let outcome = match inner.cells.peek(key) {
         Some(done) => Ok(done),
-        None => solve_once(inner, scenario, e, key),
+        None => match from_other_replicas(inner, scenario, e, key, asked) {
+            Ok(found) => Ok(found),
+            Err(lock) => {
+                let solved = solve_once(inner, scenario, e, key);
+                if let (Some(shared), Some(token)) = (&inner.shared, lock) {
+                    shared.unlock_later(Kind::Cell, key, token);
+                }
+                solved
+            }
+        },
     };
     {
         let mut map = lock(inner);
@@ -243,6 +260,74 @@ fn fly(inner: &Inner, scenario: &Scenario, e: usize, key: &str, flight: &Arc<Fli
     flight.tx.send_replace(Some(outcome.clone()));
     outcome
 }
+
+/// Whether the shared store was asked for a cell's key just before its flight started.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Asked {
+    /// Yes, and it had no verified value (a solve asked for all of a scenario's cells at once).
+    Already,
+    Not,
+}
+
+/// Cell `e`'s solution from the shared store, when another replica solved it (verified on this
+/// replica's own cell, and then cached here); else `Err` with this replica's solve lock on the
+/// cell, when it took one. When another replica holds the lock, its result is waited for, at most
+/// the store's `lock_wait`: if it does not come (the holder is slow, gone, or found the cell
+/// infeasible, which is not shared), the lock is taken over or the cell solved without it.
+/// Runs on a worker thread; without a store (or on a runtime thread) it is `Err(None)` at once.
+fn from_other_replicas(
+    inner: &Inner,
+    scenario: &Scenario,
+    e: usize,
+    key: &str,
+    asked: Asked,
+) -> Result<Arc<CellSolution>, Option<String>> {
+    let Some(shared) = &inner.shared else {
+        return Err(None);
+    };
+    let problem = CellProblem::from_scenario(scenario, e);
+    let fetch = || -> Option<Arc<CellSolution>> {
+        let values = shared.block_on(shared.get_many(Kind::Cell, &[key]))?.ok()?;
+        let body = values.into_iter().next().flatten()?;
+        match records::decode_cell(&problem, &body) {
+            Ok(sol) => {
+                let sol = Arc::new(sol);
+                inner.cells.insert(key.to_string(), sol.clone());
+                Some(sol)
+            }
+            Err(why) => {
+                shared.reject(Kind::Cell, why);
+                None
+            }
+        }
+    };
+    if asked == Asked::Not {
+        if let Some(found) = fetch() {
+            return Ok(found);
+        }
+    }
+    let wait = shared.settings().lock_wait;
+    let until = Instant::now() + wait;
+    loop {
+        match shared.block_on(shared.lock(Kind::Cell, key, wait)) {
+            Some(Ok(Some(token))) => return Err(Some(token)),
+            // held by another replica: wait for its result below
+            Some(Ok(None)) => {}
+            // no store to ask (failed, down, or not on a worker thread): solve here
+            _ => return Err(None),
+        }
+        std::thread::sleep(LOCK_POLL.min(until.saturating_duration_since(Instant::now())));
+        if let Some(found) = fetch() {
+            return Ok(found);
+        }
+        if Instant::now() >= until {
+            return Err(None);
+        }
+    }
+}
+
+/// How often a replica waiting for another's solve looks for its result.
+const LOCK_POLL: std::time::Duration = std::time::Duration::from_millis(20);
 
 /// One call of the cell solver, timed and counted; a deterministic result is cached. A panic
 /// anywhere in it is caught: the flight must end whatever happens.
@@ -262,6 +347,9 @@ fn solve_once(inner: &Inner, scenario: &Scenario, e: usize, key: &str) -> Outcom
             let sol = Arc::new(sol);
             if sol.status != CellStatus::NumericalFailure {
                 inner.cells.insert(key.to_string(), sol.clone());
+            }
+            if let (Some(shared), Some(body)) = (&inner.shared, records::encode_cell(&sol)) {
+                shared.put_later(Kind::Cell, key.to_string(), body, None);
             }
             Ok(sol)
         }
@@ -336,14 +424,14 @@ impl WorkerCells {
             }
         };
         match flight {
-            Some(flight) => fly(inner, scenario, e, &key, &flight),
+            Some(flight) => fly(inner, scenario, e, &key, &flight, Asked::Not),
             None => {
                 let (tx, _) = watch::channel(None);
                 let alone = Arc::new(Flight {
                     tx,
                     ticket: Arc::new(Ticket::running()),
                 });
-                fly(inner, scenario, e, &key, &alone)
+                fly(inner, scenario, e, &key, &alone, Asked::Not)
             }
         }
     }

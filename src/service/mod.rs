@@ -1,20 +1,24 @@
-//! The service layer between HTTP and the core: a pool of CPU workers, the result caches and the
-//! single flight of identical cell solves. It knows nothing of HTTP (no axum here); tokio appears
+//! The service layer between HTTP and the core: a pool of CPU workers, the result caches, the
+//! optional store shared with other replicas ([`store`]) and the single flight of identical cell
+//! solves. It knows nothing of HTTP (no axum here); tokio appears
 //! only for waiting (channels and deadlines), never for computing.
 //!
 //! Invariants:
 //! - every solve and every rollout or picture runs on a [`pool::Pool`] worker thread;
 //! - at most one solve per cell key is queued or running at any time (module `flight`);
 //! - a cell result enters the cache only when it is deterministic (certified or infeasible; a
-//!   numerical failure may be the time limit of a busy machine and is solved again next time).
+//!   numerical failure may be the time limit of a busy machine and is solved again next time);
+//! - nothing read from the shared store is used before it is verified (module [`store::records`]).
 
 pub mod cache;
 mod flight;
 pub mod metrics;
 pub mod pool;
 mod stats;
+pub mod store;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
@@ -24,6 +28,7 @@ use splinetrack_core::synthesis::CellStatus;
 use splinetrack_core::synthesis::{
     solve_cell, CellProblem, CellSolution, ScenarioSolution, SynthesisSettings,
 };
+use splinetrack_core::Limits;
 use splinetrack_documents::{CellDoc, ScenarioDoc, SolveReport};
 
 use cache::ClockCache;
@@ -31,6 +36,7 @@ use flight::Flights;
 pub use flight::WorkerCells;
 use pool::{Job, Pool};
 pub use stats::ServiceStats;
+use store::{records, Kind, SharedStore, StoreError, StoreState};
 
 /// What solves one cell. The real one is [`Clarabel`]; tests substitute slow or failing ones.
 pub trait CellSolver: Send + Sync + 'static {
@@ -67,6 +73,8 @@ pub struct ServiceConfig {
     pub cache_entries: usize,
     /// Per-solve settings; `threads` is ignored (one cell is one job).
     pub synthesis: SynthesisSettings,
+    /// The limits scenarios read back from the shared store are validated under (the server's).
+    pub limits: Limits,
 }
 
 /// Why the service could not answer.
@@ -95,6 +103,9 @@ pub struct Stored {
     pub solution: ScenarioSolution,
     /// The report with every cell `cached: true`, serialized once on first use.
     cached_body: OnceLock<Arc<[u8]>>,
+    /// Whether the shared store has the scenario's document (a write succeeded): until then each
+    /// POST of it writes it again, so that one solved while the store was away is shared too.
+    shared: Arc<AtomicBool>,
 }
 
 impl Stored {
@@ -103,6 +114,7 @@ impl Stored {
             scenario,
             solution,
             cached_body: OnceLock::new(),
+            shared: Arc::new(AtomicBool::new(false)),
         }
     }
 
@@ -147,6 +159,16 @@ struct Planned {
     /// The id its scenario is stored under.
     scenario: String,
     body: Arc<[u8]>,
+}
+
+/// What [`Service::lookup`] found under an id.
+#[derive(Debug, Clone)]
+pub enum Lookup {
+    Found(Arc<Stored>),
+    /// Neither this replica nor the shared store holds it.
+    Unknown,
+    /// This replica does not hold it, and the shared store could not be asked.
+    StoreUnavailable,
 }
 
 /// The answer to a solve: the stored result and which cells came from the cache.
@@ -215,6 +237,9 @@ pub(crate) struct Inner {
     solver: Arc<dyn CellSolver>,
     settings: SynthesisSettings,
     stats: ServiceStats,
+    /// The store shared with other replicas, if any.
+    shared: Option<Arc<SharedStore>>,
+    limits: Limits,
 }
 
 /// A cheap handle (an `Arc`) to the shared service.
@@ -224,7 +249,12 @@ pub struct Service {
 }
 
 impl Service {
-    pub fn new(config: ServiceConfig, solver: Arc<dyn CellSolver>) -> std::io::Result<Service> {
+    /// The service with `solver`, sharing results through `shared` when given.
+    pub fn new(
+        config: ServiceConfig,
+        solver: Arc<dyn CellSolver>,
+        shared: Option<Arc<SharedStore>>,
+    ) -> std::io::Result<Service> {
         let mut settings = config.synthesis;
         settings.threads = 1;
         Ok(Service {
@@ -237,6 +267,8 @@ impl Service {
                 solver,
                 settings,
                 stats: ServiceStats::default(),
+                shared,
+                limits: config.limits,
             }),
         })
     }
@@ -252,6 +284,7 @@ impl Service {
         let n = scenario.cells().len();
         if let Some(stored) = inner.scenarios.get(scenario.id()) {
             if stored.is_final() {
+                self.share_again(&stored);
                 return Ok(Solved {
                     stored,
                     cached: vec![true; n],
@@ -271,6 +304,11 @@ impl Service {
                 }
                 None => missing.push(e),
             }
+        }
+        if !missing.is_empty() {
+            missing = self
+                .shared_cells(&scenario, &keys, missing, &mut results, &mut cached)
+                .await;
         }
         if !missing.is_empty() {
             let waits = flight::join_or_start(&self.inner, &scenario, &keys, &missing)?;
@@ -308,7 +346,62 @@ impl Service {
         inner
             .scenarios
             .insert(scenario.id().to_string(), stored.clone());
+        self.share_scenario(&stored);
         Ok(Solved { stored, cached })
+    }
+
+    /// The cells among `missing` that the shared store holds and that pass the check on this
+    /// scenario's own cells go into `results` (marked cached, and kept in the cell cache); the rest
+    /// are returned. A store that fails or is down gives nothing: every cell is then solved here.
+    async fn shared_cells(
+        &self,
+        scenario: &Scenario,
+        keys: &[String],
+        missing: Vec<usize>,
+        results: &mut [Option<Arc<CellSolution>>],
+        cached: &mut [bool],
+    ) -> Vec<usize> {
+        let Some(shared) = &self.inner.shared else {
+            return missing;
+        };
+        let asked: Vec<&str> = missing.iter().map(|&e| keys[e].as_str()).collect();
+        let Ok(values) = shared.get_many(Kind::Cell, &asked).await else {
+            return missing;
+        };
+        let mut still = Vec::new();
+        for (&e, value) in missing.iter().zip(values) {
+            let verified = value.and_then(|body| {
+                let problem = CellProblem::from_scenario(scenario, e);
+                records::decode_cell(&problem, &body)
+                    .map_err(|why| shared.reject(Kind::Cell, why))
+                    .ok()
+            });
+            match verified {
+                Some(sol) => {
+                    let sol = Arc::new(sol);
+                    self.inner.cells.insert(keys[e].clone(), sol.clone());
+                    results[e] = Some(sol);
+                    cached[e] = true;
+                }
+                None => still.push(e),
+            }
+        }
+        still
+    }
+
+    /// Writes the document of `stored`'s scenario to the shared store (in the background), so
+    /// that every replica resolves its id.
+    fn share_scenario(&self, stored: &Stored) {
+        if let Some(shared) = &self.inner.shared {
+            if let Some(body) = records::encode_scenario(&stored.scenario) {
+                shared.put_later(
+                    Kind::Scenario,
+                    stored.scenario.id().to_string(),
+                    body,
+                    Some(stored.shared.clone()),
+                );
+            }
+        }
     }
 
     /// The per-solve settings (solver limits, one thread) every cell synthesis of the service uses;
@@ -330,6 +423,7 @@ impl Service {
     pub fn store(&self, scenario: Scenario, solution: ScenarioSolution) {
         let id = scenario.id().to_string();
         let stored = Arc::new(Stored::new(Arc::new(scenario), solution));
+        self.share_scenario(&stored);
         self.inner.scenarios.insert(id, stored);
     }
 
@@ -354,14 +448,65 @@ impl Service {
             .insert(key, Arc::new(Planned { scenario, body }));
     }
 
-    /// A stored scenario and its solution, if still cached.
+    /// A stored scenario and its solution, if still cached here.
     pub fn stored(&self, id: &str) -> Option<Arc<Stored>> {
         self.inner.scenarios.get(id)
     }
 
+    /// The scenario stored under `id`, here or, failing that, in the shared store: a scenario
+    /// another replica stored is verified (it must validate and hash to `id`), then its cells are
+    /// solved as a POST of it would be (certified gains from the shared store, checked again;
+    /// the rest solved here), by `deadline`.
+    pub async fn lookup(&self, id: &str, deadline: Deadline) -> Result<Lookup, ServiceError> {
+        if let Some(stored) = self.inner.scenarios.get(id) {
+            return Ok(Lookup::Found(stored));
+        }
+        let Some(shared) = &self.inner.shared else {
+            return Ok(Lookup::Unknown);
+        };
+        let body = match shared.get_many(Kind::Scenario, &[id]).await {
+            Ok(mut values) => values.pop().flatten(),
+            Err(StoreError::Timeout | StoreError::Unavailable | StoreError::Failed(_)) => {
+                return Ok(Lookup::StoreUnavailable)
+            }
+        };
+        let Some(body) = body else {
+            return Ok(Lookup::Unknown);
+        };
+        let limits = self.inner.limits;
+        let owned_id = id.to_string();
+        let decoded = self
+            .compute(Cost::Unestimated, deadline, move |_| {
+                records::decode_scenario(&owned_id, &body, &limits)
+            })
+            .await?;
+        match decoded {
+            Ok(scenario) => Ok(Lookup::Found(self.solve(scenario, deadline).await?.stored)),
+            Err(why) => {
+                shared.reject(Kind::Scenario, why);
+                Ok(Lookup::Unknown)
+            }
+        }
+    }
+
+    /// The shared store's state: `None` when there is none (`serve` without `--store-url`).
+    pub fn store_state(&self) -> Option<StoreState> {
+        self.inner.shared.as_ref().map(|s| s.state())
+    }
+
     /// A stored solution that a repeated solve would return unchanged (no cell to solve again).
+    /// Like that solve, it writes the scenario's document again to a shared store that never
+    /// received it (one solved while the store was away).
     pub fn final_solution(&self, id: &str) -> Option<Arc<Stored>> {
-        self.inner.scenarios.get(id).filter(|s| s.is_final())
+        let stored = self.inner.scenarios.get(id).filter(|s| s.is_final())?;
+        self.share_again(&stored);
+        Some(stored)
+    }
+
+    fn share_again(&self, stored: &Stored) {
+        if !stored.shared.load(Ordering::Acquire) {
+            self.share_scenario(stored);
+        }
     }
 
     /// Runs `f` as one job on a worker (or inline when `cost` is small), waiting at most
@@ -437,6 +582,9 @@ impl Service {
     /// Appends the service's metrics in the Prometheus text format.
     pub fn encode_metrics(&self, out: &mut String) {
         stats::encode(&self.inner, out);
+        if let Some(shared) = &self.inner.shared {
+            shared.encode(out);
+        }
     }
 }
 

@@ -19,6 +19,7 @@ mod mapf;
 mod maps;
 mod pictures;
 mod plan;
+mod replicas;
 mod rollouts;
 mod shapes;
 mod trajectory;

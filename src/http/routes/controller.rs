@@ -78,7 +78,7 @@ pub async fn controller(
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
     let id = path_id(id)?;
-    let s = stored(&st, &id)?;
+    let s = stored(&st, &id, deadline).await?;
     // on the worker pool, within the request's deadline: the work grows with the route
     let state = st.clone();
     let body = st
@@ -134,7 +134,7 @@ pub async fn controller_header(
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
     let id = path_id(id)?;
-    let s = stored(&st, &id)?;
+    let s = stored(&st, &id, deadline).await?;
     let text = st
         .service
         .compute(Cost::Unestimated, deadline, move |_| {

@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use super::error::ApiError;
 use super::state::AppState;
-use crate::service::{validation_cost, Cost, Deadline, Stored};
+use crate::service::{validation_cost, Cost, Deadline, Lookup, Stored};
 use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_documents::{validate_scenario, ScenarioDoc};
@@ -102,9 +102,22 @@ async fn validate(
         .map_err(ApiError::from)
 }
 
-/// The stored scenario under `id`, or 404 `unknown_scenario`.
-fn stored(st: &AppState, id: &str) -> Result<std::sync::Arc<Stored>, ApiError> {
-    st.service
-        .stored(id)
-        .ok_or_else(|| ApiError::UnknownScenario(id.to_string()))
+/// The scenario stored under `id`, here or by another replica (the shared store), or 404
+/// `unknown_scenario` (saying so when the shared store could not be asked).
+async fn stored(
+    st: &AppState,
+    id: &str,
+    deadline: Deadline,
+) -> Result<std::sync::Arc<Stored>, ApiError> {
+    match st.service.lookup(id, deadline).await? {
+        Lookup::Found(s) => Ok(s),
+        Lookup::Unknown => Err(ApiError::UnknownScenario {
+            id: id.to_string(),
+            store_unavailable: false,
+        }),
+        Lookup::StoreUnavailable => Err(ApiError::UnknownScenario {
+            id: id.to_string(),
+            store_unavailable: true,
+        }),
+    }
 }

@@ -13,6 +13,7 @@ use utoipa::ToSchema;
 use crate::http::error::{ApiError, Problem};
 use crate::http::state::AppState;
 use crate::service::metrics::{header, sample};
+use crate::service::store::StoreState;
 
 pub fn router() -> Router<AppState> {
     Router::new()
@@ -32,6 +33,11 @@ pub struct Health {
     /// Why the status is `degraded`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub detail: Option<String>,
+    /// (`/readyz`, with a shared store) `up`, or `down` while this replica works alone: the store
+    /// is optional, so the replica is ready either way.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = "up")]
+    pub store: Option<Cow<'static, str>>,
 }
 
 /// `/healthz` says `degraded` once every worker has been on its current job this long.
@@ -62,18 +68,21 @@ pub async fn healthz(State(st): State<AppState>) -> Json<Health> {
                 busy.as_millis(),
                 st.service.queued()
             )),
+            store: None,
         }),
         _ => Json(Health {
             status: "ok".into(),
             detail: None,
+            store: None,
         }),
     }
 }
 
-/// Ready for traffic; 503 `draining` once shutdown has begun.
+/// Ready for traffic; 503 `draining` once shutdown has begun. With a shared store, `store` says
+/// whether it is `up` or `down` (then this replica works alone, and is still ready).
 #[utoipa::path(get, path = "/readyz", tag = "operations",
     responses(
-        (status = 200, description = "Ready.", body = Health, example = json!({"status": "ready"})),
+        (status = 200, description = "Ready; with a shared store, its state (`up`, or `down`: the replica works alone).", body = Health, example = json!({"status": "ready"})),
         (status = 503, description = "Shutting down (`draining`).", body = Problem, content_type = "application/problem+json"),
     ))]
 pub async fn readyz(State(st): State<AppState>) -> Result<Json<Health>, ApiError> {
@@ -81,6 +90,10 @@ pub async fn readyz(State(st): State<AppState>) -> Result<Json<Health>, ApiError
         Ok(Json(Health {
             status: "ready".into(),
             detail: None,
+            store: st.service.store_state().map(|s| match s {
+                StoreState::Up => "up".into(),
+                StoreState::Down => "down".into(),
+            }),
         }))
     } else {
         Err(ApiError::Draining)

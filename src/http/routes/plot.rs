@@ -83,7 +83,7 @@ pub async fn plot(
     let deadline = deadline(&st, arrival);
     let id = path_id(id)?;
     let Params(q) = query?;
-    let s = stored(&st, &id)?;
+    let s = stored(&st, &id, deadline).await?;
     // refuse what cannot be drawn before simulating agents for it
     check_drawable(&s.scenario).map_err(|e| ApiError::Unsupported(e.to_string()))?;
     // the query is checked even when it asks for no agent (a bad `noise` is refused either way)

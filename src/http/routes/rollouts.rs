@@ -106,7 +106,7 @@ pub async fn by_id(
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
     let id = path_id(id)?;
-    let s = stored(&st, &id)?;
+    let s = stored(&st, &id, deadline).await?;
     let spec = validate_rollout(&doc, &s.scenario, &st.settings.limits, "")?;
     let report = run_rollout(&st, s.scenario.clone(), &s.solution, spec, deadline, "").await?;
     Ok(json(&report))

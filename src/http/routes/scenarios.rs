@@ -11,7 +11,7 @@ use super::{cached_json, deadline, json, stored, validate};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
 use crate::http::extract::{parse, Arrival, JsonBody};
-use crate::http::responses::{DocumentProblems, Internal, UnknownScenario};
+use crate::http::responses::{DocumentProblems, Internal, Unavailable, UnknownScenario};
 use crate::http::state::AppState;
 use crate::service::Solved;
 use splinetrack_documents::{ScenarioDoc, SolveReport};
@@ -112,13 +112,15 @@ fn with_location(mut resp: Response, id: &str) -> Response {
         (status = 400, description = "Malformed path (`invalid_path`).", body = Problem, content_type = "application/problem+json"),
         UnknownScenario,
         Internal,
+        Unavailable,
     )
 )]
 pub async fn fetch(
     State(st): State<AppState>,
+    Arrival(arrival): Arrival,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Response, ApiError> {
     let id = path_id(id)?;
-    let s = stored(&st, &id)?;
+    let s = stored(&st, &id, deadline(&st, arrival)).await?;
     Ok(cached_json(&s))
 }

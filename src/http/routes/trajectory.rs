@@ -79,7 +79,7 @@ pub async fn trajectory(
     let deadline = deadline(&st, arrival);
     let id = path_id(id)?;
     let Params(q) = query?;
-    let s = stored(&st, &id)?;
+    let s = stored(&st, &id, deadline).await?;
     // refused before anything is queued: cheap, and the same checks the sampling makes
     let request = validate_trajectory(&q, &s.scenario, &st.settings.limits)?;
     let limit = st.settings.max_response;

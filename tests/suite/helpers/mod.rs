@@ -6,6 +6,7 @@ pub mod area;
 pub mod grid_hall;
 pub mod maps;
 pub mod random;
+pub mod redis;
 
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::Duration;
