@@ -52,6 +52,14 @@ spec:
             - {name: SPLINETRACK_DRAIN_MS, value: "5000"}
             - {name: SPLINETRACK_GRACE_MS, value: "10000"}
             - {name: SPLINETRACK_LOG_FORMAT, value: "json"}
+            # the store the replicas share (redis.yaml; README "Running several replicas"), and
+            # the key that seals its values, from a Secret made with
+            #   kubectl create secret generic splinetrack-store --from-literal=secret=$(openssl rand -hex 32)
+            # (optional: without it values are sealed with a plain hash)
+            - {name: SPLINETRACK_STORE_URL, value: "redis://splinetrack-redis:6379/0"}
+            - name: SPLINETRACK_STORE_SECRET
+              valueFrom:
+                secretKeyRef: {name: splinetrack-store, key: secret, optional: true}
             - {name: RUST_LOG, value: "info"}
           resources:
             # requests: the steady state (2 workers busy: up to 2 cores; the three caches full at
