@@ -25,11 +25,11 @@ struct Series {
 }
 
 /// The series of one route template, by method and status.
-type ByMethodStatus = HashMap<(Method, u16), Arc<Series>>;
+type ByMethodStatus = HashMap<(&'static str, u16), Arc<Series>>;
 
 /// Series by route template (`/v1/scenarios/{id}`, never the raw path, so the number of series
 /// stays bounded; unknown paths are `unmatched`), then by method and status. Looking an existing
-/// series up allocates nothing (a read lock, a `&str` key, then a `(Method, u16)` key).
+/// series up allocates nothing (a read lock, a `&str` key, then a `(&str, u16)` key).
 pub struct HttpMetrics {
     series: RwLock<HashMap<String, ByMethodStatus>>,
     pub connections: ConnMetrics,
@@ -128,7 +128,7 @@ impl HttpMetrics {
     }
 
     pub fn record(&self, method: &Method, route: &str, status: u16, seconds: f64) {
-        let key = (method.clone(), status);
+        let key = (method_label(method), status);
         let found = self
             .series
             .read()
@@ -166,7 +166,7 @@ impl HttpMetrics {
                     (
                         format!(
                             "method=\"{}\",route=\"{}\",status=\"{status}\"",
-                            escape(method.as_str()),
+                            method,
                             escape(route)
                         ),
                         s.clone(),
@@ -210,6 +210,23 @@ impl HttpMetrics {
         );
         sample(out, name, "state=\"in_use\"", self.body_budget.in_use());
         sample(out, name, "state=\"limit\"", self.body_budget.total());
+    }
+}
+
+/// The label of `method`: the methods of RFC 9110 by name, any other token as `other`, so that
+/// no request can add a series (a made-up method would otherwise be a label forever).
+fn method_label(method: &Method) -> &'static str {
+    match method.as_str() {
+        "GET" => "GET",
+        "HEAD" => "HEAD",
+        "POST" => "POST",
+        "PUT" => "PUT",
+        "DELETE" => "DELETE",
+        "PATCH" => "PATCH",
+        "OPTIONS" => "OPTIONS",
+        "TRACE" => "TRACE",
+        "CONNECT" => "CONNECT",
+        _ => "other",
     }
 }
 

@@ -71,6 +71,8 @@ pub fn router(state: AppState, extra: Option<Router<AppState>>) -> Router {
     routes
         .layer(
             ServiceBuilder::new()
+                .layer(middleware::from_fn(security_headers))
+                .layer(middleware::from_fn(drop_unsafe_request_id))
                 .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
                 .layer(PropagateRequestIdLayer::x_request_id())
                 .layer(TraceLayer::new_for_http().make_span_with(request_span))
@@ -85,6 +87,66 @@ pub fn router(state: AppState, extra: Option<Router<AppState>>) -> Router {
         .with_state(state)
 }
 
+/// The request ids taken as sent: 1 to 128 of `A-Z a-z 0-9 . _ : -`. Any other is replaced by a
+/// generated one (it would be echoed and logged: spaces, quotes or `key=value` forge log lines).
+fn is_safe_request_id(id: &[u8]) -> bool {
+    (1..=128).contains(&id.len())
+        && id
+            .iter()
+            .all(|&b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'_' | b':' | b'-'))
+}
+
+/// Removes an `x-request-id` that [`is_safe_request_id`] refuses (or that is sent more than
+/// once), so that the next layer makes one.
+async fn drop_unsafe_request_id(mut req: Request, next: Next) -> Response {
+    let ids = req.headers().get_all("x-request-id");
+    let mut it = ids.iter();
+    let safe = match (it.next(), it.next()) {
+        (Some(id), None) => is_safe_request_id(id.as_bytes()),
+        (None, _) => true,
+        _ => false,
+    };
+    if !safe {
+        req.headers_mut().remove("x-request-id");
+    }
+    next.run(req).await
+}
+
+/// The Content-Security-Policy of SVG answers: no script, no fetch, the inline styles it has.
+const SVG_CSP: &str = "default-src 'none'; style-src 'unsafe-inline'";
+/// The Content-Security-Policy of the Swagger UI at `/docs`: its own files, its inline styles and
+/// `data:` icons, requests to this origin only (try it out).
+const DOCS_CSP: &str =
+    "default-src 'self'; img-src 'self' data:; style-src 'self' 'unsafe-inline'; \
+     script-src 'self'; connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; \
+     form-action 'self'";
+
+/// `X-Content-Type-Options: nosniff` on every answer; a Content-Security-Policy on SVG answers and
+/// on `/docs` unless the route set its own (the viewer does).
+async fn security_headers(req: Request, next: Next) -> Response {
+    let docs = req.uri().path() == "/docs" || req.uri().path().starts_with("/docs/");
+    let mut resp = next.run(req).await;
+    let svg = resp
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .is_some_and(|v| v.as_bytes().starts_with(b"image/svg+xml"));
+    let h = resp.headers_mut();
+    h.entry(header::X_CONTENT_TYPE_OPTIONS)
+        .or_insert(HeaderValue::from_static("nosniff"));
+    let csp = if svg {
+        Some(SVG_CSP)
+    } else if docs {
+        Some(DOCS_CSP)
+    } else {
+        None
+    };
+    if let Some(csp) = csp {
+        h.entry(header::CONTENT_SECURITY_POLICY)
+            .or_insert(HeaderValue::from_static(csp));
+    }
+    resp
+}
+
 fn request_span(req: &Request<Body>) -> tracing::Span {
     let id = req
         .headers()
@@ -95,7 +157,8 @@ fn request_span(req: &Request<Body>) -> tracing::Span {
         "request",
         request_id = %id,
         method = %req.method(),
-        path = %req.uri().path(),
+        // quoted and escaped: a path is the client's string
+        path = ?req.uri().path(),
     )
 }
 

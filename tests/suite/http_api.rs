@@ -576,6 +576,40 @@ async fn operations_endpoints() {
         .await
         .unwrap();
     assert_eq!(r.headers()["x-request-id"], "lost-1");
+    // ... but not one that would forge a log line, nor one too long: those are replaced
+    for hostile in [
+        "a b".to_string(),
+        "x\" status=200".to_string(),
+        "k=v".to_string(),
+        "é".to_string(),
+        "a".repeat(129),
+    ] {
+        let r = app
+            .client
+            .get(app.url("/healthz"))
+            .header("x-request-id", hostile.as_bytes())
+            .send()
+            .await
+            .unwrap();
+        let echoed = r.headers()["x-request-id"].to_str().unwrap().to_string();
+        assert_ne!(echoed, hostile);
+        assert!(
+            (1..=128).contains(&echoed.len())
+                && echoed
+                    .bytes()
+                    .all(|b| b.is_ascii_alphanumeric() || b"._:-".contains(&b)),
+            "{echoed}"
+        );
+    }
+    let longest = "A-z0.9_:".repeat(16);
+    let r = app
+        .client
+        .get(app.url("/healthz"))
+        .header("x-request-id", &longest)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.headers()["x-request-id"], longest.as_str());
 
     // not ready while draining
     app.readiness.set_draining();
@@ -720,5 +754,74 @@ async fn the_healthcheck_and_openapi_subcommands() {
     assert_eq!(
         String::from_utf8(printed.stdout).unwrap(),
         splinetrack::http::openapi::document_json()
+    );
+}
+
+#[tokio::test]
+async fn every_answer_says_nosniff_and_svg_and_the_docs_have_a_content_security_policy() {
+    let app = spawn().await;
+    let (status, solved) = json_of(app.post("/v1/scenarios", &two_cells()).await).await;
+    assert_eq!(status, 200);
+    let id = solved["id"].as_str().unwrap();
+    let svg = app.get(&format!("/v1/scenarios/{id}/plot.svg")).await;
+    assert_eq!(svg.headers()["content-type"], "image/svg+xml");
+    assert_eq!(
+        svg.headers()["content-security-policy"],
+        "default-src 'none'; style-src 'unsafe-inline'"
+    );
+    let docs = app.get("/docs/").await;
+    assert_eq!(docs.status(), 200);
+    let csp = docs.headers()["content-security-policy"].to_str().unwrap();
+    assert!(
+        csp.starts_with("default-src 'self'") && csp.contains("script-src 'self'"),
+        "{csp}"
+    );
+    let viewer = app.get("/viewer").await;
+    assert!(viewer.headers()["content-security-policy"]
+        .to_str()
+        .unwrap()
+        .contains("script-src 'self'"));
+    for r in [
+        svg,
+        docs,
+        viewer,
+        app.get("/healthz").await,
+        app.get("/nope").await,
+        app.get("/openapi.json").await,
+        app.get(&format!("/v1/scenarios/{id}/controller.h")).await,
+        app.get(&format!("/v1/scenarios/{id}/trajectory?dt=0.5&format=csv"))
+            .await,
+        app.post("/v1/scenarios", &json!({"cells": 1})).await,
+    ] {
+        assert_eq!(
+            r.headers()["x-content-type-options"],
+            "nosniff",
+            "{}",
+            r.url()
+        );
+    }
+}
+
+#[tokio::test]
+async fn made_up_methods_add_no_metric_series() {
+    let app = spawn().await;
+    let before = app.metrics().await.len();
+    for k in 0..300 {
+        let method = reqwest::Method::from_bytes(format!("JUNK{k}").as_bytes()).unwrap();
+        let r = app
+            .client
+            .request(method, app.url("/v1/scenarios"))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 405);
+    }
+    let text = app.metrics().await;
+    assert!(!text.contains("JUNK"));
+    assert!(text.contains("method=\"other\",route=\"/v1/scenarios\",status=\"405\""));
+    assert!(
+        text.len() < before + 64 * 1024,
+        "/metrics grew from {before} to {} bytes",
+        text.len()
     );
 }
