@@ -771,6 +771,38 @@ fn pgm_and_png_variants_read_as_map_server_reads_them() {
 }
 
 #[test]
+fn pgm_pixels_above_the_maximum_value_are_refused_not_read_as_free() {
+    let message = |map: Value| {
+        let Err(e) = validate(map) else {
+            panic!("accepted")
+        };
+        let found = e
+            .errors()
+            .iter()
+            .find(|x| x.code == ErrorCode::InvalidImage && x.pointer == "/map/occupancy_grid/image")
+            .unwrap_or_else(|| panic!("{:?}", e.errors()));
+        found.message.clone()
+    };
+    // P5, maximum value 100: a 200 in the second row, third column, and a 101 after it
+    let p5 = b"P5\n4 3\n100\n\x64\x64\x00\x00\x64\x64\xc8\x00\x64\x65\x00\x00";
+    let m = message(grid_map(p5, 1.0, [0.0, 0.0, 0.0]));
+    assert!(
+        m.contains("column 2, row 1") && m.contains("is 200") && m.contains("2 pixel(s)"),
+        "{m}"
+    );
+    // 16-bit P5 and P2 alike
+    let mut wide = b"P5\n2 1\n1000\n".to_vec();
+    for v in [1000u16, 1001] {
+        wide.extend(v.to_be_bytes());
+    }
+    let m = message(grid_map(&wide, 1.0, [0.0, 0.0, 0.0]));
+    assert!(m.contains("column 1, row 0") && m.contains("1001"), "{m}");
+    let p2 = b"P2\n2 2\n15\n15 15\n16 0\n";
+    let m = message(grid_map(p2, 1.0, [0.0, 0.0, 0.0]));
+    assert!(m.contains("column 0, row 1") && m.contains("16"), "{m}");
+}
+
+#[test]
 fn an_image_header_claiming_a_huge_grid_is_refused_before_anything_is_allocated() {
     let pgm = b"P5\n100000 100000\n255\n\x00";
     refused(

@@ -220,17 +220,37 @@ fn decode_pgm(bytes: &[u8], max_cells: usize) -> Result<GridImage, (C, String)> 
     }
     let n = w * h;
     let scale = |v: u32| ((v.min(max) * 255 + max / 2) / max) as u8;
+    // a pixel above the maximum value is a broken file, not white (free space)
+    let over = |k: usize, v: u32, count: usize| {
+        bad(format!(
+            "the PGM's pixel at column {}, row {} (from the top) is {v}, above its maximum value \
+             {max}; {count} pixel(s) are",
+            k % w,
+            k / w
+        ))
+    };
     let grey = if ascii {
         let mut out = Vec::with_capacity(n);
+        let mut first_over = None;
+        let mut count = 0;
         for k in 0..n {
             match token(&mut at) {
-                Some(v) => out.push(scale(v)),
+                Some(v) => {
+                    if v > max {
+                        first_over.get_or_insert((k, v));
+                        count += 1;
+                    }
+                    out.push(scale(v))
+                }
                 None => {
                     return Err(bad(format!(
                         "truncated PGM: {k} of {n} pixel values, or a malformed one"
                     )))
                 }
             }
+        }
+        if let Some((k, v)) = first_over {
+            return Err(over(k, v, count));
         }
         out
     } else {
@@ -245,17 +265,19 @@ fn decode_pgm(bytes: &[u8], max_cells: usize) -> Result<GridImage, (C, String)> 
                 raster.len()
             )));
         }
-        if wide {
+        let values: Vec<u32> = if wide {
             raster[..need]
                 .chunks_exact(2)
-                .map(|c| scale(u32::from(u16::from_be_bytes([c[0], c[1]]))))
+                .map(|c| u32::from(u16::from_be_bytes([c[0], c[1]])))
                 .collect()
         } else {
-            raster[..need]
-                .iter()
-                .map(|&v| scale(u32::from(v)))
-                .collect()
+            raster[..need].iter().map(|&v| u32::from(v)).collect()
+        };
+        if let Some(k) = values.iter().position(|&v| v > max) {
+            let count = values.iter().filter(|&&v| v > max).count();
+            return Err(over(k, values[k], count));
         }
+        values.into_iter().map(scale).collect()
     };
     Ok(GridImage {
         width: w,
