@@ -600,13 +600,13 @@ impl Child {
 
     /// The exit status, within `secs`, and every log line.
     fn wait(&mut self, secs: u64) -> (std::process::ExitStatus, Vec<Value>) {
-        let start = Instant::now();
+        let mut polls = 0..secs * 50;
         let status = loop {
             if let Some(s) = self.child.try_wait().unwrap() {
                 break s;
             }
             assert!(
-                start.elapsed() < Duration::from_secs(secs),
+                polls.next().is_some(),
                 "the server did not exit within {secs} s"
             );
             std::thread::sleep(Duration::from_millis(20));
@@ -695,14 +695,11 @@ fn the_exit_status_is_3_when_the_grace_period_runs_out() {
               Content-Length: 1000\r\n\r\n{",
         )
         .unwrap();
-    let start = Instant::now();
+    let mut polls = 0..500; // 10 s
     while !get_text(server.addr, "/metrics")
         .contains("splinetrack_http_body_budget_bytes{state=\"in_use\"} 1000")
     {
-        assert!(
-            start.elapsed() < Duration::from_secs(10),
-            "the request never started"
-        );
+        assert!(polls.next().is_some(), "the request never started");
         std::thread::sleep(Duration::from_millis(20));
     }
     server.terminate();

@@ -5,9 +5,11 @@
 
 use std::f64::consts::TAU;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::{json, Value};
+
+use splinetrack::config::ServeConfig;
 
 use crate::helpers::{
     config, example, json_of, metric, problem_of, spawn, spawn_config, spawn_gated, until,
@@ -22,34 +24,42 @@ fn heavy_rollout(agents: usize, dt: f64, horizon: f64) -> Value {
     })
 }
 
-#[tokio::test]
-async fn a_rollout_past_its_deadline_stops_and_frees_its_worker() {
+/// A server with one worker whose limits admit [`endless_rollout`].
+fn one_worker_for_endless_work() -> ServeConfig {
     let mut cfg = config();
     cfg.workers = 1;
+    cfg.limits.max_steps_per_agent = 1 << 40;
+    cfg.limits.max_agent_steps = 1 << 50;
+    cfg
+}
+
+/// 1000 unicycles for 10⁸ steps each: days of work on one worker, so that a worker freed while
+/// a test waits (at most two minutes) proves the job was stopped, on a machine however loaded.
+fn endless_rollout() -> Value {
+    json!({
+        "scenario": example("figure-eight.json"),
+        "rollout": {"random_agents": {"count": 1000, "seed": 1}, "model": {"kind": "unicycle", "lookahead": 0.1},
+                    "dt": 1e-3, "horizon": 1e5, "sample_every": 1_000_000_000u64}
+    })
+}
+
+#[tokio::test]
+async fn a_rollout_past_its_deadline_stops_and_frees_its_worker() {
+    let mut cfg = one_worker_for_endless_work();
     cfg.deadline = Duration::from_millis(300);
     let app = spawn_config(cfg).await;
-    // 20 000 agents-steps short of the default limit: seconds of work on one worker
-    let body = heavy_rollout(1000, 1e-3, 19.9);
-    let r = app.post("/v1/rollouts", &body).await;
+    let r = app.post("/v1/rollouts", &endless_rollout()).await;
     let (s, code, _, p) = problem_of(r).await;
     assert_eq!((s, code.as_str()), (503, "deadline_exceeded"), "{p}");
     let svc = app.service.clone();
-    let stopped = Instant::now();
+    // polled every 4096 steps of one agent: the job stops, it does not run its days
     until("the rollout's worker is free again", || svc.busy() == 0).await;
-    // polled every 4096 steps of one agent: far less than the rollout's own seconds
-    assert!(
-        stopped.elapsed() < Duration::from_secs(2),
-        "the job ran on for {:?} after its deadline",
-        stopped.elapsed()
-    );
 }
 
 #[tokio::test]
 async fn a_rollout_whose_client_went_away_stops() {
-    let mut cfg = config();
-    cfg.workers = 1;
-    let app = Arc::new(spawn_config(cfg).await);
-    let body = heavy_rollout(1000, 1e-3, 19.9);
+    let app = Arc::new(spawn_config(one_worker_for_endless_work()).await);
+    let body = endless_rollout();
     let request = {
         let app = app.clone();
         tokio::spawn(async move { app.post("/v1/rollouts", &body).await })
@@ -57,20 +67,13 @@ async fn a_rollout_whose_client_went_away_stops() {
     let svc = app.service.clone();
     until("the rollout runs", || svc.busy() == 1).await;
     request.abort();
-    let gone = Instant::now();
     until("the rollout's worker is free again", || svc.busy() == 0).await;
-    assert!(
-        gone.elapsed() < Duration::from_secs(2),
-        "the job ran on for {:?} after its client left",
-        gone.elapsed()
-    );
 }
 
 #[tokio::test]
 async fn a_small_rollout_request_for_a_huge_amount_of_work_is_too_large() {
     let app = spawn().await;
     // 1000 unicycles at dt 1e-4 over 100 s: 10⁹ agent-steps, minutes of work
-    let started = Instant::now();
     let r = app
         .post("/v1/rollouts", &heavy_rollout(1000, 1e-4, 100.0))
         .await;
@@ -81,7 +84,7 @@ async fn a_small_rollout_request_for_a_huge_amount_of_work_is_too_large() {
         .as_str()
         .unwrap()
         .contains("agent-steps"));
-    assert!(started.elapsed() < Duration::from_secs(5));
+    assert_eq!(app.service.solver_calls(), 0, "refused before any work");
 }
 
 #[tokio::test]
@@ -120,13 +123,12 @@ fn star(n: usize) -> Value {
 #[tokio::test]
 async fn a_star_shaped_map_is_too_much_work_for_the_decomposition() {
     let app = spawn().await;
-    // 4000 spikes: ~10⁷ wall tests and millions of overlapping pairs, were it decomposed
-    let started = Instant::now();
+    // 4000 spikes: ~10⁷ wall tests and millions of overlapping pairs, were it decomposed; a 413,
+    // not the 503 of the (default, 30 s) deadline: refused by its estimate, not by the clock
     let r = app.post("/v1/decompose", &star(8000)).await;
     let (s, code, pointers, p) = problem_of(r).await;
     assert_eq!((s, code.as_str()), (413, "too_large"), "{p}");
     assert_eq!(pointers, ["/map"], "{p}");
-    assert!(started.elapsed() < Duration::from_secs(60));
     // a small star decomposes
     assert_eq!(app.post("/v1/decompose", &star(16)).await.status(), 200);
 }
@@ -136,12 +138,15 @@ async fn a_plan_over_thousands_of_identical_cells_is_refused_at_once() {
     let app = spawn().await;
     let cell = json!({"vertices": [[0, 0], [10, 0], [10, 10], [0, 10]]});
     let body = json!({"cells": vec![cell; 2000], "start": [1, 1], "goal": [9, 9], "speed": 1.0});
-    let started = Instant::now();
     let r = app.post("/v1/plan", &body).await;
     let (s, code, pointers, p) = problem_of(r).await;
     assert_eq!((s, code.as_str()), (413, "too_large"), "{p}");
     assert_eq!(pointers, ["/cells"], "{p}");
-    assert!(started.elapsed() < Duration::from_secs(30));
+    assert_eq!(
+        app.service.solver_calls(),
+        0,
+        "refused before any cell was solved"
+    );
 }
 
 #[tokio::test]
@@ -293,27 +298,21 @@ async fn answers_over_the_response_limit_are_refused_with_the_limit_named() {
 
 #[tokio::test]
 async fn a_unicycle_rollout_at_extreme_speeds_stops_at_its_deadline_too() {
-    let mut cfg = config();
-    cfg.workers = 1;
+    let mut cfg = one_worker_for_endless_work();
     cfg.deadline = Duration::from_millis(300);
     let app = spawn_config(cfg).await;
-    // a look-ahead of 1 µm: up to 4096 RK4 substeps per step, polled by substeps, not steps
+    // a look-ahead of 1 µm: up to 4096 RK4 substeps per step, polled by substeps, not steps;
+    // 100 agents over 10⁴ s of them are days of work
     let body = json!({
         "scenario": example("figure-eight.json"),
         "rollout": {"random_agents": {"count": 100, "seed": 1},
                     "model": {"kind": "unicycle", "lookahead": 1e-6},
-                    "horizon": 10.0, "sample_every": 100000}
+                    "horizon": 1e4, "sample_every": 1_000_000_000u64}
     });
     let (s, code, _, p) = problem_of(app.post("/v1/rollouts", &body).await).await;
     assert_eq!((s, code.as_str()), (503, "deadline_exceeded"), "{p}");
     let svc = app.service.clone();
-    let stopped = Instant::now();
     until("the rollout's worker is free again", || svc.busy() == 0).await;
-    assert!(
-        stopped.elapsed() < Duration::from_secs(1),
-        "the job ran on for {:?} after its deadline",
-        stopped.elapsed()
-    );
 }
 
 #[tokio::test]
