@@ -12,6 +12,8 @@ mod gain;
 mod program;
 mod solve;
 mod tube;
+#[cfg(test)]
+mod psd_answers;
 
 pub use check::{check_gain, rate_floor, CheckOutcome, CHECK_TOLERANCE};
 pub use constraints::Constraint;
