@@ -1,6 +1,10 @@
 //! Clarabel's SDP cones call BLAS and LAPACK through plain FFI declarations (the `blas` and `lapack`
-//! crates). This links them against the system OpenBLAS, which carries both, instead of
-//! `openblas-src`, whose build script would try to download and compile OpenBLAS.
+//! crates). By default the workspace crate `splinetrack-lapack` defines those symbols in pure Rust
+//! and this script does nothing: it looks for and links no library.
+//!
+//! With the opt-in feature `openblas`, it links them against the system OpenBLAS instead, which
+//! carries both, rather than `openblas-src`, whose build script would try to download and compile
+//! OpenBLAS.
 //!
 //! The library is looked for before anything links, so that a machine without it hears what to
 //! install instead of the linker's `unable to find library -lopenblas`.
@@ -12,6 +16,10 @@
 use std::path::{Path, PathBuf};
 
 fn main() {
+    println!("cargo:rerun-if-changed=build.rs");
+    if std::env::var_os("CARGO_FEATURE_OPENBLAS").is_none() {
+        return;
+    }
     println!("cargo:rerun-if-env-changed=SPLINETRACK_BLAS_LIB");
     println!("cargo:rerun-if-env-changed=SPLINETRACK_BLAS_LIB_DIR");
     println!("cargo:rerun-if-env-changed=LIBRARY_PATH");
@@ -66,8 +74,8 @@ fn find(name: &str) -> Option<PathBuf> {
 
 fn missing_message() -> String {
     "\n\
-splinetrack needs the system OpenBLAS (its conic solver, Clarabel, calls BLAS and LAPACK), and no\n\
-libopenblas was found. Install it, then build again:\n\
+splinetrack's `openblas` feature links the system OpenBLAS (for the BLAS and LAPACK calls of its\n\
+conic solver, Clarabel), and no libopenblas was found. Install it, then build again:\n\
 \n\
     Debian, Ubuntu:        sudo apt-get install libopenblas-dev\n\
     Fedora, RHEL:          sudo dnf install openblas-devel\n\
@@ -76,6 +84,7 @@ libopenblas was found. Install it, then build again:\n\
     macOS (Homebrew):      brew install openblas\n\
 \n\
 If it is installed somewhere else, set SPLINETRACK_BLAS_LIB_DIR to its directory (or\n\
-SPLINETRACK_BLAS_LIB to link another BLAS that carries LAPACK).\n"
+SPLINETRACK_BLAS_LIB to link another BLAS that carries LAPACK). Without the feature, the build\n\
+needs no library: the routines Clarabel calls are built in (crates/splinetrack-lapack).\n"
         .to_string()
 }

@@ -24,6 +24,11 @@
 
 #![forbid(unsafe_code)]
 
+// Clarabel's BLAS and LAPACK symbols (`dgemm_`, `dsyevr_`, …) come from splinetrack-lapack unless
+// the `openblas` feature links the system library instead; naming the crate is what links it.
+#[cfg(not(feature = "openblas"))]
+use splinetrack_lapack as _;
+
 pub mod cancel;
 pub mod conic;
 pub mod dynamics;

@@ -10,10 +10,10 @@ pub mod crosscheck;
 mod diagnosis;
 mod gain;
 mod program;
-mod solve;
-mod tube;
 #[cfg(test)]
 mod psd_answers;
+mod solve;
+mod tube;
 
 pub use check::{check_gain, rate_floor, CheckOutcome, CHECK_TOLERANCE};
 pub use constraints::Constraint;
