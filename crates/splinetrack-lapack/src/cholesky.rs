@@ -73,16 +73,16 @@ pub fn potrs<T: Real>(
         // F y = b
         for i in 0..n {
             let mut v = x[i];
-            for p in 0..i {
-                v -= f(i, p) * x[p];
+            for (p, &xp) in x[..i].iter().enumerate() {
+                v -= f(i, p) * xp;
             }
             x[i] = v / f(i, i);
         }
         // Fᵀ x = y
         for i in (0..n).rev() {
             let mut v = x[i];
-            for p in i + 1..n {
-                v -= f(p, i) * x[p];
+            for (p, &xp) in x.iter().enumerate().skip(i + 1) {
+                v -= f(p, i) * xp;
             }
             x[i] = v / f(i, i);
         }
