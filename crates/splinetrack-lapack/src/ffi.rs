@@ -9,6 +9,9 @@
 //! `info`, and as the BLAS do through `xerbla`: a line on standard error and a return with the
 //! outputs untouched (what OpenBLAS's `xerbla` does).
 
+// The argument lists are the Fortran routines': not ours to shorten.
+#![allow(clippy::too_many_arguments)]
+
 use std::ffi::{c_char, c_int};
 
 use crate::{blas, cholesky, eigen, info, lu, svd, Error};
