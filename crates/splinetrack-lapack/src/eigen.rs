@@ -21,8 +21,9 @@
 //!
 //! A matrix with a NaN or an infinity gives NaN eigenvalues (and eigenvectors) with `info = 0`,
 //! as LAPACK's propagation of NaN does, rather than running the iteration on it. Should the
-//! iteration not converge within `30 n` sweeps (LAPACK's own bound for its QR iteration), the
-//! routine stops with `info = n`, LAPACK's code for an internal failure.
+//! iteration not converge within `100 n` QR steps (LAPACK's `?steqr` allows `30 n`; the shifted
+//! iteration takes about two per eigenvalue), the routine stops with `info = n`, LAPACK's code for
+//! an internal failure, rather than loop.
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
@@ -158,7 +159,7 @@ pub fn syevr<T: Real>(
         }
         return Ok(());
     }
-    let Some(eig) = SymmetricEigen::try_new(full, T::default_epsilon(), 30 * n) else {
+    let Some(eig) = SymmetricEigen::try_new(full, T::default_epsilon(), 100 * n) else {
         return Err(Error::Failed(n as i32));
     };
     let mut order: Vec<usize> = (0..n).collect();

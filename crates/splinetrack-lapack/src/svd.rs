@@ -20,7 +20,7 @@
 //! asks for `S` on square matrices.
 //!
 //! A matrix with a NaN or an infinity gives NaN singular values and vectors with `info = 0`, as
-//! LAPACK's propagation does. Should the iteration not converge (within `75 min(m, n)` sweeps),
+//! LAPACK's propagation does. Should the iteration not converge (within `100 min(m, n)` QR steps),
 //! the routine stops with `info = min(m, n)`, LAPACK's code for that.
 
 use nalgebra::{DMatrix, SVD};
@@ -193,7 +193,7 @@ fn compute<T: Real>(
         ju == Vectors::Thin,
         jv == Vectors::Thin,
         eps,
-        75 * k,
+        100 * k,
     ) else {
         return Err(Error::Failed(k as i32));
     };
