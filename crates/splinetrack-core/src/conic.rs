@@ -293,6 +293,25 @@ fn solve_clarabel(
     })
 }
 
+/// For tests that solve a program with its PSD cones replaced by other constraints (cutting
+/// planes, in `synthesis`'s tests of the linear algebra those cones call).
+#[cfg(test)]
+impl ConicProgram {
+    /// Removes the PSD blocks and returns each one's order and upper-triangle entries, in the
+    /// order [`ConicProgram::psd`] takes them (column by column, rows `0..=j`).
+    pub(crate) fn take_psd(&mut self) -> Vec<(usize, Vec<Affine>)> {
+        std::mem::take(&mut self.psd)
+            .into_iter()
+            .map(|p| (p.dim, p.entries))
+            .collect()
+    }
+
+    /// `cᵀx`, the value that [`ConicProgram::solve`] minimizes.
+    pub(crate) fn objective_value(&self, x: &[f64]) -> f64 {
+        self.objective.iter().map(|&(v, c)| c * x[v]).sum()
+    }
+}
+
 impl ConicProgram {
     /// Adds `count` free variables and returns the index of the first.
     pub fn add_vars(&mut self, count: usize) -> usize {

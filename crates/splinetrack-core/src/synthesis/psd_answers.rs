@@ -1,13 +1,17 @@
 //! 3-D cells whose rate an input bound or a wall caps: real conic solves with PSD cones (the
 //! closed form answers only `γ = k̄`), so Clarabel calls BLAS and LAPACK on every iteration. Their
 //! certified rates are pinned to the values the OpenBLAS build gave, to 1e-6, so that the BLAS and
-//! LAPACK the default build links (`splinetrack-lapack`) is held to the same answers.
+//! LAPACK the default build links (`splinetrack-lapack`) is held to the same answers; and to an
+//! independent solve, the same programs with their PSD cones replaced by cutting planes (linear and
+//! second-order-cone programs, which Clarabel solves without a BLAS or LAPACK call), to 1e-4.
 
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::program::{assemble, HullSystem, Objective};
 use super::*;
+use crate::conic::{Affine, ConicProgram, ConicStatus, SolverLimits, SolverPath};
 use crate::dynamics::Dynamics;
 use crate::scenario::{Cell, Certificate, Parameters, Scenario};
 use crate::spline::Bezier;
@@ -138,4 +142,111 @@ fn capped_3d_rates_are_the_openblas_builds() {
             "case {case}: γ = {gamma}, the OpenBLAS build's {want}; now:\n{table}"
         );
     }
+}
+
+/// The largest rate of `p`'s program (the cell's of method §3 unpruned, or the tube's of §7) with
+/// its PSD cones — (1) `−sym(G) − γI ⪰ 0`, (2) `[k̄I G; Gᵀ k̄I] ⪰ 0` — replaced by the cutting
+/// planes `vᵀ M(x) v ≥ 0` of Kelley's method: the cone's matrix `M` at the answer of the relaxed
+/// program is decomposed (nalgebra's `symmetric_eigen`, in the test itself), every eigenvector of a
+/// negative eigenvalue becomes a new row, and the program is solved again until no eigenvalue of
+/// any cone is below `−1e-8 k̄`. Every program solved has only linear rows and second-order cones,
+/// so Clarabel calls neither BLAS nor LAPACK on it: nothing of the linear algebra under test. The
+/// relaxation's optimum is an upper bound of the rate that tightens as rows are added. Returns it
+/// and the number of programs solved.
+fn rate_by_cutting_planes(p: &CellProblem) -> (f64, usize) {
+    let k = p.params.max_gain;
+    let mut prog = match p.params.certificate {
+        Certificate::Cell => assemble(&HullSystem::new(p), Objective::MaxRate, k, false).0,
+        Certificate::Tube { .. } => tube::program(p).0,
+    };
+    let cones = prog.take_psd();
+    assert_eq!(cones.len(), 2, "3-D: (1) and (2) are PSD cones");
+    // −vᵀ M(x) v ≤ 0, M's entry (i, j), i ≤ j, being entries[j (j + 1) / 2 + i]
+    let cut = |prog: &mut ConicProgram, n: usize, entries: &[Affine], v: &[f64]| {
+        let mut row = Affine::constant(0.0);
+        for j in 0..n {
+            for i in 0..=j {
+                let w = if i == j {
+                    v[i] * v[i]
+                } else {
+                    2.0 * v[i] * v[j]
+                };
+                let e = &entries[j * (j + 1) / 2 + i];
+                row.constant -= w * e.constant;
+                for &(var, c) in &e.terms {
+                    row.add_term(var, -w * c);
+                }
+            }
+        }
+        prog.nonpositive(row);
+    };
+    // first rows: v = e_i and (e_i ± e_j)/√2, which bound every diagonal entry and every pair
+    // (|G_ij| ≤ k̄ from (2), then γ ≤ −G_ii from (1)), so that the first program is bounded
+    for (n, entries) in &cones {
+        let n = *n;
+        for i in 0..n {
+            let mut v = vec![0.0; n];
+            v[i] = 1.0;
+            cut(&mut prog, n, entries, &v);
+            for j in i + 1..n {
+                for sign in [1.0, -1.0] {
+                    let mut v = vec![0.0; n];
+                    v[i] = std::f64::consts::FRAC_1_SQRT_2;
+                    v[j] = sign * std::f64::consts::FRAC_1_SQRT_2;
+                    cut(&mut prog, n, entries, &v);
+                }
+            }
+        }
+    }
+    let limits = SolverLimits {
+        path: SolverPath::Rebuild,
+        ..SolverLimits::default()
+    };
+    for round in 1..=400 {
+        let sol = prog.solve(limits);
+        assert_eq!(
+            sol.status,
+            ConicStatus::Solved { accurate: true },
+            "round {round}"
+        );
+        let mut lowest = f64::INFINITY;
+        for (n, entries) in &cones {
+            let n = *n;
+            let m = DMatrix::from_fn(n, n, |i, j| {
+                let (i, j) = (i.min(j), i.max(j));
+                entries[j * (j + 1) / 2 + i].eval(&sol.x)
+            });
+            let eig = m.symmetric_eigen();
+            for (c, &lambda) in eig.eigenvalues.iter().enumerate() {
+                lowest = lowest.min(lambda);
+                if lambda < -1e-8 * k {
+                    let v: Vec<f64> = eig.eigenvectors.column(c).iter().copied().collect();
+                    cut(&mut prog, n, entries, &v);
+                }
+            }
+        }
+        if lowest >= -1e-8 * k {
+            return (-prog.objective_value(&sol.x), round);
+        }
+    }
+    panic!("the cutting planes did not converge in 400 programs");
+}
+
+#[test]
+fn capped_3d_rates_are_those_of_a_solve_without_psd_cones() {
+    let cases = capped_cases();
+    let (mut rounds, mut worst) = (Vec::new(), 0.0_f64);
+    for &(case, want) in OPENBLAS_RATES {
+        let Some((_, p)) = cases.iter().find(|(c, _)| *c == case) else {
+            panic!("case {case} is no longer generated")
+        };
+        let (gamma, n) = rate_by_cutting_planes(p);
+        rounds.push(n);
+        worst = worst.max((gamma - want).abs() / want.max(1.0));
+        assert!(
+            (gamma - want).abs() <= 1e-4 * want.max(1.0),
+            "case {case}: cutting planes γ = {gamma} ({n} programs), the conic solve's {want}"
+        );
+    }
+    eprintln!("cutting planes: programs solved per case {rounds:?}, largest relative difference {worst:.1e}");
 }

@@ -99,6 +99,15 @@ fn radius(p: &CellProblem) -> f64 {
 /// Maximize γ subject to (1), (2), (T2), (T3). Returns the solution and `G`.
 pub(super) fn run(p: &CellProblem, limits: SolverLimits) -> (ConicSolution, DMatrix<f64>) {
     let d = p.dynamics.dim();
+    let (prog, g) = program(p);
+    let sol = prog.solve(limits);
+    let gm = DMatrix::from_column_slice(d, d, &sol.x[g..g + d * d]);
+    (sol, gm)
+}
+
+/// The program [`run`] solves, and the index of `vec(G)`'s first variable (`γ` follows it).
+pub(super) fn program(p: &CellProblem) -> (ConicProgram, usize) {
+    let d = p.dynamics.dim();
     let m = p.dynamics.inputs();
     let rho = radius(p);
     let (a, bp) = (p.dynamics.a(), p.dynamics.b_pinv());
@@ -150,9 +159,7 @@ pub(super) fn run(p: &CellProblem, limits: SolverLimits) -> (ConicSolution, DMat
             });
         }
     }
-    let sol = prog.solve(limits);
-    let gm = DMatrix::from_column_slice(d, d, &sol.x[g..g + d * d]);
-    (sol, gm)
+    (prog, g)
 }
 
 fn spectral_norm(m: &DMatrix<f64>) -> f64 {
