@@ -156,3 +156,45 @@ fn every_crate_declares_a_rust_version_its_dependencies_allow() {
         );
     }
 }
+
+/// The default build links no BLAS, LAPACK or Fortran runtime (Clarabel's BLAS/LAPACK calls are
+/// the built-in routines of splinetrack-lapack): none is mapped into this process, which links the
+/// core and Clarabel, after a solve with PSD cones (a 3-D cell whose input bound caps its rate).
+#[cfg(all(target_os = "linux", not(feature = "openblas")))]
+#[test]
+fn the_default_build_maps_no_blas_lapack_or_fortran_library() {
+    use splinetrack_core::synthesis::{solve_cell, CellProblem, CellStatus, SynthesisSettings};
+    let doc: splinetrack_documents::ScenarioDoc = serde_json::from_value(serde_json::json!({
+        "cells": [{"halfspaces": {
+            "normals": [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
+            "offsets": [4, 0, 2, 0, 2, 0],
+        }}],
+        "segments": [{"control_points": [[0.5, 0.6, 1.0], [1.5, 1.5, 1.0], [2.5, 0.5, 1.0], [3.5, 1.4, 1.0]], "duration": 4.0}],
+        "parameters": {"max_input": 6.0},
+    }))
+    .expect("a scenario document");
+    let s =
+        splinetrack_documents::validate_scenario(&doc, &splinetrack_core::Limits::default(), "")
+            .expect("a valid scenario");
+    let out = solve_cell(
+        &CellProblem::from_scenario(&s, 0),
+        &SynthesisSettings::default(),
+    );
+    assert_eq!(out.status, CellStatus::Certified);
+    assert!(
+        out.gamma.is_some_and(|g| g < 0.99 * s.params().max_gain),
+        "a real conic solve"
+    );
+    let maps = std::fs::read_to_string("/proc/self/maps").expect("/proc/self/maps");
+    let mapped: Vec<&str> = maps
+        .lines()
+        .filter_map(|l| l.split_whitespace().nth(5))
+        .filter(|path| {
+            let file = path.rsplit('/').next().unwrap_or(path);
+            ["blas", "lapack", "gfortran", "quadmath"]
+                .iter()
+                .any(|lib| file.contains(lib))
+        })
+        .collect();
+    assert!(mapped.is_empty(), "mapped: {mapped:?}");
+}
