@@ -1,5 +1,6 @@
 //! Synthesis speed: one cell (d = 2, cubic, 4 and 8 walls, with and without
-//! `max_input`, and with a wall that caps the rate; the tube certificate and `max_speed`), the
+//! `max_input`, and with a wall that caps the rate; the tube certificate and `max_speed`; the
+//! same box in 3-D, whose conic programs have PSD cones and so call BLAS and LAPACK), the
 //! figure-eight scenario, and as a baseline in the same run the unreduced LMI of method §4 for the
 //! 4-wall cell (what the theorem of §3 saves).
 //!
@@ -60,6 +61,53 @@ fn one_cell(walls: usize, max_input: bool) -> Scenario {
     }))
 }
 
+/// The 4-wall rectangle as a 3-D box (0 ≤ z ≤ 2) with the reference at z = 1: `max_input` caps
+/// its rate, or with `wall: true` the top wall does (the fast reference of `wall_binds`), or the
+/// tube certificate with `max_input`. Its conditions (1) and (2) are 3 × 3 and 6 × 6 PSD cones:
+/// Clarabel's BLAS and LAPACK calls (the built-in ones, or OpenBLAS with `--features openblas`).
+fn box_3d(kind: &str) -> Scenario {
+    let (points, duration, params) = match kind {
+        "max_input" => (
+            json!([
+                [0.5, 0.6, 1.0],
+                [1.5, 1.5, 1.0],
+                [2.5, 0.5, 1.0],
+                [3.5, 1.4, 1.0]
+            ]),
+            4.0,
+            json!({"max_input": 6.0}),
+        ),
+        "wall_binds" => (
+            json!([
+                [0.5, 1.0, 1.0],
+                [1.5, 1.8, 1.0],
+                [2.5, 1.8, 1.0],
+                [3.5, 1.0, 1.0]
+            ]),
+            1.0,
+            json!({"max_gain": 100.0}),
+        ),
+        _ => (
+            json!([
+                [0.5, 0.6, 1.0],
+                [1.5, 1.5, 1.0],
+                [2.5, 0.5, 1.0],
+                [3.5, 1.4, 1.0]
+            ]),
+            4.0,
+            json!({"certificate": "tube", "tube_radius": 0.2, "max_input": 1.0}),
+        ),
+    };
+    scenario(json!({
+        "cells": [{"halfspaces": {
+            "normals": [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
+            "offsets": [4, 0, 2, 0, 2, 0],
+        }}],
+        "segments": [{"control_points": points, "duration": duration}],
+        "parameters": params,
+    }))
+}
+
 fn bench(c: &mut Criterion) {
     for walls in [4, 8] {
         for max_input in [false, true] {
@@ -113,6 +161,25 @@ fn bench(c: &mut Criterion) {
         group.bench_function(&name, |b| b.iter(|| solve_cell(&p, &settings)));
         group.bench_function(format!("{name}_rebuild_baseline"), |b| {
             b.iter(|| solve_cell(&p, &rebuild))
+        });
+    }
+    for kind in ["max_input", "wall_binds", "tube_max_input"] {
+        let s = box_3d(kind);
+        let p = CellProblem::from_scenario(&s, 0);
+        let out = solve_cell(&p, &SynthesisSettings::default());
+        assert_eq!(
+            out.status,
+            splinetrack_core::synthesis::CellStatus::Certified,
+            "3-D box, {kind}"
+        );
+        // solved, not the closed form: a rate below k̄
+        assert!(
+            out.gamma.is_some_and(|g| g < 0.99 * s.params().max_gain),
+            "3-D box, {kind}: {:?}",
+            out.gamma
+        );
+        group.bench_function(format!("3d_box_{kind}"), |b| {
+            b.iter(|| solve_cell(&p, &settings))
         });
     }
     let s = one_cell(4, false);
