@@ -43,7 +43,7 @@ services:
           #   their parsed documents, at most about as much again ~256 MiB
           #   the three caches full at --cache-entries 4096       ~110 MB (measured, README "Load test")
           #   responses being built: 2 workers x --max-response   2 x 16 MiB, twice over while serialized
-          #   binary, OpenBLAS, thread stacks                     ~30 MB
+          #   binary, thread stacks                               ~30 MB
           # about 710 MiB (docker/smoke.sh adds it up from this file); the rest is for responses
           # still waiting on slow readers (each one freed after --write-timeout-ms without
           # progress) and allocator slack. Raise it with

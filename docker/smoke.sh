@@ -48,7 +48,7 @@ BASE_IMAGE=localhost/debian:bookworm-minbase
 NAME=splinetrack-smoke
 PROJECT=splinetrack-smoke
 HEALTHY_TARGET_S=${HEALTHY_TARGET_S:-2}
-MAX_IMAGE_MB=200
+MAX_IMAGE_MB=80
 T0=$SECONDS
 FAILED=0
 mkdir -p "$STATE"
@@ -152,7 +152,7 @@ def budget(env, cpus):
         # README "Load test": the three caches full at 4096 entries measured about 110 MB
         (f"caches at {entries} entries (110 MB per 4096, measured)", 110e6 * entries / 4096),
         (f"responses built: {workers} workers x 2 x max response", workers * 2 * response),
-        ("binary, OpenBLAS, stacks", 30e6),
+        ("binary, stacks", 30e6),
     ]
 ok = True
 svc = yaml.safe_load(open("docker/compose.yaml"))["services"]["splinetrack"]

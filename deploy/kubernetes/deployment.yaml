@@ -41,7 +41,7 @@ spec:
           env:
             - {name: SPLINETRACK_ADDR, value: "0.0.0.0:8080"}
             # as many workers as the CPU limit: one solve per worker, each on one core
-            # (OPENBLAS_NUM_THREADS=1 is set by the image)
+            # (the built-in BLAS/LAPACK routines start no threads of their own)
             - {name: SPLINETRACK_WORKERS, value: "2"}
             - {name: SPLINETRACK_QUEUE, value: "1024"}
             - {name: SPLINETRACK_DEADLINE_MS, value: "30000"}
