@@ -10,6 +10,8 @@ pub mod crosscheck;
 mod diagnosis;
 mod gain;
 mod program;
+#[cfg(test)]
+mod psd_answers;
 mod solve;
 mod tube;
 
