@@ -14,7 +14,8 @@
 #    HEALTHCHECK, a scenario and a plan, the user 10001, the read-only root, and SIGTERM during a
 #    slow request (sent before the signal, it completes with 200 after it; /readyz is 503 during
 #    the drain; after the drain a new connection is refused; exit status 0).
-# 3. docker/compose.yaml with podman-compose: config, up, healthy, down.
+# 3. docker/compose.yaml with podman-compose: config, up (Redis, two replicas, nginx), healthy, a
+#    scenario POSTed on one replica fetched on the other and through the front, down.
 # When containers cannot run here it says why and skips 2 and 3 (exit 0). Every check prints a
 # PASS or FAIL line; the exit status is non-zero when one failed. Containers it started are
 # removed; the images stay (for the next run's speed).
@@ -106,13 +107,13 @@ def seconds(s):
     s = str(s)
     return float(s[:-2]) / 1000 if s.endswith("ms") else float(s.rstrip("s"))
 ok = True
-svc = yaml.safe_load(open("docker/compose.yaml"))["services"]["splinetrack"]
+svc = yaml.safe_load(open("docker/compose.yaml"))["services"]["splinetrack-1"]
 env = svc["environment"]
 total = (int(env["SPLINETRACK_DRAIN_MS"]) + int(env["SPLINETRACK_GRACE_MS"])) / 1000
 print(f"  compose: drain + grace = {total} s, stop_grace_period {svc['stop_grace_period']}")
 ok &= total < seconds(svc["stop_grace_period"])
 dep = yaml.safe_load(open("deploy/kubernetes/deployment.yaml"))["spec"]["template"]["spec"]
-env = {e["name"]: e["value"] for e in dep["containers"][0]["env"]}
+env = {e["name"]: e["value"] for e in dep["containers"][0]["env"] if "value" in e}
 total = (int(env["SPLINETRACK_DRAIN_MS"]) + int(env["SPLINETRACK_GRACE_MS"])) / 1000
 print(f"  kubernetes: drain + grace = {total} s, terminationGracePeriodSeconds {dep['terminationGracePeriodSeconds']}")
 ok &= total < dep["terminationGracePeriodSeconds"]
@@ -155,12 +156,12 @@ def budget(env, cpus):
         ("binary, stacks", 30e6),
     ]
 ok = True
-svc = yaml.safe_load(open("docker/compose.yaml"))["services"]["splinetrack"]
+svc = yaml.safe_load(open("docker/compose.yaml"))["services"]["splinetrack-1"]
 limits = svc["deploy"]["resources"]["limits"]
 c = yaml.safe_load(open("deploy/kubernetes/deployment.yaml"))["spec"]["template"]["spec"]["containers"][0]
 for name, env, cpus, limit in [
     ("compose", svc["environment"], limits["cpus"], size(limits["memory"])),
-    ("kubernetes", {e["name"]: e["value"] for e in c["env"]}, c["resources"]["limits"]["cpu"],
+    ("kubernetes", {e["name"]: e["value"] for e in c["env"] if "value" in e}, c["resources"]["limits"]["cpu"],
      size(c["resources"]["limits"]["memory"], kubernetes=True)),
 ]:
     parts = budget(env, int(float(cpus)))
@@ -228,7 +229,7 @@ if [[ -z "${SPLINETRACK:-}" ]]; then
   timeout --foreground --kill-after=30 1800 cargo build --release --locked --quiet --bin splinetrack
   SPLINETRACK=target/release/splinetrack
 fi
-echo "release binary ready ($(since "$t") s)"
+echo "binary $SPLINETRACK ready ($(since "$t") s)"
 # The context holds only the binary (see docker/Dockerfile), without its debug information.
 mkdir -p "$STATE/context"
 if command -v objcopy >/dev/null; then
@@ -395,23 +396,65 @@ check "the container exited with status $status ($(since "$t_term") s after SIGT
 PODMAN_TIMEOUT_S=30 podman rm -f "$NAME" >/dev/null 2>&1 || true
 
 # --- 3. docker/compose.yaml with podman-compose ------------------------------------------------------
+# Its Redis and nginx come from a registry; here one image with Debian's redis-server and nginx-light
+# stands in for both (built once on the base image, kept like the others).
+DEPS_IMAGE=localhost/splinetrack-smoke-deps:latest
+if ! podman image exists "$DEPS_IMAGE"; then
+  t=$(now)
+  printf 'FROM %s\nRUN apt-get update && apt-get install -y --no-install-recommends redis-server nginx-light && rm -rf /var/lib/apt/lists/*\n' \
+    "$BASE_IMAGE" > "$STATE/deps.Containerfile"
+  if PODMAN_TIMEOUT_S=600 podman build --network host -f "$STATE/deps.Containerfile" -t "$DEPS_IMAGE" "$STATE" \
+       >"$STATE/deps-build.log" 2>&1; then
+    pass "image $DEPS_IMAGE (Debian's redis-server and nginx-light for the compose file) built ($(since "$t") s)"
+  else
+    tail -20 "$STATE/deps-build.log"; fail "image $DEPS_IMAGE built"
+  fi
+fi
+export SPLINETRACK_REDIS_IMAGE=$DEPS_IMAGE SPLINETRACK_PROXY_IMAGE=$DEPS_IMAGE
 COMPOSE=(timeout --foreground --kill-after=30 120 "$VENV/bin/podman-compose" -p "$PROJECT" -f docker/compose.yaml --in-pod false)
 export SPLINETRACK_PORT=$PORT
 check "podman-compose $PODMAN_COMPOSE_VERSION config" to "$STATE/compose-config.yaml" "${COMPOSE[@]}" config
 COMPOSE_UP=1
 if "${COMPOSE[@]}" up -d --no-build >"$STATE/compose-up.log" 2>&1; then
-  pass "podman-compose up -d (host port 127.0.0.1:$PORT)"
-  cname=$(podman ps --filter "label=io.podman.compose.project=$PROJECT" --format '{{.Names}}' | head -1)
-  healthy=
+  pass "podman-compose up -d: Redis, two replicas, nginx on 127.0.0.1:$PORT"
+  declare -A ip=()
+  for n in 1 2; do
+    cname=$(podman ps --filter "label=io.podman.compose.project=$PROJECT" \
+      --filter "label=com.docker.compose.service=splinetrack-$n" --format '{{.Names}}' | head -1)
+    healthy=
+    for _ in $(seq 1 100); do
+      if PODMAN_TIMEOUT_S=5 podman healthcheck run "$cname" >/dev/null 2>&1; then healthy=1; break; fi
+      sleep 0.1
+    done
+    check "compose replica $cname healthy by its healthcheck" test -n "$healthy"
+    check "compose replica $cname: memory limit $(podman inspect --format '{{.HostConfig.Memory}}' "$cname") bytes, read-only $(podman inspect --format '{{.HostConfig.ReadonlyRootfs}}' "$cname")" \
+      test "$(podman inspect --format '{{.HostConfig.Memory}} {{.HostConfig.ReadonlyRootfs}}' "$cname")" = "1073741824 true"
+    ip[$n]=$(podman inspect --format '{{range .NetworkSettings.Networks}}{{.IPAddress}} {{end}}' "$cname" | awk '{print $1}')
+  done
+  ready=
   for _ in $(seq 1 100); do
-    if PODMAN_TIMEOUT_S=5 podman healthcheck run "$cname" >/dev/null 2>&1; then healthy=1; break; fi
+    if curl -sf -m 2 -o /dev/null "$URL/readyz"; then ready=1; break; fi
     sleep 0.1
   done
-  check "compose service $cname healthy by its healthcheck" test -n "$healthy"
-  check "compose service answers /readyz on 127.0.0.1:$PORT (published port)" \
-    curl -sf -m 2 -o /dev/null "$URL/readyz"
-  check "compose service: memory limit $(podman inspect --format '{{.HostConfig.Memory}}' "$cname") bytes, read-only $(podman inspect --format '{{.HostConfig.ReadonlyRootfs}}' "$cname")" \
-    test "$(podman inspect --format '{{.HostConfig.Memory}} {{.HostConfig.ReadonlyRootfs}}' "$cname")" = "1073741824 true"
+  check "compose front answers /readyz on 127.0.0.1:$PORT (published port)" test -n "$ready"
+  # each replica on its own address (the project's network, reachable from this host as root)
+  r1=http://${ip[1]}:8080 r2=http://${ip[2]}:8080
+  check "replica 1 ($r1) and replica 2 ($r2) answer on their own addresses" \
+    bash -c "curl -sf -m 2 -o /dev/null $r1/readyz && curl -sf -m 2 -o /dev/null $r2/readyz"
+  id=$(curl -s -m 30 -X POST -H 'content-type: application/json' --data-binary @examples/two-cells.json \
+    "$r1/v1/scenarios" | python3 -c 'import json, sys; print(json.load(sys.stdin)["id"])' 2>/dev/null || true)
+  check "a scenario POSTed on replica 1 ($id)" test -n "$id"
+  got=
+  for _ in $(seq 1 50); do # the write to Redis is in the background
+    got=$(curl -s -m 5 -o /dev/null -w '%{http_code}' "$r2/v1/scenarios/$id/controller")
+    [[ "$got" == 200 ]] && break
+    sleep 0.1
+  done
+  check "... its controller fetched on replica 2 from the shared store ($got)" test "$got" = 200
+  check "... and through the front, twice (both replicas, round robin)" \
+    bash -c "curl -sf -m 5 -o /dev/null $URL/v1/scenarios/$id && curl -sf -m 5 -o /dev/null $URL/v1/scenarios/$id"
+  store=$(curl -s -m 2 "$r2/readyz")
+  check "replica 2's /readyz reports the store: $store" grep -q '"store":"up"' <<<"$store"
 else
   tail -20 "$STATE/compose-up.log"; fail "podman-compose up -d"
 fi
