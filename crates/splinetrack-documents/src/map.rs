@@ -9,7 +9,8 @@ use nalgebra::Vector2;
 use serde::de::{self, DeserializeSeed, MapAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
 use utoipa::openapi::schema::{
-    AdditionalProperties, ArrayBuilder, ObjectBuilder, OneOfBuilder, Schema, SchemaFormat, Type,
+    AdditionalProperties, AnyOfBuilder, ArrayBuilder, ObjectBuilder, OneOfBuilder, Schema,
+    SchemaFormat, Type,
 };
 use utoipa::openapi::{KnownFormat, Ref, RefOr};
 use utoipa::ToSchema;
@@ -749,20 +750,36 @@ fn frame_schema() -> ObjectBuilder {
         ))
 }
 
+/// The name of [`free_object`]'s schema among the document's components.
+pub const FREE_OBJECT: &str = "FreeObject";
+
+/// Any JSON object: the schema behind GeoJSON's free-form members.
+pub fn free_object() -> RefOr<Schema> {
+    ObjectBuilder::new()
+        .schema_type(Type::Object)
+        .additional_properties(Some(AdditionalProperties::FreeForm(true)))
+        .description(Some("Any JSON object."))
+        .into()
+}
+
+/// A free-form object or null, as `anyOf` of the named [`free_object`] and `null`: client
+/// generators refuse the equivalent `"type": ["object", "null"]` without properties.
+fn nullable_free_object(description: &str) -> AnyOfBuilder {
+    AnyOfBuilder::new()
+        .item(Ref::from_schema_name(FREE_OBJECT))
+        .item(ObjectBuilder::new().schema_type(Type::Null))
+        .description(Some(description))
+}
+
 /// `frame` and `crs`, members of every GeoJSON map.
 fn with_frame(o: ObjectBuilder) -> ObjectBuilder {
     o.property("frame", frame_schema()).property(
         "crs",
-        ObjectBuilder::new()
-            .schema_type(utoipa::openapi::schema::SchemaType::from_iter([
-                Type::Object,
-                Type::Null,
-            ]))
-            .description(Some(
+        nullable_free_object(
             "A 2008 GeoJSON named CRS (`{\"type\": \"name\", \"properties\": {\"name\": …}}`); \
              coordinates are planar metres, so a geographic one (CRS84, EPSG:4326, …) is refused \
              (`geographic_coordinates`), others are ignored; null is none.",
-        )),
+        ),
     )
 }
 
@@ -833,15 +850,7 @@ impl utoipa::PartialSchema for GeoJsonDoc {
             ))
             .property("type", kind_schema("Feature"))
             .property("geometry", Ref::from_schema_name("GeometryDoc"))
-            .property(
-                "properties",
-                ObjectBuilder::new()
-                    .schema_type(utoipa::openapi::schema::SchemaType::from_iter([
-                        Type::Object,
-                        Type::Null,
-                    ]))
-                    .description(Some("Ignored.")),
-            )
+            .property("properties", nullable_free_object("Ignored."))
             .property(
                 "id",
                 ObjectBuilder::new()
@@ -873,6 +882,7 @@ impl ToSchema for GeoJsonDoc {
     }
 
     fn schemas(out: &mut Vec<(String, RefOr<Schema>)>) {
+        out.push((FREE_OBJECT.into(), free_object()));
         out.push((
             "GeometryDoc".into(),
             <GeometryDoc as utoipa::PartialSchema>::schema(),
