@@ -325,7 +325,7 @@ mod tests {
     fn figure_eight() -> (Scenario, Bundle) {
         let scenario = example_scenario("figure-eight.json");
         let solution = solve_scenario(&scenario, &SynthesisSettings::default());
-        let bundle = Bundle::from_solution(&scenario, &solution).expect("certified");
+        let bundle = splinetrack_core::runtime::bundle(&scenario, &solution).expect("certified");
         (scenario, bundle)
     }
 

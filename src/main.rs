@@ -15,7 +15,7 @@ use splinetrack_core::geometry::{DecomposeError, Decomposition, FreeSpace};
 use splinetrack_core::planning::{Plan, PlanError, PlanProblem, PlanSettings, PlanSpace};
 use splinetrack_core::render::{self, RenderError};
 use splinetrack_core::rollout::{simulate, RolloutSpec};
-use splinetrack_core::runtime::{Bundle, BundleError};
+use splinetrack_core::runtime::BundleError;
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::{solve_scenario, ScenarioSolution, SolveEach, SynthesisSettings};
 use splinetrack_core::Limits;
@@ -278,7 +278,7 @@ fn export(file: &str, format: &str) -> Result<(), CliError> {
     let doc: ScenarioDoc = read_document(file)?;
     let scenario = validate_scenario(&doc, &Limits::default(), "")?;
     let solution = solve_scenario(&scenario, &SynthesisSettings::default());
-    let bundle = Bundle::from_solution(&scenario, &solution).map_err(|e| match e {
+    let bundle = splinetrack_core::runtime::bundle(&scenario, &solution).map_err(|e| match e {
         BundleError::NotCertified { cells } => CliError::Refused(format!(
             "cells {cells:?} are not certified, so there is no controller to export; run \
              `splinetrack solve` for their diagnosis"

@@ -27,7 +27,7 @@ use std::time::{Duration, Instant, SystemTime};
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use splinetrack_benches::{example_scenario, CbfFilter, ClosedLoop};
-use splinetrack_core::runtime::{Bundle, Tracker};
+use splinetrack_core::runtime::Tracker;
 use splinetrack_core::synthesis::{solve_scenario, SynthesisSettings};
 
 const DT: f64 = 0.01;
@@ -37,7 +37,8 @@ fn bench(c: &mut Criterion) {
     let began = SystemTime::now();
     let scenario = example_scenario("figure-eight.json");
     let solution = solve_scenario(&scenario, &SynthesisSettings::default());
-    let bundle = Bundle::from_solution(&scenario, &solution).expect("every cell certified");
+    let bundle =
+        splinetrack_core::runtime::bundle(&scenario, &solution).expect("every cell certified");
     let run = ClosedLoop::record(&bundle, &START, DT, 100_000);
     let fresh = Tracker::start(&bundle, &START, None).expect("the start is in cell 0");
     let (m, steps) = (bundle.inputs(), run.len());

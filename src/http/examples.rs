@@ -510,7 +510,7 @@ fn not_certified_example(
     let doc: ScenarioDoc = typed(file, &request)?;
     let scenario = validate_scenario(&doc, limits, "").map_err(fail(file))?;
     let solution = solve_scenario(&scenario, synthesis);
-    let refusal = match splinetrack_core::runtime::Bundle::from_solution(&scenario, &solution) {
+    let refusal = match splinetrack_core::runtime::bundle(&scenario, &solution) {
         Err(splinetrack_core::runtime::BundleError::NotCertified { cells }) => {
             ApiError::NotCertified(cells)
         }
@@ -526,9 +526,8 @@ fn not_certified_example(
 /// The controller bundle of the scenario of [`solve_example`].
 fn controller_example(stored: &Solved) -> Result<Exchange, ExampleError> {
     let file = "worked-example-1.json";
-    let bundle =
-        splinetrack_core::runtime::Bundle::from_solution(&stored.scenario, &stored.solution)
-            .map_err(fail(file))?;
+    let bundle = splinetrack_core::runtime::bundle(&stored.scenario, &stored.solution)
+        .map_err(fail(file))?;
     Ok(Exchange {
         request: Value::Null,
         answer: answer(file, &splinetrack_documents::ControllerDoc::from(&bundle))?,
@@ -538,9 +537,8 @@ fn controller_example(stored: &Solved) -> Result<Exchange, ExampleError> {
 /// The C header of the scenario of [`solve_example`].
 fn controller_header_example(stored: &Solved) -> Result<Exchange, ExampleError> {
     let file = "worked-example-1.json";
-    let bundle =
-        splinetrack_core::runtime::Bundle::from_solution(&stored.scenario, &stored.solution)
-            .map_err(fail(file))?;
+    let bundle = splinetrack_core::runtime::bundle(&stored.scenario, &stored.solution)
+        .map_err(fail(file))?;
     Ok(Exchange {
         request: Value::Null,
         answer: Value::String(splinetrack_documents::controller_header(&bundle)),

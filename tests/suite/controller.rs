@@ -65,7 +65,7 @@ async fn the_controller_of_a_stored_scenario_is_served_and_reads_back_into_the_r
     let read: ControllerDoc = serde_json::from_value(served.clone()).unwrap();
     let from_doc = read.to_bundle().unwrap();
     let s = scenario_of(&doc);
-    let own = Bundle::new(&s, &certified(&s)).unwrap();
+    let own = splinetrack_core::runtime::bundle_of_controllers(&s, &certified(&s)).unwrap();
     same_commands(&from_doc, &own, &[0.6, 0.9]);
     // the CLI exports the same document
     let exported = cli_json(&["export", "examples/two-cells.json"]);
@@ -134,7 +134,7 @@ async fn an_uncertified_or_unknown_scenario_has_no_controller() {
 #[test]
 fn a_bundle_document_that_does_not_fit_together_is_refused_with_pointers() {
     let s = scenario_of(&example("two-cells.json"));
-    let bundle = Bundle::new(&s, &certified(&s)).unwrap();
+    let bundle = splinetrack_core::runtime::bundle_of_controllers(&s, &certified(&s)).unwrap();
     let good = serde_json::to_value(ControllerDoc::from(&bundle)).unwrap();
     let refused = |edit: &dyn Fn(&mut Value)| -> Vec<String> {
         let mut v = good.clone();

@@ -486,7 +486,8 @@ impl Example {
     }
 
     fn bundle(&self) -> Bundle {
-        Bundle::new(&self.scenario, &self.controllers).expect("a bundle")
+        splinetrack_core::runtime::bundle_of_controllers(&self.scenario, &self.controllers)
+            .expect("a bundle")
     }
 
     /// Each agent's path rows of a rollout sampled at every step.

@@ -9,7 +9,8 @@
 //! - [`synthesis`]: per cell, the conic program of the certificate, solved with Clarabel
 //!   ([`conic`]), its independent check and the diagnosis of infeasible cells;
 //! - [`runtime`]: the certified controllers as a robot runs them: a bundle of everything the
-//!   robot needs and a tracker that turns measurements into commands;
+//!   robot needs and a tracker that turns measurements into commands (the `splinetrack-runtime`
+//!   crate, re-exported, with the bundle of a solved scenario);
 //! - [`rollout`]: simulated agents of the switched closed loop, run on the runtime's tracker;
 //! - [`planning`]: certified routes from a start to a goal;
 //! - [`fleet`]: many robots' routes on one shared clock, scheduled so that their tube certificates
@@ -29,10 +30,12 @@
 #[cfg(not(feature = "openblas"))]
 use splinetrack_lapack as _;
 
+// The modules the runtime shares with the core live in the runtime crate, which a robot links
+// without the solver; they keep their paths here.
+pub use splinetrack_runtime::{dynamics, error, spline};
+
 pub mod cancel;
 pub mod conic;
-pub mod dynamics;
-pub mod error;
 pub mod fleet;
 pub mod geometry;
 pub mod limits;
@@ -42,7 +45,6 @@ pub mod render;
 pub mod rollout;
 pub mod runtime;
 pub mod scenario;
-pub mod spline;
 pub mod synthesis;
 pub mod tolerance;
 pub mod trajectory;

@@ -49,7 +49,7 @@ impl Default for Limits {
         Limits {
             max_cells: 10_000,
             max_walls_per_cell: 256,
-            max_degree: 15,
+            max_degree: crate::spline::MAX_DEGREE,
             max_dimension: 6,
             max_inputs: 12,
             max_vertex_subsets: 2_000_000,

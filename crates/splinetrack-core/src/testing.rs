@@ -69,7 +69,7 @@ pub fn leg(g: DMatrix<f64>, points: &[&[f64]], gamma: f64) -> crate::runtime::Le
     );
     let gain = crate::synthesis::Gain::from_g(g, s.dynamics(), points.len() - 1);
     let controller = crate::synthesis::Controller { gain, gamma };
-    crate::runtime::Bundle::new(&s, &[controller])
+    crate::runtime::bundle_of_controllers(&s, &[controller])
         .expect("one controller for one cell")
         .legs()[0]
         .clone()

@@ -6,6 +6,13 @@
 //! "Relative" tolerances are multiplied by the data's scale (a cell's extent, the largest entry of
 //! a matrix, the gain bound), so that results do not depend on units or on where a cell lies.
 
+// The tolerances the runtime uses live in the runtime crate (a robot links them); they are the
+// core's as well.
+pub use splinetrack_runtime::tolerance::{
+    ACTUATION_RANK_REL, CLOCK_END_REL, CLOSEST_TIME, NORMALS_RANK, POINT_REL, TUBE_REL,
+    ZERO_NORMAL_REL,
+};
+
 // ---------------------------------------------------------------------------------------------
 // Certificates (synthesis, the independent check, the diagnosis)
 // ---------------------------------------------------------------------------------------------
@@ -48,22 +55,9 @@ pub const ROUND_UP_GUARD: f64 = 1e-9;
 // Dynamics, cells and polygons
 // ---------------------------------------------------------------------------------------------
 
-/// A point lies in a cell, and two points are equal, to this relative to the cell's scale.
-pub const POINT_REL: f64 = 1e-9;
-
 /// Singular values below this relative to the scale count as zero (affine dimension of a
 /// cell's vertices, rank of a wall matrix).
 pub const RANK_REL: f64 = 1e-9;
-
-/// Unit wall normals span fewer than `d` directions when a singular value is below this.
-pub const NORMALS_RANK: f64 = 1e-10;
-
-/// `B` lacks full row rank when a singular value is below this times its largest singular value
-/// and its larger dimension.
-pub const ACTUATION_RANK_REL: f64 = 1e-10;
-
-/// A wall normal shorter than this relative to the largest entry of its row is zero.
-pub const ZERO_NORMAL_REL: f64 = 1e-12;
 
 /// A half-space cell whose largest inscribed ball has a radius at most this relative to its
 /// scale has empty interior.
@@ -121,13 +115,6 @@ pub const TUBE_SLOWDOWN_MARGIN: f64 = 1e-6;
 // Splines and rollouts
 // ---------------------------------------------------------------------------------------------
 
-/// The closest-point search on a segment stops when its bracket in `τ` is this narrow (s).
-pub const CLOSEST_TIME: f64 = 1e-13;
-
-/// The runtime's clock has reached a segment's end when it is within this fraction of the
-/// segment's duration of it (a sum of many steps of `rate · dt` falls short of `T` by rounding).
-pub const CLOCK_END_REL: f64 = 1e-12;
-
 /// Two rollout times closer than this fraction of `dt` are the same instant.
 pub const EVENT_REL: f64 = 1e-9;
 
@@ -156,9 +143,6 @@ pub const DECAY_ABS_EXACT: f64 = 1e-9;
 /// ...and this for unicycles, which are integrated (RK4), not stepped exactly: their look-ahead
 /// point carries that error.
 pub const DECAY_ABS_UNICYCLE: f64 = 1e-7;
-
-/// The tube holds while `‖e‖ ≤ ρ (1 + TUBE_REL)` (method §7).
-pub const TUBE_REL: f64 = 1e-9;
 
 // ---------------------------------------------------------------------------------------------
 // Fleets

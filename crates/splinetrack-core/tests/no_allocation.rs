@@ -7,7 +7,7 @@ use std::cell::Cell as Counter;
 
 use nalgebra::{DMatrix, Vector2};
 use splinetrack_core::dynamics::Dynamics;
-use splinetrack_core::runtime::{Bundle, Governor, Mode, Tracker};
+use splinetrack_core::runtime::{bundle_of_controllers, Governor, Mode, Tracker};
 use splinetrack_core::scenario::{Cell, Certificate, Parameters, Scenario};
 use splinetrack_core::spline::Bezier;
 use splinetrack_core::synthesis::{Controller, Gain};
@@ -81,7 +81,7 @@ fn a_step_allocates_nothing() {
             gamma: 3.0,
         })
         .collect();
-    let bundle = Bundle::new(&scenario, &controllers).unwrap();
+    let bundle = bundle_of_controllers(&scenario, &controllers).unwrap();
     let mut tracker = Tracker::start(&bundle, &[0.5, 1.1], None).unwrap();
     tracker.set_governor(Some(Governor::default()));
     let (mut x, mut u, mut vw) = ([0.5, 1.1], [0.0; 2], [0.0; 2]);

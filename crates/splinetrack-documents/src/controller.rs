@@ -11,7 +11,7 @@ use crate::HalfspacesDoc;
 use splinetrack_core::dynamics::Dynamics;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::geometry::Polytope;
-use splinetrack_core::runtime::{Bundle, BundleParts, Law, LegParts};
+use splinetrack_core::runtime::{Bundle, BundleParts, Halfspaces, Law, LegParts};
 use splinetrack_core::scenario::Certificate;
 use splinetrack_core::spline::Bezier;
 
@@ -307,7 +307,28 @@ impl ControllerDoc {
             ) {
                 (Some(f), g) if g.len() == normals && g.iter().all(|v| v.is_finite()) => {
                     match Polytope::from_halfspaces(f, g) {
-                        Ok(p) => Some(p),
+                        // the runtime checks what its tracker relies on; that the cell is
+                        // bounded takes a linear program, the core's
+                        Ok(p) if p.walls() > d && !p.is_bounded().unwrap_or(false) => {
+                            errs.push(
+                                C::UnboundedCell,
+                                at("cell"),
+                                format!(
+                                    "a cell of {} walls that is not bounded: a cell in {d} \
+                                     dimensions is bounded by at least {} walls",
+                                    p.walls(),
+                                    d + 1
+                                ),
+                            );
+                            None
+                        }
+                        Ok(p) => {
+                            Halfspaces::from_unit_normals(p.normals().clone(), p.offsets().clone())
+                                .map_err(|e| {
+                                    errs.push(C::ZeroNormal, at("cell/normals"), e.to_string())
+                                })
+                                .ok()
+                        }
                         Err(e) => {
                             errs.push(C::ZeroNormal, at("cell/normals"), e.to_string());
                             None

@@ -31,7 +31,7 @@ pub fn router() -> Router<AppState> {
 /// The bundle of a stored scenario whose every cell is certified, or 422 `not_certified` naming
 /// the cells that are not.
 pub(crate) fn bundle_of(s: &Stored) -> Result<Bundle, ApiError> {
-    Bundle::from_solution(&s.scenario, &s.solution).map_err(|e| match e {
+    splinetrack_core::runtime::bundle(&s.scenario, &s.solution).map_err(|e| match e {
         BundleError::NotCertified { cells } => ApiError::NotCertified(cells),
         BundleError::Unsupported { cell, why } => {
             tracing::error!(cell, why, "a certified gain the runtime cannot run");

@@ -258,21 +258,7 @@ impl Polytope {
     }
 }
 
-/// `C(n, k)`, saturating at `u64::MAX` (the cost of vertex enumeration, checked against budgets).
-pub fn binomial(n: u64, k: u64) -> u64 {
-    if k > n {
-        return 0;
-    }
-    let k = k.min(n - k);
-    let mut r: u64 = 1;
-    for i in 0..k {
-        r = match r.checked_mul(n - i) {
-            Some(v) => v / (i + 1),
-            None => return u64::MAX,
-        };
-    }
-    r
-}
+pub use splinetrack_runtime::spline::binomial;
 
 #[cfg(test)]
 mod tests {

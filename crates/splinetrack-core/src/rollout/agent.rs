@@ -12,7 +12,7 @@ use super::outcome::{AgentError, AgentErrorCode, AgentOutcome, Switch};
 use super::spec::{step_count, AgentStart, Clock, Control, Model, Noise, Push, RolloutSpec};
 use super::unicycle::Unicycle;
 use crate::cancel::{Cancel, Cancelled, POLL_STEPS};
-use crate::runtime::{Bundle, Mode, StartError, Status, Tracker};
+use crate::runtime::{bundle_of_controllers, Bundle, Mode, StartError, Status, Tracker};
 use crate::scenario::Scenario;
 use crate::synthesis::{disturbance_speed, Controller};
 use crate::tolerance::{
@@ -80,7 +80,7 @@ impl<'a> World<'a> {
         let (Some(goal), true) = (goal, controllers.len() == cells) else {
             return Err(no_controller());
         };
-        let bundle = Bundle::new(scenario, controllers).map_err(|_| no_controller())?;
+        let bundle = bundle_of_controllers(scenario, controllers).map_err(|_| no_controller())?;
         let loops: Vec<ClosedLoop> = bundle
             .legs()
             .iter()

@@ -196,7 +196,7 @@ fn with_random_heading(start: DVector<f64>, rng: &mut ChaCha8Rng) -> AgentStart 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runtime::{Bundle, StartError, Tracker};
+    use crate::runtime::{bundle_of_controllers, StartError, Tracker};
     use crate::scenario::Parameters;
     use crate::synthesis::{Controller, Gain};
     use crate::testing::{polygon, scenario};
@@ -212,7 +212,7 @@ mod tests {
                 gamma: 1.0,
             })
             .collect();
-        let bundle = Bundle::new(s, &controllers).unwrap();
+        let bundle = bundle_of_controllers(s, &controllers).unwrap();
         match Tracker::start(&bundle, a.start.as_slice(), a.cell) {
             Ok(t) => Ok(t.segment()),
             Err(StartError::OutsideCells(_)) => Err(AgentErrorCode::OutsideCells),

@@ -32,7 +32,7 @@ fn bundle(s: &Scenario, gamma: f64) -> Bundle {
             gamma,
         })
         .collect();
-    Bundle::new(s, &controllers).unwrap()
+    bundle_of_controllers(s, &controllers).unwrap()
 }
 
 fn step(tr: &mut Tracker, dt: f64, x: [f64; 2]) -> (Status, [f64; 2]) {
@@ -269,7 +269,7 @@ fn a_cell_certificate_covers_the_rates_down_to_its_floor_and_the_tracker_keeps_t
     assert!(walls_hold(1.0) && walls_hold(floor + 1e-6) && walls_hold(0.8));
     assert!(!walls_hold(floor - 1e-3));
     let controllers = [Controller { gain, gamma: 4.5 }];
-    let b = Bundle::new(&s, &controllers).unwrap();
+    let b = bundle_of_controllers(&s, &controllers).unwrap();
     assert!((b.legs()[0].min_rate() - floor).abs() < 1e-15);
     let mut tr = Tracker::start(&b, &[0.5, 1.9], None).unwrap();
     tr.set_rate(0.0);
@@ -293,7 +293,7 @@ fn a_bundle_needs_a_controller_for_every_cell() {
         gamma: 1.0,
     }];
     assert_eq!(
-        Bundle::new(&s, &one),
+        bundle_of_controllers(&s, &one),
         Err(BundleError::NotCertified { cells: vec![1] })
     );
 }
@@ -342,59 +342,6 @@ fn a_bundle_rebuilt_from_its_parts_is_the_same_and_bad_parts_are_refused_with_po
     );
 }
 
-/// The tracker's evaluation of the reference (a division-free Bernstein sum) is the curve's: to
-/// 10⁻¹³ of its size for every degree up to the limit of 15, in one to four dimensions, at the ends
-/// and inside; and the leg's clearance is its cell's.
-#[test]
-fn the_runtime_evaluates_the_reference_and_the_clearance_as_the_geometry_does() {
-    use crate::spline::Bezier;
-    let mut seed = 7u64;
-    let mut next = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
-    for d in 1..=4 {
-        for n in 1..=15 {
-            let points = DMatrix::from_fn(d, n + 1, |_, _| 10.0 * next() - 5.0);
-            let segment = Bezier::new(points, 2.5).unwrap();
-            let cell = crate::geometry::Polytope::from_halfspaces(
-                DMatrix::from_fn(2 * d, d, |i, j| {
-                    if i % d == j {
-                        if i < d {
-                            1.0
-                        } else {
-                            -1.0
-                        }
-                    } else {
-                        0.0
-                    }
-                }),
-                nalgebra::DVector::from_element(2 * d, 6.0),
-            )
-            .unwrap();
-            let leg = Leg::assemble_for_tests(segment.clone(), cell.clone(), d);
-            let (mut p, mut v) = (vec![0.0; d], vec![0.0; d]);
-            for tau in [0.0, 0.3, 1.25, 2.0, 2.5, 3.0] {
-                leg.position_velocity(tau, &mut p, &mut v);
-                let (pe, ve) = (segment.eval(tau), segment.derivative(1, tau));
-                for k in 0..d {
-                    assert!(
-                        (p[k] - pe[k]).abs() < 1e-13 * 5.0,
-                        "d {d} n {n} τ {tau}: {p:?} {pe}"
-                    );
-                    assert!(
-                        (v[k] - ve[k]).abs() < 1e-12 * ve.amax().max(1.0),
-                        "d {d} n {n} τ {tau}"
-                    );
-                }
-                assert_eq!(leg.clearance_at(&p), cell.clearance(&p));
-            }
-        }
-    }
-}
-
 /// A paused clock does not stop the rules of the segment's end: at `τ = T` with the rate at 0 the
 /// robot still switches once it is in the next cell, and a step of `dt = 0` gives the command
 /// without moving the clock.
@@ -438,7 +385,7 @@ fn the_tracker_runs_a_one_dimensional_route() {
             gamma: 2.0,
         })
         .collect();
-    let b = Bundle::new(&s, &controllers).unwrap();
+    let b = bundle_of_controllers(&s, &controllers).unwrap();
     let mut tr = Tracker::start(&b, &[2.0], None).unwrap();
     assert!((tr.tau() - 1.5).abs() < 1e-9, "{}", tr.tau());
     let mut u = [0.0];

@@ -14,24 +14,8 @@ use crate::limits::Limits;
 use crate::spline::Bezier;
 use crate::tolerance::POINT_REL;
 
-/// Which certificate a cell's controller is synthesized with.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Certificate {
-    /// Method §3: every start in the shrunk cell, a barrier per wall.
-    Cell,
-    /// Method §7: starts within `radius` (ρ, m) of the reference; the error stays in that tube.
-    Tube { radius: f64 },
-}
-
-impl Certificate {
-    /// ρ for a tube certificate.
-    pub fn tube_radius(&self) -> Option<f64> {
-        match self {
-            Certificate::Cell => None,
-            Certificate::Tube { radius } => Some(*radius),
-        }
-    }
-}
+// the runtime's type: a bundle carries it
+pub use splinetrack_runtime::Certificate;
 
 /// Synthesis parameters (method §1, §7). Invariants ([`Parameters::validate`]): all finite;
 /// `max_gain`, `barrier_rate` > 0; `clearance`, `disturbance_bound` ≥ 0; `max_input`, `max_speed`

@@ -16,27 +16,8 @@ use crate::conic::{Affine, ConicProgram, ConicSolution, SolverLimits};
 use crate::dynamics::Dynamics;
 use crate::tolerance;
 
-/// `β = w̄ · max_{s ∈ {−1,1}^m} ‖B s‖₂`: exactly the largest `‖B w‖₂` over `‖w‖∞ ≤ w̄` (a convex
-/// function is largest at a vertex of the box; `s` and `−s` agree, so `2^{m−1}` vertices).
-pub fn disturbance_speed(dynamics: &Dynamics, wbar: f64) -> f64 {
-    if wbar == 0.0 {
-        return 0.0;
-    }
-    let b = dynamics.b();
-    let m = b.ncols();
-    let mut best: f64 = 0.0;
-    for signs in 0..(1u64 << m.saturating_sub(1)) {
-        let s = DVector::from_fn(m, |j, _| {
-            if j + 1 < m && (signs >> j) & 1 == 1 {
-                -1.0
-            } else {
-                1.0
-            }
-        });
-        best = max_or_nan(best, (b * s).norm());
-    }
-    wbar * best
-}
+// `disturbance_speed` (β) is the runtime's: the tracker's governor needs it too.
+pub use crate::dynamics::disturbance_speed;
 
 /// The reference's columns: control points and `V₀` (velocity control points and rest).
 struct Reference {

@@ -1,6 +1,6 @@
 //! The robot's linear dynamics `ẋ = A x + B (u + w)` with position output (method §1).
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
 /// Invariants: `a` is `d × d`, `b` is `d × m` with rank `d`, `b_pinv = B⁺` (so `B B⁺ = I`).
 #[derive(Debug, Clone, PartialEq)]
@@ -74,6 +74,34 @@ impl Dynamics {
                 .enumerate()
                 .all(|(k, v)| *v == if k % (self.dim() + 1) == 0 { 1.0 } else { 0.0 })
     }
+}
+
+/// `β = w̄ · max_{s ∈ {−1,1}^m} ‖B s‖₂`: exactly the largest `‖B w‖₂` over `‖w‖∞ ≤ w̄` (a convex
+/// function is largest at a vertex of the box; `s` and `−s` agree, so `2^{m−1}` vertices).
+pub fn disturbance_speed(dynamics: &Dynamics, wbar: f64) -> f64 {
+    if wbar == 0.0 {
+        return 0.0;
+    }
+    let b = dynamics.b();
+    let m = b.ncols();
+    let mut best: f64 = 0.0;
+    for signs in 0..(1u64 << m.saturating_sub(1)) {
+        let s = DVector::from_fn(m, |j, _| {
+            if j + 1 < m && (signs >> j) & 1 == 1 {
+                -1.0
+            } else {
+                1.0
+            }
+        });
+        let norm = (b * s).norm();
+        // NaN stays NaN (f64::max would drop it)
+        best = if best.is_nan() || norm.is_nan() {
+            f64::NAN
+        } else {
+            best.max(norm)
+        };
+    }
+    wbar * best
 }
 
 #[cfg(test)]

@@ -3,22 +3,40 @@
 
 use nalgebra::DMatrix;
 
-use super::law::Law;
-use crate::dynamics::Dynamics;
+use crate::cell::Halfspaces;
+use crate::dynamics::{disturbance_speed, Dynamics};
 use crate::error::{ptr, ErrorCode as C, Errors, Invalid};
-use crate::geometry::Polytope;
-use crate::scenario::{Certificate, Scenario};
-use crate::spline::Bezier;
-use crate::synthesis::{disturbance_speed, rate_floor, CellProblem, Controller, ScenarioSolution};
+use crate::law::Law;
+use crate::spline::{binomial, Bezier, MAX_DEGREE};
 use crate::tolerance::POINT_REL;
+
+/// Which certificate a cell's controller is synthesized with, and a bundle's carry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Certificate {
+    /// Method §3: every start in the shrunk cell, a barrier per wall.
+    Cell,
+    /// Method §7: starts within `radius` (ρ, m) of the reference; the error stays in that tube.
+    Tube { radius: f64 },
+}
+
+impl Certificate {
+    /// ρ for a tube certificate.
+    pub fn tube_radius(&self) -> Option<f64> {
+        match self {
+            Certificate::Cell => None,
+            Certificate::Tube { radius } => Some(*radius),
+        }
+    }
+}
 
 /// A solved scenario's controllers, ready to run: the dynamics, the certificate and its bounds,
 /// and per segment the reference, the gains, the certified rate, the least clock rate the
 /// certificate covers and the cell (shrunk by the clearance) to monitor.
 ///
-/// Built from a scenario whose every cell is certified ([`Bundle::new`]), or from parts read back
-/// from a document ([`Bundle::from_parts`]); its invariants (consistent dimensions, finite
-/// numbers, joined segments) hold either way, so a [`super::Tracker`] never has to check them.
+/// Built from parts read back from a document ([`Bundle::from_parts`], checked), or by the core
+/// from a scenario whose every cell is certified (`splinetrack_core::runtime::bundle`, through
+/// [`Bundle::from_certified_parts`]); its invariants (consistent dimensions, finite numbers,
+/// joined segments) hold either way, so a [`crate::Tracker`] never has to check them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bundle {
     scenario_id: String,
@@ -46,22 +64,11 @@ pub struct Leg {
     law: Law,
     gamma: f64,
     min_rate: f64,
-    cell: Polytope,
+    cell: Halfspaces,
     /// The cell's normals row after row, for the clearance of a measurement.
     normals: Vec<f64>,
     /// `1 / T`.
     inverse_duration: f64,
-}
-
-/// Why a bundle cannot be built from a solved scenario.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum BundleError {
-    /// These cells have no certified controller.
-    #[error("cells {cells:?} are not certified: every cell needs a certified controller")]
-    NotCertified { cells: Vec<usize> },
-    /// A controller the runtime cannot run (a gain of the wrong shape).
-    #[error("cell {cell}: {why}")]
-    Unsupported { cell: usize, why: String },
 }
 
 /// The parts of a bundle, as a document holds them (see [`Bundle::from_parts`]).
@@ -85,72 +92,17 @@ pub struct LegParts {
     pub law: Law,
     pub gamma: f64,
     pub min_rate: f64,
-    pub cell: Polytope,
+    pub cell: Halfspaces,
 }
 
 impl Bundle {
-    /// The bundle of a solved scenario, or the cells that are not certified.
-    pub fn from_solution(
-        scenario: &Scenario,
-        solution: &ScenarioSolution,
-    ) -> Result<Bundle, BundleError> {
-        let controllers = solution
-            .controllers()
-            .map_err(|cells| BundleError::NotCertified { cells })?;
-        Bundle::new(scenario, &controllers)
-    }
-
-    /// The bundle of `scenario` with one certified controller per cell (fewer: the missing cells
-    /// are named as not certified). The least rate of each cell is computed here from its gain
-    /// (see [`Leg::min_rate`]).
-    pub fn new(scenario: &Scenario, controllers: &[Controller]) -> Result<Bundle, BundleError> {
-        let cells = scenario.cells().len();
-        if controllers.len() < cells {
-            return Err(BundleError::NotCertified {
-                cells: (controllers.len()..cells).collect(),
-            });
-        }
-        let mut legs = Vec::with_capacity(cells);
-        for (e, controller) in controllers.iter().take(cells).enumerate() {
-            let law = Law::from_gain(&controller.gain).map_err(|why| BundleError::Unsupported {
-                cell: e,
-                why: why.0,
-            })?;
-            let problem = CellProblem::from_scenario(scenario, e);
-            legs.push(Leg::assemble(
-                scenario.segments()[e].clone(),
-                law,
-                controller.gamma,
-                rate_floor(&problem, &controller.gain),
-                scenario.cells()[e].shrunk().clone(),
-            ));
-        }
-        let params = scenario.params();
-        let switch_tolerance = match params.certificate {
-            Certificate::Cell => 0.0,
-            // method §7: ‖e‖ = ρ puts the state on the next cell's boundary
-            Certificate::Tube { .. } => POINT_REL * scenario.scale(),
-        };
-        Ok(Bundle {
-            scenario_id: scenario.id().to_string(),
-            dynamics: scenario.dynamics().clone(),
-            certificate: params.certificate,
-            clearance: params.clearance,
-            disturbance_bound: params.disturbance_bound,
-            disturbance_speed: disturbance_speed(scenario.dynamics(), params.disturbance_bound),
-            max_input: params.max_input,
-            max_speed: params.max_speed,
-            switch_tolerance,
-            legs,
-        })
-    }
-
     /// A bundle of parts read back from a document. Checked: at least one leg; every segment,
-    /// gain and cell of the dynamics' dimensions, degrees within the limit of
-    /// [`Limits::default`](crate::Limits); rates `γ` finite and positive; least rates in
-    /// `[0, 1]`; bounds finite and non-negative (positive when given); consecutive segments
-    /// joined (to 10⁻⁹ of the route's size); each cell bounded with at least `d + 1` walls and
-    /// holding its segment's control points and the switching point into it; and the gains of
+    /// gain and cell of the dynamics' dimensions, degrees within [`MAX_DEGREE`]; rates `γ` finite
+    /// and positive; least rates in `[0, 1]`; bounds finite and non-negative (positive when
+    /// given); consecutive segments joined (to 10⁻⁹ of the route's size); each cell with at least
+    /// `d + 1` walls whose normals span ℝ^d ([`Halfspaces::may_be_bounded`]: that they span it
+    /// positively, so that the cell is bounded, is the core's check, which needs a linear
+    /// program) and holding its segment's control points and the switching point into it; and the gains of
     /// the form of method §3 (`B K_1 = I`, `B K_0 = −(A + B K_y) = −G`) with `γ ≤ −λ_max(sym G)`,
     /// each to `10⁻⁹` relative. Pointers: `/segments/e/…`, `/tube_radius`, ….
     pub fn from_parts(parts: BundleParts) -> Result<Bundle, Invalid> {
@@ -187,17 +139,16 @@ impl Bundle {
             .iter()
             .flat_map(|l| l.segment.points().iter())
             .fold(1.0f64, |s, v| s.max(v.abs()));
-        let limits = crate::Limits::default();
         for (e, leg) in parts.legs.iter().enumerate() {
             let at = |field: &str| ptr(&format!("/segments/{e}"), field);
-            if leg.segment.degree() > limits.max_degree {
+            if leg.segment.degree() > MAX_DEGREE {
                 errs.push(
                     C::TooLarge,
                     at("control_points"),
                     format!(
                         "degree {} exceeds the limit of {}",
                         leg.segment.degree(),
-                        limits.max_degree
+                        MAX_DEGREE
                     ),
                 );
                 continue;
@@ -270,8 +221,18 @@ impl Bundle {
             }
         }
         errs.check()?;
+        Ok(Bundle::from_certified_parts(parts))
+    }
+
+    /// A bundle of parts the caller vouches for, unchecked: the core builds the bundles of
+    /// certified scenarios with it, whose parts hold [`Bundle::from_parts`]'s rules by
+    /// construction. The least rates and the switching tolerance are taken as given; `β` is
+    /// computed. Parts read from anywhere else go through [`Bundle::from_parts`]: a tracker of
+    /// a bundle that breaks the rules may panic (no legs, slices of the wrong length) or command
+    /// what no certificate covers.
+    pub fn from_certified_parts(parts: BundleParts) -> Bundle {
         let beta = disturbance_speed(&parts.dynamics, parts.disturbance_bound);
-        Ok(Bundle {
+        Bundle {
             scenario_id: parts.scenario_id,
             dynamics: parts.dynamics,
             certificate: parts.certificate,
@@ -286,7 +247,7 @@ impl Bundle {
                 .into_iter()
                 .map(|l| Leg::assemble(l.segment, l.law, l.gamma, l.min_rate, l.cell))
                 .collect(),
-        })
+        }
     }
 
     /// The id of the scenario the bundle was built from.
@@ -373,7 +334,7 @@ fn check_cell(
     errs: &mut Errors,
 ) {
     let d = leg.cell.dim();
-    if leg.cell.walls() <= d || !leg.cell.is_bounded().unwrap_or(false) {
+    if !leg.cell.may_be_bounded() {
         errs.push(
             C::UnboundedCell,
             at("cell"),
@@ -446,7 +407,7 @@ fn check_law(dynamics: &Dynamics, leg: &LegParts, at: &dyn Fn(&str) -> String, e
 }
 
 impl Leg {
-    fn assemble(segment: Bezier, law: Law, gamma: f64, min_rate: f64, cell: Polytope) -> Leg {
+    fn assemble(segment: Bezier, law: Law, gamma: f64, min_rate: f64, cell: Halfspaces) -> Leg {
         let derivatives: Vec<DMatrix<f64>> = (0..=segment.degree())
             .map(|q| segment.derivative_points(q))
             .collect();
@@ -456,7 +417,7 @@ impl Leg {
                 let n = points.ncols() - 1;
                 let mut w = points.as_slice().to_vec();
                 for (i, point) in w.chunks_mut(points.nrows()).enumerate() {
-                    let c = crate::geometry::binomial(n as u64, i as u64) as f64;
+                    let c = binomial(n as u64, i as u64) as f64;
                     point.iter_mut().for_each(|v| *v *= c);
                 }
                 w
@@ -482,7 +443,7 @@ impl Leg {
 
     /// A leg of `segment` and `cell` with a zero gain, to test the evaluation alone.
     #[cfg(test)]
-    pub(super) fn assemble_for_tests(segment: Bezier, cell: Polytope, d: usize) -> Leg {
+    pub(crate) fn assemble_for_tests(segment: Bezier, cell: Halfspaces, d: usize) -> Leg {
         let zero = DMatrix::zeros(d, d);
         let law = Law::new(zero.clone(), zero.clone(), zero).expect("square gains");
         Leg::assemble(segment, law, 1.0, 0.0, cell)
@@ -536,20 +497,20 @@ impl Leg {
     }
 
     /// The cell shrunk by the clearance: `clearance(x) = min_i (g_i − f_iᵀx) ≥ 0` inside.
-    pub fn cell(&self) -> &Polytope {
+    pub fn cell(&self) -> &Halfspaces {
         &self.cell
     }
 
     /// `P_{e,n}`, the switching point (or the goal on the last leg), component `k`.
     #[inline]
-    pub(super) fn end(&self, k: usize) -> f64 {
+    pub(crate) fn end(&self, k: usize) -> f64 {
         let p = self.segment.points();
         p[(k, p.ncols() - 1)]
     }
 
     /// `s^q p^(q)(τ)` into `out` (length `d`), τ clamped to `[0, T]` (zero beyond the degree).
     /// No allocation.
-    pub(super) fn derivative_into(&self, q: usize, tau: f64, rate: f64, out: &mut [f64]) {
+    pub(crate) fn derivative_into(&self, q: usize, tau: f64, rate: f64, out: &mut [f64]) {
         let Some(weighted) = self.weighted.get(q) else {
             out.fill(0.0);
             return;
@@ -570,7 +531,7 @@ impl Leg {
     /// `p(τ)` and `p′(τ)` into `p` and `v` (length `d`), τ clamped to `[0, T]`: the tracker's
     /// evaluation, both at one `τ / T`. No allocation.
     #[inline]
-    pub(super) fn position_velocity(&self, tau: f64, p: &mut [f64], v: &mut [f64]) {
+    pub(crate) fn position_velocity(&self, tau: f64, p: &mut [f64], v: &mut [f64]) {
         let s = self.fraction(tau);
         bernstein(&self.weighted[0], s, p);
         match self.weighted.get(1) {
@@ -609,7 +570,7 @@ impl Leg {
 
     /// The reference in use at τ with the clock at rate `s`, `(p, s p′, s² p″, …)` (its derivatives
     /// in real time), into `out` of length `d (n + 1)`.
-    pub(super) fn reference_into(&self, tau: f64, rate: f64, out: &mut [f64]) {
+    pub(crate) fn reference_into(&self, tau: f64, rate: f64, out: &mut [f64]) {
         let d = self.segment.dim();
         for (q, chunk) in out.chunks_mut(d).enumerate() {
             self.derivative_into(q, tau, rate, chunk);

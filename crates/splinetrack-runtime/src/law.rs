@@ -2,8 +2,6 @@
 
 use nalgebra::DMatrix;
 
-use crate::synthesis::Gain;
-
 /// The gains of one cell's controller, `[K_y K_0 K_1]` (`m × 3d`): `u = K_y x + K_0 p + K_1 v` with
 /// `x` the measured position, `p` the reference position and `v` the reference velocity in use
 /// (`s · p′(τ)` when the clock runs at rate `s`). The higher gains `K_q`, `q ≥ 2`, of the
@@ -25,21 +23,6 @@ pub struct Law {
 pub struct LawError(pub String);
 
 impl Law {
-    /// The law of a synthesized gain (its `K_q`, `q ≥ 2`, must vanish).
-    pub fn from_gain(gain: &Gain) -> Result<Law, LawError> {
-        let (m, d) = gain.k_y.shape();
-        let zero = DMatrix::zeros(m, d);
-        let k0 = gain.k_p.first().unwrap_or(&zero);
-        let k1 = gain.k_p.get(1).unwrap_or(&zero);
-        if let Some(q) = (2..gain.k_p.len()).find(|&q| gain.k_p[q].iter().any(|&v| v != 0.0)) {
-            return Err(LawError(format!(
-                "the gain K_{q} is not zero: the runtime runs the controllers of method §3, whose \
-                 gains beyond K_1 vanish"
-            )));
-        }
-        Law::new(gain.k_y.clone(), k0.clone(), k1.clone())
-    }
-
     /// The law of `K_y`, `K_0`, `K_1`, each `m × d` with `m, d ≥ 1`.
     pub fn new(k_y: DMatrix<f64>, k_0: DMatrix<f64>, k_1: DMatrix<f64>) -> Result<Law, LawError> {
         let shape = k_y.shape();

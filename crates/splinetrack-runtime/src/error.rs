@@ -2,8 +2,8 @@
 //! offending value as a JSON pointer (RFC 6901) relative to what was being built, and a sentence a
 //! person can act on. All errors of one input are collected.
 //!
-//! The checked constructors of the core ([`crate::scenario::Cell`], [`crate::scenario::Scenario`],
-//! …) point into their own arguments (`/segments/3/control_points/2`); a caller that built those
+//! The checked constructors of the runtime and the core ([`crate::spline::Bezier`],
+//! [`crate::Bundle::from_parts`], the core's cells and scenarios, …) point into their own arguments (`/segments/3/control_points/2`); a caller that built those
 //! arguments from a larger document prefixes its own path with [`Invalid::within`].
 
 use std::fmt;

@@ -5,6 +5,10 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::error::{ptr, ErrorCode, Errors, Invalid};
 
+/// The highest degree of a segment the runtime reads back ([`crate::Bundle::from_parts`]), and
+/// the default limit of the core's checked constructors.
+pub const MAX_DEGREE: usize = 15;
+
 /// A Bézier curve of degree `n ≥ 1` in ℝ^d traversed in `duration` seconds:
 /// `p(τ) = Σ_i P_i b_{i,n}(τ/T)`. Invariants: at least two control points, `duration > 0`, finite data.
 #[derive(Debug, Clone, PartialEq)]
@@ -227,7 +231,7 @@ pub fn rest_state(c: &DVector<f64>, n: usize) -> DVector<f64> {
 
 /// The point at `s ∈ [0, 1]` of the Bernstein polynomial with coefficients `points` (one per
 /// column; a single row for a scalar polynomial).
-pub(crate) fn de_casteljau(points: &DMatrix<f64>, s: f64) -> DVector<f64> {
+pub fn de_casteljau(points: &DMatrix<f64>, s: f64) -> DVector<f64> {
     let mut work = points.clone();
     let n = work.ncols();
     for level in 1..n {
@@ -243,7 +247,7 @@ pub(crate) fn de_casteljau(points: &DMatrix<f64>, s: f64) -> DVector<f64> {
 
 /// The coefficients of the same polynomial on `[0, s]` and on `[s, 1]` (de Casteljau's
 /// subdivision; one coefficient per column, any number of rows).
-pub(crate) fn subdivide(points: &DMatrix<f64>, s: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+pub fn subdivide(points: &DMatrix<f64>, s: f64) -> (DMatrix<f64>, DMatrix<f64>) {
     let n = points.ncols();
     let mut work = points.clone();
     let mut left = DMatrix::zeros(points.nrows(), n);
@@ -263,7 +267,7 @@ pub(crate) fn subdivide(points: &DMatrix<f64>, s: f64) -> (DMatrix<f64>, DMatrix
 
 /// The coefficients of the same polynomial restricted to `[s0, s1] ⊆ [0, 1]` and reparametrized
 /// to `[0, 1]`.
-pub(crate) fn restrict(points: &DMatrix<f64>, s0: f64, s1: f64) -> DMatrix<f64> {
+pub fn restrict(points: &DMatrix<f64>, s0: f64, s1: f64) -> DMatrix<f64> {
     let head = if s1 < 1.0 {
         subdivide(points, s1).0
     } else {
@@ -277,7 +281,7 @@ pub(crate) fn restrict(points: &DMatrix<f64>, s0: f64, s1: f64) -> DMatrix<f64> 
 }
 
 /// The coefficients of the same polynomial written in degree `degree` (at least its own).
-pub(crate) fn elevate(points: &DMatrix<f64>, degree: usize) -> DMatrix<f64> {
+pub fn elevate(points: &DMatrix<f64>, degree: usize) -> DMatrix<f64> {
     let mut p = points.clone();
     while p.ncols() < degree + 1 {
         // degree n → n + 1: Q_i = i/(n+1) P_{i−1} + (1 − i/(n+1)) P_i
@@ -299,7 +303,7 @@ pub(crate) fn elevate(points: &DMatrix<f64>, degree: usize) -> DMatrix<f64> {
 
 /// The Bernstein coefficients (degree `2n`) of `‖Δ(s)‖²`, where `Δ` has the Bernstein coefficients
 /// `delta` (degree `n`, one column each): `c_k = Σ_{i+j=k} C(n,i) C(n,j) / C(2n,k) ⟨Δ_i, Δ_j⟩`.
-pub(crate) fn squared_norm(delta: &DMatrix<f64>) -> DVector<f64> {
+pub fn squared_norm(delta: &DMatrix<f64>) -> DVector<f64> {
     let n = delta.ncols() - 1;
     let mut c = DVector::zeros(2 * n + 1);
     for i in 0..=n {
@@ -338,8 +342,24 @@ fn golden_min(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
         .fold(mid, |best, s| if f(s) < f(best) { s } else { best })
 }
 
-pub(crate) fn binom(n: usize, k: usize) -> f64 {
+pub fn binom(n: usize, k: usize) -> f64 {
     (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
+}
+
+/// `C(n, k)`, saturating at `u64::MAX` (the cost of vertex enumeration, checked against budgets).
+pub fn binomial(n: u64, k: u64) -> u64 {
+    if k > n {
+        return 0;
+    }
+    let k = k.min(n - k);
+    let mut r: u64 = 1;
+    for i in 0..k {
+        r = match r.checked_mul(n - i) {
+            Some(v) => v / (i + 1),
+            None => return u64::MAX,
+        };
+    }
+    r
 }
 
 #[cfg(test)]
