@@ -1,6 +1,7 @@
-//! The boundaries of the house, checked from the lock file's resolved graph: the functional core
-//! pulls in no service, CLI or wire-format framework; the documents no service or CLI; and every
-//! crate's `rust-version` is at least that of everything it builds.
+//! The boundaries of the house, checked from the lock file's resolved graph: the runtime a robot
+//! links pulls in no solver, BLAS/LAPACK, async runtime, HTTP stack or serde, and builds alone; the
+//! functional core pulls in no service, CLI or wire-format framework; the documents no service or
+//! CLI; and every crate's `rust-version` is at least that of everything it builds.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::process::Command;
@@ -97,6 +98,140 @@ fn version(v: &str) -> [u64; 3] {
     out
 }
 
+/// `cargo` in the workspace with `args`, which must succeed: its standard output.
+fn cargo(args: &[&str]) -> String {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("cargo runs");
+    assert!(
+        out.status.success(),
+        "cargo {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("cargo prints UTF-8")
+}
+
+/// What a robot that links splinetrack-runtime builds must not hold, by package name: the
+/// solver and its BLAS/LAPACK (built in or the system's), an async runtime, an HTTP stack,
+/// the core (which holds them), and serde (a wire format is the robot's choice).
+fn forbidden_in_the_runtime(name: &str) -> bool {
+    ["clarabel", "blas", "lapack", "gfortran"]
+        .iter()
+        .any(|part| name.contains(part))
+        || [
+            "splinetrack-core",
+            "splinetrack-documents",
+            "tokio",
+            "mio",
+            "futures",
+            "axum",
+            "hyper",
+            "hyper-util",
+            "tower",
+            "reqwest",
+            "rayon",
+            "serde",
+            "serde_json",
+        ]
+        .contains(&name)
+}
+
+/// The packages `cargo tree -p splinetrack-runtime` lists (normal and build dependencies, the
+/// crate's own features resolved as `cargo build -p splinetrack-runtime` resolves them, not
+/// unified with the workspace's), with `extra` arguments.
+fn runtime_tree(extra: &[&str]) -> BTreeSet<String> {
+    let mut args = vec![
+        "tree",
+        "--locked",
+        "-p",
+        "splinetrack-runtime",
+        "-e",
+        "normal,build",
+        "--prefix",
+        "none",
+        "--format",
+        "{p}",
+    ];
+    args.extend_from_slice(extra);
+    cargo(&args)
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn the_runtime_a_robot_links_builds_no_solver_blas_async_http_or_serde() {
+    for features in [
+        &[][..],
+        &["--all-features"][..],
+        &["--no-default-features"][..],
+    ] {
+        let names = runtime_tree(features);
+        assert!(
+            names.contains("splinetrack-runtime") && names.contains("nalgebra"),
+            "cargo tree {features:?} lists {names:?}"
+        );
+        let bad: Vec<&String> = names
+            .iter()
+            .filter(|n| forbidden_in_the_runtime(n))
+            .collect();
+        assert!(
+            bad.is_empty(),
+            "splinetrack-runtime ({features:?}) builds {bad:?}"
+        );
+    }
+    // the lock file's graph says the same (features unified over the workspace), and the crate's
+    // own manifest names only these normal dependencies
+    let m = metadata();
+    let g = Graph::new(&m);
+    let names = g.names_in(&g.closure("splinetrack-runtime"));
+    let bad: Vec<&&str> = names
+        .iter()
+        .filter(|n| forbidden_in_the_runtime(n))
+        .collect();
+    assert!(bad.is_empty(), "splinetrack-runtime depends on {bad:?}");
+    let package = m["packages"]
+        .as_array()
+        .expect("packages")
+        .iter()
+        .find(|p| p["name"] == "splinetrack-runtime")
+        .expect("the runtime is a workspace member");
+    let direct: BTreeSet<&str> = package["dependencies"]
+        .as_array()
+        .expect("dependencies")
+        .iter()
+        .filter(|d| d["kind"].is_null() || d["kind"] == "build")
+        .map(|d| d["name"].as_str().expect("name"))
+        .collect();
+    assert_eq!(direct, BTreeSet::from(["nalgebra", "thiserror"]));
+    // and the core takes the runtime from the crate rather than keeping a copy
+    assert!(g
+        .names_in(&g.closure("splinetrack-core"))
+        .contains("splinetrack-runtime"));
+}
+
+/// The runtime compiles on its own, with only its own dependencies and features (in a target
+/// directory of its own, so as not to wait for the build of this test; checked, not linked).
+#[test]
+fn the_runtime_builds_alone() {
+    let target = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("runtime-alone");
+    let target = target.to_str().expect("a UTF-8 path");
+    cargo(&[
+        "check",
+        "--locked",
+        "--offline",
+        "-p",
+        "splinetrack-runtime",
+        "--lib",
+        "--target-dir",
+        target,
+    ]);
+}
+
 #[test]
 fn the_core_builds_no_service_cli_or_wire_framework() {
     let g = Graph::new(&metadata());
@@ -138,7 +273,12 @@ fn the_core_builds_no_service_cli_or_wire_framework() {
 #[test]
 fn every_crate_declares_a_rust_version_its_dependencies_allow() {
     let g = Graph::new(&metadata());
-    for member in ["splinetrack", "splinetrack-core", "splinetrack-documents"] {
+    for member in [
+        "splinetrack",
+        "splinetrack-runtime",
+        "splinetrack-core",
+        "splinetrack-documents",
+    ] {
         let own = g.rust_versions[&g.id(member)]
             .clone()
             .unwrap_or_else(|| panic!("{member} declares no rust-version"));
