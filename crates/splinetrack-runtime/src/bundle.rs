@@ -35,7 +35,7 @@ impl Certificate {
 ///
 /// Built from parts read back from a document ([`Bundle::from_parts`], checked), or by the core
 /// from a scenario whose every cell is certified (`splinetrack_core::runtime::bundle`, through
-/// [`Bundle::from_certified_parts`]); its invariants (consistent dimensions, finite numbers,
+/// `Bundle::from_parts_unchecked`, not for other callers); its invariants (consistent dimensions, finite numbers,
 /// joined segments) hold either way, so a [`crate::Tracker`] never has to check them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bundle {
@@ -221,7 +221,7 @@ impl Bundle {
             }
         }
         errs.check()?;
-        Ok(Bundle::from_certified_parts(parts))
+        Ok(Bundle::from_parts_unchecked(parts))
     }
 
     /// A bundle of parts the caller vouches for, unchecked: the core builds the bundles of
@@ -230,7 +230,8 @@ impl Bundle {
     /// computed. Parts read from anywhere else go through [`Bundle::from_parts`]: a tracker of
     /// a bundle that breaks the rules may panic (no legs, slices of the wrong length) or command
     /// what no certificate covers.
-    pub fn from_certified_parts(parts: BundleParts) -> Bundle {
+    #[doc(hidden)]
+    pub fn from_parts_unchecked(parts: BundleParts) -> Bundle {
         let beta = disturbance_speed(&parts.dynamics, parts.disturbance_bound);
         Bundle {
             scenario_id: parts.scenario_id,

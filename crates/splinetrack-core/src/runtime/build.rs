@@ -64,7 +64,7 @@ pub fn bundle_of_controllers(
     };
     // the parts of a scenario's checked constructors and of certified gains: the rules of
     // `Bundle::from_parts` hold by construction
-    Ok(Bundle::from_certified_parts(BundleParts {
+    Ok(Bundle::from_parts_unchecked(BundleParts {
         scenario_id: scenario.id().to_string(),
         dynamics: scenario.dynamics().clone(),
         certificate: params.certificate,
