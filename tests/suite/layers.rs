@@ -245,6 +245,7 @@ fn the_core_builds_no_service_cli_or_wire_framework() {
         "utoipa",
         "clap",
         "tracing-subscriber",
+        "redis",
         "splinetrack-documents",
     ] {
         assert!(
@@ -261,6 +262,7 @@ fn the_core_builds_no_service_cli_or_wire_framework() {
         "tower",
         "clap",
         "tracing-subscriber",
+        "redis",
     ] {
         assert!(
             !names.contains(forbidden),
@@ -337,4 +339,41 @@ fn the_default_build_maps_no_blas_lapack_or_fortran_library() {
         })
         .collect();
     assert!(mapped.is_empty(), "mapped: {mapped:?}");
+}
+
+/// The service layer (pool, caches, store) is in the same crate as the HTTP shell, so the
+/// compiler does not keep it from HTTP: this does. No file under `src/service` names axum, hyper,
+/// tower or the `http` module in code (comments aside).
+#[test]
+fn the_service_layer_knows_nothing_of_http() {
+    fn files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                files(&p, out);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                out.push(p);
+            }
+        }
+    }
+    let mut all = Vec::new();
+    files(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/service"),
+        &mut all,
+    );
+    assert!(all.len() >= 5, "{all:?}");
+    for path in all {
+        let text = std::fs::read_to_string(&path).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            let code = line.split("//").next().unwrap_or("");
+            for word in ["axum", "hyper", "tower", "crate::http"] {
+                assert!(
+                    !code.contains(word),
+                    "{}:{}: {word} in the service layer: {line}",
+                    path.display(),
+                    n + 1
+                );
+            }
+        }
+    }
 }
