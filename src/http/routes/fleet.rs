@@ -13,7 +13,7 @@ use axum::routing::post;
 use axum::Router;
 
 use super::planning::plan_settings;
-use super::{deadline, json_bytes, to_json_within};
+use super::{deadline, json_bytes, to_json_within, validate_on_pool};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document};
@@ -78,12 +78,10 @@ pub async fn fleet_plan(
         (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
         (None, None) => Cost::Estimated(0),
     };
-    let input = st
-        .service
-        .compute(cost, deadline, move |cancel| {
-            validate_fleet_request_within(&doc, &limits, cancel)
-        })
-        .await???;
+    let input = validate_on_pool(&st, cost, deadline, move |cancel| {
+        validate_fleet_request_within(&doc, &limits, cancel)
+    })
+    .await?;
     let (problem, notes) = (input.problem, input.notes);
     let settings = FleetSettings {
         plan: plan_settings(&st),

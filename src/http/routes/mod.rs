@@ -19,6 +19,7 @@ use serde::Serialize;
 use super::error::ApiError;
 use super::state::AppState;
 use crate::service::{validation_cost, Cost, Deadline, Lookup, Stored};
+use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_documents::{validate_scenario, ScenarioDoc};
@@ -120,4 +121,20 @@ async fn stored(
             store_unavailable: true,
         }),
     }
+}
+
+/// Validates a document on the worker pool, where a map's validation (a grid traced, a polygon
+/// set decomposed) does its real work. `validate` is one of the documents crate's `…_within`
+/// validators, which stop when cancelled. Its three ways to end badly become one [`ApiError`]:
+/// the service's (queue full, deadline, a panic), the validator's cancellation at the deadline,
+/// and the document's own errors.
+pub(crate) async fn validate_on_pool<T: Send + 'static>(
+    st: &AppState,
+    cost: Cost,
+    deadline: Deadline,
+    validate: impl FnOnce(&Cancel) -> Result<Result<T, Invalid>, Cancelled> + Send + 'static,
+) -> Result<T, ApiError> {
+    let finished = st.service.compute(cost, deadline, validate).await?;
+    let checked = finished?;
+    Ok(checked?)
 }

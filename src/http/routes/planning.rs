@@ -15,7 +15,7 @@ use axum::Router;
 
 use std::sync::Arc;
 
-use super::{deadline, json_bytes, to_json_within};
+use super::{deadline, json_bytes, to_json_within, validate_on_pool};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document};
@@ -108,12 +108,11 @@ pub(crate) async fn validated_map(
     deadline: Deadline,
 ) -> Result<MapInput, ApiError> {
     let limits = st.settings.limits;
-    Ok(st
-        .service
-        .compute(map_cost(&doc.map), deadline, move |cancel| {
-            validate_decompose_request_within(&doc, &limits, cancel)
-        })
-        .await???)
+    let cost = map_cost(&doc.map);
+    validate_on_pool(st, cost, deadline, move |cancel| {
+        validate_decompose_request_within(&doc, &limits, cancel)
+    })
+    .await
 }
 
 /// A plan request validated before anything is queued, as [`validated_map`].
@@ -128,12 +127,10 @@ pub(crate) async fn validated_plan(
         (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
         (None, None) => Cost::Estimated(0),
     };
-    Ok(st
-        .service
-        .compute(cost, deadline, move |cancel| {
-            validate_plan_request_within(&doc, &limits, cancel)
-        })
-        .await???)
+    validate_on_pool(st, cost, deadline, move |cancel| {
+        validate_plan_request_within(&doc, &limits, cancel)
+    })
+    .await
 }
 
 /// What plans are made under: the server's limits, decomposition budgets and solver settings.

@@ -14,7 +14,7 @@ use utoipa::IntoParams;
 use super::planning::{plan_settings, validated_map, validated_plan};
 use super::rollouts::check_report_size;
 use super::scenarios::path_id;
-use super::{deadline, stored, validate};
+use super::{deadline, stored, validate, validate_on_pool};
 use crate::http::error::{ApiError, Problem};
 use crate::http::extract::{parse, Arrival, JsonBody, Params};
 use crate::http::responses::{DocumentProblems, Internal, Unavailable, UnknownScenario};
@@ -182,13 +182,11 @@ pub async fn plot_document(
                 (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
                 (None, None) => Cost::Estimated(0),
             };
-            let problem = st
-                .service
-                .compute(cost, deadline, move |cancel| {
-                    validate_fleet_request_within(&doc, &limits, cancel)
-                })
-                .await???
-                .problem;
+            let problem = validate_on_pool(&st, cost, deadline, move |cancel| {
+                validate_fleet_request_within(&doc, &limits, cancel)
+            })
+            .await?
+            .problem;
             let settings = FleetSettings {
                 plan: plan_settings(&st),
                 ..FleetSettings::default()
