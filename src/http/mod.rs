@@ -32,9 +32,11 @@ use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use axum::Router;
 use tokio::net::TcpListener;
+use tower::util::MapRequestLayer;
 use tower::ServiceBuilder;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::set_header::SetResponseHeaderLayer;
 use tower_http::trace::TraceLayer;
 
 use crate::config::{LogFormat, ServeConfig, StoreConfig};
@@ -71,8 +73,15 @@ pub fn router(state: AppState, extra: Option<Router<AppState>>) -> Router {
     routes
         .layer(
             ServiceBuilder::new()
-                .layer(middleware::from_fn(security_headers))
-                .layer(middleware::from_fn(drop_unsafe_request_id))
+                .layer(SetResponseHeaderLayer::if_not_present(
+                    header::X_CONTENT_TYPE_OPTIONS,
+                    HeaderValue::from_static("nosniff"),
+                ))
+                .layer(SetResponseHeaderLayer::if_not_present(
+                    header::CONTENT_SECURITY_POLICY,
+                    content_security_policy,
+                ))
+                .layer(MapRequestLayer::new(drop_unsafe_request_id))
                 .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
                 .layer(PropagateRequestIdLayer::x_request_id())
                 .layer(TraceLayer::new_for_http().make_span_with(request_span))
@@ -98,7 +107,7 @@ fn is_safe_request_id(id: &[u8]) -> bool {
 
 /// Removes an `x-request-id` that [`is_safe_request_id`] refuses (or that is sent more than
 /// once), so that the next layer makes one.
-async fn drop_unsafe_request_id(mut req: Request, next: Next) -> Response {
+fn drop_unsafe_request_id(mut req: Request) -> Request {
     let ids = req.headers().get_all("x-request-id");
     let mut it = ids.iter();
     let safe = match (it.next(), it.next()) {
@@ -109,42 +118,30 @@ async fn drop_unsafe_request_id(mut req: Request, next: Next) -> Response {
     if !safe {
         req.headers_mut().remove("x-request-id");
     }
-    next.run(req).await
+    req
 }
 
 /// The Content-Security-Policy of SVG answers: no script, no fetch, the inline styles it has.
 const SVG_CSP: &str = "default-src 'none'; style-src 'unsafe-inline'";
-/// The Content-Security-Policy of the Swagger UI at `/docs`: its own files, its inline styles and
-/// `data:` icons, requests to this origin only (try it out).
-const DOCS_CSP: &str =
+/// The Content-Security-Policy of HTML pages that set none of their own: the Swagger UI at
+/// `/docs` (its own files, its inline styles and `data:` icons, requests to this origin only for
+/// "try it out"). The viewer sets a stricter one itself.
+const HTML_CSP: &str =
     "default-src 'self'; img-src 'self' data:; style-src 'self' 'unsafe-inline'; \
      script-src 'self'; connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; \
      form-action 'self'";
 
-/// `X-Content-Type-Options: nosniff` on every answer; a Content-Security-Policy on SVG answers and
-/// on `/docs` unless the route set its own (the viewer does).
-async fn security_headers(req: Request, next: Next) -> Response {
-    let docs = req.uri().path() == "/docs" || req.uri().path().starts_with("/docs/");
-    let mut resp = next.run(req).await;
-    let svg = resp
-        .headers()
-        .get(header::CONTENT_TYPE)
-        .is_some_and(|v| v.as_bytes().starts_with(b"image/svg+xml"));
-    let h = resp.headers_mut();
-    h.entry(header::X_CONTENT_TYPE_OPTIONS)
-        .or_insert(HeaderValue::from_static("nosniff"));
-    let csp = if svg {
-        Some(SVG_CSP)
-    } else if docs {
-        Some(DOCS_CSP)
+/// The policy for a response that has none: by its media type, SVG pictures and HTML pages (a
+/// policy applies to documents, not to the scripts and styles they load).
+fn content_security_policy<B>(resp: &axum::http::Response<B>) -> Option<HeaderValue> {
+    let media = resp.headers().get(header::CONTENT_TYPE)?.as_bytes();
+    if media.starts_with(b"image/svg+xml") {
+        Some(HeaderValue::from_static(SVG_CSP))
+    } else if media.starts_with(b"text/html") {
+        Some(HeaderValue::from_static(HTML_CSP))
     } else {
         None
-    };
-    if let Some(csp) = csp {
-        h.entry(header::CONTENT_SECURITY_POLICY)
-            .or_insert(HeaderValue::from_static(csp));
     }
-    resp
 }
 
 fn request_span(req: &Request<Body>) -> tracing::Span {
