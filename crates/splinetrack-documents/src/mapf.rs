@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::fleet::{FleetPlanRequestDoc, FleetRobotDoc};
-use crate::grid::{free_space_of, GridNotesDoc, GridRead};
+use crate::map::grid::{free_space_of, GridNotesDoc, GridRead};
 use crate::map::{MapDoc, MapfMapDoc};
 use crate::{CertificateDoc, ParametersDoc};
 use splinetrack_core::cancel::{Cancel, Cancelled};
@@ -502,7 +502,7 @@ pub fn validate_mapf(
     }
     let tolerance = doc.tolerance.unwrap_or(0.0);
     let min_area = doc.min_area.unwrap_or(0.0);
-    super::grid::check_simplification(tolerance, s, doc.min_area, base, &mut errs);
+    crate::map::grid::check_simplification(tolerance, s, doc.min_area, base, &mut errs);
     // the text's size before reading it
     if doc.text.len() > limits.max_grid_image_bytes {
         errs.push(

@@ -17,7 +17,7 @@ use utoipa::ToSchema;
 
 use crate::bounds::schema::{PolygonRings, Ring};
 use crate::bounds::COORDINATE;
-use crate::grid::OccupancyGridDoc;
+use crate::map::grid::OccupancyGridDoc;
 use crate::mapf::MapfGridDoc;
 use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
@@ -969,7 +969,7 @@ pub struct MapNotesDoc {
     pub merged: Vec<MergedDoc>,
     /// How an occupancy grid or a MAPF grid was read.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub grid: Option<crate::grid::GridNotesDoc>,
+    pub grid: Option<crate::map::grid::GridNotesDoc>,
 }
 
 /// Rings of the map as given that became one hole, or part of the boundary.
@@ -1079,7 +1079,7 @@ pub fn validate_map(
             if let Err(e) = errs.check() {
                 return Ok(Err(e));
             }
-            crate::grid::validate_grid(
+            crate::map::grid::validate_grid(
                 &g.occupancy_grid,
                 limits,
                 &ptr(base, "occupancy_grid"),
