@@ -1,6 +1,9 @@
 //! Occupancy grids on the wire (`{"occupancy_grid": {…}}`, ROS map_server's map.yaml fields with
 //! the image inline as base64), their image decoding (PGM by hand, PNG by the `png` crate), and
 //! their validation into the core's [`OccupancyGrid`] and free space.
+//!
+//! Also the grid forms of a map, `{"occupancy_grid": …}` and `{"mapf": …}` (a MAPF grid, read in
+//! `mapf.rs`): one place for a map given as cells.
 
 use base64::engine::{DecodePaddingMode, GeneralPurpose, GeneralPurposeConfig};
 use base64::Engine;
@@ -15,6 +18,30 @@ use splinetrack_core::geometry::{
     Pick, Region, P2,
 };
 use splinetrack_core::Limits;
+
+use super::frame_schema;
+use crate::mapf::MapfGridDoc;
+
+/// `{"mapf": {"text", "cell_size"}, "frame"?}`: a MAPF benchmark grid (MovingAI's `.map`, or the
+/// 0/1 matrix form), its bottom-left corner at the origin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MapfMapDoc {
+    pub mapf: MapfGridDoc,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = frame_schema)]
+    pub frame: Option<String>,
+}
+
+/// `{"occupancy_grid": {…}, "frame"?}`: a ROS map_server map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GridMapDoc {
+    pub occupancy_grid: OccupancyGridDoc,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = frame_schema)]
+    pub frame: Option<String>,
+}
 
 /// A ROS map_server occupancy grid: the image and the fields of its map.yaml.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
