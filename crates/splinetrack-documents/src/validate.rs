@@ -7,8 +7,8 @@
 use nalgebra::{DMatrix, DVector, Vector2};
 
 use super::{
-    CellDoc, CertificateDoc, DynamicsDoc, ModelDoc, NoiseDoc, ParametersDoc, PushDoc, RolloutDoc,
-    ScenarioDoc, StartRegionDoc,
+    CellDoc, CertificateDoc, DynamicsDoc, HalfspacesDoc, ModelDoc, NoiseDoc, ParametersDoc,
+    PushDoc, RolloutDoc, ScenarioDoc, StartRegionDoc,
 };
 use crate::bounds::{
     reduce_heading, Range, CLEARANCE, COORDINATE, DURATION, ENTRY, LENGTH, MAGNITUDE,
@@ -391,101 +391,8 @@ pub(crate) fn cell(
     errs: &mut Errors,
 ) -> Option<Cell> {
     match (&doc.vertices, &doc.halfspaces) {
-        (Some(vs), None) => {
-            let vat = ptr(at, "vertices");
-            if d != 2 {
-                errs.push(
-                    C::DimensionMismatch,
-                    &vat,
-                    format!("vertex lists describe 2-D cells; this scenario has d = {d}"),
-                );
-                return None;
-            }
-            if vs.len() > limits.max_walls_per_cell {
-                errs.push(
-                    C::TooLarge,
-                    &vat,
-                    format!(
-                        "{} vertices exceed the limit of {} walls",
-                        vs.len(),
-                        limits.max_walls_per_cell
-                    ),
-                );
-                return None;
-            }
-            let pts: Option<Vec<DVector<f64>>> = vs
-                .iter()
-                .enumerate()
-                .map(|(i, v)| point(v, 2, &ptr(&vat, i), errs))
-                .collect();
-            let pts: Vec<Vector2<f64>> = pts?.iter().map(|p| Vector2::new(p[0], p[1])).collect();
-            errs.take(Cell::from_polygon(pts, clearance, limits), at)
-        }
-        (None, Some(h)) => {
-            let hat = ptr(at, "halfspaces");
-            let nat = ptr(&hat, "normals");
-            let m = h.normals.len();
-            if m > limits.max_walls_per_cell {
-                errs.push(
-                    C::TooLarge,
-                    &nat,
-                    format!(
-                        "{m} walls exceed the limit of {}",
-                        limits.max_walls_per_cell
-                    ),
-                );
-                return None;
-            }
-            if h.offsets.len() != m {
-                errs.push(
-                    C::DimensionMismatch,
-                    ptr(&hat, "offsets"),
-                    format!("{} offsets for {m} normals", h.offsets.len()),
-                );
-            }
-            let f = matrix(&h.normals, d, &nat, errs);
-            let oat = ptr(&hat, "offsets");
-            let mut ok = true;
-            for (i, v) in h.offsets.iter().enumerate() {
-                ok &= errs.finite(*v, &ptr(&oat, i)).is_some();
-            }
-            let f = f?;
-            if !ok || h.offsets.len() != m {
-                return None;
-            }
-            // every wall at most MAX_COORDINATE from the origin (its offset over its normal's length)
-            for (i, (row, g)) in f.row_iter().zip(&h.offsets).enumerate() {
-                if scale(
-                    row.iter().copied(),
-                    "a wall normal must not be (nearly) zero",
-                    C::ZeroNormal,
-                    &ptr(&nat, i),
-                    errs,
-                )
-                .is_none()
-                {
-                    ok = false;
-                    continue;
-                }
-                let distance = g / row.norm();
-                if !COORDINATE.contains(distance) {
-                    errs.push(
-                        C::OutOfRange,
-                        ptr(&oat, i),
-                        format!(
-                            "wall {i} lies {distance:e} m from the origin (its offset over its \
-                             normal's length): at most {MAX_COORDINATE:e} m is supported"
-                        ),
-                    );
-                    ok = false;
-                }
-            }
-            if !ok {
-                return None;
-            }
-            let g = DVector::from_column_slice(&h.offsets);
-            errs.take(Cell::from_halfspaces(f, g, clearance, limits), at)
-        }
+        (Some(vs), None) => polygon_cell(vs, d, clearance, limits, at, errs),
+        (None, Some(h)) => halfspace_cell(h, d, clearance, limits, at, errs),
         _ => {
             errs.push(
                 C::AmbiguousCell,
@@ -495,6 +402,119 @@ pub(crate) fn cell(
             None
         }
     }
+}
+
+/// A cell given by its vertices (2-D only).
+fn polygon_cell(
+    vs: &[Vec<f64>],
+    d: usize,
+    clearance: f64,
+    limits: &Limits,
+    at: &str,
+    errs: &mut Errors,
+) -> Option<Cell> {
+    let vat = ptr(at, "vertices");
+    if d != 2 {
+        errs.push(
+            C::DimensionMismatch,
+            &vat,
+            format!("vertex lists describe 2-D cells; this scenario has d = {d}"),
+        );
+        return None;
+    }
+    if vs.len() > limits.max_walls_per_cell {
+        errs.push(
+            C::TooLarge,
+            &vat,
+            format!(
+                "{} vertices exceed the limit of {} walls",
+                vs.len(),
+                limits.max_walls_per_cell
+            ),
+        );
+        return None;
+    }
+    let pts: Option<Vec<DVector<f64>>> = vs
+        .iter()
+        .enumerate()
+        .map(|(i, v)| point(v, 2, &ptr(&vat, i), errs))
+        .collect();
+    let pts: Vec<Vector2<f64>> = pts?.iter().map(|p| Vector2::new(p[0], p[1])).collect();
+    errs.take(Cell::from_polygon(pts, clearance, limits), at)
+}
+
+/// A cell given by its walls `F x ≤ g`, every wall at most [`MAX_COORDINATE`] from the origin.
+fn halfspace_cell(
+    h: &HalfspacesDoc,
+    d: usize,
+    clearance: f64,
+    limits: &Limits,
+    at: &str,
+    errs: &mut Errors,
+) -> Option<Cell> {
+    let hat = ptr(at, "halfspaces");
+    let nat = ptr(&hat, "normals");
+    let m = h.normals.len();
+    if m > limits.max_walls_per_cell {
+        errs.push(
+            C::TooLarge,
+            &nat,
+            format!(
+                "{m} walls exceed the limit of {}",
+                limits.max_walls_per_cell
+            ),
+        );
+        return None;
+    }
+    if h.offsets.len() != m {
+        errs.push(
+            C::DimensionMismatch,
+            ptr(&hat, "offsets"),
+            format!("{} offsets for {m} normals", h.offsets.len()),
+        );
+    }
+    let f = matrix(&h.normals, d, &nat, errs);
+    let oat = ptr(&hat, "offsets");
+    let mut ok = true;
+    for (i, v) in h.offsets.iter().enumerate() {
+        ok &= errs.finite(*v, &ptr(&oat, i)).is_some();
+    }
+    let f = f?;
+    if !ok || h.offsets.len() != m {
+        return None;
+    }
+    // every wall at most MAX_COORDINATE from the origin (its offset over its normal's length)
+    for (i, (row, g)) in f.row_iter().zip(&h.offsets).enumerate() {
+        if scale(
+            row.iter().copied(),
+            "a wall normal must not be (nearly) zero",
+            C::ZeroNormal,
+            &ptr(&nat, i),
+            errs,
+        )
+        .is_none()
+        {
+            ok = false;
+            continue;
+        }
+        let distance = g / row.norm();
+        if !COORDINATE.contains(distance) {
+            errs.push(
+                C::OutOfRange,
+                ptr(&oat, i),
+                format!(
+                    "wall {i} lies {distance:e} m from the origin (its offset over its \
+                     normal's length): at most {MAX_COORDINATE:e} m is supported"
+                ),
+            );
+            ok = false;
+        }
+    }
+    if !ok {
+        return None;
+    }
+    let g = DVector::from_column_slice(&h.offsets);
+    errs.take(Cell::from_halfspaces(f, g, clearance, limits), at)
 }
 
 fn segment(
@@ -541,228 +561,25 @@ pub fn validate_rollout(
     base: &str,
 ) -> Result<RolloutSpec, Invalid> {
     let mut errs = Errors::default();
-    let d = scenario.dim();
-    let aat = ptr(base, "agents");
-    let random = doc.random_agents.as_ref().map(|r| RandomAgents {
-        count: r.count,
-        seed: r.seed,
-        region: match r.region {
-            None | Some(StartRegionDoc::Cells) => StartRegion::Cells,
-            Some(StartRegionDoc::Tube) => StartRegion::Tube,
-        },
-    });
-    let total = doc
-        .agents
-        .len()
-        .saturating_add(random.map_or(0, |r| r.count));
-    if total > limits.max_agents {
-        let at = if doc.agents.len() > limits.max_agents {
-            aat.clone()
-        } else {
-            ptr(&ptr(base, "random_agents"), "count")
-        };
-        return Err(Invalid::one(
-            C::TooLarge,
-            at,
-            format!("{total} agents exceed the limit of {}", limits.max_agents),
-        ));
-    }
-    if random.is_some_and(|r| r.region == StartRegion::Tube)
-        && scenario.params().certificate.tube_radius().is_none()
-    {
-        errs.push(
-            C::OutOfRange,
-            ptr(&ptr(base, "random_agents"), "region"),
-            "the region \"tube\" needs a tube certificate (\"certificate\": \"tube\" and a \
-             tube_radius in the scenario's parameters): a cell certificate has no tube to start in",
-        );
-    }
-    let mut agents = Vec::with_capacity(doc.agents.len());
-    for (k, a) in doc.agents.iter().enumerate() {
-        let at = ptr(&aat, k);
-        let start = point(&a.start, d, &ptr(&at, "start"), &mut errs);
-        let heading = a.heading.map_or(Some(0.0), |h| {
-            errs.finite(h, &ptr(&at, "heading")).map(reduce_heading)
-        });
-        if let Some(c) = a.cell {
-            if c >= scenario.cells().len() {
-                errs.push(
-                    C::UnknownCell,
-                    ptr(&at, "cell"),
-                    format!(
-                        "cell {c} does not exist (the scenario has {})",
-                        scenario.cells().len()
-                    ),
-                );
-                continue;
-            }
-        }
-        let pushes = pushes(&a.pushes, d, &ptr(&at, "pushes"), &mut errs);
-        if let (Some(start), Some(heading), Some(pushes)) = (start, heading, pushes) {
-            agents.push(AgentStart {
-                start,
-                cell: a.cell,
-                heading,
-                pushes,
-            });
-        }
-    }
-    let dt = doc.dt.map_or(Some(DEFAULT_DT), |v| {
-        DURATION.check(v, "dt", &ptr(base, "dt"), &mut errs)
-    });
-    let total_duration: f64 = scenario.segments().iter().map(Bezier::duration).sum();
-    let horizon = doc
-        .horizon
-        .map_or(Some(total_duration + DEFAULT_EXTRA_HORIZON), |v| {
-            DURATION.check(v, "horizon", &ptr(base, "horizon"), &mut errs)
-        });
-    let sample_every = doc.sample_every.unwrap_or(DEFAULT_SAMPLE_EVERY);
-    if sample_every == 0 {
-        errs.push(
-            C::NonPositive,
-            ptr(base, "sample_every"),
-            "sample_every must be at least 1",
-        );
-    }
+    let (random, total) = agent_count(doc, limits, base)?;
+    check_tube_region(random, scenario, base, &mut errs);
+    let agents = agent_starts(doc, scenario, base, &mut errs);
+    let (dt, horizon, sample_every) = steps(doc, scenario, base, &mut errs);
     if let (Some(dt), Some(h)) = (dt, horizon) {
-        // a unicycle's step is RK4 substeps (as many as the closed loop's rate needs at least):
-        // the work the agent-steps limit bounds
-        let substeps = |dt: f64| match &doc.model {
-            Some(ModelDoc::Unicycle { .. }) => {
-                unicycle_substeps(dt, scenario.params().max_gain) as f64
-            }
-            _ => 1.0,
+        let budget = StepBudget {
+            dt,
+            horizon: h,
+            sample_every,
+            agents: total,
         };
-        let steps = (h / dt).ceil();
-        if steps > limits.max_steps_per_agent as f64 {
-            errs.push(
-                C::TooLarge,
-                ptr(base, "horizon"),
-                format!(
-                    "horizon / dt = {steps} steps per agent exceed the limit of {}",
-                    limits.max_steps_per_agent
-                ),
-            );
-        } else if steps * total as f64 * substeps(dt) > limits.max_agent_steps as f64 {
-            errs.push(
-                C::TooLarge,
-                ptr(base, "horizon"),
-                format!(
-                    "{total} agents × {steps} steps{} = {} agent-steps exceed the limit of {}: \
-                     simulate fewer agents, a shorter horizon or a longer dt",
-                    match substeps(dt) {
-                        1.0 => String::new(),
-                        k => format!(" × {k} unicycle substeps per step"),
-                    },
-                    steps * total as f64 * substeps(dt),
-                    limits.max_agent_steps
-                ),
-            );
-        } else if sample_every > 0 {
-            let samples = (steps / sample_every as f64 + 2.0) * total as f64;
-            if samples > limits.max_path_samples as f64 {
-                errs.push(
-                    C::TooLarge,
-                    ptr(base, "sample_every"),
-                    format!(
-                        "{samples} path samples exceed the limit of {}: sample less often",
-                        limits.max_path_samples
-                    ),
-                );
-            }
-        }
-        if dt > h {
-            errs.push(
-                C::OutOfRange,
-                ptr(base, "dt"),
-                format!("dt = {dt} s exceeds the horizon {h} s"),
-            );
-        }
+        check_step_budget(doc, scenario, limits, &budget, base, &mut errs);
     }
-    let noise = doc.noise.as_ref().and_then(|n| {
-        let nat = ptr(base, "noise");
-        let (size, field) = match *n {
-            NoiseDoc::Gaussian { std, .. } => (std, "std"),
-            NoiseDoc::Uniform { bound, .. } => (bound, "bound"),
-        };
-        let size = NOISE.check(
-            size,
-            &format!("noise {field}"),
-            &ptr(&nat, field),
-            &mut errs,
-        )?;
-        Some(match *n {
-            NoiseDoc::Gaussian { seed, .. } => Noise::Gaussian { std: size, seed },
-            NoiseDoc::Uniform { seed, .. } => Noise::Uniform { bound: size, seed },
-        })
-    });
-    let model = match &doc.model {
-        None | Some(ModelDoc::Integrator) => Some(Model::Integrator),
-        Some(ModelDoc::Unicycle {
-            lookahead,
-            max_speed,
-            max_turn_rate,
-        }) => {
-            let mat = ptr(base, "model");
-            if d != 2 || !scenario.dynamics().is_single_integrator() {
-                errs.push(
-                    C::OutOfRange,
-                    ptr(&mat, "kind"),
-                    "the unicycle model needs a 2-D scenario with single-integrator dynamics (its look-ahead point obeys q̇ = u)",
-                );
-            }
-            let l = LENGTH.check(*lookahead, "lookahead", &ptr(&mat, "lookahead"), &mut errs);
-            let vmax = max_speed
-                .map(|v| MAGNITUDE.check(v, "max_speed", &ptr(&mat, "max_speed"), &mut errs));
-            let wmax = max_turn_rate.map(|v| {
-                MAGNITUDE.check(v, "max_turn_rate", &ptr(&mat, "max_turn_rate"), &mut errs)
-            });
-            match (l, vmax, wmax) {
-                (Some(l), None | Some(Some(_)), None | Some(Some(_))) => Some(Model::Unicycle {
-                    lookahead: l,
-                    max_speed: vmax.flatten(),
-                    max_turn_rate: wmax.flatten(),
-                }),
-                _ => None,
-            }
-        }
-    };
+    let noise = noise(doc, base, &mut errs);
+    let model = model(doc, scenario, base, &mut errs);
     let control = dt.and_then(|dt| control(doc, dt, base, &mut errs));
     let clock = clock(doc, scenario, base, &mut errs);
     if let (Some(h), Some(dt), Some(control)) = (horizon, dt, control) {
-        // a push takes effect when a step starts, a rate change when the tracker is next called
-        // (every step, or every control period): one after the last would never happen
-        let steps = splinetrack_core::rollout::step_count(h, dt) - 1;
-        let period = control.period_steps(dt);
-        let last_step = steps as f64 * dt;
-        let last_call = (steps / period * period) as f64 * dt;
-        let late = |t: f64, last: f64| t > last + splinetrack_core::tolerance::EVENT_REL * dt;
-        let why = |t: f64, last: f64, what: &str| {
-            format!(
-                "t = {t} s is after the {what} ({last} s, of a {h} s horizon): it would never \
-                 take effect"
-            )
-        };
-        for (i, c) in doc.rate_schedule.iter().enumerate() {
-            if late(c.t, last_call) {
-                errs.push(
-                    C::OutOfRange,
-                    ptr(&ptr(&ptr(base, "rate_schedule"), i), "t"),
-                    why(c.t, last_call, "last call of the controller"),
-                );
-            }
-        }
-        for (k, a) in doc.agents.iter().enumerate() {
-            for (i, p) in a.pushes.iter().enumerate() {
-                if late(p.t, last_step) {
-                    errs.push(
-                        C::OutOfRange,
-                        ptr(&ptr(&ptr(&ptr(&aat, k), "pushes"), i), "t"),
-                        why(p.t, last_step, "start of the last integration step"),
-                    );
-                }
-            }
-        }
+        check_late_events(doc, h, dt, &control, base, &mut errs);
     }
     if let Some(e) = errs.into_invalid() {
         return Err(e);
@@ -785,6 +602,298 @@ pub fn validate_rollout(
             base,
             "the rollout document is inconsistent",
         )),
+    }
+}
+
+/// The random agents asked for, and the total of agents (given and random), refused at once
+/// (nothing else is worth checking) over the limit.
+fn agent_count(
+    doc: &RolloutDoc,
+    limits: &Limits,
+    base: &str,
+) -> Result<(Option<RandomAgents>, usize), Invalid> {
+    let random = doc.random_agents.as_ref().map(|r| RandomAgents {
+        count: r.count,
+        seed: r.seed,
+        region: match r.region {
+            None | Some(StartRegionDoc::Cells) => StartRegion::Cells,
+            Some(StartRegionDoc::Tube) => StartRegion::Tube,
+        },
+    });
+    let total = doc
+        .agents
+        .len()
+        .saturating_add(random.map_or(0, |r| r.count));
+    if total > limits.max_agents {
+        let at = if doc.agents.len() > limits.max_agents {
+            ptr(base, "agents")
+        } else {
+            ptr(&ptr(base, "random_agents"), "count")
+        };
+        return Err(Invalid::one(
+            C::TooLarge,
+            at,
+            format!("{total} agents exceed the limit of {}", limits.max_agents),
+        ));
+    }
+    Ok((random, total))
+}
+
+/// Random agents started in the tube need a tube certificate.
+fn check_tube_region(
+    random: Option<RandomAgents>,
+    scenario: &Scenario,
+    base: &str,
+    errs: &mut Errors,
+) {
+    if random.is_some_and(|r| r.region == StartRegion::Tube)
+        && scenario.params().certificate.tube_radius().is_none()
+    {
+        errs.push(
+            C::OutOfRange,
+            ptr(&ptr(base, "random_agents"), "region"),
+            "the region \"tube\" needs a tube certificate (\"certificate\": \"tube\" and a \
+             tube_radius in the scenario's parameters): a cell certificate has no tube to start in",
+        );
+    }
+}
+
+/// The agents given: start, heading, cell and pushes of each.
+fn agent_starts(
+    doc: &RolloutDoc,
+    scenario: &Scenario,
+    base: &str,
+    errs: &mut Errors,
+) -> Vec<AgentStart> {
+    let d = scenario.dim();
+    let aat = ptr(base, "agents");
+    let mut agents = Vec::with_capacity(doc.agents.len());
+    for (k, a) in doc.agents.iter().enumerate() {
+        let at = ptr(&aat, k);
+        let start = point(&a.start, d, &ptr(&at, "start"), errs);
+        let heading = a.heading.map_or(Some(0.0), |h| {
+            errs.finite(h, &ptr(&at, "heading")).map(reduce_heading)
+        });
+        if let Some(c) = a.cell {
+            if c >= scenario.cells().len() {
+                errs.push(
+                    C::UnknownCell,
+                    ptr(&at, "cell"),
+                    format!(
+                        "cell {c} does not exist (the scenario has {})",
+                        scenario.cells().len()
+                    ),
+                );
+                continue;
+            }
+        }
+        let pushes = pushes(&a.pushes, d, &ptr(&at, "pushes"), errs);
+        if let (Some(start), Some(heading), Some(pushes)) = (start, heading, pushes) {
+            agents.push(AgentStart {
+                start,
+                cell: a.cell,
+                heading,
+                pushes,
+            });
+        }
+    }
+    agents
+}
+
+/// `dt`, `horizon` and `sample_every`, with their defaults.
+fn steps(
+    doc: &RolloutDoc,
+    scenario: &Scenario,
+    base: &str,
+    errs: &mut Errors,
+) -> (Option<f64>, Option<f64>, u64) {
+    let dt = doc.dt.map_or(Some(DEFAULT_DT), |v| {
+        DURATION.check(v, "dt", &ptr(base, "dt"), errs)
+    });
+    let total_duration: f64 = scenario.segments().iter().map(Bezier::duration).sum();
+    let horizon = doc
+        .horizon
+        .map_or(Some(total_duration + DEFAULT_EXTRA_HORIZON), |v| {
+            DURATION.check(v, "horizon", &ptr(base, "horizon"), errs)
+        });
+    let sample_every = doc.sample_every.unwrap_or(DEFAULT_SAMPLE_EVERY);
+    if sample_every == 0 {
+        errs.push(
+            C::NonPositive,
+            ptr(base, "sample_every"),
+            "sample_every must be at least 1",
+        );
+    }
+    (dt, horizon, sample_every)
+}
+
+/// The steps of a rollout, valid each, whose work the limits bound.
+struct StepBudget {
+    dt: f64,
+    horizon: f64,
+    sample_every: u64,
+    agents: usize,
+}
+
+/// The work of the rollout against the limits (steps per agent, agent-steps, path samples), and
+/// `dt` within the horizon.
+fn check_step_budget(
+    doc: &RolloutDoc,
+    scenario: &Scenario,
+    limits: &Limits,
+    budget: &StepBudget,
+    base: &str,
+    errs: &mut Errors,
+) {
+    let StepBudget {
+        dt,
+        horizon: h,
+        sample_every,
+        agents: total,
+    } = *budget;
+    // a unicycle's step is RK4 substeps (as many as the closed loop's rate needs at least):
+    // the work the agent-steps limit bounds
+    let substeps = |dt: f64| match &doc.model {
+        Some(ModelDoc::Unicycle { .. }) => unicycle_substeps(dt, scenario.params().max_gain) as f64,
+        _ => 1.0,
+    };
+    let steps = (h / dt).ceil();
+    if steps > limits.max_steps_per_agent as f64 {
+        errs.push(
+            C::TooLarge,
+            ptr(base, "horizon"),
+            format!(
+                "horizon / dt = {steps} steps per agent exceed the limit of {}",
+                limits.max_steps_per_agent
+            ),
+        );
+    } else if steps * total as f64 * substeps(dt) > limits.max_agent_steps as f64 {
+        errs.push(
+            C::TooLarge,
+            ptr(base, "horizon"),
+            format!(
+                "{total} agents × {steps} steps{} = {} agent-steps exceed the limit of {}: \
+                 simulate fewer agents, a shorter horizon or a longer dt",
+                match substeps(dt) {
+                    1.0 => String::new(),
+                    k => format!(" × {k} unicycle substeps per step"),
+                },
+                steps * total as f64 * substeps(dt),
+                limits.max_agent_steps
+            ),
+        );
+    } else if sample_every > 0 {
+        let samples = (steps / sample_every as f64 + 2.0) * total as f64;
+        if samples > limits.max_path_samples as f64 {
+            errs.push(
+                C::TooLarge,
+                ptr(base, "sample_every"),
+                format!(
+                    "{samples} path samples exceed the limit of {}: sample less often",
+                    limits.max_path_samples
+                ),
+            );
+        }
+    }
+    if dt > h {
+        errs.push(
+            C::OutOfRange,
+            ptr(base, "dt"),
+            format!("dt = {dt} s exceeds the horizon {h} s"),
+        );
+    }
+}
+
+/// The rollout's noise, its size checked.
+fn noise(doc: &RolloutDoc, base: &str, errs: &mut Errors) -> Option<Noise> {
+    doc.noise.as_ref().and_then(|n| {
+        let nat = ptr(base, "noise");
+        let (size, field) = match *n {
+            NoiseDoc::Gaussian { std, .. } => (std, "std"),
+            NoiseDoc::Uniform { bound, .. } => (bound, "bound"),
+        };
+        let size = NOISE.check(size, &format!("noise {field}"), &ptr(&nat, field), errs)?;
+        Some(match *n {
+            NoiseDoc::Gaussian { seed, .. } => Noise::Gaussian { std: size, seed },
+            NoiseDoc::Uniform { seed, .. } => Noise::Uniform { bound: size, seed },
+        })
+    })
+}
+
+/// The agents' model: the integrator, or a unicycle (2-D single-integrator scenarios only).
+fn model(doc: &RolloutDoc, scenario: &Scenario, base: &str, errs: &mut Errors) -> Option<Model> {
+    let Some(ModelDoc::Unicycle {
+        lookahead,
+        max_speed,
+        max_turn_rate,
+    }) = &doc.model
+    else {
+        return Some(Model::Integrator);
+    };
+    let mat = ptr(base, "model");
+    if scenario.dim() != 2 || !scenario.dynamics().is_single_integrator() {
+        errs.push(
+            C::OutOfRange,
+            ptr(&mat, "kind"),
+            "the unicycle model needs a 2-D scenario with single-integrator dynamics (its look-ahead point obeys q̇ = u)",
+        );
+    }
+    let l = LENGTH.check(*lookahead, "lookahead", &ptr(&mat, "lookahead"), errs);
+    let vmax = max_speed.map(|v| MAGNITUDE.check(v, "max_speed", &ptr(&mat, "max_speed"), errs));
+    let wmax = max_turn_rate
+        .map(|v| MAGNITUDE.check(v, "max_turn_rate", &ptr(&mat, "max_turn_rate"), errs));
+    match (l, vmax, wmax) {
+        (Some(l), None | Some(Some(_)), None | Some(Some(_))) => Some(Model::Unicycle {
+            lookahead: l,
+            max_speed: vmax.flatten(),
+            max_turn_rate: wmax.flatten(),
+        }),
+        _ => None,
+    }
+}
+
+/// Refuses events that would never take effect: a push takes effect when a step starts, a rate
+/// change when the tracker is next called (every step, or every control period), so one after
+/// the last would never happen.
+fn check_late_events(
+    doc: &RolloutDoc,
+    h: f64,
+    dt: f64,
+    control: &Control,
+    base: &str,
+    errs: &mut Errors,
+) {
+    let steps = splinetrack_core::rollout::step_count(h, dt) - 1;
+    let period = control.period_steps(dt);
+    let last_step = steps as f64 * dt;
+    let last_call = (steps / period * period) as f64 * dt;
+    let late = |t: f64, last: f64| t > last + splinetrack_core::tolerance::EVENT_REL * dt;
+    let why = |t: f64, last: f64, what: &str| {
+        format!(
+            "t = {t} s is after the {what} ({last} s, of a {h} s horizon): it would never \
+             take effect"
+        )
+    };
+    for (i, c) in doc.rate_schedule.iter().enumerate() {
+        if late(c.t, last_call) {
+            errs.push(
+                C::OutOfRange,
+                ptr(&ptr(&ptr(base, "rate_schedule"), i), "t"),
+                why(c.t, last_call, "last call of the controller"),
+            );
+        }
+    }
+    let aat = ptr(base, "agents");
+    for (k, a) in doc.agents.iter().enumerate() {
+        for (i, p) in a.pushes.iter().enumerate() {
+            if late(p.t, last_step) {
+                errs.push(
+                    C::OutOfRange,
+                    ptr(&ptr(&ptr(&ptr(&aat, k), "pushes"), i), "t"),
+                    why(p.t, last_step, "start of the last integration step"),
+                );
+            }
+        }
     }
 }
 
