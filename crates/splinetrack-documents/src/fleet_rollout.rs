@@ -19,7 +19,9 @@ use splinetrack_core::fleet::rollout::{
 };
 use splinetrack_core::fleet::{Hold, Schedule};
 use splinetrack_core::render::{animate_robots, FleetRobotShape, RenderError};
-use splinetrack_core::rollout::{DEFAULT_DT, DEFAULT_EXTRA_HORIZON, DEFAULT_SAMPLE_EVERY};
+use splinetrack_core::rollout::{
+    RolloutSpec, DEFAULT_DT, DEFAULT_EXTRA_HORIZON, DEFAULT_SAMPLE_EVERY,
+};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::{Controller, ScenarioSolution};
 use splinetrack_core::Limits;
@@ -229,6 +231,68 @@ pub fn validate_fleet_rollout(
     doc: &FleetRolloutRequestDoc,
     limits: &Limits,
 ) -> Result<FleetRolloutInput, Invalid> {
+    let robots = fleet_robots(doc, limits)?;
+    let mut errs = Errors::default();
+    check_shared_dynamics(&robots, &mut errs);
+    let r = &doc.rollout;
+    let start = fleet_start(r, &robots, &mut errs);
+    let end = latest_schedule_end(&robots);
+    let horizon = r.horizon.unwrap_or(end + DEFAULT_EXTRA_HORIZON);
+    let spec = single_rollout(r, &robots, horizon, limits, &mut errs);
+    if r.horizon.is_some_and(|h| h < end) {
+        errs.push(
+            C::OutOfRange,
+            "/rollout/horizon",
+            format!(
+                "the horizon {horizon} s ends before the latest schedule, at {end} s: a fleet \
+                 rollout covers every robot's schedule"
+            ),
+        );
+    }
+    let dt = r.dt.unwrap_or(DEFAULT_DT);
+    let steps = (horizon / dt).ceil();
+    if spec.is_some() && steps * robots.len() as f64 > limits.max_path_samples as f64 {
+        errs.push(
+            C::TooLarge,
+            "/rollout/horizon",
+            format!(
+                "{} robots × {steps} steps exceed the limit of {} positions: a fleet rollout \
+                 measures every pair at every step, so it keeps every robot's position at every \
+                 step; simulate a shorter horizon or a longer dt",
+                robots.len(),
+                limits.max_path_samples
+            ),
+        );
+    }
+    errs.check()?;
+    let Some(spec) = spec else {
+        return Err(Invalid::one(
+            C::OutOfRange,
+            "/rollout",
+            "the rollout is inconsistent",
+        ));
+    };
+    Ok(FleetRolloutInput {
+        robots,
+        spec: FleetRolloutSpec {
+            dt,
+            extra: horizon - end,
+            noise: spec.noise,
+            model: spec.model,
+            start,
+            sample_every: r.sample_every.unwrap_or(DEFAULT_SAMPLE_EVERY),
+        },
+        sample_every: r.sample_every.unwrap_or(DEFAULT_SAMPLE_EVERY),
+        steps: steps as u64,
+    })
+}
+
+/// The fleet's robots, each with its id (unique), its scenario (2-D) and its schedule; refused
+/// at once when the count is out of range, and with every robot's errors otherwise.
+fn fleet_robots(
+    doc: &FleetRolloutRequestDoc,
+    limits: &Limits,
+) -> Result<Vec<FleetRolloutRobot>, Invalid> {
     let mut errs = Errors::default();
     let members = &doc.fleet.robots;
     let rat = "/fleet/robots";
@@ -302,27 +366,30 @@ pub fn validate_fleet_rollout(
             "the fleet is inconsistent",
         ));
     }
-    let first = &robots[0].scenario;
-    // the robot whose unicycle needs the most substeps per step (the largest gain bound): the
-    // work checks of `/v1/rollouts` below are made over its scenario
-    let heaviest = robots
-        .iter()
-        .map(|r| &r.scenario)
-        .max_by(|a, b| a.params().max_gain.total_cmp(&b.params().max_gain))
-        .unwrap_or(first);
+    Ok(robots)
+}
+
+/// Every robot has the first robot's dynamics: a fleet shares one model.
+fn check_shared_dynamics(robots: &[FleetRolloutRobot], errs: &mut Errors) {
+    let Some(first) = robots.first() else {
+        return;
+    };
     for (i, r) in robots.iter().enumerate().skip(1) {
-        if r.scenario.dynamics() != first.dynamics() {
+        if r.scenario.dynamics() != first.scenario.dynamics() {
             errs.push(
                 C::OutOfRange,
-                format!("{rat}/{i}/plan/scenario/dynamics"),
+                format!("/fleet/robots/{i}/plan/scenario/dynamics"),
                 format!(
                     "robot `{}` has other dynamics than robot `{}`: a fleet shares one model",
-                    r.id, robots[0].id
+                    r.id, first.id
                 ),
             );
         }
     }
-    let r = &doc.rollout;
+}
+
+/// How the robots start; a `tube` start needs every robot's tube certificate.
+fn fleet_start(r: &FleetRolloutDoc, robots: &[FleetRolloutRobot], errs: &mut Errors) -> FleetStart {
     let start = match r.start {
         None | Some(FleetStartDoc::Exact) => FleetStart::Exact,
         Some(FleetStartDoc::Tube) => FleetStart::Tube {
@@ -334,7 +401,7 @@ pub fn validate_fleet_rollout(
             if robot.scenario.params().certificate.tube_radius().is_none() {
                 errs.push(
                     C::TubeRequired,
-                    format!("{rat}/{i}/plan/scenario/parameters/certificate"),
+                    format!("/fleet/robots/{i}/plan/scenario/parameters/certificate"),
                     format!(
                         "robot `{}` has no tube certificate: \"start\": \"tube\" starts each \
                          robot within its tube radius of its reference",
@@ -344,7 +411,12 @@ pub fn validate_fleet_rollout(
             }
         }
     }
-    let end = robots
+    start
+}
+
+/// When the last robot's schedule ends: its delay, its holds and its route.
+fn latest_schedule_end(robots: &[FleetRolloutRobot]) -> f64 {
+    robots
         .iter()
         .map(|r| {
             r.schedule.start_delay
@@ -355,10 +427,23 @@ pub fn validate_fleet_rollout(
                     .map(|s| s.duration())
                     .sum::<f64>()
         })
-        .fold(0.0, f64::max);
-    let horizon = r.horizon.unwrap_or(end + DEFAULT_EXTRA_HORIZON);
-    // the checks of `/v1/rollouts` on the numbers and the work: as many agents as robots, over
-    // the heaviest robot's scenario (every robot has its dynamics)
+        .fold(0.0, f64::max)
+}
+
+/// The checks of `/v1/rollouts` on the numbers and the work: as many agents as robots, over the
+/// heaviest robot's scenario (every robot has its dynamics), its errors under `/rollout`.
+fn single_rollout(
+    r: &FleetRolloutDoc,
+    robots: &[FleetRolloutRobot],
+    horizon: f64,
+    limits: &Limits,
+    errs: &mut Errors,
+) -> Option<RolloutSpec> {
+    // the robot whose unicycle needs the most substeps per step (the largest gain bound)
+    let heaviest = robots
+        .iter()
+        .map(|r| &r.scenario)
+        .max_by(|a, b| a.params().max_gain.total_cmp(&b.params().max_gain))?;
     let single = RolloutDoc {
         random_agents: Some(RandomAgentsDoc {
             count: robots.len(),
@@ -372,59 +457,13 @@ pub fn validate_fleet_rollout(
         sample_every: r.sample_every,
         ..RolloutDoc::default()
     };
-    let spec = match validate_rollout(&single, heaviest, limits, "/rollout") {
+    match validate_rollout(&single, heaviest, limits, "/rollout") {
         Ok(spec) => Some(spec),
         Err(inv) => {
             errs.absorb(inv, "");
             None
         }
-    };
-    if r.horizon.is_some_and(|h| h < end) {
-        errs.push(
-            C::OutOfRange,
-            "/rollout/horizon",
-            format!(
-                "the horizon {horizon} s ends before the latest schedule, at {end} s: a fleet \
-                 rollout covers every robot's schedule"
-            ),
-        );
     }
-    let dt = r.dt.unwrap_or(DEFAULT_DT);
-    let steps = (horizon / dt).ceil();
-    if spec.is_some() && steps * robots.len() as f64 > limits.max_path_samples as f64 {
-        errs.push(
-            C::TooLarge,
-            "/rollout/horizon",
-            format!(
-                "{} robots × {steps} steps exceed the limit of {} positions: a fleet rollout \
-                 measures every pair at every step, so it keeps every robot's position at every \
-                 step; simulate a shorter horizon or a longer dt",
-                robots.len(),
-                limits.max_path_samples
-            ),
-        );
-    }
-    errs.check()?;
-    let Some(spec) = spec else {
-        return Err(Invalid::one(
-            C::OutOfRange,
-            "/rollout",
-            "the rollout is inconsistent",
-        ));
-    };
-    Ok(FleetRolloutInput {
-        robots,
-        spec: FleetRolloutSpec {
-            dt,
-            extra: horizon - end,
-            noise: spec.noise,
-            model: spec.model,
-            start,
-            sample_every: r.sample_every.unwrap_or(DEFAULT_SAMPLE_EVERY),
-        },
-        sample_every: r.sample_every.unwrap_or(DEFAULT_SAMPLE_EVERY),
-        steps: steps as u64,
-    })
 }
 
 impl FleetRolloutInput {
