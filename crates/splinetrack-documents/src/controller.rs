@@ -197,162 +197,14 @@ impl ControllerDoc {
     /// `velocity_points` equal to those the control points give, to 10⁻⁹ relative), with
     /// pointers into the document.
     pub fn to_bundle(&self) -> Result<Bundle, Invalid> {
-        if self.version != CONTROLLER_VERSION {
-            return Err(Invalid::one(
-                C::OutOfRange,
-                "/version",
-                format!(
-                    "version {} is not the version this build reads ({CONTROLLER_VERSION})",
-                    self.version
-                ),
-            ));
-        }
+        self.check_sizes()?;
         let mut errs = Errors::default();
-        let (d, m) = (self.dim, self.inputs);
-        let limits = splinetrack_core::Limits::default();
-        for (n, max, at) in [
-            (d, limits.max_dimension, "/dim"),
-            (m, limits.max_inputs, "/inputs"),
-        ] {
-            if n == 0 || n > max {
-                return Err(Invalid::one(
-                    C::OutOfRange,
-                    at,
-                    format!("{n} is not in [1, {max}]"),
-                ));
-            }
-        }
-        let a = matrix(&self.dynamics.a, d, d, "/dynamics/a", &mut errs);
-        let b = matrix(&self.dynamics.b, d, m, "/dynamics/b", &mut errs);
-        let dynamics = match (a, b) {
-            (Some(a), Some(b)) => match Dynamics::new(a, b) {
-                Ok(dynamics) => Some(dynamics),
-                Err(e) => {
-                    errs.push(
-                        C::NotFullyActuated,
-                        "/dynamics/b",
-                        format!("B has rank {} < d = {}", e.rank, e.dim),
-                    );
-                    None
-                }
-            },
-            _ => None,
-        };
-        let certificate = match (self.certificate, self.tube_radius) {
-            (CertificateKindDoc::Cell, None) => Some(Certificate::Cell),
-            (CertificateKindDoc::Tube, Some(radius)) => Some(Certificate::Tube { radius }),
-            (CertificateKindDoc::Cell, Some(_)) => {
-                errs.push(
-                    C::OutOfRange,
-                    "/tube_radius",
-                    "a cell certificate has no tube radius",
-                );
-                None
-            }
-            (CertificateKindDoc::Tube, None) => {
-                errs.push(
-                    C::OutOfRange,
-                    "/tube_radius",
-                    "a tube certificate needs its radius",
-                );
-                None
-            }
-        };
+        let dynamics = self.bundle_dynamics(&mut errs);
+        let certificate = self.bundle_certificate(&mut errs);
         let mut legs = Vec::with_capacity(self.segments.len());
         for (e, s) in self.segments.iter().enumerate() {
-            let at = |field: &str| ptr(&format!("/segments/{e}"), field);
-            if DURATION
-                .check(s.duration, "duration", &at("duration"), &mut errs)
-                .is_none()
-            {
-                continue;
-            }
-            let segment =
-                points(&s.control_points, d, &at("control_points"), &mut errs).and_then(|p| {
-                    match Bezier::new(p, s.duration) {
-                        Ok(segment) => Some(segment),
-                        Err(inv) => {
-                            errs.absorb(inv, &format!("/segments/{e}"));
-                            None
-                        }
-                    }
-                });
-            let velocity = points(&s.velocity_points, d, &at("velocity_points"), &mut errs);
-            if let (Some(segment), Some(velocity)) = (&segment, &velocity) {
-                let derived = segment.derivative_points(1);
-                let scale = derived.amax().max(1.0);
-                if derived.shape() != velocity.shape()
-                    || (&derived - velocity).amax() > 1e-9 * scale
-                {
-                    errs.push(
-                        C::OutOfRange,
-                        at("velocity_points"),
-                        "the velocity points are not those of the control points and duration \
-                         (n/T times their differences)",
-                    );
-                }
-            }
-            let law = match (
-                matrix(&s.k_y, m, d, &at("k_y"), &mut errs),
-                matrix(&s.k_0, m, d, &at("k_0"), &mut errs),
-                matrix(&s.k_1, m, d, &at("k_1"), &mut errs),
-            ) {
-                (Some(k_y), Some(k_0), Some(k_1)) => Law::new(k_y, k_0, k_1).ok(),
-                _ => None,
-            };
-            let normals = s.cell.normals.len();
-            let cell = match (
-                matrix(&s.cell.normals, normals, d, &at("cell/normals"), &mut errs),
-                DVector::from_column_slice(&s.cell.offsets),
-            ) {
-                (Some(f), g) if g.len() == normals && g.iter().all(|v| v.is_finite()) => {
-                    match Polytope::from_halfspaces(f, g) {
-                        // the runtime checks what its tracker relies on; that the cell is
-                        // bounded takes a linear program, the core's
-                        Ok(p) if p.walls() > d && !p.is_bounded().unwrap_or(false) => {
-                            errs.push(
-                                C::UnboundedCell,
-                                at("cell"),
-                                format!(
-                                    "a cell of {} walls that is not bounded: a cell in {d} \
-                                     dimensions is bounded by at least {} walls",
-                                    p.walls(),
-                                    d + 1
-                                ),
-                            );
-                            None
-                        }
-                        Ok(p) => {
-                            Halfspaces::from_unit_normals(p.normals().clone(), p.offsets().clone())
-                                .map_err(|e| {
-                                    errs.push(C::ZeroNormal, at("cell/normals"), e.to_string())
-                                })
-                                .ok()
-                        }
-                        Err(e) => {
-                            errs.push(C::ZeroNormal, at("cell/normals"), e.to_string());
-                            None
-                        }
-                    }
-                }
-                (Some(_), _) => {
-                    errs.push(
-                        C::DimensionMismatch,
-                        at("cell/offsets"),
-                        format!("{normals} finite offsets, one per normal"),
-                    );
-                    None
-                }
-                _ => None,
-            };
-            if let (Some(segment), Some(law), Some(cell)) = (segment, law, cell) {
-                legs.push(LegParts {
-                    segment,
-                    law,
-                    gamma: s.gamma,
-                    min_rate: s.min_rate,
-                    cell,
-                });
+            if let Some(leg) = s.leg(self.dim, self.inputs, &format!("/segments/{e}"), &mut errs) {
+                legs.push(leg);
             }
         }
         errs.check()?;
@@ -374,5 +226,180 @@ impl ControllerDoc {
                 "the bundle is inconsistent",
             )),
         }
+    }
+
+    /// The version, and `dim` and `inputs` within the limits: refused at once, since every other
+    /// size is checked against them.
+    fn check_sizes(&self) -> Result<(), Invalid> {
+        if self.version != CONTROLLER_VERSION {
+            return Err(Invalid::one(
+                C::OutOfRange,
+                "/version",
+                format!(
+                    "version {} is not the version this build reads ({CONTROLLER_VERSION})",
+                    self.version
+                ),
+            ));
+        }
+        let limits = splinetrack_core::Limits::default();
+        for (n, max, at) in [
+            (self.dim, limits.max_dimension, "/dim"),
+            (self.inputs, limits.max_inputs, "/inputs"),
+        ] {
+            if n == 0 || n > max {
+                return Err(Invalid::one(
+                    C::OutOfRange,
+                    at,
+                    format!("{n} is not in [1, {max}]"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// `A` and `B`, their sizes checked, `B` of full rank.
+    fn bundle_dynamics(&self, errs: &mut Errors) -> Option<Dynamics> {
+        let (d, m) = (self.dim, self.inputs);
+        let a = matrix(&self.dynamics.a, d, d, "/dynamics/a", errs);
+        let b = matrix(&self.dynamics.b, d, m, "/dynamics/b", errs);
+        match (a, b) {
+            (Some(a), Some(b)) => match Dynamics::new(a, b) {
+                Ok(dynamics) => Some(dynamics),
+                Err(e) => {
+                    errs.push(
+                        C::NotFullyActuated,
+                        "/dynamics/b",
+                        format!("B has rank {} < d = {}", e.rank, e.dim),
+                    );
+                    None
+                }
+            },
+            _ => None,
+        }
+    }
+
+    /// The certificate's kind, with a radius exactly when it is a tube.
+    fn bundle_certificate(&self, errs: &mut Errors) -> Option<Certificate> {
+        match (self.certificate, self.tube_radius) {
+            (CertificateKindDoc::Cell, None) => Some(Certificate::Cell),
+            (CertificateKindDoc::Tube, Some(radius)) => Some(Certificate::Tube { radius }),
+            (CertificateKindDoc::Cell, Some(_)) => {
+                errs.push(
+                    C::OutOfRange,
+                    "/tube_radius",
+                    "a cell certificate has no tube radius",
+                );
+                None
+            }
+            (CertificateKindDoc::Tube, None) => {
+                errs.push(
+                    C::OutOfRange,
+                    "/tube_radius",
+                    "a tube certificate needs its radius",
+                );
+                None
+            }
+        }
+    }
+}
+
+impl ControllerSegmentDoc {
+    /// The runtime's leg of this segment (at `base`, e.g. `/segments/0`): its reference, law and
+    /// cell checked.
+    fn leg(&self, d: usize, m: usize, base: &str, errs: &mut Errors) -> Option<LegParts> {
+        let at = |field: &str| ptr(base, field);
+        DURATION.check(self.duration, "duration", &at("duration"), errs)?;
+        let segment = self.reference(d, base, errs);
+        let law = match (
+            matrix(&self.k_y, m, d, &at("k_y"), errs),
+            matrix(&self.k_0, m, d, &at("k_0"), errs),
+            matrix(&self.k_1, m, d, &at("k_1"), errs),
+        ) {
+            (Some(k_y), Some(k_0), Some(k_1)) => Law::new(k_y, k_0, k_1).ok(),
+            _ => None,
+        };
+        let cell = cell_walls(&self.cell, d, base, errs);
+        Some(LegParts {
+            segment: segment?,
+            law: law?,
+            gamma: self.gamma,
+            min_rate: self.min_rate,
+            cell: cell?,
+        })
+    }
+
+    /// The reference segment, and its velocity points equal to those its control points give.
+    fn reference(&self, d: usize, base: &str, errs: &mut Errors) -> Option<Bezier> {
+        let at = |field: &str| ptr(base, field);
+        let segment = points(&self.control_points, d, &at("control_points"), errs).and_then(|p| {
+            match Bezier::new(p, self.duration) {
+                Ok(segment) => Some(segment),
+                Err(inv) => {
+                    errs.absorb(inv, base);
+                    None
+                }
+            }
+        });
+        let velocity = points(&self.velocity_points, d, &at("velocity_points"), errs);
+        if let (Some(segment), Some(velocity)) = (&segment, &velocity) {
+            let derived = segment.derivative_points(1);
+            let scale = derived.amax().max(1.0);
+            if derived.shape() != velocity.shape() || (&derived - velocity).amax() > 1e-9 * scale {
+                errs.push(
+                    C::OutOfRange,
+                    at("velocity_points"),
+                    "the velocity points are not those of the control points and duration \
+                     (n/T times their differences)",
+                );
+            }
+        }
+        segment
+    }
+}
+
+/// A leg's cell as the runtime's unit-normal walls: sizes and numbers checked, and bounded;
+/// `base` is the segment's pointer (the pointers are those `to_bundle` has always written).
+fn cell_walls(doc: &HalfspacesDoc, d: usize, base: &str, errs: &mut Errors) -> Option<Halfspaces> {
+    let at = |field: &str| ptr(base, field);
+    let normals = doc.normals.len();
+    match (
+        matrix(&doc.normals, normals, d, &at("cell/normals"), errs),
+        DVector::from_column_slice(&doc.offsets),
+    ) {
+        (Some(f), g) if g.len() == normals && g.iter().all(|v| v.is_finite()) => {
+            match Polytope::from_halfspaces(f, g) {
+                // the runtime checks what its tracker relies on; that the cell is
+                // bounded takes a linear program, the core's
+                Ok(p) if p.walls() > d && !p.is_bounded().unwrap_or(false) => {
+                    errs.push(
+                        C::UnboundedCell,
+                        at("cell"),
+                        format!(
+                            "a cell of {} walls that is not bounded: a cell in {d} \
+                             dimensions is bounded by at least {} walls",
+                            p.walls(),
+                            d + 1
+                        ),
+                    );
+                    None
+                }
+                Ok(p) => Halfspaces::from_unit_normals(p.normals().clone(), p.offsets().clone())
+                    .map_err(|e| errs.push(C::ZeroNormal, at("cell/normals"), e.to_string()))
+                    .ok(),
+                Err(e) => {
+                    errs.push(C::ZeroNormal, at("cell/normals"), e.to_string());
+                    None
+                }
+            }
+        }
+        (Some(_), _) => {
+            errs.push(
+                C::DimensionMismatch,
+                at("cell/offsets"),
+                format!("{normals} finite offsets, one per normal"),
+            );
+            None
+        }
+        _ => None,
     }
 }
