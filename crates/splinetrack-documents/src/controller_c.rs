@@ -114,7 +114,18 @@ fn max_walls(bundle: &Bundle) -> usize {
         .max(1)
 }
 
+/// The header's comment, include guard, includes and macros: each step writes its part.
 fn prologue(out: &mut String, bundle: &Bundle) {
+    header_comment(out, bundle);
+    certificate_macros(out, bundle);
+    bound_macros(out, bundle);
+    dynamics_macros(out, bundle);
+    mode_macros(out);
+}
+
+/// The comment saying what the header is and how to use it, the include guard and includes, the
+/// sizes and the certificate's kinds.
+fn header_comment(out: &mut String, bundle: &Bundle) {
     let (d, m, segments) = (bundle.dim(), bundle.inputs(), bundle.legs().len());
     let certificate = match bundle.certificate() {
         Certificate::Cell => {
@@ -217,6 +228,10 @@ fn prologue(out: &mut String, bundle: &Bundle) {
         max_walls = max_walls(bundle),
         clock_end_rel = splinetrack_core::tolerance::CLOCK_END_REL,
     );
+}
+
+/// The certificate in effect, and a tube's radius, edge and disturbance speed.
+fn certificate_macros(out: &mut String, bundle: &Bundle) {
     match bundle.certificate() {
         Certificate::Cell => {
             out.push_str("#define SPLINETRACK_CERTIFICATE SPLINETRACK_CERTIFICATE_CELL\n");
@@ -238,6 +253,10 @@ fn prologue(out: &mut String, bundle: &Bundle) {
             );
         }
     }
+}
+
+/// The switching tolerance, the clearance, the disturbance bound and the input bounds.
+fn bound_macros(out: &mut String, bundle: &Bundle) {
     let _ = write!(
         out,
         "/* at the end of segment e the robot switches when its clearance in cell e + 1 is at\n   \
@@ -265,6 +284,10 @@ fn prologue(out: &mut String, bundle: &Bundle) {
             num(v)
         );
     }
+}
+
+/// The dynamics' matrices (for a plant model), and whether the unicycle helpers are defined.
+fn dynamics_macros(out: &mut String, bundle: &Bundle) {
     let single = bundle.dynamics().is_single_integrator();
     let _ = write!(
         out,
@@ -290,6 +313,10 @@ fn prologue(out: &mut String, bundle: &Bundle) {
              #define SPLINETRACK_UNICYCLE 1\n",
         );
     }
+}
+
+/// The return codes, and the closest-point search's constants.
+fn mode_macros(out: &mut String) {
     out.push_str(
         "\n/* modes (splinetrack_step's non-negative return codes) */\n\
          #define SPLINETRACK_TRACKING 0\n\
