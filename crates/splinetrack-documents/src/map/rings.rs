@@ -124,85 +124,11 @@ pub(super) fn validate_polygons(
     base: &str,
     frame: Option<String>,
 ) -> Result<MapInput, Invalid> {
-    let mut errs = Errors::default();
-    if let MapDoc::GeoJson(
-        GeoJsonDoc::Polygon { meta, .. }
-        | GeoJsonDoc::MultiPolygon { meta, .. }
-        | GeoJsonDoc::Feature { meta, .. },
-    ) = doc
-    {
-        if let Some(name) = meta.crs.as_ref().and_then(geographic_crs) {
-            errs.push(
-                C::GeographicCoordinates,
-                ptr(base, "crs"),
-                format!(
-                    "the crs `{name}` is geographic (longitude/latitude in degrees): coordinates \
-                     are planar metres in the map's own frame, so project them first (e.g. to UTM \
-                     or a local tangent plane)"
-                ),
-            );
-            errs.check()?;
-        }
-    }
+    check_crs(doc, base)?;
     let (polygons, list_at) = rings(doc, base);
-    if polygons.is_empty() {
-        errs.push(C::TooSmall, &list_at, "a map needs at least one polygon");
-        errs.check()?;
-    }
-    if polygons.len() > limits.max_map_polygons {
-        errs.push(
-            C::TooLarge,
-            &list_at,
-            format!(
-                "{} polygons exceed the limit of {}",
-                polygons.len(),
-                limits.max_map_polygons
-            ),
-        );
-    }
-    let holes: usize = polygons.iter().map(|p| p.len().saturating_sub(1)).sum();
-    if holes > limits.max_map_holes {
-        errs.push(
-            C::TooLarge,
-            &list_at,
-            format!("{holes} holes exceed the limit of {}", limits.max_map_holes),
-        );
-    }
-    let vertices: usize = polygons.iter().flatten().map(|r| r.coordinates.len()).sum();
-    if vertices > limits.max_map_vertices {
-        errs.push(
-            C::TooLarge,
-            &list_at,
-            format!(
-                "{vertices} vertices exceed the limit of {}",
-                limits.max_map_vertices
-            ),
-        );
-    }
-    errs.check()?;
-    // positions, without exact repeats of their predecessor (GeoJSON's closing position among them);
-    // `kept[p][r][i]` is the index of the i-th kept position in the ring as given
-    let mut points: Vec<Vec<Vec<Vector2<f64>>>> = Vec::with_capacity(polygons.len());
-    let mut kept: Vec<Vec<Vec<usize>>> = Vec::with_capacity(polygons.len());
-    for (p, rs) in polygons.iter().enumerate() {
-        if rs.is_empty() {
-            errs.push(
-                C::TooSmall,
-                ptr(&list_at, p),
-                "a polygon needs a boundary ring",
-            );
-        }
-        let mut pp = Vec::with_capacity(rs.len());
-        let mut pk = Vec::with_capacity(rs.len());
-        for ring in rs {
-            let (pts, idx) = positions(ring, &mut errs);
-            pp.push(pts);
-            pk.push(idx);
-        }
-        points.push(pp);
-        kept.push(pk);
-    }
-    errs.check()?;
+    check_counts(&polygons, &list_at, limits)?;
+    let (points, kept) = kept_positions(&polygons, &list_at)?;
+    let mut errs = Errors::default();
     lon_lat(&points, &list_at, &mut errs);
     errs.check()?;
     let (space, merges) = FreeSpace::merging(points).map_err(|defects| {
@@ -236,6 +162,112 @@ pub(super) fn validate_polygons(
             grid: None,
         },
     })
+}
+
+/// Refuses a GeoJSON map whose 2008 `crs` is geographic.
+fn check_crs(doc: &MapDoc, base: &str) -> Result<(), Invalid> {
+    let mut errs = Errors::default();
+    if let MapDoc::GeoJson(
+        GeoJsonDoc::Polygon { meta, .. }
+        | GeoJsonDoc::MultiPolygon { meta, .. }
+        | GeoJsonDoc::Feature { meta, .. },
+    ) = doc
+    {
+        if let Some(name) = meta.crs.as_ref().and_then(geographic_crs) {
+            errs.push(
+                C::GeographicCoordinates,
+                ptr(base, "crs"),
+                format!(
+                    "the crs `{name}` is geographic (longitude/latitude in degrees): coordinates \
+                     are planar metres in the map's own frame, so project them first (e.g. to UTM \
+                     or a local tangent plane)"
+                ),
+            );
+        }
+    }
+    errs.check()
+}
+
+/// At least one polygon; polygons, holes and vertices within the limits (all three told).
+fn check_counts(
+    polygons: &[Vec<RingSource<'_>>],
+    list_at: &str,
+    limits: &Limits,
+) -> Result<(), Invalid> {
+    let mut errs = Errors::default();
+    if polygons.is_empty() {
+        errs.push(C::TooSmall, list_at, "a map needs at least one polygon");
+        errs.check()?;
+    }
+    if polygons.len() > limits.max_map_polygons {
+        errs.push(
+            C::TooLarge,
+            list_at,
+            format!(
+                "{} polygons exceed the limit of {}",
+                polygons.len(),
+                limits.max_map_polygons
+            ),
+        );
+    }
+    let holes: usize = polygons.iter().map(|p| p.len().saturating_sub(1)).sum();
+    if holes > limits.max_map_holes {
+        errs.push(
+            C::TooLarge,
+            list_at,
+            format!("{holes} holes exceed the limit of {}", limits.max_map_holes),
+        );
+    }
+    let vertices: usize = polygons.iter().flatten().map(|r| r.coordinates.len()).sum();
+    if vertices > limits.max_map_vertices {
+        errs.push(
+            C::TooLarge,
+            list_at,
+            format!(
+                "{vertices} vertices exceed the limit of {}",
+                limits.max_map_vertices
+            ),
+        );
+    }
+    errs.check()
+}
+
+/// Polygons as rings of positions, the boundary first.
+type Polygons = Vec<Vec<Vec<Vector2<f64>>>>;
+
+/// `kept[p][r][i]`: the index in ring `r` of polygon `p`, as given, of its i-th kept position.
+type Kept = Vec<Vec<Vec<usize>>>;
+
+/// Every polygon's positions, without exact repeats of their predecessor (GeoJSON's closing
+/// position among them), and `kept[p][r][i]`, the index of the i-th kept position in the ring
+/// as given.
+fn kept_positions(
+    polygons: &[Vec<RingSource<'_>>],
+    list_at: &str,
+) -> Result<(Polygons, Kept), Invalid> {
+    let mut errs = Errors::default();
+    let mut points: Polygons = Vec::with_capacity(polygons.len());
+    let mut kept: Kept = Vec::with_capacity(polygons.len());
+    for (p, rs) in polygons.iter().enumerate() {
+        if rs.is_empty() {
+            errs.push(
+                C::TooSmall,
+                ptr(list_at, p),
+                "a polygon needs a boundary ring",
+            );
+        }
+        let mut pp = Vec::with_capacity(rs.len());
+        let mut pk = Vec::with_capacity(rs.len());
+        for ring in rs {
+            let (pts, idx) = positions(ring, &mut errs);
+            pp.push(pts);
+            pk.push(idx);
+        }
+        points.push(pp);
+        kept.push(pk);
+    }
+    errs.check()?;
+    Ok((points, kept))
 }
 
 fn positions(ring: &RingSource<'_>, errs: &mut Errors) -> (Vec<Vector2<f64>>, Vec<usize>) {
@@ -289,6 +321,42 @@ fn describe(id: RingId, polygons: usize) -> String {
     }
 }
 
+/// Where the defects of a map's rings are: each ring's pointer, and the index as given of each
+/// position kept.
+struct Located<'a, 'r> {
+    polygons: &'a [Vec<RingSource<'r>>],
+    kept: &'a [Vec<Vec<usize>>],
+    base: &'a str,
+}
+
+impl Located<'_, '_> {
+    fn ring_at(&self, id: RingId) -> String {
+        self.polygons
+            .get(id.polygon)
+            .and_then(|rs| rs.get(id.ring))
+            .map_or_else(|| self.base.to_string(), |r| r.pointer.clone())
+    }
+
+    /// The index as given of kept vertex `v`.
+    fn source(&self, id: RingId, v: usize) -> usize {
+        self.kept
+            .get(id.polygon)
+            .and_then(|rs| rs.get(id.ring))
+            .and_then(|k| k.get(v))
+            .copied()
+            .unwrap_or(v)
+    }
+
+    fn vertex_at(&self, id: RingId, v: usize) -> String {
+        ptr(&self.ring_at(id), self.source(id, v))
+    }
+
+    fn describe(&self, id: RingId) -> String {
+        describe(id, self.polygons.len())
+    }
+}
+
+/// One defect of the free space, pointed at in the map as given.
 fn report(
     d: &MapDefect,
     polygons: &[Vec<RingSource<'_>>],
@@ -296,69 +364,17 @@ fn report(
     base: &str,
     errs: &mut Errors,
 ) {
-    let n = polygons.len();
-    let ring_at = |id: RingId| {
-        polygons
-            .get(id.polygon)
-            .and_then(|rs| rs.get(id.ring))
-            .map_or_else(|| base.to_string(), |r| r.pointer.clone())
+    let at = Located {
+        polygons,
+        kept,
+        base,
     };
-    let source = |id: RingId, v: usize| {
-        kept.get(id.polygon)
-            .and_then(|rs| rs.get(id.ring))
-            .and_then(|k| k.get(v))
-            .copied()
-            .unwrap_or(v)
-    };
-    let vertex_at = |id: RingId, v: usize| ptr(&ring_at(id), source(id, v));
     match *d {
-        MapDefect::TooFewVertices { ring, count } => errs.push(
-            C::TooSmall,
-            ring_at(ring),
-            format!("a ring needs at least 3 distinct vertices, got {count}"),
-        ),
-        MapDefect::RepeatedVertex {
-            ring,
-            vertex,
-            previous,
-        } => errs.push(
-            C::RepeatedVertex,
-            vertex_at(ring, vertex),
-            format!(
-                "vertex {} (nearly) repeats vertex {} of {}",
-                source(ring, vertex),
-                source(ring, previous),
-                describe(ring, n)
-            ),
-        ),
-        MapDefect::ZeroArea { ring } => errs.push(
-            C::Degenerate,
-            ring_at(ring),
-            format!("{} has zero area", describe(ring, n)),
-        ),
-        MapDefect::Spike { ring, vertex } => errs.push(
-            C::Degenerate,
-            vertex_at(ring, vertex),
-            format!(
-                "{} folds back on itself at vertex {} (its two edges there overlap)",
-                describe(ring, n),
-                source(ring, vertex)
-            ),
-        ),
-        MapDefect::SelfIntersecting {
-            ring,
-            edges: (a, b),
-            vertex,
-        } => errs.push(
-            C::SelfIntersecting,
-            vertex_at(ring, vertex),
-            format!(
-                "{} crosses or touches itself: its edges from vertex {} and from vertex {} meet",
-                describe(ring, n),
-                source(ring, a),
-                source(ring, b)
-            ),
-        ),
+        MapDefect::TooFewVertices { .. }
+        | MapDefect::RepeatedVertex { .. }
+        | MapDefect::ZeroArea { .. }
+        | MapDefect::Spike { .. }
+        | MapDefect::SelfIntersecting { .. } => report_ring(d, &at, errs),
         MapDefect::RingsIntersect {
             a,
             edge_a,
@@ -367,38 +383,35 @@ fn report(
             vertex,
         } => errs.push(
             C::RingsIntersect,
-            vertex_at(b, vertex),
+            at.vertex_at(b, vertex),
             format!(
                 "{} (edge from vertex {}) crosses or touches {} (edge from vertex {}); rings must keep apart",
-                describe(b, n),
-                source(b, edge_b),
-                describe(a, n),
-                source(a, edge_a)
+                at.describe(b),
+                at.source(b, edge_b),
+                at.describe(a),
+                at.source(a, edge_a)
             ),
         ),
         MapDefect::HoleOutside { ring } => errs.push(
             C::HoleOutside,
-            ring_at(ring),
+            at.ring_at(ring),
             format!(
                 "{} lies outside {}",
-                describe(ring, n),
-                describe(
-                    RingId {
-                        polygon: ring.polygon,
-                        ring: 0
-                    },
-                    n
-                )
+                at.describe(ring),
+                at.describe(RingId {
+                    polygon: ring.polygon,
+                    ring: 0
+                })
             ),
         ),
         MapDefect::Nested { ring, within } => errs.push(
             C::OverlappingRings,
-            ring_at(ring),
+            at.ring_at(ring),
             if ring.is_hole() {
                 format!(
                     "{} lies inside {}: merge them into one hole",
-                    describe(ring, n),
-                    describe(within, n)
+                    at.describe(ring),
+                    at.describe(within)
                 )
             } else {
                 format!(
@@ -409,7 +422,10 @@ fn report(
         ),
         MapDefect::Empty { polygon } => errs.push(
             C::TooSmall,
-            polygon.map_or_else(|| base.to_string(), |p| ring_at(RingId { polygon: p, ring: 0 })),
+            polygon.map_or_else(
+                || base.to_string(),
+                |p| at.ring_at(RingId { polygon: p, ring: 0 }),
+            ),
             "a map needs a polygon with a boundary ring",
         ),
         MapDefect::TooSmallExtent { extent } => errs.push(
@@ -417,5 +433,60 @@ fn report(
             base,
             format!("the map is only {extent:.3e} m across"),
         ),
+    }
+}
+
+/// A defect of one ring by itself; [`report`] passes the others on elsewhere.
+fn report_ring(d: &MapDefect, at: &Located<'_, '_>, errs: &mut Errors) {
+    match *d {
+        MapDefect::TooFewVertices { ring, count } => errs.push(
+            C::TooSmall,
+            at.ring_at(ring),
+            format!("a ring needs at least 3 distinct vertices, got {count}"),
+        ),
+        MapDefect::RepeatedVertex {
+            ring,
+            vertex,
+            previous,
+        } => errs.push(
+            C::RepeatedVertex,
+            at.vertex_at(ring, vertex),
+            format!(
+                "vertex {} (nearly) repeats vertex {} of {}",
+                at.source(ring, vertex),
+                at.source(ring, previous),
+                at.describe(ring)
+            ),
+        ),
+        MapDefect::ZeroArea { ring } => errs.push(
+            C::Degenerate,
+            at.ring_at(ring),
+            format!("{} has zero area", at.describe(ring)),
+        ),
+        MapDefect::Spike { ring, vertex } => errs.push(
+            C::Degenerate,
+            at.vertex_at(ring, vertex),
+            format!(
+                "{} folds back on itself at vertex {} (its two edges there overlap)",
+                at.describe(ring),
+                at.source(ring, vertex)
+            ),
+        ),
+        MapDefect::SelfIntersecting {
+            ring,
+            edges: (a, b),
+            vertex,
+        } => errs.push(
+            C::SelfIntersecting,
+            at.vertex_at(ring, vertex),
+            format!(
+                "{} crosses or touches itself: its edges from vertex {} and from vertex {} meet",
+                at.describe(ring),
+                at.source(ring, a),
+                at.source(ring, b)
+            ),
+        ),
+        // defects between rings, and of the map as a whole: `report`'s
+        _ => {}
     }
 }
