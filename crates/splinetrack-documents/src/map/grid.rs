@@ -14,8 +14,8 @@ use crate::bounds::COORDINATE;
 use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::geometry::{
-    FreeSpace, GridError, GridMode, GridPose, GridReading, GridSettings, MergeInto, OccupancyGrid,
-    Pick, Region, P2,
+    FreeSpace, GridError, GridMode, GridPose, GridReading, GridSettings, GridSpace, MergeInto,
+    OccupancyGrid, Pick, Region, P2,
 };
 use splinetrack_core::Limits;
 
@@ -602,10 +602,7 @@ pub(crate) fn free_space_of(
         tolerance,
         min_area,
         pick,
-        base,
-        data,
-        no_free_cell,
-        request,
+        ..
     } = *how;
     let settings = GridSettings {
         tolerance,
@@ -614,6 +611,25 @@ pub(crate) fn free_space_of(
         max_vertices: limits.max_map_vertices,
         max_holes: limits.max_map_holes,
     };
+    let read = match grid.free_space(&settings, cancel) {
+        Ok(read) => read,
+        Err(GridError::Cancelled(c)) => return Err(c),
+        Err(e) => return Ok(Err(grid_error(e, how))),
+    };
+    let notes = grid_notes(grid, &read, tolerance);
+    Ok(Ok((read.space, notes)))
+}
+
+/// A grid that yields no usable free space, refused with the pointer the error concerns.
+fn grid_error(e: GridError, how: &GridRead<'_>) -> Invalid {
+    let GridRead {
+        tolerance,
+        base,
+        data,
+        no_free_cell,
+        request,
+        ..
+    } = *how;
     // a start or goal in a free cell that the simplification covered
     let simplified_away = |code: C, what: &str| {
         Invalid::one(
@@ -626,46 +642,46 @@ pub(crate) fn free_space_of(
             ),
         )
     };
-    let read = match grid.free_space(&settings, cancel) {
-        Ok(read) => read,
-        Err(GridError::Cancelled(c)) => return Err(c),
-        Err(e) => return Ok(Err(match e {
-            GridError::NoFreeCell => Invalid::one(C::NoFreeSpace, data, no_free_cell),
-            GridError::NotFree(why) => Invalid::one(
-                C::StartOutside,
-                ptr(request, "start"),
-                format!("the start lies {why} of the occupancy grid: it must be in a free cell"),
+    match e {
+        GridError::NoFreeCell => Invalid::one(C::NoFreeSpace, data, no_free_cell),
+        GridError::NotFree(why) => Invalid::one(
+            C::StartOutside,
+            ptr(request, "start"),
+            format!("the start lies {why} of the occupancy grid: it must be in a free cell"),
+        ),
+        GridError::GoalNotFree(why) => Invalid::one(
+            C::GoalOutside,
+            ptr(request, "goal"),
+            format!("the goal lies {why} of the occupancy grid: it must be in a free cell"),
+        ),
+        GridError::Disconnected => Invalid::one(
+            C::NoRoute,
+            ptr(request, "goal"),
+            "the goal lies in a free region of the occupancy grid that the start's does not \
+             reach (the answer's map.grid.ignored lists the regions not used)",
+        ),
+        GridError::StartSimplifiedAway => simplified_away(C::StartOutside, "start"),
+        GridError::GoalSimplifiedAway => simplified_away(C::GoalOutside, "goal"),
+        GridError::TooLarge { what, count, limit } => Invalid::one(
+            C::TooLarge,
+            base,
+            format!(
+                "the grid's free space, as read, has {count} {what}, more than the limit of \
+                 {limit} {what} of a map: give `min_area` to remove small obstacles (specks \
+                 of noise){}",
+                if what == "vertices" {
+                    ", or a larger `tolerance` to simplify the outlines further"
+                } else {
+                    ""
+                }
             ),
-            GridError::GoalNotFree(why) => Invalid::one(
-                C::GoalOutside,
-                ptr(request, "goal"),
-                format!("the goal lies {why} of the occupancy grid: it must be in a free cell"),
-            ),
-            GridError::Disconnected => Invalid::one(
-                C::NoRoute,
-                ptr(request, "goal"),
-                "the goal lies in a free region of the occupancy grid that the start's does not \
-                 reach (the answer's map.grid.ignored lists the regions not used)",
-            ),
-            GridError::StartSimplifiedAway => simplified_away(C::StartOutside, "start"),
-            GridError::GoalSimplifiedAway => simplified_away(C::GoalOutside, "goal"),
-            GridError::TooLarge { what, count, limit } => Invalid::one(
-                C::TooLarge,
-                base,
-                format!(
-                    "the grid's free space, as read, has {count} {what}, more than the limit of \
-                     {limit} {what} of a map: give `min_area` to remove small obstacles (specks \
-                     of noise){}",
-                    if what == "vertices" {
-                        ", or a larger `tolerance` to simplify the outlines further"
-                    } else {
-                        ""
-                    }
-                ),
-            ),
-            other => Invalid::one(C::OutOfRange, data, other.to_string()),
-        })),
-    };
+        ),
+        other => Invalid::one(C::OutOfRange, data, other.to_string()),
+    }
+}
+
+/// How the grid was read, for the answer.
+fn grid_notes(grid: &OccupancyGrid, read: &GridSpace, tolerance: f64) -> GridNotesDoc {
     let regions = |rs: &[Region]| -> Vec<RegionDoc> {
         rs.iter()
             .take(MAX_LISTED)
@@ -676,7 +692,7 @@ pub(crate) fn free_space_of(
             })
             .collect()
     };
-    let notes = GridNotesDoc {
+    GridNotesDoc {
         width: grid.width(),
         height: grid.height(),
         traced_vertices: read.traced_vertices,
@@ -707,6 +723,5 @@ pub(crate) fn free_space_of(
             })
             .collect(),
         merged_count: read.merged.len(),
-    };
-    Ok(Ok((read.space, notes)))
+    }
 }
