@@ -233,40 +233,12 @@ pub fn parse_mapf_map(text: &str, max_cells: usize) -> Result<MapfGrid, Vec<Text
 fn parse_native(text: &str, max_cells: usize) -> Result<MapfGrid, Vec<TextError>> {
     let mut found = Found::default();
     let mut lines = numbered(text);
-    let (mut height, mut width) = (None, None);
-    let mut header_end = 0;
-    let mut seen_map = false;
-    // the header: `type octile`, `height H`, `width W` (either order), `map`
-    for (n, line) in lines.by_ref() {
-        header_end = n;
-        let mut words = line.split_whitespace();
-        match words.next() {
-            Some("type") => {
-                if words.next() != Some("octile") {
-                    found.push(
-                        n,
-                        C::InvalidGridText,
-                        format!("`{line}`: the MovingAI header's type is `octile`"),
-                    );
-                }
-            }
-            Some("height") => height = size(words.next(), "height", n, &mut found),
-            Some("width") => width = size(words.next(), "width", n, &mut found),
-            Some("map") => {
-                seen_map = true;
-                break;
-            }
-            _ => found.push(
-                n,
-                C::InvalidGridText,
-                format!(
-                    "`{}`: a MovingAI header has the lines `type octile`, `height H`, `width W` \
-                     and `map`",
-                    line.chars().take(40).collect::<String>()
-                ),
-            ),
-        }
-    }
+    let NativeHeader {
+        height,
+        width,
+        end: header_end,
+        seen_map,
+    } = native_header(&mut lines, &mut found);
     if !seen_map {
         found.push(
             header_end.max(1),
@@ -316,24 +288,7 @@ fn parse_native(text: &str, max_cells: usize) -> Result<MapfGrid, Vec<TextError>
                 ),
             );
         }
-        for (i, c) in row.chars().enumerate().take(width) {
-            match c {
-                '.' | 'G' | 'S' => blocked.push(false),
-                '@' | 'O' | 'T' | 'W' => blocked.push(true),
-                other => {
-                    blocked.push(true);
-                    found.push(
-                        n,
-                        C::InvalidGridText,
-                        format!(
-                            "column {i}: `{}` is not a cell (`.`, `G`, `S` free; `@`, `O`, `T`, \
-                             `W` blocked)",
-                            other.escape_debug()
-                        ),
-                    );
-                }
-            }
-        }
+        native_cells(row, width, n, &mut blocked, &mut found);
         blocked.resize(rows * width, true);
     }
     if rows < height {
@@ -349,6 +304,83 @@ fn parse_native(text: &str, max_cells: usize) -> Result<MapfGrid, Vec<TextError>
         height,
         blocked,
     })
+}
+
+/// What the header of a MovingAI `.map` gives, and the line it ends at.
+struct NativeHeader {
+    height: Option<usize>,
+    width: Option<usize>,
+    end: usize,
+    seen_map: bool,
+}
+
+/// Reads the header: `type octile`, `height H`, `width W` (either order), up to its `map` line.
+fn native_header<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    found: &mut Found,
+) -> NativeHeader {
+    let (mut height, mut width) = (None, None);
+    let mut header_end = 0;
+    let mut seen_map = false;
+    // the header: `type octile`, `height H`, `width W` (either order), `map`
+    for (n, line) in lines {
+        header_end = n;
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("type") => {
+                if words.next() != Some("octile") {
+                    found.push(
+                        n,
+                        C::InvalidGridText,
+                        format!("`{line}`: the MovingAI header's type is `octile`"),
+                    );
+                }
+            }
+            Some("height") => height = size(words.next(), "height", n, found),
+            Some("width") => width = size(words.next(), "width", n, found),
+            Some("map") => {
+                seen_map = true;
+                break;
+            }
+            _ => found.push(
+                n,
+                C::InvalidGridText,
+                format!(
+                    "`{}`: a MovingAI header has the lines `type octile`, `height H`, `width W` \
+                     and `map`",
+                    line.chars().take(40).collect::<String>()
+                ),
+            ),
+        }
+    }
+    NativeHeader {
+        height,
+        width,
+        end: header_end,
+        seen_map,
+    }
+}
+
+/// The cells of one row (line `n`), at most `width`, pushed onto `blocked`.
+fn native_cells(row: &str, width: usize, n: usize, blocked: &mut Vec<bool>, found: &mut Found) {
+    for (i, c) in row.chars().enumerate().take(width) {
+        match c {
+            '.' | 'G' | 'S' => blocked.push(false),
+            '@' | 'O' | 'T' | 'W' => blocked.push(true),
+            other => {
+                blocked.push(true);
+                found.push(
+                    n,
+                    C::InvalidGridText,
+                    format!(
+                        "column {i}: `{}` is not a cell (`.`, `G`, `S` free; `@`, `O`, `T`, \
+                         `W` blocked)",
+                        other.escape_debug()
+                    ),
+                );
+            }
+        }
+    }
 }
 
 fn parse_matrix(text: &str, max_cells: usize) -> Result<MapfGrid, Vec<TextError>> {
@@ -593,47 +625,7 @@ pub fn parse_mapf_scenario(text: &str) -> Result<MapfScenario, Vec<TextError>> {
             message: "the scenario is empty".into(),
         }]);
     };
-    let mut words = first.split_whitespace();
-    let native = match words.next() {
-        Some("version") => {
-            if !matches!(words.next(), Some("1" | "1.0")) {
-                found.push(1, C::InvalidGridText, "the scenario's version is 1");
-            }
-            None
-        }
-        Some(w) => match w.parse::<usize>() {
-            Ok(n) if n <= MAX_SCENARIO_AGENTS => Some(n),
-            Ok(n) => {
-                return Err(vec![TextError {
-                    line: 1,
-                    code: C::TooLarge,
-                    message: format!(
-                        "{n} agents, more than the limit of {MAX_SCENARIO_AGENTS} of a scenario"
-                    ),
-                }])
-            }
-            Err(_) => {
-                return Err(vec![TextError {
-                    line: 1,
-                    code: C::InvalidGridText,
-                    message: format!(
-                        "a scenario starts with `version 1` (MovingAI's .scen) or with the \
-                         number of agents (the `x y gx gy` form), this one with `{}`",
-                        first.chars().take(40).collect::<String>()
-                    ),
-                }])
-            }
-        },
-        None => {
-            return Err(vec![TextError {
-                line: 1,
-                code: C::InvalidGridText,
-                message: "the first line is empty: a scenario starts with `version 1` or with \
-                          the number of agents"
-                    .into(),
-            }])
-        }
-    };
+    let native = scenario_form(first, &mut found)?;
     let mut agents = Vec::new();
     let mut map_size = None;
     for (n, line) in lines {
@@ -703,6 +695,46 @@ pub fn parse_mapf_scenario(text: &str) -> Result<MapfScenario, Vec<TextError>> {
         }
     }
     found.finish(MapfScenario { agents, map_size })
+}
+
+/// A scenario's form, from its first line: `None` for the native `.scen` (`version 1`), or the
+/// number of agents of the `x y gx gy` form; a first line that is neither refuses the scenario.
+fn scenario_form(first: &str, found: &mut Found) -> Result<Option<usize>, Vec<TextError>> {
+    let mut words = first.split_whitespace();
+    match words.next() {
+        Some("version") => {
+            if !matches!(words.next(), Some("1" | "1.0")) {
+                found.push(1, C::InvalidGridText, "the scenario's version is 1");
+            }
+            Ok(None)
+        }
+        Some(w) => match w.parse::<usize>() {
+            Ok(n) if n <= MAX_SCENARIO_AGENTS => Ok(Some(n)),
+            Ok(n) => Err(vec![TextError {
+                line: 1,
+                code: C::TooLarge,
+                message: format!(
+                    "{n} agents, more than the limit of {MAX_SCENARIO_AGENTS} of a scenario"
+                ),
+            }]),
+            Err(_) => Err(vec![TextError {
+                line: 1,
+                code: C::InvalidGridText,
+                message: format!(
+                    "a scenario starts with `version 1` (MovingAI's .scen) or with the \
+                         number of agents (the `x y gx gy` form), this one with `{}`",
+                    first.chars().take(40).collect::<String>()
+                ),
+            }]),
+        },
+        None => Err(vec![TextError {
+            line: 1,
+            code: C::InvalidGridText,
+            message: "the first line is empty: a scenario starts with `version 1` or with \
+                          the number of agents"
+                .into(),
+        }]),
+    }
 }
 
 /// The first `n` agents whose starts are distinct and whose goals are distinct (as MAPF
