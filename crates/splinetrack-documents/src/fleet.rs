@@ -15,6 +15,7 @@ use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::fleet::{FleetPlan, FleetProblem, FleetRobot, Hold, Schedule};
 use splinetrack_core::geometry::Pick;
+use splinetrack_core::scenario::Parameters;
 use splinetrack_core::Limits;
 
 use splinetrack_core::fleet::validate::id_fault;
@@ -440,27 +441,7 @@ fn validate_fleet(
         let own_speed = r
             .speed
             .and_then(|v| PLAN_SPEED.check(v, "speed (m/s)", &ptr(&at, "speed"), &mut errs));
-        let params = match (&r.parameters, shared) {
-            (None, p) => p,
-            (Some(own), Some(_)) => {
-                let mut mine = Errors::default();
-                let p = parameters(Some(&merged(doc.parameters.as_ref(), own)), "", &mut mine);
-                if let Some(inv) = mine.into_invalid() {
-                    let inv = inv.map_pointers(|p| {
-                        let name = p.trim_start_matches('/');
-                        if gives(own, name) {
-                            format!("{at}/parameters{p}")
-                        } else {
-                            format!("/parameters{p}")
-                        }
-                    });
-                    errs.absorb(inv, "");
-                }
-                p
-            }
-            // the fleet's own are wrong: reported once, at /parameters
-            (Some(_), None) => None,
-        };
+        let params = robot_parameters(doc, r.parameters.as_ref(), shared, &at, &mut errs);
         if let (Some(s), Some(g), Some(params)) = (start, goal, params) {
             robots.push(FleetRobot {
                 id: r.id.clone(),
@@ -475,36 +456,7 @@ fn validate_fleet(
     match (errs.is_empty(), space, dynamics, speed) {
         (true, Some(space), Some(dynamics), Some(_)) if robots.len() == doc.robots.len() => {
             FleetProblem::new(space, dynamics, robots, limits)
-                .map_err(|inv| {
-                    // a robot without a tube certificate because the fleet has none: say so there,
-                    // once
-                    let inv =
-                        inv.map_pointers(|p| match p.strip_suffix("/parameters/certificate") {
-                            Some(robot) => match robot
-                                .strip_prefix("/robots/")
-                                .and_then(|i| i.parse::<usize>().ok())
-                                .and_then(|i| doc.robots.get(i))
-                            {
-                                Some(r)
-                                    if r.parameters
-                                        .as_ref()
-                                        .is_some_and(|o| gives(o, "certificate")) =>
-                                {
-                                    p.to_string()
-                                }
-                                _ => "/parameters/certificate".to_string(),
-                            },
-                            None => p.to_string(),
-                        });
-                    let mut once = Errors::default();
-                    let mut seen = std::collections::HashSet::new();
-                    for e in inv.errors() {
-                        if seen.insert((e.code, e.pointer.clone())) {
-                            once.push(e.code, e.pointer.clone(), e.message.clone());
-                        }
-                    }
-                    once.into_invalid().unwrap_or(inv)
-                })
+                .map_err(|inv| certificate_once(doc, inv))
                 .map(|problem| FleetInput { problem, notes })
                 .map_err(Failed::Invalid)
         }
@@ -512,6 +464,68 @@ fn validate_fleet(
             Invalid::one(C::OutOfRange, "", "the fleet request is inconsistent")
         }))),
     }
+}
+
+/// A robot's parameters: the fleet's, or its own over the fleet's; an error in a member the robot
+/// gives is reported at the robot (`at`), one in a member it takes from the fleet at `/parameters`.
+fn robot_parameters(
+    doc: &FleetPlanRequestDoc,
+    own: Option<&ParametersDoc>,
+    shared: Option<Parameters>,
+    at: &str,
+    errs: &mut Errors,
+) -> Option<Parameters> {
+    match (own, shared) {
+        (None, p) => p,
+        (Some(own), Some(_)) => {
+            let mut mine = Errors::default();
+            let p = parameters(Some(&merged(doc.parameters.as_ref(), own)), "", &mut mine);
+            if let Some(inv) = mine.into_invalid() {
+                let inv = inv.map_pointers(|p| {
+                    let name = p.trim_start_matches('/');
+                    if gives(own, name) {
+                        format!("{at}/parameters{p}")
+                    } else {
+                        format!("/parameters{p}")
+                    }
+                });
+                errs.absorb(inv, "");
+            }
+            p
+        }
+        // the fleet's own are wrong: reported once, at /parameters
+        (Some(_), None) => None,
+    }
+}
+
+/// The fleet problem's errors, each once: a robot without a tube certificate because the fleet
+/// has none is told at `/parameters/certificate`.
+fn certificate_once(doc: &FleetPlanRequestDoc, inv: Invalid) -> Invalid {
+    let inv = inv.map_pointers(|p| match p.strip_suffix("/parameters/certificate") {
+        Some(robot) => match robot
+            .strip_prefix("/robots/")
+            .and_then(|i| i.parse::<usize>().ok())
+            .and_then(|i| doc.robots.get(i))
+        {
+            Some(r)
+                if r.parameters
+                    .as_ref()
+                    .is_some_and(|o| gives(o, "certificate")) =>
+            {
+                p.to_string()
+            }
+            _ => "/parameters/certificate".to_string(),
+        },
+        None => p.to_string(),
+    });
+    let mut once = Errors::default();
+    let mut seen = std::collections::HashSet::new();
+    for e in inv.errors() {
+        if seen.insert((e.code, e.pointer.clone())) {
+            once.push(e.code, e.pointer.clone(), e.message.clone());
+        }
+    }
+    once.into_invalid().unwrap_or(inv)
 }
 
 #[cfg(test)]
