@@ -164,6 +164,15 @@ fn a_bundle_document_that_does_not_fit_together_is_refused_with_pointers() {
         refused(&|v| v["tube_radius"] = json!(0.3)),
         ["/tube_radius"]
     );
+    // the cell's members by their own pointers (a `/` in a member name would be `~1`)
+    assert_eq!(
+        refused(&|v| v["segments"][0]["cell"]["normals"][0] = json!([0.0, 0.0])),
+        ["/segments/0/cell/normals"]
+    );
+    assert_eq!(
+        refused(&|v| v["segments"][0]["cell"]["offsets"] = json!([1.0])),
+        ["/segments/0/cell/offsets"]
+    );
     assert_eq!(
         refused(&|v| v["dynamics"]["b"] = json!([[1.0, 0.0], [2.0, 0.0]])),
         ["/dynamics/b"]

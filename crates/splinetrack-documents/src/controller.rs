@@ -358,12 +358,13 @@ impl ControllerSegmentDoc {
 }
 
 /// A leg's cell as the runtime's unit-normal walls: sizes and numbers checked, and bounded;
-/// `base` is the segment's pointer (the pointers are those `to_bundle` has always written).
+/// `base` is the segment's pointer.
 fn cell_walls(doc: &HalfspacesDoc, d: usize, base: &str, errs: &mut Errors) -> Option<Halfspaces> {
-    let at = |field: &str| ptr(base, field);
+    let cell = ptr(base, "cell");
+    let at = |field: &str| ptr(&cell, field);
     let normals = doc.normals.len();
     match (
-        matrix(&doc.normals, normals, d, &at("cell/normals"), errs),
+        matrix(&doc.normals, normals, d, &at("normals"), errs),
         DVector::from_column_slice(&doc.offsets),
     ) {
         (Some(f), g) if g.len() == normals && g.iter().all(|v| v.is_finite()) => {
@@ -373,7 +374,7 @@ fn cell_walls(doc: &HalfspacesDoc, d: usize, base: &str, errs: &mut Errors) -> O
                 Ok(p) if p.walls() > d && !p.is_bounded().unwrap_or(false) => {
                     errs.push(
                         C::UnboundedCell,
-                        at("cell"),
+                        cell.clone(),
                         format!(
                             "a cell of {} walls that is not bounded: a cell in {d} \
                              dimensions is bounded by at least {} walls",
@@ -384,10 +385,10 @@ fn cell_walls(doc: &HalfspacesDoc, d: usize, base: &str, errs: &mut Errors) -> O
                     None
                 }
                 Ok(p) => Halfspaces::from_unit_normals(p.normals().clone(), p.offsets().clone())
-                    .map_err(|e| errs.push(C::ZeroNormal, at("cell/normals"), e.to_string()))
+                    .map_err(|e| errs.push(C::ZeroNormal, at("normals"), e.to_string()))
                     .ok(),
                 Err(e) => {
-                    errs.push(C::ZeroNormal, at("cell/normals"), e.to_string());
+                    errs.push(C::ZeroNormal, at("normals"), e.to_string());
                     None
                 }
             }
@@ -395,7 +396,7 @@ fn cell_walls(doc: &HalfspacesDoc, d: usize, base: &str, errs: &mut Errors) -> O
         (Some(_), _) => {
             errs.push(
                 C::DimensionMismatch,
-                at("cell/offsets"),
+                at("offsets"),
                 format!("{normals} finite offsets, one per normal"),
             );
             None
