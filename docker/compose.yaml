@@ -20,7 +20,7 @@ x-splinetrack: &splinetrack
       SPLINETRACK_BODY_BUDGET: "256MiB"
       SPLINETRACK_MAX_RESPONSE: "16MiB"
       SPLINETRACK_LOG_FORMAT: "json"
-      # the store the replicas share (README "Running several replicas"); set
+      # the store the replicas share (docs/deployment.md "Running several replicas"); set
       # SPLINETRACK_STORE_SECRET here too (the same on both) when others can write to the Redis
       SPLINETRACK_STORE_URL: "redis://redis:6379/0"
       # on stop: 2 s not-ready while still serving (load balancers notice), then 10 s for
@@ -40,10 +40,10 @@ x-splinetrack: &splinetrack
         limits:
           cpus: "2"                     # = SPLINETRACK_WORKERS: one solve per worker
           # 1 GiB covers what the service's own limits let it hold, with room to spare (an
-          # estimate from the limits, not a measured peak; README "Limits and timeouts"):
+          # estimate from the limits, not a measured peak; docs/api.md "Limits and timeouts"):
           #   request bodies held at once, --body-budget          256 MiB
           #   their parsed documents, at most about as much again ~256 MiB
-          #   the three caches full at --cache-entries 4096       ~110 MB (measured, README "Load test")
+          #   the three caches full at --cache-entries 4096       ~110 MB (measured, docs/performance.md "Load test")
           #   responses being built: 2 workers x --max-response   2 x 16 MiB, twice over while serialized
           #   binary, thread stacks                               ~30 MB
           # about 710 MiB (docker/smoke.sh adds it up from this file); the rest is for responses

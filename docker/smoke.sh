@@ -138,7 +138,7 @@ def size(s, kubernetes=False):
         return n * {"k": 1e3, "M": 1e6, "G": 1e9}[unit]
     return n * UNITS[unit.lower()]
 MiB = 1024**2
-# The service's defaults (README "Configuration") where an environment leaves one out.
+# The service's defaults (docs/api.md "Configuration") where an environment leaves one out.
 DEFAULTS = {"SPLINETRACK_BODY_BUDGET": "256MiB", "SPLINETRACK_CACHE_ENTRIES": "4096",
             "SPLINETRACK_MAX_RESPONSE": "16MiB"}
 def budget(env, cpus):
@@ -150,7 +150,7 @@ def budget(env, cpus):
     return [
         ("bodies held (body budget)", body),
         ("their parsed documents (as much again)", body),
-        # README "Load test": the three caches full at 4096 entries measured about 110 MB
+        # docs/performance.md "Load test": the three caches full at 4096 entries measured about 110 MB
         (f"caches at {entries} entries (110 MB per 4096, measured)", 110e6 * entries / 4096),
         (f"responses built: {workers} workers x 2 x max response", workers * 2 * response),
         ("binary, stacks", 30e6),

@@ -288,7 +288,7 @@ pub struct ServeConfig {
 }
 
 pub const DEFAULT_MAX_RESPONSE: usize = 16 * 1024 * 1024;
-/// The limits of connections and of reading requests (README, "Limits and timeouts").
+/// The limits of connections and of reading requests (docs/api.md, "Limits and timeouts").
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ConnectionLimits {
     pub header_timeout: Duration,

@@ -53,7 +53,7 @@ fn bench(c: &mut Criterion) {
     });
 
     // the warehouse (examples/map-warehouse.json), route 1 (aisle to aisle across the cross aisle)
-    // for the robot of the README's "Which certificate?": the tube certificate, and as the
+    // for the robot of docs/certificates.md, "Which certificate?": the tube certificate, and as the
     // baseline in the same run the cell certificate with the equivalent per-axis input bound
     let map = example("map-warehouse.json")["map"].clone();
     let mut group = c.benchmark_group("plan_warehouse");

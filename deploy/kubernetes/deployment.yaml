@@ -52,7 +52,7 @@ spec:
             - {name: SPLINETRACK_DRAIN_MS, value: "5000"}
             - {name: SPLINETRACK_GRACE_MS, value: "10000"}
             - {name: SPLINETRACK_LOG_FORMAT, value: "json"}
-            # the store the replicas share (redis.yaml; README "Running several replicas"), and
+            # the store the replicas share (redis.yaml; docs/deployment.md "Running several replicas"), and
             # the key that seals its values, from a Secret made with
             #   kubectl create secret generic splinetrack-store --from-literal=secret=$(openssl rand -hex 32)
             # (optional: without it values are sealed with a plain hash)
@@ -63,7 +63,7 @@ spec:
             - {name: RUST_LOG, value: "info"}
           resources:
             # requests: the steady state (2 workers busy: up to 2 cores; the three caches full at
-            # 4096 entries measured about 110 MB resident, README "Load test").
+            # 4096 entries measured about 110 MB resident, docs/performance.md "Load test").
             # limits: 2 CPUs for the 2 workers; memory as in docker/compose.yaml, where the
             # budget behind 1 GiB is spelled out.
             requests: {cpu: "1", memory: 256Mi}

@@ -1,4 +1,4 @@
-# The store the replicas share (README "Running several replicas"): one Redis, no persistence
+# The store the replicas share (docs/deployment.md "Running several replicas"): one Redis, no persistence
 # (every value is a cache entry that a replica can compute again, with a TTL), memory capped with
 # eviction of the least recently used keys. To use a managed Redis instead, delete this file's
 # objects and point SPLINETRACK_STORE_URL in deployment.yaml at it (rediss:// for TLS).

@@ -1,6 +1,6 @@
 //! Fleets: `POST /v1/fleet/plan` and `splinetrack fleet` — every robot's plan and schedule, checked
 //! here independently of the core: each robot's reference is rebuilt from the answer's documents
-//! (its scenario's Bézier segments and its schedule, as the README defines them) and the fleet's
+//! (its scenario's Bézier segments and its schedule, as docs/fleets.md defines them) and the fleet's
 //! distances are checked densely.
 
 use std::time::Duration;
@@ -34,7 +34,7 @@ fn lerp(a: &[f64; 2], b: &[f64; 2], s: f64) -> [f64; 2] {
 }
 
 /// A robot's reference on the shared clock, rebuilt from its answer: its plan's segments, delayed
-/// by `start_delay` and paused by every hold (README, "Fleets").
+/// by `start_delay` and paused by every hold (docs/fleets.md).
 struct Reference {
     segments: Vec<(Vec<[f64; 2]>, f64)>,
     start_delay: f64,

@@ -421,7 +421,7 @@ fn a_tube_report_round_trips_through_json() {
     assert_eq!(back, r);
 }
 
-/// The warehouse routes of the README's "Which certificate?" (robot radius 0.35 m, look-ahead
+/// The warehouse routes of docs/certificates.md, "Which certificate?" (robot radius 0.35 m, look-ahead
 /// 0.2 m, ρ 0.15 m, `max_speed` 1.5, `disturbance_bound` 0.05): 20 unicycles per route with the
 /// robot's real limits (1.5 m/s, 7.5 rad/s = v̄/ℓ), uniform noise at the bound and starts in the tube
 /// never collide, never saturate, hold their tube and end within ρ of the goal.

@@ -84,7 +84,7 @@ pub fn validate_trajectory(
     })
 }
 
-/// A scenario's reference sampled in time (README, "Trajectories"). `samples` has one row per
+/// A scenario's reference sampled in time (docs/api.md, "Trajectories"). `samples` has one row per
 /// sample, its numbers in the order of `columns`, each in the unit of `units` at the same index:
 ///
 /// | column | unit | |
