@@ -12,6 +12,7 @@ mod clock;
 mod controller;
 mod controller_c;
 mod decompose;
+mod docs_links;
 mod fleet;
 mod fleet_maps;
 mod fleet_validation;
