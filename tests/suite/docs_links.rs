@@ -7,7 +7,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Component, Path, PathBuf};
 
-/// The README's budget of lines (issue 24: "a README that fits on a page").
+/// The README's budget of lines: it fits on a page, the rest is in `docs/`.
 const README_MAX_LINES: usize = 300;
 
 fn root() -> PathBuf {
