@@ -10,9 +10,11 @@
 #   MAX_TIME=60 bash tests/schemathesis/run.sh # a quicker look
 #
 # Environment: MAX_TIME (s, default 180), MAX_EXAMPLES (per operation and phase, default 100),
-# SEED (default 1: the same cases every run), MIN_CASES (default 2000), VENV (default
-# target/schemathesis-venv), SPLINETRACK (a built binary; default: `cargo build` and
-# target/debug/splinetrack).
+# SEED (default 1: the same cases every run), MIN_CASES (default 2000), WORKERS (default 1:
+# with two, Debian bookworm's Python 3.11.2 sometimes fails inside schemathesis with "AST
+# constructor recursion depth mismatch", a race of ast.parse across threads that later 3.11
+# releases fixed), VENV (default target/schemathesis-venv), SPLINETRACK (a built binary; default:
+# `cargo build` and target/debug/splinetrack).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 
@@ -66,7 +68,7 @@ status=0
   --max-examples "$MAX_EXAMPLES" \
   --max-time "$MAX_TIME" \
   --seed "$SEED" \
-  --workers 2 \
+  --workers "${WORKERS:-1}" \
   --request-timeout 60 \
   --report json --report-json-path report.json) \
   || status=$?
