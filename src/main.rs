@@ -215,13 +215,13 @@ fn main() {
             &file,
             &TrajectoryQuery {
                 dt,
-                format: Some(if format == "csv" {
-                    TrajectoryFormat::Csv
-                } else {
-                    TrajectoryFormat::Json
-                }),
                 lookahead,
                 heading,
+            },
+            if format == "csv" {
+                TrajectoryFormat::Csv
+            } else {
+                TrajectoryFormat::Json
             },
         ),
     };
@@ -534,16 +534,20 @@ fn fleet_rollout(file: &str, svg: bool) -> Result<(), CliError> {
     print_json(&FleetRolloutReport::new(&input, rollout))
 }
 
-/// The same samples as `GET /v1/scenarios/{id}/trajectory` with the same query: the same JSON
-/// (compact, with a final newline) or the same CSV.
-fn trajectory(file: &str, query: &TrajectoryQuery) -> Result<(), CliError> {
+/// The same samples as `GET /v1/scenarios/{id}/trajectory` (or `trajectory.csv`) with the same
+/// query: the same JSON (compact, with a final newline) or the same CSV.
+fn trajectory(
+    file: &str,
+    query: &TrajectoryQuery,
+    format: TrajectoryFormat,
+) -> Result<(), CliError> {
     let doc: ScenarioDoc = read_document(file)?;
     let limits = Limits::default();
     let scenario = validate_scenario(&doc, &limits, "")?;
     let asked = validate_trajectory(query, &scenario, &limits)?;
     let tr = splinetrack_core::trajectory::sample(&scenario, asked.dt, &asked.options)?;
     let doc = TrajectoryDoc::from(tr);
-    match asked.format {
+    match format {
         TrajectoryFormat::Json => {
             let mut text =
                 serde_json::to_string(&doc).map_err(|e| CliError::Refused(e.to_string()))?;

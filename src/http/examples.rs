@@ -444,8 +444,9 @@ fn trajectory_example(stored: &Solved, limits: &Limits) -> Result<Exchange, Exam
     })
 }
 
-/// The CSV example's query: the samples of [`TRAJECTORY_QUERY`]'s step, without the robot.
-pub const TRAJECTORY_CSV_QUERY: &str = "dt=0.5&format=csv";
+/// The CSV example's query (`trajectory.csv`): the samples of [`TRAJECTORY_QUERY`]'s step, without
+/// the robot.
+pub const TRAJECTORY_CSV_QUERY: &str = "dt=0.5";
 
 /// A query with more samples than the default limit (4 s every 10 µs: 400 001 > 50 000).
 pub const TRAJECTORY_TOO_LARGE_QUERY: &str = "dt=0.00001";

@@ -32,6 +32,7 @@ with a stable `code`; validation errors list every problem with its JSON pointer
         plot::plot,
         plot::plot_document,
         trajectory::trajectory,
+        trajectory::trajectory_csv_table,
         controller::controller,
         controller::controller_header,
         rollouts::by_id,

@@ -789,7 +789,7 @@ async fn every_answer_says_nosniff_and_svg_and_the_docs_have_a_content_security_
         app.get("/nope").await,
         app.get("/openapi.json").await,
         app.get(&format!("/v1/scenarios/{id}/controller.h")).await,
-        app.get(&format!("/v1/scenarios/{id}/trajectory?dt=0.5&format=csv"))
+        app.get(&format!("/v1/scenarios/{id}/trajectory.csv?dt=0.5"))
             .await,
         app.post("/v1/scenarios", &json!({"cells": 1})).await,
     ] {

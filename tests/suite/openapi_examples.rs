@@ -423,11 +423,16 @@ async fn the_answer_examples_are_what_the_service_answers_their_requests() {
 
     let trajectory = "/v1/scenarios/{id}/trajectory";
     let (status, ct, csv) = get(format!(
-        "/v1/scenarios/{id}/trajectory?{TRAJECTORY_CSV_QUERY}"
+        "/v1/scenarios/{id}/trajectory.csv?{TRAJECTORY_CSV_QUERY}"
     ))
     .await;
     assert_eq!((status, ct.starts_with("text/csv")), (200, true), "{csv}");
-    let example = shown(trajectory, "200", "text/csv", "worked-example-1-csv");
+    let example = shown(
+        "/v1/scenarios/{id}/trajectory.csv",
+        "200",
+        "text/csv",
+        "worked-example-1-csv",
+    );
     same_csv(&csv, example.as_str().unwrap()).unwrap();
     for (query, status, name) in [
         (TRAJECTORY_TOO_LARGE_QUERY, 413, "too-many-samples"),

@@ -122,7 +122,7 @@ async fn the_service_and_the_cli_sample_the_same_trajectory_in_json_and_csv() {
 
     // CSV: the same columns and numbers, a header row, one row per sample; the CLI's is the same
     let r = app
-        .get(&format!("/v1/scenarios/{id}/trajectory?{query}&format=csv"))
+        .get(&format!("/v1/scenarios/{id}/trajectory.csv?{query}"))
         .await;
     assert_eq!(r.status(), 200);
     let ct = r.headers()["content-type"].to_str().unwrap().to_string();
@@ -207,6 +207,14 @@ async fn bad_queries_get_400_or_422_with_the_parameter_as_pointer() {
     // the parameter's name is in the sentence too
     let (_, _, _, p) = problem_of(app.get(&path("dt=0.5&speed=2")).await).await;
     assert!(p["detail"].as_str().unwrap().contains("`speed`"), "{p}");
+    // `format` on the JSON operation is told where the CSV is; the CSV's takes no `format` either
+    let (_, _, _, p) = problem_of(app.get(&path("dt=0.5&format=csv")).await).await;
+    let message = p["errors"][0]["message"].as_str().unwrap();
+    assert!(message.contains("/trajectory.csv"), "{p}");
+    let csv = format!("/v1/scenarios/{id}/trajectory.csv?dt=0.5&format=csv");
+    let (status, code, pointers, p) = problem_of(app.get(&csv).await).await;
+    assert_eq!((status, code.as_str()), (400, "invalid_query"), "{p}");
+    assert_eq!(pointers, vec!["/format".to_string()], "{p}");
     for (q, code, pointer) in [
         ("dt=0", "non_positive", "/dt"),
         ("dt=-0.5", "non_positive", "/dt"),
@@ -290,7 +298,11 @@ async fn too_many_samples_or_bytes_are_a_413_at_dt() {
             .contains("response limit"),
         "{p}"
     );
-    let r = get("dt=0.45&lookahead=0.2&format=csv").await;
+    let r = small
+        .get(&format!(
+            "/v1/scenarios/{id}/trajectory.csv?dt=0.45&lookahead=0.2"
+        ))
+        .await;
     assert_eq!(
         r.status(),
         200,

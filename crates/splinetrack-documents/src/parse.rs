@@ -214,11 +214,11 @@ mod tests {
         use crate::TrajectoryQuery;
         let at = |q: &str| parse_query::<TrajectoryQuery>(q).unwrap_err().pointer;
         assert_eq!(at("dt=abc"), "/dt");
-        assert_eq!(at("format=xml"), "/format");
+        assert_eq!(at("format=csv"), "/format");
         assert_eq!(at("dt=0.5&speed=2"), "/speed");
         assert_eq!(at("dt=0.5&dt=0.25"), "/dt");
         assert_eq!(at("dt=0.5&a%2Fb=1"), "/a~1b");
-        let q = parse_query::<TrajectoryQuery>("dt=0.5&format=csv").unwrap();
+        let q = parse_query::<TrajectoryQuery>("dt=0.5&lookahead=0.2").unwrap();
         assert_eq!(q.dt, Some(0.5));
         assert_eq!(parse_query::<TrajectoryQuery>("").unwrap().dt, None);
     }

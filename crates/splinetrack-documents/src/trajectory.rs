@@ -19,9 +19,9 @@ use splinetrack_core::scenario::Scenario;
 use splinetrack_core::trajectory::{self, Trajectory, TrajectoryOptions, DEFAULT_DT};
 use splinetrack_core::Limits;
 
-/// How a trajectory is written.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "lowercase")]
+/// How a trajectory is written: chosen by the operation over HTTP (`…/trajectory` or
+/// `…/trajectory.csv`), by `--format` on the command line.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum TrajectoryFormat {
     /// A [`TrajectoryDoc`] (`application/json`).
     #[default]
@@ -30,8 +30,8 @@ pub enum TrajectoryFormat {
     Csv,
 }
 
-/// What to sample: the query of `GET /v1/scenarios/{id}/trajectory` and the flags of
-/// `splinetrack trajectory`. Errors point at the parameter (`/dt`, `/lookahead`, `/heading`).
+/// What to sample: the query of `GET /v1/scenarios/{id}/trajectory` (and of `trajectory.csv`)
+/// and the flags of `splinetrack trajectory`. Errors point at the parameter (`/dt`, `/lookahead`, `/heading`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
@@ -40,10 +40,6 @@ pub struct TrajectoryQuery {
     /// and at the reference's end.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dt: Option<f64>,
-    /// `json` (default) or `csv`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[param(inline)]
-    pub format: Option<TrajectoryFormat>,
     /// ℓ (m), finite and positive: adds the columns of a differential-drive robot whose look-ahead
     /// point, ℓ ahead of its axle, follows the reference exactly (2-D scenarios only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -59,7 +55,6 @@ pub struct TrajectoryQuery {
 pub struct TrajectoryRequest {
     pub dt: f64,
     pub options: TrajectoryOptions,
-    pub format: TrajectoryFormat,
 }
 
 /// Validates a query against the scenario it samples: the core's checks (`dt`, `lookahead`,
@@ -77,11 +72,7 @@ pub fn validate_trajectory(
         max_samples: limits.max_trajectory_samples,
     };
     trajectory::check(scenario, dt, &options)?;
-    Ok(TrajectoryRequest {
-        dt,
-        options,
-        format: query.format.unwrap_or_default(),
-    })
+    Ok(TrajectoryRequest { dt, options })
 }
 
 /// A scenario's reference sampled in time (docs/api.md, "Trajectories"). `samples` has one row per

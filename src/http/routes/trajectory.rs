@@ -1,5 +1,6 @@
-//! `GET /v1/scenarios/{id}/trajectory`: a stored scenario's reference sampled in time, as JSON or
-//! CSV, with the command of a differential-drive robot that follows it if asked.
+//! `GET /v1/scenarios/{id}/trajectory` and `…/trajectory.csv`: a stored scenario's reference
+//! sampled in time, as JSON or as CSV (one operation each, so that a generated client knows what
+//! it reads), with the command of a differential-drive robot that follows it if asked.
 
 use axum::extract::rejection::PathRejection;
 use axum::extract::{Path, State};
@@ -7,6 +8,7 @@ use axum::http::{header, HeaderValue};
 use axum::response::Response;
 use axum::routing::get;
 use axum::Router;
+use std::time::Instant;
 
 use super::scenarios::path_id;
 use super::{deadline, json_bytes, stored, to_json};
@@ -26,33 +28,32 @@ use splinetrack_documents::{
 pub const TEXT_CSV: &str = "text/csv; charset=utf-8";
 
 pub fn router() -> Router<AppState> {
-    Router::new().route("/v1/scenarios/{id}/trajectory", get(trajectory))
+    Router::new()
+        .route("/v1/scenarios/{id}/trajectory", get(trajectory))
+        .route(
+            "/v1/scenarios/{id}/trajectory.csv",
+            get(trajectory_csv_table),
+        )
 }
 
 /// Sample a stored scenario's reference every `dt` seconds: time, segment, position, velocity,
 /// acceleration and (2-D) heading per sample, and with `lookahead` the heading, forward speed,
 /// turn rate and axle of a differential-drive robot whose look-ahead point follows the reference
 /// exactly. The reference does not depend on the certificate: any stored scenario can be sampled.
+/// The same samples as CSV: `GET /v1/scenarios/{id}/trajectory.csv`.
 #[utoipa::path(
     get,
     path = "/v1/scenarios/{id}/trajectory",
     tag = "scenarios",
     params(("id" = String, Path, description = "The scenario's id, as returned by POST /v1/scenarios"), TrajectoryQuery),
     responses(
-        (status = 200, description = "The samples: a `TrajectoryDoc` (`format=json`, the default), or CSV with a header row of the same column names (`format=csv`).",
-            content(
-                (TrajectoryDoc = "application/json", examples(("worked-example-1" = (
-                    summary = "examples/worked-example-1.json at dt=0.5&lookahead=0.2",
-                    description = "Computed by the core from examples/worked-example-1.json when this document was built, with the query `dt=0.5&lookahead=0.2`; numbers are rounded to 6 decimals.",
-                    value = json!(examples().trajectory.answer)
-                )))),
-                (String = "text/csv", examples(("worked-example-1-csv" = (
-                    summary = "examples/worked-example-1.json at dt=0.5&format=csv",
-                    description = "Computed by the core from examples/worked-example-1.json when this document was built, with the query `dt=0.5&format=csv`; numbers are rounded to 6 decimals.",
-                    value = json!(examples().trajectory_csv.answer)
-                ))))
-            )),
-        (status = 400, description = "Malformed path or query (`invalid_path`; `invalid_query`: a value that is not a number, an unknown format, an unknown or repeated parameter, with the parameter as pointer).", body = Problem, content_type = "application/problem+json",
+        (status = 200, description = "The samples.", body = TrajectoryDoc,
+            examples(("worked-example-1" = (
+                summary = "examples/worked-example-1.json at dt=0.5&lookahead=0.2",
+                description = "Computed by the core from examples/worked-example-1.json when this document was built, with the query `dt=0.5&lookahead=0.2`; numbers are rounded to 6 decimals.",
+                value = json!(examples().trajectory.answer)
+            )))),
+        (status = 400, description = "Malformed path or query (`invalid_path`; `invalid_query`: a value that is not a number, an unknown or repeated parameter, with the parameter as pointer; `format` is one: the CSV is its own operation, `trajectory.csv`).", body = Problem, content_type = "application/problem+json",
             examples(("dt-not-a-number" = (
                 summary = "examples/worked-example-1.json at dt=abc",
                 description = "What the service answers the query `dt=abc`, made by its query parser when this document was built.",
@@ -76,15 +77,75 @@ pub async fn trajectory(
     id: Result<Path<String>, PathRejection>,
     query: Result<Params<TrajectoryQuery>, ApiError>,
 ) -> Result<Response, ApiError> {
+    let query = query.map_err(csv_moved)?;
+    let body = sample(st, arrival, id, query, TrajectoryFormat::Json).await?;
+    Ok(json_bytes(body))
+}
+
+/// A `format` parameter on the JSON operation is told where the CSV is.
+fn csv_moved(e: ApiError) -> ApiError {
+    match e {
+        ApiError::InvalidQuery { pointer, .. } if pointer == "/format" => ApiError::InvalidQuery {
+            pointer,
+            message: "this operation answers JSON; the CSV of a trajectory is its own \
+                      operation, GET /v1/scenarios/{id}/trajectory.csv, with the same parameters"
+                .into(),
+        },
+        e => e,
+    }
+}
+
+/// The samples of `GET /v1/scenarios/{id}/trajectory` with the same query, as CSV: a header row
+/// of the column names (`TrajectoryDoc.columns`), then one row per sample.
+#[utoipa::path(
+    get,
+    path = "/v1/scenarios/{id}/trajectory.csv",
+    tag = "scenarios",
+    operation_id = "trajectory_csv",
+    params(("id" = String, Path, description = "The scenario's id, as returned by POST /v1/scenarios"), TrajectoryQuery),
+    responses(
+        (status = 200, description = "The samples as CSV.",
+            content((String = "text/csv", examples(("worked-example-1-csv" = (
+                summary = "examples/worked-example-1.json at dt=0.5",
+                description = "Computed by the core from examples/worked-example-1.json when this document was built, with the query `dt=0.5`; numbers are rounded to 6 decimals.",
+                value = json!(examples().trajectory_csv.answer)
+            )))))),
+        (status = 400, description = "Malformed path or query, as for `trajectory`.", body = Problem, content_type = "application/problem+json"),
+        UnknownScenario,
+        (status = 413, description = "Too many samples or too long an answer, as for `trajectory`.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid query values, as for `trajectory`.", body = Problem, content_type = "application/problem+json"),
+        Internal,
+        Unavailable,
+    )
+)]
+pub async fn trajectory_csv_table(
+    State(st): State<AppState>,
+    Arrival(arrival): Arrival,
+    id: Result<Path<String>, PathRejection>,
+    query: Result<Params<TrajectoryQuery>, ApiError>,
+) -> Result<Response, ApiError> {
+    let body = sample(st, arrival, id, query?, TrajectoryFormat::Csv).await?;
+    let mut r = Response::new(body.into());
+    r.headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(TEXT_CSV));
+    Ok(r)
+}
+
+/// The samples of a stored scenario, written in `format`, within the response limit.
+async fn sample(
+    st: AppState,
+    arrival: Instant,
+    id: Result<Path<String>, PathRejection>,
+    Params(q): Params<TrajectoryQuery>,
+    format: TrajectoryFormat,
+) -> Result<Vec<u8>, ApiError> {
     let deadline = deadline(&st, arrival);
     let id = path_id(id)?;
-    let Params(q) = query?;
     let s = stored(&st, &id, deadline).await?;
     // refused before anything is queued: cheap, and the same checks the sampling makes
     let request = validate_trajectory(&q, &s.scenario, &st.settings.limits)?;
     let limit = st.settings.max_response;
-    let (body, format) = st
-        .service
+    st.service
         .compute(Cost::Unestimated, deadline, move |cancel| {
             let tr = sample_with(&s.scenario, request.dt, &request.options, cancel).map_err(
                 |e| match e {
@@ -93,22 +154,13 @@ pub async fn trajectory(
                 },
             )?;
             let doc = TrajectoryDoc::from(tr);
-            let body = match request.format {
+            let body = match format {
                 TrajectoryFormat::Json => to_json(&doc)?,
                 TrajectoryFormat::Csv => trajectory_csv(&doc).into_bytes(),
             };
-            within(body, limit, doc.samples.len()).map(|b| (b, request.format))
+            within(body, limit, doc.samples.len())
         })
-        .await??;
-    Ok(match format {
-        TrajectoryFormat::Json => json_bytes(body),
-        TrajectoryFormat::Csv => {
-            let mut r = Response::new(body.into());
-            r.headers_mut()
-                .insert(header::CONTENT_TYPE, HeaderValue::from_static(TEXT_CSV));
-            r
-        }
-    })
+        .await?
 }
 
 /// The body, if it is within the response limit; else a 413 at `/dt`: fewer samples make it
