@@ -42,6 +42,11 @@ pub struct ServeArgs {
     /// CPU worker threads for solves, rollouts and pictures [default: the number of cores].
     #[arg(long, env = "SPLINETRACK_WORKERS")]
     pub workers: Option<usize>,
+    /// Threads that run only cheap jobs (solves of a few cells, trajectories, controller bundles)
+    /// besides the workers, so that cheap requests never wait behind plans, fleets, maps, rollouts
+    /// and pictures; 0 lets heavy work hold every thread [default: 1].
+    #[arg(long, env = "SPLINETRACK_RESERVE_WORKERS")]
+    pub reserve_workers: Option<usize>,
     /// Pending jobs (one per cell to solve) the queue holds before requests are refused with 503
     /// [default: 1024].
     #[arg(long, env = "SPLINETRACK_QUEUE")]
@@ -270,6 +275,7 @@ fn size<'de, D: serde::Deserializer<'de>>(de: D) -> Result<Option<usize>, D::Err
 pub struct ServeConfig {
     pub addr: SocketAddr,
     pub workers: usize,
+    pub reserve_workers: usize,
     pub queue: usize,
     pub deadline: Duration,
     pub cache_entries: usize,
@@ -340,6 +346,7 @@ impl Default for ServeConfig {
         ServeConfig {
             addr: SocketAddr::from(([127, 0, 0, 1], 8080)),
             workers: cores(),
+            reserve_workers: 1,
             queue: DEFAULT_QUEUE,
             deadline: Duration::from_millis(DEFAULT_DEADLINE_MS),
             cache_entries: DEFAULT_CACHE_ENTRIES,
@@ -386,6 +393,10 @@ impl ServeArgs {
         let cfg = ServeConfig {
             addr: self.addr.or(file.addr).unwrap_or(d.addr),
             workers: self.workers.or(file.workers).unwrap_or(d.workers),
+            reserve_workers: self
+                .reserve_workers
+                .or(file.reserve_workers)
+                .unwrap_or(d.reserve_workers),
             queue: self.queue.or(file.queue).unwrap_or(d.queue),
             deadline: Duration::from_millis(
                 self.deadline_ms
@@ -519,6 +530,9 @@ impl ServeConfig {
         if self.workers == 0 {
             return bad("workers must be at least 1");
         }
+        if self.reserve_workers > 64 {
+            return bad("reserve_workers must be at most 64");
+        }
         if self.queue == 0 {
             return bad("queue must be at least 1: with no room, no request could ever be solved");
         }
@@ -585,6 +599,7 @@ impl ServeConfig {
     pub fn service(&self) -> ServiceConfig {
         ServiceConfig {
             workers: self.workers,
+            reserve: self.reserve_workers,
             queue: self.queue,
             cache_entries: self.cache_entries,
             synthesis: SynthesisSettings {

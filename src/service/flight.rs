@@ -17,7 +17,7 @@ use std::time::Instant;
 
 use tokio::sync::watch;
 
-use super::pool::{Job, Ticket};
+use super::pool::{Job, Lane, Ticket};
 use super::store::{records, Kind};
 use super::{panic_message, submit, Inner, ServiceError};
 use splinetrack_core::scenario::Scenario;
@@ -32,6 +32,8 @@ pub(super) type Outcome = Result<Arc<CellSolution>, ServiceError>;
 pub(super) struct Flight {
     tx: watch::Sender<Option<Outcome>>,
     ticket: Arc<Ticket>,
+    /// The lane its job was queued in.
+    lane: Lane,
 }
 
 struct Entry {
@@ -98,19 +100,20 @@ impl Drop for Waiter {
             return;
         }
         entry.waiters -= 1;
-        if entry.waiters == 0 && self.inner.pool.cancel(&flight.ticket) {
+        if entry.waiters == 0 && self.inner.pool.cancel(flight.lane, &flight.ticket) {
             map.0.remove(&self.key);
         }
     }
 }
 
-/// Joins the flights of the `missing` cells' keys, starting the ones not in flight. All new jobs
-/// are queued together or, when they do not fit, none is and nothing is joined.
+/// Joins the flights of the `missing` cells' keys, starting the ones not in flight in `lane`. All
+/// new jobs are queued together or, when they do not fit, none is and nothing is joined.
 pub(super) fn join_or_start(
     inner: &Arc<Inner>,
     scenario: &Arc<Scenario>,
     keys: &[String],
     missing: &[usize],
+    lane: Lane,
 ) -> Result<Vec<Waiter>, ServiceError> {
     // Group the request's cells by key (a scenario may repeat a cell).
     let mut groups: Vec<(&String, Vec<usize>)> = Vec::new();
@@ -150,6 +153,7 @@ pub(super) fn join_or_start(
             let flight = Arc::new(Flight {
                 tx,
                 ticket: Arc::new(Ticket::default()),
+                lane,
             });
             let job = Job {
                 ticket: flight.ticket.clone(),
@@ -165,7 +169,7 @@ pub(super) fn join_or_start(
             );
             got.push(Got::Started(flight));
         }
-        if let Err(e) = submit(inner, jobs) {
+        if let Err(e) = submit(inner, lane, jobs) {
             // Undo under the same lock: nobody saw the new flights, the joins are taken back.
             for ((key, _), g) in groups.iter().zip(&got) {
                 match g {
@@ -411,6 +415,7 @@ impl WorkerCells {
                     let flight = Arc::new(Flight {
                         tx,
                         ticket: Arc::new(Ticket::running()),
+                        lane: Lane::Heavy,
                     });
                     map.0.insert(
                         key.clone(),
@@ -430,6 +435,7 @@ impl WorkerCells {
                 let alone = Arc::new(Flight {
                     tx,
                     ticket: Arc::new(Ticket::running()),
+                    lane: Lane::Heavy,
                 });
                 fly(inner, scenario, e, &key, &alone, Asked::Not)
             }

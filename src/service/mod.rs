@@ -34,7 +34,7 @@ use splinetrack_documents::{CellDoc, ScenarioDoc, SolveReport};
 use cache::ClockCache;
 use flight::Flights;
 pub use flight::WorkerCells;
-use pool::{Job, Pool};
+use pool::{Job, Lane, Pool, PoolSize};
 pub use stats::ServiceStats;
 use store::{records, Kind, SharedStore, StoreError, StoreState};
 
@@ -65,9 +65,12 @@ where
 /// How the service is sized.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ServiceConfig {
-    /// CPU worker threads (at least one).
+    /// CPU worker threads (at least one): they run both lanes' jobs, cheap first.
     pub workers: usize,
-    /// Pending jobs the queue holds; a request whose jobs do not all fit is refused.
+    /// Threads that run only cheap jobs (see [`pool`]), so that cheap requests never wait behind
+    /// heavy ones; 0 lets heavy work hold every thread.
+    pub reserve: usize,
+    /// Pending jobs each lane's queue holds; a request whose jobs do not all fit is refused.
     pub queue: usize,
     /// Entries of each cache (cells, scenarios); zero turns caching off.
     pub cache_entries: usize,
@@ -80,9 +83,10 @@ pub struct ServiceConfig {
 /// Why the service could not answer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ServiceError {
-    /// The queue has no room for the request's jobs: try again after `retry_after`.
-    #[error("the solver queue is full ({queued} of {capacity} jobs pending, {wanted} more asked)")]
+    /// The lane's queue has no room for the request's jobs: try again after `retry_after`.
+    #[error("the {} queue is full ({queued} of {capacity} jobs pending, {wanted} more asked)", .lane.name())]
     Overloaded {
+        lane: Lane,
         queued: usize,
         capacity: usize,
         wanted: usize,
@@ -187,20 +191,39 @@ impl Solved {
 /// Work below this estimate (see [`validation_cost`]) runs inline on the caller's thread.
 pub const INLINE_COST: u64 = 20_000;
 
+/// Work from this estimate (see [`validation_cost`]) on waits in the heavy lane.
+pub const HEAVY_COST: u64 = 2_000_000;
+
+/// A solve of at most this many cells not cached waits in the cheap lane; a larger one in the
+/// heavy lane, so that a scenario of a thousand cells does not queue ahead of a two-cell one.
+pub const CHEAP_CELLS: usize = 16;
+
 /// How much work a request hands the service, as far as it is known before the work starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Cost {
     /// An estimate in the units of [`validation_cost`]: below [`INLINE_COST`] the work runs inline
     /// on the caller's task, above it on a worker.
     Estimated(u64),
-    /// Work whose size is not estimated (a decomposition, a plan, a rollout, a picture): always on
-    /// a worker.
+    /// Work whose size is bounded by the limits to a few milliseconds (a trajectory, a
+    /// controller bundle): on a worker, in the cheap lane.
+    Bounded,
+    /// Work whose size is not estimated (a decomposition, a plan, a rollout, a picture): on a
+    /// worker, in the heavy lane.
     Unestimated,
 }
 
 impl Cost {
     fn runs_inline(self) -> bool {
         matches!(self, Cost::Estimated(units) if units < INLINE_COST)
+    }
+
+    /// The lane the work waits in when it runs on a worker.
+    pub fn lane(self) -> Lane {
+        match self {
+            Cost::Estimated(units) if units < HEAVY_COST => Lane::Cheap,
+            Cost::Bounded => Lane::Cheap,
+            Cost::Estimated(_) | Cost::Unestimated => Lane::Heavy,
+        }
     }
 }
 
@@ -259,7 +282,12 @@ impl Service {
         settings.threads = 1;
         Ok(Service {
             inner: Arc::new(Inner {
-                pool: Pool::new(config.workers, config.queue)?,
+                pool: Pool::new(PoolSize {
+                    workers: config.workers,
+                    reserve: config.reserve,
+                    cheap_capacity: config.queue,
+                    heavy_capacity: config.queue,
+                })?,
                 cells: ClockCache::new(config.cache_entries),
                 scenarios: ClockCache::new(config.cache_entries),
                 plans: ClockCache::new(config.cache_entries),
@@ -311,7 +339,12 @@ impl Service {
                 .await;
         }
         if !missing.is_empty() {
-            let waits = flight::join_or_start(&self.inner, &scenario, &keys, &missing)?;
+            let lane = if missing.len() <= CHEAP_CELLS {
+                Lane::Cheap
+            } else {
+                Lane::Heavy
+            };
+            let waits = flight::join_or_start(&self.inner, &scenario, &keys, &missing, lane)?;
             let gathered = tokio::time::timeout_at(deadline.at.into(), async move {
                 let mut out = Vec::with_capacity(waits.len());
                 for mut w in waits {
@@ -532,21 +565,18 @@ impl Service {
             let _ = tx.send(f(&cancel));
         });
         let ticket = job.ticket.clone();
-        self.submit(vec![job])?;
+        let lane = cost.lane();
+        submit(&self.inner, lane, vec![job])?;
         match tokio::time::timeout_at(deadline.at.into(), rx).await {
             Ok(Ok(v)) => Ok(v),
             // the sender was dropped unsent: the job panicked (the worker logged it) or was dropped
             Ok(Err(_)) => Err(ServiceError::JobFailed("the job panicked or was dropped")),
             Err(_) => {
-                self.inner.pool.cancel(&ticket);
+                self.inner.pool.cancel(lane, &ticket);
                 self.inner.stats.deadline_exceeded.inc();
                 Err(deadline.exceeded())
             }
         }
-    }
-
-    fn submit(&self, jobs: Vec<Job>) -> Result<(), ServiceError> {
-        submit(&self.inner, jobs)
     }
 
     /// Stops the workers; queued jobs are dropped (their waiters see a failed job).
@@ -598,23 +628,32 @@ impl Drop for CancelOnDrop {
     }
 }
 
-/// Submits to the pool, turning a full queue into [`ServiceError::Overloaded`].
-pub(crate) fn submit(inner: &Inner, jobs: Vec<Job>) -> Result<(), ServiceError> {
-    inner.pool.try_submit(jobs).map_err(|full| {
+/// Submits to `lane` of the pool, turning a full queue into [`ServiceError::Overloaded`].
+pub(crate) fn submit(inner: &Inner, lane: Lane, jobs: Vec<Job>) -> Result<(), ServiceError> {
+    inner.pool.try_submit(lane, jobs).map_err(|full| {
         inner.stats.shed_queue_full.inc();
         ServiceError::Overloaded {
+            lane,
             queued: full.queued,
             capacity: full.capacity,
             wanted: full.wanted,
-            retry_after: retry_after(inner, full.queued),
+            retry_after: retry_after(&inner.pool, lane, full.queued),
         }
     })
 }
 
-/// Time for the workers to drain `queued` jobs at the mean solve time so far, 1 s to 60 s.
-fn retry_after(inner: &Inner, queued: usize) -> Duration {
-    let mean = inner.stats.mean_solve_seconds().unwrap_or(0.001);
-    let secs = (queued as f64 * mean / inner.pool.workers() as f64).ceil();
+/// The time for the threads that serve `lane` to drain its `queued` jobs and the ones running,
+/// at the lane's mean job time so far (1 ms before any ran), 1 s to 60 s.
+fn retry_after(pool: &Pool, lane: Lane, queued: usize) -> Duration {
+    let stats = pool.lane(lane);
+    let ran = stats.run.count();
+    let mean = if ran > 0 {
+        stats.run.sum() / ran as f64
+    } else {
+        0.001
+    };
+    let pending = queued + stats.running.load(Ordering::Relaxed);
+    let secs = (pending as f64 * mean / pool.serving(lane) as f64).ceil();
     Duration::from_secs(secs.clamp(1.0, 60.0) as u64)
 }
 

@@ -1,5 +1,11 @@
-//! A fixed pool of CPU worker threads (plain `std` threads, never the async runtime's) fed by one
-//! bounded FIFO queue.
+//! A fixed pool of CPU worker threads (plain `std` threads, never the async runtime's) fed by two
+//! bounded FIFO queues, one a [`Lane`]: cheap work (a few cells, a trajectory, a bundle) and heavy
+//! work (plans, fleets, maps, rollouts, pictures, large scenarios).
+//!
+//! The `workers` general threads take cheap work first, then heavy; the `reserve` threads take
+//! only cheap work. So heavy work uses every general worker, and cheap work never waits behind it:
+//! while heavy jobs hold every general worker, a reserve thread runs the cheap ones (sharing the
+//! cores with them; a cheap job is short). Each lane has its own capacity.
 //!
 //! Admission is all or nothing: [`Pool::try_submit`] takes every job of a request or none, so a
 //! request is never half queued. A queued job can be cancelled through its [`Ticket`]; it then no
@@ -12,12 +18,41 @@ use std::sync::atomic::{AtomicU64, AtomicU8, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-use super::metrics::Counter;
+use super::metrics::{Counter, Histogram};
 
 const NEW: u8 = 0;
 const QUEUED: u8 = 1;
 const RUNNING: u8 = 2;
 const CANCELLED: u8 = 3;
+
+/// Which queue a job waits in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lane {
+    /// Short work: general workers take it first, reserve threads take only it.
+    Cheap,
+    /// Long work: only general workers take it.
+    Heavy,
+}
+
+impl Lane {
+    pub const ALL: [Lane; 2] = [Lane::Cheap, Lane::Heavy];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Lane::Cheap => "cheap",
+            Lane::Heavy => "heavy",
+        }
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// Queue-wait buckets (seconds): 100 µs to 60 s.
+const WAIT_BUCKETS: &[f64] = &[
+    0.0001, 0.0005, 0.001, 0.005, 0.01, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0, 60.0,
+];
 
 /// The state of one job: new, queued once submitted, then running or cancelled (never both).
 #[derive(Debug, Default)]
@@ -50,31 +85,69 @@ impl Job {
     }
 }
 
-/// The queue had no room for every job of the request.
+/// A lane had no room for every job of the request.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct QueueFull {
+    pub lane: Lane,
     pub queued: usize,
     pub capacity: usize,
     pub wanted: usize,
 }
 
+/// A job in its queue, with when it was queued.
+struct Queued {
+    job: Job,
+    since: Instant,
+}
+
 struct State {
-    /// May also hold cancelled jobs (tombstones) not yet popped; `live` counts the others.
-    queue: VecDeque<Job>,
-    /// Invariant: the number of jobs in `queue` whose ticket is `QUEUED`.
-    live: usize,
+    /// Per lane; may also hold cancelled jobs (tombstones) not yet popped.
+    queues: [VecDeque<Queued>; 2],
+    /// Invariant: per lane, the number of jobs in its queue whose ticket is `QUEUED`.
+    live: [usize; 2],
     closed: bool,
+}
+
+/// What the pool counts per lane.
+#[derive(Debug)]
+pub struct LaneStats {
+    pub capacity: usize,
+    /// Jobs of the lane running now.
+    pub running: AtomicUsize,
+    /// Jobs of the lane run (started) so far.
+    pub started: Counter,
+    /// Requests refused because the lane was full.
+    pub refused: Counter,
+    /// How long jobs waited in the queue before a worker took them.
+    pub wait: Histogram,
+    /// How long jobs ran, for the retry estimate.
+    pub run: Histogram,
+}
+
+impl LaneStats {
+    fn new(capacity: usize) -> Self {
+        LaneStats {
+            capacity,
+            running: AtomicUsize::new(0),
+            started: Counter::default(),
+            refused: Counter::default(),
+            wait: Histogram::new(WAIT_BUCKETS),
+            run: Histogram::new(WAIT_BUCKETS),
+        }
+    }
 }
 
 struct Shared {
     state: Mutex<State>,
-    available: Condvar,
-    capacity: usize,
+    /// General workers wait here for any job; reserve threads on `cheap`.
+    any: Condvar,
+    cheap: Condvar,
+    lanes: [LaneStats; 2],
     busy: AtomicUsize,
     panics: Counter,
     dropped: Counter,
-    /// When each worker began its current job, in microseconds since `epoch` (plus one); 0 while
-    /// it waits for a job.
+    /// When each general worker began its current job, in microseconds since `epoch` (plus
+    /// one); 0 while it waits for a job.
     started: Vec<AtomicU64>,
     epoch: Instant,
 }
@@ -85,26 +158,50 @@ impl Shared {
         // only come from a bug in this file; the state is still consistent then.
         self.state.lock().unwrap_or_else(|p| p.into_inner())
     }
+
+    fn lane(&self, lane: Lane) -> &LaneStats {
+        &self.lanes[lane.index()]
+    }
 }
 
-/// Invariant: `workers` threads serve the queue until the pool is closed.
+/// How a pool is sized.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PoolSize {
+    /// General worker threads (at least one).
+    pub workers: usize,
+    /// Threads that run only cheap jobs.
+    pub reserve: usize,
+    /// Pending jobs each lane holds.
+    pub cheap_capacity: usize,
+    pub heavy_capacity: usize,
+}
+
+/// Invariant: `workers + reserve` threads serve the queues until the pool is closed.
 pub struct Pool {
     shared: Arc<Shared>,
     workers: usize,
+    reserve: usize,
 }
 
 impl Pool {
-    /// Starts `workers` (at least one) threads and a queue of `capacity` pending jobs.
-    pub fn new(workers: usize, capacity: usize) -> std::io::Result<Pool> {
-        let workers = workers.max(1);
+    /// Starts the threads of `size` and their queues.
+    pub fn new(size: PoolSize) -> std::io::Result<Pool> {
+        let workers = size.workers.max(1);
         let shared = Arc::new(Shared {
             state: Mutex::new(State {
-                queue: VecDeque::with_capacity(capacity.min(1 << 16)),
-                live: 0,
+                queues: [
+                    VecDeque::with_capacity(size.cheap_capacity.min(1 << 16)),
+                    VecDeque::with_capacity(size.heavy_capacity.min(1 << 12)),
+                ],
+                live: [0, 0],
                 closed: false,
             }),
-            available: Condvar::new(),
-            capacity,
+            any: Condvar::new(),
+            cheap: Condvar::new(),
+            lanes: [
+                LaneStats::new(size.cheap_capacity),
+                LaneStats::new(size.heavy_capacity),
+            ],
             busy: AtomicUsize::new(0),
             panics: Counter::default(),
             dropped: Counter::default(),
@@ -115,26 +212,41 @@ impl Pool {
             let shared = shared.clone();
             std::thread::Builder::new()
                 .name(format!("splinetrack-worker-{i}"))
-                .spawn(move || work(&shared, i))?;
+                .spawn(move || work(&shared, Some(i)))?;
         }
-        Ok(Pool { shared, workers })
+        for i in 0..size.reserve {
+            let shared = shared.clone();
+            std::thread::Builder::new()
+                .name(format!("splinetrack-reserve-{i}"))
+                .spawn(move || work(&shared, None))?;
+        }
+        Ok(Pool {
+            shared,
+            workers,
+            reserve: size.reserve,
+        })
     }
 
-    /// Queues every job or, when they do not all fit, none (and returns them dropped).
-    pub fn try_submit(&self, jobs: Vec<Job>) -> Result<(), QueueFull> {
+    /// Queues every job in `lane` or, when they do not all fit, none (and returns them dropped).
+    pub fn try_submit(&self, lane: Lane, jobs: Vec<Job>) -> Result<(), QueueFull> {
         if jobs.is_empty() {
             return Ok(());
         }
+        let stats = self.shared.lane(lane);
         let mut st = self.shared.lock();
-        if st.closed || st.live + jobs.len() > self.shared.capacity {
+        let live = st.live[lane.index()];
+        if st.closed || live + jobs.len() > stats.capacity {
+            stats.refused.inc();
             return Err(QueueFull {
-                queued: st.live,
-                capacity: self.shared.capacity,
+                lane,
+                queued: live,
+                capacity: stats.capacity,
                 wanted: jobs.len(),
             });
         }
-        st.live += jobs.len();
+        st.live[lane.index()] += jobs.len();
         let n = jobs.len();
+        let since = Instant::now();
         for j in &jobs {
             debug_assert_eq!(
                 j.ticket.0.load(Ordering::Relaxed),
@@ -143,18 +255,27 @@ impl Pool {
             );
             j.ticket.0.store(QUEUED, Ordering::Release);
         }
-        st.queue.extend(jobs);
+        st.queues[lane.index()].extend(jobs.into_iter().map(|job| Queued { job, since }));
         drop(st);
+        // A cheap job may go to either kind of thread: wake one of each (the one that loses the
+        // race waits again).
         if n == 1 {
-            self.shared.available.notify_one();
+            self.shared.any.notify_one();
+            if lane == Lane::Cheap {
+                self.shared.cheap.notify_one();
+            }
         } else {
-            self.shared.available.notify_all();
+            self.shared.any.notify_all();
+            if lane == Lane::Cheap {
+                self.shared.cheap.notify_all();
+            }
         }
         Ok(())
     }
 
-    /// Cancels a job that is still queued; returns false when it already runs (or ran).
-    pub fn cancel(&self, ticket: &Ticket) -> bool {
+    /// Cancels a job that is still queued in `lane`; returns false when it already runs (or
+    /// ran).
+    pub fn cancel(&self, lane: Lane, ticket: &Ticket) -> bool {
         let mut st = self.shared.lock();
         if ticket
             .0
@@ -163,47 +284,77 @@ impl Pool {
         {
             return false;
         }
-        st.live -= 1;
+        st.live[lane.index()] -= 1;
         self.shared.dropped.inc();
         // Keep tombstones bounded when workers are all stuck on long jobs.
-        if st.queue.len() > 2 * self.shared.capacity + 64 {
-            st.queue
-                .retain(|j| j.ticket.0.load(Ordering::Acquire) == QUEUED);
+        let capacity = self.shared.lane(lane).capacity;
+        let queue = &mut st.queues[lane.index()];
+        if queue.len() > 2 * capacity + 64 {
+            queue.retain(|q| q.job.ticket.0.load(Ordering::Acquire) == QUEUED);
         }
         true
     }
 
-    /// Stops the workers once the queue is empty; jobs still queued are dropped unrun.
+    /// Stops the threads once they finish their jobs; jobs still queued are dropped unrun.
     pub fn close(&self) {
         let mut st = self.shared.lock();
         st.closed = true;
-        let dropped = st.queue.len();
-        st.queue.clear();
-        st.live = 0;
+        let dropped: usize = st.queues.iter().map(VecDeque::len).sum();
+        for q in &mut st.queues {
+            q.clear();
+        }
+        st.live = [0, 0];
         self.shared.dropped.add(dropped as u64);
         drop(st);
-        self.shared.available.notify_all();
+        self.shared.any.notify_all();
+        self.shared.cheap.notify_all();
     }
 
-    /// Pending jobs (cancelled ones excluded).
+    /// Pending jobs of both lanes (cancelled ones excluded).
     pub fn queued(&self) -> usize {
-        self.shared.lock().live
+        self.shared.lock().live.iter().sum()
     }
 
+    /// Pending jobs of `lane` (cancelled ones excluded).
+    pub fn queued_in(&self, lane: Lane) -> usize {
+        self.shared.lock().live[lane.index()]
+    }
+
+    /// What the pool counts of `lane`.
+    pub fn lane(&self, lane: Lane) -> &LaneStats {
+        self.shared.lane(lane)
+    }
+
+    /// The capacity of both lanes.
     pub fn capacity(&self) -> usize {
-        self.shared.capacity
+        self.shared.lanes.iter().map(|l| l.capacity).sum()
     }
 
+    /// Threads running a job now.
     pub fn busy(&self) -> usize {
         self.shared.busy.load(Ordering::Relaxed)
     }
 
+    /// General workers.
     pub fn workers(&self) -> usize {
         self.workers
     }
 
-    /// How long every worker has been on a job: the time since the latest of their current
-    /// jobs began; `None` while a worker waits for work.
+    /// Threads that run only cheap jobs.
+    pub fn reserve(&self) -> usize {
+        self.reserve
+    }
+
+    /// Threads that take jobs of `lane`.
+    pub fn serving(&self, lane: Lane) -> usize {
+        match lane {
+            Lane::Cheap => self.workers + self.reserve,
+            Lane::Heavy => self.workers,
+        }
+    }
+
+    /// How long every general worker has been on a job: the time since the latest of their
+    /// current jobs began; `None` while one waits for work.
     pub fn saturated_for(&self) -> Option<Duration> {
         let mut latest = 0;
         for s in &self.shared.started {
@@ -234,42 +385,70 @@ impl Drop for Pool {
     }
 }
 
-fn work(shared: &Shared, me: usize) {
+/// The next live job a thread may take, cheap first; tombstones popped on the way are dropped.
+fn take(st: &mut State, heavy_too: bool) -> Option<(Lane, Queued)> {
+    let lanes: &[Lane] = if heavy_too {
+        &Lane::ALL
+    } else {
+        &[Lane::Cheap]
+    };
+    for &lane in lanes {
+        while let Some(q) = st.queues[lane.index()].pop_front() {
+            if q.job
+                .ticket
+                .0
+                .compare_exchange(QUEUED, RUNNING, Ordering::AcqRel, Ordering::Acquire)
+                .is_ok()
+            {
+                st.live[lane.index()] -= 1;
+                return Some((lane, q));
+            }
+            // a cancelled tombstone: already uncounted
+        }
+    }
+    None
+}
+
+/// A thread's loop: general worker `Some(i)`, or a reserve thread (`None`).
+fn work(shared: &Shared, general: Option<usize>) {
+    let wakeup = if general.is_some() {
+        &shared.any
+    } else {
+        &shared.cheap
+    };
     loop {
-        let job = {
+        let (lane, queued) = {
             let mut st = shared.lock();
             loop {
                 if st.closed {
                     return;
                 }
-                match st.queue.pop_front() {
-                    Some(job) => {
-                        if job
-                            .ticket
-                            .0
-                            .compare_exchange(QUEUED, RUNNING, Ordering::AcqRel, Ordering::Acquire)
-                            .is_ok()
-                        {
-                            st.live -= 1;
-                            break job;
-                        }
-                        // a cancelled tombstone: already uncounted
-                    }
-                    None => {
-                        st = shared.available.wait(st).unwrap_or_else(|p| p.into_inner());
-                    }
+                match take(&mut st, general.is_some()) {
+                    Some(got) => break got,
+                    None => st = wakeup.wait(st).unwrap_or_else(|p| p.into_inner()),
                 }
             }
         };
+        let stats = shared.lane(lane);
+        stats.wait.observe(queued.since.elapsed().as_secs_f64());
+        stats.started.inc();
+        stats.running.fetch_add(1, Ordering::Relaxed);
         shared.busy.fetch_add(1, Ordering::Relaxed);
-        let since = shared.epoch.elapsed().as_micros() as u64 + 1;
-        shared.started[me].store(since, Ordering::Relaxed);
-        if catch_unwind(AssertUnwindSafe(job.run)).is_err() {
+        let began = Instant::now();
+        if let Some(i) = general {
+            let since = shared.epoch.elapsed().as_micros() as u64 + 1;
+            shared.started[i].store(since, Ordering::Relaxed);
+        }
+        if catch_unwind(AssertUnwindSafe(queued.job.run)).is_err() {
             shared.panics.inc();
             tracing::error!("a worker job panicked; the worker goes on");
         }
-        shared.started[me].store(0, Ordering::Relaxed);
+        if let Some(i) = general {
+            shared.started[i].store(0, Ordering::Relaxed);
+        }
+        stats.run.observe(began.elapsed().as_secs_f64());
         shared.busy.fetch_sub(1, Ordering::Relaxed);
+        stats.running.fetch_sub(1, Ordering::Relaxed);
     }
 }
 
@@ -277,6 +456,16 @@ fn work(shared: &Shared, me: usize) {
 mod tests {
     use super::*;
     use std::sync::mpsc;
+
+    fn pool(workers: usize, reserve: usize, capacity: usize) -> Pool {
+        Pool::new(PoolSize {
+            workers,
+            reserve,
+            cheap_capacity: capacity,
+            heavy_capacity: capacity,
+        })
+        .unwrap()
+    }
 
     /// A job that reports it started, then waits until the test lets it finish.
     fn gated(started: mpsc::Sender<()>, gate: mpsc::Receiver<()>) -> Job {
@@ -288,32 +477,91 @@ mod tests {
 
     #[test]
     fn admission_is_all_or_nothing_and_cancel_frees_room() {
-        let pool = Pool::new(1, 2).unwrap();
+        let pool = pool(1, 0, 2);
         let (started_tx, started) = mpsc::channel();
         let (open, gate) = mpsc::channel();
-        pool.try_submit(vec![gated(started_tx, gate)]).unwrap();
+        pool.try_submit(Lane::Cheap, vec![gated(started_tx, gate)])
+            .unwrap();
         started.recv().unwrap(); // the worker is now busy
         let (a, b, c) = (Job::new(|| {}), Job::new(|| {}), Job::new(|| {}));
         let ta = a.ticket.clone();
-        assert!(pool.try_submit(vec![a, b, c]).is_err());
+        assert!(pool.try_submit(Lane::Cheap, vec![a, b, c]).is_err());
         assert_eq!(pool.queued(), 0);
         let (a, b) = (Job::new(|| {}), Job::new(|| {}));
         let ta2 = a.ticket.clone();
-        pool.try_submit(vec![a, b]).unwrap();
-        assert!(pool.try_submit(vec![Job::new(|| {})]).is_err());
-        assert!(!pool.cancel(&ta), "never queued");
-        assert!(pool.cancel(&ta2));
-        assert_eq!(pool.queued(), 1);
-        pool.try_submit(vec![Job::new(|| {})]).unwrap();
+        pool.try_submit(Lane::Cheap, vec![a, b]).unwrap();
+        let full = pool
+            .try_submit(Lane::Cheap, vec![Job::new(|| {})])
+            .unwrap_err();
+        assert_eq!((full.lane, full.queued, full.capacity), (Lane::Cheap, 2, 2));
+        // the other lane has its own room
+        pool.try_submit(Lane::Heavy, vec![Job::new(|| {})]).unwrap();
+        assert_eq!(pool.queued_in(Lane::Heavy), 1);
+        assert!(!pool.cancel(Lane::Cheap, &ta), "never queued");
+        assert!(pool.cancel(Lane::Cheap, &ta2));
+        assert_eq!(pool.queued_in(Lane::Cheap), 1);
+        pool.try_submit(Lane::Cheap, vec![Job::new(|| {})]).unwrap();
+        assert_eq!(pool.lane(Lane::Cheap).refused.get(), 2);
         open.send(()).unwrap();
     }
 
     #[test]
-    fn a_panicking_job_does_not_kill_its_worker() {
-        let pool = Pool::new(1, 4).unwrap();
+    fn cheap_jobs_run_while_heavy_ones_hold_every_worker() {
+        let pool = pool(1, 1, 8);
+        let (started_tx, started) = mpsc::channel();
+        let (open, gate) = mpsc::channel();
+        pool.try_submit(Lane::Heavy, vec![gated(started_tx, gate)])
+            .unwrap();
+        started.recv().unwrap(); // the one general worker is on a heavy job
         let (tx, rx) = mpsc::channel();
-        pool.try_submit(vec![Job::new(|| panic!("boom"))]).unwrap();
-        pool.try_submit(vec![Job::new(move || tx.send(7).unwrap())])
+        let heavy_tx = tx.clone();
+        pool.try_submit(
+            Lane::Heavy,
+            vec![Job::new(move || heavy_tx.send("heavy").unwrap())],
+        )
+        .unwrap();
+        pool.try_submit(
+            Lane::Cheap,
+            vec![Job::new(move || tx.send("cheap").unwrap())],
+        )
+        .unwrap();
+        // the reserve thread runs the cheap job; the second heavy one waits for the worker
+        assert_eq!(rx.recv().unwrap(), "cheap");
+        assert_eq!(pool.queued_in(Lane::Heavy), 1);
+        assert_eq!(pool.lane(Lane::Heavy).running.load(Ordering::Relaxed), 1);
+        open.send(()).unwrap();
+        assert_eq!(rx.recv().unwrap(), "heavy");
+        assert_eq!(pool.lane(Lane::Heavy).started.get(), 2);
+        assert_eq!(pool.lane(Lane::Cheap).started.get(), 1);
+    }
+
+    #[test]
+    fn without_a_reserve_cheap_jobs_wait_behind_heavy_ones() {
+        let pool = pool(1, 0, 8);
+        let (started_tx, started) = mpsc::channel();
+        let (open, gate) = mpsc::channel();
+        pool.try_submit(Lane::Heavy, vec![gated(started_tx, gate)])
+            .unwrap();
+        started.recv().unwrap();
+        let (tx, rx) = mpsc::channel();
+        pool.try_submit(Lane::Cheap, vec![Job::new(move || tx.send(()).unwrap())])
+            .unwrap();
+        assert_eq!(
+            rx.recv_timeout(Duration::from_millis(50)),
+            Err(mpsc::RecvTimeoutError::Timeout),
+            "no thread is free for it"
+        );
+        open.send(()).unwrap();
+        rx.recv().unwrap();
+    }
+
+    #[test]
+    fn a_panicking_job_does_not_kill_its_worker() {
+        let pool = pool(1, 0, 4);
+        let (tx, rx) = mpsc::channel();
+        pool.try_submit(Lane::Heavy, vec![Job::new(|| panic!("boom"))])
+            .unwrap();
+        pool.try_submit(Lane::Heavy, vec![Job::new(move || tx.send(7).unwrap())])
             .unwrap();
         assert_eq!(rx.recv().unwrap(), 7);
         assert_eq!(pool.panics(), 1);

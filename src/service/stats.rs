@@ -1,8 +1,10 @@
 //! The service's own metrics: solver calls and statuses, solve times, caches, pool, shedding.
 
 use super::metrics::{encode_histogram, header, sample, Counter, Histogram};
+use super::pool::{Lane, Pool};
 use super::Inner;
 use splinetrack_core::synthesis::CellStatus;
+use std::sync::atomic::Ordering;
 
 /// Solve-time buckets (seconds): 100 µs to 60 s.
 pub const SOLVE_BUCKETS: &[f64] = &[
@@ -51,12 +53,6 @@ impl ServiceStats {
             Some(CellStatus::NumericalFailure) => self.numerical_failure.inc(),
             None => self.panicked.inc(),
         }
-    }
-
-    /// The mean solve time so far, if any solve finished.
-    pub fn mean_solve_seconds(&self) -> Option<f64> {
-        let n = self.solve_seconds.count();
-        (n > 0).then(|| self.solve_seconds.sum() / n as f64)
     }
 }
 
@@ -221,4 +217,73 @@ pub(super) fn encode(inner: &Inner, out: &mut String) {
         "reason=\"deadline\"",
         st.deadline_exceeded.get(),
     );
+    encode_lanes(&inner.pool, out);
+}
+
+/// Per lane: the jobs queued, running and started, the requests refused, the queue's capacity and
+/// how long jobs waited for a thread.
+fn encode_lanes(pool: &Pool, out: &mut String) {
+    type Read = fn(&Pool, Lane) -> u64;
+    let series: [(&str, &str, &str, Read); 5] = [
+        (
+            "splinetrack_lane_jobs_queued",
+            "gauge",
+            "Jobs waiting in the lane's queue.",
+            |p, l| p.queued_in(l) as u64,
+        ),
+        (
+            "splinetrack_lane_jobs_running",
+            "gauge",
+            "Jobs of the lane running now.",
+            |p, l| p.lane(l).running.load(Ordering::Relaxed) as u64,
+        ),
+        (
+            "splinetrack_lane_jobs_started_total",
+            "counter",
+            "Jobs of the lane a thread took.",
+            |p, l| p.lane(l).started.get(),
+        ),
+        (
+            "splinetrack_lane_refused_total",
+            "counter",
+            "Requests refused because the lane's queue had no room for their jobs.",
+            |p, l| p.lane(l).refused.get(),
+        ),
+        (
+            "splinetrack_lane_capacity",
+            "gauge",
+            "Jobs the lane's queue may hold.",
+            |p, l| p.lane(l).capacity as u64,
+        ),
+    ];
+    for (name, kind, help, read) in series {
+        header(out, name, kind, help);
+        for lane in Lane::ALL {
+            sample(
+                out,
+                name,
+                &format!("lane=\"{}\"", lane.name()),
+                read(pool, lane),
+            );
+        }
+    }
+    header(
+        out,
+        "splinetrack_reserve_workers",
+        "gauge",
+        "Threads that run only cheap jobs.",
+    );
+    sample(out, "splinetrack_reserve_workers", "", pool.reserve());
+    let name = "splinetrack_lane_wait_seconds";
+    header(
+        out,
+        name,
+        "histogram",
+        "How long a job waited in its lane's queue before a thread took it.",
+    );
+    for lane in Lane::ALL {
+        pool.lane(lane)
+            .wait
+            .encode(out, name, &format!("lane=\"{}\"", lane.name()));
+    }
 }

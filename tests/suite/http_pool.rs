@@ -71,6 +71,7 @@ async fn concurrent_identical_posts_with_the_real_solver_solve_once() {
 async fn an_overload_is_answered_at_once_with_503_and_retry_after() {
     let mut cfg = config();
     cfg.workers = 1;
+    cfg.reserve_workers = 0; // one thread in all: the queue alone
     cfg.queue = 1;
     let (app, gate) = spawn_gated(cfg).await;
     // a request with more jobs than the queue holds can never fit: too large, not overloaded
@@ -124,6 +125,7 @@ async fn an_overload_is_answered_at_once_with_503_and_retry_after() {
 async fn past_the_deadline_a_request_gets_503_and_its_queued_jobs_are_dropped() {
     let mut cfg = config();
     cfg.workers = 1;
+    cfg.reserve_workers = 0; // one thread in all: the queue alone
     cfg.deadline = Duration::from_millis(300);
     let (app, gate) = spawn_gated(cfg).await;
     // two requests of one cell each, one worker blocked by the gate: neither can finish in time
@@ -191,6 +193,7 @@ async fn a_client_that_goes_away_does_not_cancel_a_solve_another_waits_for() {
 async fn a_queued_solve_nobody_waits_for_any_more_is_dropped() {
     let mut cfg = config();
     cfg.workers = 1;
+    cfg.reserve_workers = 0; // one thread in all: the queue alone
     let (app, gate) = spawn_gated(cfg).await;
     let busy = {
         let app = app.clone();
@@ -339,5 +342,62 @@ async fn a_rollout_or_a_picture_past_the_deadline_is_a_503_too() {
     assert_eq!(app.service.queued(), 0, "their jobs were dropped");
     hold.open();
     holder.await.unwrap().unwrap();
+    assert_statuses_declared(&app).await;
+}
+
+#[tokio::test]
+async fn cheap_requests_are_answered_while_heavy_work_holds_every_worker() {
+    let mut cfg = config();
+    cfg.workers = 1;
+    cfg.reserve_workers = 1;
+    let app = Arc::new(spawn_config(cfg).await);
+    // the only general worker is held by a heavy job the test releases; a second heavy job waits
+    let hold = Gate::new();
+    let by = Deadline::after(std::time::Instant::now(), Duration::from_secs(120));
+    let holder = {
+        let (app, job) = (app.clone(), hold.clone());
+        tokio::spawn(async move {
+            app.service
+                .compute(Cost::Unestimated, by, move |_| job.block())
+                .await
+        })
+    };
+    hold.started(1).await;
+    let waiting = {
+        let app = app.clone();
+        tokio::spawn(async move { app.service.compute(Cost::Unestimated, by, |_| 7).await })
+    };
+    let svc = app.service.clone();
+    until("the second heavy job is queued", || svc.queued() == 1).await;
+    // a two-cell scenario, its trajectory and its controller: cheap, on the reserve thread
+    let (status, solved) = json_of(app.post("/v1/scenarios", &two_cells()).await).await;
+    assert_eq!(status, 200, "{solved}");
+    assert_eq!(solved["status"], "certified", "{solved}");
+    let id = solved["id"].as_str().unwrap();
+    for path in ["trajectory?dt=0.5", "trajectory.csv?dt=0.5", "controller"] {
+        let r = app.get(&format!("/v1/scenarios/{id}/{path}")).await;
+        assert_eq!(r.status(), 200, "{path}");
+    }
+    let m = app.metrics().await;
+    let lane = |name: &str, lane: &str| metric(&m, &format!("{name}{{lane=\"{lane}\"}}"));
+    assert_eq!(
+        lane("splinetrack_lane_jobs_queued", "heavy"),
+        Some(1.0),
+        "{m}"
+    );
+    assert_eq!(
+        lane("splinetrack_lane_jobs_running", "heavy"),
+        Some(1.0),
+        "{m}"
+    );
+    assert!(
+        lane("splinetrack_lane_jobs_started_total", "cheap") >= Some(5.0),
+        "{m}"
+    );
+    assert_eq!(metric(&m, "splinetrack_reserve_workers"), Some(1.0), "{m}");
+    // the heavy work was not refused: it waits for its turn
+    hold.open();
+    holder.await.unwrap().unwrap();
+    assert_eq!(waiting.await.unwrap().unwrap(), 7);
     assert_statuses_declared(&app).await;
 }

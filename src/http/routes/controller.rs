@@ -83,7 +83,7 @@ pub async fn controller(
     let state = st.clone();
     let body = st
         .service
-        .compute(Cost::Unestimated, deadline, move |_| {
+        .compute(Cost::Bounded, deadline, move |_| {
             let bundle = bundle_of(&s)?;
             to_json_within(
                 &state,
@@ -137,7 +137,7 @@ pub async fn controller_header(
     let s = stored(&st, &id, deadline).await?;
     let text = st
         .service
-        .compute(Cost::Unestimated, deadline, move |_| {
+        .compute(Cost::Bounded, deadline, move |_| {
             bundle_of(&s).map(|b| c_header(&b))
         })
         .await??;

@@ -146,7 +146,7 @@ async fn sample(
     let request = validate_trajectory(&q, &s.scenario, &st.settings.limits)?;
     let limit = st.settings.max_response;
     st.service
-        .compute(Cost::Unestimated, deadline, move |cancel| {
+        .compute(Cost::Bounded, deadline, move |cancel| {
             let tr = sample_with(&s.scenario, request.dt, &request.options, cancel).map_err(
                 |e| match e {
                     TrajectoryError::Invalid(inv) => ApiError::from(inv),

@@ -1,0 +1,108 @@
+#!/usr/bin/env bash
+# Cheap requests while heavy ones run (documented, not run in CI).
+#
+#   bash benches/lanes.sh
+#
+# Starts `splinetrack serve` (release build) on 127.0.0.1 twice, once with `--reserve-workers 0`
+# (the baseline: heavy work may hold every thread) and once with the default reserve of one
+# thread, and in each for $DURATION seconds:
+#   - $HEAVY clients loop on heavy valid fleets: examples/fleet-warehouse.json, each request a new
+#     fleet (its speed scaled by 1 + n·1e-6, so nothing is cached);
+#   - one client loops on ordinary two-cell scenarios: examples/two-cells.json, each a new one
+#     (its durations scaled likewise), so every request solves two cells.
+# It prints, per run, the two-cell requests' count, statuses, median, p95 and slowest latency,
+# and the fleets' count and statuses. Target: with the reserve, the two-cell p95 ≤ 1 s, all 200.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+DURATION="${DURATION:-30}"
+HEAVY="${HEAVY:-4}"
+PORT="${PORT:-18191}"
+TARGET_DIR="${CARGO_TARGET_DIR:-target}"
+BIN="$TARGET_DIR/release/splinetrack"
+
+cargo build --release --locked --quiet --bin splinetrack
+
+SERVER=
+stop() { [ -n "$SERVER" ] && kill "$SERVER" 2>/dev/null && wait "$SERVER" 2>/dev/null || true; }
+trap stop EXIT
+
+for reserve in 0 1; do
+  RUST_LOG=warn "$BIN" serve --addr "127.0.0.1:$PORT" --reserve-workers "$reserve" >/dev/null 2>&1 &
+  SERVER=$!
+  python3 - "http://127.0.0.1:$PORT" "$DURATION" "$HEAVY" "$reserve" <<'PY'
+import copy, http.client, json, statistics, sys, threading, time, urllib.parse
+
+base, duration, heavy, reserve = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+url = urllib.parse.urlparse(base)
+for _ in range(300):
+    try:
+        c = http.client.HTTPConnection(url.hostname, url.port, timeout=2)
+        c.request("GET", "/readyz")
+        if c.getresponse().status == 200:
+            break
+    except OSError:
+        time.sleep(0.1)
+else:
+    sys.exit("the server did not become ready")
+
+fleet = json.load(open("examples/fleet-warehouse.json"))
+cells = json.load(open("examples/two-cells.json"))
+counter = iter(range(1, 10**9))
+lock = threading.Lock()
+stop_at = time.monotonic() + duration
+
+def post(conn, path, doc):
+    body = json.dumps(doc).encode()
+    t0 = time.monotonic()
+    conn.request("POST", path, body, {"content-type": "application/json"})
+    r = conn.getresponse()
+    r.read()
+    return r.status, time.monotonic() - t0
+
+def loop(path, make, out):
+    conn = http.client.HTTPConnection(url.hostname, url.port, timeout=120)
+    while time.monotonic() < stop_at:
+        with lock:
+            n = next(counter)
+        status, seconds = post(conn, path, make(n))
+        out.append((status, seconds))
+
+def new_fleet(n):
+    d = copy.deepcopy(fleet)
+    d["speed"] = d["speed"] * (1 + n * 1e-6)
+    return d
+
+def new_cells(n):
+    d = copy.deepcopy(cells)
+    for s in d["segments"]:
+        s["duration"] = s["duration"] * (1 + n * 1e-6)
+    return d
+
+heavy_out, cheap_out = [], []
+threads = [threading.Thread(target=loop, args=("/v1/fleet/plan", new_fleet, heavy_out))
+           for _ in range(heavy)]
+for t in threads:
+    t.start()
+time.sleep(1.0)  # the fleets hold the workers first
+cheap = threading.Thread(target=loop, args=("/v1/scenarios", new_cells, cheap_out))
+cheap.start()
+for t in threads + [cheap]:
+    t.join()
+
+def statuses(out):
+    counts = {}
+    for s, _ in out:
+        counts[s] = counts.get(s, 0) + 1
+    return " ".join(f"{k}:{v}" for k, v in sorted(counts.items()))
+
+lat = sorted(s for _, s in cheap_out)
+p95 = lat[max(0, int(round(0.95 * len(lat))) - 1)]
+print(f"reserve {reserve}: two-cell scenarios: {len(lat)} requests ({statuses(cheap_out)}), "
+      f"median {statistics.median(lat) * 1e3:.1f} ms, p95 {p95 * 1e3:.1f} ms, "
+      f"slowest {lat[-1] * 1e3:.1f} ms; fleets: {len(heavy_out)} ({statuses(heavy_out)}), "
+      f"median {statistics.median(s for _, s in heavy_out):.2f} s")
+PY
+  stop
+  SERVER=
+done
