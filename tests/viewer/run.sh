@@ -20,6 +20,8 @@ fi
 
 npm ci --no-audit --no-fund --loglevel=error
 cargo build --locked -q --bin splinetrack
-export SPLINETRACK_BIN="${SPLINETRACK_BIN:-$(cd ../.. && pwd)/target/debug/splinetrack}"
+# The binary is where cargo put it: under CARGO_TARGET_DIR when that is set, else the workspace's target/.
+target_dir="${CARGO_TARGET_DIR:-$(cd ../.. && pwd)/target}"
+export SPLINETRACK_BIN="${SPLINETRACK_BIN:-$target_dir/debug/splinetrack}"
 export CHROMIUM="${CHROMIUM:-$(command -v chromium)}"
 timeout 300 node --test --test-timeout=120000 viewer.test.mjs
