@@ -164,8 +164,12 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
   await page.fill('#agents', '100');
   const rolled = page.waitForResponse((r) => r.url().includes('/rollouts'));
   await page.click('#rollout');
-  const rollout = await (await rolled).json();
+  const rolledRes = await rolled;
+  // a cell certificate covers every start in the shrunk cells: the default region, none sent
+  assert.equal(JSON.parse(rolledRes.request().postData()).random_agents.region, undefined);
+  const rollout = await rolledRes.json();
   await page.waitForFunction(() => window.splinetrackViewer.positions.length === 100);
+  assert.equal(await page.locator('#lookahead-note').count(), 0, 'a point robot needs no note');
   assert.equal(await text(page, 'agents'), String(rollout.summary.agents));
   assert.equal(await text(page, 'arrived'), String(rollout.summary.arrived));
   assert.equal(await text(page, 'collisions'), String(rollout.summary.collisions));
@@ -221,6 +225,17 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
   const free = await res.json();
   assert.ok(free.agents.every((a) => a.saturated_steps === undefined), 'no limits, no count');
   await page.waitForFunction(() => window.splinetrackViewer.positions.length === 10);
+  // beside "certified": what the certificate covers for a unicycle (its look-ahead point), and
+  // how much closer its body may come (ℓ; here clearance 0.1 < ℓ 0.2, so even the axle may touch)
+  const note = page.locator('#lookahead-note');
+  assert.ok(await note.isVisible(), 'the note is shown');
+  assert.equal(await page.evaluate(() => document.getElementById('lookahead-note').previousElementSibling.dataset.key), 'status');
+  const said = await note.textContent();
+  const c = plan.scenario.parameters.clearance;
+  for (const words of ['look-ahead point', 'ℓ = 0.2 m', `clearance ${fmt(c)} m`, 'closer to a wall', `c − ℓ = ${fmt(c - 0.2)} m`]) {
+    assert.ok(said.includes(words), `${said} says ${words}`);
+  }
+  assert.ok((await page.locator('#plots').textContent()).includes('of the look-ahead point'));
   assert.equal(await page.locator('#summary dd[data-key="saturated"]').count(), 0);
   // a tight speed limit (0.3 m/s for a route planned at 1 m/s): the saturated agents are marked
   await page.fill('#wheel-speed', '0.3');
@@ -243,6 +258,23 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
   });
   await page.screenshot({ path: join(output, 'saturated.png') });
 
+  // a refused rollout (over the service's 1000 agents) clears the picture and the numbers, and
+  // shows the problem: nothing of the answers before is left to be read as this one's
+  await page.fill('#agents', '5000');
+  rolledOut = page.waitForResponse((r) => r.url().includes('/rollouts'));
+  await page.click('#rollout');
+  res = await rolledOut;
+  assert.equal(res.status(), 413);
+  const tooMany = await res.json();
+  await page.waitForSelector('#error:not([hidden])');
+  assert.ok((await page.locator('#error').textContent()).includes(tooMany.detail));
+  assert.equal(await page.locator('#route .route-cell').count(), 0, 'the route is gone');
+  assert.equal(await page.locator('#cells .cell').count(), 0, 'the cells are gone');
+  assert.equal(await page.locator('#summary dd').count(), 0, 'the numbers are gone');
+  assert.equal(await page.locator('#plots canvas').count(), 0, 'the plots are gone');
+  assert.deepEqual(await page.evaluate(() => [window.splinetrackViewer.rollout, window.splinetrackViewer.positions.length]), [null, 0]);
+  assert.ok(await page.locator('#world .free').first().isVisible(), 'the map stays');
+
   // a click inside a route cell places a new start (the cell's details come from hover and focus)
   const corner = plan.scenario.cells[1].vertices;
   const inside = [0, 1].map((k) => corner.reduce((t, v) => t + v[k], 0) / corner.length);
@@ -252,7 +284,7 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
   const placed = await page.evaluate(() => window.splinetrackViewer.start);
   assert.ok(Math.hypot(placed[0] - inside[0], placed[1] - inside[1]) < 0.05, `start ${placed} for ${inside}`);
 
-  assert.deepEqual(problems, []);
+  assert.deepEqual(problems.filter((p) => !p.includes('413')), []);
   await page.close();
 });
 
@@ -325,6 +357,30 @@ test('by keyboard: typed start and goal, a tube certificate, and its tube drawn'
   const label = await page.locator('#route .route-cell').first().getAttribute('aria-label');
   assert.ok(label.startsWith('cell 0: '), label);
   await page.screenshot({ path: join(output, 'tube.png') });
+  // every field is labelled with the member of the API it sets
+  const members = {
+    clearance: 'clearance', speed: 'speed', 'max-speed': 'max_speed', certificate: 'certificate', 'tube-radius': 'tube_radius',
+    disturbance: 'disturbance_bound', agents: 'random_agents.count', model: 'model.kind', lookahead: 'model.lookahead',
+    'wheel-speed': 'model.max_speed', 'turn-rate': 'model.max_turn_rate', noise: 'noise.bound', seed: 'seed',
+  };
+  for (const [id, member] of Object.entries(members)) {
+    const l = await page.locator(`label[for="${id}"]`).textContent();
+    assert.ok(l.includes(member), `the label of #${id}, ${l}, names ${member}`);
+  }
+  assert.ok(!(await page.locator('#controls').textContent()).includes('Radius'), 'no "Radius": the API says clearance');
+  assert.equal(sent.parameters.clearance, Number(await page.inputValue('#clearance')));
+  // a tube certificate's agents start in the tube: all of them, as the answer counts
+  await page.fill('#agents', '10');
+  const rolled = page.waitForResponse((r) => r.url().includes('/rollouts'));
+  await page.click('#rollout');
+  const rolledRes = await rolled;
+  assert.equal(JSON.parse(rolledRes.request().postData()).random_agents.region, 'tube');
+  const rollout = await rolledRes.json();
+  assert.equal(rolledRes.status(), 200, JSON.stringify(rollout).slice(0, 300));
+  assert.equal(rollout.summary.started_in_tube, 10);
+  await page.waitForSelector('#summary dd[data-key="started-in-tube"]');
+  assert.equal(await text(page, 'started-in-tube'), '10');
+  assert.equal(await text(page, 'tube-held'), String(rollout.summary.tube_held));
   assert.deepEqual(problems, []);
   await page.close();
 });
@@ -373,6 +429,10 @@ test('an occupancy grid is drawn under its cells, and a route is planned on it',
   const within = cellsBox.x >= box.x - 2 && cellsBox.y >= box.y - 2
     && cellsBox.x + cellsBox.width <= box.x + box.width + 2 && cellsBox.y + cellsBox.height <= box.y + box.height + 2;
   assert.ok(within, JSON.stringify([box, cellsBox]));
+  // the mesh hidden: the grid stays, and stays so through a new picture
+  await page.uncheck('#show-cells');
+  assert.equal(await page.locator('#cells').isVisible(), false);
+  assert.ok(await page.locator('#grid').isVisible());
   // a plan on it
   const planned = page.waitForResponse((r) => r.url().endsWith('/v1/plan'));
   for (const [id, v] of [['#start-x', 1], ['#start-y', 1], ['#goal-x', 9], ['#goal-y', 3]]) {
@@ -383,7 +443,12 @@ test('an occupancy grid is drawn under its cells, and a route is planned on it',
   const plan = await (await planned).json();
   assert.equal(plan.result.status, 'certified', JSON.stringify(plan).slice(0, 300));
   await page.waitForFunction((n) => document.querySelectorAll('#route .route-cell').length === n, plan.scenario.cells.length);
+  assert.equal(await page.locator('#cells .cell').count(), decomposition.cells.length);
+  assert.equal(await page.locator('#cells').isVisible(), false, 'still hidden after the plan');
+  assert.ok(await page.locator('#grid').isVisible());
   await page.screenshot({ path: join(output, 'grid.png') });
+  await page.check('#show-cells');
+  assert.ok(await page.locator('#cells').isVisible());
   assert.deepEqual(problems, []);
   await page.close();
 });

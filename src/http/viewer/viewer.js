@@ -261,6 +261,8 @@ function draw() {
     el('image', { href: p.url, x: 0, y: 0, width: p.width * grid.resolution, height: h, preserveAspectRatio: 'none', class: 'grid', id: 'grid' }, g);
   }
   const decomposed = el('g', { id: 'cells' }, world);
+  // the mesh can be hidden: on a dense decomposition it covers the map
+  if (!$('show-cells').checked) decomposed.setAttribute('display', 'none');
   if (state.decomposition) {
     state.decomposition.cells.forEach((c) => el('polygon', { class: 'cell', points: points(cellPolygon(c)) }, decomposed));
   }
@@ -424,14 +426,23 @@ function showSummary() {
   if (!state.solved) return;
   const s = state.solved;
   summaryRow(dl, 'status', s.status, 'status');
-  summaryRow(dl, 'scenario id', s.id.slice(0, 12) + '…', 'id');
+  // a unicycle's rollout: what "certified" speaks of differs from a point robot's
+  const note = state.rollout && lookaheadNote(state.rolloutModel, (state.shown.parameters || {}).clearance, state.rollout.agents.some((a) => a.saturated_steps > 0));
+  if (note) {
+    const dd = document.createElement('dd');
+    dd.className = 'note';
+    dd.id = 'lookahead-note';
+    dd.textContent = note;
+    dl.appendChild(dd);
+  }
+  summaryRow(dl, 'id', s.id.slice(0, 12) + '…', 'id');
   summaryRow(dl, 'cells', String(s.cells.length), 'cells');
   const duration = state.shown.segments.reduce((t, seg) => t + seg.duration, 0);
-  summaryRow(dl, 'duration (s)', fmt(duration), 'duration');
+  summaryRow(dl, 'duration (s), Σ of segments', fmt(duration), 'duration');
   const gammas = s.cells.filter((c) => c.status === 'certified').map((c) => c.gamma);
   if (gammas.length) {
-    summaryRow(dl, 'least γ (1/s)', fmt(Math.min(...gammas)), 'min-gamma');
-    summaryRow(dl, 'largest γ (1/s)', fmt(Math.max(...gammas)), 'max-gamma');
+    summaryRow(dl, 'least gamma γ (1/s)', fmt(Math.min(...gammas)), 'min-gamma');
+    summaryRow(dl, 'largest gamma γ (1/s)', fmt(Math.max(...gammas)), 'max-gamma');
   }
   if (state.plan) {
     summaryRow(dl, 'route (map cells)', state.plan.route.join(' → '), 'route');
@@ -442,12 +453,15 @@ function showSummary() {
     summaryRow(dl, 'agents', String(r.agents), 'agents');
     summaryRow(dl, 'arrived', String(r.arrived), 'arrived');
     summaryRow(dl, 'collisions', String(r.collisions), 'collisions');
-    summaryRow(dl, 'least clearance (m)', fmt(r.min_clearance), 'min-clearance');
-    summaryRow(dl, 'largest error (m)', fmt(r.max_error), 'max-error');
+    summaryRow(dl, 'min_clearance (m)', fmt(r.min_clearance), 'min-clearance');
+    summaryRow(dl, 'max_error (m)', fmt(r.max_error), 'max-error');
+    // a tube certificate's counts: the agents that started inside the tube and stayed in it
+    if (r.started_in_tube !== undefined && r.started_in_tube !== null) summaryRow(dl, 'started_in_tube', String(r.started_in_tube), 'started-in-tube');
+    if (r.tube_held !== undefined && r.tube_held !== null) summaryRow(dl, 'tube_held', String(r.tube_held), 'tube-held');
     // with wheel limits the answer counts each agent's saturated steps (absent without limits)
     if (state.rollout.agents.some((a) => a.saturated_steps !== undefined && a.saturated_steps !== null)) {
       const saturated = state.rollout.agents.filter((a) => (a.saturated_steps || 0) > 0).length;
-      summaryRow(dl, 'saturated agents (orange)', String(saturated), 'saturated');
+      summaryRow(dl, 'agents with saturated_steps (orange)', String(saturated), 'saturated');
     }
   }
 }
@@ -468,9 +482,9 @@ function showCell(i) {
   };
   row('cell', String(i));
   row('status', r.status);
-  row('γ (1/s)', fmt(r.gamma));
+  row('gamma γ (1/s)', fmt(r.gamma));
   row('binding', (r.binding || []).join(', ') || 'none');
-  if (r.check) row('check: largest violation', fmt(r.check.max_violation));
+  if (r.check) row('check.max_violation', fmt(r.check.max_violation));
   if (r.diagnosis) row('diagnosis', typeof r.diagnosis === 'string' ? r.diagnosis : JSON.stringify(r.diagnosis));
   if (state.plan) {
     const adj = state.plan.adjustments.filter((a) => a.cell === i);
@@ -480,7 +494,31 @@ function showCell(i) {
   box.dataset.cell = String(i);
 }
 
+/** Forgets every answer (decomposition, plan, solve, rollout) and empties the panels that
+ * showed them: what stays drawn is what was sent (the map, the start, the goal). */
+function clearAnswers() {
+  setPlaying(false);
+  state.plan = null;
+  state.solved = null;
+  state.shown = null;
+  state.decomposition = null;
+  state.rollout = null;
+  state.rolloutModel = null;
+  state.selectedCell = null;
+  state.time = 0;
+  state.end = 0;
+  $('time').max = '0';
+  $('plots').replaceChildren();
+  $('cell-info').replaceChildren();
+  $('summary').replaceChildren();
+}
+
+/** A refused request: no answer of before stays in the picture or the panels (it would read as
+ * the answer to this request); the problem is shown, its `detail` and each of its `errors` with
+ * its pointer, and the pointers are marked in the document sent. */
 function showError(res, doc) {
+  clearAnswers();
+  draw();
   const box = $('error');
   box.hidden = false;
   box.replaceChildren();
@@ -498,7 +536,7 @@ function showError(res, doc) {
     box.appendChild(ul);
   }
   echo(doc, items.map((e) => e.pointer).filter((x) => typeof x === 'string'));
-  status(`The service refused the request (${res.status}).`);
+  status(`The service refused the request (${res.status}${res.json.code ? ` ${res.json.code}` : ''}).`);
 }
 
 function clearError() {
@@ -612,7 +650,8 @@ function setUpPlots() {
     placeAgents();
   });
   box.append(label, select);
-  for (const [key, title] of [['error', 'tracking error ‖x − p‖ (m)'], ['clearance', 'clearance in the active cell (m)']]) {
+  const of = state.rolloutModel && state.rolloutModel.kind === 'unicycle' ? ' of the look-ahead point q' : '';
+  for (const [key, title] of [['error', `tracking error ‖x − p‖${of} (m)`], ['clearance', `clearance${of} in the active cell (m)`]]) {
     const t = document.createElement('p');
     t.className = 'plot-title';
     t.textContent = title;
@@ -830,7 +869,7 @@ async function loadDocument(doc, example = '') {
     state.gridPicture = request.map && request.map.occupancy_grid ? await gridPicture(request.map.occupancy_grid) : null;
     if (request.speed) $('speed').value = request.speed;
     const p = request.parameters || {};
-    if (p.clearance !== undefined) $('radius').value = p.clearance;
+    if (p.clearance !== undefined) $('clearance').value = p.clearance;
     if (p.max_speed !== undefined) $('max-speed').value = p.max_speed;
     if (p.certificate) $('certificate').value = p.certificate;
     if (p.tube_radius !== undefined) $('tube-radius').value = p.tube_radius;
@@ -859,9 +898,9 @@ async function loadDocument(doc, example = '') {
   status('The document is neither a map, a plan request nor a scenario.');
 }
 
-async function decompose() {
+async function decompose(tell = true) {
   const body = { map: state.map };
-  status('Decomposing…');
+  if (tell) status('Decomposing…');
   const generation = state.generation;
   const res = await api('POST', '/v1/decompose', body);
   if (stale(generation)) return false;
@@ -872,7 +911,7 @@ async function decompose() {
   }
   state.decomposition = res.json;
   draw();
-  status(`${res.json.cells.length} cells cover the free space.`);
+  if (tell) status(`${res.json.cells.length} cells cover the free space.`);
   return true;
 }
 
@@ -882,7 +921,7 @@ function planRequest() {
     return v === '' ? undefined : Number(v);
   };
   const parameters = Object.assign({}, state.base.parameters || {});
-  parameters.clearance = num('radius');
+  parameters.clearance = num('clearance');
   parameters.disturbance_bound = num('disturbance');
   const maxSpeed = num('max-speed');
   if (maxSpeed === undefined) delete parameters.max_speed;
@@ -905,18 +944,15 @@ async function plan() {
   status('Planning…');
   $('plan').disabled = true;
   const generation = newGeneration();
+  const decomposition = state.decomposition;
   const res = await api('POST', '/v1/plan', body).finally(() => ($('plan').disabled = false));
   if (stale(generation)) return;
-  state.rollout = null;
   if (!res.ok) {
-    state.plan = null;
-    state.solved = null;
-    state.shown = null;
-    draw();
-    showSummary();
     showError(res, body);
     return;
   }
+  clearAnswers();
+  state.decomposition = decomposition;
   state.plan = res.json;
   state.solved = res.json.result;
   state.shown = res.json.scenario;
@@ -924,6 +960,7 @@ async function plan() {
   showSummary();
   status(`Planned: ${res.json.result.status}, ${res.json.scenario.segments.length} segments.`);
   updateLink();
+  if (!state.decomposition) await decompose(false);
 }
 
 async function solve() {
@@ -936,7 +973,6 @@ async function solve() {
   const res = await api('POST', '/v1/scenarios', body);
   if (stale(generation)) return;
   if (!res.ok) {
-    draw();
     showError(res, body);
     return;
   }
@@ -948,6 +984,12 @@ async function solve() {
   updateLink();
 }
 
+/** Whether the scenario shown is certified with a tube certificate (its parameters say so). */
+function tubeCertified() {
+  const p = (state.shown && state.shown.parameters) || {};
+  return p.certificate === 'tube';
+}
+
 async function rollout() {
   if (!state.solved) {
     status('Plan or solve first.');
@@ -956,6 +998,9 @@ async function rollout() {
   const count = Math.round(Number($('agents').value));
   const seed = Math.round(Number($('seed').value));
   const body = { random_agents: { count, seed }, monitor: true, sample_every: 5 };
+  // a tube certificate covers starts within the tube radius of the reference only: draw them there
+  // (the default region, the shrunk cells, puts most agents outside the certificate)
+  if (tubeCertified()) body.random_agents.region = 'tube';
   if ($('model').value === 'unicycle') {
     body.model = { kind: 'unicycle', lookahead: Number($('lookahead').value) };
     // the wheels' limits, when given: the answer then counts each agent's saturated steps
@@ -979,13 +1024,34 @@ async function rollout() {
     return;
   }
   state.rollout = res.json;
+  state.rolloutModel = body.model || { kind: 'integrator' };
   state.end = Math.max(...res.json.agents.filter((a) => a.path.length).map((a) => a.path[a.path.length - 1][0]), 0);
   $('time').max = String(state.end);
   state.time = 0;
   draw();
   showSummary();
   setUpPlots();
-  status(`${res.json.summary.agents} agents: ${res.json.summary.arrived} arrived, ${res.json.summary.collisions} collided.`);
+  const unicycle = state.rolloutModel.kind === 'unicycle' ? ' (unicycles: the certificate is for their look-ahead points, see the note)' : '';
+  status(`${res.json.summary.agents} agents: ${res.json.summary.arrived} arrived, ${res.json.summary.collisions} collided${unicycle}.`);
+}
+
+/**
+ * What a certificate covers for a unicycle, which is steered through its look-ahead point q, ℓ
+ * ahead of its axle (docs/method.md §6): the certificate holds for q, which keeps `clearance` c off
+ * the walls; the body is within its radius + ℓ of q, so it comes up to ℓ closer to a wall than q
+ * does, and is kept off the walls only when c is at least the body radius plus ℓ. Null for a point.
+ */
+export function lookaheadNote(model, clearance, saturated = false) {
+  if (!model || model.kind !== 'unicycle') return null;
+  const l = model.lookahead;
+  const c = clearance || 0;
+  let note = `For the look-ahead point only: the certificate holds for the point q, ℓ = ${fmt(l)} m ahead of the axle `
+    + `(the dots and paths drawn, and every clearance and collision counted), which keeps clearance ${fmt(c)} m off the walls. `
+    + `The body is within its radius + ℓ of q, so it can come ℓ = ${fmt(l)} m closer to a wall than q: `
+    + `it is kept off the walls only if clearance ≥ the body radius + ℓ.`;
+  if (c < l) note += ` Here clearance < ℓ: even the axle can reach a wall (it keeps only c − ℓ = ${fmt(c - l)} m).`;
+  if (saturated) note += ' And a step whose wheel command was clipped (saturated_steps) is outside the certificate.';
+  return note;
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -1035,7 +1101,7 @@ function readPoint(xId, yId) {
   return x === '' || y === '' ? null : [Number(x), Number(y)];
 }
 
-const FORM = ['radius', 'speed', 'max-speed', 'certificate', 'tube-radius', 'disturbance', 'agents', 'model', 'lookahead', 'wheel-speed', 'turn-rate', 'noise', 'seed'];
+const FORM = ['clearance', 'speed', 'max-speed', 'certificate', 'tube-radius', 'disturbance', 'agents', 'model', 'lookahead', 'wheel-speed', 'turn-rate', 'noise', 'seed'];
 
 function viewState() {
   const v = { start: state.start, goal: state.goal, form: {} };
@@ -1062,7 +1128,8 @@ async function restore(hash) {
     return false;
   }
   if (!v || typeof v !== 'object') return false;
-  for (const [id, value] of Object.entries(v.form || {})) {
+  for (const [key, value] of Object.entries(v.form || {})) {
+    const id = key === 'radius' ? 'clearance' : key; // links made before the field had the API's name
     if (FORM.includes(id) && (typeof value === 'string' || typeof value === 'number')) $(id).value = String(value);
   }
   let doc = v.document;
@@ -1178,6 +1245,12 @@ function wire() {
     }
   }
   $('plan').addEventListener('click', plan);
+  $('show-cells').addEventListener('change', () => {
+    const g = $('cells');
+    if (!g) return;
+    if ($('show-cells').checked) g.removeAttribute('display');
+    else g.setAttribute('display', 'none');
+  });
   $('rollout').addEventListener('click', rollout);
   $('play').addEventListener('click', () => setPlaying(!state.playing));
   $('time').addEventListener('input', () => {
