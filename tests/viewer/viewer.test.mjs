@@ -561,3 +561,163 @@ test('a map.yaml that cannot be read, or without its image, is refused by name',
   assert.deepEqual(problems.filter((p) => !p.includes('422')), []);
   await page.close();
 });
+
+/** The point of a Bézier curve at s ∈ [0, 1] (de Casteljau), to check the page's independently. */
+function bezierAt(points, s) {
+  let p = points.map((q) => q.slice());
+  for (let r = p.length - 1; r > 0; r--) {
+    for (let i = 0; i < r; i++) p[i] = [p[i][0] + s * (p[i + 1][0] - p[i][0]), p[i][1] + s * (p[i + 1][1] - p[i][1])];
+  }
+  return p[0];
+}
+
+/** Moves the time slider to `t`; resolves with the time the page took (the slider's step rounds). */
+async function scrub(page, t) {
+  await page.$eval('#time', (el, t) => {
+    el.value = String(t);
+    el.dispatchEvent(new Event('input', { bubbles: true }));
+  }, t);
+  return page.evaluate(() => window.splinetrackViewer.time);
+}
+
+/** The planned robots' discs: id, centre, and what each is doing. */
+const discs = (page) => page.$$eval('#fleet .fleet-robot', (cs) => cs.map((c) => ({
+  id: c.dataset.robot, at: [Number(c.getAttribute('cx')), Number(c.getAttribute('cy'))], doing: c.dataset.doing, holding: c.classList.contains('holding'),
+})));
+
+const near = (p, q, tol = 1e-9) => Math.hypot(p[0] - q[0], p[1] - q[1]) <= tol;
+
+test('a fleet on the current map: robots picked and typed, planned, drawn in their colours, played with their holds', async () => {
+  const { page, problems } = await newPage();
+  await page.goto(`${base}/viewer`);
+  // the map of examples/fleet-crossing.json, and its fleet's settings in the form
+  const crossing = JSON.parse(readFileSync(join(repo, 'examples', 'fleet-crossing.json'), 'utf8'));
+  await page.fill('#document', JSON.stringify({ map: crossing.map }));
+  const decomposed = page.waitForResponse((r) => r.url().endsWith('/v1/decompose'));
+  await page.click('#load');
+  await decomposed;
+  await page.waitForSelector('#cells .cell');
+  const p = crossing.parameters;
+  for (const [id, v] of [['#speed', crossing.speed], ['#clearance', p.clearance], ['#tube-radius', p.tube_radius], ['#max-speed', p.max_speed], ['#disturbance', p.disturbance_bound]]) {
+    await page.fill(id, String(v));
+  }
+  // the first robot picked on the map (its start, then its goal), then typed exactly, with its id
+  const [east, north] = crossing.robots;
+  await page.selectOption('#click-mode', 'fleet');
+  for (const q of [east.start, east.goal]) {
+    const at = await screenPoint(page, q);
+    await page.mouse.click(at.x, at.y);
+  }
+  await page.waitForSelector('#fleet-robots tr[data-robot="0"]');
+  const picked = await page.evaluate(() => window.splinetrackViewer.fleetRobots[0]);
+  assert.ok(near(picked.start, east.start, 0.05) && near(picked.goal, east.goal, 0.05), JSON.stringify(picked));
+  assert.equal(await page.locator('#fleet .fleet-start').count(), 1, 'its start is drawn');
+  assert.equal(await page.locator('#route').count(), 0, 'a robot picked is not a route planned');
+  // the second robot entered: Add a robot, then its id, start and goal typed
+  await page.click('#fleet-add');
+  const type = async (row, robot) => {
+    const values = { id: robot.id, 'start-x': robot.start[0], 'start-y': robot.start[1], 'goal-x': robot.goal[0], 'goal-y': robot.goal[1] };
+    for (const [name, v] of Object.entries(values)) {
+      const input = `#fleet-robots tr[data-robot="${row}"] input.fleet-${name}`;
+      await page.fill(input, String(v));
+      await page.press(input, 'Tab');
+    }
+  };
+  await type(0, east);
+  await type(1, north);
+
+  const planned = page.waitForResponse((r) => r.url().endsWith('/v1/fleet/plan'));
+  await page.click('#fleet-plan');
+  const res = await planned;
+  const sent = JSON.parse(res.request().postData());
+  assert.deepEqual(sent, crossing, 'the request is examples/fleet-crossing.json');
+  const fleet = await res.json();
+  assert.equal(res.status(), 200, JSON.stringify(fleet).slice(0, 300));
+
+  // each robot's route and tube, in its own colour, and its holds
+  await page.waitForFunction((n) => document.querySelectorAll('#fleet .fleet-route').length === n, fleet.robots.length);
+  const drawn = await page.$$eval('#fleet .fleet-route', (gs) => gs.map((g) => ({
+    id: g.dataset.robot,
+    tube: Number(g.querySelector('.fleet-tube').getAttribute('stroke-width')),
+    colour: g.querySelector('.fleet-reference').getAttribute('stroke'),
+    holds: Array.from(g.querySelectorAll('.fleet-hold')).map((h) => Number(h.dataset.segment)),
+  })));
+  assert.deepEqual(drawn.map((d) => d.id), fleet.robots.map((r) => r.id));
+  fleet.robots.forEach((r, i) => {
+    assert.equal(drawn[i].tube, 2 * r.plan.scenario.parameters.tube_radius, `${r.id}'s tube`);
+    assert.deepEqual(drawn[i].holds, r.schedule.holds.map((h) => h.segment), `${r.id}'s holds`);
+  });
+  assert.equal(new Set(drawn.map((d) => d.colour)).size, fleet.robots.length, 'distinct colours');
+  assert.equal(await text(page, 'makespan'), fmt(fleet.quality.makespan));
+  assert.ok((await text(page, 'min-margin')).startsWith(fmt(fleet.separation.min_margin)));
+  assert.equal(await text(page, 'lower-bound'), fmt(fleet.separation.lower_bound));
+  const k = fleet.robots.findIndex((r) => r.schedule.holds.length > 0);
+  assert.ok(k >= 0, 'a robot of the crossing holds');
+  const holder = fleet.robots[k];
+  assert.ok((await text(page, `robot-${k}`)).includes(`${holder.schedule.holds.length} holds`));
+  await page.screenshot({ path: join(output, 'fleet.png') });
+
+  // at t = 0 each robot is at its start; in the middle of a hold, at the end of the segment it
+  // holds after, marked; after it, on its reference shifted by the hold; at the end, at its goal
+  let positions = await discs(page);
+  fleet.robots.forEach((r, i) => assert.ok(near(positions[i].at, r.plan.scenario.segments[0].control_points[0]), `${r.id} starts at its start`));
+  const [h, next] = holder.schedule.holds;
+  const segs = holder.plan.scenario.segments;
+  let t = await scrub(page, h.t + h.duration / 2);
+  assert.ok(t > h.t && t < h.t + h.duration, `t = ${t} in the hold`);
+  positions = await discs(page);
+  const cp = segs[h.segment].control_points;
+  assert.ok(near(positions[k].at, cp[cp.length - 1]), `${holder.id} holds at the end of segment ${h.segment}`);
+  assert.equal(positions[k].doing, 'holds');
+  assert.ok(positions[k].holding, 'and is marked');
+  const after = h.t + h.duration + Math.min(0.5, next ? (next.t - h.t - h.duration) / 2 : 0.5);
+  t = await scrub(page, after);
+  let local = t - holder.schedule.start_delay - h.duration;
+  let e = 0;
+  while (local > segs[e].duration) local -= segs[e++].duration;
+  positions = await discs(page);
+  assert.ok(near(positions[k].at, bezierAt(segs[e].control_points, local / segs[e].duration), 1e-6), `${holder.id} moves on after its hold`);
+  assert.equal(positions[k].doing, 'moves');
+  await scrub(page, Math.max(...fleet.robots.map((r) => r.arrival)));
+  positions = await discs(page);
+  fleet.robots.forEach((r, i) => {
+    const last = r.plan.scenario.segments[r.plan.scenario.segments.length - 1].control_points;
+    assert.ok(near(positions[i].at, last[last.length - 1]), `${r.id} ends at its goal`);
+  });
+  // Play runs the shared clock
+  await scrub(page, 0);
+  await page.click('#play');
+  await page.waitForFunction(() => window.splinetrackViewer.time > 0.2);
+  await page.click('#play');
+
+  // the link reopens the fleet: the same map, settings and robots, planned again
+  await page.click('#link');
+  const again = await newPage();
+  const replanned = again.page.waitForResponse((r) => r.url().endsWith('/v1/fleet/plan'));
+  await again.page.goto(page.url());
+  assert.deepEqual(JSON.parse((await replanned).request().postData()), crossing);
+  await again.page.waitForFunction((n) => document.querySelectorAll('#fleet .fleet-route').length === n, fleet.robots.length);
+  assert.deepEqual(again.problems, []);
+  await again.page.close();
+
+  // a refused fleet (two robots named alike) clears the picture and the numbers, shows the problem
+  const row1 = '#fleet-robots tr[data-robot="1"] input.fleet-id';
+  await page.fill(row1, east.id);
+  await page.press(row1, 'Tab');
+  const refused = page.waitForResponse((r) => r.url().endsWith('/v1/fleet/plan'));
+  await page.click('#fleet-plan');
+  const bad = await refused;
+  assert.equal(bad.status(), 422);
+  const problem = await bad.json();
+  await page.waitForSelector('#error:not([hidden])');
+  const shown = await page.locator('#error').textContent();
+  assert.ok(shown.includes(problem.detail), shown);
+  assert.ok(problem.errors.some((x) => x.pointer === '/robots/1/id') && shown.includes('/robots/1/id'), shown);
+  assert.equal(await page.locator('#fleet .fleet-route').count(), 0, 'the routes are gone');
+  assert.equal(await page.locator('#fleet .fleet-robot').count(), 0, 'the robots are gone');
+  assert.equal(await page.locator('#summary dd').count(), 0, 'the numbers are gone');
+  assert.equal(await page.locator('#fleet .fleet-start').count(), 2, 'the robots entered stay');
+  assert.ok(await page.locator('#world .free').first().isVisible(), 'the map stays');
+  assert.deepEqual(problems.filter((x) => !x.includes('422')), []);
+  await page.close();
+});

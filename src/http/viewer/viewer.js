@@ -26,6 +26,10 @@ const state = {
   lastFrame: 0,
   frames: 0,
   sent: null, // { doc } last document sent
+  fleetRobots: [], // the fleet's robots as entered: {id, start, goal, …any other member loaded}
+  pendingStart: null, // a robot's start clicked, its goal not yet
+  fleet: null, // the /v1/fleet/plan answer
+  fleetPositions: [], // each answered robot's reference point at the current time
 };
 window.splinetrackViewer = state; // for tests and the curious
 
@@ -232,6 +236,7 @@ function draw() {
   const all = [];
   polygons.forEach((p) => all.push(...p.outer));
   if (grid && state.gridPicture) all.push(...gridCorners(grid, state.gridPicture));
+  for (const r of state.fleetRobots) for (const p of [r.start, r.goal]) if (isPoint(p)) all.push(p);
   cells.forEach((c) => all.push(...c));
   if (state.start) all.push(state.start);
   if (state.goal) all.push(state.goal);
@@ -268,6 +273,7 @@ function draw() {
   }
   drawRoute(cells);
   drawMarkers();
+  drawFleet();
   drawAgents();
 }
 
@@ -296,18 +302,23 @@ function drawRoute(cells) {
     p.addEventListener('focus', select);
   });
   // the reference and its tube
-  const d = state.shown.segments
+  const d = referencePath(state.shown.segments);
+  const params = state.shown.parameters || {};
+  if (params.certificate === 'tube' && params.tube_radius > 0) {
+    el('path', { class: 'tube', d, 'stroke-width': 2 * params.tube_radius, id: 'tube' }, g);
+  }
+  el('path', { class: 'reference', d, id: 'reference' }, g);
+}
+
+/** An SVG path along the segments' Bézier curves (41 points a segment). */
+function referencePath(segments) {
+  return segments
     .map((s, k) => {
       const pts = [];
       for (let j = 0; j <= 40; j++) pts.push(bezier(s.control_points, j / 40));
       return (k === 0 ? 'M' : 'L') + pts.map((q) => `${q[0]},${q[1]}`).join(' L');
     })
     .join(' ');
-  const params = state.shown.parameters || {};
-  if (params.certificate === 'tube' && params.tube_radius > 0) {
-    el('path', { class: 'tube', d, 'stroke-width': 2 * params.tube_radius, id: 'tube' }, g);
-  }
-  el('path', { class: 'reference', d, id: 'reference' }, g);
 }
 
 function drawMarkers() {
@@ -402,6 +413,7 @@ function placeAgents() {
       g.fill();
     });
   }
+  placeFleet();
   $('time').value = String(t);
   $('time-value').textContent = `${t.toFixed(2)} s`;
   drawCursor();
@@ -423,6 +435,10 @@ function summaryRow(dl, term, value, key) {
 function showSummary() {
   const dl = $('summary');
   dl.replaceChildren();
+  if (state.fleet) {
+    showFleetSummary(dl);
+    return;
+  }
   if (!state.solved) return;
   const s = state.solved;
   summaryRow(dl, 'status', s.status, 'status');
@@ -466,6 +482,25 @@ function showSummary() {
   }
 }
 
+function showFleetSummary(dl) {
+  const f = state.fleet;
+  summaryRow(dl, 'robots', String(f.robots.length), 'fleet-robots');
+  summaryRow(dl, 'order', f.order.join(', '), 'order');
+  summaryRow(dl, 'replans', String(f.replans), 'replans');
+  summaryRow(dl, 'quality.makespan (s)', fmt(f.quality.makespan), 'makespan');
+  summaryRow(dl, 'quality.sum_of_costs (s)', fmt(f.quality.sum_of_costs), 'sum-of-costs');
+  if (f.separation) {
+    summaryRow(dl, 'separation.min_margin (m)', `${fmt(f.separation.min_margin)} (${f.separation.pair.join(', ')} at t = ${fmt(f.separation.t)} s)`, 'min-margin');
+    summaryRow(dl, 'separation.lower_bound (m)', fmt(f.separation.lower_bound), 'lower-bound');
+  }
+  f.robots.forEach((r, i) => {
+    const holds = r.schedule.holds.length;
+    const delay = r.schedule.start_delay > 0 ? `, waits ${fmt(r.schedule.start_delay)} s` : '';
+    summaryRow(dl, r.id, `${r.plan.result.status}; arrival ${fmt(r.arrival)} s, delay ${fmt(r.delay)} s, ${holds} hold${holds === 1 ? '' : 's'}${delay}`, `robot-${i}`);
+    dl.lastChild.previousSibling.style.color = robotColour(i);
+  });
+}
+
 function showCell(i) {
   document.querySelectorAll('.route-cell').forEach((p) => p.classList.toggle('selected', p.dataset.cell === String(i)));
   const box = $('cell-info');
@@ -494,8 +529,8 @@ function showCell(i) {
   box.dataset.cell = String(i);
 }
 
-/** Forgets every answer (decomposition, plan, solve, rollout) and empties the panels that
- * showed them: what stays drawn is what was sent (the map, the start, the goal). */
+/** Forgets every answer (decomposition, plan, solve, rollout, fleet) and empties the panels that
+ * showed them: what stays drawn is what was sent (the map, the start, the goal, the robots). */
 function clearAnswers() {
   setPlaying(false);
   state.plan = null;
@@ -504,6 +539,7 @@ function clearAnswers() {
   state.decomposition = null;
   state.rollout = null;
   state.rolloutModel = null;
+  state.fleet = null;
   state.selectedCell = null;
   state.time = 0;
   state.end = 0;
@@ -843,6 +879,10 @@ function reset() {
   state.decomposition = null;
   state.rollout = null;
   state.selectedCell = null;
+  state.fleet = null;
+  state.fleetRobots = [];
+  state.pendingStart = null;
+  renderFleetTable();
   state.time = 0;
   state.end = 0;
   state.playing = false;
@@ -863,7 +903,11 @@ async function loadDocument(doc, example = '') {
     state.map = request.map;
     state.scenario = null;
     state.base = {};
-    for (const k of Object.keys(request)) if (!['map', 'start', 'goal', 'speed'].includes(k)) state.base[k] = request[k];
+    for (const k of Object.keys(request)) if (!['map', 'start', 'goal', 'speed', 'robots'].includes(k)) state.base[k] = request[k];
+    // a fleet request's robots, kept with every member they have (speed, parameters, priority)
+    state.fleetRobots = Array.isArray(request.robots) ? request.robots.map((r) => Object.assign({}, r)) : [];
+    if (state.fleetRobots.length) $('click-mode').value = 'fleet';
+    renderFleetTable();
     state.start = request.start || null;
     state.goal = request.goal || null;
     state.gridPicture = request.map && request.map.occupancy_grid ? await gridPicture(request.map.occupancy_grid) : null;
@@ -881,6 +925,7 @@ async function loadDocument(doc, example = '') {
     // refused the same way)
     if (!(await decompose())) return;
     if (state.start && state.goal) await plan();
+    else if (state.fleetRobots.length) await planFleet();
     else status(`${state.decomposition.cells.length} cells cover the free space: click the map for the start, then for the goal.`);
     return;
   }
@@ -916,10 +961,7 @@ async function decompose(tell = true) {
 }
 
 function planRequest() {
-  const num = (id) => {
-    const v = $(id).value.trim();
-    return v === '' ? undefined : Number(v);
-  };
+  const num = formNumber;
   const parameters = Object.assign({}, state.base.parameters || {});
   parameters.clearance = num('clearance');
   parameters.disturbance_bound = num('disturbance');
@@ -992,7 +1034,7 @@ function tubeCertified() {
 
 async function rollout() {
   if (!state.solved) {
-    status('Plan or solve first.');
+    status(state.fleet ? 'Roll out simulates one route: a fleet plays its planned references (Play).' : 'Plan or solve first.');
     return;
   }
   const count = Math.round(Number($('agents').value));
@@ -1026,7 +1068,7 @@ async function rollout() {
   state.rollout = res.json;
   state.rolloutModel = body.model || { kind: 'integrator' };
   state.end = Math.max(...res.json.agents.filter((a) => a.path.length).map((a) => a.path[a.path.length - 1][0]), 0);
-  $('time').max = String(state.end);
+  $('time').max = String(Math.ceil(state.end * 100) / 100); // the slider's steps reach the end
   state.time = 0;
   draw();
   showSummary();
@@ -1055,6 +1097,246 @@ export function lookaheadNote(model, clearance, saturated = false) {
 }
 
 // ------------------------------------------------------------------------------------------------
+// Fleets
+// ------------------------------------------------------------------------------------------------
+
+const PALETTE = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf', '#8c564b', '#e377c2', '#bcbd22', '#7f7f7f'];
+
+/** Robot `i`'s colour: ten distinct ones, then hues a golden angle apart. */
+export function robotColour(i) {
+  return i < PALETTE.length ? PALETTE[i] : `hsl(${Math.round((i * 137.508) % 360)}, 70%, 40%)`;
+}
+
+const isPoint = (p) => Array.isArray(p) && p.length === 2 && p.every((x) => typeof x === 'number' && Number.isFinite(x));
+
+/**
+ * A robot's own reference time at shared time `t` (docs/fleets.md): it rests at its start until
+ * `start_delay`, its clock stops during each hold `{t, duration}`, and it runs at rate 1 otherwise.
+ * With what it is doing: `waits` (before its start delay), `holds`, `moves` or `parked` (after its
+ * plan's end, `total`).
+ */
+export function fleetClock(schedule, total, t) {
+  const delay = schedule.start_delay || 0;
+  let local = t - delay;
+  let doing = t < delay ? 'waits' : 'moves';
+  for (const h of schedule.holds || []) {
+    local -= Math.min(Math.max(t - h.t, 0), h.duration);
+    if (t >= h.t && t < h.t + h.duration) doing = 'holds';
+  }
+  local = Math.max(local, 0);
+  if (doing === 'moves' && local >= total) doing = 'parked';
+  return { local: Math.min(local, total), doing };
+}
+
+/** The point of a reference (its segments one after the other) at its own time `local`. */
+function referenceAt(segments, local) {
+  let t0 = 0;
+  for (const s of segments) {
+    if (local <= t0 + s.duration) return bezier(s.control_points, s.duration > 0 ? Math.max(local - t0, 0) / s.duration : 1);
+    t0 += s.duration;
+  }
+  const last = segments[segments.length - 1].control_points;
+  return last[last.length - 1];
+}
+
+const segmentsTotal = (segments) => segments.reduce((t, s) => t + s.duration, 0);
+
+/** Text in map coordinates (the world is flipped, y up: the text is flipped back). */
+function label(text, at, size, attrs, parent) {
+  const t = el('text', Object.assign({ class: 'fleet-label', transform: `translate(${at[0]},${at[1]}) scale(1,-1)`, 'font-size': size }, attrs), parent);
+  t.textContent = text;
+  return t;
+}
+
+/** Every robot entered (a ring at its start, a diamond at its goal, in its colour, with its id);
+ * of a planned fleet also every robot's route and tube, its holds (a square at the switching
+ * point, labelled with its length and shared-clock time) and the robot itself, a disc of its
+ * clearance on its reference at the current time. */
+function drawFleet() {
+  if (!world || (!state.fleetRobots.length && !state.fleet && !state.pendingStart)) return;
+  const g = el('g', { id: 'fleet' }, world);
+  const u = state.unit;
+  const answered = state.fleet ? state.fleet.robots : [];
+  answered.forEach((r, i) => {
+    const colour = robotColour(i);
+    const sc = r.plan.scenario;
+    const d = referencePath(sc.segments);
+    const route = el('g', { class: 'fleet-route', 'data-robot': r.id }, g);
+    const rho = (sc.parameters || {}).tube_radius;
+    if (rho > 0) el('path', { class: 'fleet-tube', d, stroke: colour, 'stroke-width': 2 * rho }, route);
+    el('path', { class: 'fleet-reference', d, stroke: colour }, route);
+    for (const h of r.schedule.holds) {
+      const cp = sc.segments[h.segment].control_points;
+      const p = cp[cp.length - 1];
+      const sq = el('rect', { class: 'fleet-hold', x: p[0] - 4 * u, y: p[1] - 4 * u, width: 8 * u, height: 8 * u, fill: colour, 'data-robot': r.id, 'data-segment': String(h.segment) }, route);
+      const text = `${r.id} holds ${h.duration.toFixed(2)} s at t = ${h.t.toFixed(2)} s`;
+      el('title', {}, sq).textContent = text;
+      label(`holds ${h.duration.toFixed(2)} s at t = ${h.t.toFixed(2)} s`, [p[0] + 6 * u, p[1] - 3 * u], 10 * u, { fill: colour }, route);
+    }
+  });
+  const colourOf = (id, i) => {
+    const k = answered.findIndex((r) => r.id === id);
+    return robotColour(k >= 0 ? k : i);
+  };
+  state.fleetRobots.forEach((r, i) => {
+    const colour = colourOf(r.id, i);
+    if (isPoint(r.start)) {
+      el('circle', { class: 'fleet-start', cx: r.start[0], cy: r.start[1], r: 6 * u, stroke: colour, 'data-robot': String(r.id) }, g);
+      label(String(r.id), [r.start[0] + 8 * u, r.start[1] + 6 * u], 12 * u, { fill: colour }, g);
+    }
+    if (isPoint(r.goal)) {
+      const [x, y] = r.goal;
+      const k = 6 * u;
+      el('polygon', { class: 'fleet-goal', points: points([[x, y - k], [x + k, y], [x, y + k], [x - k, y]]), stroke: colour, 'data-robot': String(r.id) }, g);
+    }
+  });
+  if (state.pendingStart) el('circle', { class: 'fleet-pending', cx: state.pendingStart[0], cy: state.pendingStart[1], r: 6 * u, id: 'fleet-pending' }, g);
+  answered.forEach((r, i) => {
+    const colour = robotColour(i);
+    const c = (r.plan.scenario.parameters || {}).clearance;
+    el('circle', { class: 'fleet-robot', r: c > 0 ? c : 4 * u, fill: colour, stroke: colour, 'data-robot': r.id }, g);
+  });
+  placeFleet();
+}
+
+/** Moves every planned robot to its reference at the current time, and marks the ones holding. */
+function placeFleet() {
+  state.fleetPositions = [];
+  if (!state.fleet) return;
+  const discs = document.querySelectorAll('#fleet .fleet-robot');
+  state.fleet.robots.forEach((r, i) => {
+    const segments = r.plan.scenario.segments;
+    const { local, doing } = fleetClock(r.schedule, segmentsTotal(segments), state.time);
+    const p = referenceAt(segments, local);
+    state.fleetPositions[i] = p;
+    const disc = discs[i];
+    if (!disc) return;
+    disc.setAttribute('cx', p[0]);
+    disc.setAttribute('cy', p[1]);
+    disc.dataset.doing = doing;
+    disc.classList.toggle('holding', doing === 'holds' || doing === 'waits');
+  });
+}
+
+function formNumber(id) {
+  const v = $(id).value.trim();
+  return v === '' ? undefined : Number(v);
+}
+
+/** The fleet request: the current map, the form's speed and parameters with the tube certificate
+ * (a fleet needs one), and the robots as entered. */
+function fleetRequest() {
+  const p = planRequest();
+  const parameters = Object.assign({}, p.parameters, { certificate: 'tube', tube_radius: formNumber('tube-radius') });
+  delete parameters.barrier_rate; // a cell certificate's; refused with a tube
+  const body = { map: state.map, speed: p.speed, parameters, robots: state.fleetRobots.map((r) => Object.assign({}, r)) };
+  if (state.base.dynamics) body.dynamics = state.base.dynamics;
+  return body;
+}
+
+/** The robots' list changed: a fleet answered for another list is no longer shown. An edit in the
+ * table leaves the table as it is (and the focus where it is); an added or removed robot redraws it. */
+function fleetChanged(rerender = true) {
+  if (state.fleet) {
+    setPlaying(false);
+    state.fleet = null;
+    state.end = 0;
+    $('time').max = '0';
+    showSummary();
+  }
+  if (rerender) renderFleetTable();
+  draw();
+}
+
+function addRobot(start, goal) {
+  const ids = new Set(state.fleetRobots.map((r) => String(r.id)));
+  let k = state.fleetRobots.length + 1;
+  while (ids.has(`r${k}`)) k++;
+  state.fleetRobots.push({ id: `r${k}`, start, goal });
+  fleetChanged();
+}
+
+function renderFleetTable() {
+  const body = $('fleet-robots');
+  body.replaceChildren();
+  state.fleetRobots.forEach((r, i) => {
+    const tr = body.insertRow();
+    tr.dataset.robot = String(i);
+    const input = (name, value, set, type = 'number') => {
+      const e = document.createElement('input');
+      e.type = type;
+      if (type === 'number') e.step = 'any';
+      e.className = `fleet-${name}`;
+      e.value = value === null || value === undefined ? '' : String(value);
+      e.setAttribute('aria-label', `robot ${i + 1}: ${name.replace('-', ' ')}`);
+      e.addEventListener('change', () => {
+        set(e.value.trim());
+        fleetChanged(false);
+      });
+      tr.insertCell().appendChild(e);
+      return e;
+    };
+    const coord = (key, k) => (v) => {
+      const p = Array.isArray(r[key]) ? r[key].slice(0, 2) : [null, null];
+      p[k] = v === '' ? null : Number(v);
+      r[key] = p;
+    };
+    input('id', r.id, (v) => (r.id = v), 'text').style.borderLeft = `4px solid ${robotColour(i)}`;
+    input('start-x', r.start && r.start[0], coord('start', 0));
+    input('start-y', r.start && r.start[1], coord('start', 1));
+    input('goal-x', r.goal && r.goal[0], coord('goal', 0));
+    input('goal-y', r.goal && r.goal[1], coord('goal', 1));
+    const remove = document.createElement('button');
+    remove.type = 'button';
+    remove.className = 'fleet-remove';
+    remove.textContent = '×';
+    remove.setAttribute('aria-label', `remove robot ${i + 1}`);
+    remove.addEventListener('click', () => {
+      state.fleetRobots.splice(i, 1);
+      fleetChanged();
+    });
+    tr.insertCell().appendChild(remove);
+  });
+}
+
+async function planFleet() {
+  if (state.kind !== 'map' || !state.map) {
+    status('A fleet is planned on a map: load one first.');
+    return;
+  }
+  if (!state.fleetRobots.length) {
+    status('Add robots first: choose "a new robot\'s start, then its goal" and click the map, or Add a robot and type its start and goal.');
+    return;
+  }
+  const body = fleetRequest();
+  state.sent = body;
+  clearError();
+  echo(body);
+  status(`Planning a fleet of ${body.robots.length}…`);
+  $('fleet-plan').disabled = true;
+  const generation = newGeneration();
+  const decomposition = state.decomposition;
+  const res = await api('POST', '/v1/fleet/plan', body).finally(() => ($('fleet-plan').disabled = false));
+  if (stale(generation)) return;
+  if (!res.ok) {
+    showError(res, body);
+    return;
+  }
+  clearAnswers();
+  state.decomposition = decomposition;
+  state.fleet = res.json;
+  state.end = Math.max(...res.json.robots.map((r) => r.arrival), 0);
+  $('time').max = String(Math.ceil(state.end * 100) / 100); // the slider's steps reach the end
+  draw();
+  showSummary();
+  const holds = res.json.robots.reduce((n, r) => n + r.schedule.holds.length, 0);
+  const sep = res.json.separation;
+  status(`Fleet planned: ${res.json.robots.length} robots, makespan ${fmt(res.json.quality.makespan)} s, ${holds} holds${sep ? `, smallest margin ${fmt(sep.min_margin)} m` : ''}: Play runs them on their schedules.`);
+  updateLink();
+  if (!state.decomposition) await decompose(false);
+}
+
+// ------------------------------------------------------------------------------------------------
 // Animation
 // ------------------------------------------------------------------------------------------------
 
@@ -1073,7 +1355,7 @@ function frame(now) {
 }
 
 function setPlaying(on) {
-  state.playing = on && !!state.rollout;
+  state.playing = on && (!!state.rollout || !!state.fleet);
   $('play').textContent = state.playing ? 'Pause' : 'Play';
   $('play').setAttribute('aria-pressed', String(state.playing));
   if (state.playing) {
@@ -1109,6 +1391,7 @@ function viewState() {
   if (state.example) v.example = state.example;
   else if (state.kind === 'scenario') v.document = state.scenario;
   else if (state.map) v.document = Object.assign({}, state.base, { map: state.map });
+  if (state.fleetRobots.length) v.robots = state.fleetRobots;
   return v;
 }
 
@@ -1141,6 +1424,7 @@ async function restore(hash) {
   if (doc.segments === undefined && v.start && v.goal) {
     doc = Object.assign({}, doc.map ? doc : { map: doc }, { start: v.start, goal: v.goal });
   }
+  if (doc.segments === undefined && Array.isArray(v.robots)) doc = Object.assign({}, doc.map ? doc : { map: doc }, { robots: v.robots });
   await loadDocument(doc, v.example || '');
   return true;
 }
@@ -1217,6 +1501,20 @@ function wire() {
     if (state.kind !== 'map') return;
     const p = mapPoint(e);
     if (!p) return;
+    if ($('click-mode').value === 'fleet') {
+      // a robot's start, then its goal: the second click adds the robot
+      if (!state.pendingStart) {
+        state.pendingStart = p;
+        draw();
+        status(`A robot's start (${p[0]}, ${p[1]}): now click its goal.`);
+      } else {
+        const start = state.pendingStart;
+        state.pendingStart = null;
+        addRobot(start, p);
+        status(`Robot ${state.fleetRobots[state.fleetRobots.length - 1].id} added: ${state.fleetRobots.length} robots. Click for another, or Plan the fleet.`);
+      }
+      return;
+    }
     if (!state.start || state.goal) {
       newGeneration();
       state.start = p;
@@ -1245,6 +1543,15 @@ function wire() {
     }
   }
   $('plan').addEventListener('click', plan);
+  $('fleet-plan').addEventListener('click', planFleet);
+  $('fleet-add').addEventListener('click', () => {
+    // from the typed start and goal, when given: then edit the row
+    addRobot(readPoint('start-x', 'start-y'), readPoint('goal-x', 'goal-y'));
+  });
+  $('click-mode').addEventListener('change', () => {
+    state.pendingStart = null;
+    draw();
+  });
   $('show-cells').addEventListener('change', () => {
     const g = $('cells');
     if (!g) return;
@@ -1272,11 +1579,12 @@ function wire() {
     }
   });
   $('download').addEventListener('click', () => {
-    const doc = state.kind === 'scenario' ? state.scenario : planRequest();
+    const fleet = state.kind === 'map' && state.fleet;
+    const doc = state.kind === 'scenario' ? state.scenario : fleet ? fleetRequest() : planRequest();
     const blob = new Blob([JSON.stringify(doc, null, 2)], { type: 'application/json' });
     const a = document.createElement('a');
     a.href = URL.createObjectURL(blob);
-    a.download = state.kind === 'scenario' ? 'scenario.json' : 'plan-request.json';
+    a.download = state.kind === 'scenario' ? 'scenario.json' : fleet ? 'fleet-request.json' : 'plan-request.json';
     a.click();
     URL.revokeObjectURL(a.href);
   });
