@@ -690,6 +690,29 @@ test('a fleet on the current map: robots picked and typed, planned, drawn in the
   await page.waitForFunction(() => window.splinetrackViewer.time > 0.2);
   await page.click('#play');
 
+  // simulated: Roll out sends the fleet back, every robot starting in its tube, with the form's
+  // noise (here at the fleet's disturbance bound); each robot then moves along its simulated path
+  await page.fill('#noise', String(p.disturbance_bound));
+  const simulated = page.waitForResponse((r) => r.url().endsWith('/v1/fleet/rollouts'));
+  await page.click('#rollout');
+  const simRes = await simulated;
+  const simSent = JSON.parse(simRes.request().postData());
+  assert.deepEqual(simSent.rollout, { start: 'tube', seed: 1, sample_every: 5, noise: { kind: 'uniform', bound: p.disturbance_bound, seed: 1 } });
+  assert.deepEqual(simSent.fleet, fleet);
+  const sim = await simRes.json();
+  assert.equal(simRes.status(), 200, JSON.stringify(sim).slice(0, 300));
+  await page.waitForSelector('#summary dd[data-key="robot-contacts"]');
+  assert.equal(await text(page, 'robot-contacts'), String(sim.summary.robot_contacts));
+  assert.equal(await text(page, 'wall-collisions'), String(sim.summary.wall_collisions));
+  assert.equal(await text(page, 'arrived'), String(sim.summary.arrived));
+  const sample = sim.robots[k].path[Math.floor(sim.robots[k].path.length / 2)];
+  t = await scrub(page, sample[0]);
+  assert.ok(Math.abs(t - sample[0]) < 1e-9, `t = ${t} for the sample at ${sample[0]}`);
+  positions = await discs(page);
+  assert.ok(near(positions[k].at, [sample[1], sample[2]], 1e-6), `${holder.id} at ${positions[k].at}, its path says ${sample}`);
+  assert.equal(await page.locator('#fleet .fleet-ref').count(), fleet.robots.length, 'each reference is marked');
+  await page.screenshot({ path: join(output, 'fleet-rollout.png') });
+
   // the link reopens the fleet: the same map, settings and robots, planned again
   await page.click('#link');
   const again = await newPage();

@@ -29,6 +29,7 @@ const state = {
   fleetRobots: [], // the fleet's robots as entered: {id, start, goal, …any other member loaded}
   pendingStart: null, // a robot's start clicked, its goal not yet
   fleet: null, // the /v1/fleet/plan answer
+  fleetRollout: null, // the /v1/fleet/rollouts answer for it
   fleetPositions: [], // each answered robot's reference point at the current time
 };
 window.splinetrackViewer = state; // for tests and the curious
@@ -386,6 +387,15 @@ function sampleAt(path, t) {
   return lo;
 }
 
+/** Where a sampled path `[t, x, y, …]` is at time `t`: linear between samples, its last after. */
+function pathAt(p, t) {
+  const k = sampleAt(p, t);
+  const q = p[Math.min(k + 1, p.length - 1)];
+  const span = q[0] - p[k][0];
+  const f = span > 0 ? Math.min(Math.max((t - p[k][0]) / span, 0), 1) : 0;
+  return [p[k][1] + f * (q[1] - p[k][1]), p[k][2] + f * (q[2] - p[k][2])];
+}
+
 /** Moves every agent to where its path is at the current time (linear between samples). */
 function placeAgents() {
   const t = state.time;
@@ -398,14 +408,8 @@ function placeAgents() {
     g.restore();
     const r = 4 * pixel;
     state.rollout.agents.forEach((a, i) => {
-      const p = a.path;
-      if (p.length === 0) return;
-      const k = sampleAt(p, t);
-      const q = p[Math.min(k + 1, p.length - 1)];
-      const span = q[0] - p[k][0];
-      const f = span > 0 ? Math.min(Math.max((t - p[k][0]) / span, 0), 1) : 0;
-      const x = p[k][1] + f * (q[1] - p[k][1]);
-      const y = p[k][2] + f * (q[2] - p[k][2]);
+      if (a.path.length === 0) return;
+      const [x, y] = pathAt(a.path, t);
       state.positions[i] = [x, y];
       g.fillStyle = t >= a.collidedAt ? COLLIDED : (a.saturated_steps || 0) > 0 ? SATURATED : AGENT;
       g.beginPath();
@@ -493,6 +497,21 @@ function showFleetSummary(dl) {
     summaryRow(dl, 'separation.min_margin (m)', `${fmt(f.separation.min_margin)} (${f.separation.pair.join(', ')} at t = ${fmt(f.separation.t)} s)`, 'min-margin');
     summaryRow(dl, 'separation.lower_bound (m)', fmt(f.separation.lower_bound), 'lower-bound');
   }
+  const sim = state.fleetRollout;
+  if (sim) {
+    const note = lookaheadNote(state.rolloutModel, Math.min(...f.robots.map((r) => (r.plan.scenario.parameters || {}).clearance || 0)), sim.robots.some((r) => r.saturated_steps > 0));
+    if (note) {
+      const dd = document.createElement('dd');
+      dd.className = 'note';
+      dd.id = 'lookahead-note';
+      dd.textContent = note;
+      dl.appendChild(dd);
+    }
+    summaryRow(dl, 'arrived', String(sim.summary.arrived), 'arrived');
+    summaryRow(dl, 'wall_collisions', String(sim.summary.wall_collisions), 'wall-collisions');
+    summaryRow(dl, 'robot_contacts', String(sim.summary.robot_contacts), 'robot-contacts');
+    summaryRow(dl, 'min_distance (m)', fmt(sim.summary.min_distance), 'min-distance');
+  }
   f.robots.forEach((r, i) => {
     const holds = r.schedule.holds.length;
     const delay = r.schedule.start_delay > 0 ? `, waits ${fmt(r.schedule.start_delay)} s` : '';
@@ -540,6 +559,7 @@ function clearAnswers() {
   state.rollout = null;
   state.rolloutModel = null;
   state.fleet = null;
+  state.fleetRollout = null;
   state.selectedCell = null;
   state.time = 0;
   state.end = 0;
@@ -880,6 +900,7 @@ function reset() {
   state.rollout = null;
   state.selectedCell = null;
   state.fleet = null;
+  state.fleetRollout = null;
   state.fleetRobots = [];
   state.pendingStart = null;
   renderFleetTable();
@@ -1026,6 +1047,23 @@ async function solve() {
   updateLink();
 }
 
+/** The rollout's `model` (a unicycle's, with its wheel limits when given; none for the default
+ * integrator) and `noise` (uniform, when its bound is positive), from the form. */
+function modelAndNoise(seed) {
+  const out = {};
+  if ($('model').value === 'unicycle') {
+    out.model = { kind: 'unicycle', lookahead: Number($('lookahead').value) };
+    // the wheels' limits, when given: the answer then counts each agent's saturated steps
+    for (const [id, key] of [['wheel-speed', 'max_speed'], ['turn-rate', 'max_turn_rate']]) {
+      const v = $(id).value.trim();
+      if (v !== '') out.model[key] = Number(v);
+    }
+  }
+  const noise = Number($('noise').value);
+  if (noise > 0) out.noise = { kind: 'uniform', bound: noise, seed };
+  return out;
+}
+
 /** Whether the scenario shown is certified with a tube certificate (its parameters say so). */
 function tubeCertified() {
   const p = (state.shown && state.shown.parameters) || {};
@@ -1033,8 +1071,12 @@ function tubeCertified() {
 }
 
 async function rollout() {
+  if (state.fleet) {
+    await rolloutFleet();
+    return;
+  }
   if (!state.solved) {
-    status(state.fleet ? 'Roll out simulates one route: a fleet plays its planned references (Play).' : 'Plan or solve first.');
+    status('Plan or solve first.');
     return;
   }
   const count = Math.round(Number($('agents').value));
@@ -1043,16 +1085,7 @@ async function rollout() {
   // a tube certificate covers starts within the tube radius of the reference only: draw them there
   // (the default region, the shrunk cells, puts most agents outside the certificate)
   if (tubeCertified()) body.random_agents.region = 'tube';
-  if ($('model').value === 'unicycle') {
-    body.model = { kind: 'unicycle', lookahead: Number($('lookahead').value) };
-    // the wheels' limits, when given: the answer then counts each agent's saturated steps
-    for (const [id, key] of [['wheel-speed', 'max_speed'], ['turn-rate', 'max_turn_rate']]) {
-      const v = $(id).value.trim();
-      if (v !== '') body.model[key] = Number(v);
-    }
-  }
-  const noise = Number($('noise').value);
-  if (noise > 0) body.noise = { kind: 'uniform', bound: noise, seed };
+  Object.assign(body, modelAndNoise(seed));
   state.sent = body;
   clearError();
   echo(body);
@@ -1191,10 +1224,16 @@ function drawFleet() {
     }
   });
   if (state.pendingStart) el('circle', { class: 'fleet-pending', cx: state.pendingStart[0], cy: state.pendingStart[1], r: 6 * u, id: 'fleet-pending' }, g);
+  const sim = state.fleetRollout;
+  const touched = new Set();
+  if (sim) for (const pr of sim.pairs) if (pr.min_distance < 0) touched.add(pr.a).add(pr.b);
   answered.forEach((r, i) => {
     const colour = robotColour(i);
     const c = (r.plan.scenario.parameters || {}).clearance;
-    el('circle', { class: 'fleet-robot', r: c > 0 ? c : 4 * u, fill: colour, stroke: colour, 'data-robot': r.id }, g);
+    if (sim) el('circle', { class: 'fleet-ref', r: 3 * u, stroke: colour, 'data-robot': r.id }, g);
+    const disc = el('circle', { class: 'fleet-robot', r: c > 0 ? c : 4 * u, fill: colour, stroke: colour, 'data-robot': r.id }, g);
+    // a simulated robot that touched a wall or another robot is outlined red for the whole run
+    if (sim && ((sim.robots[i] && sim.robots[i].collided) || touched.has(r.id))) disc.classList.add('contact');
   });
   placeFleet();
 }
@@ -1204,11 +1243,20 @@ function placeFleet() {
   state.fleetPositions = [];
   if (!state.fleet) return;
   const discs = document.querySelectorAll('#fleet .fleet-robot');
+  const refs = document.querySelectorAll('#fleet .fleet-ref');
+  const sim = state.fleetRollout;
   state.fleet.robots.forEach((r, i) => {
     const segments = r.plan.scenario.segments;
     const { local, doing } = fleetClock(r.schedule, segmentsTotal(segments), state.time);
-    const p = referenceAt(segments, local);
+    const ref = referenceAt(segments, local);
+    // simulated: the robot where its path is (linear between samples), its reference a ring
+    const path = sim && sim.robots[i] && sim.robots[i].path;
+    const p = path && path.length ? pathAt(path, state.time) : ref;
     state.fleetPositions[i] = p;
+    if (refs[i]) {
+      refs[i].setAttribute('cx', ref[0]);
+      refs[i].setAttribute('cy', ref[1]);
+    }
     const disc = discs[i];
     if (!disc) return;
     disc.setAttribute('cx', p[0]);
@@ -1240,6 +1288,7 @@ function fleetChanged(rerender = true) {
   if (state.fleet) {
     setPlaying(false);
     state.fleet = null;
+    state.fleetRollout = null;
     state.end = 0;
     $('time').max = '0';
     showSummary();
@@ -1297,6 +1346,38 @@ function renderFleetTable() {
     });
     tr.insertCell().appendChild(remove);
   });
+}
+
+/** Simulates the fleet shown, every robot together on the shared clock with its schedule
+ * (`POST /v1/fleet/rollouts`), each starting within its tube (what its certificate covers). */
+async function rolloutFleet() {
+  const seed = Math.round(Number($('seed').value));
+  const rollout = Object.assign({ start: 'tube', seed, sample_every: 5 }, modelAndNoise(seed));
+  const body = { fleet: state.fleet, rollout };
+  state.sent = body;
+  clearError();
+  // the fleet answer sent back is long (every robot's scenario and gains): it is shown elided
+  echo({ fleet: '(the /v1/fleet/plan answer shown)', rollout });
+  status('Rolling out the fleet…');
+  $('rollout').disabled = true;
+  const generation = state.generation;
+  const res = await api('POST', '/v1/fleet/rollouts', body).finally(() => ($('rollout').disabled = false));
+  if (stale(generation)) return;
+  if (!res.ok) {
+    showError(res, { fleet: '(the /v1/fleet/plan answer shown)', rollout });
+    return;
+  }
+  setPlaying(false);
+  state.fleetRollout = res.json;
+  state.rolloutModel = rollout.model || { kind: 'integrator' };
+  const ends = res.json.robots.filter((r) => r.path.length).map((r) => r.path[r.path.length - 1][0]);
+  state.end = Math.max(...ends, ...state.fleet.robots.map((r) => r.arrival), 0);
+  $('time').max = String(Math.ceil(state.end * 100) / 100);
+  state.time = 0;
+  draw();
+  showSummary();
+  const r = res.json.summary;
+  status(`The fleet simulated: ${r.arrived} of ${res.json.robots.length} arrived, ${r.wall_collisions} wall collisions, ${r.robot_contacts} robot contacts.`);
 }
 
 async function planFleet() {
