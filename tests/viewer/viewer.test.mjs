@@ -313,7 +313,13 @@ test('an invalid map shows the API error beside the part of the document it poin
     assert.ok(marks.some((m) => m.replace(/\s/g, '').includes(JSON.stringify(v))), `${JSON.stringify(v)} is marked in ${marks}`);
   }
   await page.screenshot({ path: join(output, 'invalid-map.png') });
-  assert.deepEqual(problems.filter((p) => !p.includes('422')), []);
+  // no answer at all (the connection fails): said so, as a refusal is
+  await page.route('**/v1/decompose', (route) => route.abort('connectionreset'));
+  await page.fill('#document', JSON.stringify({ map: { boundary: [[0, 0], [4, 0], [4, 2], [0, 2]] } }));
+  await page.click('#load');
+  await page.waitForFunction(() => document.getElementById('error').textContent.includes('did not answer POST /v1/decompose'));
+  assert.equal(await page.locator('#echo mark').count(), 0, 'nothing is pointed at');
+  assert.deepEqual(problems.filter((p) => !p.includes('422') && !p.includes('/v1/decompose') && !p.includes('ERR_CONNECTION_RESET')), []);
   await page.close();
 });
 

@@ -56,8 +56,15 @@ async function api(method, path, body) {
     init.headers['content-type'] = 'application/json';
     init.body = JSON.stringify(body);
   }
-  const r = await fetch(path, init);
-  const text = await r.text();
+  let r;
+  let text;
+  try {
+    r = await fetch(path, init);
+    text = await r.text();
+  } catch (e) {
+    // no answer at all (the service is down, the connection dropped): shown as a refusal is
+    return { ok: false, status: 0, json: { code: 'no_answer', detail: `The service did not answer ${method} ${path}: ${e.message}` } };
+  }
   let json = null;
   try {
     json = JSON.parse(text);
