@@ -164,8 +164,12 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
   await page.fill('#agents', '100');
   const rolled = page.waitForResponse((r) => r.url().includes('/rollouts'));
   await page.click('#rollout');
-  const rollout = await (await rolled).json();
+  const rolledRes = await rolled;
+  // a cell certificate covers every start in the shrunk cells: the default region, none sent
+  assert.equal(JSON.parse(rolledRes.request().postData()).random_agents.region, undefined);
+  const rollout = await rolledRes.json();
   await page.waitForFunction(() => window.splinetrackViewer.positions.length === 100);
+  assert.equal(await page.locator('#lookahead-note').count(), 0, 'a point robot needs no note');
   assert.equal(await text(page, 'agents'), String(rollout.summary.agents));
   assert.equal(await text(page, 'arrived'), String(rollout.summary.arrived));
   assert.equal(await text(page, 'collisions'), String(rollout.summary.collisions));
@@ -221,6 +225,17 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
   const free = await res.json();
   assert.ok(free.agents.every((a) => a.saturated_steps === undefined), 'no limits, no count');
   await page.waitForFunction(() => window.splinetrackViewer.positions.length === 10);
+  // beside "certified": what the certificate covers for a unicycle (its look-ahead point), and
+  // how much closer its body may come (ℓ; here clearance 0.1 < ℓ 0.2, so even the axle may touch)
+  const note = page.locator('#lookahead-note');
+  assert.ok(await note.isVisible(), 'the note is shown');
+  assert.equal(await page.evaluate(() => document.getElementById('lookahead-note').previousElementSibling.dataset.key), 'status');
+  const said = await note.textContent();
+  const c = plan.scenario.parameters.clearance;
+  for (const words of ['look-ahead point', 'ℓ = 0.2 m', `clearance ${fmt(c)} m`, 'closer to a wall', `c − ℓ = ${fmt(c - 0.2)} m`]) {
+    assert.ok(said.includes(words), `${said} says ${words}`);
+  }
+  assert.ok((await page.locator('#plots').textContent()).includes('of the look-ahead point'));
   assert.equal(await page.locator('#summary dd[data-key="saturated"]').count(), 0);
   // a tight speed limit (0.3 m/s for a route planned at 1 m/s): the saturated agents are marked
   await page.fill('#wheel-speed', '0.3');
@@ -243,6 +258,23 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
   });
   await page.screenshot({ path: join(output, 'saturated.png') });
 
+  // a refused rollout (over the service's 1000 agents) clears the picture and the numbers, and
+  // shows the problem: nothing of the answers before is left to be read as this one's
+  await page.fill('#agents', '5000');
+  rolledOut = page.waitForResponse((r) => r.url().includes('/rollouts'));
+  await page.click('#rollout');
+  res = await rolledOut;
+  assert.equal(res.status(), 413);
+  const tooMany = await res.json();
+  await page.waitForSelector('#error:not([hidden])');
+  assert.ok((await page.locator('#error').textContent()).includes(tooMany.detail));
+  assert.equal(await page.locator('#route .route-cell').count(), 0, 'the route is gone');
+  assert.equal(await page.locator('#cells .cell').count(), 0, 'the cells are gone');
+  assert.equal(await page.locator('#summary dd').count(), 0, 'the numbers are gone');
+  assert.equal(await page.locator('#plots canvas').count(), 0, 'the plots are gone');
+  assert.deepEqual(await page.evaluate(() => [window.splinetrackViewer.rollout, window.splinetrackViewer.positions.length]), [null, 0]);
+  assert.ok(await page.locator('#world .free').first().isVisible(), 'the map stays');
+
   // a click inside a route cell places a new start (the cell's details come from hover and focus)
   const corner = plan.scenario.cells[1].vertices;
   const inside = [0, 1].map((k) => corner.reduce((t, v) => t + v[k], 0) / corner.length);
@@ -252,7 +284,7 @@ test('the 20-pillar room: load, click start and goal, plan, roll out, scrub the 
   const placed = await page.evaluate(() => window.splinetrackViewer.start);
   assert.ok(Math.hypot(placed[0] - inside[0], placed[1] - inside[1]) < 0.05, `start ${placed} for ${inside}`);
 
-  assert.deepEqual(problems, []);
+  assert.deepEqual(problems.filter((p) => !p.includes('413')), []);
   await page.close();
 });
 
@@ -281,7 +313,13 @@ test('an invalid map shows the API error beside the part of the document it poin
     assert.ok(marks.some((m) => m.replace(/\s/g, '').includes(JSON.stringify(v))), `${JSON.stringify(v)} is marked in ${marks}`);
   }
   await page.screenshot({ path: join(output, 'invalid-map.png') });
-  assert.deepEqual(problems.filter((p) => !p.includes('422')), []);
+  // no answer at all (the connection fails): said so, as a refusal is
+  await page.route('**/v1/decompose', (route) => route.abort('connectionreset'));
+  await page.fill('#document', JSON.stringify({ map: { boundary: [[0, 0], [4, 0], [4, 2], [0, 2]] } }));
+  await page.click('#load');
+  await page.waitForFunction(() => document.getElementById('error').textContent.includes('did not answer POST /v1/decompose'));
+  assert.equal(await page.locator('#echo mark').count(), 0, 'nothing is pointed at');
+  assert.deepEqual(problems.filter((p) => !p.includes('422') && !p.includes('/v1/decompose') && !p.includes('ERR_CONNECTION_RESET')), []);
   await page.close();
 });
 
@@ -325,6 +363,30 @@ test('by keyboard: typed start and goal, a tube certificate, and its tube drawn'
   const label = await page.locator('#route .route-cell').first().getAttribute('aria-label');
   assert.ok(label.startsWith('cell 0: '), label);
   await page.screenshot({ path: join(output, 'tube.png') });
+  // every field is labelled with the member of the API it sets
+  const members = {
+    clearance: 'clearance', speed: 'speed', 'max-speed': 'max_speed', certificate: 'certificate', 'tube-radius': 'tube_radius',
+    disturbance: 'disturbance_bound', agents: 'random_agents.count', model: 'model.kind', lookahead: 'model.lookahead',
+    'wheel-speed': 'model.max_speed', 'turn-rate': 'model.max_turn_rate', noise: 'noise.bound', seed: 'seed',
+  };
+  for (const [id, member] of Object.entries(members)) {
+    const l = await page.locator(`label[for="${id}"]`).textContent();
+    assert.ok(l.includes(member), `the label of #${id}, ${l}, names ${member}`);
+  }
+  assert.ok(!(await page.locator('#controls').textContent()).includes('Radius'), 'no "Radius": the API says clearance');
+  assert.equal(sent.parameters.clearance, Number(await page.inputValue('#clearance')));
+  // a tube certificate's agents start in the tube: all of them, as the answer counts
+  await page.fill('#agents', '10');
+  const rolled = page.waitForResponse((r) => r.url().includes('/rollouts'));
+  await page.click('#rollout');
+  const rolledRes = await rolled;
+  assert.equal(JSON.parse(rolledRes.request().postData()).random_agents.region, 'tube');
+  const rollout = await rolledRes.json();
+  assert.equal(rolledRes.status(), 200, JSON.stringify(rollout).slice(0, 300));
+  assert.equal(rollout.summary.started_in_tube, 10);
+  await page.waitForSelector('#summary dd[data-key="started-in-tube"]');
+  assert.equal(await text(page, 'started-in-tube'), '10');
+  assert.equal(await text(page, 'tube-held'), String(rollout.summary.tube_held));
   assert.deepEqual(problems, []);
   await page.close();
 });
@@ -373,6 +435,10 @@ test('an occupancy grid is drawn under its cells, and a route is planned on it',
   const within = cellsBox.x >= box.x - 2 && cellsBox.y >= box.y - 2
     && cellsBox.x + cellsBox.width <= box.x + box.width + 2 && cellsBox.y + cellsBox.height <= box.y + box.height + 2;
   assert.ok(within, JSON.stringify([box, cellsBox]));
+  // the mesh hidden: the grid stays, and stays so through a new picture
+  await page.uncheck('#show-cells');
+  assert.equal(await page.locator('#cells').isVisible(), false);
+  assert.ok(await page.locator('#grid').isVisible());
   // a plan on it
   const planned = page.waitForResponse((r) => r.url().endsWith('/v1/plan'));
   for (const [id, v] of [['#start-x', 1], ['#start-y', 1], ['#goal-x', 9], ['#goal-y', 3]]) {
@@ -383,7 +449,12 @@ test('an occupancy grid is drawn under its cells, and a route is planned on it',
   const plan = await (await planned).json();
   assert.equal(plan.result.status, 'certified', JSON.stringify(plan).slice(0, 300));
   await page.waitForFunction((n) => document.querySelectorAll('#route .route-cell').length === n, plan.scenario.cells.length);
+  assert.equal(await page.locator('#cells .cell').count(), decomposition.cells.length);
+  assert.equal(await page.locator('#cells').isVisible(), false, 'still hidden after the plan');
+  assert.ok(await page.locator('#grid').isVisible());
   await page.screenshot({ path: join(output, 'grid.png') });
+  await page.check('#show-cells');
+  assert.ok(await page.locator('#cells').isVisible());
   assert.deepEqual(problems, []);
   await page.close();
 });
@@ -494,5 +565,184 @@ test('a map.yaml that cannot be read, or without its image, is refused by name',
   assert.ok((await page.$$eval('#echo mark', (ms) => ms.map((m) => m.textContent))).includes('0.9'));
   await statusSays(page, ['refused', '422']);
   assert.deepEqual(problems.filter((p) => !p.includes('422')), []);
+  await page.close();
+});
+
+/** The point of a Bézier curve at s ∈ [0, 1] (de Casteljau), to check the page's independently. */
+function bezierAt(points, s) {
+  let p = points.map((q) => q.slice());
+  for (let r = p.length - 1; r > 0; r--) {
+    for (let i = 0; i < r; i++) p[i] = [p[i][0] + s * (p[i + 1][0] - p[i][0]), p[i][1] + s * (p[i + 1][1] - p[i][1])];
+  }
+  return p[0];
+}
+
+/** Moves the time slider to `t`; resolves with the time the page took (the slider's step rounds). */
+async function scrub(page, t) {
+  await page.$eval('#time', (el, t) => {
+    el.value = String(t);
+    el.dispatchEvent(new Event('input', { bubbles: true }));
+  }, t);
+  return page.evaluate(() => window.splinetrackViewer.time);
+}
+
+/** The planned robots' discs: id, centre, and what each is doing. */
+const discs = (page) => page.$$eval('#fleet .fleet-robot', (cs) => cs.map((c) => ({
+  id: c.dataset.robot, at: [Number(c.getAttribute('cx')), Number(c.getAttribute('cy'))], doing: c.dataset.doing, holding: c.classList.contains('holding'),
+})));
+
+const near = (p, q, tol = 1e-9) => Math.hypot(p[0] - q[0], p[1] - q[1]) <= tol;
+
+test('a fleet on the current map: robots picked and typed, planned, drawn in their colours, played with their holds', async () => {
+  const { page, problems } = await newPage();
+  await page.goto(`${base}/viewer`);
+  // the map, speed and parameters of examples/fleet-crossing.json (the form takes them)
+  const crossing = JSON.parse(readFileSync(join(repo, 'examples', 'fleet-crossing.json'), 'utf8'));
+  await page.fill('#document', JSON.stringify({ map: crossing.map, speed: crossing.speed, parameters: crossing.parameters }));
+  const decomposed = page.waitForResponse((r) => r.url().endsWith('/v1/decompose'));
+  await page.click('#load');
+  await decomposed;
+  await page.waitForSelector('#cells .cell');
+  const p = crossing.parameters;
+  // the first robot picked on the map (its start, then its goal), and its id typed
+  const [east, north] = crossing.robots;
+  await page.selectOption('#click-mode', 'fleet');
+  for (const q of [east.start, east.goal]) {
+    const at = await screenPoint(page, q);
+    await page.mouse.click(at.x, at.y);
+  }
+  await page.waitForSelector('#fleet-robots tr[data-robot="0"]');
+  const picked = await page.evaluate(() => window.splinetrackViewer.fleetRobots[0]);
+  assert.ok(near(picked.start, east.start, 0.05) && near(picked.goal, east.goal, 0.05), JSON.stringify(picked));
+  assert.equal(await page.locator('#fleet .fleet-start').count(), 1, 'its start is drawn');
+  assert.equal(await page.locator('#route').count(), 0, 'a robot picked is not a route planned');
+  // the second robot entered: Add a robot, then its id, start and goal typed
+  await page.click('#fleet-add');
+  const type = async (row, robot) => {
+    const values = { id: robot.id, 'start-x': robot.start[0], 'start-y': robot.start[1], 'goal-x': robot.goal[0], 'goal-y': robot.goal[1] };
+    for (const [name, v] of Object.entries(values)) {
+      const input = `#fleet-robots tr[data-robot="${row}"] input.fleet-${name}`;
+      await page.fill(input, String(v));
+      await page.press(input, 'Tab');
+    }
+  };
+  await page.fill('#fleet-robots tr[data-robot="0"] input.fleet-id', east.id);
+  await page.press('#fleet-robots tr[data-robot="0"] input.fleet-id', 'Tab');
+  await type(1, north);
+
+  const planned = page.waitForResponse((r) => r.url().endsWith('/v1/fleet/plan'));
+  await page.click('#fleet-plan');
+  const res = await planned;
+  const sent = JSON.parse(res.request().postData());
+  // examples/fleet-crossing.json, but for where the clicks put the first robot
+  assert.deepEqual(sent, Object.assign({}, crossing, { robots: [Object.assign({}, east, { start: picked.start, goal: picked.goal }), north] }));
+  const fleet = await res.json();
+  assert.equal(res.status(), 200, JSON.stringify(fleet).slice(0, 300));
+
+  // each robot's route and tube, in its own colour, and its holds
+  await page.waitForFunction((n) => document.querySelectorAll('#fleet .fleet-route').length === n, fleet.robots.length);
+  const drawn = await page.$$eval('#fleet .fleet-route', (gs) => gs.map((g) => ({
+    id: g.dataset.robot,
+    tube: Number(g.querySelector('.fleet-tube').getAttribute('stroke-width')),
+    colour: g.querySelector('.fleet-reference').getAttribute('stroke'),
+    holds: Array.from(g.querySelectorAll('.fleet-hold')).map((h) => Number(h.dataset.segment)),
+  })));
+  assert.deepEqual(drawn.map((d) => d.id), fleet.robots.map((r) => r.id));
+  fleet.robots.forEach((r, i) => {
+    assert.equal(drawn[i].tube, 2 * r.plan.scenario.parameters.tube_radius, `${r.id}'s tube`);
+    assert.deepEqual(drawn[i].holds, r.schedule.holds.map((h) => h.segment), `${r.id}'s holds`);
+  });
+  assert.equal(new Set(drawn.map((d) => d.colour)).size, fleet.robots.length, 'distinct colours');
+  assert.equal(await text(page, 'makespan'), fmt(fleet.quality.makespan));
+  assert.ok((await text(page, 'min-margin')).startsWith(fmt(fleet.separation.min_margin)));
+  assert.equal(await text(page, 'lower-bound'), fmt(fleet.separation.lower_bound));
+  const k = fleet.robots.findIndex((r) => r.schedule.holds.length > 0);
+  assert.ok(k >= 0, 'a robot of the crossing holds');
+  const holder = fleet.robots[k];
+  assert.ok((await text(page, `robot-${k}`)).includes(`${holder.schedule.holds.length} holds`));
+  await page.screenshot({ path: join(output, 'fleet.png') });
+
+  // at t = 0 each robot is at its start; in the middle of a hold, at the end of the segment it
+  // holds after, marked; after it, on its reference shifted by the hold; at the end, at its goal
+  let positions = await discs(page);
+  fleet.robots.forEach((r, i) => assert.ok(near(positions[i].at, r.plan.scenario.segments[0].control_points[0]), `${r.id} starts at its start`));
+  const [h, next] = holder.schedule.holds;
+  const segs = holder.plan.scenario.segments;
+  let t = await scrub(page, h.t + h.duration / 2);
+  assert.ok(t > h.t && t < h.t + h.duration, `t = ${t} in the hold`);
+  positions = await discs(page);
+  const cp = segs[h.segment].control_points;
+  assert.ok(near(positions[k].at, cp[cp.length - 1]), `${holder.id} holds at the end of segment ${h.segment}`);
+  assert.equal(positions[k].doing, 'holds');
+  assert.ok(positions[k].holding, 'and is marked');
+  const after = h.t + h.duration + Math.min(0.5, next ? (next.t - h.t - h.duration) / 2 : 0.5);
+  t = await scrub(page, after);
+  let local = t - holder.schedule.start_delay - h.duration;
+  let e = 0;
+  while (local > segs[e].duration) local -= segs[e++].duration;
+  positions = await discs(page);
+  assert.ok(near(positions[k].at, bezierAt(segs[e].control_points, local / segs[e].duration), 1e-6), `${holder.id} moves on after its hold`);
+  assert.equal(positions[k].doing, 'moves');
+  // the slider's end (its 0.01 s steps reach past the last arrival)
+  t = await scrub(page, Number(await page.$eval('#time', (el) => el.max)));
+  assert.ok(t >= Math.max(...fleet.robots.map((r) => r.arrival)), `t = ${t}`);
+  positions = await discs(page);
+  fleet.robots.forEach((r, i) => {
+    const last = r.plan.scenario.segments[r.plan.scenario.segments.length - 1].control_points;
+    assert.ok(near(positions[i].at, last[last.length - 1]), `${r.id} ends at its goal`);
+  });
+  // Play runs the shared clock
+  await scrub(page, 0);
+  await page.click('#play');
+  await page.waitForFunction(() => window.splinetrackViewer.time > 0.05);
+  await page.click('#play');
+
+  // simulated: Roll out sends the fleet back, every robot starting in its tube, with the form's
+  // noise (here at the fleet's disturbance bound); each robot then moves along its simulated path
+  await page.fill('#noise', String(p.disturbance_bound));
+  const simulated = page.waitForResponse((r) => r.url().endsWith('/v1/fleet/rollouts'));
+  await page.click('#rollout');
+  const simRes = await simulated;
+  const simSent = JSON.parse(simRes.request().postData());
+  assert.deepEqual(simSent.rollout, { start: 'tube', seed: 1, sample_every: 5, noise: { kind: 'uniform', bound: p.disturbance_bound, seed: 1 } });
+  assert.deepEqual(simSent.fleet, fleet);
+  const sim = await simRes.json();
+  assert.equal(simRes.status(), 200, JSON.stringify(sim).slice(0, 300));
+  await page.waitForSelector('#summary dd[data-key="robot-contacts"]');
+  assert.equal(await text(page, 'robot-contacts'), String(sim.summary.robot_contacts));
+  assert.equal(await text(page, 'wall-collisions'), String(sim.summary.wall_collisions));
+  assert.equal(await text(page, 'arrived'), String(sim.summary.arrived));
+  const sample = sim.robots[k].path[Math.floor(sim.robots[k].path.length / 2)];
+  t = await scrub(page, sample[0]);
+  assert.ok(Math.abs(t - sample[0]) < 1e-9, `t = ${t} for the sample at ${sample[0]}`);
+  positions = await discs(page);
+  assert.ok(near(positions[k].at, [sample[1], sample[2]], 1e-6), `${holder.id} at ${positions[k].at}, its path says ${sample}`);
+  assert.equal(await page.locator('#fleet .fleet-ref').count(), fleet.robots.length, 'each reference is marked');
+  await page.screenshot({ path: join(output, 'fleet-rollout.png') });
+
+  // the link keeps the robots (it is not opened here, to keep the suite short: the first test
+  // opens a route's link)
+  await page.click('#link');
+  assert.deepEqual(JSON.parse(decodeURIComponent(new URL(page.url()).hash.slice(1))).robots, sent.robots);
+
+  // a refused fleet (two robots named alike) clears the picture and the numbers, shows the problem
+  const row1 = '#fleet-robots tr[data-robot="1"] input.fleet-id';
+  await page.fill(row1, east.id);
+  await page.press(row1, 'Tab');
+  const refused = page.waitForResponse((r) => r.url().endsWith('/v1/fleet/plan'));
+  await page.click('#fleet-plan');
+  const bad = await refused;
+  assert.equal(bad.status(), 422);
+  const problem = await bad.json();
+  await page.waitForSelector('#error:not([hidden])');
+  const shown = await page.locator('#error').textContent();
+  assert.ok(shown.includes(problem.detail), shown);
+  assert.ok(problem.errors.some((x) => x.pointer === '/robots/1/id') && shown.includes('/robots/1/id'), shown);
+  assert.equal(await page.locator('#fleet .fleet-route').count(), 0, 'the routes are gone');
+  assert.equal(await page.locator('#fleet .fleet-robot').count(), 0, 'the robots are gone');
+  assert.equal(await page.locator('#summary dd').count(), 0, 'the numbers are gone');
+  assert.equal(await page.locator('#fleet .fleet-start').count(), 2, 'the robots entered stay');
+  assert.ok(await page.locator('#world .free').first().isVisible(), 'the map stays');
+  assert.deepEqual(problems.filter((x) => !x.includes('422')), []);
   await page.close();
 });

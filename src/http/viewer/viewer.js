@@ -26,6 +26,11 @@ const state = {
   lastFrame: 0,
   frames: 0,
   sent: null, // { doc } last document sent
+  fleetRobots: [], // the fleet's robots as entered: {id, start, goal, …any other member loaded}
+  pendingStart: null, // a robot's start clicked, its goal not yet
+  fleet: null, // the /v1/fleet/plan answer
+  fleetRollout: null, // the /v1/fleet/rollouts answer for it
+  fleetPositions: [], // each answered robot's reference point at the current time
 };
 window.splinetrackViewer = state; // for tests and the curious
 
@@ -51,8 +56,15 @@ async function api(method, path, body) {
     init.headers['content-type'] = 'application/json';
     init.body = JSON.stringify(body);
   }
-  const r = await fetch(path, init);
-  const text = await r.text();
+  let r;
+  let text;
+  try {
+    r = await fetch(path, init);
+    text = await r.text();
+  } catch (e) {
+    // no answer at all (the service is down, the connection dropped): shown as a refusal is
+    return { ok: false, status: 0, json: { code: 'no_answer', detail: `The service did not answer ${method} ${path}: ${e.message}` } };
+  }
   let json = null;
   try {
     json = JSON.parse(text);
@@ -232,6 +244,7 @@ function draw() {
   const all = [];
   polygons.forEach((p) => all.push(...p.outer));
   if (grid && state.gridPicture) all.push(...gridCorners(grid, state.gridPicture));
+  for (const r of state.fleetRobots) for (const p of [r.start, r.goal]) if (isPoint(p)) all.push(p);
   cells.forEach((c) => all.push(...c));
   if (state.start) all.push(state.start);
   if (state.goal) all.push(state.goal);
@@ -261,11 +274,14 @@ function draw() {
     el('image', { href: p.url, x: 0, y: 0, width: p.width * grid.resolution, height: h, preserveAspectRatio: 'none', class: 'grid', id: 'grid' }, g);
   }
   const decomposed = el('g', { id: 'cells' }, world);
+  // the mesh can be hidden: on a dense decomposition it covers the map
+  if (!$('show-cells').checked) decomposed.setAttribute('display', 'none');
   if (state.decomposition) {
     state.decomposition.cells.forEach((c) => el('polygon', { class: 'cell', points: points(cellPolygon(c)) }, decomposed));
   }
   drawRoute(cells);
   drawMarkers();
+  drawFleet();
   drawAgents();
 }
 
@@ -294,18 +310,23 @@ function drawRoute(cells) {
     p.addEventListener('focus', select);
   });
   // the reference and its tube
-  const d = state.shown.segments
+  const d = referencePath(state.shown.segments);
+  const params = state.shown.parameters || {};
+  if (params.certificate === 'tube' && params.tube_radius > 0) {
+    el('path', { class: 'tube', d, 'stroke-width': 2 * params.tube_radius, id: 'tube' }, g);
+  }
+  el('path', { class: 'reference', d, id: 'reference' }, g);
+}
+
+/** An SVG path along the segments' Bézier curves (41 points a segment). */
+function referencePath(segments) {
+  return segments
     .map((s, k) => {
       const pts = [];
       for (let j = 0; j <= 40; j++) pts.push(bezier(s.control_points, j / 40));
       return (k === 0 ? 'M' : 'L') + pts.map((q) => `${q[0]},${q[1]}`).join(' L');
     })
     .join(' ');
-  const params = state.shown.parameters || {};
-  if (params.certificate === 'tube' && params.tube_radius > 0) {
-    el('path', { class: 'tube', d, 'stroke-width': 2 * params.tube_radius, id: 'tube' }, g);
-  }
-  el('path', { class: 'reference', d, id: 'reference' }, g);
 }
 
 function drawMarkers() {
@@ -373,6 +394,15 @@ function sampleAt(path, t) {
   return lo;
 }
 
+/** Where a sampled path `[t, x, y, …]` is at time `t`: linear between samples, its last after. */
+function pathAt(p, t) {
+  const k = sampleAt(p, t);
+  const q = p[Math.min(k + 1, p.length - 1)];
+  const span = q[0] - p[k][0];
+  const f = span > 0 ? Math.min(Math.max((t - p[k][0]) / span, 0), 1) : 0;
+  return [p[k][1] + f * (q[1] - p[k][1]), p[k][2] + f * (q[2] - p[k][2])];
+}
+
 /** Moves every agent to where its path is at the current time (linear between samples). */
 function placeAgents() {
   const t = state.time;
@@ -385,14 +415,8 @@ function placeAgents() {
     g.restore();
     const r = 4 * pixel;
     state.rollout.agents.forEach((a, i) => {
-      const p = a.path;
-      if (p.length === 0) return;
-      const k = sampleAt(p, t);
-      const q = p[Math.min(k + 1, p.length - 1)];
-      const span = q[0] - p[k][0];
-      const f = span > 0 ? Math.min(Math.max((t - p[k][0]) / span, 0), 1) : 0;
-      const x = p[k][1] + f * (q[1] - p[k][1]);
-      const y = p[k][2] + f * (q[2] - p[k][2]);
+      if (a.path.length === 0) return;
+      const [x, y] = pathAt(a.path, t);
       state.positions[i] = [x, y];
       g.fillStyle = t >= a.collidedAt ? COLLIDED : (a.saturated_steps || 0) > 0 ? SATURATED : AGENT;
       g.beginPath();
@@ -400,6 +424,7 @@ function placeAgents() {
       g.fill();
     });
   }
+  placeFleet();
   $('time').value = String(t);
   $('time-value').textContent = `${t.toFixed(2)} s`;
   drawCursor();
@@ -421,17 +446,30 @@ function summaryRow(dl, term, value, key) {
 function showSummary() {
   const dl = $('summary');
   dl.replaceChildren();
+  if (state.fleet) {
+    showFleetSummary(dl);
+    return;
+  }
   if (!state.solved) return;
   const s = state.solved;
   summaryRow(dl, 'status', s.status, 'status');
-  summaryRow(dl, 'scenario id', s.id.slice(0, 12) + '…', 'id');
+  // a unicycle's rollout: what "certified" speaks of differs from a point robot's
+  const note = state.rollout && lookaheadNote(state.rolloutModel, (state.shown.parameters || {}).clearance, state.rollout.agents.some((a) => a.saturated_steps > 0));
+  if (note) {
+    const dd = document.createElement('dd');
+    dd.className = 'note';
+    dd.id = 'lookahead-note';
+    dd.textContent = note;
+    dl.appendChild(dd);
+  }
+  summaryRow(dl, 'id', s.id.slice(0, 12) + '…', 'id');
   summaryRow(dl, 'cells', String(s.cells.length), 'cells');
   const duration = state.shown.segments.reduce((t, seg) => t + seg.duration, 0);
-  summaryRow(dl, 'duration (s)', fmt(duration), 'duration');
+  summaryRow(dl, 'duration (s), Σ of segments', fmt(duration), 'duration');
   const gammas = s.cells.filter((c) => c.status === 'certified').map((c) => c.gamma);
   if (gammas.length) {
-    summaryRow(dl, 'least γ (1/s)', fmt(Math.min(...gammas)), 'min-gamma');
-    summaryRow(dl, 'largest γ (1/s)', fmt(Math.max(...gammas)), 'max-gamma');
+    summaryRow(dl, 'least gamma γ (1/s)', fmt(Math.min(...gammas)), 'min-gamma');
+    summaryRow(dl, 'largest gamma γ (1/s)', fmt(Math.max(...gammas)), 'max-gamma');
   }
   if (state.plan) {
     summaryRow(dl, 'route (map cells)', state.plan.route.join(' → '), 'route');
@@ -442,14 +480,51 @@ function showSummary() {
     summaryRow(dl, 'agents', String(r.agents), 'agents');
     summaryRow(dl, 'arrived', String(r.arrived), 'arrived');
     summaryRow(dl, 'collisions', String(r.collisions), 'collisions');
-    summaryRow(dl, 'least clearance (m)', fmt(r.min_clearance), 'min-clearance');
-    summaryRow(dl, 'largest error (m)', fmt(r.max_error), 'max-error');
+    summaryRow(dl, 'min_clearance (m)', fmt(r.min_clearance), 'min-clearance');
+    summaryRow(dl, 'max_error (m)', fmt(r.max_error), 'max-error');
+    // a tube certificate's counts: the agents that started inside the tube and stayed in it
+    if (r.started_in_tube !== undefined && r.started_in_tube !== null) summaryRow(dl, 'started_in_tube', String(r.started_in_tube), 'started-in-tube');
+    if (r.tube_held !== undefined && r.tube_held !== null) summaryRow(dl, 'tube_held', String(r.tube_held), 'tube-held');
     // with wheel limits the answer counts each agent's saturated steps (absent without limits)
     if (state.rollout.agents.some((a) => a.saturated_steps !== undefined && a.saturated_steps !== null)) {
       const saturated = state.rollout.agents.filter((a) => (a.saturated_steps || 0) > 0).length;
-      summaryRow(dl, 'saturated agents (orange)', String(saturated), 'saturated');
+      summaryRow(dl, 'agents with saturated_steps (orange)', String(saturated), 'saturated');
     }
   }
+}
+
+function showFleetSummary(dl) {
+  const f = state.fleet;
+  summaryRow(dl, 'robots', String(f.robots.length), 'fleet-robots');
+  summaryRow(dl, 'order', f.order.join(', '), 'order');
+  summaryRow(dl, 'replans', String(f.replans), 'replans');
+  summaryRow(dl, 'quality.makespan (s)', fmt(f.quality.makespan), 'makespan');
+  summaryRow(dl, 'quality.sum_of_costs (s)', fmt(f.quality.sum_of_costs), 'sum-of-costs');
+  if (f.separation) {
+    summaryRow(dl, 'separation.min_margin (m)', `${fmt(f.separation.min_margin)} (${f.separation.pair.join(', ')} at t = ${fmt(f.separation.t)} s)`, 'min-margin');
+    summaryRow(dl, 'separation.lower_bound (m)', fmt(f.separation.lower_bound), 'lower-bound');
+  }
+  const sim = state.fleetRollout;
+  if (sim) {
+    const note = lookaheadNote(state.rolloutModel, Math.min(...f.robots.map((r) => (r.plan.scenario.parameters || {}).clearance || 0)), sim.robots.some((r) => r.saturated_steps > 0));
+    if (note) {
+      const dd = document.createElement('dd');
+      dd.className = 'note';
+      dd.id = 'lookahead-note';
+      dd.textContent = note;
+      dl.appendChild(dd);
+    }
+    summaryRow(dl, 'arrived', String(sim.summary.arrived), 'arrived');
+    summaryRow(dl, 'wall_collisions', String(sim.summary.wall_collisions), 'wall-collisions');
+    summaryRow(dl, 'robot_contacts', String(sim.summary.robot_contacts), 'robot-contacts');
+    summaryRow(dl, 'min_distance (m)', fmt(sim.summary.min_distance), 'min-distance');
+  }
+  f.robots.forEach((r, i) => {
+    const holds = r.schedule.holds.length;
+    const delay = r.schedule.start_delay > 0 ? `, waits ${fmt(r.schedule.start_delay)} s` : '';
+    summaryRow(dl, r.id, `${r.plan.result.status}; arrival ${fmt(r.arrival)} s, delay ${fmt(r.delay)} s, ${holds} hold${holds === 1 ? '' : 's'}${delay}`, `robot-${i}`);
+    dl.lastChild.previousSibling.style.color = robotColour(i);
+  });
 }
 
 function showCell(i) {
@@ -468,9 +543,9 @@ function showCell(i) {
   };
   row('cell', String(i));
   row('status', r.status);
-  row('γ (1/s)', fmt(r.gamma));
+  row('gamma γ (1/s)', fmt(r.gamma));
   row('binding', (r.binding || []).join(', ') || 'none');
-  if (r.check) row('check: largest violation', fmt(r.check.max_violation));
+  if (r.check) row('check.max_violation', fmt(r.check.max_violation));
   if (r.diagnosis) row('diagnosis', typeof r.diagnosis === 'string' ? r.diagnosis : JSON.stringify(r.diagnosis));
   if (state.plan) {
     const adj = state.plan.adjustments.filter((a) => a.cell === i);
@@ -480,7 +555,33 @@ function showCell(i) {
   box.dataset.cell = String(i);
 }
 
+/** Forgets every answer (decomposition, plan, solve, rollout, fleet) and empties the panels that
+ * showed them: what stays drawn is what was sent (the map, the start, the goal, the robots). */
+function clearAnswers() {
+  setPlaying(false);
+  state.plan = null;
+  state.solved = null;
+  state.shown = null;
+  state.decomposition = null;
+  state.rollout = null;
+  state.rolloutModel = null;
+  state.fleet = null;
+  state.fleetRollout = null;
+  state.selectedCell = null;
+  state.time = 0;
+  state.end = 0;
+  $('time').max = '0';
+  $('plots').replaceChildren();
+  $('cell-info').replaceChildren();
+  $('summary').replaceChildren();
+}
+
+/** A refused request: no answer of before stays in the picture or the panels (it would read as
+ * the answer to this request); the problem is shown, its `detail` and each of its `errors` with
+ * its pointer, and the pointers are marked in the document sent. */
 function showError(res, doc) {
+  clearAnswers();
+  draw();
   const box = $('error');
   box.hidden = false;
   box.replaceChildren();
@@ -498,7 +599,7 @@ function showError(res, doc) {
     box.appendChild(ul);
   }
   echo(doc, items.map((e) => e.pointer).filter((x) => typeof x === 'string'));
-  status(`The service refused the request (${res.status}).`);
+  status(`The service refused the request (${res.status}${res.json.code ? ` ${res.json.code}` : ''}).`);
 }
 
 function clearError() {
@@ -612,7 +713,8 @@ function setUpPlots() {
     placeAgents();
   });
   box.append(label, select);
-  for (const [key, title] of [['error', 'tracking error ‖x − p‖ (m)'], ['clearance', 'clearance in the active cell (m)']]) {
+  const of = state.rolloutModel && state.rolloutModel.kind === 'unicycle' ? ' of the look-ahead point q' : '';
+  for (const [key, title] of [['error', `tracking error ‖x − p‖${of} (m)`], ['clearance', `clearance${of} in the active cell (m)`]]) {
     const t = document.createElement('p');
     t.className = 'plot-title';
     t.textContent = title;
@@ -804,6 +906,11 @@ function reset() {
   state.decomposition = null;
   state.rollout = null;
   state.selectedCell = null;
+  state.fleet = null;
+  state.fleetRollout = null;
+  state.fleetRobots = [];
+  state.pendingStart = null;
+  renderFleetTable();
   state.time = 0;
   state.end = 0;
   state.playing = false;
@@ -824,13 +931,17 @@ async function loadDocument(doc, example = '') {
     state.map = request.map;
     state.scenario = null;
     state.base = {};
-    for (const k of Object.keys(request)) if (!['map', 'start', 'goal', 'speed'].includes(k)) state.base[k] = request[k];
+    for (const k of Object.keys(request)) if (!['map', 'start', 'goal', 'speed', 'robots'].includes(k)) state.base[k] = request[k];
+    // a fleet request's robots, kept with every member they have (speed, parameters, priority)
+    state.fleetRobots = Array.isArray(request.robots) ? request.robots.map((r) => Object.assign({}, r)) : [];
+    if (state.fleetRobots.length) $('click-mode').value = 'fleet';
+    renderFleetTable();
     state.start = request.start || null;
     state.goal = request.goal || null;
     state.gridPicture = request.map && request.map.occupancy_grid ? await gridPicture(request.map.occupancy_grid) : null;
     if (request.speed) $('speed').value = request.speed;
     const p = request.parameters || {};
-    if (p.clearance !== undefined) $('radius').value = p.clearance;
+    if (p.clearance !== undefined) $('clearance').value = p.clearance;
     if (p.max_speed !== undefined) $('max-speed').value = p.max_speed;
     if (p.certificate) $('certificate').value = p.certificate;
     if (p.tube_radius !== undefined) $('tube-radius').value = p.tube_radius;
@@ -842,6 +953,7 @@ async function loadDocument(doc, example = '') {
     // refused the same way)
     if (!(await decompose())) return;
     if (state.start && state.goal) await plan();
+    else if (state.fleetRobots.length) await planFleet();
     else status(`${state.decomposition.cells.length} cells cover the free space: click the map for the start, then for the goal.`);
     return;
   }
@@ -859,9 +971,9 @@ async function loadDocument(doc, example = '') {
   status('The document is neither a map, a plan request nor a scenario.');
 }
 
-async function decompose() {
+async function decompose(tell = true) {
   const body = { map: state.map };
-  status('Decomposing…');
+  if (tell) status('Decomposing…');
   const generation = state.generation;
   const res = await api('POST', '/v1/decompose', body);
   if (stale(generation)) return false;
@@ -872,17 +984,14 @@ async function decompose() {
   }
   state.decomposition = res.json;
   draw();
-  status(`${res.json.cells.length} cells cover the free space.`);
+  if (tell) status(`${res.json.cells.length} cells cover the free space.`);
   return true;
 }
 
 function planRequest() {
-  const num = (id) => {
-    const v = $(id).value.trim();
-    return v === '' ? undefined : Number(v);
-  };
+  const num = formNumber;
   const parameters = Object.assign({}, state.base.parameters || {});
-  parameters.clearance = num('radius');
+  parameters.clearance = num('clearance');
   parameters.disturbance_bound = num('disturbance');
   const maxSpeed = num('max-speed');
   if (maxSpeed === undefined) delete parameters.max_speed;
@@ -905,18 +1014,15 @@ async function plan() {
   status('Planning…');
   $('plan').disabled = true;
   const generation = newGeneration();
+  const decomposition = state.decomposition;
   const res = await api('POST', '/v1/plan', body).finally(() => ($('plan').disabled = false));
   if (stale(generation)) return;
-  state.rollout = null;
   if (!res.ok) {
-    state.plan = null;
-    state.solved = null;
-    state.shown = null;
-    draw();
-    showSummary();
     showError(res, body);
     return;
   }
+  clearAnswers();
+  state.decomposition = decomposition;
   state.plan = res.json;
   state.solved = res.json.result;
   state.shown = res.json.scenario;
@@ -924,6 +1030,7 @@ async function plan() {
   showSummary();
   status(`Planned: ${res.json.result.status}, ${res.json.scenario.segments.length} segments.`);
   updateLink();
+  if (!state.decomposition) await decompose(false);
 }
 
 async function solve() {
@@ -936,7 +1043,6 @@ async function solve() {
   const res = await api('POST', '/v1/scenarios', body);
   if (stale(generation)) return;
   if (!res.ok) {
-    draw();
     showError(res, body);
     return;
   }
@@ -948,7 +1054,34 @@ async function solve() {
   updateLink();
 }
 
+/** The rollout's `model` (a unicycle's, with its wheel limits when given; none for the default
+ * integrator) and `noise` (uniform, when its bound is positive), from the form. */
+function modelAndNoise(seed) {
+  const out = {};
+  if ($('model').value === 'unicycle') {
+    out.model = { kind: 'unicycle', lookahead: Number($('lookahead').value) };
+    // the wheels' limits, when given: the answer then counts each agent's saturated steps
+    for (const [id, key] of [['wheel-speed', 'max_speed'], ['turn-rate', 'max_turn_rate']]) {
+      const v = $(id).value.trim();
+      if (v !== '') out.model[key] = Number(v);
+    }
+  }
+  const noise = Number($('noise').value);
+  if (noise > 0) out.noise = { kind: 'uniform', bound: noise, seed };
+  return out;
+}
+
+/** Whether the scenario shown is certified with a tube certificate (its parameters say so). */
+function tubeCertified() {
+  const p = (state.shown && state.shown.parameters) || {};
+  return p.certificate === 'tube';
+}
+
 async function rollout() {
+  if (state.fleet) {
+    await rolloutFleet();
+    return;
+  }
   if (!state.solved) {
     status('Plan or solve first.');
     return;
@@ -956,16 +1089,10 @@ async function rollout() {
   const count = Math.round(Number($('agents').value));
   const seed = Math.round(Number($('seed').value));
   const body = { random_agents: { count, seed }, monitor: true, sample_every: 5 };
-  if ($('model').value === 'unicycle') {
-    body.model = { kind: 'unicycle', lookahead: Number($('lookahead').value) };
-    // the wheels' limits, when given: the answer then counts each agent's saturated steps
-    for (const [id, key] of [['wheel-speed', 'max_speed'], ['turn-rate', 'max_turn_rate']]) {
-      const v = $(id).value.trim();
-      if (v !== '') body.model[key] = Number(v);
-    }
-  }
-  const noise = Number($('noise').value);
-  if (noise > 0) body.noise = { kind: 'uniform', bound: noise, seed };
+  // a tube certificate covers starts within the tube radius of the reference only: draw them there
+  // (the default region, the shrunk cells, puts most agents outside the certificate)
+  if (tubeCertified()) body.random_agents.region = 'tube';
+  Object.assign(body, modelAndNoise(seed));
   state.sent = body;
   clearError();
   echo(body);
@@ -979,13 +1106,322 @@ async function rollout() {
     return;
   }
   state.rollout = res.json;
+  state.rolloutModel = body.model || { kind: 'integrator' };
   state.end = Math.max(...res.json.agents.filter((a) => a.path.length).map((a) => a.path[a.path.length - 1][0]), 0);
-  $('time').max = String(state.end);
+  $('time').max = String(Math.ceil(state.end * 100) / 100); // the slider's steps reach the end
   state.time = 0;
   draw();
   showSummary();
   setUpPlots();
-  status(`${res.json.summary.agents} agents: ${res.json.summary.arrived} arrived, ${res.json.summary.collisions} collided.`);
+  const unicycle = state.rolloutModel.kind === 'unicycle' ? ' (unicycles: the certificate is for their look-ahead points, see the note)' : '';
+  status(`${res.json.summary.agents} agents: ${res.json.summary.arrived} arrived, ${res.json.summary.collisions} collided${unicycle}.`);
+}
+
+/**
+ * What a certificate covers for a unicycle, which is steered through its look-ahead point q, ℓ
+ * ahead of its axle (docs/method.md §6): the certificate holds for q, which keeps `clearance` c off
+ * the walls; the body is within its radius + ℓ of q, so it comes up to ℓ closer to a wall than q
+ * does, and is kept off the walls only when c is at least the body radius plus ℓ. Null for a point.
+ */
+export function lookaheadNote(model, clearance, saturated = false) {
+  if (!model || model.kind !== 'unicycle') return null;
+  const l = model.lookahead;
+  const c = clearance || 0;
+  let note = `For the look-ahead point only: the certificate holds for the point q, ℓ = ${fmt(l)} m ahead of the axle `
+    + `(the dots and paths drawn, and every clearance and collision counted), which keeps clearance ${fmt(c)} m off the walls. `
+    + `The body is within its radius + ℓ of q, so it can come ℓ = ${fmt(l)} m closer to a wall than q: `
+    + `it is kept off the walls only if clearance ≥ the body radius + ℓ.`;
+  if (c < l) note += ` Here clearance < ℓ: even the axle can reach a wall (it keeps only c − ℓ = ${fmt(c - l)} m).`;
+  if (saturated) note += ' And a step whose wheel command was clipped (saturated_steps) is outside the certificate.';
+  return note;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Fleets
+// ------------------------------------------------------------------------------------------------
+
+const PALETTE = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf', '#8c564b', '#e377c2', '#bcbd22', '#7f7f7f'];
+
+/** Robot `i`'s colour: ten distinct ones, then hues a golden angle apart. */
+export function robotColour(i) {
+  return i < PALETTE.length ? PALETTE[i] : `hsl(${Math.round((i * 137.508) % 360)}, 70%, 40%)`;
+}
+
+const isPoint = (p) => Array.isArray(p) && p.length === 2 && p.every((x) => typeof x === 'number' && Number.isFinite(x));
+
+/**
+ * A robot's own reference time at shared time `t` (docs/fleets.md): it rests at its start until
+ * `start_delay`, its clock stops during each hold `{t, duration}`, and it runs at rate 1 otherwise.
+ * With what it is doing: `waits` (before its start delay), `holds`, `moves` or `parked` (after its
+ * plan's end, `total`).
+ */
+export function fleetClock(schedule, total, t) {
+  const delay = schedule.start_delay || 0;
+  let local = t - delay;
+  let doing = t < delay ? 'waits' : 'moves';
+  for (const h of schedule.holds || []) {
+    local -= Math.min(Math.max(t - h.t, 0), h.duration);
+    if (t >= h.t && t < h.t + h.duration) doing = 'holds';
+  }
+  local = Math.max(local, 0);
+  if (doing === 'moves' && local >= total) doing = 'parked';
+  return { local: Math.min(local, total), doing };
+}
+
+/** The point of a reference (its segments one after the other) at its own time `local`. */
+function referenceAt(segments, local) {
+  let t0 = 0;
+  for (const s of segments) {
+    if (local <= t0 + s.duration) return bezier(s.control_points, s.duration > 0 ? Math.max(local - t0, 0) / s.duration : 1);
+    t0 += s.duration;
+  }
+  const last = segments[segments.length - 1].control_points;
+  return last[last.length - 1];
+}
+
+const segmentsTotal = (segments) => segments.reduce((t, s) => t + s.duration, 0);
+
+/** Text in map coordinates (the world is flipped, y up: the text is flipped back). */
+function label(text, at, size, attrs, parent) {
+  const t = el('text', Object.assign({ class: 'fleet-label', transform: `translate(${at[0]},${at[1]}) scale(1,-1)`, 'font-size': size }, attrs), parent);
+  t.textContent = text;
+  return t;
+}
+
+/** Every robot entered (a ring at its start, a diamond at its goal, in its colour, with its id);
+ * of a planned fleet also every robot's route and tube, its holds (a square at the switching
+ * point, labelled with its length and shared-clock time) and the robot itself, a disc of its
+ * clearance on its reference at the current time. */
+function drawFleet() {
+  if (!world || (!state.fleetRobots.length && !state.fleet && !state.pendingStart)) return;
+  const g = el('g', { id: 'fleet' }, world);
+  const u = state.unit;
+  const answered = state.fleet ? state.fleet.robots : [];
+  answered.forEach((r, i) => {
+    const colour = robotColour(i);
+    const sc = r.plan.scenario;
+    const d = referencePath(sc.segments);
+    const route = el('g', { class: 'fleet-route', 'data-robot': r.id }, g);
+    const rho = (sc.parameters || {}).tube_radius;
+    if (rho > 0) el('path', { class: 'fleet-tube', d, stroke: colour, 'stroke-width': 2 * rho }, route);
+    el('path', { class: 'fleet-reference', d, stroke: colour }, route);
+    for (const h of r.schedule.holds) {
+      const cp = sc.segments[h.segment].control_points;
+      const p = cp[cp.length - 1];
+      const sq = el('rect', { class: 'fleet-hold', x: p[0] - 4 * u, y: p[1] - 4 * u, width: 8 * u, height: 8 * u, fill: colour, 'data-robot': r.id, 'data-segment': String(h.segment) }, route);
+      const text = `${r.id} holds ${h.duration.toFixed(2)} s at t = ${h.t.toFixed(2)} s`;
+      el('title', {}, sq).textContent = text;
+      label(`holds ${h.duration.toFixed(2)} s at t = ${h.t.toFixed(2)} s`, [p[0] + 6 * u, p[1] - 3 * u], 10 * u, { fill: colour }, route);
+    }
+  });
+  const colourOf = (id, i) => {
+    const k = answered.findIndex((r) => r.id === id);
+    return robotColour(k >= 0 ? k : i);
+  };
+  state.fleetRobots.forEach((r, i) => {
+    const colour = colourOf(r.id, i);
+    if (isPoint(r.start)) {
+      el('circle', { class: 'fleet-start', cx: r.start[0], cy: r.start[1], r: 6 * u, stroke: colour, 'data-robot': String(r.id) }, g);
+      label(String(r.id), [r.start[0] + 8 * u, r.start[1] + 6 * u], 12 * u, { fill: colour }, g);
+    }
+    if (isPoint(r.goal)) {
+      const [x, y] = r.goal;
+      const k = 6 * u;
+      el('polygon', { class: 'fleet-goal', points: points([[x, y - k], [x + k, y], [x, y + k], [x - k, y]]), stroke: colour, 'data-robot': String(r.id) }, g);
+    }
+  });
+  if (state.pendingStart) el('circle', { class: 'fleet-pending', cx: state.pendingStart[0], cy: state.pendingStart[1], r: 6 * u, id: 'fleet-pending' }, g);
+  const sim = state.fleetRollout;
+  const touched = new Set();
+  if (sim) for (const pr of sim.pairs) if (pr.min_distance < 0) touched.add(pr.a).add(pr.b);
+  answered.forEach((r, i) => {
+    const colour = robotColour(i);
+    const c = (r.plan.scenario.parameters || {}).clearance;
+    if (sim) el('circle', { class: 'fleet-ref', r: 3 * u, stroke: colour, 'data-robot': r.id }, g);
+    const disc = el('circle', { class: 'fleet-robot', r: c > 0 ? c : 4 * u, fill: colour, stroke: colour, 'data-robot': r.id }, g);
+    // a simulated robot that touched a wall or another robot is outlined red for the whole run
+    if (sim && ((sim.robots[i] && sim.robots[i].collided) || touched.has(r.id))) disc.classList.add('contact');
+  });
+  placeFleet();
+}
+
+/** Moves every planned robot to its reference at the current time, and marks the ones holding. */
+function placeFleet() {
+  state.fleetPositions = [];
+  if (!state.fleet) return;
+  const discs = document.querySelectorAll('#fleet .fleet-robot');
+  const refs = document.querySelectorAll('#fleet .fleet-ref');
+  const sim = state.fleetRollout;
+  state.fleet.robots.forEach((r, i) => {
+    const segments = r.plan.scenario.segments;
+    const { local, doing } = fleetClock(r.schedule, segmentsTotal(segments), state.time);
+    const ref = referenceAt(segments, local);
+    // simulated: the robot where its path is (linear between samples), its reference a ring
+    const path = sim && sim.robots[i] && sim.robots[i].path;
+    const p = path && path.length ? pathAt(path, state.time) : ref;
+    state.fleetPositions[i] = p;
+    if (refs[i]) {
+      refs[i].setAttribute('cx', ref[0]);
+      refs[i].setAttribute('cy', ref[1]);
+    }
+    const disc = discs[i];
+    if (!disc) return;
+    disc.setAttribute('cx', p[0]);
+    disc.setAttribute('cy', p[1]);
+    disc.dataset.doing = doing;
+    disc.classList.toggle('holding', doing === 'holds' || doing === 'waits');
+  });
+}
+
+function formNumber(id) {
+  const v = $(id).value.trim();
+  return v === '' ? undefined : Number(v);
+}
+
+/** The fleet request: the current map, the form's speed and parameters with the tube certificate
+ * (a fleet needs one), and the robots as entered. */
+function fleetRequest() {
+  const p = planRequest();
+  const parameters = Object.assign({}, p.parameters, { certificate: 'tube', tube_radius: formNumber('tube-radius') });
+  delete parameters.barrier_rate; // a cell certificate's; refused with a tube
+  const body = { map: state.map, speed: p.speed, parameters, robots: state.fleetRobots.map((r) => Object.assign({}, r)) };
+  if (state.base.dynamics) body.dynamics = state.base.dynamics;
+  return body;
+}
+
+/** The robots' list changed: a fleet answered for another list is no longer shown. An edit in the
+ * table leaves the table as it is (and the focus where it is); an added or removed robot redraws it. */
+function fleetChanged(rerender = true) {
+  if (state.fleet) {
+    setPlaying(false);
+    state.fleet = null;
+    state.fleetRollout = null;
+    state.end = 0;
+    $('time').max = '0';
+    showSummary();
+  }
+  if (rerender) renderFleetTable();
+  draw();
+}
+
+function addRobot(start, goal) {
+  const ids = new Set(state.fleetRobots.map((r) => String(r.id)));
+  let k = state.fleetRobots.length + 1;
+  while (ids.has(`r${k}`)) k++;
+  state.fleetRobots.push({ id: `r${k}`, start, goal });
+  fleetChanged();
+}
+
+function renderFleetTable() {
+  const body = $('fleet-robots');
+  body.replaceChildren();
+  state.fleetRobots.forEach((r, i) => {
+    const tr = body.insertRow();
+    tr.dataset.robot = String(i);
+    const input = (name, value, set, type = 'number') => {
+      const e = document.createElement('input');
+      e.type = type;
+      if (type === 'number') e.step = 'any';
+      e.className = `fleet-${name}`;
+      e.value = value === null || value === undefined ? '' : String(value);
+      e.setAttribute('aria-label', `robot ${i + 1}: ${name.replace('-', ' ')}`);
+      e.addEventListener('change', () => {
+        set(e.value.trim());
+        fleetChanged(false);
+      });
+      tr.insertCell().appendChild(e);
+      return e;
+    };
+    const coord = (key, k) => (v) => {
+      const p = Array.isArray(r[key]) ? r[key].slice(0, 2) : [null, null];
+      p[k] = v === '' ? null : Number(v);
+      r[key] = p;
+    };
+    input('id', r.id, (v) => (r.id = v), 'text').style.borderLeft = `4px solid ${robotColour(i)}`;
+    input('start-x', r.start && r.start[0], coord('start', 0));
+    input('start-y', r.start && r.start[1], coord('start', 1));
+    input('goal-x', r.goal && r.goal[0], coord('goal', 0));
+    input('goal-y', r.goal && r.goal[1], coord('goal', 1));
+    const remove = document.createElement('button');
+    remove.type = 'button';
+    remove.className = 'fleet-remove';
+    remove.textContent = '×';
+    remove.setAttribute('aria-label', `remove robot ${i + 1}`);
+    remove.addEventListener('click', () => {
+      state.fleetRobots.splice(i, 1);
+      fleetChanged();
+    });
+    tr.insertCell().appendChild(remove);
+  });
+}
+
+/** Simulates the fleet shown, every robot together on the shared clock with its schedule
+ * (`POST /v1/fleet/rollouts`), each starting within its tube (what its certificate covers). */
+async function rolloutFleet() {
+  const seed = Math.round(Number($('seed').value));
+  const rollout = Object.assign({ start: 'tube', seed, sample_every: 5 }, modelAndNoise(seed));
+  const body = { fleet: state.fleet, rollout };
+  state.sent = body;
+  clearError();
+  // the fleet answer sent back is long (every robot's scenario and gains): it is shown elided
+  echo({ fleet: '(the /v1/fleet/plan answer shown)', rollout });
+  status('Rolling out the fleet…');
+  $('rollout').disabled = true;
+  const generation = state.generation;
+  const res = await api('POST', '/v1/fleet/rollouts', body).finally(() => ($('rollout').disabled = false));
+  if (stale(generation)) return;
+  if (!res.ok) {
+    showError(res, { fleet: '(the /v1/fleet/plan answer shown)', rollout });
+    return;
+  }
+  setPlaying(false);
+  state.fleetRollout = res.json;
+  state.rolloutModel = rollout.model || { kind: 'integrator' };
+  const ends = res.json.robots.filter((r) => r.path.length).map((r) => r.path[r.path.length - 1][0]);
+  state.end = Math.max(...ends, ...state.fleet.robots.map((r) => r.arrival), 0);
+  $('time').max = String(Math.ceil(state.end * 100) / 100);
+  state.time = 0;
+  draw();
+  showSummary();
+  const r = res.json.summary;
+  status(`The fleet simulated: ${r.arrived} of ${res.json.robots.length} arrived, ${r.wall_collisions} wall collisions, ${r.robot_contacts} robot contacts.`);
+}
+
+async function planFleet() {
+  if (state.kind !== 'map' || !state.map) {
+    status('A fleet is planned on a map: load one first.');
+    return;
+  }
+  if (!state.fleetRobots.length) {
+    status('Add robots first: choose "a new robot\'s start, then its goal" and click the map, or Add a robot and type its start and goal.');
+    return;
+  }
+  const body = fleetRequest();
+  state.sent = body;
+  clearError();
+  echo(body);
+  status(`Planning a fleet of ${body.robots.length}…`);
+  $('fleet-plan').disabled = true;
+  const generation = newGeneration();
+  const decomposition = state.decomposition;
+  const res = await api('POST', '/v1/fleet/plan', body).finally(() => ($('fleet-plan').disabled = false));
+  if (stale(generation)) return;
+  if (!res.ok) {
+    showError(res, body);
+    return;
+  }
+  clearAnswers();
+  state.decomposition = decomposition;
+  state.fleet = res.json;
+  state.end = Math.max(...res.json.robots.map((r) => r.arrival), 0);
+  $('time').max = String(Math.ceil(state.end * 100) / 100); // the slider's steps reach the end
+  draw();
+  showSummary();
+  const holds = res.json.robots.reduce((n, r) => n + r.schedule.holds.length, 0);
+  const sep = res.json.separation;
+  status(`Fleet planned: ${res.json.robots.length} robots, makespan ${fmt(res.json.quality.makespan)} s, ${holds} holds${sep ? `, smallest margin ${fmt(sep.min_margin)} m` : ''}: Play runs them on their schedules.`);
+  updateLink();
+  if (!state.decomposition) await decompose(false);
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -1007,7 +1443,7 @@ function frame(now) {
 }
 
 function setPlaying(on) {
-  state.playing = on && !!state.rollout;
+  state.playing = on && (!!state.rollout || !!state.fleet);
   $('play').textContent = state.playing ? 'Pause' : 'Play';
   $('play').setAttribute('aria-pressed', String(state.playing));
   if (state.playing) {
@@ -1035,7 +1471,7 @@ function readPoint(xId, yId) {
   return x === '' || y === '' ? null : [Number(x), Number(y)];
 }
 
-const FORM = ['radius', 'speed', 'max-speed', 'certificate', 'tube-radius', 'disturbance', 'agents', 'model', 'lookahead', 'wheel-speed', 'turn-rate', 'noise', 'seed'];
+const FORM = ['clearance', 'speed', 'max-speed', 'certificate', 'tube-radius', 'disturbance', 'agents', 'model', 'lookahead', 'wheel-speed', 'turn-rate', 'noise', 'seed'];
 
 function viewState() {
   const v = { start: state.start, goal: state.goal, form: {} };
@@ -1043,6 +1479,7 @@ function viewState() {
   if (state.example) v.example = state.example;
   else if (state.kind === 'scenario') v.document = state.scenario;
   else if (state.map) v.document = Object.assign({}, state.base, { map: state.map });
+  if (state.fleetRobots.length) v.robots = state.fleetRobots;
   return v;
 }
 
@@ -1062,7 +1499,8 @@ async function restore(hash) {
     return false;
   }
   if (!v || typeof v !== 'object') return false;
-  for (const [id, value] of Object.entries(v.form || {})) {
+  for (const [key, value] of Object.entries(v.form || {})) {
+    const id = key === 'radius' ? 'clearance' : key; // links made before the field had the API's name
     if (FORM.includes(id) && (typeof value === 'string' || typeof value === 'number')) $(id).value = String(value);
   }
   let doc = v.document;
@@ -1074,6 +1512,7 @@ async function restore(hash) {
   if (doc.segments === undefined && v.start && v.goal) {
     doc = Object.assign({}, doc.map ? doc : { map: doc }, { start: v.start, goal: v.goal });
   }
+  if (doc.segments === undefined && Array.isArray(v.robots)) doc = Object.assign({}, doc.map ? doc : { map: doc }, { robots: v.robots });
   await loadDocument(doc, v.example || '');
   return true;
 }
@@ -1150,6 +1589,20 @@ function wire() {
     if (state.kind !== 'map') return;
     const p = mapPoint(e);
     if (!p) return;
+    if ($('click-mode').value === 'fleet') {
+      // a robot's start, then its goal: the second click adds the robot
+      if (!state.pendingStart) {
+        state.pendingStart = p;
+        draw();
+        status(`A robot's start (${p[0]}, ${p[1]}): now click its goal.`);
+      } else {
+        const start = state.pendingStart;
+        state.pendingStart = null;
+        addRobot(start, p);
+        status(`Robot ${state.fleetRobots[state.fleetRobots.length - 1].id} added: ${state.fleetRobots.length} robots. Click for another, or Plan the fleet.`);
+      }
+      return;
+    }
     if (!state.start || state.goal) {
       newGeneration();
       state.start = p;
@@ -1178,6 +1631,21 @@ function wire() {
     }
   }
   $('plan').addEventListener('click', plan);
+  $('fleet-plan').addEventListener('click', planFleet);
+  $('fleet-add').addEventListener('click', () => {
+    // from the typed start and goal, when given: then edit the row
+    addRobot(readPoint('start-x', 'start-y'), readPoint('goal-x', 'goal-y'));
+  });
+  $('click-mode').addEventListener('change', () => {
+    state.pendingStart = null;
+    draw();
+  });
+  $('show-cells').addEventListener('change', () => {
+    const g = $('cells');
+    if (!g) return;
+    if ($('show-cells').checked) g.removeAttribute('display');
+    else g.setAttribute('display', 'none');
+  });
   $('rollout').addEventListener('click', rollout);
   $('play').addEventListener('click', () => setPlaying(!state.playing));
   $('time').addEventListener('input', () => {
@@ -1199,11 +1667,12 @@ function wire() {
     }
   });
   $('download').addEventListener('click', () => {
-    const doc = state.kind === 'scenario' ? state.scenario : planRequest();
+    const fleet = state.kind === 'map' && state.fleet;
+    const doc = state.kind === 'scenario' ? state.scenario : fleet ? fleetRequest() : planRequest();
     const blob = new Blob([JSON.stringify(doc, null, 2)], { type: 'application/json' });
     const a = document.createElement('a');
     a.href = URL.createObjectURL(blob);
-    a.download = state.kind === 'scenario' ? 'scenario.json' : 'plan-request.json';
+    a.download = state.kind === 'scenario' ? 'scenario.json' : fleet ? 'fleet-request.json' : 'plan-request.json';
     a.click();
     URL.revokeObjectURL(a.href);
   });
