@@ -1,10 +1,15 @@
 //! One connection: its socket under the head, idle and write timeouts, the hyper service that
 //! hands its requests to the router, and what is done with a body the handler did not read.
 //!
+//! **Design.** hyper parses and answers; this module only times the socket and sees parsed
+//! requests. Nothing here reads the content of the bytes that pass the socket, in either
+//! direction: [`ConnIo`] counts time and whether bytes came, and every answer of the service is
+//! made from a request as hyper parsed it.
+//!
 //! A connection is *quiet* when no request is in flight on it: waiting for the first byte of a
-//! request (idle) or reading a request's head. A request is in flight from the moment hyper has
-//! its head until its response has been handed to the socket (the response body is done and a
-//! flush completed). The socket wrapper [`ConnIo`] enforces the timeouts where hyper waits:
+//! request (idle) or reading a request's head. A request is in flight from the moment hyper hands
+//! it to [`ConnService`] until its response has been handed to the socket (the response body is
+//! done and a flush completed). [`ConnIo`] enforces the timeouts where hyper waits:
 //!
 //! - quiet, reading: a head must be complete within the header timeout (on a new connection from
 //!   the accept, on a kept-alive one from the head's first byte); a kept-alive connection waits
@@ -12,11 +17,18 @@
 //! - writing: a write that makes no progress for the write timeout fails (a client that does not
 //!   read is dropped, and the response it pinned in memory with it).
 //!
-//! A body's own read timeout is the extractor's ([`super::extract::read_body`]).
+//! hyper's own `header_read_timeout` is not used: it starts when hyper begins to wait for a head,
+//! which on a kept-alive connection is the end of the previous response, so it would close idle
+//! connections at the header timeout and could not time a head from its first byte.
 //!
-//! hyper answers a head it cannot parse (400, 414 over 64 KiB, 431) itself, with an empty body.
-//! Any write while the connection is quiet can only be that answer: [`ConnIo`] swallows it and
-//! records its status, and the server writes a problem document in its place once hyper is done.
+//! **Limits on heads.** The service answers a target over the URI limit (414) and a head over the
+//! header limit (431, then close) with problem documents, from the parsed request: hyper's buffer
+//! ([`hyper_head_cap`]) is set above the header limit so that such heads reach it. What hyper
+//! cannot parse (a head over its buffer, more than 100 header fields, bytes that are not an HTTP
+//! request) hyper answers itself, with its status (431, 414 or 400) and an empty body, and the
+//! connection closes; the server counts these from hyper's error, and does not rewrite them.
+//!
+//! A body's own read timeout is the extractor's ([`super::extract::read_body`]).
 
 use std::convert::Infallible;
 use std::future::Future;
@@ -28,6 +40,7 @@ use std::task::{Context, Poll};
 use std::time::Duration;
 
 use axum::body::{Body, Bytes};
+use axum::http::request::Parts;
 use axum::http::{header, HeaderValue, Request, Response, StatusCode, Uri};
 use axum::response::IntoResponse;
 use axum::Router;
@@ -48,37 +61,20 @@ use crate::config::ConnectionLimits;
 /// connection alive (Go's net/http does the same with 256 KiB); a larger rest closes it.
 pub const DRAIN_LIMIT: u64 = 256 * 1024;
 
+/// The largest head hyper reads (its `max_header_size` and `max_buf_size`): twice the header
+/// limit and at least 64 KiB, so that a head somewhat over the limit still reaches the service,
+/// which answers it with a problem document; past this, hyper answers 431 itself. (hyper answers
+/// 414 itself only to a target over 64 KiB, which at this size fits only past a 32 KiB limit.)
+pub fn hyper_head_cap(header_limit: usize) -> usize {
+    header_limit.saturating_mul(2).max(64 * 1024)
+}
+
 /// Why the socket wrapper failed a read or a write.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Timeout {
     Header,
     Idle,
     Write,
-}
-
-/// The request-line scan of the head being read: the length of its target.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct HeadScan {
-    /// 0: method, 1: target, 2: done.
-    part: u8,
-    pub target_len: usize,
-}
-
-impl HeadScan {
-    fn scan(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            match (self.part, b) {
-                (2, _) => return,
-                // hyper skips empty lines before a request
-                (0, b'\r' | b'\n') => {}
-                (0, b' ') => self.part = 1,
-                (0, _) => {}
-                (1, b' ' | b'\r' | b'\n') => self.part = 2,
-                (1, _) => self.target_len += 1,
-                _ => {}
-            }
-        }
-    }
 }
 
 /// The state a connection's socket, service and bodies share (all in the connection's task;
@@ -94,12 +90,10 @@ pub struct ConnState {
     pub quiet_since: Instant,
     /// No request yet.
     first: bool,
-    /// Part of a head has come.
-    pub head: Option<HeadScan>,
+    /// Bytes of a head have come (since the connection became quiet).
+    pub head: bool,
     /// Why the socket failed, if a timeout did.
     pub timed_out: Option<Timeout>,
-    /// The status of the answer hyper wrote itself, swallowed.
-    pub hyper_status: Option<u16>,
     /// Closed with part of a request body possibly unread: the server lingers before closing.
     pub unread_body: bool,
 }
@@ -132,9 +126,8 @@ impl ConnShared {
                 unflushed: 0,
                 quiet_since: Instant::now(),
                 first: true,
-                head: None,
+                head: false,
                 timed_out: None,
-                hyper_status: None,
                 unread_body: false,
             }),
         }
@@ -172,8 +165,6 @@ pub struct ConnIo {
     write_sleep: Option<Pin<Box<Sleep>>>,
     /// Since when writes make no progress.
     write_blocked_since: Option<Instant>,
-    /// hyper's own error answer is being written: drop its bytes.
-    swallowing: bool,
 }
 
 impl ConnIo {
@@ -185,7 +176,6 @@ impl ConnIo {
             read_sleep: None,
             write_sleep: None,
             write_blocked_since: None,
-            swallowing: false,
         }
     }
 
@@ -199,31 +189,24 @@ impl ConnIo {
         if st.in_flight() > 0 {
             return None;
         }
-        Some(if st.first || st.head.is_some() {
+        Some(if st.first || st.head {
             (st.quiet_since + self.timeouts.header, Timeout::Header)
         } else {
             (st.quiet_since + self.timeouts.idle, Timeout::Idle)
         })
     }
 
-    fn on_read(&self, bytes: &[u8]) {
+    /// Bytes came: while quiet, they are a head's (a kept-alive connection's head is timed from
+    /// its first byte).
+    fn on_read(&self) {
         let mut st = self.shared.state();
-        if st.in_flight() > 0 {
+        if st.in_flight() > 0 || st.head {
             return;
         }
-        let head = match st.head {
-            Some(h) => h,
-            None => {
-                // a kept-alive connection's head is timed from its first byte
-                if !st.first {
-                    st.quiet_since = Instant::now();
-                }
-                HeadScan::default()
-            }
-        };
-        let mut head = head;
-        head.scan(bytes);
-        st.head = Some(head);
+        if !st.first {
+            st.quiet_since = Instant::now();
+        }
+        st.head = true;
     }
 
     fn timed_out(&self, why: Timeout) -> io::Error {
@@ -231,28 +214,7 @@ impl ConnIo {
         io::Error::new(io::ErrorKind::TimedOut, format!("{why:?} timeout"))
     }
 
-    /// Whether these bytes, written now, are hyper's own answer to a head it could not parse:
-    /// the connection is quiet, and they start with a status line.
-    fn is_hyper_answer(&mut self, first: &[u8]) -> bool {
-        let mut st = self.shared.state();
-        if st.in_flight() > 0 {
-            return false;
-        }
-        let status = first
-            .strip_prefix(b"HTTP/1.")
-            .and_then(|rest| rest.get(2..5))
-            .and_then(|code| std::str::from_utf8(code).ok())
-            .and_then(|code| code.parse::<u16>().ok());
-        match status {
-            Some(code) => {
-                st.hyper_status = Some(code);
-                self.swallowing = true;
-                true
-            }
-            None => false,
-        }
-    }
-
+    /// A write's outcome: a write pending for longer than the write timeout fails.
     fn after_write(
         &mut self,
         r: Poll<io::Result<usize>>,
@@ -300,9 +262,8 @@ impl AsyncRead for ConnIo {
         let before = buf.filled().len();
         match Pin::new(&mut this.tcp).poll_read(cx, buf) {
             Poll::Ready(Ok(())) => {
-                let new = &buf.filled()[before..];
-                if !new.is_empty() {
-                    this.on_read(new);
+                if buf.filled().len() > before {
+                    this.on_read();
                 }
                 Poll::Ready(Ok(()))
             }
@@ -328,9 +289,6 @@ impl AsyncWrite for ConnIo {
         buf: &[u8],
     ) -> Poll<io::Result<usize>> {
         let this = self.get_mut();
-        if this.swallowing || this.is_hyper_answer(buf) {
-            return Poll::Ready(Ok(buf.len()));
-        }
         let r = Pin::new(&mut this.tcp).poll_write(cx, buf);
         this.after_write(r, cx)
     }
@@ -341,13 +299,6 @@ impl AsyncWrite for ConnIo {
         bufs: &[io::IoSlice<'_>],
     ) -> Poll<io::Result<usize>> {
         let this = self.get_mut();
-        let first = bufs
-            .iter()
-            .find(|b| !b.is_empty())
-            .map_or(&[][..], |b| &b[..]);
-        if this.swallowing || this.is_hyper_answer(first) {
-            return Poll::Ready(Ok(bufs.iter().map(|b| b.len()).sum()));
-        }
         let r = Pin::new(&mut this.tcp).poll_write_vectored(cx, bufs);
         this.after_write(r, cx)
     }
@@ -389,7 +340,7 @@ impl RequestGuard {
             let mut st = shared.state();
             st.busy += 1;
             st.first = false;
-            st.head = None;
+            st.head = false;
         }
         RequestGuard(shared)
     }
@@ -554,6 +505,70 @@ fn target_len(uri: &Uri) -> usize {
     }
 }
 
+/// The length of the head as hyper parsed it: the request line and every header line, each
+/// ended by CRLF, and the blank line. A lower bound of the bytes sent (hyper drops the spaces
+/// around a header's value).
+fn head_len(parts: &Parts) -> usize {
+    // method, space, target, space, the version's eight bytes, CRLF
+    let line = parts.method.as_str().len() + 1 + target_len(&parts.uri) + 1 + 8 + 2;
+    let fields: usize = parts
+        .headers
+        .iter()
+        .map(|(name, value)| name.as_str().len() + 2 + value.len() + 2)
+        .sum();
+    line + fields + 2
+}
+
+/// The answer given without calling the router, if any: a target or a head over its limit, or
+/// anything but a health check on a reserve connection.
+fn early_answer(ctx: &ServiceContext, reserve: bool, parts: &Parts) -> Option<Response<Body>> {
+    let m = &ctx.metrics.connections;
+    let limits = &ctx.limits;
+    if target_len(&parts.uri) > limits.uri_limit {
+        m.uri_too_long.inc();
+        let err = ApiError::UriTooLong {
+            limit: limits.uri_limit,
+        };
+        return Some(err.into_response());
+    }
+    if head_len(parts) > limits.header_limit {
+        m.headers_too_large.inc();
+        let err = ApiError::HeadersTooLarge {
+            limit: limits.header_limit,
+        };
+        return Some(closing(err.into_response()));
+    }
+    if reserve && !is_health_check(parts.uri.path()) {
+        m.reserve_refused.inc();
+        let err = ApiError::Overloaded {
+            retry_after: Duration::from_secs(1),
+            detail: "every connection is busy; the one this request came on is kept for \
+                     /healthz and /readyz"
+                .into(),
+        };
+        return Some(closing(err.into_response()));
+    }
+    None
+}
+
+/// `resp`, closing its connection once written.
+fn closing(mut resp: Response<Body>) -> Response<Body> {
+    resp.headers_mut()
+        .insert(header::CONNECTION, HeaderValue::from_static("close"));
+    resp
+}
+
+/// Whether `resp` closes its connection (or refuses a body for its size: it is not read for
+/// nothing).
+fn closes(resp: &Response<Body>) -> bool {
+    resp.status() == StatusCode::PAYLOAD_TOO_LARGE
+        || resp
+            .headers()
+            .get(header::CONNECTION)
+            .is_some_and(|v| v.as_bytes().eq_ignore_ascii_case(b"close"))
+}
+
+/// Serves one request: its early answer or the router's, then what becomes of a body left unread.
 async fn handle(
     ctx: &ServiceContext,
     shared: &ConnShared,
@@ -571,81 +586,65 @@ async fn handle(
         .and_then(|v| v.to_str().ok())
         .and_then(|v| v.parse::<u64>().ok());
     let tap = Arc::new(Mutex::new(TapState::default()));
-    let early = if target_len(&parts.uri) > ctx.limits.uri_limit {
-        ctx.metrics.connections.uri_too_long.inc();
-        Some(
-            ApiError::UriTooLong {
-                limit: ctx.limits.uri_limit,
-            }
-            .into_response(),
-        )
-    } else if shared.reserve && !is_health_check(parts.uri.path()) {
-        ctx.metrics.connections.reserve_refused.inc();
-        let mut resp = ApiError::Overloaded {
-            retry_after: Duration::from_secs(1),
-            detail: "every connection is busy; the one this request came on is kept for \
-                     /healthz and /readyz"
-                .into(),
-        }
-        .into_response();
-        resp.headers_mut()
-            .insert(header::CONNECTION, HeaderValue::from_static("close"));
-        Some(resp)
-    } else {
-        None
-    };
-    let mut resp = match early {
+    let resp = match early_answer(ctx, shared.reserve, &parts) {
         Some(resp) => {
-            let mut t = tap.lock().unwrap_or_else(|p| p.into_inner());
-            t.dropped = true;
-            t.ended = !has_body;
-            if has_body {
-                t.rest = Some(incoming);
-            }
-            drop(t);
+            leave_unread(&tap, incoming, has_body);
             resp
         }
-        None => {
-            let body = if has_body {
-                Body::new(TappedBody {
-                    inner: Some(incoming),
-                    tap: tap.clone(),
-                    polled: false,
-                    ended: false,
-                    read: 0,
-                })
-            } else {
-                Body::new(incoming)
-            };
-            let req = Request::from_parts(parts, body);
-            match ctx.router.clone().oneshot(req).await {
-                Ok(resp) => resp,
-                Err(never) => match never {},
-            }
-        }
+        None => route(ctx, parts, incoming, has_body, &tap).await,
     };
-    if has_body {
-        // a body refused for its size is not read for nothing
-        let closes = resp.status() == StatusCode::PAYLOAD_TOO_LARGE
-            || resp
-                .headers()
-                .get(header::CONNECTION)
-                .is_some_and(|v| v.as_bytes().eq_ignore_ascii_case(b"close"));
-        let keep = settle_unread_body(
-            &tap,
-            closes,
-            expects_continue,
-            declared,
-            ctx.limits.body_timeout,
-        )
-        .await;
-        if !keep {
-            shared.state().unread_body = true;
-            resp.headers_mut()
-                .insert(header::CONNECTION, HeaderValue::from_static("close"));
-        }
+    if !has_body {
+        return resp;
     }
-    resp
+    let keep = settle_unread_body(
+        &tap,
+        closes(&resp),
+        expects_continue,
+        declared,
+        ctx.limits.body_timeout,
+    )
+    .await;
+    if keep {
+        return resp;
+    }
+    shared.state().unread_body = true;
+    closing(resp)
+}
+
+/// Records a body the service never handed to a handler: its rest is the connection's to settle.
+fn leave_unread(tap: &Mutex<TapState>, incoming: Incoming, has_body: bool) {
+    let mut t = tap.lock().unwrap_or_else(|p| p.into_inner());
+    t.dropped = true;
+    t.ended = !has_body;
+    if has_body {
+        t.rest = Some(incoming);
+    }
+}
+
+/// The router's answer, its body tapped so that a rest left unread comes back to the connection.
+async fn route(
+    ctx: &ServiceContext,
+    parts: Parts,
+    incoming: Incoming,
+    has_body: bool,
+    tap: &Arc<Mutex<TapState>>,
+) -> Response<Body> {
+    let body = if has_body {
+        Body::new(TappedBody {
+            inner: Some(incoming),
+            tap: tap.clone(),
+            polled: false,
+            ended: false,
+            read: 0,
+        })
+    } else {
+        Body::new(incoming)
+    };
+    let req = Request::from_parts(parts, body);
+    match ctx.router.clone().oneshot(req).await {
+        Ok(resp) => resp,
+        Err(never) => match never {},
+    }
 }
 
 /// After the handler answered: whether the connection can stay open, reading and discarding at

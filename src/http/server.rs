@@ -27,7 +27,9 @@ use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::watch;
 use tokio::task::JoinSet;
 
-use super::conn::{ConnIo, ConnService, ConnShared, IoTimeouts, ServiceContext, Timeout};
+use super::conn::{
+    hyper_head_cap, ConnIo, ConnService, ConnShared, IoTimeouts, ServiceContext, Timeout,
+};
 use super::error::{ApiError, PROBLEM_JSON};
 
 /// Connections being evicted at once, per pool: the most the pool can exceed its size by until
@@ -66,10 +68,12 @@ impl Server {
         let cap = fit_descriptors(limits.max_connections, limits.reserve_connections);
         let mut builder = http1::Builder::new();
         builder
-            // the head and idle timeouts are ConnIo's, which tells them apart
+            // the head and idle timeouts are ConnIo's, which tells them apart (see conn's docs)
             .header_read_timeout(None)
-            .max_header_size(limits.header_limit)
-            .max_buf_size(limits.header_limit.max(64 * 1024));
+            // above the header limit, so that the service answers heads over it (see conn's
+            // docs); the head size too, or one read that brings a whole longer head would pass
+            .max_header_size(hyper_head_cap(limits.header_limit))
+            .max_buf_size(hyper_head_cap(limits.header_limit));
         let mut reserve_builder = builder.clone();
         reserve_builder.keep_alive(false);
         let metrics = ctx.metrics.clone();
@@ -216,58 +220,75 @@ impl Server {
             tracing::debug!(error = %e, "connection ended with an error");
         }
         let tcp = conn.into_parts().io.into_inner().into_inner();
-        let (timed_out, head, hyper_status, unread_body) = {
-            let st = shared.state();
-            (st.timed_out, st.head, st.hyper_status, st.unread_body)
-        };
-        let m = &self.ctx.metrics.connections;
-        let limits = &self.ctx.limits;
-        let (answer, linger) = match (timed_out, hyper_status) {
-            (Some(Timeout::Write), _) => {
-                m.write_timeout.inc();
-                tracing::debug!("connection dropped: the client does not read its response");
-                return;
-            }
-            (Some(Timeout::Header), _) => {
-                m.header_timeout.inc();
-                // an answer only to a client that began a request
-                let answer = head.map(|_| ApiError::RequestTimeout {
-                    part: "head",
-                    after: limits.header_timeout,
-                });
-                let linger = answer.is_some();
-                (answer, linger)
-            }
-            (Some(Timeout::Idle), _) => {
-                m.idle_timeout.inc();
-                (None, false)
-            }
-            (None, Some(status)) => {
-                let target_too_long = head.is_some_and(|h| h.target_len > limits.uri_limit);
-                let answer = match status {
-                    414 => ApiError::UriTooLong {
-                        limit: limits.uri_limit,
-                    },
-                    431 if target_too_long => ApiError::UriTooLong {
-                        limit: limits.uri_limit,
-                    },
-                    431 => ApiError::HeadersTooLarge {
-                        limit: limits.header_limit,
-                    },
-                    _ => ApiError::BadRequest("the request is not valid HTTP/1.1".into()),
-                };
-                match &answer {
-                    ApiError::UriTooLong { .. } => m.uri_too_long.inc(),
-                    ApiError::HeadersTooLarge { .. } => m.headers_too_large.inc(),
-                    _ => m.bad_request.inc(),
-                }
-                (Some(answer), true)
-            }
-            (None, None) => (None, unread_body),
-        };
-        close(tcp, answer.as_ref(), linger, limits.write_timeout).await;
+        if let Ending::Close { answer, linger } = self.after_hyper(&shared, result.err().as_ref()) {
+            close(tcp, answer.as_ref(), linger, self.ctx.limits.write_timeout).await;
+        }
         drop(reg);
     }
+
+    /// Once hyper gave the connection up (with `error`, if it failed): the answer still owed to
+    /// the client, and whether to linger before the close. Counts why the connection closed.
+    fn after_hyper(&self, shared: &ConnShared, error: Option<&hyper::Error>) -> Ending {
+        let (timed_out, head, unread_body) = {
+            let st = shared.state();
+            (st.timed_out, st.head, st.unread_body)
+        };
+        let m = &self.ctx.metrics.connections;
+        match timed_out {
+            Some(Timeout::Write) => {
+                m.write_timeout.inc();
+                tracing::debug!("connection dropped: the client does not read its response");
+                Ending::Drop
+            }
+            Some(Timeout::Header) => {
+                m.header_timeout.inc();
+                // an answer only to a client that began a request
+                let answer = head.then_some(ApiError::RequestTimeout {
+                    part: "head",
+                    after: self.ctx.limits.header_timeout,
+                });
+                let linger = answer.is_some();
+                Ending::Close { answer, linger }
+            }
+            Some(Timeout::Idle) => {
+                m.idle_timeout.inc();
+                Ending::Close {
+                    answer: None,
+                    linger: false,
+                }
+            }
+            None => {
+                // hyper answered a head it could not parse itself (431, 414 or 400): the rest
+                // of that head may still come
+                let linger = match error {
+                    Some(e) if e.is_parse_too_large() => {
+                        m.headers_too_large.inc();
+                        true
+                    }
+                    Some(e) if e.is_parse() => {
+                        m.bad_request.inc();
+                        true
+                    }
+                    _ => unread_body,
+                };
+                Ending::Close {
+                    answer: None,
+                    linger,
+                }
+            }
+        }
+    }
+}
+
+/// What is left to do with a connection once hyper gave it up.
+enum Ending {
+    /// Drop the socket at once (its client does not read).
+    Drop,
+    /// Write `answer`, if any, half-close, and with `linger` read what still comes for a while.
+    Close {
+        answer: Option<ApiError>,
+        linger: bool,
+    },
 }
 
 /// Resolves once `stop` is true (or its sender is gone).
@@ -276,7 +297,8 @@ async fn stopped(stop: &mut watch::Receiver<bool>) {
 }
 
 /// Writes `answer` (if any) as the last response, half-closes, and, with `linger`, reads and
-/// discards what the client still sends for up to [`LINGER`].
+/// discards what the client still sends for up to [`LINGER`]. No byte from hyper is written
+/// here: the answer is the server's own, made after hyper gave the connection up.
 async fn close(
     mut tcp: TcpStream,
     answer: Option<&ApiError>,
@@ -304,8 +326,8 @@ async fn close(
     }
 }
 
-/// A problem document as a whole HTTP/1.1 response that closes the connection, for answers made
-/// after hyper gave the connection up.
+/// A problem document as a whole response that closes the connection, for an answer made after
+/// hyper gave the connection up (a head's timeout, which hyper does not answer).
 fn raw_response(err: &ApiError) -> Vec<u8> {
     let status = err.status();
     // a problem holds strings and integers only: it always serializes

@@ -331,7 +331,7 @@ async fn health_checks_answer_beyond_the_connection_cap() {
 }
 
 #[tokio::test]
-async fn targets_and_heads_over_the_limits_get_problem_documents() {
+async fn targets_and_heads_over_the_limits_are_refused() {
     let app = spawn_config(small(|c| {
         c.connections.uri_limit = 1024;
         c.connections.header_limit = 8192;
@@ -356,14 +356,28 @@ async fn targets_and_heads_over_the_limits_get_problem_documents() {
             .status,
         200
     );
-    // heads hyper refuses to parse: a problem document in place of its empty answer, then close
+    // a head over the header limit that hyper still parses: the service's problem document, then
+    // close
+    let big_header = format!(
+        "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Big: {}\r\n\r\n",
+        "b".repeat(20_000)
+    );
+    let mut conn = connect(&app).await;
+    send(&mut conn, big_header.as_bytes()).await;
+    let raw = within(10, "431", read_response(&mut conn)).await;
+    assert_eq!(
+        (raw.status, raw.problem_code().as_str()),
+        (431, "headers_too_large"),
+        "{raw:?}"
+    );
+    assert!(raw.closes(), "{raw:?}");
+    within(10, "the close", read_to_close(&mut conn)).await;
+    // heads hyper refuses to parse (over its buffer, whatever made it long, a target included;
+    // more than 100 fields; not HTTP): hyper's own answer, with its status and an empty body,
+    // then close (the server does not rewrite the bytes hyper writes; see docs/api.md)
     let huge_target = format!(
         "GET /healthz?q={} HTTP/1.1\r\nHost: x\r\n\r\n",
         "a".repeat(100_000)
-    );
-    let huge_header = format!(
-        "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Big: {}\r\n\r\n",
-        "b".repeat(20_000)
     );
     let many_headers = format!(
         "GET /healthz HTTP/1.1\r\nHost: x\r\n{}\r\n",
@@ -371,23 +385,20 @@ async fn targets_and_heads_over_the_limits_get_problem_documents() {
             .map(|i| format!("X-{i}: v\r\n"))
             .collect::<String>()
     );
-    for (head, status, code) in [
-        (huge_target.as_str(), 414, "uri_too_long"),
-        (huge_header.as_str(), 431, "headers_too_large"),
-        (many_headers.as_str(), 431, "headers_too_large"),
-        ("NOT HTTP AT ALL\r\n\r\n", 400, "bad_request"),
+    for (head, status) in [
+        (huge_target.as_str(), 431),
+        (many_headers.as_str(), 431),
+        ("NOT HTTP AT ALL\r\n\r\n", 400),
     ] {
         let mut conn = connect(&app).await;
         // the server may answer (and stop reading) before the whole head is written
         let _ = conn.get_mut().write_all(head.as_bytes()).await;
-        let raw = within(10, code, read_response(&mut conn)).await;
-        assert_eq!(
-            (raw.status, raw.problem_code().as_str()),
-            (status, code),
-            "{raw:?}"
-        );
+        let raw = within(10, "hyper's answer", read_response(&mut conn)).await;
+        assert_eq!(raw.status, status, "{raw:?}");
+        assert!(raw.body.is_empty(), "{raw:?}");
         assert!(raw.closes(), "{raw:?}");
-        within(10, "the close", read_to_close(&mut conn)).await;
+        let rest = within(10, "the close", read_to_close(&mut conn)).await;
+        assert!(rest.is_empty(), "{}", String::from_utf8_lossy(&rest));
     }
     assert_eq!(
         metric_of(
@@ -395,7 +406,15 @@ async fn targets_and_heads_over_the_limits_get_problem_documents() {
             "splinetrack_http_protocol_errors_total{status=\"431\"}"
         )
         .await,
-        2.0
+        3.0
+    );
+    assert_eq!(
+        metric_of(
+            &app,
+            "splinetrack_http_protocol_errors_total{status=\"400\"}"
+        )
+        .await,
+        1.0
     );
 }
 
