@@ -697,3 +697,32 @@ async fn settle_unread_body(
     };
     tokio::time::timeout(timeout, drain).await.unwrap_or(false)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parts(req: Request<()>) -> Parts {
+        req.into_parts().0
+    }
+
+    #[test]
+    fn a_head_is_measured_as_it_was_sent() {
+        // "GET /healthz?q=1 HTTP/1.1\r\n" + "host: x\r\n" + "x-big: abc\r\n" + "\r\n"
+        let req = Request::get("/healthz?q=1")
+            .header("host", "x")
+            .header("x-big", "abc")
+            .body(())
+            .unwrap();
+        let sent = "GET /healthz?q=1 HTTP/1.1\r\nhost: x\r\nx-big: abc\r\n\r\n";
+        assert_eq!(head_len(&parts(req)), sent.len());
+    }
+
+    #[test]
+    fn hyper_reads_heads_past_the_header_limit() {
+        assert_eq!(hyper_head_cap(8 * 1024), 64 * 1024);
+        assert_eq!(hyper_head_cap(32 * 1024), 64 * 1024);
+        assert_eq!(hyper_head_cap(48 * 1024), 96 * 1024);
+        assert_eq!(hyper_head_cap(usize::MAX), usize::MAX);
+    }
+}
