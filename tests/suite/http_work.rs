@@ -221,6 +221,9 @@ async fn a_plan_is_stored_cached_and_solved_through_the_cell_cache() {
 async fn healthz_says_degraded_while_long_jobs_hold_every_worker() {
     let mut cfg = config();
     cfg.workers = 1;
+    // no reserve thread: the one cell's solve takes the one worker (a reserve thread would take
+    // it and leave the worker free, which is not degraded)
+    cfg.reserve_workers = 0;
     let (app, gate) = spawn_gated(cfg).await;
     let health = |app: Arc<crate::helpers::TestApp>| async move {
         let (s, v) = json_of(app.get("/healthz").await).await;
