@@ -84,6 +84,16 @@ pub const MAP_REL: f64 = 1e-9;
 /// triangulation's underflow guard, far below [`MAP_REL`]).
 pub const UNDERFLOW_REL: f64 = 1e-30;
 
+/// Coordinates derived from a map are rounded to this (m, 1 µm): an occupancy grid's outline and
+/// obstacles as they are read (so that 9 × 0.05 is 0.45, not 0.45000000000000007), and the
+/// vertices of the decomposition's cells, each rounding kept only where the cell still passes the
+/// checks it passed unrounded ([`round_coordinate`](crate::geometry::map::round_coordinate)).
+pub const MAP_PRECISION: f64 = 1e-6;
+
+/// An occupancy grid's outline is rounded to [`MAP_PRECISION`] only when its cells are at least
+/// this large (m): a thousand times the rounding, so that rounding cannot make rings touch.
+pub const MIN_ROUNDED_RESOLUTION: f64 = 1e-3;
+
 /// Grown cells are snapped to the map's corners within this fraction of the map's extent.
 pub const CORNER_SNAP_REL: f64 = 1e-12;
 

@@ -326,7 +326,7 @@ pub fn bbox(pts: &[P2]) -> (P2, P2) {
     (lo, hi)
 }
 
-fn diameter(pts: &[P2]) -> f64 {
+pub(crate) fn diameter(pts: &[P2]) -> f64 {
     let (lo, hi) = bbox(pts);
     (hi - lo).norm().max(f64::MIN_POSITIVE)
 }

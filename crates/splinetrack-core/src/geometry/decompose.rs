@@ -166,20 +166,25 @@ pub fn decompose(
             crate::tolerance::CORNER_SNAP_REL * space.extent(),
         )
     };
+    let rounding = Rounding {
+        walls: &walls,
+        origin,
+        tol,
+    };
     let mut world: Vec<ConvexPolygon> = Vec::with_capacity(cells.len() + bridges.len());
     for (piece, cell) in pieces.iter().zip(&cells) {
+        cancel.check()?;
+        let piece = clean(piece.clone(), space.extent()).and_then(|p| to_world(&p, &origin));
         let moved = cell
             .as_ref()
             .and_then(|c| to_world(&snap(c), &origin))
-            .or_else(|| clean(piece.clone(), space.extent()).and_then(|p| to_world(&p, &origin)));
-        world.extend(moved);
+            .or_else(|| piece.clone());
+        world.extend(moved.map(|c| rounding.round(c, piece.as_ref())));
     }
-    world.extend(
-        bridges
-            .iter()
-            .flatten()
-            .filter_map(|c| to_world(&snap(c), &origin)),
-    );
+    for c in bridges.iter().flatten() {
+        cancel.check()?;
+        world.extend(to_world(&snap(c), &origin).map(|c| rounding.round(c, None)));
+    }
     cancel.check()?;
     let cells = prune_contained(world, tol, cancel)?;
     let overlaps = overlaps(&cells, settings.max_overlaps, cancel)?;
@@ -215,6 +220,88 @@ fn to_world(c: &ConvexPolygon, origin: &P2) -> Option<ConvexPolygon> {
     let poly = clean(pts, c.diameter().max(0.1 * magnitude))?;
     super::validate_polygon(poly.vertices()).ok()?;
     Some(poly)
+}
+
+/// Rounds cells' vertices (world) to [`MAP_PRECISION`](crate::tolerance::MAP_PRECISION), keeping
+/// each cell what the decomposition promises: a rounded vertex is kept only when the cell still
+/// passes `validate_polygon`, no wall enters it deeper than the map's tolerance, and it still
+/// contains its piece (to that tolerance), so that the cells' union stays the free space.
+/// Rounding happens before anything is planned or certified in the cells.
+struct Rounding<'a> {
+    /// In local coordinates.
+    walls: &'a WallIndex,
+    origin: P2,
+    tol: f64,
+}
+
+impl Rounding<'_> {
+    /// `cell` with as many vertices rounded as pass the checks: all at once when they do, else
+    /// one by one (a vertex on a slanted wall, or whose rounding would uncover a corner of the
+    /// piece, keeps its exact value).
+    fn round(&self, cell: ConvexPolygon, piece: Option<&ConvexPolygon>) -> ConvexPolygon {
+        let exact = cell.vertices().to_vec();
+        let all: Vec<P2> = exact.iter().map(super::map::round_point).collect();
+        if all == exact {
+            return cell;
+        }
+        if let Some(c) = self.accept(&all, &exact, piece) {
+            return c;
+        }
+        let mut best = cell;
+        let mut pts = exact;
+        for i in 0..pts.len() {
+            let r = super::map::round_point(&pts[i]);
+            if r == pts[i] {
+                continue;
+            }
+            let mut next = pts.clone();
+            next[i] = r;
+            if let Some(c) = self.accept(&next, &pts, piece) {
+                pts = next;
+                best = c;
+            }
+        }
+        best
+    }
+
+    /// `pts` as a cell, when it passes the checks against the walls that `pts` and `before`
+    /// (the vertices it was moved from) could differ by.
+    fn accept(
+        &self,
+        pts: &[P2],
+        before: &[P2],
+        piece: Option<&ConvexPolygon>,
+    ) -> Option<ConvexPolygon> {
+        let magnitude = pts.iter().map(|p| p.abs().max()).fold(0.0, f64::max);
+        let scale = super::convex::diameter(pts).max(0.1 * magnitude);
+        let poly = clean(pts.to_vec(), scale)?;
+        super::validate_polygon(poly.vertices()).ok()?;
+        if piece.is_some_and(|p| !poly.contains_polygon(p, self.tol)) {
+            return None;
+        }
+        // the cells differ only near the vertices moved: the walls in the box of both
+        let moved: Vec<P2> = pts
+            .iter()
+            .zip(before)
+            .enumerate()
+            .filter(|(_, (a, b))| a != b)
+            .flat_map(|(i, (a, b))| {
+                let n = pts.len();
+                [*a, *b, before[(i + n - 1) % n], before[(i + 1) % n]]
+            })
+            .collect();
+        let (lo, hi) = bbox(&moved);
+        let pad = P2::repeat(self.tol);
+        let entered = self
+            .walls
+            .in_box(lo - self.origin - pad, hi - self.origin + pad)
+            .any(|w| {
+                let (a, b) = (w.a + self.origin, w.b + self.origin);
+                poly.clip_segment(&a, &b, self.tol)
+                    .is_some_and(|(t0, t1)| (t1 - t0) * (b - a).norm() > self.tol)
+            });
+        (!entered).then_some(poly)
+    }
 }
 
 /// Triangles of the free space (counter-clockwise vertex indices into `points`).

@@ -470,10 +470,24 @@ impl OccupancyGrid {
         for r in std::iter::once(&outline).chain(&holes) {
             simple.push(simplify(r, tol, cancel)?);
         }
+        // world coordinates, rounded to MAP_PRECISION before the rings are validated and
+        // anything is cut from them: on a grid that is not turned (its corners are then the
+        // decimals of its origin and resolution, and rounding takes off the products' round-off:
+        // 9 × 0.05 is 0.45) and whose cells are at least MIN_ROUNDED_RESOLUTION (a thousand times
+        // what rounding moves a vertex, so that rings cannot come to touch)
+        let round = self.yaw == 0.0 && self.resolution >= crate::tolerance::MIN_ROUNDED_RESOLUTION;
+        let corner = |p: &P2| {
+            let w = self.world(p.x, p.y);
+            if round {
+                super::map::round_point(&w)
+            } else {
+                w
+            }
+        };
         let to_world = |rs: &[Vec<P2>]| -> Vec<Vec<Vec<P2>>> {
             vec![rs
                 .iter()
-                .map(|r| r.iter().map(|p| self.world(p.x, p.y)).collect())
+                .map(|r| r.iter().map(corner).collect())
                 .collect()]
         };
         let simple_ok = simple.iter().all(|r| r.len() >= 3);

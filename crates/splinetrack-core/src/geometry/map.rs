@@ -347,6 +347,23 @@ impl FreeSpace {
     }
 }
 
+/// `v` (m) rounded to [`MAP_PRECISION`](crate::tolerance::MAP_PRECISION), the nearest double to
+/// that decimal (`0.45000000000000007` becomes `0.45`; `-0.0` becomes `0.0`); a value too large
+/// to round exactly (|v| ≥ 10⁹ m, beyond any map's coordinates) is kept.
+pub fn round_coordinate(v: f64) -> f64 {
+    let scale = 1.0 / crate::tolerance::MAP_PRECISION;
+    if v.abs() < 1e9 {
+        (v * scale).round() / scale + 0.0
+    } else {
+        v
+    }
+}
+
+/// A point with both coordinates rounded by [`round_coordinate`].
+pub fn round_point(p: &P2) -> P2 {
+    P2::new(round_coordinate(p.x), round_coordinate(p.y))
+}
+
 fn to_geo(polygons: &[Vec<Vec<P2>>]) -> geo::MultiPolygon<f64> {
     let ring =
         |pts: &Vec<P2>| geo::LineString::from(pts.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>());

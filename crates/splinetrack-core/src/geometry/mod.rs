@@ -19,7 +19,7 @@ pub use grid::{
     ObstacleMerge, Occupancy, OccupancyGrid, Pick, Region,
 };
 pub use lp::{maximize_linear, LpOutcome};
-pub use map::{FreeSpace, Location, MapDefect, RingId};
+pub use map::{round_coordinate, round_point, FreeSpace, Location, MapDefect, RingId};
 pub use merge::{Merge, MergeInto};
 pub use polygon::{validate_polygon, Orientation, PolygonError};
 pub use polytope::{binomial, Polytope, PolytopeError};
