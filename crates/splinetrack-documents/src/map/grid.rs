@@ -17,6 +17,7 @@ use splinetrack_core::geometry::{
     FreeSpace, GridError, GridMode, GridPose, GridReading, GridSettings, GridSpace, MergeInto,
     OccupancyGrid, Pick, Region, P2,
 };
+use splinetrack_core::geometry::round_coordinate;
 use splinetrack_core::Limits;
 
 use super::frame_schema;
@@ -112,6 +113,9 @@ pub struct GridNotesDoc {
     /// Cells across and up.
     pub width: usize,
     pub height: usize,
+    /// The side of a cell (m): the occupancy grid's `resolution`, a MAPF grid's `cell_size`.
+    #[serde(default)]
+    pub resolution: f64,
     /// Vertices of the exactly traced outline of the free component used, and of the outline used.
     pub traced_vertices: usize,
     pub vertices: usize,
@@ -688,13 +692,14 @@ fn grid_notes(grid: &OccupancyGrid, read: &GridSpace, tolerance: f64) -> GridNot
             .map(|r| RegionDoc {
                 cells: r.cells,
                 area: r.area,
-                at: [r.at.x, r.at.y],
+                at: [round_coordinate(r.at.x), round_coordinate(r.at.y)],
             })
             .collect()
     };
     GridNotesDoc {
         width: grid.width(),
         height: grid.height(),
+        resolution: grid.resolution(),
         traced_vertices: read.traced_vertices,
         vertices: read.vertices,
         simplified: read.simplified,
@@ -718,7 +723,7 @@ fn grid_notes(grid: &OccupancyGrid, read: &GridSpace, tolerance: f64) -> GridNot
                     .obstacles
                     .iter()
                     .take(MAX_LISTED)
-                    .map(|p| [p.x, p.y])
+                    .map(|p| [round_coordinate(p.x), round_coordinate(p.y)])
                     .collect(),
             })
             .collect(),

@@ -8,11 +8,15 @@
 
 mod geojson;
 pub(crate) mod grid;
+mod notes;
 mod rings;
 
 pub use geojson::*;
 pub use grid::*;
+pub use notes::{ExtentDoc, MapWarningCode, MapWarningDoc, LARGE_EXTENT, SMALL_EXTENT};
 pub use rings::*;
+
+use notes::MapKind;
 
 use serde::{Deserialize, Serialize};
 use utoipa::openapi::schema::{ObjectBuilder, Type};
@@ -118,6 +122,18 @@ pub struct MapNotesDoc {
     /// How an occupancy grid or a MAPF grid was read.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grid: Option<crate::map::grid::GridNotesDoc>,
+    /// The map's bounding box as read (coordinates rounded to 1 µm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extent: Option<ExtentDoc>,
+    /// The area of the free space used (m²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub free_area: Option<f64>,
+    /// What the client may not have expected of the map, each with a stable `code`: a grid too
+    /// small or too large for a robot's map (is the resolution right?), an outline simplified,
+    /// free regions ignored, obstacles removed or merged, cells separated at corners. Empty when
+    /// the map was read as given.
+    #[serde(default)]
+    pub warnings: Vec<MapWarningDoc>,
 }
 
 /// Rings of the map as given that became one hole, or part of the boundary.
@@ -172,6 +188,11 @@ pub fn validate_map(
 ) -> Result<Result<MapInput, Invalid>, Cancelled> {
     let mut errs = Errors::default();
     let frame = frame(doc, &ptr(base, "frame"), &mut errs);
+    let kind = match doc {
+        MapDoc::Grid(_) => MapKind::OccupancyGrid,
+        MapDoc::Mapf(_) => MapKind::Mapf,
+        _ => MapKind::Polygons,
+    };
     let read = match doc {
         MapDoc::Grid(g) => {
             if let Err(e) = errs.check() {
@@ -195,15 +216,22 @@ pub fn validate_map(
         _ => {
             return Ok(errs
                 .check()
-                .and_then(|()| validate_polygons(doc, limits, base, frame)))
+                .and_then(|()| validate_polygons(doc, limits, base, frame))
+                .map(|m| MapInput {
+                    notes: notes::echo(m.notes, &m.space, kind),
+                    space: m.space,
+                }))
         }
     };
-    Ok(read.map(|(space, grid)| MapInput {
-        space,
-        notes: MapNotesDoc {
+    Ok(read.map(|(space, grid)| {
+        let notes = MapNotesDoc {
             frame,
-            merged: Vec::new(),
             grid: Some(grid),
-        },
+            ..MapNotesDoc::default()
+        };
+        MapInput {
+            notes: notes::echo(notes, &space, kind),
+            space,
+        }
     }))
 }

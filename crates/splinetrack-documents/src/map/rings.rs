@@ -159,7 +159,7 @@ pub(super) fn validate_polygons(
         notes: MapNotesDoc {
             frame,
             merged,
-            grid: None,
+            ..MapNotesDoc::default()
         },
     })
 }
