@@ -28,7 +28,7 @@
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
-use utoipa::ToSchema;
+use utoipa::{IntoParams, ToSchema};
 
 use super::map::{validate_map, MapDoc, MapInput, MapNotesDoc};
 use super::validate::{cell, dynamics, parameters, point};
@@ -59,9 +59,71 @@ pub struct DecomposeReport {
     pub overlaps: Vec<OverlapDoc>,
     /// The area of the free space (m²), which the cells' union equals.
     pub free_area: f64,
-    /// What became of the map: its frame, merged obstacles, how a grid was read.
+    /// What became of the map: its frame, merged obstacles, how a grid was read, its extent,
+    /// free area and warnings.
     #[serde(default)]
     pub map: MapNotesDoc,
+    /// What the query's `omit` left out of this answer (its list then empty), with how many
+    /// items it had; absent when nothing was left out.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub omitted: Vec<OmittedDoc>,
+}
+
+/// A member of the answer left out on request, and how many items it had.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct OmittedDoc {
+    /// The JSON pointer of the member left out (its value is then an empty list): `/cells` or
+    /// `/overlaps`.
+    pub pointer: String,
+    /// How many items it had.
+    pub count: usize,
+}
+
+/// The query of `POST /v1/decompose`: parts of the answer to leave out. Errors point at the
+/// parameter (`/omit`).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct DecomposeQuery {
+    /// A comma-separated list of the answer's heavy members to leave out: `cells` (the cell
+    /// polygons: a large map's answer is mostly these) and `overlaps`. Each is then an empty
+    /// list, and the answer's `omitted` says how many items it had. Default: nothing left out.
+    /// Any other value is refused (422 `out_of_range` at `/omit`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[param(pattern = "^(cells|overlaps)(,(cells|overlaps))*$", example = "cells")]
+    pub omit: Option<String>,
+}
+
+/// What a [`DecomposeQuery`] leaves out, validated.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Omit {
+    pub cells: bool,
+    pub overlaps: bool,
+}
+
+/// Validates a decomposition's query: every name in `omit` must be `cells` or `overlaps`.
+pub fn validate_decompose_query(q: &DecomposeQuery) -> Result<Omit, Invalid> {
+    let mut omit = Omit::default();
+    let Some(list) = &q.omit else {
+        return Ok(omit);
+    };
+    for name in list.split(',') {
+        match name {
+            "cells" => omit.cells = true,
+            "overlaps" => omit.overlaps = true,
+            other => {
+                return Err(Invalid::one(
+                    C::OutOfRange,
+                    "/omit",
+                    format!(
+                        "omit is a comma-separated list of `cells` and `overlaps`, got {other:?}"
+                    ),
+                ))
+            }
+        }
+    }
+    Ok(omit)
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -184,6 +246,7 @@ impl From<&Decomposition> for DecomposeReport {
                 .collect(),
             free_area: d.free_area,
             map: MapNotesDoc::default(),
+            omitted: Vec::new(),
         }
     }
 }
@@ -192,6 +255,25 @@ impl DecomposeReport {
     /// The answer with what became of the map.
     pub fn with_map(mut self, notes: MapNotesDoc) -> Self {
         self.map = notes;
+        self
+    }
+
+    /// The answer without what `omit` leaves out, each part's count in `omitted`.
+    pub fn omitting(mut self, omit: Omit) -> Self {
+        if omit.cells {
+            self.omitted.push(OmittedDoc {
+                pointer: "/cells".into(),
+                count: self.cells.len(),
+            });
+            self.cells = Vec::new();
+        }
+        if omit.overlaps {
+            self.omitted.push(OmittedDoc {
+                pointer: "/overlaps".into(),
+                count: self.overlaps.len(),
+            });
+            self.overlaps = Vec::new();
+        }
         self
     }
 }

@@ -18,15 +18,16 @@ use std::sync::Arc;
 use super::{deadline, json_bytes, to_json_within, validate_on_pool};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
-use crate::http::extract::{Arrival, Document};
+use crate::http::extract::{Arrival, Document, Params};
 use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
 use crate::service::{cells_cost, Cost, Deadline};
 use splinetrack_core::geometry::decompose as decompose_space;
 use splinetrack_core::planning::{plan_with, PlanSettings};
 use splinetrack_documents::{
-    validate_decompose_request_within, validate_plan_request_within, DecomposeReport,
-    DecomposeRequestDoc, MapDoc, MapInput, PlanInput, PlanReport, PlanRequestDoc,
+    validate_decompose_query, validate_decompose_request_within, validate_plan_request_within,
+    DecomposeQuery, DecomposeReport, DecomposeRequestDoc, MapDoc, MapInput, PlanInput, PlanReport,
+    PlanRequestDoc,
 };
 
 pub fn router() -> Router<AppState> {
@@ -40,6 +41,7 @@ pub fn router() -> Router<AppState> {
     post,
     path = "/v1/decompose",
     tag = "planning",
+    params(DecomposeQuery),
     request_body(content = DecomposeRequestDoc, content_type = "application/json",
         description = "`{\"map\": …}`: a GeoJSON Polygon, MultiPolygon or Feature holding one, \
 `{\"boundary\": ring, \"holes\": [ring, …]}`, or a ROS map_server occupancy grid \
@@ -58,7 +60,7 @@ with `/map`.",
             value = json!(examples().decompose_grid.request)
         )))),
     responses(
-        (status = 200, description = "Convex cells (the scenario cell format) whose union is the free space, which of them overlap, and the free area.",
+        (status = 200, description = "Convex cells (the scenario cell format) whose union is the free space, which of them overlap, the free area, and what became of the map (its extent, how a grid was read, warnings). With `omit`, the members left out are empty lists and `omitted` gives their counts.",
             body = DecomposeReport,
             examples(("map-corridor" = (
                 summary = "The answer to examples/map-corridor.json",
@@ -70,15 +72,18 @@ with `/map`.",
                 value = json!(examples().decompose_grid.answer)
             )))),
         DocumentProblems,
-        (status = 422, description = "An invalid map (`invalid_document`): self-intersecting rings, holes outside the boundary, zero area…, longitude/latitude (`geographic_coordinates`), a bad occupancy grid (`invalid_image`, `non_positive` resolution, thresholds `out_of_range`, `no_free_space`), a bad MAPF grid (`invalid_grid_text`, `dimension_mismatch`, `count_mismatch` at `/map/mapf/text`, each message naming its line), each with its pointer.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "An `omit` naming anything but `cells` and `overlaps` (`out_of_range` at `/omit`), or an invalid map (`invalid_document`): self-intersecting rings, holes outside the boundary, zero area…, longitude/latitude (`geographic_coordinates`), a bad occupancy grid (`invalid_image`, `non_positive` resolution, thresholds `out_of_range`, `no_free_space`), a bad MAPF grid (`invalid_grid_text`, `dimension_mismatch`, `count_mismatch` at `/map/mapf/text`, each message naming its line), each with its pointer.", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn decompose(
     State(st): State<AppState>,
     Arrival(arrival): Arrival,
+    query: Result<Params<DecomposeQuery>, ApiError>,
     Document(doc): Document<DecomposeRequestDoc>,
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
+    let Params(query) = query?;
+    let omit = validate_decompose_query(&query)?;
     let settings = st.settings.decompose;
     let span = tracing::Span::current();
     let MapInput { space, notes } = validated_map(&st, doc, deadline).await?;
@@ -87,7 +92,7 @@ pub async fn decompose(
         .compute(Cost::Unestimated, deadline, move |cancel| {
             let _in_request = span.enter();
             let d = decompose_space(&space, &settings, cancel)?;
-            Ok::<_, ApiError>(DecomposeReport::from(&d).with_map(notes))
+            Ok::<_, ApiError>(DecomposeReport::from(&d).with_map(notes).omitting(omit))
         })
         .await??;
     let body = to_json_within(&st, &report, "/map", "simplify the map, or split it")?;
