@@ -91,7 +91,7 @@ pub struct DecomposeQuery {
     /// list, and the answer's `omitted` says how many items it had. Default: nothing left out.
     /// Any other value is refused (422 `out_of_range` at `/omit`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[param(pattern = "^(cells|overlaps)(,(cells|overlaps))*$", example = "cells")]
+    #[param(pattern = "^(cells|overlaps)(,(cells|overlaps))*$")]
     pub omit: Option<String>,
 }
 

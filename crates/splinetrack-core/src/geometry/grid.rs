@@ -11,7 +11,10 @@
 //!    the largest (decomposition) is used; the others are listed.
 //! 4. **Trace** the component's outline exactly: cells are squares of side `resolution`, rows
 //!    counted from the image's bottom, rotated by `yaw` about `origin` (the pose of the bottom-left
-//!    corner); a ring's vertices are the corners where its direction turns.
+//!    corner); a ring's vertices are the corners where its direction turns. On a grid that is not
+//!    turned, with cells of at least [`MIN_ROUNDED_RESOLUTION`](crate::tolerance::MIN_ROUNDED_RESOLUTION),
+//!    the corners are rounded to [`MAP_PRECISION`](crate::tolerance::MAP_PRECISION) (1 µm), so
+//!    that `9 × 0.05` is `0.45`, before anything below is done with them.
 //! 5. **Remove** obstacles (holes) smaller than `min_area`, only when one is given, and list them.
 //! 6. **Simplify** each ring: a vertex run is replaced by its chord only when every vertex of the
 //!    run lies on the obstacle side of the chord and within `tolerance` of it, so a wall moves into
@@ -209,6 +212,11 @@ pub struct GridSpace {
     pub vertices: usize,
     /// Whether the simplified rings were used (else the traced ones).
     pub simplified: bool,
+    /// Vertices of the traced rings kept (the outline and the obstacles not removed), and of
+    /// those rings as used: fewer when the simplification took vertices off, the same when it
+    /// took none or the traced rings were used.
+    pub kept_vertices: usize,
+    pub used_vertices: usize,
     /// The free components not used, largest first.
     pub ignored: Vec<Region>,
     /// The obstacles removed as smaller than `min_area`.
@@ -485,10 +493,7 @@ impl OccupancyGrid {
             }
         };
         let to_world = |rs: &[Vec<P2>]| -> Vec<Vec<Vec<P2>>> {
-            vec![rs
-                .iter()
-                .map(|r| r.iter().map(corner).collect())
-                .collect()]
+            vec![rs.iter().map(|r| r.iter().map(corner).collect()).collect()]
         };
         let simple_ok = simple.iter().all(|r| r.len() >= 3);
         let attempt = if simple_ok {
@@ -497,6 +502,7 @@ impl OccupancyGrid {
         } else {
             None
         };
+        let kept_vertices = std::iter::once(&outline).chain(&holes).map(Vec::len).sum();
         let (space, merges, used, simplified) = match attempt {
             Some((space, merges)) => (space, merges, simple, true),
             None => {
@@ -507,6 +513,7 @@ impl OccupancyGrid {
                 (space, merges, exact, false)
             }
         };
+        let used_vertices = used.iter().map(Vec::len).sum();
         // merging may add vertices where obstacles overlap: the free space made is checked too
         let made_holes: usize = space
             .polygons()
@@ -571,6 +578,8 @@ impl OccupancyGrid {
             space,
             traced_vertices,
             simplified,
+            kept_vertices,
+            used_vertices,
             ignored,
             removed,
             separated,

@@ -13,11 +13,11 @@ use utoipa::ToSchema;
 use crate::bounds::COORDINATE;
 use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
+use splinetrack_core::geometry::round_coordinate;
 use splinetrack_core::geometry::{
     FreeSpace, GridError, GridMode, GridPose, GridReading, GridSettings, GridSpace, MergeInto,
     OccupancyGrid, Pick, Region, P2,
 };
-use splinetrack_core::geometry::round_coordinate;
 use splinetrack_core::Limits;
 
 use super::frame_schema;
@@ -140,6 +140,10 @@ pub struct GridNotesDoc {
     pub merged: Vec<GridMergedDoc>,
     #[serde(default)]
     pub merged_count: usize,
+    /// Vertices of the traced rings that were simplified (the outline and the obstacles kept)
+    /// and of the rings used: what the `simplified` warning reports (not on the wire).
+    #[serde(skip)]
+    pub simplification: (usize, usize),
 }
 
 /// Obstacles of a grid, as traced, that became one obstacle or part of the outline.
@@ -728,5 +732,6 @@ fn grid_notes(grid: &OccupancyGrid, read: &GridSpace, tolerance: f64) -> GridNot
             })
             .collect(),
         merged_count: read.merged.len(),
+        simplification: (read.kept_vertices, read.used_vertices),
     }
 }

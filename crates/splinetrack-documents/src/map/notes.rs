@@ -146,15 +146,16 @@ fn grid_warnings(g: &GridNotesDoc, out: &mut Vec<MapWarningDoc>) {
     } else {
         ""
     };
-    if g.simplified && g.vertices < g.traced_vertices {
+    let (from, to) = g.simplification;
+    if g.simplified && to < from {
         warn(
             MapWarningCode::Simplified,
             format!(
-                "the free space's outline was simplified from {} traced vertices to {} \
+                "the free space's outline was simplified from {from} traced vertices to {to} \
                  (tolerance {} m{default}) because `tolerance` allows walls to move into free \
                  space by that much (never out of it); give `tolerance: 0` to keep the traced \
                  outline",
-                g.traced_vertices, g.vertices, g.tolerance
+                g.tolerance
             ),
         );
     }
