@@ -993,3 +993,223 @@ async fn a_fleet_is_planned_on_an_occupancy_grid() {
     assert_eq!(status, 422, "{p}");
     assert_eq!(pointers, vec!["/robots/1/goal".to_string()], "{p}");
 }
+
+// ---- what the answers say of the map as read
+
+/// Every number under `v` that is not a whole number of micrometres (more than 6 decimals), with
+/// its pointer.
+fn finer_than_a_micrometre(v: &Value, at: &str, out: &mut Vec<(String, f64)>) {
+    match v {
+        Value::Number(n) => {
+            if let Some(x) = n.as_f64() {
+                if (x * 1e6).round() / 1e6 != x {
+                    out.push((at.to_string(), x));
+                }
+            }
+        }
+        Value::Array(a) => {
+            for (k, x) in a.iter().enumerate() {
+                finer_than_a_micrometre(x, &format!("{at}/{k}"), out);
+            }
+        }
+        Value::Object(o) => {
+            for (k, x) in o {
+                finer_than_a_micrometre(x, &format!("{at}/{k}"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+#[tokio::test]
+async fn a_grid_read_with_a_wrong_resolution_is_warned_of_and_its_extent_echoed() {
+    let app = spawn().await;
+    let r = warehouse(); // 200 × 100 cells, meant at 0.1 m: 20 m × 10 m
+    let origin = [-1.0, -0.5, 0.0];
+    let (status, d) = json_of(
+        app.post(
+            "/v1/decompose",
+            &json!({ "map": grid_map(&r.pgm(), 0.1, origin) }),
+        )
+        .await,
+    )
+    .await;
+    assert_eq!(status, 200, "{d}");
+    let m = &d["map"];
+    assert_eq!(
+        m["extent"],
+        json!({"min": [-1.0, -0.5], "max": [19.0, 9.5], "width": 20.0, "height": 10.0}),
+        "{m}"
+    );
+    assert_eq!(m["grid"]["resolution"], 0.1, "{m}");
+    assert_eq!(
+        (m["grid"]["width"].as_u64(), m["grid"]["height"].as_u64()),
+        (Some(200), Some(100))
+    );
+    assert_eq!(m["free_area"], d["free_area"], "{m}");
+    assert_eq!(m["warnings"], json!([]), "{m}");
+    // the same image with a resolution 30 times too small: 0.67 m × 0.33 m, and the answer says so
+    let (status, small) = json_of(
+        app.post(
+            "/v1/decompose",
+            &json!({ "map": grid_map(&r.pgm(), 0.1 / 30.0, origin) }),
+        )
+        .await,
+    )
+    .await;
+    assert_eq!(status, 200, "{small}");
+    let m = &small["map"];
+    let w = &m["warnings"][0];
+    assert_eq!(w["code"], "small_extent", "{m}");
+    let message = w["message"].as_str().unwrap_or_default();
+    assert!(
+        message.contains("0.666667 m × 0.333333 m") && message.contains("resolution"),
+        "{message}"
+    );
+    assert_eq!(m["extent"]["width"], 0.666667, "{m}");
+    // a plan on it and a fleet on it echo the same notes
+    let plan = json!({"map": grid_map(&r.pgm(), 0.1, origin), "start": [0.5, 0.5],
+        "goal": [17.0, 8.0], "speed": 1.0, "parameters": {"clearance": 0.1}});
+    let (status, p) = json_of(app.post("/v1/plan", &plan).await).await;
+    assert_eq!(status, 200, "{p}");
+    assert_eq!(p["map"]["extent"], d["map"]["extent"], "{}", p["map"]);
+    assert_eq!(p["map"]["warnings"], json!([]), "{}", p["map"]);
+    let fleet = json!({"map": grid_map(&r.pgm(), 0.1, origin), "speed": 1.0,
+        "parameters": {"clearance": 0.2, "certificate": "tube", "tube_radius": 0.1,
+            "max_speed": 2.0, "disturbance_bound": 0.05},
+        "robots": [{"id": "a", "start": [0.5, 0.5], "goal": [17.0, 8.0]}]});
+    let (status, f) = json_of(app.post("/v1/fleet/plan", &fleet).await).await;
+    assert_eq!(status, 200, "{f}");
+    assert_eq!(f["map"]["extent"], d["map"]["extent"], "{}", f["map"]);
+    assert_eq!(f["map"]["grid"]["resolution"], 0.1, "{}", f["map"]);
+}
+
+#[tokio::test]
+async fn a_simplified_outline_is_warned_of_with_its_vertex_counts() {
+    let app = spawn().await;
+    // a room of 6 m × 4 m at 0.05 m with a staircase wall across a corner
+    let mut r = Raster::new(120, 80, FREE);
+    for k in 0..40 {
+        r.fill(80 + k, 0, 81 + k, 40 - k, WALL);
+    }
+    let map = grid_map(&r.pgm(), 0.05, [0.0, 0.0, 0.0]);
+    let (status, d) = json_of(app.post("/v1/decompose", &json!({ "map": map })).await).await;
+    assert_eq!(status, 200, "{d}");
+    let g = &d["map"]["grid"];
+    let (traced, used) = (g["traced_vertices"].as_u64(), g["vertices"].as_u64());
+    assert!(used < traced, "{g}");
+    let warnings = d["map"]["warnings"].as_array().cloned().unwrap_or_default();
+    let w = warnings
+        .iter()
+        .find(|w| w["code"] == "simplified")
+        .unwrap_or_else(|| panic!("no simplified warning: {warnings:?}"));
+    let message = w["message"].as_str().unwrap_or_default();
+    assert!(
+        message.contains(&format!(
+            "from {} traced vertices to {}",
+            traced.unwrap_or(0),
+            used.unwrap_or(0)
+        )) && message.contains("tolerance 0.05 m, the default of one cell"),
+        "{message}"
+    );
+    // kept as traced, nothing to warn of
+    let mut exact = map;
+    exact["occupancy_grid"]["tolerance"] = json!(0.0);
+    let (_, e) = json_of(app.post("/v1/decompose", &json!({ "map": exact })).await).await;
+    assert_eq!(e["map"]["warnings"], json!([]), "{}", e["map"]);
+    // ignored regions and removed obstacles are warned of too
+    let mut two = Raster::new(60, 40, FREE);
+    two.fill(40, 0, 42, 40, WALL);
+    two.fill(10, 10, 11, 11, WALL);
+    let mut map = grid_map(&two.pgm(), 0.1, [0.0, 0.0, 0.0]);
+    map["occupancy_grid"]["min_area"] = json!(0.02);
+    let (_, t) = json_of(app.post("/v1/decompose", &json!({ "map": map })).await).await;
+    let codes: Vec<&str> = t["map"]["warnings"]
+        .as_array()
+        .map(|ws| ws.iter().filter_map(|w| w["code"].as_str()).collect())
+        .unwrap_or_default();
+    assert_eq!(
+        codes,
+        ["ignored_regions", "removed_obstacles"],
+        "{}",
+        t["map"]
+    );
+}
+
+#[tokio::test]
+async fn coordinates_read_from_a_ros_grid_have_at_most_six_decimals_and_its_plan_certifies() {
+    let app = spawn().await;
+    // the warehouse at 0.05 m (10 m × 5 m) from an origin that is no multiple of the cell
+    let r = warehouse();
+    let origin = [-1.3, -0.7, 0.0];
+    let map = grid_map(&r.pgm(), 0.05, origin);
+    let (status, d) = json_of(app.post("/v1/decompose", &json!({ "map": map })).await).await;
+    assert_eq!(status, 200, "{d}");
+    let mut fine = Vec::new();
+    finer_than_a_micrometre(&d["cells"], "/cells", &mut fine);
+    finer_than_a_micrometre(&d["map"]["extent"], "/map/extent", &mut fine);
+    assert!(
+        fine.is_empty(),
+        "{} coordinates: {:?}",
+        fine.len(),
+        &fine[..fine.len().min(10)]
+    );
+    // the rounded cells still lie in the grid's free cells
+    assert_cells_in_raster(&cells_of(&d), &r, 0.05, origin);
+    let req = json!({"map": map, "start": [0.0, 0.0], "goal": [7.5, 3.5], "speed": 1.0,
+        "parameters": {"clearance": 0.05}});
+    let (status, plan) = json_of(app.post("/v1/plan", &req).await).await;
+    assert_eq!(status, 200, "{plan}");
+    assert_eq!(plan["result"]["status"], "certified", "{}", plan["result"]);
+    assert_cells_in_raster(&cells_of(&plan["scenario"]), &r, 0.05, origin);
+}
+
+#[tokio::test]
+async fn a_decomposition_leaves_out_its_cells_when_asked_and_says_how_many() {
+    let app = spawn().await;
+    let map = grid_map(&warehouse().pgm(), 0.1, [0.0, 0.0, 0.0]);
+    let body = json!({ "map": map });
+    let (status, full) = json_of(app.post("/v1/decompose", &body).await).await;
+    assert_eq!(status, 200, "{full}");
+    assert!(full.get("omitted").is_none(), "{}", full["omitted"]);
+    let cells = full["cells"].as_array().map_or(0, Vec::len);
+    let overlaps = full["overlaps"].as_array().map_or(0, Vec::len);
+    assert!(cells > 1 && overlaps > 0);
+    let (status, lean) = json_of(app.post("/v1/decompose?omit=cells", &body).await).await;
+    assert_eq!(status, 200, "{lean}");
+    assert_eq!(lean["cells"], json!([]));
+    assert_eq!(lean["overlaps"], full["overlaps"]);
+    assert_eq!(
+        lean["omitted"],
+        json!([{"pointer": "/cells", "count": cells}])
+    );
+    assert_eq!(lean["map"], full["map"]);
+    assert_eq!(lean["free_area"], full["free_area"]);
+    let (status, bare) = json_of(app.post("/v1/decompose?omit=cells,overlaps", &body).await).await;
+    assert_eq!(status, 200, "{bare}");
+    assert_eq!(
+        (&bare["cells"], &bare["overlaps"]),
+        (&json!([]), &json!([]))
+    );
+    assert_eq!(
+        bare["omitted"],
+        json!([{"pointer": "/cells", "count": cells}, {"pointer": "/overlaps", "count": overlaps}])
+    );
+    // anything else is refused with its pointer, before the map is read
+    for bad in ["polygons", "cells,", ""] {
+        let (status, code, pointers, p) =
+            problem_of(app.post(&format!("/v1/decompose?omit={bad}"), &body).await).await;
+        assert_eq!(
+            (status, code.as_str()),
+            (422, "invalid_document"),
+            "{bad}: {p}"
+        );
+        assert_eq!(pointers, vec!["/omit".to_string()], "{p}");
+        assert_eq!(p["errors"][0]["code"], "out_of_range", "{p}");
+    }
+    // a parameter the route does not take is a 400, as on every route
+    let (status, code, pointers, _) =
+        problem_of(app.post("/v1/decompose?cells=omit", &body).await).await;
+    assert_eq!((status, code.as_str()), (400, "invalid_query"));
+    assert_eq!(pointers, vec!["/cells".to_string()]);
+}
