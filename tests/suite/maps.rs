@@ -1046,7 +1046,11 @@ async fn a_grid_read_with_a_wrong_resolution_is_warned_of_and_its_extent_echoed(
         (m["grid"]["width"].as_u64(), m["grid"]["height"].as_u64()),
         (Some(200), Some(100))
     );
-    assert_eq!(m["free_area"], d["free_area"], "{m}");
+    let free = d["free_area"].as_f64().unwrap_or_default();
+    assert!(
+        (m["free_area"].as_f64().unwrap_or_default() - free).abs() <= 1e-6,
+        "{m}"
+    );
     assert_eq!(m["warnings"], json!([]), "{m}");
     // the same image with a resolution 30 times too small: 0.67 m × 0.33 m, and the answer says so
     let (status, small) = json_of(

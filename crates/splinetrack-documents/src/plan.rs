@@ -87,8 +87,8 @@ pub struct OmittedDoc {
 #[serde(deny_unknown_fields)]
 pub struct DecomposeQuery {
     /// A comma-separated list of the answer's heavy members to leave out: `cells` (the cell
-    /// polygons: a large map's answer is mostly these) and `overlaps`. Each is then an empty
-    /// list, and the answer's `omitted` says how many items it had. Default: nothing left out.
+    /// polygons) and `overlaps` (the pairs of overlapping cells); a large map's answer is mostly
+    /// these. Each is then an empty list, and the answer's `omitted` says how many items it had. Default: nothing left out.
     /// Any other value is refused (422 `out_of_range` at `/omit`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[param(pattern = "^(cells|overlaps)(,(cells|overlaps))*$")]

@@ -163,7 +163,7 @@ pub struct GridMergedDoc {
 #[serde(deny_unknown_fields)]
 pub struct RegionDoc {
     pub cells: usize,
-    /// m².
+    /// m², rounded to 10⁻⁶ m².
     pub area: f64,
     /// A point of it (a cell's centre for a free component, the mean of the corners for an
     /// obstacle), in the map's frame.
@@ -695,7 +695,7 @@ fn grid_notes(grid: &OccupancyGrid, read: &GridSpace, tolerance: f64) -> GridNot
             .take(MAX_LISTED)
             .map(|r| RegionDoc {
                 cells: r.cells,
-                area: r.area,
+                area: super::notes::round_area(r.area),
                 at: [round_coordinate(r.at.x), round_coordinate(r.at.y)],
             })
             .collect()

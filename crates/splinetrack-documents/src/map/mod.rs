@@ -125,7 +125,7 @@ pub struct MapNotesDoc {
     /// The map's bounding box as read (coordinates rounded to 1 µm).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub extent: Option<ExtentDoc>,
-    /// The area of the free space used (m²).
+    /// The area of the free space used (m², rounded to 10⁻⁶ m²).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub free_area: Option<f64>,
     /// What the client may not have expected of the map, each with a stable `code`: a grid too

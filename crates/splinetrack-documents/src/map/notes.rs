@@ -73,6 +73,12 @@ pub enum MapWarningCode {
     SeparatedCells,
 }
 
+/// An area (m²) for the notes, rounded to 10⁻⁶ m² as coordinates are to 10⁻⁶ m: the products of
+/// a cell count and the resolution squared read `0.010000000000000002` otherwise.
+pub(crate) fn round_area(a: f64) -> f64 {
+    round_coordinate(a)
+}
+
 /// What kind of map the notes are of: which warnings apply.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum MapKind {
@@ -133,7 +139,7 @@ pub(crate) fn echo(mut notes: MapNotesDoc, space: &FreeSpace, kind: MapKind) -> 
         ));
     }
     notes.extent = Some(extent);
-    notes.free_area = Some(space.area());
+    notes.free_area = Some(round_area(space.area()));
     notes.warnings = warnings;
     notes
 }
