@@ -338,7 +338,8 @@ fn documents() -> Vec<(&'static str, Vec<Value>)> {
 }
 
 /// The fleet example's answer, with the members its plans could have and do not: a map's notes
-/// (a merge, an occupancy grid's, with an ignored and a removed region) and a cell's diagnosis.
+/// (a merge, an occupancy grid's, with an ignored and a removed region, the extent and a warning)
+/// and a cell's diagnosis.
 fn fleet_answer_with_every_member() -> Value {
     let mut fleet = crate::helpers::cli_json(&["fleet", "examples/fleet-crossing.json"]);
     let region = json!({"cells": 3, "area": 0.75, "at": [1, 1]});
@@ -352,7 +353,10 @@ fn fleet_answer_with_every_member() -> Value {
                  "ignored": [region], "ignored_count": 1, "removed": [region],
                  "removed_count": 1,
                  "merged": [{"into": "hole", "obstacles": 2, "at": [[1, 1], [2, 1]]}],
-                 "merged_count": 1}
+                 "merged_count": 1, "resolution": 0.25},
+        "extent": {"min": [0, 0], "max": [10, 4], "width": 10, "height": 4},
+        "free_area": 38.0,
+        "warnings": [{"code": "ignored_regions", "message": "1 free region(s) … were ignored"}]
     });
     plan["result"]["cells"][0]["diagnosis"] = json!({
         "message": "slow down", "blocking": ["max_speed"], "required_max_gain": null,
