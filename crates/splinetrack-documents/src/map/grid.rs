@@ -13,6 +13,7 @@ use utoipa::ToSchema;
 use crate::bounds::COORDINATE;
 use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
+use splinetrack_core::geometry::round_coordinate;
 use splinetrack_core::geometry::{
     FreeSpace, GridError, GridMode, GridPose, GridReading, GridSettings, GridSpace, MergeInto,
     OccupancyGrid, Pick, Region, P2,
@@ -112,6 +113,9 @@ pub struct GridNotesDoc {
     /// Cells across and up.
     pub width: usize,
     pub height: usize,
+    /// The side of a cell (m): the occupancy grid's `resolution`, a MAPF grid's `cell_size`.
+    #[serde(default)]
+    pub resolution: f64,
     /// Vertices of the exactly traced outline of the free component used, and of the outline used.
     pub traced_vertices: usize,
     pub vertices: usize,
@@ -136,6 +140,10 @@ pub struct GridNotesDoc {
     pub merged: Vec<GridMergedDoc>,
     #[serde(default)]
     pub merged_count: usize,
+    /// Vertices of the traced rings that were simplified (the outline and the obstacles kept)
+    /// and of the rings used: what the `simplified` warning reports (not on the wire).
+    #[serde(skip)]
+    pub simplification: (usize, usize),
 }
 
 /// Obstacles of a grid, as traced, that became one obstacle or part of the outline.
@@ -155,7 +163,7 @@ pub struct GridMergedDoc {
 #[serde(deny_unknown_fields)]
 pub struct RegionDoc {
     pub cells: usize,
-    /// m².
+    /// m², rounded to 10⁻⁶ m².
     pub area: f64,
     /// A point of it (a cell's centre for a free component, the mean of the corners for an
     /// obstacle), in the map's frame.
@@ -687,14 +695,15 @@ fn grid_notes(grid: &OccupancyGrid, read: &GridSpace, tolerance: f64) -> GridNot
             .take(MAX_LISTED)
             .map(|r| RegionDoc {
                 cells: r.cells,
-                area: r.area,
-                at: [r.at.x, r.at.y],
+                area: super::notes::round_area(r.area),
+                at: [round_coordinate(r.at.x), round_coordinate(r.at.y)],
             })
             .collect()
     };
     GridNotesDoc {
         width: grid.width(),
         height: grid.height(),
+        resolution: grid.resolution(),
         traced_vertices: read.traced_vertices,
         vertices: read.vertices,
         simplified: read.simplified,
@@ -718,10 +727,11 @@ fn grid_notes(grid: &OccupancyGrid, read: &GridSpace, tolerance: f64) -> GridNot
                     .obstacles
                     .iter()
                     .take(MAX_LISTED)
-                    .map(|p| [p.x, p.y])
+                    .map(|p| [round_coordinate(p.x), round_coordinate(p.y)])
                     .collect(),
             })
             .collect(),
         merged_count: read.merged.len(),
+        simplification: (read.kept_vertices, read.used_vertices),
     }
 }
