@@ -34,8 +34,10 @@ from splinetrack_client.models import (
     ControllerDoc,
     DecomposeReport,
     DecomposeRequestDoc,
+    ExtentDoc,
     FleetPlanReport,
     FleetPlanRequestDoc,
+    MapNotesDoc,
     PlanReport,
     PlanRequestDoc,
     Problem,
@@ -128,6 +130,13 @@ def main(base: str) -> None:
     check("the grid's free space is cut into cells", len(cells.cells) >= 4, len(cells.cells))
     # the hall's free area, less walls, shelves and the simplification's margin
     check("its free area is the hall's", 60.0 < cells.free_area < 83.0, cells.free_area)
+    extent = cells.map_.extent if isinstance(cells.map_, MapNotesDoc) else None
+    check(
+        "the answer echoes the grid's extent",
+        isinstance(extent, ExtentDoc)
+        and (extent.min_, extent.max_) == ([-2.0, -1.5], [10.0, 6.5]),
+        extent.to_dict() if isinstance(extent, ExtentDoc) else extent,
+    )
 
     # the robot starts (map frame) in the western room and ends in the eastern one, via a door
     start, goal = [0.0, 0.0], [8.5, 5.0]
