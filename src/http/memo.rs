@@ -13,6 +13,7 @@ use std::sync::Arc;
 use axum::body::Bytes;
 
 use crate::service::cache::ClockCache;
+use crate::service::metrics::Registry;
 
 pub const MEMO_MAX_BODY: usize = 16 * 1024;
 pub const MEMO_ENTRIES: usize = 1024;
@@ -70,6 +71,15 @@ impl BodyMemo {
 
     pub fn hits(&self) -> u64 {
         self.cache.hits.get()
+    }
+
+    /// Registers `splinetrack_body_memo_hits_total` in `registry`, once.
+    pub fn register_metrics(&self, registry: &mut Registry) {
+        registry.register(
+            "splinetrack_body_memo_hits",
+            "Scenario POSTs answered from the exact-body memo (no parse, no validation)",
+            self.cache.hits.clone(),
+        );
     }
 }
 

@@ -1,46 +1,225 @@
 //! Request counts and latency histograms per route, method and status, the access log line, and
 //! the connections' counts (open, closed by a limit) and the body budget in use.
+//!
+//! Every label is typed and bounded: methods are the nine of HTTP or `other`, routes are the
+//! router's templates or `unmatched`, statuses are the ones the server answers; so no request
+//! adds a series.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::collections::HashSet;
+use std::sync::{Arc, OnceLock, RwLock};
 use std::time::Instant;
 
 use axum::extract::{MatchedPath, Request, State};
+use axum::http::Method;
 use axum::middleware::Next;
 use axum::response::Response;
 
-use super::extract::Arrival;
-use std::collections::HashMap;
-use std::sync::RwLock;
-
-use axum::http::Method;
-
 use super::budget::BodyBudget;
-use crate::service::metrics::{escape, header, sample, Counter, Histogram, LATENCY_BUCKETS};
+use super::extract::Arrival;
+use crate::service::metrics::{
+    counter_family, gauges, histogram_family, latency_histogram, Collector, Counter,
+    DescriptorEncoder, EncodeLabelSet, Family, Gauge, HistogramFamily, Registry,
+};
 
-/// One request series: a count and a latency histogram.
-struct Series {
-    count: Counter,
-    latency: Histogram,
+/// A request's method: the methods of RFC 9110 by name, any other token as `other`, so that no
+/// request can add a series (a made-up method would otherwise be a label forever).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum MethodLabel {
+    Get,
+    Head,
+    Post,
+    Put,
+    Delete,
+    Patch,
+    Options,
+    Trace,
+    Connect,
+    Other,
 }
 
-/// The series of one route template, by method and status.
-type ByMethodStatus = HashMap<(&'static str, u16), Arc<Series>>;
+impl MethodLabel {
+    pub fn of(method: &Method) -> MethodLabel {
+        match method.as_str() {
+            "GET" => MethodLabel::Get,
+            "HEAD" => MethodLabel::Head,
+            "POST" => MethodLabel::Post,
+            "PUT" => MethodLabel::Put,
+            "DELETE" => MethodLabel::Delete,
+            "PATCH" => MethodLabel::Patch,
+            "OPTIONS" => MethodLabel::Options,
+            "TRACE" => MethodLabel::Trace,
+            "CONNECT" => MethodLabel::Connect,
+            _ => MethodLabel::Other,
+        }
+    }
 
-/// Series by route template (`/v1/scenarios/{id}`, never the raw path, so the number of series
-/// stays bounded; unknown paths are `unmatched`), then by method and status. Looking an existing
-/// series up allocates nothing (a read lock, a `&str` key, then a `(&str, u16)` key).
+    pub fn name(self) -> &'static str {
+        match self {
+            MethodLabel::Get => "GET",
+            MethodLabel::Head => "HEAD",
+            MethodLabel::Post => "POST",
+            MethodLabel::Put => "PUT",
+            MethodLabel::Delete => "DELETE",
+            MethodLabel::Patch => "PATCH",
+            MethodLabel::Options => "OPTIONS",
+            MethodLabel::Trace => "TRACE",
+            MethodLabel::Connect => "CONNECT",
+            MethodLabel::Other => "other",
+        }
+    }
+}
+
+/// A route template (`/v1/scenarios/{id}`, never the raw path), or `unmatched`. Made only from
+/// the router's [`MatchedPath`], so the values are the router's templates: bounded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct RouteLabel(&'static str);
+
+impl RouteLabel {
+    pub const UNMATCHED: RouteLabel = RouteLabel("unmatched");
+
+    pub fn of(matched: Option<&MatchedPath>) -> RouteLabel {
+        matched.map_or(Self::UNMATCHED, |m| RouteLabel(intern(m.as_str())))
+    }
+
+    pub fn name(self) -> &'static str {
+        self.0
+    }
+}
+
+/// The one `&'static str` of a route template. Each template is kept once per process (the
+/// router's templates are a fixed set), so looking one up allocates nothing after its first
+/// request.
+fn intern(template: &str) -> &'static str {
+    static TEMPLATES: OnceLock<RwLock<HashSet<&'static str>>> = OnceLock::new();
+    let templates = TEMPLATES.get_or_init(RwLock::default);
+    if let Some(t) = templates
+        .read()
+        .unwrap_or_else(|p| p.into_inner())
+        .get(template)
+    {
+        return t;
+    }
+    let mut w = templates.write().unwrap_or_else(|p| p.into_inner());
+    if let Some(t) = w.get(template) {
+        return t;
+    }
+    let t: &'static str = Box::leak(template.into());
+    w.insert(t);
+    t
+}
+
+/// Which pool of connections a connection is in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ConnPool {
+    Normal,
+    /// Kept for health checks.
+    Reserve,
+}
+
+impl ConnPool {
+    pub fn name(self) -> &'static str {
+        match self {
+            ConnPool::Normal => "normal",
+            ConnPool::Reserve => "reserve",
+        }
+    }
+}
+
+/// Why the connection layer closed a connection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum CloseReason {
+    HeaderTimeout,
+    IdleTimeout,
+    WriteTimeout,
+    Evicted,
+    Refused,
+    ReserveRefused,
+}
+
+impl CloseReason {
+    const ALL: [CloseReason; 6] = [
+        CloseReason::HeaderTimeout,
+        CloseReason::IdleTimeout,
+        CloseReason::WriteTimeout,
+        CloseReason::Evicted,
+        CloseReason::Refused,
+        CloseReason::ReserveRefused,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            CloseReason::HeaderTimeout => "header_timeout",
+            CloseReason::IdleTimeout => "idle_timeout",
+            CloseReason::WriteTimeout => "write_timeout",
+            CloseReason::Evicted => "evicted",
+            CloseReason::Refused => "refused",
+            CloseReason::ReserveRefused => "reserve_refused",
+        }
+    }
+}
+
+/// The body budget's two numbers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BudgetState {
+    InUse,
+    Limit,
+}
+
+impl BudgetState {
+    pub fn name(self) -> &'static str {
+        match self {
+            BudgetState::InUse => "in_use",
+            BudgetState::Limit => "limit",
+        }
+    }
+}
+
+crate::label_value!(MethodLabel, RouteLabel, ConnPool, CloseReason, BudgetState);
+
+/// The labels of a request's series, in this order.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+pub struct RequestLabels {
+    pub method: MethodLabel,
+    pub route: RouteLabel,
+    pub status: u16,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+pub struct PoolLabels {
+    pub pool: ConnPool,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+pub struct CloseLabels {
+    pub reason: CloseReason,
+}
+
+/// A status the connection layer answered itself (400, 414, 431).
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+pub struct ProtocolLabels {
+    pub status: u16,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+pub struct BudgetLabels {
+    pub state: BudgetState,
+}
+
+/// Request counts and latencies by method, route template and status, and the connections'.
 pub struct HttpMetrics {
-    series: RwLock<HashMap<String, ByMethodStatus>>,
+    requests: Family<RequestLabels, Counter>,
+    latency: HistogramFamily<RequestLabels>,
     pub connections: ConnMetrics,
     pub body_budget: Arc<BodyBudget>,
 }
 
-/// What the connection layer counts (`super::server`).
-#[derive(Debug, Default)]
+/// What the connection layer counts (`super::server`): families, and handles into them.
+#[derive(Debug)]
 pub struct ConnMetrics {
-    pub open_normal: AtomicUsize,
-    pub open_reserve: AtomicUsize,
+    open: Family<PoolLabels, Gauge>,
+    pub open_normal: Gauge,
+    pub open_reserve: Gauge,
+    closed: Family<CloseLabels, Counter>,
     pub header_timeout: Counter,
     pub idle_timeout: Counter,
     pub write_timeout: Counter,
@@ -49,184 +228,135 @@ pub struct ConnMetrics {
     pub reserve_refused: Counter,
     pub accept_errors: Counter,
     /// Answers the connection layer made itself: 400, 414, 431.
+    protocol: Family<ProtocolLabels, Counter>,
     pub bad_request: Counter,
     pub uri_too_long: Counter,
     pub headers_too_large: Counter,
 }
 
+impl Default for ConnMetrics {
+    fn default() -> Self {
+        let open: Family<PoolLabels, Gauge> = Family::default();
+        let closed = counter_family(CloseReason::ALL.map(|reason| CloseLabels { reason }));
+        let protocol = counter_family([400, 414, 431].map(|status| ProtocolLabels { status }));
+        let pool = |pool| open.get_or_create_owned(&PoolLabels { pool });
+        let close = |reason| closed.get_or_create_owned(&CloseLabels { reason });
+        let status = |status| protocol.get_or_create_owned(&ProtocolLabels { status });
+        ConnMetrics {
+            open_normal: pool(ConnPool::Normal),
+            open_reserve: pool(ConnPool::Reserve),
+            header_timeout: close(CloseReason::HeaderTimeout),
+            idle_timeout: close(CloseReason::IdleTimeout),
+            write_timeout: close(CloseReason::WriteTimeout),
+            evicted: close(CloseReason::Evicted),
+            refused: close(CloseReason::Refused),
+            reserve_refused: close(CloseReason::ReserveRefused),
+            accept_errors: Counter::default(),
+            bad_request: status(400),
+            uri_too_long: status(414),
+            headers_too_large: status(431),
+            open,
+            closed,
+            protocol,
+        }
+    }
+}
+
 impl ConnMetrics {
-    fn encode(&self, out: &mut String) {
-        let name = "splinetrack_http_connections";
-        header(
-            out,
-            name,
-            "gauge",
-            "Open connections by pool: normal, or the reserve kept for health checks.",
+    fn register(&self, registry: &mut Registry) {
+        registry.register(
+            "splinetrack_http_connections",
+            "Open connections by pool: normal, or the reserve kept for health checks",
+            self.open.clone(),
         );
-        for (pool, n) in [
-            ("normal", &self.open_normal),
-            ("reserve", &self.open_reserve),
-        ] {
-            sample(
-                out,
-                name,
-                &format!("pool=\"{pool}\""),
-                n.load(Ordering::Relaxed),
-            );
-        }
-        let name = "splinetrack_http_connections_closed_total";
-        header(
-            out,
-            name,
-            "counter",
+        registry.register(
+            "splinetrack_http_connections_closed",
             "Connections closed by a limit: head, idle or write timeout, evicted at the cap for a \
-             new one, refused over the cap and the reserve, answered 503 on the reserve.",
+             new one, refused over the cap and the reserve, answered 503 on the reserve",
+            self.closed.clone(),
         );
-        for (reason, c) in [
-            ("header_timeout", &self.header_timeout),
-            ("idle_timeout", &self.idle_timeout),
-            ("write_timeout", &self.write_timeout),
-            ("evicted", &self.evicted),
-            ("refused", &self.refused),
-            ("reserve_refused", &self.reserve_refused),
-        ] {
-            sample(out, name, &format!("reason=\"{reason}\""), c.get());
-        }
-        let name = "splinetrack_http_protocol_errors_total";
-        header(
-            out,
-            name,
-            "counter",
+        registry.register(
+            "splinetrack_http_protocol_errors",
             "Requests answered by the connection layer before routing: unparsable (400), target \
-             too long (414), head too large (431).",
+             too long (414), head too large (431)",
+            self.protocol.clone(),
         );
-        for (status, c) in [
-            ("400", &self.bad_request),
-            ("414", &self.uri_too_long),
-            ("431", &self.headers_too_large),
-        ] {
-            sample(out, name, &format!("status=\"{status}\""), c.get());
-        }
-        let name = "splinetrack_http_accept_errors_total";
-        header(
-            out,
-            name,
-            "counter",
-            "Failed accepts that made the listener back off (e.g. out of file descriptors).",
+        registry.register(
+            "splinetrack_http_accept_errors",
+            "Failed accepts that made the listener back off (e.g. out of file descriptors)",
+            self.accept_errors.clone(),
         );
-        sample(out, name, "", self.accept_errors.get());
     }
 }
 
 impl HttpMetrics {
     pub fn new(body_budget: Arc<BodyBudget>) -> Self {
         HttpMetrics {
-            series: RwLock::default(),
+            requests: Family::default(),
+            latency: histogram_family(latency_histogram),
             connections: ConnMetrics::default(),
             body_budget,
         }
     }
 
-    pub fn record(&self, method: &Method, route: &str, status: u16, seconds: f64) {
-        let key = (method_label(method), status);
-        let found = self
-            .series
-            .read()
-            .unwrap_or_else(|p| p.into_inner())
-            .get(route)
-            .and_then(|m| m.get(&key).cloned());
-        let series = match found {
-            Some(s) => s,
-            None => self
-                .series
-                .write()
-                .unwrap_or_else(|p| p.into_inner())
-                .entry(route.to_string())
-                .or_default()
-                .entry(key)
-                .or_insert_with(|| {
-                    Arc::new(Series {
-                        count: Counter::default(),
-                        latency: Histogram::new(LATENCY_BUCKETS),
-                    })
-                })
-                .clone(),
+    /// Counts one answered request.
+    pub fn record(&self, method: &Method, route: RouteLabel, status: u16, seconds: f64) {
+        let labels = RequestLabels {
+            method: MethodLabel::of(method),
+            route,
+            status,
         };
-        series.count.inc();
-        series.latency.observe(seconds);
+        self.requests.get_or_create(&labels).inc();
+        self.latency.get_or_create(&labels).observe(seconds);
     }
 
-    /// Every series with its rendered labels, sorted so the output is stable.
-    fn snapshot(&self) -> Vec<(String, Arc<Series>)> {
-        let map = self.series.read().unwrap_or_else(|p| p.into_inner());
-        let mut v: Vec<(String, Arc<Series>)> = map
-            .iter()
-            .flat_map(|(route, by)| {
-                by.iter().map(move |((method, status), s)| {
-                    (
-                        format!(
-                            "method=\"{}\",route=\"{}\",status=\"{status}\"",
-                            method,
-                            escape(route)
-                        ),
-                        s.clone(),
-                    )
-                })
-            })
-            .collect();
-        v.sort_by(|a, b| a.0.cmp(&b.0));
-        v
-    }
-
-    pub fn encode(&self, out: &mut String) {
-        let all = self.snapshot();
-        let name = "splinetrack_http_requests_total";
-        header(
-            out,
-            name,
-            "counter",
-            "HTTP requests by method, route template and status.",
+    /// Registers the HTTP series in `registry`, once.
+    pub fn register(&self, registry: &mut Registry) {
+        registry.register(
+            "splinetrack_http_requests",
+            "HTTP requests by method, route template and status",
+            self.requests.clone(),
         );
-        for (labels, s) in &all {
-            sample(out, name, labels, s.count.get());
-        }
-        let name = "splinetrack_http_request_duration_seconds";
-        header(
-            out,
-            name,
-            "histogram",
-            "HTTP request latency (until the response head) by method, route template and status.",
+        registry.register(
+            "splinetrack_http_request_duration_seconds",
+            "HTTP request latency (until the response head) by method, route template and status",
+            self.latency.clone(),
         );
-        for (labels, s) in &all {
-            s.latency.encode(out, name, labels);
-        }
-        self.connections.encode(out);
-        let name = "splinetrack_http_body_budget_bytes";
-        header(
-            out,
-            name,
-            "gauge",
-            "Bytes of request bodies held in memory now (`in_use`) and the budget (`limit`).",
-        );
-        sample(out, name, "state=\"in_use\"", self.body_budget.in_use());
-        sample(out, name, "state=\"limit\"", self.body_budget.total());
+        self.connections.register(registry);
+        registry.register_collector(Box::new(BudgetGauge(self.body_budget.clone())));
     }
 }
 
-/// The label of `method`: the methods of RFC 9110 by name, any other token as `other`, so that
-/// no request can add a series (a made-up method would otherwise be a label forever).
-fn method_label(method: &Method) -> &'static str {
-    match method.as_str() {
-        "GET" => "GET",
-        "HEAD" => "HEAD",
-        "POST" => "POST",
-        "PUT" => "PUT",
-        "DELETE" => "DELETE",
-        "PATCH" => "PATCH",
-        "OPTIONS" => "OPTIONS",
-        "TRACE" => "TRACE",
-        "CONNECT" => "CONNECT",
-        _ => "other",
+/// `splinetrack_http_body_budget_bytes`, read at scrape time.
+struct BudgetGauge(Arc<BodyBudget>);
+
+impl std::fmt::Debug for BudgetGauge {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("BudgetGauge")
+    }
+}
+
+impl Collector for BudgetGauge {
+    fn encode(&self, mut encoder: DescriptorEncoder) -> Result<(), std::fmt::Error> {
+        gauges::family(
+            &mut encoder,
+            "splinetrack_http_body_budget_bytes",
+            "Bytes of request bodies held in memory now (`in_use`) and the budget (`limit`).",
+            [
+                (
+                    BudgetLabels {
+                        state: BudgetState::InUse,
+                    },
+                    self.0.in_use() as u64,
+                ),
+                (
+                    BudgetLabels {
+                        state: BudgetState::Limit,
+                    },
+                    self.0.total() as u64,
+                ),
+            ],
+        )
     }
 }
 
@@ -238,8 +368,7 @@ pub async fn track(
 ) -> Response {
     let start = Instant::now();
     req.extensions_mut().insert(Arrival(start));
-    let route = req.extensions().get::<MatchedPath>().cloned();
-    let route = route.as_ref().map_or("unmatched", MatchedPath::as_str);
+    let route = RouteLabel::of(req.extensions().get::<MatchedPath>());
     let method = req.method().clone();
     let resp = next.run(req).await;
     let seconds = start.elapsed().as_secs_f64();
@@ -247,7 +376,7 @@ pub async fn track(
     tracing::info!(
         target: "splinetrack::access",
         method = %method,
-        route = %route,
+        route = route.name(),
         status,
         latency_ms = seconds * 1e3,
         "answered"

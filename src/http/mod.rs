@@ -40,6 +40,7 @@ use tower_http::set_header::SetResponseHeaderLayer;
 use tower_http::trace::TraceLayer;
 
 use crate::config::{LogFormat, ServeConfig, StoreConfig};
+use crate::service::metrics::Registry;
 use crate::service::store::redis::RedisBackend;
 use crate::service::store::SharedStore;
 use crate::service::{panic_message, CellSolver, Clarabel, Service};
@@ -236,6 +237,12 @@ impl Application {
         };
         let service = Service::new(config.service(), solver, shared)?;
         let budget = Arc::new(BodyBudget::new(config.connections.body_budget));
+        let metrics = Arc::new(HttpMetrics::new(budget.clone()));
+        let memo = Arc::new(memo::BodyMemo::new(config.cache_entries));
+        let mut registry = Registry::default();
+        metrics.register(&mut registry);
+        service.register_metrics(&mut registry);
+        memo.register_metrics(&mut registry);
         let state = AppState {
             service,
             settings: Arc::new(HttpSettings {
@@ -248,8 +255,9 @@ impl Application {
                 body_timeout: config.connections.body_timeout,
             }),
             readiness: Readiness::new(),
-            metrics: Arc::new(HttpMetrics::new(budget.clone())),
-            memo: Arc::new(memo::BodyMemo::new(config.cache_entries)),
+            metrics,
+            registry: Arc::new(registry),
+            memo,
             budget,
         };
         let router = router(state.clone(), extra);

@@ -478,9 +478,8 @@ impl Registry {
 
     fn publish(&self, p: &Pools) {
         let m = &self.metrics.connections;
-        m.open_normal.store(p.normal.conns.len(), Ordering::Relaxed);
-        m.open_reserve
-            .store(p.reserve.conns.len(), Ordering::Relaxed);
+        m.open_normal.set(p.normal.conns.len() as i64);
+        m.open_reserve.set(p.reserve.conns.len() as i64);
     }
 
     /// Requests in flight on every connection.

@@ -8,6 +8,7 @@ use std::time::Duration;
 use super::budget::BodyBudget;
 use super::memo::BodyMemo;
 use super::metrics::HttpMetrics;
+use crate::service::metrics::Registry;
 use crate::service::Service;
 use splinetrack_core::Limits;
 
@@ -36,6 +37,8 @@ pub struct AppState {
     pub settings: Arc<HttpSettings>,
     pub readiness: Readiness,
     pub metrics: Arc<HttpMetrics>,
+    /// Every series of `/metrics`, registered once at startup.
+    pub registry: Arc<Registry>,
     pub memo: Arc<BodyMemo>,
     /// The request-body bytes all connections may hold at once.
     pub budget: Arc<BodyBudget>,

@@ -35,8 +35,26 @@ pub struct ClockCache<V> {
     pub evictions: Counter,
 }
 
+/// A cache's counts: handles into metric families, or counters of their own.
+#[derive(Debug, Clone, Default)]
+pub struct CacheCounters {
+    pub hits: Counter,
+    pub misses: Counter,
+    pub evictions: Counter,
+}
+
 impl<V: Clone> ClockCache<V> {
     pub fn new(capacity: usize) -> Self {
+        Self::counted(capacity, CacheCounters::default())
+    }
+
+    /// A cache that counts its hits, misses and evictions in `counters`.
+    pub fn counted(capacity: usize, counters: CacheCounters) -> Self {
+        let CacheCounters {
+            hits,
+            misses,
+            evictions,
+        } = counters;
         ClockCache {
             inner: RwLock::new(Inner {
                 index: HashMap::with_capacity(capacity.min(1 << 16)),
@@ -44,9 +62,9 @@ impl<V: Clone> ClockCache<V> {
                 hand: 0,
             }),
             capacity,
-            hits: Counter::default(),
-            misses: Counter::default(),
-            evictions: Counter::default(),
+            hits,
+            misses,
+            evictions,
         }
     }
 

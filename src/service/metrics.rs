@@ -1,28 +1,26 @@
-//! Prometheus primitives and the text exposition format (version 0.0.4), written here: the format is
-//! a few lines per series and a dependency would bring a registry we do not need.
+//! The metric types of the service and the shell: `prometheus-client`'s (the Prometheus project's
+//! client), so that `/metrics` is one [`Registry`] built at startup and encoded by the library.
 //!
-//! Every primitive is lock-free (atomics); callers keep their labelled series in their own maps.
+//! Each part of the service owns its metric families and registers clones of them (they share
+//! their atomics); counters that the code also reads (`Counter::get`) are handles into those
+//! families. Values that are a state rather than a count (queue lengths, cache sizes, the
+//! breaker) are read when `/metrics` is scraped, by a [`Collector`], through [`gauges`].
+//!
+//! Labels are typed: each label set is a struct (`#[derive(EncodeLabelSet)]`) of enums whose
+//! values are a closed list ([`label_value!`](crate::label_value)), so no request can add a series.
 
-use std::fmt::Write as _;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// A monotonically increasing count.
-#[derive(Debug, Default)]
-pub struct Counter(AtomicU64);
+pub use prometheus_client::collector::Collector;
+pub use prometheus_client::encoding::{DescriptorEncoder, EncodeLabelSet, EncodeLabelValue};
+pub use prometheus_client::metrics::counter::Counter;
+pub use prometheus_client::metrics::family::Family;
+pub use prometheus_client::metrics::gauge::Gauge;
+pub use prometheus_client::metrics::histogram::Histogram;
+pub use prometheus_client::registry::Registry;
 
-impl Counter {
-    pub fn inc(&self) {
-        self.add(1);
-    }
-
-    pub fn add(&self, n: u64) {
-        self.0.fetch_add(n, Ordering::Relaxed);
-    }
-
-    pub fn get(&self) -> u64 {
-        self.0.load(Ordering::Relaxed)
-    }
-}
+/// The media type of [`encode`]'s text.
+pub use prometheus_client::encoding::prometheus_text::CONTENT_TYPE;
 
 /// Upper bounds (seconds) for request latencies: 100 µs to 60 s.
 pub const LATENCY_BUCKETS: &[f64] = &[
@@ -30,25 +28,99 @@ pub const LATENCY_BUCKETS: &[f64] = &[
     5.0, 10.0, 30.0, 60.0,
 ];
 
-/// A histogram with fixed bucket bounds. Invariant: `counts[i]` counts observations `≤ bounds[i]`
-/// that are `> bounds[i-1]` (not cumulative; the encoder accumulates), `counts[bounds.len()]` the rest.
-#[derive(Debug)]
-pub struct Histogram {
-    bounds: &'static [f64],
-    counts: Box<[AtomicU64]>,
-    /// Sum of observations in nanoseconds (an integer, so that adding is one atomic operation).
+/// A histogram of latencies ([`LATENCY_BUCKETS`]).
+pub fn latency_histogram() -> Histogram {
+    Histogram::new(LATENCY_BUCKETS.iter().copied())
+}
+
+/// The family of latency histograms by `L` ([`LATENCY_BUCKETS`]).
+pub type HistogramFamily<L> = Family<L, Histogram, fn() -> Histogram>;
+
+/// A family of histograms with the bounds `make` gives each series.
+pub fn histogram_family<L>(make: fn() -> Histogram) -> HistogramFamily<L>
+where
+    L: Clone + std::hash::Hash + Eq,
+{
+    Family::new_with_constructor(make)
+}
+
+/// A family of counters with a series for each of `labels` from the start (at zero), so that a
+/// rate over one of them is defined before its first event.
+pub fn counter_family<L>(labels: impl IntoIterator<Item = L>) -> Family<L, Counter>
+where
+    L: Clone + std::hash::Hash + Eq,
+{
+    let family = Family::default();
+    for l in labels {
+        drop(family.get_or_create(&l));
+    }
+    family
+}
+
+/// Writes `registry` in the Prometheus text format (version 0.0.4; [`CONTENT_TYPE`]).
+pub fn encode(registry: &Registry, out: &mut String) {
+    // writing to a String cannot fail; a collector's error would only cut the text short
+    if let Err(e) = prometheus_client::encoding::prometheus_text::encode(out, registry) {
+        tracing::error!(error = %e, "encoding the metrics failed");
+    }
+}
+
+/// Implements [`EncodeLabelValue`] for an enum of label values by its `name()`.
+#[macro_export]
+macro_rules! label_value {
+    ($($t:ty),* $(,)?) => {$(
+        impl $crate::service::metrics::EncodeLabelValue for $t {
+            fn encode(
+                &self,
+                encoder: &mut prometheus_client::encoding::LabelValueEncoder<'_>,
+            ) -> Result<(), std::fmt::Error> {
+                std::fmt::Write::write_str(encoder, self.name())
+            }
+        }
+    )*};
+}
+
+/// Gauges read at scrape time, for a [`Collector`].
+pub mod gauges {
+    use prometheus_client::encoding::{DescriptorEncoder, EncodeLabelSet, EncodeMetric};
+    use prometheus_client::metrics::gauge::ConstGauge;
+    use prometheus_client::metrics::MetricType;
+
+    /// One gauge without labels.
+    pub fn one(
+        encoder: &mut DescriptorEncoder<'_>,
+        name: &str,
+        help: &str,
+        value: u64,
+    ) -> Result<(), std::fmt::Error> {
+        let m = encoder.encode_descriptor(name, help, None, MetricType::Gauge)?;
+        ConstGauge::new(value).encode(m)
+    }
+
+    /// A gauge family: one series per label set.
+    pub fn family<L: EncodeLabelSet>(
+        encoder: &mut DescriptorEncoder<'_>,
+        name: &str,
+        help: &str,
+        series: impl IntoIterator<Item = (L, u64)>,
+    ) -> Result<(), std::fmt::Error> {
+        let mut m = encoder.encode_descriptor(name, help, None, MetricType::Gauge)?;
+        for (labels, value) in series {
+            ConstGauge::new(value).encode(m.encode_family(&labels)?)?;
+        }
+        Ok(())
+    }
+}
+
+/// The count and the sum of durations, for a mean (not exposed: the retry estimate reads it).
+#[derive(Debug, Default)]
+pub struct Durations {
+    count: AtomicU64,
+    /// In nanoseconds (an integer, so that adding is one atomic operation).
     sum_nanos: AtomicU64,
 }
 
-impl Histogram {
-    pub fn new(bounds: &'static [f64]) -> Self {
-        Histogram {
-            bounds,
-            counts: (0..=bounds.len()).map(|_| AtomicU64::new(0)).collect(),
-            sum_nanos: AtomicU64::new(0),
-        }
-    }
-
+impl Durations {
     /// Records `seconds` (negative and NaN values count as zero).
     pub fn observe(&self, seconds: f64) {
         let s = if seconds.is_finite() && seconds > 0.0 {
@@ -56,106 +128,95 @@ impl Histogram {
         } else {
             0.0
         };
-        let i = self.bounds.partition_point(|&b| b < s);
-        self.counts[i].fetch_add(1, Ordering::Relaxed);
+        self.count.fetch_add(1, Ordering::Relaxed);
         self.sum_nanos
             .fetch_add((s * 1e9).min(u64::MAX as f64) as u64, Ordering::Relaxed);
     }
 
     pub fn count(&self) -> u64 {
-        self.counts.iter().map(|c| c.load(Ordering::Relaxed)).sum()
+        self.count.load(Ordering::Relaxed)
     }
 
     /// The sum of the observations (seconds).
     pub fn sum(&self) -> f64 {
         self.sum_nanos.load(Ordering::Relaxed) as f64 / 1e9
     }
-
-    /// Writes the `_bucket`, `_sum` and `_count` lines of this series.
-    pub fn encode(&self, out: &mut String, name: &str, labels: &str) {
-        let mut cumulative = 0;
-        for (i, bound) in self.bounds.iter().enumerate() {
-            cumulative += self.counts[i].load(Ordering::Relaxed);
-            let _ = writeln!(
-                out,
-                "{name}_bucket{{{}le=\"{bound}\"}} {cumulative}",
-                join(labels)
-            );
-        }
-        cumulative += self.counts[self.bounds.len()].load(Ordering::Relaxed);
-        let _ = writeln!(
-            out,
-            "{name}_bucket{{{}le=\"+Inf\"}} {cumulative}",
-            join(labels)
-        );
-        let _ = writeln!(out, "{name}_sum{} {}", braces(labels), self.sum());
-        let _ = writeln!(out, "{name}_count{} {cumulative}", braces(labels));
-    }
-}
-
-fn join(labels: &str) -> String {
-    if labels.is_empty() {
-        String::new()
-    } else {
-        format!("{labels},")
-    }
-}
-
-fn braces(labels: &str) -> String {
-    if labels.is_empty() {
-        String::new()
-    } else {
-        format!("{{{labels}}}")
-    }
-}
-
-/// Escapes a label value (backslash, quote, newline) as the text format requires.
-pub fn escape(value: &str) -> String {
-    value
-        .replace('\\', "\\\\")
-        .replace('"', "\\\"")
-        .replace('\n', "\\n")
-}
-
-/// Writes the `# HELP` and `# TYPE` lines of a metric.
-pub fn header(out: &mut String, name: &str, kind: &str, help: &str) {
-    let _ = writeln!(out, "# HELP {name} {help}");
-    let _ = writeln!(out, "# TYPE {name} {kind}");
-}
-
-/// Writes one sample line.
-pub fn sample(out: &mut String, name: &str, labels: &str, value: impl std::fmt::Display) {
-    let _ = writeln!(out, "{name}{} {value}", braces(labels));
-}
-
-/// Encodes a histogram without labels.
-pub fn encode_histogram(out: &mut String, name: &str, help: &str, h: &Histogram) {
-    header(out, name, "histogram", help);
-    h.encode(out, name, "");
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[test]
-    fn histogram_buckets_are_cumulative_and_inclusive() {
-        static B: &[f64] = &[1.0, 2.0];
-        let h = Histogram::new(B);
-        for v in [0.5, 1.0, 1.5, 3.0] {
-            h.observe(v);
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+    enum Colour {
+        Red,
+        Blue,
+    }
+
+    impl Colour {
+        fn name(self) -> &'static str {
+            match self {
+                Colour::Red => "red",
+                Colour::Blue => "blue",
+            }
         }
-        let mut out = String::new();
-        h.encode(&mut out, "x", "a=\"b\"");
-        assert!(out.contains("x_bucket{a=\"b\",le=\"1\"} 2\n"), "{out}");
-        assert!(out.contains("x_bucket{a=\"b\",le=\"2\"} 3\n"), "{out}");
-        assert!(out.contains("x_bucket{a=\"b\",le=\"+Inf\"} 4\n"), "{out}");
-        assert!(out.contains("x_count{a=\"b\"} 4\n"), "{out}");
-        assert!(out.contains("x_sum{a=\"b\"} 6\n"), "{out}");
+    }
+
+    crate::label_value!(Colour);
+
+    #[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+    struct Labels {
+        colour: Colour,
     }
 
     #[test]
-    fn label_values_are_escaped() {
-        assert_eq!(escape("a\"b\\c\nd"), "a\\\"b\\\\c\\nd");
+    fn families_are_encoded_with_their_names_labels_and_buckets() {
+        let mut registry = Registry::default();
+        let count = counter_family([Colour::Red, Colour::Blue].map(|colour| Labels { colour }));
+        registry.register("x", "Things", count.clone());
+        static B: &[f64] = &[1.0, 2.0];
+        let h = histogram_family::<Labels>(|| Histogram::new(B.iter().copied()));
+        registry.register("x_seconds", "Times", h.clone());
+        count
+            .get_or_create(&Labels {
+                colour: Colour::Red,
+            })
+            .inc();
+        let red = h.get_or_create_owned(&Labels {
+            colour: Colour::Red,
+        });
+        for v in [0.5, 1.0, 1.5, 3.0] {
+            red.observe(v);
+        }
+        let mut out = String::new();
+        encode(&registry, &mut out);
+        assert!(out.contains("# TYPE x_total counter\n"), "{out}");
+        assert!(out.contains("x_total{colour=\"red\"} 1\n"), "{out}");
+        assert!(out.contains("x_total{colour=\"blue\"} 0\n"), "{out}");
+        assert!(
+            out.contains("x_seconds_bucket{colour=\"red\",le=\"1\"} 2\n"),
+            "{out}"
+        );
+        assert!(
+            out.contains("x_seconds_bucket{colour=\"red\",le=\"2\"} 3\n"),
+            "{out}"
+        );
+        assert!(
+            out.contains("x_seconds_bucket{colour=\"red\",le=\"+Inf\"} 4\n"),
+            "{out}"
+        );
+        assert!(out.contains("x_seconds_count{colour=\"red\"} 4\n"), "{out}");
+        assert!(out.contains("x_seconds_sum{colour=\"red\"} 6"), "{out}");
+        assert!(!out.contains("# EOF"), "{out}");
+    }
+
+    #[test]
+    fn durations_average() {
+        let d = Durations::default();
+        d.observe(0.5);
+        d.observe(-1.0);
+        d.observe(1.5);
+        assert_eq!(d.count(), 3);
+        assert!((d.sum() - 2.0).abs() < 1e-9);
     }
 }

@@ -35,6 +35,7 @@ use cache::ClockCache;
 use flight::Flights;
 pub use flight::WorkerCells;
 use pool::{Job, Lane, Pool, PoolSize};
+use stats::CacheName;
 pub use stats::ServiceStats;
 use store::{records, Kind, SharedStore, StoreError, StoreState};
 
@@ -280,21 +281,24 @@ impl Service {
     ) -> std::io::Result<Service> {
         let mut settings = config.synthesis;
         settings.threads = 1;
+        let pool = Pool::new(PoolSize {
+            workers: config.workers,
+            reserve: config.reserve,
+            cheap_capacity: config.queue,
+            heavy_capacity: config.queue,
+        })?;
+        let stats = ServiceStats::new(pool.panics().clone());
+        let entries = config.cache_entries;
         Ok(Service {
             inner: Arc::new(Inner {
-                pool: Pool::new(PoolSize {
-                    workers: config.workers,
-                    reserve: config.reserve,
-                    cheap_capacity: config.queue,
-                    heavy_capacity: config.queue,
-                })?,
-                cells: ClockCache::new(config.cache_entries),
-                scenarios: ClockCache::new(config.cache_entries),
-                plans: ClockCache::new(config.cache_entries),
+                cells: ClockCache::counted(entries, stats.caches.of(CacheName::Cell)),
+                scenarios: ClockCache::counted(entries, stats.caches.of(CacheName::Scenario)),
+                plans: ClockCache::counted(entries, stats.caches.of(CacheName::Plan)),
+                pool,
                 flights: Mutex::new(Flights::default()),
                 solver,
                 settings,
-                stats: ServiceStats::default(),
+                stats,
                 shared,
                 limits: config.limits,
             }),
@@ -609,11 +613,11 @@ impl Service {
         self.inner.pool.busy()
     }
 
-    /// Appends the service's metrics in the Prometheus text format.
-    pub fn encode_metrics(&self, out: &mut String) {
-        stats::encode(&self.inner, out);
+    /// Registers the service's metrics (its shared store's too) in `registry`, once.
+    pub fn register_metrics(&self, registry: &mut metrics::Registry) {
+        stats::register(&self.inner, registry);
         if let Some(shared) = &self.inner.shared {
-            shared.encode(out);
+            shared.register_metrics(registry);
         }
     }
 }

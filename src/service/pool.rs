@@ -18,7 +18,10 @@ use std::sync::atomic::{AtomicU64, AtomicU8, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-use super::metrics::{Counter, Histogram};
+use super::metrics::{
+    counter_family, histogram_family, Counter, Durations, EncodeLabelSet, Family, Histogram,
+    HistogramFamily, Registry,
+};
 
 const NEW: u8 = 0;
 const QUEUED: u8 = 1;
@@ -26,7 +29,7 @@ const RUNNING: u8 = 2;
 const CANCELLED: u8 = 3;
 
 /// Which queue a job waits in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Lane {
     /// Short work: general workers take it first, reserve threads take only it.
     Cheap,
@@ -46,6 +49,33 @@ impl Lane {
 
     fn index(self) -> usize {
         self as usize
+    }
+}
+
+crate::label_value!(Lane);
+
+/// The labels of a lane's series.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+pub struct LaneLabels {
+    pub lane: Lane,
+}
+
+/// The pool's metric families, by lane (each lane's [`LaneStats`] holds its series).
+#[derive(Debug)]
+struct PoolFamilies {
+    started: Family<LaneLabels, Counter>,
+    refused: Family<LaneLabels, Counter>,
+    wait: HistogramFamily<LaneLabels>,
+}
+
+impl PoolFamilies {
+    fn new() -> Self {
+        let lanes = || Lane::ALL.map(|lane| LaneLabels { lane });
+        PoolFamilies {
+            started: counter_family(lanes()),
+            refused: counter_family(lanes()),
+            wait: histogram_family(|| Histogram::new(WAIT_BUCKETS.iter().copied())),
+        }
     }
 }
 
@@ -121,18 +151,19 @@ pub struct LaneStats {
     /// How long jobs waited in the queue before a worker took them.
     pub wait: Histogram,
     /// How long jobs ran, for the retry estimate.
-    pub run: Histogram,
+    pub run: Durations,
 }
 
 impl LaneStats {
-    fn new(capacity: usize) -> Self {
+    fn new(lane: Lane, capacity: usize, families: &PoolFamilies) -> Self {
+        let labels = LaneLabels { lane };
         LaneStats {
             capacity,
             running: AtomicUsize::new(0),
-            started: Counter::default(),
-            refused: Counter::default(),
-            wait: Histogram::new(WAIT_BUCKETS),
-            run: Histogram::new(WAIT_BUCKETS),
+            started: families.started.get_or_create_owned(&labels),
+            refused: families.refused.get_or_create_owned(&labels),
+            wait: families.wait.get_or_create_owned(&labels),
+            run: Durations::default(),
         }
     }
 }
@@ -143,6 +174,7 @@ struct Shared {
     any: Condvar,
     cheap: Condvar,
     lanes: [LaneStats; 2],
+    families: PoolFamilies,
     busy: AtomicUsize,
     panics: Counter,
     dropped: Counter,
@@ -187,6 +219,7 @@ impl Pool {
     /// Starts the threads of `size` and their queues.
     pub fn new(size: PoolSize) -> std::io::Result<Pool> {
         let workers = size.workers.max(1);
+        let families = PoolFamilies::new();
         let shared = Arc::new(Shared {
             state: Mutex::new(State {
                 queues: [
@@ -199,9 +232,10 @@ impl Pool {
             any: Condvar::new(),
             cheap: Condvar::new(),
             lanes: [
-                LaneStats::new(size.cheap_capacity),
-                LaneStats::new(size.heavy_capacity),
+                LaneStats::new(Lane::Cheap, size.cheap_capacity, &families),
+                LaneStats::new(Lane::Heavy, size.heavy_capacity, &families),
             ],
+            families,
             busy: AtomicUsize::new(0),
             panics: Counter::default(),
             dropped: Counter::default(),
@@ -304,7 +338,7 @@ impl Pool {
             q.clear();
         }
         st.live = [0, 0];
-        self.shared.dropped.add(dropped as u64);
+        self.shared.dropped.inc_by(dropped as u64);
         drop(st);
         self.shared.any.notify_all();
         self.shared.cheap.notify_all();
@@ -368,14 +402,46 @@ impl Pool {
         Some(Duration::from_micros(now.saturating_sub(latest)))
     }
 
-    /// Jobs whose closure panicked (caught; the worker went on).
-    pub fn panics(&self) -> u64 {
-        self.shared.panics.get()
+    /// The count of jobs whose closure panicked (caught; the worker went on), to count other
+    /// caught panics in too.
+    pub fn panics(&self) -> &Counter {
+        &self.shared.panics
     }
 
     /// Queued jobs dropped unrun: cancelled (deadline, every waiter gone) or at close.
     pub fn dropped(&self) -> u64 {
         self.shared.dropped.get()
+    }
+
+    /// Registers the pool's counters and histograms (its gauges are read at scrape time, see
+    /// `super::stats`).
+    pub fn register(&self, registry: &mut Registry) {
+        let f = &self.shared.families;
+        registry.register(
+            "splinetrack_jobs_dropped",
+            "Queued jobs dropped unrun (deadline passed, every waiter gone, or shutdown)",
+            self.shared.dropped.clone(),
+        );
+        registry.register(
+            "splinetrack_job_panics",
+            "Jobs that panicked on a worker (caught; the worker went on)",
+            self.shared.panics.clone(),
+        );
+        registry.register(
+            "splinetrack_lane_jobs_started",
+            "Jobs of the lane a thread took",
+            f.started.clone(),
+        );
+        registry.register(
+            "splinetrack_lane_refused",
+            "Requests refused because the lane's queue had no room for their jobs",
+            f.refused.clone(),
+        );
+        registry.register(
+            "splinetrack_lane_wait_seconds",
+            "How long a job waited in its lane's queue before a thread took it",
+            f.wait.clone(),
+        );
     }
 }
 
@@ -564,6 +630,6 @@ mod tests {
         pool.try_submit(Lane::Heavy, vec![Job::new(move || tx.send(7).unwrap())])
             .unwrap();
         assert_eq!(rx.recv().unwrap(), 7);
-        assert_eq!(pool.panics(), 1);
+        assert_eq!(pool.panics().get(), 1);
     }
 }

@@ -1,10 +1,20 @@
 //! The service's own metrics: solver calls and statuses, solve times, caches, pool, shedding.
+//!
+//! Counts are metric families the service registers once ([`register`]); the fields here are
+//! handles into them, which the service also reads. What is a state, not a count (cache sizes,
+//! workers busy, jobs queued), is read when `/metrics` is scraped ([`ServiceGauges`]).
 
-use super::metrics::{encode_histogram, header, sample, Counter, Histogram};
-use super::pool::{Lane, Pool};
+use std::sync::atomic::Ordering;
+use std::sync::{Arc, Weak};
+
+use super::cache::CacheCounters;
+use super::metrics::{
+    counter_family, gauges, Collector, Counter, DescriptorEncoder, EncodeLabelSet, Family,
+    Histogram, Registry,
+};
+use super::pool::{Lane, LaneLabels};
 use super::Inner;
 use splinetrack_core::synthesis::CellStatus;
-use std::sync::atomic::Ordering;
 
 /// Solve-time buckets (seconds): 100 µs to 60 s.
 pub const SOLVE_BUCKETS: &[f64] = &[
@@ -12,37 +22,160 @@ pub const SOLVE_BUCKETS: &[f64] = &[
     10.0, 30.0, 60.0,
 ];
 
+/// A cell solve's outcome, as `splinetrack_solver_status_total` labels it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SolveOutcome {
+    Certified,
+    Infeasible,
+    NumericalFailure,
+    Panicked,
+}
+
+impl SolveOutcome {
+    const ALL: [SolveOutcome; 4] = [
+        SolveOutcome::Certified,
+        SolveOutcome::Infeasible,
+        SolveOutcome::NumericalFailure,
+        SolveOutcome::Panicked,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            SolveOutcome::Certified => "certified",
+            SolveOutcome::Infeasible => "infeasible",
+            SolveOutcome::NumericalFailure => "numerical_failure",
+            SolveOutcome::Panicked => "panicked",
+        }
+    }
+}
+
+/// Why a request was answered 503.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ShedReason {
+    QueueFull,
+    Deadline,
+}
+
+impl ShedReason {
+    pub fn name(self) -> &'static str {
+        match self {
+            ShedReason::QueueFull => "queue_full",
+            ShedReason::Deadline => "deadline",
+        }
+    }
+}
+
+/// The service's caches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum CacheName {
+    Cell,
+    Scenario,
+    Plan,
+}
+
+impl CacheName {
+    const ALL: [CacheName; 3] = [CacheName::Cell, CacheName::Scenario, CacheName::Plan];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            CacheName::Cell => "cell",
+            CacheName::Scenario => "scenario",
+            CacheName::Plan => "plan",
+        }
+    }
+}
+
+crate::label_value!(SolveOutcome, ShedReason, CacheName);
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+pub struct StatusLabels {
+    pub status: SolveOutcome,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+pub struct ShedLabels {
+    pub reason: ShedReason,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+pub struct CacheLabels {
+    pub cache: CacheName,
+}
+
+/// The families of the caches' counts, by cache.
+#[derive(Debug)]
+pub struct CacheFamilies {
+    hits: Family<CacheLabels, Counter>,
+    misses: Family<CacheLabels, Counter>,
+    evictions: Family<CacheLabels, Counter>,
+}
+
+impl CacheFamilies {
+    fn new() -> Self {
+        let caches = || CacheName::ALL.map(|cache| CacheLabels { cache });
+        CacheFamilies {
+            hits: counter_family(caches()),
+            misses: counter_family(caches()),
+            evictions: counter_family(caches()),
+        }
+    }
+
+    /// The counters of `cache`, for its [`ClockCache`](super::cache::ClockCache).
+    pub fn of(&self, cache: CacheName) -> CacheCounters {
+        let l = CacheLabels { cache };
+        CacheCounters {
+            hits: self.hits.get_or_create_owned(&l),
+            misses: self.misses.get_or_create_owned(&l),
+            evictions: self.evictions.get_or_create_owned(&l),
+        }
+    }
+}
+
 #[derive(Debug)]
 pub struct ServiceStats {
     /// Calls of the cell solver.
     pub solves: Counter,
     pub solve_seconds: Histogram,
+    status: Family<StatusLabels, Counter>,
     pub certified: Counter,
     pub infeasible: Counter,
     pub numerical_failure: Counter,
     pub panicked: Counter,
+    /// The pool's count of jobs that panicked, which a solver's caught panic adds to.
+    job_panics: Counter,
     pub joins: Counter,
+    shed: Family<ShedLabels, Counter>,
     pub shed_queue_full: Counter,
     pub deadline_exceeded: Counter,
-}
-
-impl Default for ServiceStats {
-    fn default() -> Self {
-        ServiceStats {
-            solves: Counter::default(),
-            solve_seconds: Histogram::new(SOLVE_BUCKETS),
-            certified: Counter::default(),
-            infeasible: Counter::default(),
-            numerical_failure: Counter::default(),
-            panicked: Counter::default(),
-            joins: Counter::default(),
-            shed_queue_full: Counter::default(),
-            deadline_exceeded: Counter::default(),
-        }
-    }
+    pub caches: CacheFamilies,
 }
 
 impl ServiceStats {
+    /// The service's counts; a solver's panic also counts in `job_panics` (the pool's).
+    pub fn new(job_panics: Counter) -> Self {
+        let status = counter_family(SolveOutcome::ALL.map(|status| StatusLabels { status }));
+        let shed = counter_family(
+            [ShedReason::QueueFull, ShedReason::Deadline].map(|reason| ShedLabels { reason }),
+        );
+        let of = |outcome| status.get_or_create_owned(&StatusLabels { status: outcome });
+        let shed_of = |reason| shed.get_or_create_owned(&ShedLabels { reason });
+        ServiceStats {
+            solves: Counter::default(),
+            solve_seconds: Histogram::new(SOLVE_BUCKETS.iter().copied()),
+            certified: of(SolveOutcome::Certified),
+            infeasible: of(SolveOutcome::Infeasible),
+            numerical_failure: of(SolveOutcome::NumericalFailure),
+            panicked: of(SolveOutcome::Panicked),
+            job_panics,
+            joins: Counter::default(),
+            shed_queue_full: shed_of(ShedReason::QueueFull),
+            deadline_exceeded: shed_of(ShedReason::Deadline),
+            status,
+            shed,
+            caches: CacheFamilies::new(),
+        }
+    }
+
     /// One solver call: its duration and status (`None`: it panicked).
     pub fn record_solve(&self, seconds: f64, status: Option<CellStatus>) {
         self.solves.inc();
@@ -51,239 +184,143 @@ impl ServiceStats {
             Some(CellStatus::Certified) => self.certified.inc(),
             Some(CellStatus::Infeasible) => self.infeasible.inc(),
             Some(CellStatus::NumericalFailure) => self.numerical_failure.inc(),
-            None => self.panicked.inc(),
-        }
+            None => {
+                self.job_panics.inc();
+                self.panicked.inc()
+            }
+        };
     }
 }
 
-pub(super) fn encode(inner: &Inner, out: &mut String) {
+/// Registers the service's series in `registry` (its pool's included; not its shared store's).
+pub(super) fn register(inner: &Arc<Inner>, registry: &mut Registry) {
     let st = &inner.stats;
-    header(
-        out,
-        "splinetrack_cell_solves_total",
-        "counter",
-        "Calls of the cell solver (one synthesis of one cell, diagnosis included).",
+    registry.register(
+        "splinetrack_cell_solves",
+        "Calls of the cell solver (one synthesis of one cell, diagnosis included)",
+        st.solves.clone(),
     );
-    sample(out, "splinetrack_cell_solves_total", "", st.solves.get());
-    encode_histogram(
-        out,
+    registry.register(
         "splinetrack_cell_solve_duration_seconds",
-        "Wall time of one cell synthesis on a worker.",
-        &st.solve_seconds,
+        "Wall time of one cell synthesis on a worker",
+        st.solve_seconds.clone(),
     );
-    header(
-        out,
-        "splinetrack_solver_status_total",
-        "counter",
-        "Cell solves by outcome.",
+    registry.register(
+        "splinetrack_solver_status",
+        "Cell solves by outcome",
+        st.status.clone(),
     );
-    for (status, c) in [
-        ("certified", &st.certified),
-        ("infeasible", &st.infeasible),
-        ("numerical_failure", &st.numerical_failure),
-        ("panicked", &st.panicked),
-    ] {
-        sample(
-            out,
-            "splinetrack_solver_status_total",
-            &format!("status=\"{status}\""),
-            c.get(),
-        );
+    let c = &st.caches;
+    registry.register(
+        "splinetrack_cache_hits",
+        "Cache lookups that found an entry",
+        c.hits.clone(),
+    );
+    registry.register(
+        "splinetrack_cache_misses",
+        "Cache lookups that found nothing",
+        c.misses.clone(),
+    );
+    registry.register(
+        "splinetrack_cache_evictions",
+        "Entries evicted to make room (CLOCK)",
+        c.evictions.clone(),
+    );
+    registry.register(
+        "splinetrack_single_flight_joins",
+        "Requests that waited for an identical solve already in flight instead of starting one",
+        st.joins.clone(),
+    );
+    registry.register(
+        "splinetrack_requests_shed",
+        "Requests answered 503: the queue was full, or the deadline passed",
+        st.shed.clone(),
+    );
+    inner.pool.register(registry);
+    registry.register_collector(Box::new(ServiceGauges(Arc::downgrade(inner))));
+}
+
+/// The service's gauges, read at scrape time: cache sizes, workers, queues. It holds the service
+/// weakly: the registry does not keep the service (and its threads) alive.
+struct ServiceGauges(Weak<Inner>);
+
+impl std::fmt::Debug for ServiceGauges {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ServiceGauges")
     }
-    for (name, help, pick) in [
-        (
-            "splinetrack_cache_hits_total",
-            "Cache lookups that found an entry.",
-            0,
-        ),
-        (
-            "splinetrack_cache_misses_total",
-            "Cache lookups that found nothing.",
-            1,
-        ),
-        (
-            "splinetrack_cache_evictions_total",
-            "Entries evicted to make room (CLOCK).",
-            2,
-        ),
-        ("splinetrack_cache_entries", "Entries held.", 3),
-        (
+}
+
+impl Collector for ServiceGauges {
+    fn encode(&self, mut encoder: DescriptorEncoder) -> Result<(), std::fmt::Error> {
+        let Some(inner) = self.0.upgrade() else {
+            return Ok(());
+        };
+        let caches = CacheName::ALL.map(|cache| {
+            let (len, capacity) = match cache {
+                CacheName::Cell => (inner.cells.len(), inner.cells.capacity()),
+                CacheName::Scenario => (inner.scenarios.len(), inner.scenarios.capacity()),
+                CacheName::Plan => (inner.plans.len(), inner.plans.capacity()),
+            };
+            (CacheLabels { cache }, len as u64, capacity as u64)
+        });
+        gauges::family(
+            &mut encoder,
+            "splinetrack_cache_entries",
+            "Entries held.",
+            caches.iter().map(|(l, len, _)| (l.clone(), *len)),
+        )?;
+        gauges::family(
+            &mut encoder,
             "splinetrack_cache_capacity",
             "Entries the cache may hold.",
-            4,
-        ),
-    ] {
-        let kind = if pick <= 2 { "counter" } else { "gauge" };
-        header(out, name, kind, help);
-        let caches: [(&str, [u64; 5]); 3] = [
+            caches.iter().map(|(l, _, cap)| (l.clone(), *cap)),
+        )?;
+        let pool = &inner.pool;
+        for (name, help, value) in [
+            ("splinetrack_workers", "CPU worker threads.", pool.workers()),
             (
-                "cell",
-                [
-                    inner.cells.hits.get(),
-                    inner.cells.misses.get(),
-                    inner.cells.evictions.get(),
-                    inner.cells.len() as u64,
-                    inner.cells.capacity() as u64,
-                ],
+                "splinetrack_workers_busy",
+                "Workers running a job now.",
+                pool.busy(),
             ),
             (
-                "scenario",
-                [
-                    inner.scenarios.hits.get(),
-                    inner.scenarios.misses.get(),
-                    inner.scenarios.evictions.get(),
-                    inner.scenarios.len() as u64,
-                    inner.scenarios.capacity() as u64,
-                ],
+                "splinetrack_jobs_queued",
+                "Jobs waiting for a worker.",
+                pool.queued(),
             ),
             (
-                "plan",
-                [
-                    inner.plans.hits.get(),
-                    inner.plans.misses.get(),
-                    inner.plans.evictions.get(),
-                    inner.plans.len() as u64,
-                    inner.plans.capacity() as u64,
-                ],
+                "splinetrack_queue_capacity",
+                "Jobs the queue may hold.",
+                pool.capacity(),
             ),
-        ];
-        for (cache, values) in caches {
-            sample(out, name, &format!("cache=\"{cache}\""), values[pick]);
+            (
+                "splinetrack_reserve_workers",
+                "Threads that run only cheap jobs.",
+                pool.reserve(),
+            ),
+        ] {
+            gauges::one(&mut encoder, name, help, value as u64)?;
         }
-    }
-    let pool = &inner.pool;
-    for (name, kind, help, value) in [
-        (
-            "splinetrack_workers",
-            "gauge",
-            "CPU worker threads.",
-            pool.workers() as u64,
-        ),
-        (
-            "splinetrack_workers_busy",
-            "gauge",
-            "Workers running a job now.",
-            pool.busy() as u64,
-        ),
-        (
-            "splinetrack_jobs_queued",
-            "gauge",
-            "Jobs waiting for a worker.",
-            pool.queued() as u64,
-        ),
-        (
-            "splinetrack_queue_capacity",
-            "gauge",
-            "Jobs the queue may hold.",
-            pool.capacity() as u64,
-        ),
-        (
-            "splinetrack_jobs_dropped_total",
-            "counter",
-            "Queued jobs dropped unrun (deadline passed, every waiter gone, or shutdown).",
-            pool.dropped(),
-        ),
-        (
-            "splinetrack_job_panics_total",
-            "counter",
-            "Jobs that panicked on a worker (caught; the worker went on).",
-            pool.panics() + st.panicked.get(),
-        ),
-        (
-            "splinetrack_single_flight_joins_total",
-            "counter",
-            "Requests that waited for an identical solve already in flight instead of starting one.",
-            st.joins.get(),
-        ),
-    ] {
-        header(out, name, kind, help);
-        sample(out, name, "", value);
-    }
-    header(
-        out,
-        "splinetrack_requests_shed_total",
-        "counter",
-        "Requests answered 503: the queue was full, or the deadline passed.",
-    );
-    sample(
-        out,
-        "splinetrack_requests_shed_total",
-        "reason=\"queue_full\"",
-        st.shed_queue_full.get(),
-    );
-    sample(
-        out,
-        "splinetrack_requests_shed_total",
-        "reason=\"deadline\"",
-        st.deadline_exceeded.get(),
-    );
-    encode_lanes(&inner.pool, out);
-}
-
-/// Per lane: the jobs queued, running and started, the requests refused, the queue's capacity and
-/// how long jobs waited for a thread.
-fn encode_lanes(pool: &Pool, out: &mut String) {
-    type Read = fn(&Pool, Lane) -> u64;
-    let series: [(&str, &str, &str, Read); 5] = [
-        (
+        let lanes = |read: &dyn Fn(Lane) -> usize| {
+            Lane::ALL.map(|lane| (LaneLabels { lane }, read(lane) as u64))
+        };
+        gauges::family(
+            &mut encoder,
             "splinetrack_lane_jobs_queued",
-            "gauge",
             "Jobs waiting in the lane's queue.",
-            |p, l| p.queued_in(l) as u64,
-        ),
-        (
+            lanes(&|l| pool.queued_in(l)),
+        )?;
+        gauges::family(
+            &mut encoder,
             "splinetrack_lane_jobs_running",
-            "gauge",
             "Jobs of the lane running now.",
-            |p, l| p.lane(l).running.load(Ordering::Relaxed) as u64,
-        ),
-        (
-            "splinetrack_lane_jobs_started_total",
-            "counter",
-            "Jobs of the lane a thread took.",
-            |p, l| p.lane(l).started.get(),
-        ),
-        (
-            "splinetrack_lane_refused_total",
-            "counter",
-            "Requests refused because the lane's queue had no room for their jobs.",
-            |p, l| p.lane(l).refused.get(),
-        ),
-        (
+            lanes(&|l| pool.lane(l).running.load(Ordering::Relaxed)),
+        )?;
+        gauges::family(
+            &mut encoder,
             "splinetrack_lane_capacity",
-            "gauge",
             "Jobs the lane's queue may hold.",
-            |p, l| p.lane(l).capacity as u64,
-        ),
-    ];
-    for (name, kind, help, read) in series {
-        header(out, name, kind, help);
-        for lane in Lane::ALL {
-            sample(
-                out,
-                name,
-                &format!("lane=\"{}\"", lane.name()),
-                read(pool, lane),
-            );
-        }
-    }
-    header(
-        out,
-        "splinetrack_reserve_workers",
-        "gauge",
-        "Threads that run only cheap jobs.",
-    );
-    sample(out, "splinetrack_reserve_workers", "", pool.reserve());
-    let name = "splinetrack_lane_wait_seconds";
-    header(
-        out,
-        name,
-        "histogram",
-        "How long a job waited in its lane's queue before a thread took it.",
-    );
-    for lane in Lane::ALL {
-        pool.lane(lane)
-            .wait
-            .encode(out, name, &format!("lane=\"{}\"", lane.name()));
+            lanes(&|l| pool.lane(l).capacity),
+        )
     }
 }

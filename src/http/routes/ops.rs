@@ -12,7 +12,7 @@ use utoipa::ToSchema;
 
 use crate::http::error::{ApiError, Problem};
 use crate::http::state::AppState;
-use crate::service::metrics::{header, sample};
+use crate::service::metrics;
 use crate::service::store::StoreState;
 
 pub fn router() -> Router<AppState> {
@@ -117,20 +117,11 @@ pub async fn version() -> Json<Version> {
     responses((status = 200, description = "Prometheus text exposition.", content_type = "text/plain; version=0.0.4", body = String)))]
 pub async fn metrics(State(st): State<AppState>) -> Response {
     let mut out = String::with_capacity(16 * 1024);
-    st.metrics.encode(&mut out);
-    st.service.encode_metrics(&mut out);
-    let name = "splinetrack_body_memo_hits_total";
-    header(
-        &mut out,
-        name,
-        "counter",
-        "Scenario POSTs answered from the exact-body memo (no parse, no validation).",
-    );
-    sample(&mut out, name, "", st.memo.hits());
+    metrics::encode(&st.registry, &mut out);
     let mut r = out.into_response();
     r.headers_mut().insert(
         header::CONTENT_TYPE,
-        HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"),
+        HeaderValue::from_static(metrics::CONTENT_TYPE),
     );
     r
 }

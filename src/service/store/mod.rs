@@ -27,7 +27,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use super::metrics::{encode_histogram, header, sample, Counter, Histogram, LATENCY_BUCKETS};
+use super::metrics::{
+    counter_family, gauges, latency_histogram, Collector, Counter, DescriptorEncoder,
+    EncodeLabelSet, Family, Histogram, Registry,
+};
 use breaker::{Breaker, Health};
 
 /// The prefix of every key, with the format's version.
@@ -67,7 +70,7 @@ pub trait Backend: Send + Sync + 'static {
 }
 
 /// What is stored. Each kind has its own keys and its own verification.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Kind {
     /// A solved scenario's document, under its id.
     Scenario,
@@ -119,17 +122,69 @@ impl Default for StoreSettings {
     }
 }
 
-/// Outcomes of store calls, for the metrics.
+/// The outcome of a read, a call or a lock, as the store's series label it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Outcome {
+    /// Found, with an intact seal.
+    Hit,
+    Miss,
+    Error,
+    Timeout,
+    /// Not made: the breaker was open.
+    Skipped,
+    /// The lock was taken: this replica solves.
+    Taken,
+    /// Another replica holds the lock: this one waits for its result.
+    Held,
+}
+
+impl Outcome {
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Hit => "hit",
+            Outcome::Miss => "miss",
+            Outcome::Error => "error",
+            Outcome::Timeout => "timeout",
+            Outcome::Skipped => "skipped",
+            Outcome::Taken => "taken",
+            Outcome::Held => "held",
+        }
+    }
+}
+
+crate::label_value!(Kind, Outcome);
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+struct ReadLabels {
+    kind: Kind,
+    outcome: Outcome,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+struct KindLabels {
+    kind: Kind,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+struct OutcomeLabels {
+    outcome: Outcome,
+}
+
+/// Outcomes of store calls, for the metrics: families, and handles into them.
 #[derive(Debug)]
 struct Stats {
+    reads: Family<ReadLabels, Counter>,
     hits: [Counter; 2],
     misses: [Counter; 2],
     puts: Counter,
+    calls: Family<OutcomeLabels, Counter>,
     errors: Counter,
     timeouts: Counter,
     skipped: Counter,
     /// Values refused by their seal or by their reader's verification, per kind.
+    rejected_family: Family<KindLabels, Counter>,
     rejected: [Counter; 2],
+    locks: Family<OutcomeLabels, Counter>,
     locks_taken: Counter,
     locks_waited: Counter,
     seconds: Histogram,
@@ -137,17 +192,36 @@ struct Stats {
 
 impl Default for Stats {
     fn default() -> Self {
+        let reads = counter_family(Kind::ALL.into_iter().flat_map(|kind| {
+            [Outcome::Hit, Outcome::Miss].map(|outcome| ReadLabels { kind, outcome })
+        }));
+        let read = |kind, outcome| reads.get_or_create_owned(&ReadLabels { kind, outcome });
+        let calls = counter_family(
+            [Outcome::Error, Outcome::Timeout, Outcome::Skipped]
+                .map(|outcome| OutcomeLabels { outcome }),
+        );
+        let call = |outcome| calls.get_or_create_owned(&OutcomeLabels { outcome });
+        let rejected_family = counter_family(Kind::ALL.map(|kind| KindLabels { kind }));
+        let locks = counter_family(
+            [Outcome::Taken, Outcome::Held].map(|outcome| OutcomeLabels { outcome }),
+        );
+        let lock = |outcome| locks.get_or_create_owned(&OutcomeLabels { outcome });
         Stats {
-            hits: Default::default(),
-            misses: Default::default(),
+            hits: Kind::ALL.map(|k| read(k, Outcome::Hit)),
+            misses: Kind::ALL.map(|k| read(k, Outcome::Miss)),
             puts: Counter::default(),
-            errors: Counter::default(),
-            timeouts: Counter::default(),
-            skipped: Counter::default(),
-            rejected: Default::default(),
-            locks_taken: Counter::default(),
-            locks_waited: Counter::default(),
-            seconds: Histogram::new(LATENCY_BUCKETS),
+            errors: call(Outcome::Error),
+            timeouts: call(Outcome::Timeout),
+            skipped: call(Outcome::Skipped),
+            rejected: Kind::ALL
+                .map(|kind| rejected_family.get_or_create_owned(&KindLabels { kind })),
+            locks_taken: lock(Outcome::Taken),
+            locks_waited: lock(Outcome::Held),
+            seconds: latency_histogram(),
+            reads,
+            calls,
+            rejected_family,
+            locks,
         }
     }
 }
@@ -224,7 +298,7 @@ impl SharedStore {
                 match e {
                     StoreError::Timeout => self.stats.timeouts.inc(),
                     _ => self.stats.errors.inc(),
-                }
+                };
                 self.breaker.failure(Instant::now());
                 tracing::debug!(error = %e, store = %self.backend.describe(), "a store call failed");
             }
@@ -361,89 +435,68 @@ impl SharedStore {
         Some(self.runtime.block_on(fut))
     }
 
-    /// The store's series of the Prometheus exposition.
-    pub fn encode(&self, out: &mut String) {
+    /// Registers the store's series in `registry`, once.
+    pub fn register_metrics(self: &Arc<Self>, registry: &mut Registry) {
         let s = &self.stats;
-        let name = "splinetrack_store_reads_total";
-        header(
-            out,
-            name,
-            "counter",
-            "Values asked of the shared store, by kind and outcome (hit: found with an intact seal).",
+        registry.register(
+            "splinetrack_store_reads",
+            "Values asked of the shared store, by kind and outcome (hit: found with an intact seal)",
+            s.reads.clone(),
         );
-        for kind in Kind::ALL {
-            let k = kind.name();
-            sample(
-                out,
-                name,
-                &format!("kind=\"{k}\",outcome=\"hit\""),
-                s.hits[index(kind)].get(),
-            );
-            sample(
-                out,
-                name,
-                &format!("kind=\"{k}\",outcome=\"miss\""),
-                s.misses[index(kind)].get(),
-            );
-        }
-        let name = "splinetrack_store_rejected_total";
-        header(
-            out,
-            name,
-            "counter",
-            "Values from the shared store refused by their seal or their verification (not used; the work was done again).",
+        registry.register(
+            "splinetrack_store_rejected",
+            "Values from the shared store refused by their seal or their verification (not used; the work was done again)",
+            s.rejected_family.clone(),
         );
-        for kind in Kind::ALL {
-            sample(
-                out,
-                name,
-                &format!("kind=\"{}\"", kind.name()),
-                s.rejected[index(kind)].get(),
-            );
-        }
-        let name = "splinetrack_store_calls_total";
-        header(
-            out,
-            name,
-            "counter",
-            "Shared store calls by outcome: error and timeout count toward the breaker; skipped: not made, the breaker being open.",
+        registry.register(
+            "splinetrack_store_calls",
+            "Shared store calls by outcome: error and timeout count toward the breaker; skipped: not made, the breaker being open",
+            s.calls.clone(),
         );
-        for (outcome, c) in [
-            ("error", &s.errors),
-            ("timeout", &s.timeouts),
-            ("skipped", &s.skipped),
-        ] {
-            sample(out, name, &format!("outcome=\"{outcome}\""), c.get());
-        }
-        let name = "splinetrack_store_writes_total";
-        header(out, name, "counter", "Values written to the shared store.");
-        sample(out, name, "", s.puts.get());
-        let name = "splinetrack_store_locks_total";
-        header(
-            out,
-            name,
-            "counter",
-            "Solve locks asked of the shared store: taken (this replica solves), or held by another replica (this one waits for its result).",
+        registry.register(
+            "splinetrack_store_writes",
+            "Values written to the shared store",
+            s.puts.clone(),
         );
-        sample(out, name, "outcome=\"taken\"", s.locks_taken.get());
-        sample(out, name, "outcome=\"held\"", s.locks_waited.get());
-        encode_histogram(
-            out,
+        registry.register(
+            "splinetrack_store_locks",
+            "Solve locks asked of the shared store: taken (this replica solves), or held by another replica (this one waits for its result)",
+            s.locks.clone(),
+        );
+        registry.register(
             "splinetrack_store_call_duration_seconds",
-            "Wall time of one shared store call (bounded by the store timeout).",
-            &s.seconds,
+            "Wall time of one shared store call (bounded by the store timeout)",
+            s.seconds.clone(),
         );
-        let name = "splinetrack_store_breaker_open";
-        header(
-            out,
-            name,
-            "gauge",
+        registry.register(
+            "splinetrack_store_breaker_opened",
+            "Times the store's breaker opened",
+            self.breaker.opened.clone(),
+        );
+        registry.register_collector(Box::new(BreakerGauge(Arc::downgrade(self))));
+    }
+}
+
+/// `splinetrack_store_breaker_open`, read at scrape time.
+struct BreakerGauge(std::sync::Weak<SharedStore>);
+
+impl std::fmt::Debug for BreakerGauge {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("BreakerGauge")
+    }
+}
+
+impl Collector for BreakerGauge {
+    fn encode(&self, mut encoder: DescriptorEncoder) -> Result<(), std::fmt::Error> {
+        let Some(store) = self.0.upgrade() else {
+            return Ok(());
+        };
+        gauges::one(
+            &mut encoder,
+            "splinetrack_store_breaker_open",
             "1 while the store's breaker is open (the replica works alone), else 0.",
-        );
-        sample(out, name, "", u8::from(self.state() == StoreState::Down));
-        let name = "splinetrack_store_breaker_opened_total";
-        header(out, name, "counter", "Times the store's breaker opened.");
-        sample(out, name, "", self.breaker.opened.get());
+            u64::from(store.state() == StoreState::Down),
+        )
     }
 }
 
@@ -480,7 +533,9 @@ mod tests {
     #[tokio::test]
     async fn values_come_back_sealed_and_tampered_ones_do_not() {
         let backend = Arc::new(MemoryBackend::new());
-        let s = store(backend.clone(), Some(b"k"));
+        let s = Arc::new(store(backend.clone(), Some(b"k")));
+        let mut registry = Registry::default();
+        s.register_metrics(&mut registry);
         s.put(Kind::Scenario, "abc", b"doc").await.unwrap();
         let got = s.get_many(Kind::Scenario, &["abc", "nope"]).await.unwrap();
         assert_eq!(got, vec![Some(b"doc".to_vec()), None]);
@@ -494,8 +549,15 @@ mod tests {
             vec![None]
         );
         let mut text = String::new();
-        s.encode(&mut text);
-        assert!(text.contains("splinetrack_store_rejected_total{kind=\"scenario\"} 1"));
+        crate::service::metrics::encode(&registry, &mut text);
+        assert!(
+            text.contains("splinetrack_store_rejected_total{kind=\"scenario\"} 1\n"),
+            "{text}"
+        );
+        assert!(
+            text.contains("splinetrack_store_breaker_open 0\n"),
+            "{text}"
+        );
     }
 
     #[tokio::test]
