@@ -825,3 +825,17 @@ async fn made_up_methods_add_no_metric_series() {
         text.len()
     );
 }
+
+#[tokio::test]
+async fn every_documented_series_is_exposed_with_its_type() {
+    let names = documented_series("api.md", "`/metrics` exposes:");
+    assert!(names.len() >= 30, "{names:?}");
+    let app = spawn().await;
+    let r = app.post("/v1/scenarios", &two_cells()).await;
+    assert_eq!(r.status(), 200);
+    let text = app.metrics().await;
+    assert_series_exposed(&text, &names);
+    // the text format 0.0.4, not OpenMetrics: no `# EOF`, counters' HELP under their name
+    assert!(!text.contains("# EOF"));
+    assert!(text.contains("# HELP splinetrack_cell_solves_total "));
+}

@@ -16,7 +16,8 @@ use splinetrack_core::synthesis::{solve_cell, CellProblem, CellSolution, Synthes
 
 use crate::helpers::redis::RedisServer;
 use crate::helpers::{
-    config, example, json_of, metric, problem_of, spawn_config, spawn_with, two_cells, TestApp,
+    assert_series_exposed, config, documented_series, example, json_of, metric, problem_of,
+    spawn_config, spawn_with, two_cells, TestApp,
 };
 
 fn with_store(url: String, secret: Option<&str>) -> ServeConfig {
@@ -350,6 +351,9 @@ async fn a_store_that_goes_away_costs_no_answer_and_sharing_resumes_when_it_is_b
     }
     let text = a.metrics().await;
     assert_eq!(metric(&text, "splinetrack_store_breaker_open"), Some(1.0));
+    let names = documented_series("deployment.md", "- **Metrics.**");
+    assert_eq!(names.len(), 8, "{names:?}");
+    assert_series_exposed(&text, &names);
     assert!(
         metric(&text, "splinetrack_store_calls_total{outcome=\"skipped\"}").unwrap() > 0.0,
         "the breaker stopped the calls"

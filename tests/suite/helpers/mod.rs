@@ -357,3 +357,53 @@ pub async fn assert_statuses_declared(app: &TestApp) {
     }
     assert!(checked > 0, "no request was counted");
 }
+
+/// The names of the series a list of docs/api.md or docs/deployment.md documents: each
+/// `splinetrack_…` in backticks after `after`, until the list's end (a blank line), with
+/// `{a,b}` alternatives expanded and `{label}` selectors dropped.
+pub fn documented_series(doc: &str, after: &str) -> Vec<String> {
+    let path = format!("{}/docs/{doc}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let start = text
+        .find(after)
+        .unwrap_or_else(|| panic!("{after} not in {path}"));
+    let list = &text[start..];
+    let list = &list[..list.find("\n\n").unwrap_or(list.len())];
+    let mut names = Vec::new();
+    for quoted in list.split('`').skip(1).step_by(2) {
+        let Some(name) = quoted.strip_prefix("splinetrack_") else {
+            continue;
+        };
+        let name = format!("splinetrack_{name}");
+        match (name.find('{'), name.find('}')) {
+            // `prefix_{a,b}_suffix`: alternatives; `name{label}`: a selector
+            (Some(open), Some(close)) if close + 1 < name.len() => {
+                for alt in name[open + 1..close].split(',') {
+                    names.push(format!("{}{alt}{}", &name[..open], &name[close + 1..]));
+                }
+            }
+            (Some(open), _) => names.push(name[..open].to_string()),
+            _ => names.push(name),
+        }
+    }
+    names
+}
+
+/// Each of `names` is in the metrics `text`, with the type its name says (`_total`: a counter,
+/// `_seconds`: a histogram, else a gauge).
+pub fn assert_series_exposed(text: &str, names: &[String]) {
+    for name in names {
+        let kind = text
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("# TYPE {name} ")))
+            .unwrap_or_else(|| panic!("{name} is documented but not in /metrics:\n{text}"));
+        let expected = if name.ends_with("_total") {
+            "counter"
+        } else if name.ends_with("_seconds") {
+            "histogram"
+        } else {
+            "gauge"
+        };
+        assert_eq!(kind, expected, "{name}");
+    }
+}
