@@ -69,10 +69,6 @@ impl BodyMemo {
         );
     }
 
-    pub fn hits(&self) -> u64 {
-        self.cache.hits.get()
-    }
-
     /// Registers `splinetrack_body_memo_hits_total` in `registry`, once.
     pub fn register_metrics(&self, registry: &mut Registry) {
         registry.register(

@@ -408,11 +408,6 @@ impl Pool {
         &self.shared.panics
     }
 
-    /// Queued jobs dropped unrun: cancelled (deadline, every waiter gone) or at close.
-    pub fn dropped(&self) -> u64 {
-        self.shared.dropped.get()
-    }
-
     /// Registers the pool's counters and histograms (its gauges are read at scrape time, see
     /// `super::stats`).
     pub fn register(&self, registry: &mut Registry) {
