@@ -12,7 +12,9 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 pub use prometheus_client::collector::Collector;
-pub use prometheus_client::encoding::{DescriptorEncoder, EncodeLabelSet, EncodeLabelValue};
+pub use prometheus_client::encoding::{
+    DescriptorEncoder, EncodeLabelSet, EncodeLabelValue, LabelValueEncoder,
+};
 pub use prometheus_client::metrics::counter::Counter;
 pub use prometheus_client::metrics::family::Family;
 pub use prometheus_client::metrics::gauge::Gauge;
@@ -72,7 +74,7 @@ macro_rules! label_value {
         impl $crate::service::metrics::EncodeLabelValue for $t {
             fn encode(
                 &self,
-                encoder: &mut prometheus_client::encoding::LabelValueEncoder<'_>,
+                encoder: &mut $crate::service::metrics::LabelValueEncoder<'_>,
             ) -> Result<(), std::fmt::Error> {
                 std::fmt::Write::write_str(encoder, self.name())
             }
