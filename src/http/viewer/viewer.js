@@ -896,6 +896,28 @@ function newGeneration() {
 
 const stale = (generation) => generation !== state.generation;
 
+// POSTs `body` to `path` with the button `button` disabled while it is out, saying `busy`. Returns
+// the answer when it is ok and still the latest request's, after clearing the earlier answers (the
+// decomposition is kept); else null, after showing a refusal.
+async function send(button, path, body, busy) {
+  state.sent = body;
+  clearError();
+  echo(body);
+  status(busy);
+  $(button).disabled = true;
+  const generation = newGeneration();
+  const decomposition = state.decomposition;
+  const res = await api('POST', path, body).finally(() => ($(button).disabled = false));
+  if (stale(generation)) return null;
+  if (!res.ok) {
+    showError(res, body);
+    return null;
+  }
+  clearAnswers();
+  state.decomposition = decomposition;
+  return res;
+}
+
 function reset() {
   newGeneration();
   setPlaying(false);
@@ -1007,22 +1029,8 @@ async function plan() {
     status('A map, a start and a goal are needed to plan.');
     return;
   }
-  const body = planRequest();
-  state.sent = body;
-  clearError();
-  echo(body);
-  status('Planning…');
-  $('plan').disabled = true;
-  const generation = newGeneration();
-  const decomposition = state.decomposition;
-  const res = await api('POST', '/v1/plan', body).finally(() => ($('plan').disabled = false));
-  if (stale(generation)) return;
-  if (!res.ok) {
-    showError(res, body);
-    return;
-  }
-  clearAnswers();
-  state.decomposition = decomposition;
+  const res = await send('plan', '/v1/plan', planRequest(), 'Planning…');
+  if (!res) return;
   state.plan = res.json;
   state.solved = res.json.result;
   state.shown = res.json.scenario;
@@ -1397,21 +1405,8 @@ async function planFleet() {
     return;
   }
   const body = fleetRequest();
-  state.sent = body;
-  clearError();
-  echo(body);
-  status(`Planning a fleet of ${body.robots.length}…`);
-  $('fleet-plan').disabled = true;
-  const generation = newGeneration();
-  const decomposition = state.decomposition;
-  const res = await api('POST', '/v1/fleet/plan', body).finally(() => ($('fleet-plan').disabled = false));
-  if (stale(generation)) return;
-  if (!res.ok) {
-    showError(res, body);
-    return;
-  }
-  clearAnswers();
-  state.decomposition = decomposition;
+  const res = await send('fleet-plan', '/v1/fleet/plan', body, `Planning a fleet of ${body.robots.length}…`);
+  if (!res) return;
   state.fleet = res.json;
   state.end = Math.max(...res.json.robots.map((r) => r.arrival), 0);
   $('time').max = String(Math.ceil(state.end * 100) / 100); // the slider's steps reach the end
