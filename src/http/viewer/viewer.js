@@ -455,13 +455,7 @@ function showSummary() {
   summaryRow(dl, 'status', s.status, 'status');
   // a unicycle's rollout: what "certified" speaks of differs from a point robot's
   const note = state.rollout && lookaheadNote(state.rolloutModel, (state.shown.parameters || {}).clearance, state.rollout.agents.some((a) => a.saturated_steps > 0));
-  if (note) {
-    const dd = document.createElement('dd');
-    dd.className = 'note';
-    dd.id = 'lookahead-note';
-    dd.textContent = note;
-    dl.appendChild(dd);
-  }
+  if (note) noteRow(dl, note);
   summaryRow(dl, 'id', s.id.slice(0, 12) + '…', 'id');
   summaryRow(dl, 'cells', String(s.cells.length), 'cells');
   const duration = state.shown.segments.reduce((t, seg) => t + seg.duration, 0);
@@ -493,6 +487,15 @@ function showSummary() {
   }
 }
 
+// The look-ahead note under "certified": what the certificate covers for a unicycle.
+function noteRow(dl, note) {
+  const dd = document.createElement('dd');
+  dd.className = 'note';
+  dd.id = 'lookahead-note';
+  dd.textContent = note;
+  dl.appendChild(dd);
+}
+
 function showFleetSummary(dl) {
   const f = state.fleet;
   summaryRow(dl, 'robots', String(f.robots.length), 'fleet-robots');
@@ -507,13 +510,7 @@ function showFleetSummary(dl) {
   const sim = state.fleetRollout;
   if (sim) {
     const note = lookaheadNote(state.rolloutModel, Math.min(...f.robots.map((r) => (r.plan.scenario.parameters || {}).clearance || 0)), sim.robots.some((r) => r.saturated_steps > 0));
-    if (note) {
-      const dd = document.createElement('dd');
-      dd.className = 'note';
-      dd.id = 'lookahead-note';
-      dd.textContent = note;
-      dl.appendChild(dd);
-    }
+    if (note) noteRow(dl, note);
     summaryRow(dl, 'arrived', String(sim.summary.arrived), 'arrived');
     summaryRow(dl, 'wall_collisions', String(sim.summary.wall_collisions), 'wall-collisions');
     summaryRow(dl, 'robot_contacts', String(sim.summary.robot_contacts), 'robot-contacts');
