@@ -21,34 +21,17 @@ DURATION="${DURATION:-30}"
 HEAVY="${HEAVY:-4}"
 ROBOTS="${ROBOTS:-32}"
 PORT="${PORT:-18191}"
-TARGET_DIR="${CARGO_TARGET_DIR:-target}"
-BIN="$TARGET_DIR/release/splinetrack"
+. benches/serve.sh
 
-cargo build --release --locked --quiet --bin splinetrack
-
-SERVER=
-stop() { [ -n "$SERVER" ] && kill "$SERVER" 2>/dev/null && wait "$SERVER" 2>/dev/null || true; }
-trap stop EXIT
 
 for reserve in 0 1; do
-  RUST_LOG=warn "$BIN" serve --addr "127.0.0.1:$PORT" --reserve-workers "$reserve" >/dev/null 2>&1 &
-  SERVER=$!
+  serve "$PORT" --reserve-workers "$reserve"
   python3 - "http://127.0.0.1:$PORT" "$DURATION" "$HEAVY" "$reserve" "$ROBOTS" <<'PY'
 import copy, http.client, json, random, statistics, sys, threading, time, urllib.parse
 
 base, duration, heavy, reserve = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 robots = int(sys.argv[5])
 url = urllib.parse.urlparse(base)
-for _ in range(300):
-    try:
-        c = http.client.HTTPConnection(url.hostname, url.port, timeout=2)
-        c.request("GET", "/readyz")
-        if c.getresponse().status == 200:
-            break
-    except OSError:
-        time.sleep(0.1)
-else:
-    sys.exit("the server did not become ready")
 
 fleet = json.load(open("examples/fleet-warehouse.json"))
 
@@ -145,6 +128,5 @@ print(f"reserve {reserve}: two-cell scenarios: {len(lat)} requests ({statuses(ch
       f"{len(heavy_out)} ({statuses(heavy_out)}), "
       f"median {statistics.median(s for _, s in heavy_out):.2f} s")
 PY
-  stop
-  SERVER=
+  stop_server
 done

@@ -12,28 +12,14 @@ cd "$(dirname "$0")/.."
 
 CONCURRENT="${CONCURRENT:-20}"
 PORT="${PORT:-18193}"
-TARGET_DIR="${CARGO_TARGET_DIR:-target}"
-BIN="$TARGET_DIR/release/splinetrack"
+. benches/serve.sh
 
-cargo build --release --locked --quiet --bin splinetrack
-RUST_LOG=warn "$BIN" serve --addr "127.0.0.1:$PORT" >/dev/null 2>&1 &
-SERVER=$!
-trap 'kill "$SERVER" 2>/dev/null || true; wait "$SERVER" 2>/dev/null || true' EXIT
+serve "$PORT"
 
 python3 - "$PORT" "$CONCURRENT" "$SERVER" <<'PY'
 import base64, collections, http.client, json, sys, threading, time
 
 port, concurrent, pid = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
-for _ in range(300):
-    try:
-        c = http.client.HTTPConnection("127.0.0.1", port, timeout=2)
-        c.request("GET", "/readyz")
-        if c.getresponse().status == 200:
-            break
-    except OSError:
-        time.sleep(0.1)
-else:
-    sys.exit("the server did not become ready")
 
 def memory(field):
     for line in open(f"/proc/{pid}/status"):

@@ -16,28 +16,14 @@ cd "$(dirname "$0")/.."
 
 RUNS="${RUNS:-5}"
 PORT="${PORT:-18192}"
-TARGET_DIR="${CARGO_TARGET_DIR:-target}"
-BIN="$TARGET_DIR/release/splinetrack"
+. benches/serve.sh
 
-cargo build --release --locked --quiet --bin splinetrack
-RUST_LOG=warn "$BIN" serve --addr "127.0.0.1:$PORT" >/dev/null 2>&1 &
-SERVER=$!
-trap 'kill "$SERVER" 2>/dev/null || true; wait "$SERVER" 2>/dev/null || true' EXIT
+serve "$PORT"
 
 python3 - "$PORT" "$RUNS" <<'PY'
 import base64, http.client, json, socket, statistics, struct, sys, time, zlib
 
 port, runs = int(sys.argv[1]), int(sys.argv[2])
-for _ in range(300):
-    try:
-        c = http.client.HTTPConnection("127.0.0.1", port, timeout=2)
-        c.request("GET", "/readyz")
-        if c.getresponse().status == 200:
-            break
-    except OSError:
-        time.sleep(0.1)
-else:
-    sys.exit("the server did not become ready")
 
 def post(path, doc):
     body = json.dumps(doc).encode()
