@@ -28,7 +28,7 @@ fn with_store(url: String, secret: Option<&str>) -> ServeConfig {
             settings: StoreSettings {
                 secret: secret.map(|s| s.as_bytes().to_vec()),
                 // a loaded test machine must not turn every call into a timeout
-                timeout: Duration::from_millis(500),
+                timeout: Duration::from_secs(2),
                 cooldown: Duration::from_millis(300),
                 lock_wait: Duration::from_secs(5),
                 ..StoreSettings::default()
@@ -50,19 +50,23 @@ async fn keys(redis: &RedisServer, db: u8) -> Vec<String> {
     keys
 }
 
-/// The background writes of `app` are done once the store holds `n` values (locks aside).
+/// The background writes of `app` are done once the store holds `n` values and the solve
+/// locks are released (they are released in the background too).
 async fn until_stored(redis: &RedisServer, db: u8, n: usize) {
     let until = Instant::now() + Duration::from_secs(20);
     loop {
-        let values = keys(redis, db)
+        let (locks, values): (Vec<String>, Vec<String>) = keys(redis, db)
             .await
             .into_iter()
-            .filter(|k| !k.contains(":lock:"))
-            .count();
-        if values >= n {
+            .partition(|k| k.contains(":lock:"));
+        if values.len() >= n && locks.is_empty() {
             return;
         }
-        assert!(Instant::now() < until, "only {values} of {n} values stored");
+        assert!(
+            Instant::now() < until,
+            "{} of {n} values stored, locks {locks:?}",
+            values.len()
+        );
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
 }
@@ -185,6 +189,9 @@ async fn overwrite_all(
     let mut conn = redis.client(db).await;
     let mut n = 0;
     for key in keys(redis, db).await {
+        if key.contains(":lock:") {
+            continue; // a lock taken by a replica still at work is not a value
+        }
         let old: Vec<u8> = conn.get(&key).await.unwrap();
         let _: () = conn.set(&key, forge(&key, &old)).await.unwrap();
         n += 1;
