@@ -7,9 +7,10 @@
 # and slowest reported):
 #   1. a 100-robot fleet on an open 100 m × 100 m hall whose last robot's goal is off the map:
 #      the time to its 422 (target ≤ 0.5 s);
-#   2. 8 KB PNGs of 2000 × 2000 cells, 1-cell pillars every 2 cells (a million obstacles) and every
-#      32 cells (3 906 obstacles, within the map's limits but not its decomposition's budget), sent
-#      to POST /v1/decompose: the status and the time to the answer (target ≤ 1.5 s);
+#   2. 8 KB PNGs of 2000 × 2000 cells, 1-cell pillars every 2 cells (a million obstacles), every
+#      32 cells (3 906 obstacles, within the map's limits but far over its decomposition's budget)
+#      and every 48 cells (1 764 obstacles, within both), sent to POST /v1/decompose: the status
+#      and the time to the answer (target ≤ 1.5 s);
 #   3. 300 requests with made-up HTTP methods: how much /metrics grows (target < 64 KB).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -62,7 +63,7 @@ def png(n, spacing):
     return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", n, n, 8, 0, 0, 0, 0))
             + chunk(b"IDAT", zlib.compress(rows, 9)) + chunk(b"IEND", b""))
 
-for spacing in (2, 32):
+for spacing in (2, 32, 48):
     image = png(2000, spacing)
     doc = {"map": {"occupancy_grid": {"image": base64.b64encode(image).decode(),
                                       "resolution": 0.05, "origin": [0, 0, 0]}}}

@@ -379,7 +379,9 @@ fn decompose(file: &str) -> Result<(), CliError> {
 fn run_decompose(space: &FreeSpace) -> Result<Decomposition, CliError> {
     splinetrack_core::geometry::decompose(space, &Default::default(), &Cancel::never()).map_err(
         |e| match e {
-            DecomposeError::TooMuchWork { .. } | DecomposeError::TooManyOverlaps { .. } => {
+            DecomposeError::TooMuchWork { .. }
+            | DecomposeError::TooMuchWorkEstimated { .. }
+            | DecomposeError::TooManyOverlaps { .. } => {
                 CliError::Invalid(Invalid::one(ErrorCode::TooLarge, "/map", e.to_string()))
             }
             DecomposeError::Failed(_) | DecomposeError::Cancelled(_) => {

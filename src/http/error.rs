@@ -433,7 +433,9 @@ impl From<PlanError> for ApiError {
 impl From<DecomposeError> for ApiError {
     fn from(e: DecomposeError) -> Self {
         match e {
-            DecomposeError::TooMuchWork { .. } | DecomposeError::TooManyOverlaps { .. } => {
+            DecomposeError::TooMuchWork { .. }
+            | DecomposeError::TooMuchWorkEstimated { .. }
+            | DecomposeError::TooManyOverlaps { .. } => {
                 ApiError::TooLarge(Invalid::one(ErrorCode::TooLarge, "/map", e.to_string()))
             }
             DecomposeError::Failed(why) => {

@@ -10,7 +10,8 @@
 //!    interior is cut off by a line separating it from the piece (through the wall's nearest point,
 //!    perpendicular to the shortest connection; along the wall or a piece edge where they touch).
 //!    The region always contains its piece, so the cells' union is still the free space, and its
-//!    interior meets no wall, so it lies in the free space.
+//!    interior meets no wall, so it lies in the free space. A sample of the pieces is grown first,
+//!    and a map whose estimated work is far over the budget is refused before the rest.
 //! 4. **Bridge** pieces that share a diagonal but whose grown cells overlap too thinly (width, area
 //!    over perimeter, below `bridge_ratio` times the distance from the diagonal's midpoint to the
 //!    nearest wall): an extra cell grown from a small octagon around that midpoint overlaps both.
@@ -89,6 +90,20 @@ pub enum DecomposeError {
          seen from one place, as in a star-shaped room); simplify the map or split it"
     )]
     TooMuchWork { limit: u64 },
+    /// Growing a sample of the pieces showed that growing them all would need far more wall tests
+    /// than the budget: refused before the rest of the work.
+    #[error(
+        "cutting this map into convex cells needs about {estimate} wall tests (measured on \
+         {sampled} of its {pieces} pieces), more than the limit of {limit} (many walls are seen \
+         from one place, as in a field of small obstacles or a star-shaped room); simplify the \
+         map or split it"
+    )]
+    TooMuchWorkEstimated {
+        estimate: u64,
+        sampled: usize,
+        pieces: usize,
+        limit: u64,
+    },
     /// The cells overlap in more pairs than the budget ([`DecomposeSettings::max_overlaps`]).
     #[error(
         "the cells overlap in more than {limit} pairs (many cells meet at one place); simplify \
@@ -130,11 +145,7 @@ pub fn decompose(
         .iter()
         .map(|p| p.iter().map(|&v| mesh.points[v]).collect())
         .collect();
-    let mut cells = Vec::with_capacity(pieces.len());
-    for p in &pieces {
-        cancel.check()?;
-        cells.push(grower.grow(p)?);
-    }
+    let cells = grow_all(&grower, &pieces, cancel)?;
     // bridges across thin joints
     let mut bridges = Vec::new();
     for &((a, b), (u, v)) in &partition.joints {
@@ -193,6 +204,51 @@ pub fn decompose(
         overlaps,
         free_area: space.area(),
     })
+}
+
+/// Pieces grown first to estimate the work of growing them all.
+const SAMPLED_PIECES: usize = 32;
+/// The estimate refuses a map only when it exceeds the budget by this factor: a sample can be
+/// off, and the budget still stops the growth where the estimate was too low.
+const ESTIMATE_MARGIN: u64 = 2;
+
+/// Every piece grown into a cell (or `None` where growth fails), in order. A sample of evenly
+/// spaced pieces is grown first: when the wall tests they took, scaled to all pieces, exceed
+/// the budget by [`ESTIMATE_MARGIN`], the map is refused before the rest is grown (a field of
+/// thousands of small obstacles takes seconds to exhaust the budget, and a moment to estimate).
+fn grow_all(
+    grower: &Grower<'_>,
+    pieces: &[Vec<P2>],
+    cancel: &Cancel,
+) -> Result<Vec<Option<ConvexPolygon>>, DecomposeError> {
+    let n = pieces.len();
+    let mut cells: Vec<Option<Option<ConvexPolygon>>> = vec![None; n];
+    if n > 2 * SAMPLED_PIECES {
+        for k in 0..SAMPLED_PIECES {
+            cancel.check()?;
+            let i = (2 * k + 1) * n / (2 * SAMPLED_PIECES);
+            cells[i] = Some(grower.grow(&pieces[i])?);
+        }
+        let used = grower.limit - grower.budget.get();
+        let estimate = used.saturating_mul(n as u64) / SAMPLED_PIECES as u64;
+        if estimate > grower.limit.saturating_mul(ESTIMATE_MARGIN) {
+            return Err(DecomposeError::TooMuchWorkEstimated {
+                estimate,
+                sampled: SAMPLED_PIECES,
+                pieces: n,
+                limit: grower.limit,
+            });
+        }
+    }
+    let mut out = Vec::with_capacity(n);
+    for (p, cell) in pieces.iter().zip(cells) {
+        cancel.check()?;
+        out.push(match cell {
+            Some(grown) => grown,
+            None => grower.grow(p)?,
+        });
+    }
+    Ok(out)
 }
 
 /// Moves every vertex within `eps` of a map vertex onto it: a grown cell's corners at the map's
@@ -749,5 +805,78 @@ mod tests {
         }
         assert!(!d.overlaps.is_empty());
         assert!((d.free_area - 38.0).abs() < 1e-12);
+    }
+
+    /// A room of `n × n` small square pillars, 2 m apart: from almost anywhere most pillars are
+    /// in sight, so growing each piece tests most walls.
+    fn pillar_field(n: usize) -> FreeSpace {
+        let side = 2.0 * n as f64;
+        let mut rings = vec![ring(&[(0.0, 0.0), (side, 0.0), (side, side), (0.0, side)])];
+        for i in 0..n {
+            for j in 0..n {
+                let (x, y) = (2.0 * i as f64 + 1.0, 2.0 * j as f64 + 1.0);
+                rings.push(ring(&[
+                    (x, y),
+                    (x + 0.1, y),
+                    (x + 0.1, y + 0.1),
+                    (x, y + 0.1),
+                ]));
+            }
+        }
+        FreeSpace::new(vec![rings]).unwrap()
+    }
+
+    #[test]
+    fn a_map_far_over_the_work_budget_is_refused_on_an_estimate_from_a_sample() {
+        let f = pillar_field(12);
+        let limit = 20_000;
+        let settings = DecomposeSettings {
+            max_wall_tests: limit,
+            ..DecomposeSettings::default()
+        };
+        match decompose(&f, &settings, &Cancel::never()) {
+            Err(DecomposeError::TooMuchWorkEstimated {
+                estimate,
+                sampled,
+                pieces,
+                limit: l,
+            }) => {
+                assert_eq!((sampled, l), (SAMPLED_PIECES, limit));
+                assert!(pieces > 2 * SAMPLED_PIECES, "{pieces} pieces");
+                assert!(estimate > ESTIMATE_MARGIN * limit, "{estimate}");
+            }
+            other => panic!("{other:?}"),
+        }
+        // within its budget the same map is cut, and its cells cover the free space (the sampled
+        // pieces' cells are kept, not lost)
+        let d = decompose(&f, &DecomposeSettings::default(), &Cancel::never()).unwrap();
+        let covered: f64 = d.cells.iter().map(ConvexPolygon::area).sum();
+        assert!(covered >= d.free_area, "{covered} < {}", d.free_area);
+        assert!((d.free_area - (24.0 * 24.0 - 144.0 * 0.01)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_map_just_over_its_budget_is_not_refused_on_the_estimate_but_by_the_budget() {
+        // the estimate refuses only far over the budget (a sample can be off); just over it,
+        // the growth runs and the budget stops it
+        let f = pillar_field(12);
+        let cut = |limit| {
+            decompose(
+                &f,
+                &DecomposeSettings {
+                    max_wall_tests: limit,
+                    ..DecomposeSettings::default()
+                },
+                &Cancel::never(),
+            )
+        };
+        let Err(DecomposeError::TooMuchWorkEstimated { estimate, .. }) = cut(20_000) else {
+            panic!("refused on the estimate");
+        };
+        let got = cut(estimate * 2 / 3);
+        assert!(
+            matches!(got, Err(DecomposeError::TooMuchWork { .. })),
+            "{got:?}"
+        );
     }
 }

@@ -184,7 +184,9 @@ impl PlanError {
         match e {
             DecomposeError::Cancelled(c) => PlanError::Cancelled(c),
             DecomposeError::Failed(why) => PlanError::Internal(why),
-            e @ (DecomposeError::TooMuchWork { .. } | DecomposeError::TooManyOverlaps { .. }) => {
+            e @ (DecomposeError::TooMuchWork { .. }
+            | DecomposeError::TooMuchWorkEstimated { .. }
+            | DecomposeError::TooManyOverlaps { .. }) => {
                 Invalid::one(ErrorCode::TooLarge, pointer, e.to_string()).into()
             }
         }
