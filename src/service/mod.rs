@@ -195,6 +195,10 @@ pub const INLINE_COST: u64 = 20_000;
 /// Work from this estimate (see [`validation_cost`]) on waits in the heavy lane.
 pub const HEAVY_COST: u64 = 2_000_000;
 
+/// The units of [`Cost`] one rollout agent-step counts for (an integration step runs in about
+/// 40–90 ns, the units are about 10 ns): a rollout of under 250 000 agent-steps is cheap.
+pub const AGENT_STEP_UNITS: u64 = 8;
+
 /// A solve of at most this many cells not cached waits in the cheap lane; a larger one in the
 /// heavy lane, so that a scenario of a thousand cells does not queue ahead of a two-cell one.
 pub const CHEAP_CELLS: usize = 16;
@@ -205,11 +209,15 @@ pub enum Cost {
     /// An estimate in the units of [`validation_cost`]: below [`INLINE_COST`] the work runs inline
     /// on the caller's task, above it on a worker.
     Estimated(u64),
+    /// Work on a worker whose size is estimated in the same units before it starts (a
+    /// rollout's agent-steps times [`AGENT_STEP_UNITS`]): in the cheap lane below
+    /// [`HEAVY_COST`], else in the heavy lane. It never runs inline.
+    Sized(u64),
     /// Work whose size is bounded by the limits to a few milliseconds (a trajectory, a
     /// controller bundle): on a worker, in the cheap lane.
     Bounded,
-    /// Work whose size is not estimated (a decomposition, a plan, a rollout, a picture): on a
-    /// worker, in the heavy lane.
+    /// Work whose size is not estimated (a decomposition, a plan, a picture): on a worker, in
+    /// the heavy lane.
     Unestimated,
 }
 
@@ -218,12 +226,19 @@ impl Cost {
         matches!(self, Cost::Estimated(units) if units < INLINE_COST)
     }
 
+    /// A rollout of `agent_steps` (see [`RolloutSpec::agent_steps`]).
+    ///
+    /// [`RolloutSpec::agent_steps`]: splinetrack_core::rollout::RolloutSpec::agent_steps
+    pub fn rollout(agent_steps: u64) -> Cost {
+        Cost::Sized(agent_steps.saturating_mul(AGENT_STEP_UNITS))
+    }
+
     /// The lane the work waits in when it runs on a worker.
     pub fn lane(self) -> Lane {
         match self {
-            Cost::Estimated(units) if units < HEAVY_COST => Lane::Cheap,
+            Cost::Estimated(units) | Cost::Sized(units) if units < HEAVY_COST => Lane::Cheap,
             Cost::Bounded => Lane::Cheap,
-            Cost::Estimated(_) | Cost::Unestimated => Lane::Heavy,
+            Cost::Estimated(_) | Cost::Sized(_) | Cost::Unestimated => Lane::Heavy,
         }
     }
 }

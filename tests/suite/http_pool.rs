@@ -304,6 +304,8 @@ async fn a_graceful_shutdown_lets_the_request_in_flight_finish() {
 async fn a_rollout_or_a_picture_past_the_deadline_is_a_503_too() {
     let mut cfg = config();
     cfg.workers = 1;
+    // no reserve thread: a one-agent rollout is cheap, and would not wait for the worker
+    cfg.reserve_workers = 0;
     cfg.deadline = Duration::from_millis(300);
     let app = Arc::new(spawn_config(cfg).await);
     // a stored scenario: one cell, solved well within the deadline... unless the machine is very
@@ -378,6 +380,21 @@ async fn cheap_requests_are_answered_while_heavy_work_holds_every_worker() {
         let r = app.get(&format!("/v1/scenarios/{id}/{path}")).await;
         assert_eq!(r.status(), 200, "{path}");
     }
+    // a rollout of one agent (a few hundred agent-steps) is cheap by its estimate
+    let (status, rolled) = json_of(
+        app.post(
+            &format!("/v1/scenarios/{id}/rollouts"),
+            &json!({"agents": [{"start": [1.0, 0.5]}]}),
+        )
+        .await,
+    )
+    .await;
+    assert_eq!(status, 200, "{rolled}");
+    assert_eq!(
+        rolled["agents"].as_array().map(Vec::len),
+        Some(1),
+        "{rolled}"
+    );
     let m = app.metrics().await;
     let lane = |name: &str, lane: &str| metric(&m, &format!("{name}{{lane=\"{lane}\"}}"));
     assert_eq!(
@@ -391,7 +408,7 @@ async fn cheap_requests_are_answered_while_heavy_work_holds_every_worker() {
         "{m}"
     );
     assert!(
-        lane("splinetrack_lane_jobs_started_total", "cheap") >= Some(5.0),
+        lane("splinetrack_lane_jobs_started_total", "cheap") >= Some(6.0),
         "{m}"
     );
     assert_eq!(metric(&m, "splinetrack_reserve_workers"), Some(1.0), "{m}");

@@ -20,7 +20,7 @@ use splinetrack_core::fleet::rollout::{
 use splinetrack_core::fleet::{Hold, Schedule};
 use splinetrack_core::render::{animate_robots, FleetRobotShape, RenderError};
 use splinetrack_core::rollout::{
-    RolloutSpec, DEFAULT_DT, DEFAULT_EXTRA_HORIZON, DEFAULT_SAMPLE_EVERY,
+    unicycle_substeps, Model, RolloutSpec, DEFAULT_DT, DEFAULT_EXTRA_HORIZON, DEFAULT_SAMPLE_EVERY,
 };
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::{Controller, ScenarioSolution};
@@ -467,6 +467,23 @@ fn single_rollout(
 }
 
 impl FleetRolloutInput {
+    /// The simulation's work, known before it runs: every robot's integration steps (times a
+    /// unicycle's RK4 substeps) and every pair's distance at every step.
+    pub fn agent_steps(&self) -> u64 {
+        let n = self.robots.len() as u64;
+        let robot_steps: u64 = (self.robots.iter())
+            .map(|r| match self.spec.model {
+                Model::Integrator => 1,
+                Model::Unicycle { .. } => {
+                    unicycle_substeps(self.spec.dt, r.scenario.params().max_gain)
+                }
+            })
+            .fold(0, u64::saturating_add);
+        robot_steps
+            .saturating_add(n * n.saturating_sub(1) / 2)
+            .saturating_mul(self.steps)
+    }
+
     /// Every robot's controllers from its solution (`solutions[i]` of robot `i`'s scenario), or
     /// `uncertified_route` at `/fleet/robots/i` for the first robot not certified on every cell.
     pub fn controllers(

@@ -181,9 +181,10 @@ pub async fn fleet_rollouts(
     }
     let controllers = input.controllers(&solved.iter().map(|s| &s.solution).collect::<Vec<_>>())?;
     let span = tracing::Span::current();
+    let cost = Cost::rollout(input.agent_steps());
     let report = st
         .service
-        .compute(Cost::Unestimated, deadline, move |cancel| {
+        .compute(cost, deadline, move |cancel| {
             let _in_request = span.enter();
             input.simulate(&controllers, cancel)
         })

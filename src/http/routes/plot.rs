@@ -109,9 +109,13 @@ pub async fn plot(
         None
     };
     let job = s.clone();
+    // a picture with agents costs their rollout; one without is drawn from what is stored
+    let cost = rollout.as_ref().map_or(Cost::Unestimated, |(_, spec)| {
+        Cost::rollout(spec.agent_steps(s.scenario.params().max_gain))
+    });
     let svg = st
         .service
-        .compute(Cost::Unestimated, deadline, move |cancel| {
+        .compute(cost, deadline, move |cancel| {
             let outcome = rollout
                 .map(|(controllers, spec)| {
                     simulate_on(&job.scenario, &controllers, &spec, 1, cancel)
@@ -232,8 +236,9 @@ pub async fn plot_document(
             check_report_size(&st, &scenario, &spec, "/rollout")?;
             let s = st.service.solve(scenario, deadline).await?.stored;
             let controllers = s.solution.controllers().map_err(ApiError::NotCertified)?;
+            let cost = Cost::rollout(spec.agent_steps(s.scenario.params().max_gain));
             st.service
-                .compute(Cost::Unestimated, deadline, move |cancel| {
+                .compute(cost, deadline, move |cancel| {
                     let outcome = simulate_on(&s.scenario, &controllers, &spec, 1, cancel)?;
                     render(&s.scenario, Some(&s.solution), Some(&outcome)).map_err(ApiError::from)
                 })

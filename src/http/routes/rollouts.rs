@@ -40,8 +40,9 @@ pub(crate) async fn run_rollout(
 ) -> Result<RolloutReport, ApiError> {
     check_report_size(st, &scenario, &spec, base)?;
     let controllers = solution.controllers().map_err(ApiError::NotCertified)?;
+    let cost = Cost::rollout(spec.agent_steps(scenario.params().max_gain));
     st.service
-        .compute(Cost::Unestimated, deadline, move |cancel| {
+        .compute(cost, deadline, move |cancel| {
             simulate_on(&scenario, &controllers, &spec, 1, cancel).map(RolloutReport::from)
         })
         .await?

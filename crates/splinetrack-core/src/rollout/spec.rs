@@ -29,6 +29,22 @@ pub struct RolloutSpec {
     pub clock: Clock,
 }
 
+impl RolloutSpec {
+    /// The rollout's work in agent-steps, known before it runs: agents × integration steps, times
+    /// a unicycle's RK4 substeps per step (`max_gain` is the scenario's gain bound `k̄`, which
+    /// sets them). It is what `limits.max_agent_steps` bounds.
+    pub fn agent_steps(&self, max_gain: f64) -> u64 {
+        let agents = self.agents.len() as u64 + self.random.map_or(0, |r| r.count as u64);
+        let substeps = match self.model {
+            Model::Integrator => 1,
+            Model::Unicycle { .. } => super::unicycle::least_substeps(self.dt, max_gain),
+        };
+        agents
+            .saturating_mul(step_count(self.horizon, self.dt))
+            .saturating_mul(substeps)
+    }
+}
+
 /// The integration steps of a rollout of `horizon` seconds at `dt`: the horizon in whole steps,
 /// rounded up (a quotient a hair above a whole number, from rounding, is that number), at least 1.
 /// Step `k = 1, 2, …` starts at `(k − 1) dt`.
