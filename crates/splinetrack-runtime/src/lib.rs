@@ -1,7 +1,8 @@
 //! splinetrack's controller runtime (method §8): the certified controllers of a solved scenario as
 //! a robot runs them. This is the crate a robot's software links: it holds no solver, no
-//! BLAS/LAPACK, no async runtime, no HTTP stack and no wire format (its dependencies are
-//! `nalgebra` and `thiserror`; `tests/suite/layers.rs` keeps it so). The core
+//! BLAS/LAPACK, no async runtime and no HTTP stack (its dependencies are `nalgebra` and
+//! `thiserror`, and with the feature `json` serde and serde_json for the bundle's JSON document;
+//! `tests/suite/layers.rs` keeps it so). The core
 //! (`splinetrack-core`) synthesizes the controllers and re-exports this crate as
 //! `splinetrack_core::runtime`, so that what is simulated is what a robot runs.
 //!
@@ -34,16 +35,37 @@
 //! # What a robot links, and how
 //!
 //! A robot gets its bundle from the service (`GET /v1/scenarios/{id}/controller`) or the CLI
-//! (`splinetrack export --format json`). Software that reads that JSON with the documents crate
-//! (`splinetrack_documents::ControllerDoc::to_bundle`) gets this crate's [`Bundle`]; software that
-//! decodes it itself (any JSON library) builds [`BundleParts`] and calls [`Bundle::from_parts`],
-//! which checks every rule a tracker relies on and points at the offending field. Firmware
-//! without Rust includes the C export instead.
+//! (`splinetrack export --format json`). With the feature `json`, this crate reads that JSON
+//! itself: [`Bundle::from_json`] (or [`ControllerDoc`] and [`ControllerDoc::to_bundle`]) checks
+//! every part and every rule a tracker relies on, and points at the offending field; the service
+//! writes the same type ([`ControllerDoc::from`] a bundle), so there is one wire format. Software
+//! that decodes the JSON itself (any JSON library) builds [`BundleParts`] and calls
+//! [`Bundle::from_parts`], which checks the same rules. Firmware without Rust includes the C
+//! export instead.
 //!
 //! ```toml
 //! [dependencies]
-//! splinetrack-runtime = { path = "crates/splinetrack-runtime" }
+//! splinetrack-runtime = { path = "crates/splinetrack-runtime", features = ["json"] }
 //! ```
+//!
+//! ```no_run
+//! # #[cfg(feature = "json")]
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let json = std::fs::read_to_string("controller.json")?; // GET /v1/scenarios/{id}/controller
+//! let bundle = splinetrack_runtime::Bundle::from_json(&json)?; // every rule checked, with pointers
+//! # let x = [0.6, 0.9];
+//! let mut tracker = splinetrack_runtime::Tracker::start(&bundle, &x, None)?; // x: where it is
+//! let mut u = vec![0.0; bundle.inputs()];
+//! let status = tracker.step(0.01, &x, &mut u)?; // then at the robot's rate, as above
+//! # let _ = status;
+//! # Ok(())
+//! # }
+//! # #[cfg(not(feature = "json"))]
+//! # fn main() {}
+//! ```
+//!
+//! Without `json` the crate builds no serde at all. The feature `openapi` (which implies `json`)
+//! adds the document's OpenAPI schema, for the documents crate that serves it.
 //!
 //! The modules below are shared with the core, which re-exports them at its own paths: the
 //! segments ([`spline`]), the dynamics ([`dynamics`]), the errors of bad input ([`error`]) and
@@ -55,6 +77,8 @@ mod bundle;
 mod cell;
 pub mod dynamics;
 pub mod error;
+#[cfg(feature = "json")]
+mod json;
 mod law;
 pub mod spline;
 #[cfg(test)]
@@ -65,5 +89,10 @@ pub mod unicycle;
 
 pub use bundle::{Bundle, BundleParts, Certificate, Leg, LegParts};
 pub use cell::{Halfspaces, HalfspacesError};
+#[cfg(feature = "json")]
+pub use json::{
+    CertificateKindDoc, ControllerDoc, ControllerDynamicsDoc, ControllerSegmentDoc, HalfspacesDoc,
+    JsonError, CONTROLLER_VERSION,
+};
 pub use law::{Law, LawError};
 pub use tracker::{Governor, Mode, StartError, Status, StepError, Tracker};

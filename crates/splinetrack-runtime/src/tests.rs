@@ -173,3 +173,112 @@ fn walls_are_normalized_or_kept_bit_for_bit_and_bad_walls_are_refused() {
         Some(HalfspacesError::NonFinite)
     );
 }
+
+/// The bundle's JSON document (feature `json`, on in the workspace's own build through the
+/// documents crate): read and checked without the core, with pointers to what is wrong.
+#[cfg(feature = "json")]
+mod json {
+    use super::{parts, rectangle};
+    use crate::{Bundle, ControllerDoc, JsonError};
+
+    /// What the service serves for the bundle of [`parts`], as a robot receives it.
+    const SERVED: &str = r#"{
+        "version": 1, "scenario_id": "by-hand", "dim": 2, "inputs": 2,
+        "dynamics": {"a": [[0, 0], [0, 0]], "b": [[1, 0], [0, 1]]},
+        "certificate": "cell", "clearance": 0, "disturbance_bound": 0, "switch_tolerance": 0,
+        "segments": [{
+            "duration": 4, "control_points": [[0, 1], [4, 1]], "velocity_points": [[1, 0]],
+            "k_y": [[-2, 0], [0, -2]], "k_0": [[2, 0], [0, 2]], "k_1": [[1, 0], [0, 1]],
+            "gamma": 2, "min_rate": 0,
+            "cell": {"normals": [[1, 0], [-1, 0], [0, 1], [0, -1]], "offsets": [4, 0, 2, 0]}
+        }]
+    }"#;
+
+    #[test]
+    fn a_served_bundle_reads_back_into_the_runtime_and_writes_the_same() {
+        let own = Bundle::from_parts(parts(rectangle(4.0, 2.0))).unwrap();
+        let read = Bundle::from_json(SERVED).unwrap();
+        assert_eq!(read, own);
+        assert_eq!(Bundle::from_json(&own.to_json()).unwrap(), own);
+        let doc = ControllerDoc::from(&own);
+        assert_eq!(ControllerDoc::from_json(&doc.to_json()).unwrap(), doc);
+        assert_eq!(doc.to_bundle().unwrap(), own);
+    }
+
+    /// `SERVED` with `from` replaced by `to`, read: the pointer of what is wrong.
+    fn refused(from: &str, to: &str) -> JsonError {
+        assert!(SERVED.contains(from), "{from}");
+        Bundle::from_json(&SERVED.replacen(from, to, 1)).unwrap_err()
+    }
+
+    fn pointers(e: &JsonError) -> Vec<&str> {
+        match e {
+            JsonError::Json { pointer, .. } => vec![pointer.as_str()],
+            JsonError::Invalid(inv) => inv.errors().iter().map(|e| e.pointer.as_str()).collect(),
+        }
+    }
+
+    #[test]
+    fn a_broken_bundle_is_refused_with_the_pointer_of_what_is_wrong() {
+        // not of the document's shape: the pointer of the value
+        for (from, to, at) in [
+            (r#""gamma": 2"#, r#""gamma": "fast""#, "/segments/0/gamma"),
+            (
+                r#"[4, 0, 2, 0]"#,
+                r#"[4, 0, 2, null]"#,
+                "/segments/0/cell/offsets/3",
+            ),
+            (
+                r#""certificate": "cell""#,
+                r#""certificate": "ball""#,
+                "/certificate",
+            ),
+            (
+                r#""min_rate": 0"#,
+                r#""min_rate": 0, "speed": 1"#,
+                "/segments/0/speed",
+            ),
+            (r#""dim": 2,"#, "", ""),
+        ] {
+            let e = refused(from, to);
+            assert!(matches!(e, JsonError::Json { .. }), "{from}: {e}");
+            assert_eq!(pointers(&e), [at], "{from}: {e}");
+        }
+        let trailing = Bundle::from_json(&format!("{SERVED} {{}}")).unwrap_err();
+        assert!(matches!(trailing, JsonError::Json { .. }), "{trailing}");
+        // of the shape, but breaking a rule of the bundle: the pointer of every offending field
+        for (from, to, at) in [
+            (r#""version": 1"#, r#""version": 2"#, &["/version"][..]),
+            (r#""gamma": 2"#, r#""gamma": 3"#, &["/segments/0/gamma"][..]),
+            (
+                r#""duration": 4"#,
+                r#""duration": 0"#,
+                &["/segments/0/duration"][..],
+            ),
+            (
+                r#"[[1, 0]]"#,
+                r#"[[2, 0]]"#,
+                &["/segments/0/velocity_points"][..],
+            ),
+            (
+                r#"[4, 0, 2, 0]"#,
+                r#"[4, 0, 2]"#,
+                &["/segments/0/cell/offsets"][..],
+            ),
+            (
+                r#""k_1": [[1, 0], [0, 1]]"#,
+                r#""k_1": [[1, 0]]"#,
+                &["/segments/0/k_1"][..],
+            ),
+            (
+                r#"[[1, 0], [-1, 0], [0, 1], [0, -1]], "offsets": [4, 0, 2, 0]"#,
+                r#"[[0, 1], [0, -1]], "offsets": [2, 0]"#,
+                &["/segments/0/cell"][..],
+            ),
+        ] {
+            let e = refused(from, to);
+            assert!(matches!(e, JsonError::Invalid(_)), "{from}: {e}");
+            assert_eq!(pointers(&e), at, "{from}: {e}");
+        }
+    }
+}
