@@ -1,406 +1,128 @@
 //! The controller bundle as a document: what `GET /v1/scenarios/{id}/controller` and
 //! `splinetrack export --format json` write, and what a robot's software reads back into the
 //! runtime's [`Bundle`].
+//!
+//! The wire type and its reader are the runtime's (`splinetrack_runtime`, feature `openapi`),
+//! re-exported here, so that a robot reads the JSON with the runtime alone and the service writes
+//! the same type. [`validate_controller`] adds what needs the core or the documents' ranges.
 
-use nalgebra::{DMatrix, DVector};
-use serde::{Deserialize, Serialize};
-use utoipa::ToSchema;
+pub use splinetrack_runtime::{
+    CertificateKindDoc, ControllerDoc, ControllerDynamicsDoc, ControllerSegmentDoc, HalfspacesDoc,
+    JsonError, CONTROLLER_VERSION,
+};
 
 use crate::bounds::DURATION;
-use crate::HalfspacesDoc;
-use splinetrack_core::dynamics::Dynamics;
 use splinetrack_core::error::{ptr, ErrorCode as C, Errors, Invalid};
 use splinetrack_core::geometry::Polytope;
-use splinetrack_core::runtime::{Bundle, BundleParts, Halfspaces, Law, LegParts};
-use splinetrack_core::scenario::Certificate;
-use splinetrack_core::spline::Bezier;
+use splinetrack_core::runtime::Bundle;
+use splinetrack_core::Limits;
 
-/// The version of the bundle format this build writes and reads.
-pub const CONTROLLER_VERSION: u32 = 1;
-
-/// Everything a robot needs to run a certified route, and nothing it must recompute
-/// (docs/method.md §8). Matrices are lists of rows; points are `[x_1, …, x_d]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct ControllerDoc {
-    /// The format's version, 1.
-    pub version: u32,
-    /// The scenario it was built from.
-    pub scenario_id: String,
-    /// Position dimension `d`.
-    pub dim: usize,
-    /// Inputs `m`.
-    pub inputs: usize,
-    /// `ẋ = A x + B (u + w)`: `a` is `d × d`, `b` is `d × m`.
-    pub dynamics: ControllerDynamicsDoc,
-    /// `cell` (every start in the cell) or `tube` (starts within `tube_radius` of the reference).
-    pub certificate: CertificateKindDoc,
-    /// ρ (m), tube certificates only.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub tube_radius: Option<f64>,
-    /// `r` (m): the cells below are already shrunk by it.
-    pub clearance: f64,
-    /// `w̄`: the ∞-norm bound on the input disturbance the certificate covers.
-    pub disturbance_bound: f64,
-    /// `ū`: the certified ∞-norm bound on `u`, if any.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_input: Option<f64>,
-    /// `v̄`: the certified 2-norm bound on `u`, if any.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_speed: Option<f64>,
-    /// The switching rule: at the end of segment `e` the robot switches to `e + 1` when its
-    /// clearance in cell `e + 1` is at least `−switch_tolerance` (m), else it rests at the
-    /// switching point until it is.
-    pub switch_tolerance: f64,
-    /// One per cell, in route order.
-    pub segments: Vec<ControllerSegmentDoc>,
-}
-
-/// The robot's dynamics `ẋ = A x + B u`, matrices as lists of rows, as the scenario gave them
-/// (its defaults filled in).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct ControllerDynamicsDoc {
-    /// `A`, `d × d` (`d` the state's dimension, that of the cells): zero for a single integrator.
-    pub a: Vec<Vec<f64>>,
-    /// `B`, `d × m` (`m` the command's dimension), full row rank `d`: the identity for a single
-    /// integrator. The controller does not need `A` and `B`; they are here for a plant model and
-    /// to check the robot is the one the gains were certified for.
-    pub b: Vec<Vec<f64>>,
-}
-
-/// Which certificate the gains carry.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum CertificateKindDoc {
-    Cell,
-    Tube,
-}
-
-/// One segment of the route and its cell's certified controller.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct ControllerSegmentDoc {
-    /// `T_e` (s).
-    pub duration: f64,
-    /// `P_{e,0..n}`: `p(τ) = Σ_i P_i b_{i,n}(τ / T)`.
-    pub control_points: Vec<Vec<f64>>,
-    /// `D^(1) = n/T · ΔP`: the control points of the velocity `p′(τ)`.
-    pub velocity_points: Vec<Vec<f64>>,
-    /// `K_y`, `m × d`.
-    pub k_y: Vec<Vec<f64>>,
-    /// `K_0`, `m × d`.
-    pub k_0: Vec<Vec<f64>>,
-    /// `K_1`, `m × d`: `u = K_y x + K_0 p(τ) + K_1 s p′(τ)`, `s` the clock's rate.
-    pub k_1: Vec<Vec<f64>>,
-    /// γ (s⁻¹): the certified decay rate of the tracking error.
-    pub gamma: f64,
-    /// The least clock rate the certificate covers while tracking (0 for tube certificates).
-    pub min_rate: f64,
-    /// The cell shrunk by the clearance, `{x : F x ≤ g}` with unit normals: the robot is covered by
-    /// this segment's certificate only inside it.
-    pub cell: HalfspacesDoc,
-}
-
-fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    m.row_iter().map(|r| r.iter().copied().collect()).collect()
-}
-
-fn columns(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    m.column_iter()
-        .map(|c| c.iter().copied().collect())
-        .collect()
-}
-
-impl From<&Bundle> for ControllerDoc {
-    fn from(b: &Bundle) -> Self {
-        let segments = b
-            .legs()
-            .iter()
-            .map(|leg| {
-                let law = leg.law();
-                let velocity = leg.derivative_points(1).map(columns).unwrap_or_default();
-                ControllerSegmentDoc {
-                    duration: leg.duration(),
-                    control_points: columns(leg.segment().points()),
-                    velocity_points: velocity,
-                    k_y: rows(&law.k_y()),
-                    k_0: rows(&law.k_0()),
-                    k_1: rows(&law.k_1()),
-                    gamma: leg.gamma(),
-                    min_rate: leg.min_rate(),
-                    cell: HalfspacesDoc {
-                        normals: rows(leg.cell().normals()),
-                        offsets: leg.cell().offsets().iter().copied().collect(),
-                    },
-                }
-            })
-            .collect();
-        ControllerDoc {
-            version: CONTROLLER_VERSION,
-            scenario_id: b.scenario_id().to_string(),
-            dim: b.dim(),
-            inputs: b.inputs(),
-            dynamics: ControllerDynamicsDoc {
-                a: rows(b.dynamics().a()),
-                b: rows(b.dynamics().b()),
-            },
-            certificate: match b.certificate() {
-                Certificate::Cell => CertificateKindDoc::Cell,
-                Certificate::Tube { .. } => CertificateKindDoc::Tube,
-            },
-            tube_radius: b.tube_radius(),
-            clearance: b.clearance(),
-            disturbance_bound: b.disturbance_bound(),
-            max_input: b.max_input(),
-            max_speed: b.max_speed(),
-            switch_tolerance: b.switch_tolerance(),
-            segments,
-        }
-    }
-}
-
-/// `rows × cols` from a list of rows, or an error at `at`.
-fn matrix(
-    v: &[Vec<f64>],
-    rows: usize,
-    cols: usize,
-    at: &str,
-    errs: &mut Errors,
-) -> Option<DMatrix<f64>> {
-    if v.len() != rows || v.iter().any(|r| r.len() != cols) {
-        errs.push(
-            C::DimensionMismatch,
-            at,
-            format!("must be {rows} × {cols} (a list of {rows} rows of {cols} numbers)"),
-        );
-        return None;
-    }
-    let mut ok = true;
-    for (i, r) in v.iter().enumerate() {
-        for (j, x) in r.iter().enumerate() {
-            ok &= errs.finite(*x, &ptr(&ptr(at, i), j)).is_some();
-        }
-    }
-    ok.then(|| DMatrix::from_fn(rows, cols, |i, j| v[i][j]))
-}
-
-/// Points as the columns of a `d × n` matrix, or an error at `at`.
-fn points(v: &[Vec<f64>], d: usize, at: &str, errs: &mut Errors) -> Option<DMatrix<f64>> {
-    let m = matrix(v, v.len(), d, at, errs)?;
-    Some(m.transpose())
-}
-
-impl ControllerDoc {
-    /// The runtime's bundle of this document, for a robot's software that reads the JSON: every
-    /// part checked (the version, every size against `dim` and `inputs`, finite numbers,
-    /// `velocity_points` equal to those the control points give, to 10⁻⁹ relative), with
-    /// pointers into the document.
-    pub fn to_bundle(&self) -> Result<Bundle, Invalid> {
-        self.check_sizes()?;
-        let mut errs = Errors::default();
-        let dynamics = self.bundle_dynamics(&mut errs);
-        let certificate = self.bundle_certificate(&mut errs);
-        let mut legs = Vec::with_capacity(self.segments.len());
-        for (e, s) in self.segments.iter().enumerate() {
-            if let Some(leg) = s.leg(self.dim, self.inputs, &format!("/segments/{e}"), &mut errs) {
-                legs.push(leg);
-            }
-        }
-        errs.check()?;
-        match (dynamics, certificate) {
-            (Some(dynamics), Some(certificate)) => Bundle::from_parts(BundleParts {
-                scenario_id: self.scenario_id.clone(),
-                dynamics,
-                certificate,
-                clearance: self.clearance,
-                disturbance_bound: self.disturbance_bound,
-                max_input: self.max_input,
-                max_speed: self.max_speed,
-                switch_tolerance: self.switch_tolerance,
-                legs,
-            }),
-            _ => Err(Invalid::one(
-                C::OutOfRange,
-                "",
-                "the bundle is inconsistent",
-            )),
-        }
-    }
-
-    /// The version, and `dim` and `inputs` within the limits: refused at once, since every other
-    /// size is checked against them.
-    fn check_sizes(&self) -> Result<(), Invalid> {
-        if self.version != CONTROLLER_VERSION {
+/// The bundle of a controller document, checked as [`ControllerDoc::to_bundle`] checks it (the
+/// runtime's rules), and further: `dim` and `inputs` within `limits`, every duration in the
+/// documents' range, and every cell bounded (a linear program, the core's; the runtime checks only
+/// that its walls may bound it). Pointers into the document.
+pub fn validate_controller(doc: &ControllerDoc, limits: &Limits) -> Result<Bundle, Invalid> {
+    for (n, max, at) in [
+        (doc.dim, limits.max_dimension, "/dim"),
+        (doc.inputs, limits.max_inputs, "/inputs"),
+    ] {
+        if n == 0 || n > max {
             return Err(Invalid::one(
                 C::OutOfRange,
-                "/version",
-                format!(
-                    "version {} is not the version this build reads ({CONTROLLER_VERSION})",
-                    self.version
-                ),
+                at,
+                format!("{n} is not in [1, {max}]"),
             ));
         }
-        let limits = splinetrack_core::Limits::default();
-        for (n, max, at) in [
-            (self.dim, limits.max_dimension, "/dim"),
-            (self.inputs, limits.max_inputs, "/inputs"),
-        ] {
-            if n == 0 || n > max {
-                return Err(Invalid::one(
-                    C::OutOfRange,
-                    at,
-                    format!("{n} is not in [1, {max}]"),
-                ));
-            }
-        }
-        Ok(())
     }
-
-    /// `A` and `B`, their sizes checked, `B` of full rank.
-    fn bundle_dynamics(&self, errs: &mut Errors) -> Option<Dynamics> {
-        let (d, m) = (self.dim, self.inputs);
-        let a = matrix(&self.dynamics.a, d, d, "/dynamics/a", errs);
-        let b = matrix(&self.dynamics.b, d, m, "/dynamics/b", errs);
-        match (a, b) {
-            (Some(a), Some(b)) => match Dynamics::new(a, b) {
-                Ok(dynamics) => Some(dynamics),
-                Err(e) => {
-                    errs.push(
-                        C::NotFullyActuated,
-                        "/dynamics/b",
-                        format!("B has rank {} < d = {}", e.rank, e.dim),
-                    );
-                    None
-                }
-            },
-            _ => None,
-        }
+    let mut errs = Errors::default();
+    for (e, s) in doc.segments.iter().enumerate() {
+        let at = ptr(&ptr("/segments", e), "duration");
+        DURATION.check(s.duration, "duration", &at, &mut errs);
     }
-
-    /// The certificate's kind, with a radius exactly when it is a tube.
-    fn bundle_certificate(&self, errs: &mut Errors) -> Option<Certificate> {
-        match (self.certificate, self.tube_radius) {
-            (CertificateKindDoc::Cell, None) => Some(Certificate::Cell),
-            (CertificateKindDoc::Tube, Some(radius)) => Some(Certificate::Tube { radius }),
-            (CertificateKindDoc::Cell, Some(_)) => {
-                errs.push(
-                    C::OutOfRange,
-                    "/tube_radius",
-                    "a cell certificate has no tube radius",
-                );
-                None
-            }
-            (CertificateKindDoc::Tube, None) => {
-                errs.push(
-                    C::OutOfRange,
-                    "/tube_radius",
-                    "a tube certificate needs its radius",
-                );
-                None
-            }
-        }
-    }
-}
-
-impl ControllerSegmentDoc {
-    /// The runtime's leg of this segment (at `base`, e.g. `/segments/0`): its reference, law and
-    /// cell checked.
-    fn leg(&self, d: usize, m: usize, base: &str, errs: &mut Errors) -> Option<LegParts> {
-        let at = |field: &str| ptr(base, field);
-        DURATION.check(self.duration, "duration", &at("duration"), errs)?;
-        let segment = self.reference(d, base, errs);
-        let law = match (
-            matrix(&self.k_y, m, d, &at("k_y"), errs),
-            matrix(&self.k_0, m, d, &at("k_0"), errs),
-            matrix(&self.k_1, m, d, &at("k_1"), errs),
-        ) {
-            (Some(k_y), Some(k_0), Some(k_1)) => Law::new(k_y, k_0, k_1).ok(),
-            _ => None,
-        };
-        let cell = cell_walls(&self.cell, d, base, errs);
-        Some(LegParts {
-            segment: segment?,
-            law: law?,
-            gamma: self.gamma,
-            min_rate: self.min_rate,
-            cell: cell?,
-        })
-    }
-
-    /// The reference segment, and its velocity points equal to those its control points give.
-    fn reference(&self, d: usize, base: &str, errs: &mut Errors) -> Option<Bezier> {
-        let at = |field: &str| ptr(base, field);
-        let segment = points(&self.control_points, d, &at("control_points"), errs).and_then(|p| {
-            match Bezier::new(p, self.duration) {
-                Ok(segment) => Some(segment),
-                Err(inv) => {
-                    errs.absorb(inv, base);
-                    None
-                }
-            }
-        });
-        let velocity = points(&self.velocity_points, d, &at("velocity_points"), errs);
-        if let (Some(segment), Some(velocity)) = (&segment, &velocity) {
-            let derived = segment.derivative_points(1);
-            let scale = derived.amax().max(1.0);
-            if derived.shape() != velocity.shape() || (&derived - velocity).amax() > 1e-9 * scale {
-                errs.push(
-                    C::OutOfRange,
-                    at("velocity_points"),
-                    "the velocity points are not those of the control points and duration \
-                     (n/T times their differences)",
-                );
-            }
-        }
-        segment
-    }
-}
-
-/// A leg's cell as the runtime's unit-normal walls: sizes and numbers checked, and bounded;
-/// `base` is the segment's pointer.
-fn cell_walls(doc: &HalfspacesDoc, d: usize, base: &str, errs: &mut Errors) -> Option<Halfspaces> {
-    let cell = ptr(base, "cell");
-    let at = |field: &str| ptr(&cell, field);
-    let normals = doc.normals.len();
-    match (
-        matrix(&doc.normals, normals, d, &at("normals"), errs),
-        DVector::from_column_slice(&doc.offsets),
-    ) {
-        (Some(f), g) if g.len() == normals && g.iter().all(|v| v.is_finite()) => {
-            match Polytope::from_halfspaces(f, g) {
-                // the runtime checks what its tracker relies on; that the cell is
-                // bounded takes a linear program, the core's
-                Ok(p) if p.walls() > d && !p.is_bounded().unwrap_or(false) => {
-                    errs.push(
-                        C::UnboundedCell,
-                        cell.clone(),
-                        format!(
-                            "a cell of {} walls that is not bounded: a cell in {d} \
-                             dimensions is bounded by at least {} walls",
-                            p.walls(),
-                            d + 1
-                        ),
-                    );
-                    None
-                }
-                Ok(p) => Halfspaces::from_unit_normals(p.normals().clone(), p.offsets().clone())
-                    .map_err(|e| errs.push(C::ZeroNormal, at("normals"), e.to_string()))
-                    .ok(),
-                Err(e) => {
-                    errs.push(C::ZeroNormal, at("normals"), e.to_string());
-                    None
-                }
-            }
-        }
-        (Some(_), _) => {
+    errs.check()?;
+    let bundle = doc.to_bundle()?;
+    for (e, leg) in bundle.legs().iter().enumerate() {
+        let (f, g) = (leg.cell().normals(), leg.cell().offsets());
+        let bounded = Polytope::from_halfspaces(f.clone(), g.clone())
+            .ok()
+            .and_then(|p| p.is_bounded().ok());
+        if bounded != Some(true) {
             errs.push(
-                C::DimensionMismatch,
-                at("offsets"),
-                format!("{normals} finite offsets, one per normal"),
+                C::UnboundedCell,
+                ptr(&ptr("/segments", e), "cell"),
+                format!(
+                    "a cell of {} walls that is not bounded: its normals do not span ℝ^{} \
+                     positively",
+                    f.nrows(),
+                    bundle.dim()
+                ),
             );
-            None
         }
-        _ => None,
+    }
+    errs.finish(|| bundle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bundle document of one straight leg through the box `[0, 4] × [0, 2]`, with the walls
+    /// `walls` (normals, offsets) instead when given.
+    fn doc(walls: Option<(&str, &str)>, duration: f64) -> ControllerDoc {
+        let (normals, offsets) =
+            walls.unwrap_or(("[[1, 0], [-1, 0], [0, 1], [0, -1]]", "[4, 0, 2, 0]"));
+        let velocity = 4.0 / duration;
+        ControllerDoc::from_json(&format!(
+            r#"{{"version": 1, "scenario_id": "by-hand", "dim": 2, "inputs": 2,
+            "dynamics": {{"a": [[0, 0], [0, 0]], "b": [[1, 0], [0, 1]]}},
+            "certificate": "cell", "clearance": 0, "disturbance_bound": 0, "switch_tolerance": 0,
+            "segments": [{{
+                "duration": {duration}, "control_points": [[0, 1], [4, 1]],
+                "velocity_points": [[{velocity}, 0]],
+                "k_y": [[-2, 0], [0, -2]], "k_0": [[2, 0], [0, 2]], "k_1": [[1, 0], [0, 1]],
+                "gamma": 2, "min_rate": 0,
+                "cell": {{"normals": {normals}, "offsets": {offsets}}}
+            }}]}}"#
+        ))
+        .unwrap()
+    }
+
+    fn pointers(r: Result<Bundle, Invalid>) -> Vec<String> {
+        r.unwrap_err()
+            .errors()
+            .iter()
+            .map(|e| e.pointer.clone())
+            .collect()
+    }
+
+    #[test]
+    fn the_service_checks_what_the_runtime_cannot_on_top_of_the_runtime_rules() {
+        let limits = Limits::default();
+        let good = doc(None, 4.0);
+        assert_eq!(
+            validate_controller(&good, &limits).unwrap(),
+            good.to_bundle().unwrap()
+        );
+        // three walls whose normals span the plane but not positively: a half-strip, which
+        // only a linear program tells from a bounded cell
+        let strip = doc(Some(("[[1, 0], [-1, 0], [0, 1]]", "[4, 0, 2]")), 4.0);
+        assert!(strip.to_bundle().is_ok());
+        assert_eq!(
+            pointers(validate_controller(&strip, &limits)),
+            ["/segments/0/cell"]
+        );
+        // a duration beyond the documents' range
+        let long = doc(None, 1e13);
+        assert!(long.to_bundle().is_ok());
+        assert_eq!(
+            pointers(validate_controller(&long, &limits)),
+            ["/segments/0/duration"]
+        );
+        // a dimension beyond the limits: refused before anything is read
+        let mut wide = good.clone();
+        wide.dim = limits.max_dimension + 1;
+        assert_eq!(pointers(validate_controller(&wide, &limits)), ["/dim"]);
+        // (the runtime alone reads every size against it, and refuses them)
+        assert_eq!(pointers(wide.to_bundle())[0], "/dynamics/a");
     }
 }

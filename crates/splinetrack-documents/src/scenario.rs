@@ -12,6 +12,7 @@ use crate::bounds::schema::{
     Offsets, Vertices,
 };
 use crate::report::rows;
+use crate::HalfspacesDoc;
 use splinetrack_core::scenario::{Cell, Parameters, Scenario};
 
 /// A free space of overlapping convex cells, one Bézier reference segment per cell, the robot's linear
@@ -115,17 +116,19 @@ impl ToSchema for CellDoc {
             <HalfspacesDoc as utoipa::PartialSchema>::schema(),
         ));
         <HalfspacesDoc as ToSchema>::schemas(out);
+        // the components HalfspacesDoc's schema refers to by name: the wire type is the runtime's,
+        // the ranges and limits of its members are the documents'
+        out.push((
+            "Normals".into(),
+            <Normals as utoipa::PartialSchema>::schema(),
+        ));
+        <Normals as ToSchema>::schemas(out);
+        out.push((
+            "Offsets".into(),
+            <Offsets as utoipa::PartialSchema>::schema(),
+        ));
+        <Offsets as ToSchema>::schemas(out);
     }
-}
-
-/// `{y : normals · y ≤ offsets}`; rows need not be unit length (they are normalized).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct HalfspacesDoc {
-    #[schema(value_type = Normals)]
-    pub normals: Vec<Vec<f64>>,
-    #[schema(value_type = Offsets)]
-    pub offsets: Vec<f64>,
 }
 
 /// A Bézier reference segment of degree `n = control_points.len() − 1 ≥ 1`.
