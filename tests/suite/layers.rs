@@ -1,7 +1,8 @@
 //! The boundaries of the house, checked from the lock file's resolved graph: the runtime a robot
-//! links pulls in no solver, BLAS/LAPACK, async runtime, HTTP stack or serde, and builds alone; the
-//! functional core pulls in no service, CLI or wire-format framework; the documents no service or
-//! CLI; and every crate's `rust-version` is at least that of everything it builds.
+//! links pulls in no solver, BLAS/LAPACK, async runtime or HTTP stack, no serde but with its
+//! feature `json` (and utoipa only with `openapi`), and builds alone; the functional core pulls
+//! in no service, CLI or wire-format framework; the documents no service or CLI; and every
+//! crate's `rust-version` is at least that of everything it builds.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::process::Command;
@@ -114,9 +115,9 @@ fn cargo(args: &[&str]) -> String {
     String::from_utf8(out.stdout).expect("cargo prints UTF-8")
 }
 
-/// What a robot that links splinetrack-runtime builds must not hold, by package name: the
-/// solver and its BLAS/LAPACK (built in or the system's), an async runtime, an HTTP stack,
-/// the core (which holds them), and serde (a wire format is the robot's choice).
+/// What a robot that links splinetrack-runtime builds must not hold, with any of its features, by
+/// package name: the solver and its BLAS/LAPACK (built in or the system's), an async runtime, an
+/// HTTP stack, and the core and the documents (which hold them).
 fn forbidden_in_the_runtime(name: &str) -> bool {
     ["clarabel", "blas", "lapack", "gfortran"]
         .iter()
@@ -133,21 +134,35 @@ fn forbidden_in_the_runtime(name: &str) -> bool {
             "tower",
             "reqwest",
             "rayon",
-            "serde",
-            "serde_json",
         ]
         .contains(&name)
+}
+
+/// serde and what comes with it (serde_json, serde_derive, serde_path_to_error, …): only with the
+/// runtime's feature `json` (a wire format is the robot's choice).
+fn serde_family(name: &str) -> bool {
+    name.starts_with("serde")
+}
+
+/// utoipa and its macros: only with the feature `openapi`, for the documents crate.
+fn utoipa_family(name: &str) -> bool {
+    name.starts_with("utoipa")
 }
 
 /// The packages `cargo tree -p splinetrack-runtime` lists (normal and build dependencies, the
 /// crate's own features resolved as `cargo build -p splinetrack-runtime` resolves them, not
 /// unified with the workspace's), with `extra` arguments.
 fn runtime_tree(extra: &[&str]) -> BTreeSet<String> {
+    tree("splinetrack-runtime", extra)
+}
+
+/// The packages `cargo tree -p package` lists, as [`runtime_tree`] does.
+fn tree(package: &str, extra: &[&str]) -> BTreeSet<String> {
     let mut args = vec![
         "tree",
         "--locked",
         "-p",
-        "splinetrack-runtime",
+        package,
         "-e",
         "normal,build",
         "--prefix",
@@ -165,27 +180,40 @@ fn runtime_tree(extra: &[&str]) -> BTreeSet<String> {
 
 #[test]
 fn the_runtime_a_robot_links_builds_no_solver_blas_async_http_or_serde() {
-    for features in [
-        &[][..],
-        &["--all-features"][..],
-        &["--no-default-features"][..],
+    // (features, the families it may build, one package it must build)
+    type Allowed = fn(&str) -> bool;
+    let none: Allowed = |_| false;
+    let json: Allowed = serde_family;
+    let openapi: Allowed = |n| serde_family(n) || utoipa_family(n);
+    for (features, allowed, needed) in [
+        (&[][..], none, "nalgebra"),
+        (&["--no-default-features"][..], none, "nalgebra"),
+        (&["--features", "json"][..], json, "serde_json"),
+        (&["--features", "openapi"][..], openapi, "utoipa"),
+        (&["--all-features"][..], openapi, "utoipa"),
     ] {
         let names = runtime_tree(features);
         assert!(
-            names.contains("splinetrack-runtime") && names.contains("nalgebra"),
+            names.contains("splinetrack-runtime")
+                && names.contains("nalgebra")
+                && names.contains(needed),
             "cargo tree {features:?} lists {names:?}"
         );
         let bad: Vec<&String> = names
             .iter()
-            .filter(|n| forbidden_in_the_runtime(n))
+            .filter(|n| {
+                forbidden_in_the_runtime(n)
+                    || ((serde_family(n) || utoipa_family(n)) && !allowed(n))
+            })
             .collect();
         assert!(
             bad.is_empty(),
             "splinetrack-runtime ({features:?}) builds {bad:?}"
         );
     }
-    // the lock file's graph says the same (features unified over the workspace), and the crate's
-    // own manifest names only these normal dependencies
+    // the lock file's graph says the same (features unified over the workspace, where the
+    // documents turn on `openapi`), and the crate's own manifest names only these dependencies,
+    // the wire format's optional
     let m = metadata();
     let g = Graph::new(&m);
     let names = g.names_in(&g.closure("splinetrack-runtime"));
@@ -200,36 +228,52 @@ fn the_runtime_a_robot_links_builds_no_solver_blas_async_http_or_serde() {
         .iter()
         .find(|p| p["name"] == "splinetrack-runtime")
         .expect("the runtime is a workspace member");
-    let direct: BTreeSet<&str> = package["dependencies"]
-        .as_array()
-        .expect("dependencies")
-        .iter()
-        .filter(|d| d["kind"].is_null() || d["kind"] == "build")
-        .map(|d| d["name"].as_str().expect("name"))
-        .collect();
-    assert_eq!(direct, BTreeSet::from(["nalgebra", "thiserror"]));
-    // and the core takes the runtime from the crate rather than keeping a copy
-    assert!(g
-        .names_in(&g.closure("splinetrack-core"))
-        .contains("splinetrack-runtime"));
+    let direct = |optional: bool| -> BTreeSet<&str> {
+        package["dependencies"]
+            .as_array()
+            .expect("dependencies")
+            .iter()
+            .filter(|d| d["kind"].is_null() || d["kind"] == "build")
+            .filter(|d| d["optional"].as_bool() == Some(optional))
+            .map(|d| d["name"].as_str().expect("name"))
+            .collect()
+    };
+    assert_eq!(direct(false), BTreeSet::from(["nalgebra", "thiserror"]));
+    assert_eq!(
+        direct(true),
+        BTreeSet::from(["serde", "serde_json", "serde_path_to_error", "utoipa"])
+    );
+    // and the core takes the runtime from the crate rather than keeping a copy, as the documents
+    // take its wire type
+    for user in ["splinetrack-core", "splinetrack-documents"] {
+        assert!(
+            g.names_in(&g.closure(user)).contains("splinetrack-runtime"),
+            "{user}"
+        );
+    }
 }
 
-/// The runtime compiles on its own, with only its own dependencies and features (in a target
+/// The runtime compiles on its own, with only its own dependencies and features, and with its
+/// feature `json` (in a target
 /// directory of its own, so as not to wait for the build of this test; checked, not linked).
 #[test]
 fn the_runtime_builds_alone() {
     let target = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("runtime-alone");
     let target = target.to_str().expect("a UTF-8 path");
-    cargo(&[
-        "check",
-        "--locked",
-        "--offline",
-        "-p",
-        "splinetrack-runtime",
-        "--lib",
-        "--target-dir",
-        target,
-    ]);
+    for features in ["", "json"] {
+        cargo(&[
+            "check",
+            "--locked",
+            "--offline",
+            "-p",
+            "splinetrack-runtime",
+            "--lib",
+            "--features",
+            features,
+            "--target-dir",
+            target,
+        ]);
+    }
 }
 
 #[test]
@@ -237,19 +281,28 @@ fn the_core_builds_no_service_cli_or_wire_framework() {
     let g = Graph::new(&metadata());
     let core = g.closure("splinetrack-core");
     let names = g.names_in(&core);
+    // the core as it builds alone (`cargo build -p splinetrack-core`); in the lock file's graph
+    // the runtime's features are unified over the workspace, where the documents turn on its
+    // `openapi`, so utoipa is looked for here only
+    let own = tree("splinetrack-core", &[]);
     for forbidden in [
         "axum",
         "tokio",
         "hyper",
         "tower",
         "utoipa",
+        "utoipa-gen",
         "clap",
         "tracing-subscriber",
         "redis",
         "splinetrack-documents",
     ] {
         assert!(
-            !names.contains(forbidden),
+            !own.contains(forbidden),
+            "splinetrack-core builds {forbidden}"
+        );
+        assert!(
+            forbidden.starts_with("utoipa") || !names.contains(forbidden),
             "splinetrack-core depends on {forbidden}"
         );
     }
