@@ -36,9 +36,9 @@
 //!
 //! A robot gets its bundle from the service (`GET /v1/scenarios/{id}/controller`) or the CLI
 //! (`splinetrack export --format json`). With the feature `json`, this crate reads that JSON
-//! itself: [`Bundle::from_json`] (or [`ControllerDoc`] and [`ControllerDoc::to_bundle`]) checks
+//! itself: `Bundle::from_json` (or `ControllerDoc` and `ControllerDoc::to_bundle`) checks
 //! every part and every rule a tracker relies on, and points at the offending field; the service
-//! writes the same type ([`ControllerDoc::from`] a bundle), so there is one wire format. Software
+//! writes the same type (`ControllerDoc::from` a bundle), so there is one wire format. Software
 //! that decodes the JSON itself (any JSON library) builds [`BundleParts`] and calls
 //! [`Bundle::from_parts`], which checks the same rules. Firmware without Rust includes the C
 //! export instead.
