@@ -41,7 +41,7 @@ x-splinetrack: &splinetrack
           cpus: "2"                     # = SPLINETRACK_WORKERS: one solve per worker
           # 1 GiB covers what the service's own limits let it hold, with room to spare (an
           # estimate from the limits, not a measured peak; docs/api.md "Limits and timeouts"):
-          #   request bodies held at once, --body-budget          256 MiB
+          #   bodies and grids being read, --body-budget          256 MiB
           #   their parsed documents, at most about as much again ~256 MiB
           #   the three caches full at --cache-entries 4096       ~110 MB (measured, docs/performance.md "Load test")
           #   responses being built: 2 workers x --max-response   2 x 16 MiB, twice over while serialized

@@ -148,7 +148,7 @@ def budget(env, cpus):
     entries = int(get("SPLINETRACK_CACHE_ENTRIES"))
     response = size(get("SPLINETRACK_MAX_RESPONSE"))
     return [
-        ("bodies held (body budget)", body),
+        ("bodies held and grids being read (body budget)", body),
         ("their parsed documents (as much again)", body),
         # docs/performance.md "Load test": the three caches full at 4096 entries measured about 110 MB
         (f"caches at {entries} entries (110 MB per 4096, measured)", 110e6 * entries / 4096),

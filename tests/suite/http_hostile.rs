@@ -549,6 +549,102 @@ async fn the_body_budget_is_shared_by_every_connection() {
     assert_eq!(r.status(), 400);
 }
 
+/// A decomposition request of an `n × n` PGM grid: free inside a border of walls.
+fn square_grid(n: usize) -> String {
+    use base64::Engine;
+    let mut image = format!("P5\n{n} {n}\n255\n").into_bytes();
+    for y in 0..n {
+        for x in 0..n {
+            let wall = x < 2 || y < 2 || x >= n - 2 || y >= n - 2;
+            image.push(if wall { 0 } else { 254 });
+        }
+    }
+    let image = base64::engine::general_purpose::STANDARD.encode(image);
+    serde_json::json!({"map": {"occupancy_grid": {"image": image, "resolution": 0.05,
+        "origin": [0.0, 0.0, 0.0]}}})
+    .to_string()
+}
+
+#[tokio::test]
+async fn grids_being_read_share_the_memory_budget_with_bodies() {
+    let app = spawn_config(small(|c| {
+        c.body_limit = 1 << 20;
+        c.connections.body_budget = 4 << 20;
+        c.connections.body_timeout = Duration::from_secs(30);
+        c.deadline = Duration::from_millis(1500);
+    }))
+    .await;
+    let decompose = |body: String| {
+        app.client
+            .post(app.url("/v1/decompose"))
+            .header("content-type", "application/json")
+            .body(body)
+            .send()
+    };
+    // reading 600 × 600 cells takes about 5.8 MB (16 bytes a cell): it can never fit in 4 MiB
+    let r = within(10, "413", decompose(square_grid(600)))
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 413);
+    let p: Value = r.json().await.unwrap();
+    assert_eq!(p["code"], "too_large", "{p}");
+    assert_eq!(
+        p["errors"][0]["pointer"], "/map/occupancy_grid/image",
+        "{p}"
+    );
+    assert!(
+        p["detail"]
+            .as_str()
+            .unwrap()
+            .contains("budget of 4194304 bytes"),
+        "{p}"
+    );
+    // three bodies of 1 MiB that do not come hold 3 MiB: a 300 × 300 grid (about 1.5 MB to
+    // read, its body 120 KB) is received, then waits for room until its deadline: 503
+    let mut holders = Vec::new();
+    for _ in 0..3 {
+        let mut holder = connect(&app).await;
+        send(
+            &mut holder,
+            b"POST /v1/scenarios HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+              Content-Length: 1048576\r\n\r\n{",
+        )
+        .await;
+        holders.push(holder);
+    }
+    await_metric(
+        &app,
+        "splinetrack_http_body_budget_bytes{state=\"in_use\"}",
+        3.0 * 1048576.0,
+    )
+    .await;
+    let r = within(10, "503", decompose(square_grid(300)))
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 503);
+    assert_eq!(r.headers()["retry-after"], "1");
+    let p: Value = r.json().await.unwrap();
+    assert_eq!(p["code"], "overloaded", "{p}");
+    assert!(
+        p["detail"].as_str().unwrap().contains("grids being read"),
+        "{p}"
+    );
+    // the holders go away: the same grid is read and cut
+    drop(holders);
+    within(10, "the budget freed", async {
+        while metric_of(&app, "splinetrack_http_body_budget_bytes{state=\"in_use\"}").await > 0.0 {
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    })
+    .await;
+    let r = within(30, "200", decompose(square_grid(300)))
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    let d: Value = r.json().await.unwrap();
+    assert_eq!(d["map"]["grid"]["width"], 300, "{}", d["map"]);
+}
+
 /// `splinetrack serve` as a child process, its address read from its JSON log.
 #[cfg(unix)]
 struct Child {

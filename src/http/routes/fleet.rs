@@ -13,18 +13,18 @@ use axum::routing::post;
 use axum::Router;
 
 use super::planning::plan_settings;
-use super::{deadline, json_bytes, to_json_within, validate_on_pool};
+use super::{deadline, json_bytes, room_to_read_any, space_cost, to_json_within, validate_on_pool};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document};
 use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
-use crate::service::{cells_cost, validation_cost, Cost};
+use crate::service::{validation_cost, Cost, Deadline};
 use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::fleet::{plan_fleet, FleetSettings};
 use splinetrack_documents::{
-    validate_fleet_request_within, validate_fleet_rollout, FleetPlanReport, FleetPlanRequestDoc,
-    FleetRolloutReport, FleetRolloutRequestDoc,
+    validate_fleet_request_within, validate_fleet_rollout, FleetInput, FleetPlanReport,
+    FleetPlanRequestDoc, FleetRolloutReport, FleetRolloutRequestDoc,
 };
 
 pub fn router() -> Router<AppState> {
@@ -72,16 +72,7 @@ pub async fn fleet_plan(
     Document(doc): Document<FleetPlanRequestDoc>,
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
-    let limits = st.settings.limits;
-    let cost = match (&doc.map, &doc.cells) {
-        (Some(map), _) => Cost::Estimated(map.validation_cost()),
-        (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
-        (None, None) => Cost::Estimated(0),
-    };
-    let input = validate_on_pool(&st, cost, deadline, move |cancel| {
-        validate_fleet_request_within(&doc, &limits, cancel)
-    })
-    .await?;
+    let input = validated_fleet(&st, doc, deadline).await?;
     let (problem, notes) = (input.problem, input.notes);
     let settings = FleetSettings {
         plan: plan_settings(&st),
@@ -107,6 +98,22 @@ pub async fn fleet_plan(
         st.service.store(m.plan.scenario, m.plan.solution);
     }
     Ok(json_bytes(body))
+}
+
+/// A fleet request validated before anything is queued (inline when small), with room in the
+/// memory budget while its map is read: every robot is checked before any planning.
+pub(crate) async fn validated_fleet(
+    st: &AppState,
+    doc: FleetPlanRequestDoc,
+    deadline: Deadline,
+) -> Result<FleetInput, ApiError> {
+    let limits = st.settings.limits;
+    let cost = space_cost(doc.map.as_ref(), doc.cells.as_deref());
+    let _room = room_to_read_any(st, doc.map.as_ref(), deadline).await?;
+    validate_on_pool(st, cost, deadline, move |cancel| {
+        validate_fleet_request_within(&doc, &limits, cancel)
+    })
+    .await
 }
 
 /// Simulate a planned fleet: every robot together on the shared clock, with its schedule.

@@ -16,13 +16,84 @@ use axum::http::{header, HeaderValue};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 
+use super::budget::Reservation;
 use super::error::ApiError;
 use super::state::AppState;
-use crate::service::{validation_cost, Cost, Deadline, Lookup, Stored};
+use crate::service::{cells_cost, validation_cost, Cost, Deadline, Lookup, Stored};
 use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::scenario::Scenario;
-use splinetrack_documents::{validate_scenario, ScenarioDoc};
+use splinetrack_documents::{validate_scenario, CellDoc, MapDoc, ScenarioDoc};
+
+/// Room in the memory budget (the one request bodies are received in) for reading `map`: a
+/// grid's decoded image and cells, estimated from its document
+/// ([`MapDoc::reading_memory`]), held until the reservation is dropped. It waits for the room
+/// until the deadline, then answers 503 `overloaded`; a map that could never fit is a 413.
+pub(crate) async fn room_to_read(
+    st: &AppState,
+    map: &MapDoc,
+    deadline: Deadline,
+) -> Result<Reservation, ApiError> {
+    let bytes = map.reading_memory(st.settings.limits.max_grid_cells);
+    let budget = &st.budget;
+    let mut room = budget.none();
+    if bytes < READ_MEMORY_FREE {
+        return Ok(room);
+    }
+    let total = budget.total() as u64;
+    if bytes > total {
+        let at = match map {
+            MapDoc::Mapf(_) => "/map/mapf/text",
+            _ => "/map/occupancy_grid/image",
+        };
+        return Err(Invalid::one(
+            ErrorCode::TooLarge,
+            at,
+            format!(
+                "reading this grid takes about {bytes} bytes of memory, more than the server's \
+                 budget of {total} bytes for request bodies and grids: send a smaller grid"
+            ),
+        )
+        .into());
+    }
+    let wait = deadline.at.saturating_duration_since(Instant::now());
+    if budget.grow(&mut room, bytes as usize, wait).await {
+        Ok(room)
+    } else {
+        Err(ApiError::Overloaded {
+            retry_after: std::time::Duration::from_secs(1),
+            detail: format!(
+                "the grids being read and the bodies being received use the server's memory \
+                 budget ({total} bytes) until this request's deadline"
+            ),
+        })
+    }
+}
+
+/// The validation cost of a free space given as a map (its vertices, or a grid's image bytes:
+/// tracing is linear in its cells) or as cells.
+pub(crate) fn space_cost(map: Option<&MapDoc>, cells: Option<&[CellDoc]>) -> Cost {
+    match (map, cells) {
+        (Some(map), _) => Cost::Estimated(map.validation_cost()),
+        (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
+        (None, None) => Cost::Estimated(0),
+    }
+}
+
+/// [`room_to_read`] for a request that may have a map.
+pub(crate) async fn room_to_read_any(
+    st: &AppState,
+    map: Option<&MapDoc>,
+    deadline: Deadline,
+) -> Result<Option<Reservation>, ApiError> {
+    match map {
+        Some(map) => Ok(Some(room_to_read(st, map, deadline).await?)),
+        None => Ok(None),
+    }
+}
+
+/// Reading a map that takes less memory than this reserves none (a small grid, rings).
+const READ_MEMORY_FREE: u64 = 1 << 20;
 
 /// The deadline past which the request gets 503 `deadline_exceeded`.
 fn deadline(st: &AppState, arrival: Instant) -> Deadline {

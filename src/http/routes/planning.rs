@@ -15,18 +15,21 @@ use axum::Router;
 
 use std::sync::Arc;
 
-use super::{deadline, json_bytes, to_json_within, validate_on_pool};
+use super::{
+    deadline, json_bytes, room_to_read, room_to_read_any, space_cost, to_json_within,
+    validate_on_pool,
+};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document, Params};
 use crate::http::responses::DocumentProblems;
 use crate::http::state::AppState;
-use crate::service::{cells_cost, Cost, Deadline};
+use crate::service::{Cost, Deadline};
 use splinetrack_core::geometry::decompose as decompose_space;
 use splinetrack_core::planning::{plan_with, PlanSettings};
 use splinetrack_documents::{
     validate_decompose_query, validate_decompose_request_within, validate_plan_request_within,
-    DecomposeQuery, DecomposeReport, DecomposeRequestDoc, MapDoc, MapInput, PlanInput, PlanReport,
+    DecomposeQuery, DecomposeReport, DecomposeRequestDoc, MapInput, PlanInput, PlanReport,
     PlanRequestDoc,
 };
 
@@ -99,12 +102,6 @@ pub async fn decompose(
     Ok(json_bytes(body))
 }
 
-/// The validation cost of a map: its vertices (the validation is about `n log n` in them), or a
-/// grid's image bytes (its tracing is linear in its cells).
-fn map_cost(map: &MapDoc) -> Cost {
-    Cost::Estimated(map.validation_cost())
-}
-
 /// A decomposition request validated before anything is queued (inline when its map is small):
 /// a bad map is refused at once, whatever the workers are doing.
 pub(crate) async fn validated_map(
@@ -113,7 +110,8 @@ pub(crate) async fn validated_map(
     deadline: Deadline,
 ) -> Result<MapInput, ApiError> {
     let limits = st.settings.limits;
-    let cost = map_cost(&doc.map);
+    let cost = space_cost(Some(&doc.map), None);
+    let _room = room_to_read(st, &doc.map, deadline).await?;
     validate_on_pool(st, cost, deadline, move |cancel| {
         validate_decompose_request_within(&doc, &limits, cancel)
     })
@@ -127,11 +125,8 @@ pub(crate) async fn validated_plan(
     deadline: Deadline,
 ) -> Result<PlanInput, ApiError> {
     let limits = st.settings.limits;
-    let cost = match (&doc.map, &doc.cells) {
-        (Some(map), _) => map_cost(map),
-        (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
-        (None, None) => Cost::Estimated(0),
-    };
+    let cost = space_cost(doc.map.as_ref(), doc.cells.as_deref());
+    let _room = room_to_read_any(st, doc.map.as_ref(), deadline).await?;
     validate_on_pool(st, cost, deadline, move |cancel| {
         validate_plan_request_within(&doc, &limits, cancel)
     })

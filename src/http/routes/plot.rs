@@ -11,15 +11,16 @@ use axum::Router;
 use serde::Deserialize;
 use utoipa::IntoParams;
 
+use super::fleet::validated_fleet;
 use super::planning::{plan_settings, validated_map, validated_plan};
 use super::rollouts::check_report_size;
 use super::scenarios::path_id;
-use super::{deadline, stored, validate, validate_on_pool};
+use super::{deadline, stored, validate};
 use crate::http::error::{ApiError, Problem};
 use crate::http::extract::{parse, Arrival, JsonBody, Params};
 use crate::http::responses::{DocumentProblems, Internal, Unavailable, UnknownScenario};
 use crate::http::state::AppState;
-use crate::service::{cells_cost, Cost};
+use crate::service::Cost;
 use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::fleet::{plan_fleet, FleetSettings};
 use splinetrack_core::geometry::decompose;
@@ -27,8 +28,8 @@ use splinetrack_core::planning::{plan_with, PlanSpace};
 use splinetrack_core::render::{self, check_drawable, plot as render};
 use splinetrack_core::rollout::simulate_on;
 use splinetrack_documents::{
-    validate_fleet_request_within, validate_rollout, FleetPlanRequestDoc, NoiseDoc, PlotKind,
-    PlotRequestDoc, RandomAgentsDoc, RolloutDoc, RolloutRequestDoc, ScenarioDoc,
+    validate_rollout, NoiseDoc, PlotKind, PlotRequestDoc, RandomAgentsDoc, RolloutDoc,
+    RolloutRequestDoc, ScenarioDoc,
 };
 
 pub fn router() -> Router<AppState> {
@@ -180,17 +181,9 @@ pub async fn plot_document(
         PlotKind::Fleet => {
             // validated and planned as `POST /v1/fleet/plan` does, so that a bad fleet is refused
             // with the same codes and pointers
-            let doc: FleetPlanRequestDoc = parse(&bytes)?;
-            let cost = match (&doc.map, &doc.cells) {
-                (Some(map), _) => Cost::Estimated(map.validation_cost()),
-                (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
-                (None, None) => Cost::Estimated(0),
-            };
-            let problem = validate_on_pool(&st, cost, deadline, move |cancel| {
-                validate_fleet_request_within(&doc, &limits, cancel)
-            })
-            .await?
-            .problem;
+            let problem = validated_fleet(&st, parse(&bytes)?, deadline)
+                .await?
+                .problem;
             let settings = FleetSettings {
                 plan: plan_settings(&st),
                 ..FleetSettings::default()

@@ -217,29 +217,85 @@ fn too_many(w: usize, h: usize, max: usize) -> Option<(C, String)> {
     }
 }
 
+/// The PGM number at `*at` (header tokens: width, height, maxval; an ASCII PGM's pixels),
+/// after whitespace and `#` comments; `at` moves past it.
+fn pgm_token(bytes: &[u8], at: &mut usize) -> Option<u32> {
+    loop {
+        match bytes.get(*at)? {
+            b'#' => {
+                while *bytes.get(*at)? != b'\n' {
+                    *at += 1;
+                }
+            }
+            c if c.is_ascii_whitespace() => *at += 1,
+            _ => break,
+        }
+    }
+    let start = *at;
+    while bytes.get(*at).is_some_and(u8::is_ascii_digit) {
+        *at += 1;
+    }
+    std::str::from_utf8(&bytes[start..*at]).ok()?.parse().ok()
+}
+
+/// The width and height an image's header declares, from its first bytes (a PNG's `IHDR`, a
+/// PGM's first two numbers); `None` when they do not say.
+fn declared_size(head: &[u8]) -> Option<(u64, u64)> {
+    if head.starts_with(b"\x89PNG\r\n\x1a\n") && head.get(12..16) == Some(b"IHDR") {
+        let word = |at: usize| {
+            let b: [u8; 4] = head.get(at..at + 4)?.try_into().ok()?;
+            Some(u64::from(u32::from_be_bytes(b)))
+        };
+        return Some((word(16)?, word(20)?));
+    }
+    if head.starts_with(b"P5") || head.starts_with(b"P2") {
+        let mut at = 2;
+        let w = pgm_token(head, &mut at)?;
+        let h = pgm_token(head, &mut at)?;
+        return Some((u64::from(w), u64::from(h)));
+    }
+    None
+}
+
+/// Bytes of working memory that reading a grid takes a cell (the decoded pixels, the free-space
+/// mask, the traced outlines): 11–12 measured on a grey PGM, and a PNG with colour and alpha
+/// decodes 4 more.
+pub const GRID_BYTES_PER_CELL: u64 = 16;
+
+/// The image's base64: the standard alphabet, padding optional.
+const BASE64: GeneralPurpose = GeneralPurpose::new(
+    &base64::alphabet::STANDARD,
+    GeneralPurposeConfig::new().with_decode_padding_mode(DecodePaddingMode::Indifferent),
+);
+
+/// How much of a grid's header is decoded to read its size: comments may come before it.
+const HEADER_CHARS: usize = 4096;
+
+impl OccupancyGridDoc {
+    /// The memory that reading this grid takes beyond its document, known before it is decoded:
+    /// the image's bytes (3 for every 4 base64 characters) and [`GRID_BYTES_PER_CELL`] for every
+    /// cell its header declares (for `max_cells`, the limit, when the header does not say or says
+    /// more: such an image is refused before it is decoded).
+    pub fn reading_memory(&self, max_cells: usize) -> u64 {
+        let text = self.image.as_bytes();
+        let head = &text[..text.len().min(HEADER_CHARS)];
+        let head = &head[..head.len() / 4 * 4];
+        let cells = BASE64
+            .decode(head)
+            .ok()
+            .and_then(|h| declared_size(&h))
+            .map_or(max_cells as u64, |(w, h)| {
+                w.saturating_mul(h).min(max_cells as u64)
+            });
+        (text.len() as u64 / 4 * 3).saturating_add(cells.saturating_mul(GRID_BYTES_PER_CELL))
+    }
+}
+
 fn decode_pgm(bytes: &[u8], max_cells: usize) -> Result<GridImage, (C, String)> {
     let bad = |m: String| (C::InvalidImage, m);
     let ascii = bytes[1] == b'2';
     let mut at = 2;
-    // header tokens: width, height, maxval, separated by whitespace and `#` comments
-    let token = |at: &mut usize| -> Option<u32> {
-        loop {
-            match bytes.get(*at)? {
-                b'#' => {
-                    while *bytes.get(*at)? != b'\n' {
-                        *at += 1;
-                    }
-                }
-                c if c.is_ascii_whitespace() => *at += 1,
-                _ => break,
-            }
-        }
-        let start = *at;
-        while bytes.get(*at).is_some_and(u8::is_ascii_digit) {
-            *at += 1;
-        }
-        std::str::from_utf8(&bytes[start..*at]).ok()?.parse().ok()
-    };
+    let token = |at: &mut usize| pgm_token(bytes, at);
     let header = "a PGM header is `P5` or `P2`, width, height and maximum value";
     let (Some(w), Some(h), Some(max)) = (token(&mut at), token(&mut at), token(&mut at)) else {
         return Err(bad(format!("truncated or malformed PGM header: {header}")));
@@ -527,11 +583,7 @@ fn read_grid(
     let tolerance = doc.tolerance.unwrap_or(res);
     let min_area = doc.min_area.unwrap_or(0.0);
     let invalid = |code, m: String| Ok(Err(Invalid::one(code, at("image"), m)));
-    let engine = GeneralPurpose::new(
-        &base64::alphabet::STANDARD,
-        GeneralPurposeConfig::new().with_decode_padding_mode(DecodePaddingMode::Indifferent),
-    );
-    let bytes = match engine.decode(doc.image.as_bytes()) {
+    let bytes = match BASE64.decode(doc.image.as_bytes()) {
         Ok(b) => b,
         Err(e) => {
             return invalid(
@@ -733,5 +785,67 @@ fn grid_notes(grid: &OccupancyGrid, read: &GridSpace, tolerance: f64) -> GridNot
             .collect(),
         merged_count: read.merged.len(),
         simplification: (read.kept_vertices, read.used_vertices),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(image: &[u8]) -> OccupancyGridDoc {
+        serde_json::from_value(serde_json::json!({
+            "image": BASE64.encode(image),
+            "resolution": 0.05,
+            "origin": [0.0, 0.0, 0.0],
+        }))
+        .unwrap()
+    }
+
+    fn png(w: u32, h: u32) -> Vec<u8> {
+        let mut out = Vec::new();
+        let mut e = png::Encoder::new(&mut out, w, h);
+        e.set_color(png::ColorType::Grayscale);
+        let mut writer = e.write_header().unwrap();
+        writer
+            .write_image_data(&vec![254; (w * h) as usize])
+            .unwrap();
+        drop(writer);
+        out
+    }
+
+    #[test]
+    fn the_memory_to_read_a_grid_comes_from_its_header_before_it_is_decoded() {
+        let text = |g: &OccupancyGridDoc| g.image.len() as u64 / 4 * 3;
+        // a PNG's IHDR: 300 × 200 cells, whatever its compressed size
+        let g = grid(&png(300, 200));
+        assert_eq!(
+            g.reading_memory(4_000_000),
+            text(&g) + 60_000 * GRID_BYTES_PER_CELL
+        );
+        // a PGM's header, comments before the numbers included
+        let mut pgm = b"P5\n# made by hand\n# another comment\n40 30\n255\n".to_vec();
+        pgm.extend(std::iter::repeat_n(254u8, 1200));
+        let g = grid(&pgm);
+        assert_eq!(
+            g.reading_memory(4_000_000),
+            text(&g) + 1200 * GRID_BYTES_PER_CELL
+        );
+        // a header that declares more than the limit counts for the limit (it is refused before
+        // it is decoded), and one that cannot be read for the limit too
+        assert_eq!(
+            grid(&png(3000, 3000)).reading_memory(1000) - text(&grid(&png(3000, 3000))),
+            1000 * GRID_BYTES_PER_CELL
+        );
+        let junk = grid(b"not an image at all");
+        assert_eq!(
+            junk.reading_memory(1000),
+            text(&junk) + 1000 * GRID_BYTES_PER_CELL
+        );
+        let mut bad = grid(&png(10, 10));
+        bad.image.insert(0, '!');
+        assert_eq!(
+            bad.reading_memory(1000),
+            text(&bad) + 1000 * GRID_BYTES_PER_CELL
+        );
     }
 }

@@ -85,6 +85,20 @@ impl MapDoc {
             other => other.vertex_count() as u64,
         }
     }
+
+    /// The memory that reading the map takes beyond its document, known before it is read: a
+    /// grid's decoded image and cells ([`OccupancyGridDoc::reading_memory`]); a MAPF grid's cells
+    /// (at most one a character of its text); nothing much for rings and GeoJSON, whose
+    /// vertices are their document's.
+    pub fn reading_memory(&self, max_cells: usize) -> u64 {
+        match self {
+            MapDoc::Grid(g) => g.occupancy_grid.reading_memory(max_cells),
+            MapDoc::Mapf(g) => {
+                (g.mapf.text.len().min(max_cells) as u64).saturating_mul(grid::GRID_BYTES_PER_CELL)
+            }
+            _ => 0,
+        }
+    }
 }
 /// The schema of `frame`, one for every form of map: a name, or null for none.
 fn frame_schema() -> ObjectBuilder {
