@@ -239,6 +239,7 @@ fn main() {
 const EXIT_GRACE_EXPIRED: i32 = 3;
 
 fn serve(args: &ServeArgs) -> Result<(), CliError> {
+    return_large_blocks_to_the_system();
     let config = args
         .resolve()
         .map_err(|e| CliError::Refused(e.to_string()))?;
@@ -251,6 +252,31 @@ fn serve(args: &ServeArgs) -> Result<(), CliError> {
         Err(e) => Err(CliError::Refused(format!("cannot serve: {e}"))),
     }
 }
+
+/// Blocks of at least this many bytes are mapped on their own, and unmapped when freed.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+const MMAP_THRESHOLD: libc::c_int = 128 * 1024;
+
+/// Makes glibc's allocator give the memory of large requests back to the system. By default it
+/// raises its mmap threshold each time a large block is freed, so that later large blocks (bodies,
+/// decoded grids, answers) come from its heaps, which it seldom shrinks: after twenty 5.6 MB grids
+/// the server kept 140–220 MiB of its 250 MiB peak. A fixed threshold of 128 KiB (glibc's
+/// initial one) maps every large block on its own and unmaps it when freed. An operator's own
+/// `GLIBC_TUNABLES` for malloc is left in charge.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn return_large_blocks_to_the_system() {
+    let tuned = std::env::var("GLIBC_TUNABLES").is_ok_and(|t| t.contains("glibc.malloc."));
+    if !tuned {
+        // SAFETY: mallopt sets one parameter of glibc's allocator and has no other effect; it is
+        // called once, before the runtime or any other thread starts.
+        unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, MMAP_THRESHOLD);
+        }
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn return_large_blocks_to_the_system() {}
 
 fn healthcheck(addr: std::net::SocketAddr, path: &str, timeout_ms: u64) -> Result<(), CliError> {
     use splinetrack::http::probe::{get_status, probe_addr};
