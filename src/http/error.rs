@@ -458,7 +458,8 @@ impl From<Cancelled> for ApiError {
 impl From<ServiceError> for ApiError {
     fn from(e: ServiceError) -> Self {
         match e {
-            ServiceError::Overloaded { retry_after, .. } => ApiError::Overloaded {
+            ServiceError::Overloaded { retry_after, .. }
+            | ServiceError::Backlogged { retry_after, .. } => ApiError::Overloaded {
                 retry_after,
                 detail: e.to_string(),
             },

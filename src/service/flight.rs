@@ -19,7 +19,7 @@ use tokio::sync::watch;
 
 use super::pool::{Job, Lane, Ticket};
 use super::store::{records, Kind};
-use super::{panic_message, submit, Inner, ServiceError};
+use super::{panic_message, submit, Deadline, Inner, ServiceError};
 use splinetrack_core::scenario::Scenario;
 use splinetrack_core::synthesis::CellStatus;
 use splinetrack_core::synthesis::{
@@ -114,6 +114,7 @@ pub(super) fn join_or_start(
     keys: &[String],
     missing: &[usize],
     lane: Lane,
+    deadline: Deadline,
 ) -> Result<Vec<Waiter>, ServiceError> {
     // Group the request's cells by key (a scenario may repeat a cell).
     let mut groups: Vec<(&String, Vec<usize>)> = Vec::new();
@@ -169,7 +170,7 @@ pub(super) fn join_or_start(
             );
             got.push(Got::Started(flight));
         }
-        if let Err(e) = submit(inner, lane, jobs) {
+        if let Err(e) = submit(inner, lane, jobs, deadline) {
             // Undo under the same lock: nobody saw the new flights, the joins are taken back.
             for ((key, _), g) in groups.iter().zip(&got) {
                 match g {

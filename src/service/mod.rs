@@ -93,6 +93,23 @@ pub enum ServiceError {
         wanted: usize,
         retry_after: Duration,
     },
+    /// The lane holds more work than the request's deadline leaves time for: its jobs would wait
+    /// about `backlog` (the lane's jobs pending, at their mean run time, shared among its
+    /// threads) and the deadline is `left` away. Nothing was queued; try again after
+    /// `retry_after`.
+    #[error(
+        "the {} lane holds about {} ms of work for its threads, and this request's deadline is \
+         {} ms away",
+        .lane.name(),
+        .backlog.as_millis(),
+        .left.as_millis()
+    )]
+    Backlogged {
+        lane: Lane,
+        backlog: Duration,
+        left: Duration,
+        retry_after: Duration,
+    },
     /// The request's deadline (`budget` after it arrived) passed; its queued jobs were dropped.
     #[error("the request's deadline of {} ms passed before its jobs finished", .budget.as_millis())]
     DeadlineExceeded { budget: Duration },
@@ -363,7 +380,8 @@ impl Service {
             } else {
                 Lane::Heavy
             };
-            let waits = flight::join_or_start(&self.inner, &scenario, &keys, &missing, lane)?;
+            let waits =
+                flight::join_or_start(&self.inner, &scenario, &keys, &missing, lane, deadline)?;
             let gathered = tokio::time::timeout_at(deadline.at.into(), async move {
                 let mut out = Vec::with_capacity(waits.len());
                 for mut w in waits {
@@ -585,7 +603,7 @@ impl Service {
         });
         let ticket = job.ticket.clone();
         let lane = cost.lane();
-        submit(&self.inner, lane, vec![job])?;
+        submit(&self.inner, lane, vec![job], deadline)?;
         match tokio::time::timeout_at(deadline.at.into(), rx).await {
             Ok(Ok(v)) => Ok(v),
             // the sender was dropped unsent: the job panicked (the worker logged it) or was dropped
@@ -648,7 +666,33 @@ impl Drop for CancelOnDrop {
 }
 
 /// Submits to `lane` of the pool, turning a full queue into [`ServiceError::Overloaded`].
-pub(crate) fn submit(inner: &Inner, lane: Lane, jobs: Vec<Job>) -> Result<(), ServiceError> {
+/// Queues a request's `jobs` in `lane`, all or none. Admission is by the work ahead, in
+/// worker-seconds: when the lane's pending jobs and these (at the lane's mean run time, shared
+/// among its threads) would take longer than the deadline leaves, nothing is queued and the
+/// request is refused at once (it would only wait for its deadline); else when the lane's queue
+/// has no room for them.
+pub(crate) fn submit(
+    inner: &Inner,
+    lane: Lane,
+    jobs: Vec<Job>,
+    deadline: Deadline,
+) -> Result<(), ServiceError> {
+    let left = deadline.at.saturating_duration_since(Instant::now());
+    if left.is_zero() {
+        inner.stats.deadline_exceeded.inc();
+        return Err(deadline.exceeded());
+    }
+    let backlog = backlog(&inner.pool, lane, jobs.len());
+    if backlog > left {
+        inner.stats.shed_backlog.inc();
+        inner.pool.lane(lane).refused.inc();
+        return Err(ServiceError::Backlogged {
+            lane,
+            backlog,
+            left,
+            retry_after: retry_after(&inner.pool, lane, inner.pool.queued_in(lane)),
+        });
+    }
     inner.pool.try_submit(lane, jobs).map_err(|full| {
         inner.stats.shed_queue_full.inc();
         ServiceError::Overloaded {
@@ -661,18 +705,30 @@ pub(crate) fn submit(inner: &Inner, lane: Lane, jobs: Vec<Job>) -> Result<(), Se
     })
 }
 
-/// The time for the threads that serve `lane` to drain its `queued` jobs and the ones running,
-/// at the lane's mean job time so far (1 ms before any ran), 1 s to 60 s.
-fn retry_after(pool: &Pool, lane: Lane, queued: usize) -> Duration {
+/// The lane's mean job time so far (1 ms before any ran).
+fn mean_run(pool: &Pool, lane: Lane) -> f64 {
     let stats = pool.lane(lane);
     let ran = stats.run.count();
-    let mean = if ran > 0 {
+    if ran > 0 {
         stats.run.sum() / ran as f64
     } else {
         0.001
-    };
-    let pending = queued + stats.running.load(Ordering::Relaxed);
-    let secs = (pending as f64 * mean / pool.serving(lane) as f64).ceil();
+    }
+}
+
+/// The time for the threads that serve `lane` to run its queued and running jobs and `more`, at
+/// the lane's mean job time: the work ahead, in worker-seconds shared among its threads.
+fn backlog(pool: &Pool, lane: Lane, more: usize) -> Duration {
+    let pending = pool.queued_in(lane) + pool.lane(lane).running.load(Ordering::Relaxed) + more;
+    let secs = pending as f64 * mean_run(pool, lane) / pool.serving(lane) as f64;
+    Duration::try_from_secs_f64(secs).unwrap_or(Duration::MAX)
+}
+
+/// The time for the threads that serve `lane` to drain its `queued` jobs and the ones running,
+/// at the lane's mean job time, 1 s to 60 s.
+fn retry_after(pool: &Pool, lane: Lane, queued: usize) -> Duration {
+    let pending = queued + pool.lane(lane).running.load(Ordering::Relaxed);
+    let secs = (pending as f64 * mean_run(pool, lane) / pool.serving(lane) as f64).ceil();
     Duration::from_secs(secs.clamp(1.0, 60.0) as u64)
 }
 

@@ -53,6 +53,8 @@ impl SolveOutcome {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ShedReason {
     QueueFull,
+    /// The lane held more work than the request's deadline leaves time for.
+    Backlog,
     Deadline,
 }
 
@@ -60,6 +62,7 @@ impl ShedReason {
     pub fn name(self) -> &'static str {
         match self {
             ShedReason::QueueFull => "queue_full",
+            ShedReason::Backlog => "backlog",
             ShedReason::Deadline => "deadline",
         }
     }
@@ -146,6 +149,7 @@ pub struct ServiceStats {
     pub joins: Counter,
     shed: Family<ShedLabels, Counter>,
     pub shed_queue_full: Counter,
+    pub shed_backlog: Counter,
     pub deadline_exceeded: Counter,
     pub caches: CacheFamilies,
 }
@@ -155,7 +159,12 @@ impl ServiceStats {
     pub fn new(job_panics: Counter) -> Self {
         let status = counter_family(SolveOutcome::ALL.map(|status| StatusLabels { status }));
         let shed = counter_family(
-            [ShedReason::QueueFull, ShedReason::Deadline].map(|reason| ShedLabels { reason }),
+            [
+                ShedReason::QueueFull,
+                ShedReason::Backlog,
+                ShedReason::Deadline,
+            ]
+            .map(|reason| ShedLabels { reason }),
         );
         let of = |outcome| status.get_or_create_owned(&StatusLabels { status: outcome });
         let shed_of = |reason| shed.get_or_create_owned(&ShedLabels { reason });
@@ -169,6 +178,7 @@ impl ServiceStats {
             job_panics,
             joins: Counter::default(),
             shed_queue_full: shed_of(ShedReason::QueueFull),
+            shed_backlog: shed_of(ShedReason::Backlog),
             deadline_exceeded: shed_of(ShedReason::Deadline),
             status,
             shed,

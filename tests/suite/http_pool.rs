@@ -8,7 +8,7 @@ use std::time::Duration;
 use crate::helpers::*;
 use axum::routing::get;
 use serde_json::json;
-use splinetrack::service::{Cost, Deadline};
+use splinetrack::service::{Cost, Deadline, ServiceError};
 use splinetrack_core::synthesis::{solve_cell, CellProblem, CellSolution, SynthesisSettings};
 
 #[tokio::test]
@@ -417,4 +417,72 @@ async fn cheap_requests_are_answered_while_heavy_work_holds_every_worker() {
     holder.await.unwrap().unwrap();
     assert_eq!(waiting.await.unwrap().unwrap(), 7);
     assert_statuses_declared(&app).await;
+}
+
+#[tokio::test]
+async fn work_that_cannot_start_before_its_deadline_is_refused_at_once_not_queued() {
+    let mut cfg = config();
+    cfg.workers = 1;
+    cfg.reserve_workers = 0;
+    let app = Arc::new(spawn_config(cfg).await);
+    let after = |ms| Deadline::after(std::time::Instant::now(), Duration::from_millis(ms));
+    // the heavy lane learns its jobs' time: 200 ms
+    app.service
+        .compute(Cost::Unestimated, after(10_000), |_| {
+            std::thread::sleep(Duration::from_millis(200))
+        })
+        .await
+        .unwrap();
+    // the only worker is held
+    let hold = Gate::new();
+    let holder = {
+        let (app, job) = (app.clone(), hold.clone());
+        tokio::spawn(async move {
+            app.service
+                .compute(Cost::Unestimated, after(120_000), move |_| job.block())
+                .await
+        })
+    };
+    hold.started(1).await;
+    // the held job and this one are about 400 ms of work for one thread: a request with 300 ms
+    // left is refused at once, with nothing queued, and told when to come back
+    let refused = app
+        .service
+        .compute(Cost::Unestimated, after(300), |_| 1)
+        .await;
+    match refused {
+        Err(ServiceError::Backlogged {
+            lane,
+            backlog,
+            left,
+            retry_after,
+        }) => {
+            assert_eq!(lane.name(), "heavy");
+            assert!(backlog > left, "{backlog:?} {left:?}");
+            assert!(backlog >= Duration::from_millis(390), "{backlog:?}");
+            assert!(retry_after >= Duration::from_secs(1), "{retry_after:?}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(app.service.queued(), 0, "nothing was queued");
+    let m = app.metrics().await;
+    assert_eq!(
+        metric(&m, "splinetrack_requests_shed_total{reason=\"backlog\"}"),
+        Some(1.0),
+        "{m}"
+    );
+    // one with time for it waits for its turn, and runs once the worker is free
+    let waiting = {
+        let app = app.clone();
+        tokio::spawn(async move {
+            app.service
+                .compute(Cost::Unestimated, after(5_000), |_| 2)
+                .await
+        })
+    };
+    let svc = app.service.clone();
+    until("the job with time for it is queued", || svc.queued() == 1).await;
+    hold.open();
+    holder.await.unwrap().unwrap();
+    assert_eq!(waiting.await.unwrap().unwrap(), 2);
 }
