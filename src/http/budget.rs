@@ -6,12 +6,16 @@
 //! bodies to be released, then the request gets 503 `overloaded` with `Retry-After`. The
 //! reservation is held by the body's bytes ([`Reserved`]) and released when the last reference to
 //! them is dropped, whatever the handler does with them.
+//!
+//! Grids being read take their room from the same budget ([`BodyBudget::wait_for`]), without
+//! queueing in front of the bodies: a large grid that waits for room must not hold back a small
+//! body that fits.
 
 use std::sync::Arc;
 use std::time::Duration;
 
 use axum::body::Bytes;
-use tokio::sync::{OwnedSemaphorePermit, Semaphore};
+use tokio::sync::{Notify, OwnedSemaphorePermit, Semaphore};
 
 /// How long a body waits for room in the budget before its request gets 503.
 pub const BUDGET_WAIT: Duration = Duration::from_secs(1);
@@ -21,12 +25,23 @@ pub const BUDGET_WAIT: Duration = Duration::from_secs(1);
 pub struct BodyBudget {
     permits: Arc<Semaphore>,
     total: usize,
+    /// Woken whenever a reservation gives its room back.
+    freed: Arc<Notify>,
 }
 
 /// Part of the budget, held until dropped.
 #[derive(Debug)]
 pub struct Reservation {
     permit: Option<OwnedSemaphorePermit>,
+    freed: Arc<Notify>,
+}
+
+impl Drop for Reservation {
+    fn drop(&mut self) {
+        if self.permit.take().is_some() {
+            self.freed.notify_waiters();
+        }
+    }
 }
 
 impl BodyBudget {
@@ -36,6 +51,7 @@ impl BodyBudget {
         BodyBudget {
             permits: Arc::new(Semaphore::new(total)),
             total,
+            freed: Arc::new(Notify::new()),
         }
     }
 
@@ -50,7 +66,33 @@ impl BodyBudget {
 
     /// An empty reservation, to grow.
     pub fn none(&self) -> Reservation {
-        Reservation { permit: None }
+        Reservation {
+            permit: None,
+            freed: self.freed.clone(),
+        }
+    }
+
+    /// A reservation of `bytes`, waiting until `wait` passes for them to be free, without taking
+    /// a place in the queue of the bodies' reservations: a waiting grid does not hold back a
+    /// body that fits. `None` when they did not become free in time.
+    pub async fn wait_for(&self, bytes: usize, wait: Duration) -> Option<Reservation> {
+        let n = u32::try_from(bytes).ok()?;
+        let until = tokio::time::Instant::now() + wait;
+        loop {
+            // registered before the attempt, so that a release in between is not missed
+            let freed = self.freed.notified();
+            tokio::pin!(freed);
+            freed.as_mut().enable();
+            if let Ok(permit) = self.permits.clone().try_acquire_many_owned(n) {
+                return Some(Reservation {
+                    permit: Some(permit),
+                    freed: self.freed.clone(),
+                });
+            }
+            if tokio::time::timeout_at(until, freed).await.is_err() {
+                return None;
+            }
+        }
     }
 
     /// Adds `bytes` to `r`, waiting until `wait` passes for them to be free; false when they did
@@ -134,5 +176,33 @@ mod tests {
         assert_eq!(budget.in_use(), 0);
         assert!(budget.grow(&mut other, 100, Duration::ZERO).await);
         assert!(!budget.grow(&mut other, usize::MAX, Duration::ZERO).await);
+    }
+
+    #[tokio::test]
+    async fn a_waiting_grid_takes_room_when_it_is_freed_and_holds_back_no_body() {
+        let budget = std::sync::Arc::new(BodyBudget::new(100));
+        let mut held = budget.none();
+        assert!(budget.grow(&mut held, 70, Duration::ZERO).await);
+        // 50 do not fit: the grid waits...
+        let waiting = {
+            let budget = budget.clone();
+            tokio::spawn(async move { budget.wait_for(50, Duration::from_secs(10)).await })
+        };
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        // ...and a body of 30, which fits, is not queued behind it
+        let mut body = budget.none();
+        assert!(budget.grow(&mut body, 30, Duration::ZERO).await);
+        drop(body);
+        // the holder goes: the grid gets its room
+        drop(held);
+        let room = waiting.await.unwrap().expect("room once freed");
+        assert_eq!((room.bytes(), budget.in_use()), (50, 50));
+        // and one that never comes free in time is refused
+        assert!(budget
+            .wait_for(60, Duration::from_millis(20))
+            .await
+            .is_none());
+        drop(room);
+        assert_eq!(budget.in_use(), 0);
     }
 }

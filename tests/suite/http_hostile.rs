@@ -600,7 +600,7 @@ async fn grids_being_read_share_the_memory_budget_with_bodies() {
         "{p}"
     );
     // three bodies of 1 MiB that do not come hold 3 MiB: a 300 × 300 grid (about 1.5 MB to
-    // read, its body 120 KB) is received, then waits for room until its deadline: 503
+    // read, its body 120 KB) is received, then waits for room (as long as a body would): 503
     let mut holders = Vec::new();
     for _ in 0..3 {
         let mut holder = connect(&app).await;
@@ -618,9 +618,19 @@ async fn grids_being_read_share_the_memory_budget_with_bodies() {
         3.0 * 1048576.0,
     )
     .await;
-    let r = within(10, "503", decompose(square_grid(300)))
-        .await
-        .unwrap();
+    let waiting = tokio::spawn(decompose(square_grid(300)));
+    // while it waits, a body that fits is read and answered: the grid holds no body back
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let small = app
+        .client
+        .post(app.url("/v1/scenarios"))
+        .header("content-type", "application/json")
+        .body(serde_json::to_vec(&crate::helpers::two_cells()).unwrap())
+        .send();
+    let r = within(10, "the small body's answer", small).await.unwrap();
+    assert_eq!(r.status(), 200);
+    assert!(!waiting.is_finished(), "the grid still waits");
+    let r = within(10, "503", waiting).await.unwrap().unwrap();
     assert_eq!(r.status(), 503);
     assert_eq!(r.headers()["retry-after"], "1");
     let p: Value = r.json().await.unwrap();

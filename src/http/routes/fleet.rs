@@ -109,8 +109,9 @@ pub(crate) async fn validated_fleet(
 ) -> Result<FleetInput, ApiError> {
     let limits = st.settings.limits;
     let cost = space_cost(doc.map.as_ref(), doc.cells.as_deref());
-    let _room = room_to_read_any(st, doc.map.as_ref(), deadline).await?;
+    let room = room_to_read_any(st, doc.map.as_ref(), deadline).await?;
     validate_on_pool(st, cost, deadline, move |cancel| {
+        let _room = room; // held while the job holds the grid
         validate_fleet_request_within(&doc, &limits, cancel)
     })
     .await

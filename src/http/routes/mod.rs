@@ -16,7 +16,7 @@ use axum::http::{header, HeaderValue};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 
-use super::budget::Reservation;
+use super::budget::{Reservation, BUDGET_WAIT};
 use super::error::ApiError;
 use super::state::AppState;
 use crate::service::{cells_cost, validation_cost, Cost, Deadline, Lookup, Stored};
@@ -27,8 +27,11 @@ use splinetrack_documents::{validate_scenario, CellDoc, MapDoc, ScenarioDoc};
 
 /// Room in the memory budget (the one request bodies are received in) for reading `map`: a
 /// grid's decoded image and cells, estimated from its document
-/// ([`MapDoc::reading_memory`]), held until the reservation is dropped. It waits for the room
-/// until the deadline, then answers 503 `overloaded`; a map that could never fit is a 413.
+/// ([`MapDoc::reading_memory`]), held until the reservation is dropped: the caller moves it
+/// into the job that reads the map, so that it is held while the job holds the memory, queued
+/// or running, whatever becomes of the request. It waits for the room as a body does (up to
+/// 1 s, within the deadline), then answers 503 `overloaded`; a map that could never fit is a
+/// 413.
 pub(crate) async fn room_to_read(
     st: &AppState,
     map: &MapDoc,
@@ -36,9 +39,8 @@ pub(crate) async fn room_to_read(
 ) -> Result<Reservation, ApiError> {
     let bytes = map.reading_memory(st.settings.limits.max_grid_cells);
     let budget = &st.budget;
-    let mut room = budget.none();
     if bytes < READ_MEMORY_FREE {
-        return Ok(room);
+        return Ok(budget.none());
     }
     let total = budget.total() as u64;
     if bytes > total {
@@ -56,18 +58,23 @@ pub(crate) async fn room_to_read(
         )
         .into());
     }
-    let wait = deadline.at.saturating_duration_since(Instant::now());
-    if budget.grow(&mut room, bytes as usize, wait).await {
-        Ok(room)
-    } else {
-        Err(ApiError::Overloaded {
+    // a grid waits as long as a body would (its parsed document waits with it, outside the
+    // budget), and never past its deadline
+    let wait = deadline
+        .at
+        .saturating_duration_since(Instant::now())
+        .min(BUDGET_WAIT);
+    let bytes = usize::try_from(bytes).unwrap_or(usize::MAX);
+    budget
+        .wait_for(bytes, wait)
+        .await
+        .ok_or_else(|| ApiError::Overloaded {
             retry_after: std::time::Duration::from_secs(1),
             detail: format!(
                 "the grids being read and the bodies being received use the server's memory \
-                 budget ({total} bytes) until this request's deadline"
+                 budget ({total} bytes)"
             ),
         })
-    }
 }
 
 /// The validation cost of a free space given as a map (its vertices, or a grid's image bytes:

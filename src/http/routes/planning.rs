@@ -111,8 +111,9 @@ pub(crate) async fn validated_map(
 ) -> Result<MapInput, ApiError> {
     let limits = st.settings.limits;
     let cost = space_cost(Some(&doc.map), None);
-    let _room = room_to_read(st, &doc.map, deadline).await?;
+    let room = room_to_read(st, &doc.map, deadline).await?;
     validate_on_pool(st, cost, deadline, move |cancel| {
+        let _room = room; // held while the job holds the grid
         validate_decompose_request_within(&doc, &limits, cancel)
     })
     .await
@@ -126,8 +127,9 @@ pub(crate) async fn validated_plan(
 ) -> Result<PlanInput, ApiError> {
     let limits = st.settings.limits;
     let cost = space_cost(doc.map.as_ref(), doc.cells.as_deref());
-    let _room = room_to_read_any(st, doc.map.as_ref(), deadline).await?;
+    let room = room_to_read_any(st, doc.map.as_ref(), deadline).await?;
     validate_on_pool(st, cost, deadline, move |cancel| {
+        let _room = room; // held while the job holds the grid
         validate_plan_request_within(&doc, &limits, cancel)
     })
     .await
