@@ -189,6 +189,27 @@ fn a_bundle_document_that_does_not_fit_together_is_refused_with_pointers() {
         refused(&|v| v["segments"][0]["duration"] = json!(5e-324)),
         ["/segments/0/duration"]
     );
+    // positive, with a finite inverse and velocity points that match, but the reference's
+    // higher derivatives overflow (T² underflows): the tracker would command ∞
+    assert_eq!(
+        refused(&|v| {
+            let t = 1e-200;
+            let p = v["segments"][0]["control_points"].clone();
+            let p = p.as_array().unwrap();
+            let n = (p.len() - 1) as f64;
+            let velocity: Vec<Value> = (p.windows(2))
+                .map(|w| {
+                    let (a, b) = (w[0].as_array().unwrap(), w[1].as_array().unwrap());
+                    json!((a.iter().zip(b))
+                        .map(|(a, b)| n / t * (b.as_f64().unwrap() - a.as_f64().unwrap()))
+                        .collect::<Vec<f64>>())
+                })
+                .collect();
+            v["segments"][0]["duration"] = json!(t);
+            v["segments"][0]["velocity_points"] = json!(velocity);
+        }),
+        ["/segments/0/duration"]
+    );
     assert_eq!(
         refused(&|v| v["segments"][0]["cell"] = json!({"normals": [[0.0, 1.0]], "offsets": [2.0]})),
         ["/segments/0/cell"]

@@ -100,9 +100,9 @@ impl Bundle {
     /// gain and cell of the dynamics' dimensions, degrees within [`MAX_DEGREE`]; rates `γ` finite
     /// and positive; least rates in `[0, 1]`; bounds finite and non-negative (positive when
     /// given); consecutive segments joined (to 10⁻⁹ of the route's size); each cell with at least
-    /// `d + 1` walls whose normals span ℝ^d ([`Halfspaces::may_be_bounded`]: that they span it
-    /// positively, so that the cell is bounded, is the core's check, which needs a linear
-    /// program) and holding its segment's control points and the switching point into it; and the gains of
+    /// `d + 1` walls whose normals span ℝ^d positively, so that it is bounded
+    /// ([`Halfspaces::is_bounded`]), and holding its segment's control points and the switching
+    /// point into it; and the gains of
     /// the form of method §3 (`B K_1 = I`, `B K_0 = −(A + B K_y) = −G`) with `γ ≤ −λ_max(sym G)`,
     /// each to `10⁻⁹` relative. Pointers: `/segments/e/…`, `/tube_radius`, ….
     pub fn from_parts(parts: BundleParts) -> Result<Bundle, Invalid> {
@@ -155,6 +155,19 @@ impl Bundle {
             }
             if !(1.0 / leg.segment.duration()).is_finite() {
                 errs.push(C::OutOfRange, at("duration"), "the duration is too short");
+                continue;
+            }
+            // the tracker evaluates every derivative (n!/(n−q)!/T^q ΔᵠP): a duration that is
+            // positive but tiny makes them overflow, and the command infinite
+            let overflows = (1..=leg.segment.degree())
+                .any(|q| (leg.segment.derivative_points(q).iter()).any(|v| !v.is_finite()));
+            if overflows {
+                errs.push(
+                    C::OutOfRange,
+                    at("duration"),
+                    "the duration is too short for these control points: the reference's \
+                     derivatives overflow",
+                );
                 continue;
             }
             if leg.segment.dim() == d && leg.cell.dim() == d {
@@ -348,6 +361,32 @@ fn check_cell(
         );
         return;
     }
+    if leg.cell.boundedness_sets() > MAX_BOUNDEDNESS_SETS {
+        errs.push(
+            C::TooLarge,
+            at("cell"),
+            format!(
+                "a cell of {} walls in {d} dimensions: too many to check that it is bounded \
+                 ({} sets of {} walls, more than {MAX_BOUNDEDNESS_SETS})",
+                leg.cell.walls(),
+                leg.cell.boundedness_sets(),
+                d - 1
+            ),
+        );
+        return;
+    }
+    if !leg.cell.is_bounded() {
+        errs.push(
+            C::UnboundedCell,
+            at("cell"),
+            format!(
+                "a cell of {} walls that is not bounded: their normals do not span ℝ^{d} \
+                 positively, so the cell reaches to infinity in some direction",
+                leg.cell.walls()
+            ),
+        );
+        return;
+    }
     let tol = -POINT_REL * size;
     for (i, p) in leg.segment.points().column_iter().enumerate() {
         let p: Vec<f64> = p.iter().copied().collect();
@@ -406,6 +445,10 @@ fn check_law(dynamics: &Dynamics, leg: &LegParts, at: &dyn Fn(&str) -> String, e
         );
     }
 }
+
+/// The most sets of `d − 1` walls a bundle's cell is checked through for boundedness
+/// ([`Halfspaces::is_bounded`]): a cell of 24 walls in 3-D takes 276.
+pub const MAX_BOUNDEDNESS_SETS: u64 = 100_000;
 
 impl Leg {
     fn assemble(segment: Bezier, law: Law, gamma: f64, min_rate: f64, cell: Halfspaces) -> Leg {

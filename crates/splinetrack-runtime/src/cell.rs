@@ -7,7 +7,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::tolerance::{NORMALS_RANK, ZERO_NORMAL_REL};
+use crate::spline::binomial;
+use crate::tolerance::{NORMALS_RANK, UNBOUNDED_REL, ZERO_NORMAL_REL};
 
 /// Invariants: every row of `normals` has unit length (to `10⁻¹²`), `offsets` has one entry per
 /// row, and every number is finite.
@@ -97,12 +98,76 @@ impl Halfspaces {
     }
 
     /// At least `d + 1` walls whose normals span ℝ^d: what a bounded cell needs (bounded also
-    /// needs them to span it positively, which takes a linear program: the core's
-    /// `Polytope::is_bounded`).
+    /// needs them to span it positively: [`Halfspaces::is_bounded`]).
     pub fn may_be_bounded(&self) -> bool {
         let d = self.dim();
         self.walls() > d && self.normals.clone().svd(false, false).rank(NORMALS_RANK) == d
     }
+
+    /// The sets of `d − 1` walls [`Halfspaces::is_bounded`] tries: `C(walls, d − 1)`.
+    pub fn boundedness_sets(&self) -> u64 {
+        binomial(self.walls() as u64, self.dim().saturating_sub(1) as u64)
+    }
+
+    /// Whether the cell (with an interior) is bounded: its normals span ℝ^d positively, so that
+    /// no direction `y ≠ 0` has `F y ≤ 0`. When the normals span ℝ^d ([`Self::may_be_bounded`])
+    /// the cone `{y : F y ≤ 0}` is pointed, and when it is more than `{0}` it has an extreme ray,
+    /// on `d − 1` linearly independent walls. So each set of `d − 1` walls is tried: its one
+    /// direction (the generalized cross product of their normals), both ways. A direction within
+    /// [`UNBOUNDED_REL`] of the cone counts as in it: the check fails closed. Exact, without a
+    /// linear program, in [`Self::boundedness_sets`] small determinants.
+    pub fn is_bounded(&self) -> bool {
+        if !self.may_be_bounded() {
+            return false;
+        }
+        let (f, d) = (&self.normals, self.dim());
+        let mut set: Vec<usize> = (0..d - 1).collect();
+        loop {
+            let y = cross(f, &set);
+            let norm = y.norm();
+            if norm > NORMALS_RANK {
+                let fy = f * (y / norm);
+                if fy.max() <= UNBOUNDED_REL || fy.min() >= -UNBOUNDED_REL {
+                    return false;
+                }
+            }
+            if !next_set(&mut set, self.walls()) {
+                return true;
+            }
+        }
+    }
+}
+
+/// The direction orthogonal to the normals of the walls `set` (`d − 1` of them): the generalized
+/// cross product, `y_j = (−1)^j det(F_set without column j)`; zero when they are dependent.
+fn cross(f: &DMatrix<f64>, set: &[usize]) -> DVector<f64> {
+    let d = f.ncols();
+    DVector::from_fn(d, |j, _| {
+        let minor = DMatrix::from_fn(d - 1, d - 1, |r, c| {
+            f[(set[r], if c < j { c } else { c + 1 })]
+        });
+        let det = if d == 1 { 1.0 } else { minor.determinant() };
+        if j % 2 == 0 {
+            det
+        } else {
+            -det
+        }
+    })
+}
+
+/// The next set of `set.len()` of `0..n` in lexicographic order; false after the last.
+fn next_set(set: &mut [usize], n: usize) -> bool {
+    let k = set.len();
+    for i in (0..k).rev() {
+        if set[i] < n - k + i {
+            set[i] += 1;
+            for j in i + 1..k {
+                set[j] = set[j - 1] + 1;
+            }
+            return true;
+        }
+    }
+    false
 }
 
 fn check_shape(normals: &DMatrix<f64>, offsets: &DVector<f64>) -> Result<(), HalfspacesError> {

@@ -309,9 +309,8 @@ impl ControllerDoc {
     /// The runtime's bundle of this document, every part checked: the version, `dim` and `inputs`
     /// at least 1 and every size against them, finite numbers, durations whose inverse is finite,
     /// `velocity_points` equal to those the control points give (to 10⁻⁹ relative), and then
-    /// every rule of [`Bundle::from_parts`]; with pointers into the document. That a cell of more
-    /// than `d` walls is bounded takes a linear program, which the runtime does not hold, and
-    /// the tracker does not need: it only tests whether the robot is in the cell.
+    /// every rule of [`Bundle::from_parts`] (every cell bounded, the reference's derivatives
+    /// finite, …); with pointers into the document.
     pub fn to_bundle(&self) -> Result<Bundle, Invalid> {
         self.check_sizes()?;
         let mut errs = Errors::default();

@@ -131,6 +131,84 @@ fn a_bundle_of_a_cell_that_cannot_be_bounded_is_refused_at_the_cell() {
         .map(|e| (e.code.as_str(), e.pointer.as_str()))
         .collect();
     assert_eq!(found, [("unbounded_cell", "/segments/0/cell")]);
+    // three walls whose normals span the plane but not positively: a wedge, unbounded; the
+    // bundle's segment lies in it, yet the cell is refused
+    let wedge = Halfspaces::new(
+        DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 1.0, 1.0, 1.0]),
+        nalgebra::DVector::from_vec(vec![4.0, 2.0, 5.0]),
+    )
+    .unwrap();
+    assert!(wedge.may_be_bounded() && !wedge.is_bounded());
+    let err = Bundle::from_parts(parts(wedge)).unwrap_err();
+    let codes: Vec<&str> = err.errors().iter().map(|e| e.code.as_str()).collect();
+    assert_eq!(codes, ["unbounded_cell"], "{err:?}");
+}
+
+/// Unit normals from angles (2-D) or given rows, offsets 1: the origin is inside.
+fn cell_of(rows: &[Vec<f64>]) -> Halfspaces {
+    let d = rows[0].len();
+    let f = DMatrix::from_fn(rows.len(), d, |i, j| rows[i][j]);
+    Halfspaces::new(f, nalgebra::DVector::from_element(rows.len(), 1.0)).unwrap()
+}
+
+#[test]
+fn boundedness_is_decided_exactly_in_one_two_and_three_dimensions() {
+    // 1-D: an interval, and two walls on one side
+    assert!(cell_of(&[vec![1.0], vec![-1.0]]).is_bounded());
+    assert!(!cell_of(&[vec![1.0], vec![2.0]]).is_bounded());
+    // 3-D: a cube, the cube without its top (an oblique wall that leans away does not close
+    // it), and a tetrahedron
+    let cube: Vec<Vec<f64>> = (0..3)
+        .flat_map(|k| {
+            [1.0, -1.0].map(|s| {
+                let mut r = vec![0.0; 3];
+                r[k] = s;
+                r
+            })
+        })
+        .collect();
+    assert!(cell_of(&cube).is_bounded());
+    let mut open = cube.clone();
+    open.remove(4); // +z
+    open.push(vec![1.0, 1.0, -0.5]);
+    assert!(!cell_of(&open).is_bounded());
+    let tetra = [
+        vec![1.0, 1.0, 1.0],
+        vec![-1.0, 0.0, 0.0],
+        vec![0.0, -1.0, 0.0],
+        vec![0.0, 0.0, -1.0],
+    ];
+    assert!(cell_of(&tetra).is_bounded());
+    // 2-D, against the angles: bounded exactly when no gap between consecutive normal
+    // directions reaches π
+    let mut seed = 11u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut bounded, mut unbounded) = (0, 0);
+    for _ in 0..2000 {
+        let n = 3 + (next() * 5.0) as usize;
+        let mut angles: Vec<f64> = (0..n).map(|_| next() * std::f64::consts::TAU).collect();
+        angles.sort_by(f64::total_cmp);
+        let gap = (angles.windows(2).map(|w| w[1] - w[0]))
+            .chain([angles[0] + std::f64::consts::TAU - angles[n - 1]])
+            .fold(0.0, f64::max);
+        if (gap - std::f64::consts::PI).abs() < 1e-6 {
+            continue; // too close to call for either test
+        }
+        let rows: Vec<Vec<f64>> = angles.iter().map(|a| vec![a.cos(), a.sin()]).collect();
+        let want = gap < std::f64::consts::PI;
+        assert_eq!(cell_of(&rows).is_bounded(), want, "{angles:?}");
+        if want {
+            bounded += 1
+        } else {
+            unbounded += 1
+        }
+    }
+    assert!(bounded > 300 && unbounded > 300, "{bounded} {unbounded}");
 }
 
 #[test]

@@ -27,3 +27,7 @@ pub const CLOCK_END_REL: f64 = 1e-12;
 
 /// The tube holds while `‖e‖ ≤ ρ (1 + TUBE_REL)` (method §7).
 pub const TUBE_REL: f64 = 1e-9;
+
+/// A direction `y` (unit) with `F y ≤ UNBOUNDED_REL` for every unit normal of a cell counts as
+/// unbounded: a cell whose walls meet at an angle this close to flat is refused, not trusted.
+pub const UNBOUNDED_REL: f64 = 1e-12;
