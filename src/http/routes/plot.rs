@@ -110,13 +110,10 @@ pub async fn plot(
         None
     };
     let job = s.clone();
-    // a picture with agents costs their rollout; one without is drawn from what is stored
-    let cost = rollout.as_ref().map_or(Cost::Unestimated, |(_, spec)| {
-        Cost::rollout(spec.agent_steps(s.scenario.params().max_gain))
-    });
+    // heavy: the drawing (cells, paths) is not estimated, only a rollout would be
     let svg = st
         .service
-        .compute(cost, deadline, move |cancel| {
+        .compute(Cost::Unestimated, deadline, move |cancel| {
             let outcome = rollout
                 .map(|(controllers, spec)| {
                     simulate_on(&job.scenario, &controllers, &spec, 1, cancel)
@@ -175,15 +172,17 @@ pub async fn plot_document(
     JsonBody(bytes): JsonBody,
 ) -> Result<Response, ApiError> {
     let deadline = deadline(&st, arrival);
-    let value: serde_json::Value = parse(&bytes)?;
+    let kind = PlotKind::of(&parse::<serde_json::Value>(&bytes)?);
     let limits = st.settings.limits;
-    let svg = match PlotKind::of(&value) {
+    // a document with a map drops its body before it waits for the room to read a grid: the
+    // body's own reservation must not stand in its way
+    let svg = match kind {
         PlotKind::Fleet => {
             // validated and planned as `POST /v1/fleet/plan` does, so that a bad fleet is refused
             // with the same codes and pointers
-            let problem = validated_fleet(&st, parse(&bytes)?, deadline)
-                .await?
-                .problem;
+            let doc = parse(&bytes)?;
+            drop(bytes);
+            let problem = validated_fleet(&st, doc, deadline).await?.problem;
             let settings = FleetSettings {
                 plan: plan_settings(&st),
                 ..FleetSettings::default()
@@ -198,7 +197,9 @@ pub async fn plot_document(
         }
         PlotKind::Plan => {
             let settings = plan_settings(&st);
-            let problem = validated_plan(&st, parse(&bytes)?, deadline).await?.problem;
+            let doc = parse(&bytes)?;
+            drop(bytes);
+            let problem = validated_plan(&st, doc, deadline).await?.problem;
             let cells = st.service.worker_cells();
             st.service
                 .compute(Cost::Unestimated, deadline, move |cancel| {
@@ -213,7 +214,9 @@ pub async fn plot_document(
         }
         PlotKind::Decomposition => {
             let settings = st.settings.decompose;
-            let space = validated_map(&st, parse(&bytes)?, deadline).await?.space;
+            let doc = parse(&bytes)?;
+            drop(bytes);
+            let space = validated_map(&st, doc, deadline).await?.space;
             st.service
                 .compute(Cost::Unestimated, deadline, move |cancel| {
                     let d = decompose(&space, &settings, cancel)?;
@@ -229,9 +232,9 @@ pub async fn plot_document(
             check_report_size(&st, &scenario, &spec, "/rollout")?;
             let s = st.service.solve(scenario, deadline).await?.stored;
             let controllers = s.solution.controllers().map_err(ApiError::NotCertified)?;
-            let cost = Cost::rollout(spec.agent_steps(s.scenario.params().max_gain));
+            // heavy: the drawing (cells, paths) is not estimated, only the rollout is
             st.service
-                .compute(cost, deadline, move |cancel| {
+                .compute(Cost::Unestimated, deadline, move |cancel| {
                     let outcome = simulate_on(&s.scenario, &controllers, &spec, 1, cancel)?;
                     render(&s.scenario, Some(&s.solution), Some(&outcome)).map_err(ApiError::from)
                 })
