@@ -486,3 +486,34 @@ async fn work_that_cannot_start_before_its_deadline_is_refused_at_once_not_queue
     holder.await.unwrap().unwrap();
     assert_eq!(waiting.await.unwrap().unwrap(), 2);
 }
+
+#[tokio::test]
+async fn a_small_compressed_grid_of_many_cells_is_read_on_a_worker_not_inline() {
+    use base64::Engine;
+    let app = spawn_config(config()).await;
+    // 1000 × 1000 free cells in a PNG of a few KB: its cost is its cells, not its bytes
+    let mut image = Vec::new();
+    {
+        let mut e = png::Encoder::new(&mut image, 1000, 1000);
+        e.set_color(png::ColorType::Grayscale);
+        let mut w = e.write_header().unwrap();
+        w.write_image_data(&vec![254u8; 1_000_000]).unwrap();
+    }
+    assert!(image.len() < 20_000, "{} bytes", image.len());
+    let doc = json!({"map": {"occupancy_grid": {
+        "image": base64::engine::general_purpose::STANDARD.encode(&image),
+        "resolution": 0.05, "origin": [0.0, 0.0, 0.0]}}});
+    let (status, v) = json_of(app.post("/v1/decompose", &doc).await).await;
+    assert_eq!(status, 200, "{v}");
+    let m = app.metrics().await;
+    // the grid's reading and its decomposition, both on a worker (the reading of a million
+    // cells in the cheap lane), none inline on the async runtime's threads
+    let started = |lane: &str| {
+        metric(
+            &m,
+            &format!("splinetrack_lane_jobs_started_total{{lane=\"{lane}\"}}"),
+        )
+        .unwrap_or(0.0)
+    };
+    assert_eq!(started("cheap") + started("heavy"), 2.0, "{m}");
+}

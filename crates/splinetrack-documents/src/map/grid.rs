@@ -277,17 +277,20 @@ impl OccupancyGridDoc {
     /// cell its header declares (for `max_cells`, the limit, when the header does not say or says
     /// more: such an image is refused before it is decoded).
     pub fn reading_memory(&self, max_cells: usize) -> u64 {
+        let cells = self
+            .declared_cells()
+            .map_or(max_cells as u64, |n| n.min(max_cells as u64));
+        (self.image.len() as u64 / 4 * 3).saturating_add(cells.saturating_mul(GRID_BYTES_PER_CELL))
+    }
+
+    /// The cells (pixels) the image's header declares, read from its first characters without
+    /// decoding the rest; `None` when the header does not say.
+    pub fn declared_cells(&self) -> Option<u64> {
         let text = self.image.as_bytes();
         let head = &text[..text.len().min(HEADER_CHARS)];
         let head = &head[..head.len() / 4 * 4];
-        let cells = BASE64
-            .decode(head)
-            .ok()
-            .and_then(|h| declared_size(&h))
-            .map_or(max_cells as u64, |(w, h)| {
-                w.saturating_mul(h).min(max_cells as u64)
-            });
-        (text.len() as u64 / 4 * 3).saturating_add(cells.saturating_mul(GRID_BYTES_PER_CELL))
+        let (w, h) = declared_size(&BASE64.decode(head).ok()?)?;
+        Some(w.saturating_mul(h))
     }
 }
 
@@ -836,7 +839,10 @@ mod tests {
             grid(&png(3000, 3000)).reading_memory(1000) - text(&grid(&png(3000, 3000))),
             1000 * GRID_BYTES_PER_CELL
         );
+        assert_eq!(grid(&png(300, 200)).declared_cells(), Some(60_000));
+        assert_eq!(grid(&pgm).declared_cells(), Some(1200));
         let junk = grid(b"not an image at all");
+        assert_eq!(junk.declared_cells(), None);
         assert_eq!(
             junk.reading_memory(1000),
             text(&junk) + 1000 * GRID_BYTES_PER_CELL

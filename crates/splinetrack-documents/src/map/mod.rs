@@ -77,10 +77,14 @@ impl MapDoc {
         }
     }
 
-    /// The cost of validating the map: its vertices, or a grid's pixels as its image's bytes.
+    /// The cost of validating the map: its vertices, or a grid's cells (those its header
+    /// declares: a small compressed image may hold millions) or its image's bytes, the larger.
     pub fn validation_cost(&self) -> u64 {
         match self {
-            MapDoc::Grid(g) => g.occupancy_grid.image.len() as u64,
+            MapDoc::Grid(g) => {
+                let grid = &g.occupancy_grid;
+                (grid.image.len() as u64).max(grid.declared_cells().unwrap_or(0))
+            }
             MapDoc::Mapf(g) => g.mapf.text.len() as u64,
             other => other.vertex_count() as u64,
         }
