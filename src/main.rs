@@ -9,9 +9,8 @@ use splinetrack::cli::{
 };
 use splinetrack::config::ServeArgs;
 use splinetrack_core::cancel::Cancel;
-use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::fleet::{plan_fleet, FleetPlan, FleetSettings};
-use splinetrack_core::geometry::{DecomposeError, Decomposition, FreeSpace};
+use splinetrack_core::geometry::{Decomposition, FreeSpace};
 use splinetrack_core::planning::{Plan, PlanError, PlanProblem, PlanSettings, PlanSpace};
 use splinetrack_core::render::{self, RenderError};
 use splinetrack_core::rollout::{simulate, RolloutSpec};
@@ -404,15 +403,9 @@ fn decompose(file: &str) -> Result<(), CliError> {
 
 fn run_decompose(space: &FreeSpace) -> Result<Decomposition, CliError> {
     splinetrack_core::geometry::decompose(space, &Default::default(), &Cancel::never()).map_err(
-        |e| match e {
-            DecomposeError::TooMuchWork { .. }
-            | DecomposeError::TooMuchWorkEstimated { .. }
-            | DecomposeError::TooManyOverlaps { .. } => {
-                CliError::Invalid(Invalid::one(ErrorCode::TooLarge, "/map", e.to_string()))
-            }
-            DecomposeError::Failed(_) | DecomposeError::Cancelled(_) => {
-                CliError::Refused(e.to_string())
-            }
+        |e| match e.too_large_at("/map") {
+            Some(inv) => CliError::Invalid(inv),
+            None => CliError::Refused(e.to_string()),
         },
     )
 }

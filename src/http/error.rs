@@ -14,7 +14,7 @@ use utoipa::ToSchema;
 
 use crate::service::ServiceError;
 use splinetrack_core::cancel::Cancelled;
-use splinetrack_core::error::{ErrorCode, FieldError, Invalid};
+use splinetrack_core::error::{FieldError, Invalid};
 use splinetrack_core::geometry::DecomposeError;
 use splinetrack_core::planning::PlanError;
 use splinetrack_core::render::RenderError;
@@ -432,17 +432,15 @@ impl From<PlanError> for ApiError {
 /// `/map`); one that fails on a validated map is a bug (500, logged).
 impl From<DecomposeError> for ApiError {
     fn from(e: DecomposeError) -> Self {
+        if let Some(inv) = e.too_large_at("/map") {
+            return ApiError::TooLarge(inv);
+        }
         match e {
-            DecomposeError::TooMuchWork { .. }
-            | DecomposeError::TooMuchWorkEstimated { .. }
-            | DecomposeError::TooManyOverlaps { .. } => {
-                ApiError::TooLarge(Invalid::one(ErrorCode::TooLarge, "/map", e.to_string()))
-            }
-            DecomposeError::Failed(why) => {
-                tracing::error!(why, "a validated map did not decompose");
+            DecomposeError::Cancelled(c) => c.into(),
+            other => {
+                tracing::error!(why = %other, "a validated map did not decompose");
                 ApiError::Internal
             }
-            DecomposeError::Cancelled(c) => c.into(),
         }
     }
 }

@@ -757,7 +757,8 @@ fn check_step_budget(
         Some(ModelDoc::Unicycle { .. }) => unicycle_substeps(dt, scenario.params().max_gain) as f64,
         _ => 1.0,
     };
-    let steps = (h / dt).ceil();
+    // counted as the simulation counts them (RolloutSpec::agent_steps)
+    let steps = splinetrack_core::rollout::step_count(h, dt) as f64;
     if steps > limits.max_steps_per_agent as f64 {
         errs.push(
             C::TooLarge,

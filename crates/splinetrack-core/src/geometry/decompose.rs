@@ -30,6 +30,7 @@ use super::convex::{bbox, clean, closest_between_segments, ConvexPolygon, Halfpl
 use super::map::FreeSpace;
 use super::walls::{Wall, WallIndex};
 use crate::cancel::{Cancel, Cancelled};
+use crate::error::{ErrorCode, Invalid};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DecomposeSettings {
@@ -112,6 +113,21 @@ pub enum DecomposeError {
     TooManyOverlaps { limit: usize },
     #[error(transparent)]
     Cancelled(#[from] Cancelled),
+}
+
+impl DecomposeError {
+    /// A budget exceeded (work, estimated or spent, or overlaps) is the request's size: a 413
+    /// `too_large` at `pointer`, the map's, with this error's message; `None` for the others.
+    pub fn too_large_at(&self, pointer: &str) -> Option<Invalid> {
+        match self {
+            DecomposeError::TooMuchWork { .. }
+            | DecomposeError::TooMuchWorkEstimated { .. }
+            | DecomposeError::TooManyOverlaps { .. } => {
+                Some(Invalid::one(ErrorCode::TooLarge, pointer, self.to_string()))
+            }
+            DecomposeError::Failed(_) | DecomposeError::Cancelled(_) => None,
+        }
+    }
 }
 
 /// Cuts the free space into overlapping convex cells (triangulation, convex partition, cells grown

@@ -181,14 +181,12 @@ impl PlanError {
     /// A decomposition's failure in a plan whose free space is at `pointer`: a budget exceeded is
     /// the request's size (`too_large`), not a bug.
     pub(crate) fn from_decompose(e: DecomposeError, pointer: &str) -> PlanError {
+        if let Some(inv) = e.too_large_at(pointer) {
+            return inv.into();
+        }
         match e {
             DecomposeError::Cancelled(c) => PlanError::Cancelled(c),
-            DecomposeError::Failed(why) => PlanError::Internal(why),
-            e @ (DecomposeError::TooMuchWork { .. }
-            | DecomposeError::TooMuchWorkEstimated { .. }
-            | DecomposeError::TooManyOverlaps { .. }) => {
-                Invalid::one(ErrorCode::TooLarge, pointer, e.to_string()).into()
-            }
+            other => PlanError::Internal(other.to_string()),
         }
     }
 }
