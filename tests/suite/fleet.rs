@@ -485,6 +485,48 @@ async fn eight_robots_in_the_warehouse_are_separated() {
     assert_eq!(answer["replans"], 0);
 }
 
+/// A start in the middle of the warehouse's top aisle, 1.8 m from every wall, lies within 0.7 m
+/// of an edge of every cell the map is cut into (the aisle is cut lengthwise): a cell is grown
+/// around it, and the robot is planned, alone and in the fleet.
+#[tokio::test]
+async fn a_start_in_a_wide_aisle_that_no_cell_holds_with_its_margin_gets_a_cell_of_its_own() {
+    use splinetrack_core::cancel::Cancel;
+    use splinetrack_core::geometry::{decompose, uncovered, P2};
+    use splinetrack_documents::{validate_decompose_request, DecomposeRequestDoc};
+    let mut body = example("fleet-warehouse.json");
+    let start = [15.9, 22.0];
+    // the cells of the map alone leave it uncovered with its margin (else this tests nothing)
+    let doc: DecomposeRequestDoc = serde_json::from_value(json!({"map": body["map"]})).unwrap();
+    let space = validate_decompose_request(&doc, &Default::default())
+        .unwrap()
+        .space;
+    let cells = decompose(&space, &Default::default(), &Cancel::never())
+        .unwrap()
+        .cells;
+    let p = P2::new(start[0], start[1]);
+    assert_eq!(uncovered(&cells, &[(p, 0.7)]), [p]);
+    assert!(
+        uncovered(&cells, &[(p, 0.0)]).is_empty(),
+        "it is in the free space"
+    );
+    body["robots"][7]["start"] = json!(start);
+    let app = spawn().await;
+    let (status, answer) = json_of(app.post("/v1/fleet/plan", &body).await).await;
+    assert_eq!(status, 200, "{answer}");
+    let robot = &answer["robots"][7];
+    assert_eq!(robot["plan"]["result"]["status"], "certified", "{robot}");
+    let first = &robot["plan"]["scenario"]["segments"][0]["control_points"][0];
+    assert_eq!(first, &json!(start), "{robot}");
+    let (margin, lower) = separation(&answer);
+    assert!(lower >= 0.0 && margin >= lower);
+    // alone, through POST /v1/plan
+    let plan = json!({"map": body["map"], "start": start, "goal": body["robots"][7]["goal"],
+                      "speed": body["speed"], "parameters": body["parameters"]});
+    let (status, planned) = json_of(app.post("/v1/plan", &plan).await).await;
+    assert_eq!(status, 200, "{planned}");
+    assert_eq!(planned["result"]["status"], "certified", "{planned}");
+}
+
 /// The warehouse fleet simulated together through `POST /v1/fleet/rollouts`: uniform noise at the
 /// disturbance bound, every robot starting anywhere in its tube — no wall collision, no contact
 /// between robots, every robot in its tube at every step and arrived within it of its goal.

@@ -26,7 +26,7 @@ use super::{FleetMember, FleetPlan, FleetProblem, FleetSettings};
 use crate::cancel::Cancel;
 use crate::error::{ptr, ErrorCode, Errors, Invalid};
 use crate::geometry::decompose::overlaps;
-use crate::geometry::{decompose, ConvexPolygon, P2};
+use crate::geometry::{decompose, decompose_around, uncovered, ConvexPolygon, P2};
 use crate::planning::{Plan, PlanError, PlanSpace};
 use crate::scenario::{Cell, Scenario};
 use crate::spline::Bezier;
@@ -51,15 +51,25 @@ struct FreeCells {
     pairs: Vec<(usize, usize)>,
 }
 
+/// The free space's cells; on a map, with a cell grown around each of the `ends` (a point and
+/// the margin a robot keeps there) that no cell holds with that margin (see
+/// [`crate::geometry::decompose_around`]).
 fn free_cells(
     space: &PlanSpace,
     settings: &FleetSettings,
+    ends: &[(P2, f64)],
     cancel: &Cancel,
 ) -> Result<FreeCells, PlanError> {
     let (cells, given, pointer) = match space {
         PlanSpace::Map(free) => {
-            let d = decompose(free, &settings.plan.decompose, cancel)
+            let settings = &settings.plan.decompose;
+            let mut d = decompose(free, settings, cancel)
                 .map_err(|e| PlanError::from_decompose(e, "/map"))?;
+            let uncovered = uncovered(&d.cells, ends);
+            if !uncovered.is_empty() {
+                d = decompose_around(free, settings, &uncovered, cancel)
+                    .map_err(|e| PlanError::from_decompose(e, "/map"))?;
+            }
             (d.cells, None, "/map")
         }
         PlanSpace::Cells(cs) => (
@@ -289,7 +299,14 @@ impl<'a> Fleet<'a> {
             cells,
             given,
             pairs,
-        } = free_cells(problem.space(), settings, cancel)?;
+        } = free_cells(
+            problem.space(),
+            settings,
+            &(problem.robots().iter())
+                .flat_map(|r| [(r.start, r.reach()), (r.goal, r.reach())])
+                .collect::<Vec<_>>(),
+            cancel,
+        )?;
         let robots = problem.robots();
         let margin = robots.iter().map(|r| r.reach()).fold(0.0, f64::max);
         let spacing = 2.0 * margin * (1.0 + SPACING_MARGIN);

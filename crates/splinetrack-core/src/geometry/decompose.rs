@@ -137,6 +137,21 @@ pub fn decompose(
     settings: &DecomposeSettings,
     cancel: &Cancel,
 ) -> Result<Decomposition, DecomposeError> {
+    decompose_around(space, settings, &[], cancel)
+}
+
+/// [`decompose`], with one more cell grown around each of `points` (world coordinates, in the
+/// free space): from an octagon around the point, half as wide as its distance to the nearest
+/// wall, against the walls nearest it. The cells grown from the partition's pieces can leave a
+/// point of a wide aisle near the edge of every one of them; a cell grown from the point itself
+/// holds it as far from its walls as they allow. A point outside the free space, or within a
+/// few tolerances of a wall, gets no cell.
+pub fn decompose_around(
+    space: &FreeSpace,
+    settings: &DecomposeSettings,
+    points: &[P2],
+    cancel: &Cancel,
+) -> Result<Decomposition, DecomposeError> {
     let mesh = triangulate(space)?;
     cancel.check()?;
     let partition = partition(&mesh, settings.max_piece_vertices.max(3));
@@ -173,15 +188,22 @@ pub fn decompose(
         let rho = walls.distance(&m);
         let width = ca.intersection(cb).map_or(0.0, |o| o.width());
         if width < settings.bridge_ratio * rho && rho > 10.0 * tol {
-            let r = 0.5 * rho;
-            let seed: Vec<P2> = (0..8)
-                .map(|k| {
-                    let t = std::f64::consts::TAU * (k as f64 + 0.5) / 8.0;
-                    m + P2::new(t.cos(), t.sin()) * r
-                })
-                .collect();
-            bridges.push(grower.grow(&seed)?);
+            bridges.push(grower.grow(&octagon(m, 0.5 * rho))?);
         }
+    }
+    // cells around the points asked for, grown as the bridges are
+    let inside = (!points.is_empty()).then(|| space.to_geo());
+    for (p, inside) in points
+        .iter()
+        .zip(std::iter::repeat(inside.as_ref()).flatten())
+    {
+        cancel.check()?;
+        let m = p - space.origin();
+        let rho = walls.distance(&m);
+        if rho <= 10.0 * tol || !geo::Contains::contains(inside, &geo::Point::new(m.x, m.y)) {
+            continue;
+        }
+        bridges.push(grower.grow(&octagon(m, 0.5 * rho))?);
     }
     // in world coordinates; a grown cell that does not survive the move falls back to its piece,
     // so that the pieces' cover of the free space is kept
@@ -220,6 +242,30 @@ pub fn decompose(
         overlaps,
         free_area: space.area(),
     })
+}
+
+/// The points of `ends` that no cell of `cells` holds with their margin.
+pub fn uncovered(cells: &[ConvexPolygon], ends: &[(P2, f64)]) -> Vec<P2> {
+    let scale = cells.iter().map(|c| c.diameter()).fold(1.0, f64::max);
+    let tol = crate::tolerance::CONTAINS_REL * scale;
+    ends.iter()
+        .filter(|(p, margin)| {
+            !cells
+                .iter()
+                .any(|c| c.shrink(*margin).is_some_and(|s| s.contains(p, tol)))
+        })
+        .map(|&(p, _)| p)
+        .collect()
+}
+
+/// The regular octagon of circumradius `r` around `m` (counter-clockwise): a seed to grow from.
+fn octagon(m: P2, r: f64) -> Vec<P2> {
+    (0..8)
+        .map(|k| {
+            let t = std::f64::consts::TAU * (k as f64 + 0.5) / 8.0;
+            m + P2::new(t.cos(), t.sin()) * r
+        })
+        .collect()
 }
 
 /// Pieces grown first to estimate the work of growing them all.

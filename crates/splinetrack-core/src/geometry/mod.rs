@@ -13,7 +13,10 @@ mod polytope;
 pub mod walls;
 
 pub use convex::{ConvexPolygon, Halfplane, P2};
-pub use decompose::{decompose, DecomposeError, DecomposeSettings, Decomposition, Overlap};
+pub use decompose::{
+    decompose, decompose_around, uncovered, DecomposeError, DecomposeSettings, Decomposition,
+    Overlap,
+};
 pub use grid::{
     CellKind, GridCells, GridError, GridMode, GridPose, GridReading, GridSettings, GridSpace,
     ObstacleMerge, Occupancy, OccupancyGrid, Pick, Region,

@@ -18,7 +18,8 @@ use crate::dynamics::Dynamics;
 use crate::error::{ErrorCode, Errors, Invalid};
 use crate::geometry::decompose::overlaps;
 use crate::geometry::{
-    decompose, ConvexPolygon, DecomposeError, DecomposeSettings, FreeSpace, Location, P2,
+    decompose, decompose_around, uncovered, ConvexPolygon, DecomposeError, DecomposeSettings,
+    FreeSpace, Location, P2,
 };
 use crate::limits::Limits;
 use crate::scenario::{CanonicalHasher, Cell, Parameters, Scenario};
@@ -220,8 +221,16 @@ pub fn plan_with(
 ) -> Result<Plan, PlanError> {
     let (cells, given): (Vec<ConvexPolygon>, Option<Vec<Cell>>) = match &problem.space {
         PlanSpace::Map(space) => {
-            let d = decompose(space, &settings.decompose, cancel)
+            let mut d = decompose(space, &settings.decompose, cancel)
                 .map_err(|e| PlanError::from_decompose(e, "/map"))?;
+            // a start or goal that no cell holds with the route's margin gets a cell of its own
+            let margin = route_margin(&problem.params);
+            let ends = [(problem.start, margin), (problem.goal, margin)];
+            let uncovered = uncovered(&d.cells, &ends);
+            if !uncovered.is_empty() {
+                d = decompose_around(space, &settings.decompose, &uncovered, cancel)
+                    .map_err(|e| PlanError::from_decompose(e, "/map"))?;
+            }
             (d.cells, None)
         }
         PlanSpace::Cells(cs) => (
