@@ -13,7 +13,7 @@ use axum::routing::post;
 use axum::Router;
 
 use super::planning::plan_settings;
-use super::{deadline, json_bytes, room_to_read_any, space_cost, to_json_within, validate_on_pool};
+use super::{deadline, json_bytes, to_json_within, validate_space_on_pool};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document};
@@ -108,11 +108,8 @@ pub(crate) async fn validated_fleet(
     deadline: Deadline,
 ) -> Result<FleetInput, ApiError> {
     let limits = st.settings.limits;
-    let cost = space_cost(doc.map.as_ref(), doc.cells.as_deref());
-    let room = room_to_read_any(st, doc.map.as_ref(), deadline).await?;
-    validate_on_pool(st, cost, deadline, move |cancel| {
-        let _room = room; // held while the job holds the grid
-        validate_fleet_request_within(&doc, &limits, cancel)
+    validate_space_on_pool(st, doc, deadline, move |doc, cancel| {
+        validate_fleet_request_within(doc, &limits, cancel)
     })
     .await
 }

@@ -23,7 +23,10 @@ use crate::service::{cells_cost, validation_cost, Cost, Deadline, Lookup, Stored
 use splinetrack_core::cancel::{Cancel, Cancelled};
 use splinetrack_core::error::{ErrorCode, Invalid};
 use splinetrack_core::scenario::Scenario;
-use splinetrack_documents::{validate_scenario, CellDoc, MapDoc, ScenarioDoc};
+use splinetrack_documents::{
+    validate_scenario, CellDoc, DecomposeRequestDoc, FleetPlanRequestDoc, MapDoc, PlanRequestDoc,
+    ScenarioDoc,
+};
 
 /// Room in the memory budget (the one request bodies are received in) for reading `map`: a
 /// grid's decoded image and cells, estimated from its document
@@ -32,7 +35,7 @@ use splinetrack_documents::{validate_scenario, CellDoc, MapDoc, ScenarioDoc};
 /// or running, whatever becomes of the request. It waits for the room as a body does (up to
 /// 1 s, within the deadline), then answers 503 `overloaded`; a map that could never fit is a
 /// 413.
-pub(crate) async fn room_to_read(
+async fn room_to_read(
     st: &AppState,
     map: &MapDoc,
     deadline: Deadline,
@@ -77,26 +80,54 @@ pub(crate) async fn room_to_read(
         })
 }
 
-/// The validation cost of a free space given as a map (its vertices, or a grid's image bytes:
-/// tracing is linear in its cells) or as cells.
-pub(crate) fn space_cost(map: Option<&MapDoc>, cells: Option<&[CellDoc]>) -> Cost {
-    match (map, cells) {
-        (Some(map), _) => Cost::Estimated(map.validation_cost()),
-        (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
-        (None, None) => Cost::Estimated(0),
+/// A request over a free space given as a map or as cells.
+pub(crate) trait SpaceDoc {
+    fn space(&self) -> (Option<&MapDoc>, Option<&[CellDoc]>);
+}
+
+impl SpaceDoc for DecomposeRequestDoc {
+    fn space(&self) -> (Option<&MapDoc>, Option<&[CellDoc]>) {
+        (Some(&self.map), None)
     }
 }
 
-/// [`room_to_read`] for a request that may have a map.
-pub(crate) async fn room_to_read_any(
-    st: &AppState,
-    map: Option<&MapDoc>,
-    deadline: Deadline,
-) -> Result<Option<Reservation>, ApiError> {
-    match map {
-        Some(map) => Ok(Some(room_to_read(st, map, deadline).await?)),
-        None => Ok(None),
+impl SpaceDoc for PlanRequestDoc {
+    fn space(&self) -> (Option<&MapDoc>, Option<&[CellDoc]>) {
+        (self.map.as_ref(), self.cells.as_deref())
     }
+}
+
+impl SpaceDoc for FleetPlanRequestDoc {
+    fn space(&self) -> (Option<&MapDoc>, Option<&[CellDoc]>) {
+        (self.map.as_ref(), self.cells.as_deref())
+    }
+}
+
+/// A request whose free space is a map or cells, validated before anything is queued: inline
+/// when small, else on the pool at the cost of its map (its vertices, or a grid's cells) or its
+/// cells, with room in the memory budget for reading a grid held by the validation job
+/// ([`room_to_read`]). A bad request is refused at once, whatever the workers are doing.
+pub(crate) async fn validate_space_on_pool<D: SpaceDoc + Send + 'static, T: Send + 'static>(
+    st: &AppState,
+    doc: D,
+    deadline: Deadline,
+    validate: impl FnOnce(&D, &Cancel) -> Result<Result<T, Invalid>, Cancelled> + Send + 'static,
+) -> Result<T, ApiError> {
+    let (map, cells) = doc.space();
+    let cost = match (map, cells) {
+        (Some(map), _) => Cost::Estimated(map.validation_cost()),
+        (None, Some(cells)) => Cost::Estimated(cells_cost(cells)),
+        (None, None) => Cost::Estimated(0),
+    };
+    let room = match map {
+        Some(map) => Some(room_to_read(st, map, deadline).await?),
+        None => None,
+    };
+    validate_on_pool(st, cost, deadline, move |cancel| {
+        let _room = room; // held while the job holds the grid, queued or running
+        validate(&doc, cancel)
+    })
+    .await
 }
 
 /// Reading a map that takes less memory than this reserves none (a small grid, rings).

@@ -15,10 +15,7 @@ use axum::Router;
 
 use std::sync::Arc;
 
-use super::{
-    deadline, json_bytes, room_to_read, room_to_read_any, space_cost, to_json_within,
-    validate_on_pool,
-};
+use super::{deadline, json_bytes, to_json_within, validate_space_on_pool};
 use crate::http::error::{ApiError, Problem};
 use crate::http::examples::examples;
 use crate::http::extract::{Arrival, Document, Params};
@@ -110,11 +107,8 @@ pub(crate) async fn validated_map(
     deadline: Deadline,
 ) -> Result<MapInput, ApiError> {
     let limits = st.settings.limits;
-    let cost = space_cost(Some(&doc.map), None);
-    let room = room_to_read(st, &doc.map, deadline).await?;
-    validate_on_pool(st, cost, deadline, move |cancel| {
-        let _room = room; // held while the job holds the grid
-        validate_decompose_request_within(&doc, &limits, cancel)
+    validate_space_on_pool(st, doc, deadline, move |doc, cancel| {
+        validate_decompose_request_within(doc, &limits, cancel)
     })
     .await
 }
@@ -126,11 +120,8 @@ pub(crate) async fn validated_plan(
     deadline: Deadline,
 ) -> Result<PlanInput, ApiError> {
     let limits = st.settings.limits;
-    let cost = space_cost(doc.map.as_ref(), doc.cells.as_deref());
-    let room = room_to_read_any(st, doc.map.as_ref(), deadline).await?;
-    validate_on_pool(st, cost, deadline, move |cancel| {
-        let _room = room; // held while the job holds the grid
-        validate_plan_request_within(&doc, &limits, cancel)
+    validate_space_on_pool(st, doc, deadline, move |doc, cancel| {
+        validate_plan_request_within(doc, &limits, cancel)
     })
     .await
 }
