@@ -419,3 +419,42 @@ async fn replicas_asked_for_the_same_new_scenario_at_once_solve_each_cell_once()
         json!({"status": "ready"})
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_value_too_large_to_be_ours_is_not_read_and_is_refused() {
+    let Some(redis) = RedisServer::start("a_value_too_large_to_be_ours") else {
+        return;
+    };
+    let cfg = with_store(redis.url(4), None);
+    let a = spawn_config(cfg.clone()).await;
+    let (_, solved) = json_of(a.post("/v1/scenarios", &two_cells()).await).await;
+    let id = solved["id"].as_str().unwrap().to_string();
+    until_stored(&redis, 4, 3).await;
+    // a writer of the store puts 17 MiB under the scenario's key: more than any value of ours
+    let key = keys(&redis, 4)
+        .await
+        .into_iter()
+        .find(|k| k.contains(":scenario:"))
+        .unwrap();
+    let mut conn = redis.client(4).await;
+    let _: () = conn.set(&key, vec![b'x'; 17 << 20]).await.unwrap();
+    let b = spawn_config(cfg).await;
+    let (status, got) = get_json(&b, &format!("/v1/scenarios/{id}")).await;
+    assert_eq!(status, 404, "{got}");
+    let text = b.metrics().await;
+    assert_eq!(
+        metric(&text, "splinetrack_store_rejected_total{kind=\"scenario\"}"),
+        Some(1.0)
+    );
+    // and the value never crossed the connection: the backend reads its length, not its bytes
+    use splinetrack::service::store::{redis::RedisBackend, Backend, Fetched};
+    let backend = RedisBackend::connect(&redis.url(4), None, Duration::from_secs(2)).unwrap();
+    let got = backend
+        .get_many(&[key.clone(), "splinetrack:v1:none".into()], 1 << 20)
+        .await
+        .unwrap();
+    assert_eq!(
+        got,
+        [Fetched::TooLarge { bytes: 17 << 20 }, Fetched::Missing]
+    );
+}

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use super::{Backend, StoreError, StoreFuture};
+use super::{Backend, Fetched, StoreError, StoreFuture};
 
 #[derive(Debug, Default)]
 pub struct MemoryBackend {
@@ -52,17 +52,23 @@ impl MemoryBackend {
 }
 
 impl Backend for MemoryBackend {
-    fn get_many<'a>(&'a self, keys: &'a [String]) -> StoreFuture<'a, Vec<Option<Vec<u8>>>> {
+    fn get_many<'a>(
+        &'a self,
+        keys: &'a [String],
+        max_bytes: usize,
+    ) -> StoreFuture<'a, Vec<Fetched>> {
         Box::pin(async move {
             self.check()?;
             let now = Instant::now();
             let map = self.entries.lock().unwrap_or_else(|p| p.into_inner());
             Ok(keys
                 .iter()
-                .map(|k| {
-                    map.get(k)
-                        .filter(|(_, until)| *until > now)
-                        .map(|(v, _)| v.clone())
+                .map(|k| match map.get(k).filter(|(_, until)| *until > now) {
+                    None => Fetched::Missing,
+                    Some((v, _)) if v.len() > max_bytes => Fetched::TooLarge {
+                        bytes: v.len() as u64,
+                    },
+                    Some((v, _)) => Fetched::Value(v.clone()),
                 })
                 .collect())
         })

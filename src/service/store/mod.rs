@@ -56,7 +56,13 @@ pub enum StoreError {
 /// A key-value engine several processes share: full keys, opaque values.
 pub trait Backend: Send + Sync + 'static {
     /// The values of `keys`, in order (`None`: absent or expired).
-    fn get_many<'a>(&'a self, keys: &'a [String]) -> StoreFuture<'a, Vec<Option<Vec<u8>>>>;
+    /// The values of `keys`, in order; a value over `max_bytes` is not read
+    /// ([`Fetched::TooLarge`]), so that nothing another process wrote can make this one hold more.
+    fn get_many<'a>(
+        &'a self,
+        keys: &'a [String],
+        max_bytes: usize,
+    ) -> StoreFuture<'a, Vec<Fetched>>;
     /// Sets `key` to `value`, expiring after `ttl`.
     fn put<'a>(&'a self, key: &'a str, value: &'a [u8], ttl: Duration) -> StoreFuture<'a, ()>;
     /// Takes the lock `key` with `token` for `ttl` unless someone holds it: true when taken.
@@ -68,6 +74,21 @@ pub trait Backend: Send + Sync + 'static {
     /// Where the store is, for logs (no password).
     fn describe(&self) -> String;
 }
+
+/// One value as a backend read it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Fetched {
+    Missing,
+    /// Over the reader's `max_bytes`: left unread.
+    TooLarge {
+        bytes: u64,
+    },
+    Value(Vec<u8>),
+}
+
+/// The largest value a replica reads back: a scenario's document (at most a request body,
+/// 8 MiB by default) sealed, with room to spare. Larger values are not read, and are refused.
+pub const MAX_VALUE_BYTES: usize = 16 << 20;
 
 /// What is stored. Each kind has its own keys and its own verification.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -315,15 +336,27 @@ impl SharedStore {
         keys: &[&str],
     ) -> Result<Vec<Option<Vec<u8>>>, StoreError> {
         let full: Vec<String> = keys.iter().map(|k| Self::full_key(kind, k)).collect();
-        let values = self.call(self.backend.get_many(&full)).await?;
+        let values = self
+            .call(self.backend.get_many(&full, MAX_VALUE_BYTES))
+            .await?;
         let secret = self.settings.secret.as_deref();
         Ok(values
             .into_iter()
             .zip(&full)
             .map(|(v, key)| {
-                let Some(v) = v else {
-                    self.stats.misses[index(kind)].inc();
-                    return None;
+                let v = match v {
+                    Fetched::Value(v) => v,
+                    Fetched::Missing => {
+                        self.stats.misses[index(kind)].inc();
+                        return None;
+                    }
+                    Fetched::TooLarge { bytes } => {
+                        self.reject(
+                            kind,
+                            &format!("it is {bytes} bytes, over {MAX_VALUE_BYTES}"),
+                        );
+                        return None;
+                    }
                 };
                 match seal::open(secret, key, &v) {
                     Some(body) => {

@@ -7,7 +7,25 @@ use std::time::Duration;
 use redis::aio::{ConnectionManager, ConnectionManagerConfig};
 use redis::{Client, IntoConnectionInfo, Script};
 
-use super::{Backend, StoreError, StoreFuture};
+use super::{Backend, Fetched, StoreError, StoreFuture};
+
+/// Reads `KEYS`, each only when it is at most `ARGV[1]` bytes: its value, its length (an integer)
+/// when it is longer, `false` (nil) when it is missing or not a string. One round trip, and a
+/// value over the limit never crosses the connection.
+const GET_CAPPED: &str = r#"
+local out = {}
+for i, k in ipairs(KEYS) do
+  local n = redis.pcall('STRLEN', k)
+  if type(n) ~= 'number' or n == 0 then
+    out[i] = false
+  elseif n > tonumber(ARGV[1]) then
+    out[i] = n
+  else
+    out[i] = redis.call('GET', k)
+  end
+end
+return out
+"#;
 
 /// Deletes a lock only while it is still the caller's (its token), in one step.
 const UNLOCK: &str =
@@ -15,6 +33,7 @@ const UNLOCK: &str =
 
 pub struct RedisBackend {
     conn: ConnectionManager,
+    get_capped: Script,
     unlock: Script,
     /// The URL without its password, for logs.
     shown: String,
@@ -49,6 +68,7 @@ impl RedisBackend {
             .map_err(|e| format!("the store at {shown}: {e}"))?;
         Ok(RedisBackend {
             conn,
+            get_capped: Script::new(GET_CAPPED),
             unlock: Script::new(UNLOCK),
             shown,
         })
@@ -78,17 +98,42 @@ fn failed(e: redis::RedisError) -> StoreError {
 }
 
 impl Backend for RedisBackend {
-    fn get_many<'a>(&'a self, keys: &'a [String]) -> StoreFuture<'a, Vec<Option<Vec<u8>>>> {
+    fn get_many<'a>(
+        &'a self,
+        keys: &'a [String],
+        max_bytes: usize,
+    ) -> StoreFuture<'a, Vec<Fetched>> {
         Box::pin(async move {
             if keys.is_empty() {
                 return Ok(Vec::new());
             }
             let mut conn = self.conn.clone();
-            redis::cmd("MGET")
-                .arg(keys)
-                .query_async(&mut conn)
+            let mut call = self.get_capped.prepare_invoke();
+            for k in keys {
+                call.key(k);
+            }
+            let values: Vec<redis::Value> = call
+                .arg(max_bytes)
+                .invoke_async(&mut conn)
                 .await
-                .map_err(failed)
+                .map_err(failed)?;
+            if values.len() != keys.len() {
+                return Err(StoreError::Failed(format!(
+                    "{} values for {} keys",
+                    values.len(),
+                    keys.len()
+                )));
+            }
+            Ok(values
+                .into_iter()
+                .map(|v| match v {
+                    redis::Value::BulkString(b) => Fetched::Value(b),
+                    redis::Value::Int(n) => Fetched::TooLarge {
+                        bytes: n.max(0) as u64,
+                    },
+                    _ => Fetched::Missing,
+                })
+                .collect())
         })
     }
 
