@@ -124,6 +124,28 @@ async fn await_metric(app: &TestApp, series: &str, want: f64) {
     .await;
 }
 
+/// A connection whose request declares a JSON body of `length` bytes and sends one: it holds
+/// `length` bytes of the body budget (and a connection) until it is dropped.
+async fn stalled_body(app: &TestApp, length: usize) -> BufReader<TcpStream> {
+    let mut c = connect(app).await;
+    let head = format!(
+        "POST /v1/scenarios HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+         Content-Length: {length}\r\n\r\n{{"
+    );
+    send(&mut c, head.as_bytes()).await;
+    c
+}
+
+/// Waits until no body or grid holds any of the budget.
+async fn until_budget_free(app: &TestApp) {
+    within(10, "the budget freed", async {
+        while metric_of(app, "splinetrack_http_body_budget_bytes{state=\"in_use\"}").await > 0.0 {
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    })
+    .await;
+}
+
 fn small(f: impl FnOnce(&mut ServeConfig)) -> ServeConfig {
     let mut c = config();
     f(&mut c);
@@ -287,14 +309,7 @@ async fn health_checks_answer_beyond_the_connection_cap() {
     // every connection of the cap with a request in flight (bodies that do not come)
     let mut busy = Vec::new();
     for _ in 0..4 {
-        let mut c = connect(&app).await;
-        send(
-            &mut c,
-            b"POST /v1/scenarios HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
-              Content-Length: 1000\r\n\r\n{",
-        )
-        .await;
-        busy.push(c);
+        busy.push(stalled_body(&app, 1000).await);
     }
     // (time for the server to read those heads before new connections look for a quiet one)
     tokio::time::sleep(Duration::from_millis(100)).await;
@@ -496,13 +511,7 @@ async fn the_body_budget_is_shared_by_every_connection() {
     }))
     .await;
     // one body of 60 000 declared bytes that does not come holds most of the budget
-    let mut holder = connect(&app).await;
-    send(
-        &mut holder,
-        b"POST /v1/scenarios HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
-          Content-Length: 60000\r\n\r\n{",
-    )
-    .await;
+    let holder = stalled_body(&app, 60_000).await;
     await_metric(
         &app,
         "splinetrack_http_body_budget_bytes{state=\"in_use\"}",
@@ -539,12 +548,7 @@ async fn the_body_budget_is_shared_by_every_connection() {
     // the holder goes away: its room is free, and the same body is read (and refused as a
     // scenario, which it is not)
     drop(holder);
-    within(10, "the budget freed", async {
-        while metric_of(&app, "splinetrack_http_body_budget_bytes{state=\"in_use\"}").await > 0.0 {
-            tokio::time::sleep(Duration::from_millis(20)).await;
-        }
-    })
-    .await;
+    until_budget_free(&app).await;
     let r = within(10, "400", post()).await.unwrap();
     assert_eq!(r.status(), 400);
 }
@@ -603,14 +607,7 @@ async fn grids_being_read_share_the_memory_budget_with_bodies() {
     // read, its body 120 KB) is received, then waits for room (as long as a body would): 503
     let mut holders = Vec::new();
     for _ in 0..3 {
-        let mut holder = connect(&app).await;
-        send(
-            &mut holder,
-            b"POST /v1/scenarios HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
-              Content-Length: 1048576\r\n\r\n{",
-        )
-        .await;
-        holders.push(holder);
+        holders.push(stalled_body(&app, 1 << 20).await);
     }
     await_metric(
         &app,
@@ -641,12 +638,7 @@ async fn grids_being_read_share_the_memory_budget_with_bodies() {
     );
     // the holders go away: the same grid is read and cut
     drop(holders);
-    within(10, "the budget freed", async {
-        while metric_of(&app, "splinetrack_http_body_budget_bytes{state=\"in_use\"}").await > 0.0 {
-            tokio::time::sleep(Duration::from_millis(20)).await;
-        }
-    })
-    .await;
+    until_budget_free(&app).await;
     let r = within(30, "200", decompose(square_grid(300)))
         .await
         .unwrap();

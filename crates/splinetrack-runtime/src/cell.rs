@@ -117,10 +117,10 @@ impl Halfspaces {
     /// [`UNBOUNDED_REL`] of the cone counts as in it: the check fails closed. Exact, without a
     /// linear program, in [`Self::boundedness_sets`] small determinants.
     pub fn is_bounded(&self) -> bool {
-        if !self.may_be_bounded() {
+        let (f, d) = (&self.normals, self.dim());
+        if d == 0 || !self.may_be_bounded() {
             return false;
         }
-        let (f, d) = (&self.normals, self.dim());
         let mut set: Vec<usize> = (0..d - 1).collect();
         loop {
             let y = cross(f, &set);
